@@ -1,0 +1,128 @@
+//! Contouring error (3), its approximation ε̂c (5), the lag approximation ε̂l (6), and their
+//! gradients with respect to (x, y, θ), used by the linearisation (11)-(12).
+//!
+//! Sign convention: with the unit tangent t = (cos φ, sin φ) and the left normal
+//! n = (−sin φ, cos φ), ε̂c = −n·(p − p_d) is **positive when the stage is to the right of the
+//! direction of travel**, and ε̂l = −t·(p − p_d) is **positive when the stage lags behind**
+//! the point (x_d(θ), y_d(θ)).
+
+use crate::path::Path;
+
+/// ε̂c, ε̂l of (5)-(6) at one (x, y, θ) with their gradients ∇ = (∂/∂x, ∂/∂y, ∂/∂θ).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContourErrors {
+    /// ε̂c of (5), mm.
+    pub ec: f64,
+    /// ε̂l of (6), mm.
+    pub el: f64,
+    /// ∇ε̂c with respect to (x, y, θ).
+    pub grad_ec: [f64; 3],
+    /// ∇ε̂l with respect to (x, y, θ).
+    pub grad_el: [f64; 3],
+}
+
+/// Eq. (5)-(6) and their gradients at the stage position (x, y) and path parameter θ.
+pub fn contour_errors(path: &dyn Path, x: f64, y: f64, theta: f64) -> ContourErrors {
+    let pp = path.point(theta);
+    let t = pp.tangent();
+    let (c, s) = (t.x, t.y);
+    let dx = x - pp.pos.x;
+    let dy = y - pp.pos.y;
+    let w = pp.dphi;
+    let (xd1, yd1) = (pp.d1.x, pp.d1.y);
+    // ∂/∂θ by the product rule: d(cos φ)/dθ = −sin φ φ', d(sin φ)/dθ = cos φ φ'.
+    // Outside [θs, 0] the path is clamped; the derivative of the end point is used there.
+    let gc = c * w * dx + s * w * dy - s * xd1 + c * yd1;
+    let gl = s * w * dx - c * w * dy + c * xd1 + s * yd1;
+    ContourErrors { ec: s * dx - c * dy, el: -c * dx - s * dy, grad_ec: [s, -c, gc], grad_el: [-c, -s, gl] }
+}
+
+/// The projection θ_r(x, y) of (3) and the true contouring error there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Projection {
+    /// θ_r: the path parameter of the closest path point (global minimum).
+    pub theta_r: f64,
+    /// Distance from (x, y) to the path, mm.
+    pub distance: f64,
+    /// ε^c of (3): sin φ(θ_r)(x − x_d(θ_r)) − cos φ(θ_r)(y − y_d(θ_r)), mm.
+    pub ec: f64,
+}
+
+/// θ_r(x, y) of (3): the global minimiser of the distance to the path.
+///
+/// θ_r need not be unique (Fig. 1: a point equidistant from two parts of the path); this returns
+/// the smallest minimiser found among the local minima, i.e. the earliest point along the path
+/// when two are equally close to within 1e-12 mm. Method: dense sampling (at least 8 samples
+/// between breakpoints, at most `max(L/2000, 0.05 mm)` apart) to find every basin, then a
+/// safeguarded Newton refinement of the best few on d/dθ |p − p_d(θ)|² = 0, plus both ends.
+pub fn project(path: &dyn Path, x: f64, y: f64) -> Projection {
+    let ts = path.theta_start();
+    let bps = path.breakpoints();
+    let step_cap = (path.length() / 2000.0).max(0.05);
+    let mut grid = Vec::new();
+    for w in bps.windows(2) {
+        let span = w[1] - w[0];
+        let n = ((span / step_cap).ceil() as usize).max(8);
+        for j in 0..n {
+            grid.push(w[0] + span * j as f64 / n as f64);
+        }
+    }
+    grid.push(0.0);
+    let dist2 = |th: f64| {
+        let p = path.point(th).pos;
+        (p.x - x).powi(2) + (p.y - y).powi(2)
+    };
+    let d: Vec<f64> = grid.iter().map(|&t| dist2(t)).collect();
+    // Local minima of the sampled distance, best first.
+    let mut cand: Vec<usize> = (0..grid.len())
+        .filter(|&i| (i == 0 || d[i] <= d[i - 1]) && (i + 1 == grid.len() || d[i] <= d[i + 1]))
+        .collect();
+    cand.sort_by(|&a, &b| d[a].total_cmp(&d[b]));
+    cand.truncate(4);
+    let mut best = (ts, f64::INFINITY);
+    for &i in &cand {
+        let lo = grid[i.saturating_sub(1)];
+        let hi = grid[(i + 1).min(grid.len() - 1)];
+        let th = refine(path, x, y, grid[i], lo, hi);
+        let dd = dist2(th);
+        if dd < best.1 - 1e-24 || (dd <= best.1 + 1e-24 && th < best.0) {
+            best = (th, dd);
+        }
+    }
+    let pp = path.point(best.0);
+    let t = pp.tangent();
+    Projection { theta_r: best.0, distance: best.1.sqrt(), ec: t.y * (x - pp.pos.x) - t.x * (y - pp.pos.y) }
+}
+
+/// Minimises |p − p_d(θ)|² on [lo, hi] starting at `th` (Newton on the derivative, bisection
+/// when Newton leaves the bracket or the curvature term makes it ascend).
+fn refine(path: &dyn Path, x: f64, y: f64, mut th: f64, mut lo: f64, mut hi: f64) -> f64 {
+    let g = |t: f64| {
+        let pp = path.point(t);
+        let r = pp.pos - nalgebra::Vector2::new(x, y);
+        (r.dot(&pp.d1), pp.d1.norm_squared() + r.dot(&pp.d2))
+    };
+    let (glo, _) = g(lo);
+    let (ghi, _) = g(hi);
+    // Minimum at an end of the bracket.
+    if glo >= 0.0 && ghi >= 0.0 {
+        return lo;
+    }
+    if glo <= 0.0 && ghi <= 0.0 {
+        return hi;
+    }
+    for _ in 0..60 {
+        let (gv, h) = g(th);
+        if gv < 0.0 {
+            lo = th;
+        } else {
+            hi = th;
+        }
+        let newton = if h > 0.0 { th - gv / h } else { f64::NAN };
+        th = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+        if gv.abs() < 1e-15 || hi - lo < 1e-13 {
+            break;
+        }
+    }
+    th
+}

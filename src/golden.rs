@@ -1,0 +1,227 @@
+//! The golden trajectory format (spec/golden-format.md): CSV with `#` header lines, lossless
+//! floats (Rust's shortest round-trip formatting), one row per time step; and the comparison of
+//! two such files.
+
+use crate::closed_loop::StepRecord;
+use crate::error::ConfigError;
+use std::collections::BTreeMap;
+
+/// Format version written in the header.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// The numeric columns, in order.
+pub const COLUMNS: [&str; 17] = [
+    "k", "t", "x", "y", "psi_x", "dpsi_x", "dphi_x", "psi_y", "dpsi_y", "dphi_y", "theta", "u_x", "u_y", "v", "ec_hat",
+    "el_hat", "ec_true",
+];
+
+/// A trajectory read from or written to the golden format.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Trajectory {
+    /// Header entries (`# key: value`).
+    pub header: BTreeMap<String, String>,
+    /// Rows of [`COLUMNS`] values.
+    pub rows: Vec<[f64; 17]>,
+    /// The `status` column (QP status of each step).
+    pub status: Vec<String>,
+}
+
+impl Trajectory {
+    /// Builds a trajectory from a step log with the given header entries.
+    pub fn from_log(log: &[StepRecord], header: BTreeMap<String, String>) -> Self {
+        let mut rows = Vec::with_capacity(log.len());
+        let mut status = Vec::with_capacity(log.len());
+        for r in log {
+            let mut row = [0.0; 17];
+            row[0] = r.k as f64;
+            row[1] = r.t;
+            row[2..10].copy_from_slice(&r.xi);
+            row[10] = r.theta;
+            row[11] = r.u[0];
+            row[12] = r.u[1];
+            row[13] = r.v;
+            row[14] = r.ec_hat;
+            row[15] = r.el_hat;
+            row[16] = r.ec_true;
+            rows.push(row);
+            status.push(if r.fallback { format!("{}+fallback", r.status) } else { r.status.to_string() });
+        }
+        Trajectory { header, rows, status }
+    }
+
+    /// The CSV text.
+    pub fn to_csv(&self) -> String {
+        let mut s = String::new();
+        s.push_str(&format!("# mpcc golden trajectory, format {FORMAT_VERSION}\n"));
+        for (k, v) in &self.header {
+            s.push_str(&format!("# {k}: {v}\n"));
+        }
+        s.push_str(&COLUMNS.join(","));
+        s.push_str(",status\n");
+        for (row, st) in self.rows.iter().zip(&self.status) {
+            let cells: Vec<String> = row.iter().map(|v| format!("{v:?}")).collect();
+            s.push_str(&cells.join(","));
+            s.push(',');
+            s.push_str(st);
+            s.push('\n');
+        }
+        s
+    }
+
+    /// Parses the CSV text; `file` names the source in errors (with line and column).
+    pub fn from_csv(text: &str, file: &str) -> Result<Self, ConfigError> {
+        let err = |line: usize, col: usize, msg: String| ConfigError::File {
+            file: file.to_string(),
+            message: format!("line {line}, column {col}: {msg}"),
+        };
+        let mut t = Trajectory::default();
+        let mut saw_columns = false;
+        let mut first_line = true;
+        for (i, line) in text.lines().enumerate() {
+            let ln = i + 1;
+            if let Some(rest) = line.strip_prefix('#') {
+                if first_line && !rest.contains("mpcc golden trajectory") {
+                    return Err(err(ln, 1, "first line must be `# mpcc golden trajectory, format N`".into()));
+                }
+                first_line = false;
+                if let Some((k, v)) = rest.trim().split_once(": ") {
+                    t.header.insert(k.trim().to_string(), v.trim().to_string());
+                }
+                continue;
+            }
+            if first_line {
+                return Err(err(ln, 1, "first line must be `# mpcc golden trajectory, format N`".into()));
+            }
+            if line.trim().is_empty() {
+                continue;
+            }
+            let cells: Vec<&str> = line.split(',').collect();
+            if !saw_columns {
+                let expected: Vec<&str> = COLUMNS.iter().copied().chain(["status"]).collect();
+                if cells != expected {
+                    return Err(err(ln, 1, format!("column line must be `{}`", expected.join(","))));
+                }
+                saw_columns = true;
+                continue;
+            }
+            if cells.len() != COLUMNS.len() + 1 {
+                return Err(err(
+                    ln,
+                    1,
+                    format!("expected {} fields, found {} (truncated row?)", COLUMNS.len() + 1, cells.len()),
+                ));
+            }
+            let mut row = [0.0; 17];
+            let mut col = 1;
+            for (j, c) in cells[..17].iter().enumerate() {
+                row[j] = c
+                    .trim()
+                    .parse::<f64>()
+                    .map_err(|_| err(ln, col, format!("`{c}` in column `{}` is not a number", COLUMNS[j])))?;
+                col += c.len() + 1;
+            }
+            t.rows.push(row);
+            t.status.push(cells[17].trim().to_string());
+        }
+        if !saw_columns {
+            return Err(ConfigError::File {
+                file: file.into(),
+                message: "no column line: empty or truncated file".into(),
+            });
+        }
+        if t.rows.is_empty() {
+            return Err(ConfigError::File {
+                file: file.into(),
+                message: "no data rows: empty or truncated trajectory".into(),
+            });
+        }
+        Ok(t)
+    }
+
+    /// Reads a golden CSV file.
+    pub fn read(path: &std::path::Path) -> Result<Self, ConfigError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ConfigError::File { file: name.clone(), message: e.to_string() })?;
+        Self::from_csv(&text, &name)
+    }
+
+    /// The values of one column.
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let j = COLUMNS.iter().position(|c| *c == name)?;
+        Some(self.rows.iter().map(|r| r[j]).collect())
+    }
+}
+
+/// Per-column result of [`compare`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ColumnDiff {
+    /// Column name.
+    pub column: String,
+    /// Largest |a − b| over the common rows.
+    pub max_abs: f64,
+    /// Row index of that largest deviation.
+    pub at_row: usize,
+    /// Tolerance applied.
+    pub tol: f64,
+    /// First row where |a − b| > tol.
+    pub first_divergence: Option<usize>,
+}
+
+/// Result of comparing two trajectories.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Comparison {
+    /// Per-column deviations.
+    pub columns: Vec<ColumnDiff>,
+    /// Row counts (a, b).
+    pub rows: (usize, usize),
+    /// The first row (any column) beyond tolerance, if any.
+    pub first_divergence: Option<usize>,
+}
+
+impl Comparison {
+    /// True when the row counts agree within `row_tol` and no column exceeds its tolerance.
+    pub fn matches(&self, row_tol: usize) -> bool {
+        self.rows.0.abs_diff(self.rows.1) <= row_tol && self.first_divergence.is_none()
+    }
+}
+
+/// Default absolute tolerance per column for [`compare`] (spec/golden-format.md explains each).
+pub fn default_tolerance(column: &str) -> f64 {
+    match column {
+        "k" | "t" => 0.0,
+        "x" | "y" | "theta" | "ec_hat" | "el_hat" | "ec_true" => 1e-4,
+        "psi_x" | "psi_y" => 1e-4,
+        "dpsi_x" | "dphi_x" | "dpsi_y" | "dphi_y" => 1e-1,
+        "u_x" | "u_y" => 1e-3,
+        "v" => 1e-5,
+        _ => 1e-6,
+    }
+}
+
+/// Compares `a` and `b` column by column over their common rows with `tol(column)`.
+pub fn compare(a: &Trajectory, b: &Trajectory, tol: impl Fn(&str) -> f64) -> Comparison {
+    let n = a.rows.len().min(b.rows.len());
+    let mut columns = Vec::new();
+    let mut first: Option<usize> = None;
+    for (j, name) in COLUMNS.iter().enumerate() {
+        let t = tol(name);
+        let mut d = ColumnDiff { column: name.to_string(), max_abs: 0.0, at_row: 0, tol: t, first_divergence: None };
+        for i in 0..n {
+            let e = (a.rows[i][j] - b.rows[i][j]).abs();
+            let e = if e.is_nan() { f64::INFINITY } else { e };
+            if e > d.max_abs {
+                d.max_abs = e;
+                d.at_row = i;
+            }
+            if e > t && d.first_divergence.is_none() {
+                d.first_divergence = Some(i);
+            }
+        }
+        if let Some(i) = d.first_divergence {
+            first = Some(first.map_or(i, |f: usize| f.min(i)));
+        }
+        columns.push(d);
+    }
+    Comparison { columns, rows: (a.rows.len(), b.rows.len()), first_divergence: first }
+}

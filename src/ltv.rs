@@ -1,0 +1,67 @@
+//! The linear time-varying approximation of §III-A-1: the rollout ξ̂*, Θ̂* of the warm-start
+//! inputs from the current state, and the linearised errors (11)-(12) about it, which make the
+//! cost (13).
+
+use crate::contour::contour_errors;
+use crate::path::Path;
+use crate::plant::{LinearModel, State, IX, IY};
+use crate::qp::{Plan, StageCost};
+use nalgebra::{Matrix2x3, Vector2, Vector3};
+
+/// ξ̂*_{k+i,k}, θ̂*_{k+i,k} for i = 1..N: the states reached by applying `plan` to (1) and (4)
+/// from ξ̂*_{k,k} = ξ_k, θ̂*_{k,k} = θ_k.
+pub fn rollout(model: &LinearModel, xi0: &State, theta0: f64, plan: &Plan) -> (Vec<State>, Vec<f64>) {
+    let mut xi = Vec::with_capacity(plan.len());
+    let mut th = Vec::with_capacity(plan.len());
+    let (mut x, mut t) = (*xi0, theta0);
+    for (u, v) in plan.u.iter().zip(&plan.v) {
+        x = model.step(&x, u);
+        t += v;
+        xi.push(x);
+        th.push(t);
+    }
+    (xi, th)
+}
+
+/// (11)-(12) at one linearisation point ŵ = (x̂, ŷ, θ̂):
+/// `ε̂ᵃ(w) = ε̂(ŵ) + ∇ε̂(ŵ)(w − ŵ)` (errata E2: the printed form omits `− ŵ`).
+pub fn linearise_at(path: &dyn Path, x: f64, y: f64, theta: f64) -> StageCost {
+    let e = contour_errors(path, x, y, theta);
+    let j = Matrix2x3::new(
+        e.grad_ec[0],
+        e.grad_ec[1],
+        e.grad_ec[2], //
+        e.grad_el[0],
+        e.grad_el[1],
+        e.grad_el[2],
+    );
+    let w_hat = Vector3::new(x, y, theta);
+    StageCost { c: Vector2::new(e.ec, e.el) - j * w_hat, j }
+}
+
+/// (11)-(12) as printed: `ε̂(ŵ) + ∇ε̂(ŵ) w`, kept for comparison (errata E2).
+pub fn linearise_at_as_printed(path: &dyn Path, x: f64, y: f64, theta: f64) -> StageCost {
+    let e = contour_errors(path, x, y, theta);
+    let j = Matrix2x3::new(
+        e.grad_ec[0],
+        e.grad_ec[1],
+        e.grad_ec[2], //
+        e.grad_el[0],
+        e.grad_el[1],
+        e.grad_el[2],
+    );
+    StageCost { c: Vector2::new(e.ec, e.el), j }
+}
+
+/// The stage data of (13) about the rollout of `plan`: one [`StageCost`] per i = 1..N.
+pub fn linearise(path: &dyn Path, model: &LinearModel, xi0: &State, theta0: f64, plan: &Plan) -> Vec<StageCost> {
+    let (xi, th) = rollout(model, xi0, theta0, plan);
+    xi.iter().zip(&th).map(|(x, &t)| linearise_at(path, x[IX], x[IY], t)).collect()
+}
+
+impl StageCost {
+    /// The linearised errors (ε̂ᵃᶜ, ε̂ᵃˡ) at (x, y, θ).
+    pub fn errors(&self, x: f64, y: f64, theta: f64) -> Vector2<f64> {
+        self.c + self.j * Vector3::new(x, y, theta)
+    }
+}

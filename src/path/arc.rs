@@ -1,0 +1,45 @@
+use super::{Path, PathPoint};
+use crate::error::{require_finite, require_positive, ConfigError};
+use nalgebra::Vector2;
+
+/// A circular arc, exactly arc-length parameterised: centre, radius, start angle (rad, of
+/// the start point seen from the centre) and signed sweep (rad, positive counter-clockwise).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Arc {
+    centre: Vector2<f64>,
+    radius: f64,
+    start_angle: f64,
+    sweep: f64,
+}
+
+impl Arc {
+    /// An arc; radius > 0, sweep ≠ 0 and |sweep| ≤ 2π.
+    pub fn new(centre: [f64; 2], radius: f64, start_angle: f64, sweep: f64) -> Result<Self, ConfigError> {
+        require_finite("path.centre[0]", centre[0])?;
+        require_finite("path.centre[1]", centre[1])?;
+        require_positive("path.radius", radius)?;
+        require_finite("path.start_angle", start_angle)?;
+        if !(sweep.is_finite() && sweep != 0.0 && sweep.abs() <= std::f64::consts::TAU) {
+            return Err(ConfigError::out_of_range("path.sweep", sweep, "non-zero with |sweep| <= 2π"));
+        }
+        Ok(Arc { centre: Vector2::from(centre), radius, start_angle, sweep })
+    }
+}
+
+impl Path for Arc {
+    fn theta_start(&self) -> f64 {
+        -self.radius * self.sweep.abs()
+    }
+
+    fn point(&self, theta: f64) -> PathPoint {
+        let th = theta.clamp(self.theta_start(), 0.0);
+        let s = th - self.theta_start();
+        let sign = self.sweep.signum();
+        let ang = self.start_angle + sign * s / self.radius;
+        let (sn, cs) = ang.sin_cos();
+        let pos = self.centre + Vector2::new(cs, sn) * self.radius;
+        let d1 = Vector2::new(-sn, cs) * sign;
+        let d2 = Vector2::new(-cs, -sn) / self.radius;
+        PathPoint::new(th, pos, d1, d2, ang + sign * std::f64::consts::FRAC_PI_2)
+    }
+}

@@ -1,0 +1,358 @@
+//! Quintic spline through waypoints, approximately arc-length parameterised by the method of
+//! the paper's ref. [9] (Wang, Kearney, Atkinson 2002):
+//!
+//! 1. fit a C² spline through the waypoints on chord-length parameters t (a quintic Hermite
+//!    spline whose knot derivatives come from the natural cubic spline through the same points);
+//! 2. compute each segment's arc length by Gauss–Legendre quadrature;
+//! 3. re-sample every segment at equal arc-length steps, finding t by safeguarded Newton root
+//!    finding on s(t) − s_j;
+//! 4. re-fit a quintic Hermite spline on the arc-length knots, with the exact position, unit
+//!    tangent and curvature vector d²P/ds² of the first curve at each new knot.
+//!
+//! New knots include the old ones, so every new segment lies inside one polynomial piece of the
+//! first curve. Position, tangent and curvature are continuous at every knot by construction;
+//! the speed |dP/dθ| equals 1 at the knots and deviates from 1 between them by an amount that
+//! shrinks like h⁶ (measured in `tests/spec_path.rs`).
+
+use super::{unwrap_near, Path, PathPoint};
+use crate::error::{require_positive, ConfigError};
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+
+/// Settings of the arc-length re-fit.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SplineOptions {
+    /// Largest arc-length step between knots of the re-fitted spline, mm.
+    pub max_knot_spacing: f64,
+    /// Target for max | ‖dP/dθ‖ − 1 |: a piece's knots are doubled until the speed error
+    /// sampled between them is below it (at most 12 doublings).
+    pub speed_tolerance: f64,
+}
+
+impl Default for SplineOptions {
+    fn default() -> Self {
+        SplineOptions { max_knot_spacing: 0.5, speed_tolerance: 1e-7 }
+    }
+}
+
+/// One quintic Hermite piece on [t0, t0 + h], coefficients in the local variable (t − t0)/h.
+#[derive(Debug, Clone, PartialEq)]
+struct Piece {
+    t0: f64,
+    h: f64,
+    cx: [f64; 6],
+    cy: [f64; 6],
+}
+
+/// Position, first and second derivative at a knot.
+#[derive(Debug, Clone, Copy)]
+struct Jet {
+    p: Vector2<f64>,
+    d1: Vector2<f64>,
+    d2: Vector2<f64>,
+}
+
+fn hermite5(p0: f64, d0: f64, dd0: f64, p1: f64, d1: f64, dd1: f64, h: f64) -> [f64; 6] {
+    let dp = p1 - p0;
+    let h2 = h * h;
+    [
+        p0,
+        h * d0,
+        0.5 * h2 * dd0,
+        10.0 * dp - (6.0 * d0 + 4.0 * d1) * h - 0.5 * (3.0 * dd0 - dd1) * h2,
+        -15.0 * dp + (8.0 * d0 + 7.0 * d1) * h + 0.5 * (3.0 * dd0 - 2.0 * dd1) * h2,
+        6.0 * dp - 3.0 * (d0 + d1) * h - 0.5 * (dd0 - dd1) * h2,
+    ]
+}
+
+/// Value, first and second derivative of Σ c_k τ^k with respect to τ.
+#[inline]
+fn poly5(c: &[f64; 6], t: f64) -> (f64, f64, f64) {
+    let v = c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * (c[4] + t * c[5]))));
+    let d = c[1] + t * (2.0 * c[2] + t * (3.0 * c[3] + t * (4.0 * c[4] + t * 5.0 * c[5])));
+    let dd = 2.0 * c[2] + t * (6.0 * c[3] + t * (12.0 * c[4] + t * 20.0 * c[5]));
+    (v, d, dd)
+}
+
+impl Piece {
+    fn from_jets(t0: f64, h: f64, a: &Jet, b: &Jet) -> Piece {
+        Piece {
+            t0,
+            h,
+            cx: hermite5(a.p.x, a.d1.x, a.d2.x, b.p.x, b.d1.x, b.d2.x, h),
+            cy: hermite5(a.p.y, a.d1.y, a.d2.y, b.p.y, b.d1.y, b.d2.y, h),
+        }
+    }
+
+    /// Position and derivatives with respect to the global parameter.
+    fn jet(&self, t: f64) -> Jet {
+        let tl = (t - self.t0) / self.h;
+        let (x, dx, ddx) = poly5(&self.cx, tl);
+        let (y, dy, ddy) = poly5(&self.cy, tl);
+        let ih = 1.0 / self.h;
+        Jet { p: Vector2::new(x, y), d1: Vector2::new(dx, dy) * ih, d2: Vector2::new(ddx, ddy) * (ih * ih) }
+    }
+
+    fn speed(&self, t: f64) -> f64 {
+        self.jet(t).d1.norm()
+    }
+}
+
+/// 10-point Gauss–Legendre nodes and weights on [−1, 1] (Abramowitz & Stegun 25.4.30).
+const GL_X: [f64; 5] = [
+    0.148_874_338_981_631_2,
+    0.433_395_394_129_247_2,
+    0.679_409_568_299_024_4,
+    0.865_063_366_688_984_5,
+    0.973_906_528_517_171_7,
+];
+const GL_W: [f64; 5] = [
+    0.295_524_224_714_752_9,
+    0.269_266_719_309_996_4,
+    0.219_086_362_515_982_0,
+    0.149_451_349_150_580_6,
+    0.066_671_344_308_688_1,
+];
+
+/// Arc length of `piece` between t = a and t = b (composite 10-point Gauss–Legendre, 4 panels).
+fn arc_length(piece: &Piece, a: f64, b: f64) -> f64 {
+    const PANELS: usize = 4;
+    let w = (b - a) / PANELS as f64;
+    let mut total = 0.0;
+    for k in 0..PANELS {
+        let mid = a + (k as f64 + 0.5) * w;
+        let half = 0.5 * w;
+        for (x, wt) in GL_X.iter().zip(GL_W.iter()) {
+            total += wt * half * (piece.speed(mid + half * x) + piece.speed(mid - half * x));
+        }
+    }
+    total
+}
+
+/// Natural cubic spline through (t_i, y_i): first and second derivatives at the knots.
+fn natural_cubic_derivatives(t: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let n = t.len() - 1;
+    let mut m = vec![0.0; n + 1];
+    if n >= 2 {
+        // Thomas algorithm on the interior equations, M_0 = M_n = 0.
+        let h: Vec<f64> = (0..n).map(|i| t[i + 1] - t[i]).collect();
+        let mut diag = vec![0.0; n + 1];
+        let mut rhs = vec![0.0; n + 1];
+        for i in 1..n {
+            diag[i] = 2.0 * (h[i - 1] + h[i]);
+            rhs[i] = 6.0 * ((y[i + 1] - y[i]) / h[i] - (y[i] - y[i - 1]) / h[i - 1]);
+        }
+        for i in 2..n {
+            let w = h[i - 1] / diag[i - 1];
+            diag[i] -= w * h[i - 1];
+            rhs[i] -= w * rhs[i - 1];
+        }
+        for i in (1..n).rev() {
+            m[i] = (rhs[i] - h[i] * m[i + 1]) / diag[i];
+        }
+    }
+    let mut d = vec![0.0; n + 1];
+    for i in 0..n {
+        let h = t[i + 1] - t[i];
+        d[i] = (y[i + 1] - y[i]) / h - h * (2.0 * m[i] + m[i + 1]) / 6.0;
+    }
+    let h = t[n] - t[n - 1];
+    d[n] = (y[n] - y[n - 1]) / h + h * (m[n - 1] + 2.0 * m[n]) / 6.0;
+    (d, m)
+}
+
+/// Arc-length parameterised quintic spline (eq. (2) with ds/dθ ≈ 1; ref. [9]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct QuinticSpline {
+    pieces: Vec<Piece>,
+    /// Unwrapped tangent angle at the start of each piece.
+    phi0: Vec<f64>,
+    theta_s: f64,
+    waypoints: Vec<[f64; 2]>,
+}
+
+impl QuinticSpline {
+    /// Fits the spline through `waypoints` (at least two, finite, no two consecutive equal).
+    pub fn through(waypoints: &[[f64; 2]], options: SplineOptions) -> Result<Self, ConfigError> {
+        require_positive("path.max_knot_spacing", options.max_knot_spacing)?;
+        if waypoints.len() < 2 {
+            return Err(ConfigError::out_of_range(
+                "path.waypoints",
+                format!("{} points", waypoints.len()),
+                "at least 2 points",
+            ));
+        }
+        for (i, w) in waypoints.iter().enumerate() {
+            if !(w[0].is_finite() && w[1].is_finite()) {
+                return Err(ConfigError::out_of_range(
+                    format!("path.waypoints[{i}]"),
+                    format!("{w:?}"),
+                    "finite coordinates",
+                ));
+            }
+        }
+        for i in 1..waypoints.len() {
+            let d = ((waypoints[i][0] - waypoints[i - 1][0]).powi(2) + (waypoints[i][1] - waypoints[i - 1][1]).powi(2))
+                .sqrt();
+            if d <= 1e-6 {
+                return Err(ConfigError::out_of_range(
+                    format!("path.waypoints[{i}]"),
+                    format!("{:?}", waypoints[i]),
+                    format!("more than 1e-6 mm from path.waypoints[{}] (no repeated consecutive waypoints)", i - 1),
+                ));
+            }
+        }
+        // Step 1: the first curve, on chord-length parameters.
+        let mut t = vec![0.0];
+        for i in 1..waypoints.len() {
+            let d = ((waypoints[i][0] - waypoints[i - 1][0]).powi(2) + (waypoints[i][1] - waypoints[i - 1][1]).powi(2))
+                .sqrt();
+            t.push(t[i - 1] + d);
+        }
+        let xs: Vec<f64> = waypoints.iter().map(|w| w[0]).collect();
+        let ys: Vec<f64> = waypoints.iter().map(|w| w[1]).collect();
+        let (dx, ddx) = natural_cubic_derivatives(&t, &xs);
+        let (dy, ddy) = natural_cubic_derivatives(&t, &ys);
+        let jets: Vec<Jet> = (0..waypoints.len())
+            .map(|i| Jet {
+                p: Vector2::new(xs[i], ys[i]),
+                d1: Vector2::new(dx[i], dy[i]),
+                d2: Vector2::new(ddx[i], ddy[i]),
+            })
+            .collect();
+        let base: Vec<Piece> =
+            (0..waypoints.len() - 1).map(|i| Piece::from_jets(t[i], t[i + 1] - t[i], &jets[i], &jets[i + 1])).collect();
+
+        // Steps 2-4: equal arc-length knots within each piece, exact jets there, re-fit; the
+        // knot count of a piece doubles until the re-fitted speed is within the tolerance.
+        let mut knots: Vec<(f64, Jet)> = Vec::new(); // (s, jet in s)
+        let mut s_acc = 0.0;
+        for (pi, piece) in base.iter().enumerate() {
+            let len = arc_length(piece, piece.t0, piece.t0 + piece.h);
+            let mut m = ((len / options.max_knot_spacing).ceil() as usize).max(1);
+            let mut local = resample(piece, len, m);
+            for _ in 0..12 {
+                if speed_error(&local) <= options.speed_tolerance {
+                    break;
+                }
+                m *= 2;
+                local = resample(piece, len, m);
+            }
+            let first = if pi == 0 { 0 } else { 1 };
+            for (s, jet) in local.into_iter().skip(first) {
+                knots.push((s_acc + s, jet));
+            }
+            s_acc += len;
+        }
+        let theta_s = -s_acc;
+        let mut pieces = Vec::with_capacity(knots.len() - 1);
+        let mut phi0 = Vec::with_capacity(knots.len() - 1);
+        let mut phi_prev = knots[0].1.d1.y.atan2(knots[0].1.d1.x);
+        for w in knots.windows(2) {
+            let (s0, a) = (w[0].0, &w[0].1);
+            let (s1, b) = (w[1].0, &w[1].1);
+            pieces.push(Piece::from_jets(s0 + theta_s, s1 - s0, a, b));
+            let phi = unwrap_near(a.d1.y.atan2(a.d1.x), phi_prev);
+            phi0.push(phi);
+            phi_prev = phi;
+        }
+        Ok(QuinticSpline { pieces, phi0, theta_s, waypoints: waypoints.to_vec() })
+    }
+
+    /// The waypoints the spline passes through.
+    pub fn waypoints(&self) -> &[[f64; 2]] {
+        &self.waypoints
+    }
+
+    /// θ at the knots of the arc-length spline (θs first, 0 last).
+    pub fn knots(&self) -> Vec<f64> {
+        let mut k: Vec<f64> = self.pieces.iter().map(|p| p.t0).collect();
+        k.push(0.0);
+        k
+    }
+
+    fn piece_index(&self, theta: f64) -> usize {
+        let idx = self.pieces.partition_point(|p| p.t0 <= theta);
+        idx.saturating_sub(1).min(self.pieces.len() - 1)
+    }
+}
+
+/// The arc-length knots (s from the piece start, jet in s) of `m` equal steps over `piece`.
+fn resample(piece: &Piece, len: f64, m: usize) -> Vec<(f64, Jet)> {
+    (0..=m)
+        .map(|j| {
+            let target = len * j as f64 / m as f64;
+            let tj = if j == 0 {
+                piece.t0
+            } else if j == m {
+                piece.t0 + piece.h
+            } else {
+                invert_arc_length(piece, target, piece.t0 + piece.h * j as f64 / m as f64)
+            };
+            (target, arc_length_jet(&piece.jet(tj)))
+        })
+        .collect()
+}
+
+/// max | ‖dP/ds‖ − 1 | of the Hermite pieces through `knots`, sampled at 7 interior points each.
+fn speed_error(knots: &[(f64, Jet)]) -> f64 {
+    let mut e: f64 = 0.0;
+    for w in knots.windows(2) {
+        let p = Piece::from_jets(w[0].0, w[1].0 - w[0].0, &w[0].1, &w[1].1);
+        for q in 1..8 {
+            let s = p.t0 + p.h * q as f64 / 8.0;
+            e = e.max((p.speed(s) - 1.0).abs());
+        }
+    }
+    e
+}
+
+/// Converts a jet in any parameter t into the arc-length jet (unit tangent, curvature vector).
+fn arc_length_jet(j: &Jet) -> Jet {
+    let speed = j.d1.norm();
+    let tangent = j.d1 / speed;
+    let normal_acc = j.d2 - tangent * j.d2.dot(&tangent);
+    Jet { p: j.p, d1: tangent, d2: normal_acc / (speed * speed) }
+}
+
+/// Finds t in `piece` with arc length `target` from its start (Newton, bisection safeguard).
+fn invert_arc_length(piece: &Piece, target: f64, guess: f64) -> f64 {
+    let (mut lo, mut hi) = (piece.t0, piece.t0 + piece.h);
+    let mut t = guess;
+    for _ in 0..60 {
+        let g = arc_length(piece, piece.t0, t) - target;
+        if g.abs() <= 1e-14 * (1.0 + target) {
+            break;
+        }
+        if g > 0.0 {
+            hi = t;
+        } else {
+            lo = t;
+        }
+        let newton = t - g / piece.speed(t);
+        t = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+        if hi - lo <= 1e-15 * piece.h {
+            break;
+        }
+    }
+    t
+}
+
+impl Path for QuinticSpline {
+    fn theta_start(&self) -> f64 {
+        self.theta_s
+    }
+
+    fn point(&self, theta: f64) -> PathPoint {
+        let th = theta.clamp(self.theta_s, 0.0);
+        let i = self.piece_index(th);
+        let j = self.pieces[i].jet(th);
+        let phi = unwrap_near(j.d1.y.atan2(j.d1.x), self.phi0[i]);
+        PathPoint::new(th, j.p, j.d1, j.d2, phi)
+    }
+
+    fn breakpoints(&self) -> Vec<f64> {
+        self.knots()
+    }
+}

@@ -1,0 +1,243 @@
+//! The XY-table plant: eq. (1) in the form of eq. (33), parameters of Table II.
+//!
+//! State ordering follows (33): `ξ = [x, y, ψx, ψ̇x, φ̇x, ψy, ψ̇y, φ̇y]` with x, y the load
+//! positions in mm (x = τ φx), ψ the motor angles in rad, ψ̇ and φ̇ the motor and load angular
+//! velocities in rad/s. Inputs `u = [ix, iy]` are motor currents in A.
+//!
+//! Two discretisations are offered: [`Discretisation::Euler`] is (33) term by term (forward
+//! Euler), [`Discretisation::Zoh`] is the exact zero-order-hold discretisation of the same
+//! continuous model. Forward Euler at Ts = 1 ms makes the lightly damped coupling mode
+//! unstable (see `spec/errata.md`, E1b); ZOH keeps it stable.
+
+use crate::error::{require_positive, ConfigError};
+use nalgebra::{SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+
+/// Number of plant states n of (1).
+pub const NX: usize = 8;
+/// Number of plant inputs n_u of (1).
+pub const NU: usize = 2;
+/// Plant state ξ of (1)/(33).
+pub type State = SVector<f64, NX>;
+/// Plant input u of (1)/(33), motor currents in A.
+pub type Input = SVector<f64, NU>;
+/// The state matrix A of (1).
+pub type StateMatrix = SMatrix<f64, NX, NX>;
+/// The input matrix B of (1).
+pub type InputMatrix = SMatrix<f64, NX, NU>;
+
+/// Index of x (mm) in ξ.
+pub const IX: usize = 0;
+/// Index of y (mm) in ξ.
+pub const IY: usize = 1;
+/// Indices of (ψ, ψ̇, φ̇) for the x axis in ξ.
+pub const AXIS_X: [usize; 3] = [2, 3, 4];
+/// Indices of (ψ, ψ̇, φ̇) for the y axis in ξ.
+pub const AXIS_Y: [usize; 3] = [5, 6, 7];
+
+/// Table II: physical parameters of one axis (both axes are identical in the paper).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantParams {
+    /// Motor inertia J_m, kg m² (Table II: 1.9e-5).
+    pub j_m: f64,
+    /// Load inertia J_l, kg m² (Table II: 1.93e-5).
+    pub j_l: f64,
+    /// Motor viscous friction b_m, N m s/rad (Table II: 1.37e-4).
+    pub b_m: f64,
+    /// Load viscous friction b_l, N m s/rad (Table II: 1.44e-5).
+    pub b_l: f64,
+    /// Motor torque constant K_t, N m/A (Table II: 0.5105).
+    pub k_t: f64,
+    /// Coupling stiffness k, N m/rad (Table II: 2.5450).
+    pub k: f64,
+    /// Coupling damping c, N m s/rad (Table II: 0.001).
+    pub c: f64,
+    /// Ball-screw pitch τ, mm/rad (Table II: 0.7958).
+    pub tau: f64,
+    /// Sample period T_s, s (Table II: 0.001).
+    pub ts: f64,
+}
+
+impl Default for PlantParams {
+    fn default() -> Self {
+        Self::table_ii()
+    }
+}
+
+/// How the continuous axis model is turned into (A, B) of (1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Discretisation {
+    /// Forward Euler, exactly as (33) prints it.
+    Euler,
+    /// Exact zero-order hold: `[A B; 0 I] = exp([Ac Bc; 0 0] Ts)`.
+    #[default]
+    Zoh,
+}
+
+impl std::fmt::Display for Discretisation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Discretisation::Euler => "euler",
+            Discretisation::Zoh => "zoh",
+        })
+    }
+}
+
+impl PlantParams {
+    /// The values of Table II.
+    pub fn table_ii() -> Self {
+        PlantParams {
+            j_m: 1.9e-5,
+            j_l: 1.93e-5,
+            b_m: 1.37e-4,
+            b_l: 1.44e-5,
+            k_t: 0.5105,
+            k: 2.5450,
+            c: 0.001,
+            tau: 0.7958,
+            ts: 0.001,
+        }
+    }
+
+    /// Every parameter must be finite and > 0 (friction and damping may be 0).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        require_positive("plant.j_m", self.j_m)?;
+        require_positive("plant.j_l", self.j_l)?;
+        require_positive("plant.k_t", self.k_t)?;
+        require_positive("plant.k", self.k)?;
+        require_positive("plant.tau", self.tau)?;
+        require_positive("plant.ts", self.ts)?;
+        crate::error::require_nonnegative("plant.b_m", self.b_m)?;
+        crate::error::require_nonnegative("plant.b_l", self.b_l)?;
+        crate::error::require_nonnegative("plant.c", self.c)?;
+        Ok(())
+    }
+
+    /// The continuous-time model `ξ̇ = Ac ξ + Bc u` that (33) discretises.
+    pub fn continuous(&self) -> (StateMatrix, InputMatrix) {
+        let mut ac = StateMatrix::zeros();
+        let mut bc = InputMatrix::zeros();
+        for (axis, pos, [psi, dpsi, dphi]) in [(0, IX, AXIS_X), (1, IY, AXIS_Y)] {
+            let inv_tau = 1.0 / self.tau; // φ = x / τ
+            ac[(pos, dphi)] = self.tau;
+            ac[(psi, dpsi)] = 1.0;
+            // motor: J_m ψ̈ = K_t i + k(φ − ψ) + c(φ̇ − ψ̇) − b_m ψ̇
+            ac[(dpsi, pos)] = self.k * inv_tau / self.j_m;
+            ac[(dpsi, psi)] = -self.k / self.j_m;
+            ac[(dpsi, dphi)] = self.c / self.j_m;
+            ac[(dpsi, dpsi)] = -(self.c + self.b_m) / self.j_m;
+            bc[(dpsi, axis)] = self.k_t / self.j_m;
+            // load: J_l φ̈ = k(ψ − φ) + c(ψ̇ − φ̇) − b_l φ̇
+            ac[(dphi, psi)] = self.k / self.j_l;
+            ac[(dphi, pos)] = -self.k * inv_tau / self.j_l;
+            ac[(dphi, dpsi)] = self.c / self.j_l;
+            ac[(dphi, dphi)] = -(self.c + self.b_l) / self.j_l;
+        }
+        (ac, bc)
+    }
+
+    /// Eq. (33) term by term (forward Euler), with the printed `k(ϕ − φ)` read as `k(ψ − φ)`
+    /// (errata E1a).
+    pub fn euler_as_printed(&self) -> (StateMatrix, InputMatrix) {
+        let ts = self.ts;
+        let mut a = StateMatrix::identity();
+        let mut b = InputMatrix::zeros();
+        for (axis, pos, [psi, dpsi, dphi]) in [(0, IX, AXIS_X), (1, IY, AXIS_Y)] {
+            // x_{k+1} = τ φ_{k+1} = x_k + Ts τ φ̇_k
+            a[(pos, dphi)] += ts * self.tau;
+            // ψ_{k+1} = ψ_k + Ts ψ̇_k
+            a[(psi, dpsi)] += ts;
+            // φ̇_{k+1} = φ̇_k + Ts/J_l (k(ψ − φ) + c(ψ̇ − φ̇) − b_l φ̇), φ = x/τ
+            let gl = ts / self.j_l;
+            a[(dphi, psi)] += gl * self.k;
+            a[(dphi, pos)] -= gl * self.k / self.tau;
+            a[(dphi, dpsi)] += gl * self.c;
+            a[(dphi, dphi)] -= gl * (self.c + self.b_l);
+            // ψ̇_{k+1} = ψ̇_k + Ts/J_m (K_t i + k(φ − ψ) + c(φ̇ − ψ̇) − b_m ψ̇)
+            let gm = ts / self.j_m;
+            a[(dpsi, pos)] += gm * self.k / self.tau;
+            a[(dpsi, psi)] -= gm * self.k;
+            a[(dpsi, dphi)] += gm * self.c;
+            a[(dpsi, dpsi)] -= gm * (self.c + self.b_m);
+            b[(dpsi, axis)] = gm * self.k_t;
+        }
+        (a, b)
+    }
+
+    /// Exact zero-order-hold discretisation of [`PlantParams::continuous`].
+    pub fn zoh(&self) -> (StateMatrix, InputMatrix) {
+        let (ac, bc) = self.continuous();
+        let mut m = SMatrix::<f64, { NX + NU }, { NX + NU }>::zeros();
+        m.fixed_view_mut::<NX, NX>(0, 0).copy_from(&(ac * self.ts));
+        m.fixed_view_mut::<NX, NU>(0, NX).copy_from(&(bc * self.ts));
+        let e = m.exp();
+        (e.fixed_view::<NX, NX>(0, 0).into_owned(), e.fixed_view::<NX, NU>(0, NX).into_owned())
+    }
+
+    /// The discrete model (A, B) of (1) for the chosen discretisation.
+    pub fn discrete(&self, method: Discretisation) -> LinearModel {
+        let (a, b) = match method {
+            Discretisation::Euler => self.euler_as_printed(),
+            Discretisation::Zoh => self.zoh(),
+        };
+        LinearModel { a, b }
+    }
+
+    /// The equilibrium of (1) at load position (x, y) with zero input: motor angle equals
+    /// load angle x/τ, all velocities zero. This is η_d of Assumption 1 (see `contraction`).
+    pub fn equilibrium(&self, x: f64, y: f64) -> State {
+        let mut s = State::zeros();
+        s[IX] = x;
+        s[IY] = y;
+        s[AXIS_X[0]] = x / self.tau;
+        s[AXIS_Y[0]] = y / self.tau;
+        s
+    }
+
+    /// Rigid-body acceleration of the load per ampere, mm/s²: `K_t τ / (J_m + J_l)`.
+    pub fn rigid_acceleration_per_amp(&self) -> f64 {
+        self.k_t * self.tau / (self.j_m + self.j_l)
+    }
+}
+
+/// The discrete linear model (1): `ξ_{k+1} = A ξ_k + B u_k`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinearModel {
+    /// State matrix A.
+    pub a: StateMatrix,
+    /// Input matrix B.
+    pub b: InputMatrix,
+}
+
+impl LinearModel {
+    /// One step of (1).
+    #[inline]
+    pub fn step(&self, xi: &State, u: &Input) -> State {
+        self.a * xi + self.b * u
+    }
+
+    /// Largest eigenvalue modulus of A (spectral radius).
+    pub fn spectral_radius(&self) -> f64 {
+        self.a.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn euler_equals_identity_plus_ts_times_continuous() {
+        // Two independent constructions of (33): term by term and I + Ts Ac.
+        let p = PlantParams::table_ii();
+        let (a, b) = p.euler_as_printed();
+        let (ac, bc) = p.continuous();
+        let a2 = StateMatrix::identity() + ac * p.ts;
+        // 1e-12 relative: both are sums of the same few floating-point terms.
+        assert_relative_eq!(a, a2, max_relative = 1e-12, epsilon = 1e-12);
+        assert_relative_eq!(b, bc * p.ts, max_relative = 1e-12);
+    }
+}

@@ -1,0 +1,179 @@
+//! A second, independent construction of (14)/(20): the states are eliminated,
+//! `ξ_{k+i} = Aⁱ ξ_k + Σ_{j<i} A^{i−1−j} B u_{k+j}`, `θ_{k+i} = θ_k + Σ_{j<i} v_{k+j}`, leaving the
+//! 3N inputs as the only variables (dense Hessian). Used to cross-check the staged QP.
+
+use super::clarabel_backend::solve_conic;
+use super::{Cone, MpcProblem, Plan, QpStatus, SolverSettings, SparseQp, Triplets};
+use crate::plant::{Input, InputMatrix, State, NU, NX};
+use nalgebra::{DMatrix, DVector, Vector2, Vector3};
+
+/// Solution of the condensed QP.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CondensedSolution {
+    /// Optimal inputs.
+    pub plan: Plan,
+    /// Objective J^a of (13), including constants.
+    pub objective: f64,
+    /// Outcome.
+    pub status: QpStatus,
+    /// The condensed QP itself (variables `[u_0, v_0, u_1, v_1, …]`).
+    pub qp: SparseQp,
+    /// Primal solution of `qp`.
+    pub x: Vec<f64>,
+    /// Dual solution of `qp`.
+    pub z: Vec<f64>,
+}
+
+const W: usize = NU + 1;
+
+/// Builds the condensed QP of `problem`.
+pub fn condense(problem: &MpcProblem) -> SparseQp {
+    let n = problem.horizon();
+    let nz = W * n;
+    let a = problem.model.a;
+    // G[d] = A^d B.
+    let mut g: Vec<InputMatrix> = Vec::with_capacity(n);
+    let mut cur = problem.model.b;
+    for _ in 0..n {
+        g.push(cur);
+        cur = a * cur;
+    }
+    // Free response f_i = A^i ξ0, i = 1..N.
+    let mut f: Vec<State> = Vec::with_capacity(n);
+    let mut xf = problem.xi0;
+    for _ in 0..n {
+        xf = a * xf;
+        f.push(xf);
+    }
+    // Row of ξ_i[r] as a function of z.
+    let xi_row = |i: usize, r: usize| -> DVector<f64> {
+        let mut row = DVector::zeros(nz);
+        for j in 0..i {
+            for c in 0..NU {
+                row[W * j + c] = g[i - 1 - j][(r, c)];
+            }
+        }
+        row
+    };
+    let theta_row = |i: usize| -> DVector<f64> {
+        let mut row = DVector::zeros(nz);
+        for j in 0..i {
+            row[W * j + NU] = 1.0;
+        }
+        row
+    };
+
+    let qm = problem.weights.q_matrix();
+    let rm = problem.weights.r_matrix();
+    let mut h = DMatrix::<f64>::zeros(nz, nz);
+    let mut q = DVector::<f64>::zeros(nz);
+    let mut constant = 0.0;
+    for (idx, st) in problem.stages.iter().enumerate() {
+        let i = idx + 1;
+        let mut m = DMatrix::<f64>::zeros(3, nz);
+        m.row_mut(0).copy_from(&xi_row(i, 0).transpose());
+        m.row_mut(1).copy_from(&xi_row(i, 1).transpose());
+        m.row_mut(2).copy_from(&theta_row(i).transpose());
+        let wbar = Vector3::new(f[idx][0], f[idx][1], problem.theta0);
+        let c: Vector2<f64> = st.c + st.j * wbar;
+        let jd = DMatrix::from_fn(2, 3, |r, cc| st.j[(r, cc)]);
+        let k = &jd * &m;
+        let qd = DMatrix::from_fn(2, 2, |r, cc| qm[(r, cc)]);
+        h += k.transpose() * &qd * &k * 2.0;
+        let cd = DVector::from_column_slice(c.as_slice());
+        q += k.transpose() * (&qd * &cd) * 2.0;
+        q -= theta_row(i) * problem.weights.q_theta;
+        constant += (c.transpose() * qm * c)[0];
+    }
+    let prev = Vector3::new(problem.u_prev[0], problem.u_prev[1], problem.v_prev);
+    for i in 0..n {
+        for r in 0..W {
+            for c in 0..W {
+                h[(W * i + r, W * i + c)] += 2.0 * rm[(r, c)];
+                if i > 0 {
+                    h[(W * (i - 1) + r, W * (i - 1) + c)] += 2.0 * rm[(r, c)];
+                    h[(W * (i - 1) + r, W * i + c)] -= 2.0 * rm[(r, c)];
+                    h[(W * i + r, W * (i - 1) + c)] -= 2.0 * rm[(r, c)];
+                }
+            }
+        }
+    }
+    let gprev = rm * prev * -2.0;
+    for r in 0..W {
+        q[r] += gprev[r];
+    }
+    constant += (prev.transpose() * rm * prev)[0];
+
+    let mut p = Triplets::new(nz, nz);
+    for c in 0..nz {
+        for r in 0..=c {
+            p.push(r, c, h[(r, c)]);
+        }
+    }
+    let mut at = Triplets::new(0, nz);
+    let mut b = Vec::new();
+    let push_row = |at: &mut Triplets, b: &mut Vec<f64>, coeffs: &DVector<f64>, rhs: f64| {
+        let row = b.len();
+        for (c, v) in coeffs.iter().enumerate() {
+            at.push(row, c, *v);
+        }
+        b.push(rhs);
+    };
+    let lim = &problem.limits;
+    for i in 0..n {
+        for j in 0..W {
+            let mut e = DVector::zeros(nz);
+            e[W * i + j] = 1.0;
+            let (hi, lo) = if j < NU { (lim.u_max, -lim.u_max) } else { (lim.v_max, 0.0) };
+            push_row(&mut at, &mut b, &e, hi);
+            push_row(&mut at, &mut b, &(-&e), -lo);
+        }
+        let tr = theta_row(i + 1);
+        push_row(&mut at, &mut b, &tr, -problem.theta0);
+        push_row(&mut at, &mut b, &(-&tr), problem.theta0 - lim.theta_s);
+        if let Some((lo, hi)) = &lim.state_box {
+            for r in 0..NX {
+                let xr = xi_row(i + 1, r);
+                if hi[r].is_finite() {
+                    push_row(&mut at, &mut b, &xr, hi[r] - f[i][r]);
+                }
+                if lo[r].is_finite() {
+                    push_row(&mut at, &mut b, &(-&xr), f[i][r] - lo[r]);
+                }
+            }
+        }
+    }
+    let n_ineq = b.len();
+    let mut cones = vec![Cone::Nonneg(n_ineq)];
+    if let Some(soc) = &problem.contraction {
+        let i = soc.stage;
+        let tr = theta_row(i);
+        push_row(&mut at, &mut b, &(-&tr * soc.p), soc.rhs + soc.p * problem.theta0);
+        let offset = soc.xi_d - soc.grad_xi_d * soc.theta_hat;
+        let resid0 = soc.chol_upper * (f[i - 1] - offset - soc.grad_xi_d * problem.theta0);
+        let lg = soc.chol_upper * soc.grad_xi_d;
+        for r in 0..NX {
+            let mut coeff = DVector::zeros(nz);
+            for c in 0..NX {
+                coeff -= xi_row(i, c) * soc.chol_upper[(r, c)];
+            }
+            coeff += &tr * lg[r];
+            push_row(&mut at, &mut b, &coeff, resid0[r]);
+        }
+        cones.push(Cone::Soc(NX + 1));
+    }
+    at.rows = b.len();
+    SparseQp { p, q: q.as_slice().to_vec(), constant, a: at, b, cones }
+}
+
+/// Builds and solves the condensed QP with Clarabel.
+pub fn solve_condensed(problem: &MpcProblem, settings: &SolverSettings) -> CondensedSolution {
+    let qp = condense(problem);
+    let r = solve_conic(&qp, settings);
+    let n = problem.horizon();
+    let plan = Plan {
+        u: (0..n).map(|i| Input::new(r.x[W * i], r.x[W * i + 1])).collect(),
+        v: (0..n).map(|i| r.x[W * i + NU]).collect(),
+    };
+    CondensedSolution { plan, objective: qp.objective(&r.x), status: r.status, qp, x: r.x, z: r.z }
+}

@@ -1,0 +1,236 @@
+//! The LTV problem (14) (and (20) with the contraction constraint) as a quadratic program.
+//!
+//! [`MpcProblem`] holds the staged data; [`SparseQp`] is its sparse staged form (states kept as
+//! variables) in the conic form `min ½xᵀPx + qᵀx s.t. Ax + s = b, s ∈ 𝒦` that Clarabel takes;
+//! [`condensed`] builds the same problem a second way with the states eliminated; [`kkt`]
+//! checks any solution against the QP data, independent of the solver's own report.
+
+pub mod clarabel_backend;
+pub mod condensed;
+pub mod kkt;
+mod sparse;
+
+pub use clarabel_backend::ClarabelBackend;
+pub use sparse::{Cone, SparseQp, StageLayout, Triplets};
+
+use crate::cost::Weights;
+use crate::plant::{Input, LinearModel, State, StateMatrix};
+use nalgebra::{Matrix2x3, Vector2};
+use serde::{Deserialize, Serialize};
+
+/// The linearised errors (11)-(12) at stage i: `[ε̂ᵃᶜ, ε̂ᵃˡ] = c + J (x_i, y_i, θ_i)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StageCost {
+    /// Affine part: ε̂(ŵ) − J ŵ with ŵ the linearisation point (errata E2).
+    pub c: Vector2<f64>,
+    /// Rows ∇ε̂c, ∇ε̂l with respect to (x, y, θ).
+    pub j: Matrix2x3<f64>,
+}
+
+/// The constraint set of (10): 𝒰 = {|u_j| ≤ u_max}, v ∈ [0, v_max], θ ∈ [θs, 0] and an optional
+/// box for 𝒳.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    /// Current limit per axis, A (§IV: 1).
+    pub u_max: f64,
+    /// v_max of (4), mm per sample.
+    pub v_max: f64,
+    /// θs of (2), mm (< 0).
+    pub theta_s: f64,
+    /// Optional box 𝒳 = {lower ≤ ξ ≤ upper}.
+    pub state_box: Option<(State, State)>,
+}
+
+/// The linearised contraction constraint (20)-(21) as a second-order cone on stage `stage`:
+/// `‖L (ξ − ξ_d(θ̂) − ∇ξ_d(θ̂)(θ − θ̂))‖ + p |θ| ≤ rhs`, with `P = LᵀL` and θ ≤ 0 so |θ| = −θ.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SocConstraint {
+    /// Horizon stage (1..=N) that is time (l+1)N.
+    pub stage: usize,
+    /// L with P = LᵀL (upper Cholesky factor of P of (18)).
+    pub chol_upper: StateMatrix,
+    /// ξ_d(θ̂*) of (21).
+    pub xi_d: State,
+    /// ∇ξ_d(θ̂*) of (21).
+    pub grad_xi_d: State,
+    /// θ̂*_{(l+1)N,lN}, the expansion point of (21).
+    pub theta_hat: f64,
+    /// p of (18).
+    pub p: f64,
+    /// Right-hand side of (20): α‖·‖_V or ‖·‖_V − α̃.
+    pub rhs: f64,
+}
+
+impl SocConstraint {
+    /// Left-hand side of (20) at (ξ, θ): `‖ξ̃ᵃ, θ‖_V` with the linearised ξ_d of (21).
+    pub fn lhs(&self, xi: &State, theta: f64) -> f64 {
+        let e = xi - self.xi_d - self.grad_xi_d * (theta - self.theta_hat);
+        (self.chol_upper * e).norm() + self.p * theta.abs()
+    }
+}
+
+/// One instance of problem (14)/(20) at time k.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MpcProblem {
+    /// The prediction model (1).
+    pub model: LinearModel,
+    /// ξ_k.
+    pub xi0: State,
+    /// θ_k.
+    pub theta0: f64,
+    /// u_{k−1}, for Δu_k.
+    pub u_prev: Input,
+    /// v_{k−1}, for Δv_k.
+    pub v_prev: f64,
+    /// Stage data for i = 1..N (index i−1).
+    pub stages: Vec<StageCost>,
+    /// Weights (8).
+    pub weights: Weights,
+    /// Constraints (10).
+    pub limits: Limits,
+    /// The contraction constraint of (20), if imposed.
+    pub contraction: Option<SocConstraint>,
+}
+
+impl MpcProblem {
+    /// Horizon N.
+    pub fn horizon(&self) -> usize {
+        self.stages.len()
+    }
+}
+
+/// Input sequences over the horizon: `u[i]`, `v[i]` at time k+i.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Plan {
+    /// u_k..u_{k+N−1}, A.
+    pub u: Vec<Input>,
+    /// v_k..v_{k+N−1}, mm per sample.
+    pub v: Vec<f64>,
+}
+
+impl Plan {
+    /// The all-zero plan of Procedure 1 step 1.
+    pub fn zeros(n: usize) -> Self {
+        Plan { u: vec![Input::zeros(); n], v: vec![0.0; n] }
+    }
+
+    /// Horizon length.
+    pub fn len(&self) -> usize {
+        self.v.len()
+    }
+
+    /// True if the plan is empty.
+    pub fn is_empty(&self) -> bool {
+        self.v.is_empty()
+    }
+
+    /// Euclidean norms (‖u − other.u‖, ‖v − other.v‖) over the whole horizon (Procedure 1 step 5).
+    pub fn distance(&self, other: &Plan) -> (f64, f64) {
+        let du: f64 = self.u.iter().zip(&other.u).map(|(a, b)| (a - b).norm_squared()).sum();
+        let dv: f64 = self.v.iter().zip(&other.v).map(|(a, b)| (a - b).powi(2)).sum();
+        (du.sqrt(), dv.sqrt())
+    }
+}
+
+/// How a QP solve ended. An outcome, not an error: the controller records it and applies its
+/// fallback when it is not [`QpStatus::Solved`] or [`QpStatus::AlmostSolved`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum QpStatus {
+    /// Solved to the requested tolerances.
+    Solved,
+    /// Solved to reduced tolerances.
+    AlmostSolved,
+    /// Iteration limit reached.
+    MaxIterations,
+    /// Certificate of primal infeasibility (Assumption 3 fails).
+    Infeasible,
+    /// Numerical failure or lack of progress.
+    NumericalError,
+    /// Non-finite data were passed in.
+    InvalidData,
+}
+
+impl QpStatus {
+    /// True when the solution may be applied.
+    pub fn is_usable(self) -> bool {
+        matches!(self, QpStatus::Solved | QpStatus::AlmostSolved)
+    }
+}
+
+impl std::fmt::Display for QpStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let s = match self {
+            QpStatus::Solved => "solved",
+            QpStatus::AlmostSolved => "almost_solved",
+            QpStatus::MaxIterations => "max_iterations",
+            QpStatus::Infeasible => "infeasible",
+            QpStatus::NumericalError => "numerical_error",
+            QpStatus::InvalidData => "invalid_data",
+        };
+        f.write_str(s)
+    }
+}
+
+/// The solution of one [`MpcProblem`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct QpSolution {
+    /// Optimal inputs u*, v*.
+    pub plan: Plan,
+    /// Predicted ξ_{k+1..k+N}.
+    pub xi: Vec<State>,
+    /// Predicted θ_{k+1..k+N}.
+    pub theta: Vec<f64>,
+    /// J^a of (13) at the solution (including constants).
+    pub objective: f64,
+    /// Outcome.
+    pub status: QpStatus,
+    /// Interior-point iterations.
+    pub iterations: u32,
+    /// Primal variables in the [`SparseQp`] layout.
+    pub x: Vec<f64>,
+    /// Dual variables in the [`SparseQp`] layout.
+    pub z: Vec<f64>,
+}
+
+/// A QP solver for [`MpcProblem`].
+pub trait QpBackend: Send {
+    /// A short name for logs.
+    fn name(&self) -> &'static str;
+    /// Solves (14), or (20) when `problem.contraction` is set.
+    fn solve(&mut self, problem: &MpcProblem) -> QpSolution;
+}
+
+/// Which QP backend the controller uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum BackendKind {
+    /// Clarabel on the sparse staged QP (reference).
+    #[default]
+    Clarabel,
+}
+
+impl BackendKind {
+    /// A fresh backend of this kind.
+    pub fn create(self, settings: &SolverSettings) -> Box<dyn QpBackend> {
+        match self {
+            BackendKind::Clarabel => Box::new(ClarabelBackend::new(*settings)),
+        }
+    }
+}
+
+/// Interior-point settings shared by the backends.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverSettings {
+    /// Iteration cap.
+    pub max_iter: u32,
+    /// Feasibility and gap tolerance.
+    pub tol: f64,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        SolverSettings { max_iter: 100, tol: 1e-9 }
+    }
+}

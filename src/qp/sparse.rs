@@ -1,0 +1,327 @@
+//! The sparse staged form of (14)/(20): states kept as decision variables.
+
+use super::{MpcProblem, Plan, SocConstraint};
+use crate::plant::{State, NU, NX};
+use nalgebra::{Matrix3, Vector3};
+
+/// Sparse matrix entries (row, column, value); duplicates are summed on compression.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Triplets {
+    /// Rows.
+    pub rows: usize,
+    /// Columns.
+    pub cols: usize,
+    /// Entries.
+    pub entries: Vec<(usize, usize, f64)>,
+}
+
+impl Triplets {
+    /// An empty `rows × cols` matrix.
+    pub fn new(rows: usize, cols: usize) -> Self {
+        Triplets { rows, cols, entries: Vec::new() }
+    }
+
+    /// Adds `v` at (r, c).
+    #[inline]
+    pub fn push(&mut self, r: usize, c: usize, v: f64) {
+        if v != 0.0 {
+            self.entries.push((r, c, v));
+        }
+    }
+
+    /// Compressed sparse column arrays (colptr, rowval, nzval) with duplicates summed.
+    pub fn to_csc(&self) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+        let mut e = self.entries.clone();
+        e.sort_by(|a, b| (a.1, a.0).cmp(&(b.1, b.0)));
+        let mut colptr = vec![0usize; self.cols + 1];
+        let mut rowval = Vec::with_capacity(e.len());
+        let mut nzval: Vec<f64> = Vec::with_capacity(e.len());
+        let mut last: Option<(usize, usize)> = None;
+        for (r, c, v) in e {
+            if last == Some((r, c)) {
+                if let Some(x) = nzval.last_mut() {
+                    *x += v;
+                }
+            } else {
+                rowval.push(r);
+                nzval.push(v);
+                colptr[c + 1] += 1;
+                last = Some((r, c));
+            }
+        }
+        for c in 0..self.cols {
+            colptr[c + 1] += colptr[c];
+        }
+        (colptr, rowval, nzval)
+    }
+
+    /// y = M x.
+    pub fn mul(&self, x: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; self.rows];
+        for &(r, c, v) in &self.entries {
+            y[r] += v * x[c];
+        }
+        y
+    }
+
+    /// y = Mᵀ x.
+    pub fn mul_transpose(&self, x: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; self.cols];
+        for &(r, c, v) in &self.entries {
+            y[c] += v * x[r];
+        }
+        y
+    }
+
+    /// y = M x for M symmetric stored as its upper triangle.
+    pub fn mul_symmetric_upper(&self, x: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; self.rows];
+        for &(r, c, v) in &self.entries {
+            y[r] += v * x[c];
+            if r != c {
+                y[c] += v * x[r];
+            }
+        }
+        y
+    }
+}
+
+/// A cone of Clarabel's form `s ∈ 𝒦` for a block of rows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Cone {
+    /// s = 0 (equalities).
+    Zero(usize),
+    /// s ≥ 0 (inequalities).
+    Nonneg(usize),
+    /// s₀ ≥ ‖s₁..‖ (second-order cone of the given dimension).
+    Soc(usize),
+}
+
+impl Cone {
+    /// Number of rows.
+    pub fn dim(self) -> usize {
+        match self {
+            Cone::Zero(n) | Cone::Nonneg(n) | Cone::Soc(n) => n,
+        }
+    }
+}
+
+/// `min ½xᵀPx + qᵀx + constant  s.t.  Ax + s = b, s ∈ 𝒦` (P stored as its upper triangle).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SparseQp {
+    /// Hessian, upper triangle.
+    pub p: Triplets,
+    /// Linear term.
+    pub q: Vec<f64>,
+    /// Constant term, so that the objective equals J^a of (13).
+    pub constant: f64,
+    /// Constraint matrix.
+    pub a: Triplets,
+    /// Constraint right-hand side.
+    pub b: Vec<f64>,
+    /// Cones, in row order.
+    pub cones: Vec<Cone>,
+}
+
+impl SparseQp {
+    /// Objective value ½xᵀPx + qᵀx + constant.
+    pub fn objective(&self, x: &[f64]) -> f64 {
+        let px = self.p.mul_symmetric_upper(x);
+        0.5 * dot(x, &px) + dot(&self.q, x) + self.constant
+    }
+}
+
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Variable layout of the staged QP: stage i (0-based) holds `[u_i (2), v_i, ξ_{i+1} (8), θ_{i+1}]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StageLayout;
+
+impl StageLayout {
+    /// Variables per stage.
+    pub const WIDTH: usize = NU + 1 + NX + 1;
+    /// Index of u_i[j].
+    #[inline]
+    pub fn u(i: usize, j: usize) -> usize {
+        Self::WIDTH * i + j
+    }
+    /// Index of v_i.
+    #[inline]
+    pub fn v(i: usize) -> usize {
+        Self::WIDTH * i + NU
+    }
+    /// Index of ξ_{i+1}[j].
+    #[inline]
+    pub fn xi(i: usize, j: usize) -> usize {
+        Self::WIDTH * i + NU + 1 + j
+    }
+    /// Index of θ_{i+1}.
+    #[inline]
+    pub fn theta(i: usize) -> usize {
+        Self::WIDTH * i + NU + 1 + NX
+    }
+
+    /// Reads the plan and predicted trajectories from a staged solution vector.
+    pub fn unpack(x: &[f64], n: usize) -> (Plan, Vec<State>, Vec<f64>) {
+        let mut plan = Plan::zeros(n);
+        let mut xi = vec![State::zeros(); n];
+        let mut th = vec![0.0; n];
+        for i in 0..n {
+            plan.u[i] = crate::plant::Input::new(x[Self::u(i, 0)], x[Self::u(i, 1)]);
+            plan.v[i] = x[Self::v(i)];
+            for j in 0..NX {
+                xi[i][j] = x[Self::xi(i, j)];
+            }
+            th[i] = x[Self::theta(i)];
+        }
+        (plan, xi, th)
+    }
+}
+
+/// Adds `2 m` on the (a, b) block of the upper-triangular Hessian, a[i] and b[j] being indices.
+fn add_block(p: &mut Triplets, ia: &[usize; 3], ib: &[usize; 3], m: &Matrix3<f64>) {
+    for r in 0..3 {
+        for c in 0..3 {
+            let (i, j) = (ia[r], ib[c]);
+            if i <= j {
+                p.push(i, j, 2.0 * m[(r, c)]);
+            } else if ia == ib {
+                // lower half of a diagonal block: its mirror is already pushed
+            } else {
+                p.push(j, i, 2.0 * m[(r, c)]);
+            }
+        }
+    }
+}
+
+impl MpcProblem {
+    /// The sparse staged QP of (14) (and the cone of (20) if `contraction` is set).
+    pub fn to_sparse(&self) -> SparseQp {
+        let n = self.horizon();
+        let nv = StageLayout::WIDTH * n;
+        let q_mat = self.weights.q_matrix();
+        let r_mat = self.weights.r_matrix();
+        let mut p = Triplets::new(nv, nv);
+        let mut q = vec![0.0; nv];
+        let mut constant = 0.0;
+
+        // (13): linearised errors at stages 1..N and the progress reward.
+        for (i, st) in self.stages.iter().enumerate() {
+            let idx = [StageLayout::xi(i, 0), StageLayout::xi(i, 1), StageLayout::theta(i)];
+            let h = st.j.transpose() * q_mat * st.j;
+            add_block(&mut p, &idx, &idx, &h);
+            let g = st.j.transpose() * q_mat * st.c * 2.0;
+            for r in 0..3 {
+                q[idx[r]] += g[r];
+            }
+            q[idx[2]] -= self.weights.q_theta;
+            constant += (st.c.transpose() * q_mat * st.c)[0];
+        }
+        // Δu, Δv penalties (errata E3): Δ_0 = w_0 − (u_{k−1}, v_{k−1}), Δ_i = w_i − w_{i−1}.
+        let prev = Vector3::new(self.u_prev[0], self.u_prev[1], self.v_prev);
+        for i in 0..n {
+            let wi = [StageLayout::u(i, 0), StageLayout::u(i, 1), StageLayout::v(i)];
+            add_block(&mut p, &wi, &wi, &r_mat);
+            if i == 0 {
+                let g = r_mat * prev * -2.0;
+                for r in 0..3 {
+                    q[wi[r]] += g[r];
+                }
+                constant += (prev.transpose() * r_mat * prev)[0];
+            } else {
+                let wp = [StageLayout::u(i - 1, 0), StageLayout::u(i - 1, 1), StageLayout::v(i - 1)];
+                add_block(&mut p, &wp, &wp, &r_mat);
+                add_block(&mut p, &wp, &wi, &(-r_mat));
+            }
+        }
+
+        let mut a = Triplets::new(0, nv);
+        let mut b = Vec::new();
+        let mut cones = Vec::new();
+        let mut row = 0usize;
+        // Dynamics (1) and (4): ξ_{i+1} − A ξ_i − B u_i = 0, θ_{i+1} − θ_i − v_i = 0.
+        let am = self.model.a;
+        let bm = self.model.b;
+        let axi0 = am * self.xi0;
+        for i in 0..n {
+            for r in 0..NX {
+                a.push(row + r, StageLayout::xi(i, r), 1.0);
+                for c in 0..NU {
+                    a.push(row + r, StageLayout::u(i, c), -bm[(r, c)]);
+                }
+                if i > 0 {
+                    for c in 0..NX {
+                        a.push(row + r, StageLayout::xi(i - 1, c), -am[(r, c)]);
+                    }
+                }
+                b.push(if i == 0 { axi0[r] } else { 0.0 });
+            }
+            a.push(row + NX, StageLayout::theta(i), 1.0);
+            a.push(row + NX, StageLayout::v(i), -1.0);
+            if i > 0 {
+                a.push(row + NX, StageLayout::theta(i - 1), -1.0);
+            }
+            b.push(if i == 0 { self.theta0 } else { 0.0 });
+            row += NX + 1;
+        }
+        cones.push(super::Cone::Zero(row));
+        // Bounds of (10).
+        let start = row;
+        let lim = &self.limits;
+        let mut bound = |a: &mut Triplets, b: &mut Vec<f64>, col: usize, sign: f64, rhs: f64| {
+            a.push(row, col, sign);
+            b.push(rhs);
+            row += 1;
+        };
+        for i in 0..n {
+            for j in 0..NU {
+                bound(&mut a, &mut b, StageLayout::u(i, j), 1.0, lim.u_max);
+                bound(&mut a, &mut b, StageLayout::u(i, j), -1.0, lim.u_max);
+            }
+            bound(&mut a, &mut b, StageLayout::v(i), 1.0, lim.v_max);
+            bound(&mut a, &mut b, StageLayout::v(i), -1.0, 0.0);
+            bound(&mut a, &mut b, StageLayout::theta(i), 1.0, 0.0);
+            bound(&mut a, &mut b, StageLayout::theta(i), -1.0, -lim.theta_s);
+            if let Some((lo, hi)) = &lim.state_box {
+                for j in 0..NX {
+                    if hi[j].is_finite() {
+                        bound(&mut a, &mut b, StageLayout::xi(i, j), 1.0, hi[j]);
+                    }
+                    if lo[j].is_finite() {
+                        bound(&mut a, &mut b, StageLayout::xi(i, j), -1.0, -lo[j]);
+                    }
+                }
+            }
+        }
+        cones.push(super::Cone::Nonneg(row - start));
+        if let Some(soc) = &self.contraction {
+            push_soc(&mut a, &mut b, &mut row, soc);
+            cones.push(super::Cone::Soc(NX + 1));
+        }
+        a.rows = row;
+        SparseQp { p, q, constant, a, b, cones }
+    }
+}
+
+/// Rows of the cone `(rhs + p θ, L(ξ − ξ_d − g(θ − θ̂))) ∈ SOC` in the form `s = b − A x`.
+fn push_soc(a: &mut Triplets, b: &mut Vec<f64>, row: &mut usize, soc: &SocConstraint) {
+    let i = soc.stage - 1;
+    // s_0 = rhs + p θ  (θ ≤ 0, so p|θ| = −pθ)
+    a.push(*row, StageLayout::theta(i), -soc.p);
+    b.push(soc.rhs);
+    *row += 1;
+    let offset = soc.xi_d - soc.grad_xi_d * soc.theta_hat;
+    let l_off = soc.chol_upper * offset;
+    let l_g = soc.chol_upper * soc.grad_xi_d;
+    for r in 0..NX {
+        // s_r = L ξ − L g θ − L offset
+        for c in 0..NX {
+            a.push(*row, StageLayout::xi(i, c), -soc.chol_upper[(r, c)]);
+        }
+        a.push(*row, StageLayout::theta(i), l_g[r]);
+        b.push(-l_off[r]);
+        *row += 1;
+    }
+}

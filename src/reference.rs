@@ -1,0 +1,78 @@
+//! The Table III setup: the reference contour (the paper's Fig. 3 contour is not given in the
+//! text, see spec/table3.md), the two weight settings, and the paper's reported numbers.
+
+use crate::closed_loop::ControllerSettings;
+use crate::path::{QuinticSpline, SplineOptions};
+
+/// Waypoints of the reference contour, mm (spec/table3.md, "Reference contour"): a machining
+/// test profile with straight runs, two tight 90° corners, a hairpin and a gentle S.
+pub const REFERENCE_WAYPOINTS: [[f64; 2]; 29] = [
+    [0.0, 0.0],
+    [10.0, 0.0],
+    [20.0, 0.0],
+    [27.0, 0.0],
+    [29.0, 0.2],
+    [29.8, 1.0],
+    [30.0, 3.0],
+    [30.0, 10.0],
+    [30.0, 16.0],
+    [30.6, 18.8],
+    [32.0, 20.0],
+    [33.4, 18.8],
+    [34.0, 16.0],
+    [34.0, 6.0],
+    [35.0, 2.0],
+    [38.0, 0.0],
+    [41.0, 2.0],
+    [42.0, 6.0],
+    [42.0, 18.0],
+    [42.3, 19.7],
+    [44.0, 20.0],
+    [52.0, 20.0],
+    [58.0, 24.0],
+    [60.0, 30.0],
+    [58.0, 36.0],
+    [52.0, 40.0],
+    [40.0, 40.0],
+    [30.0, 40.0],
+    [20.0, 40.0],
+];
+
+/// v_max of (4) for the reference runs, mm per sample (calibrated, spec/table3.md).
+pub const REFERENCE_V_MAX: f64 = 0.22;
+
+/// One row of Table III.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TableIIIRow {
+    /// q_c.
+    pub q_c: f64,
+    /// q_θ.
+    pub q_theta: f64,
+    /// Max. contouring error, mm.
+    pub max_contour_error: f64,
+    /// Traversal time, s.
+    pub traversal_time: f64,
+}
+
+/// Table III as printed.
+pub const TABLE_III: [TableIIIRow; 2] = [
+    TableIIIRow { q_c: 10.0, q_theta: 10.0, max_contour_error: 0.932, traversal_time: 0.759 },
+    TableIIIRow { q_c: 1000.0, q_theta: 0.1, max_contour_error: 0.0074, traversal_time: 0.832 },
+];
+
+/// The paper's average computation time per step (§IV, MATLAB), s.
+pub const PAPER_STEP_TIME: f64 = 0.19;
+
+/// The reference contour as an arc-length quintic spline.
+pub fn reference_path() -> QuinticSpline {
+    match QuinticSpline::through(&REFERENCE_WAYPOINTS, SplineOptions::default()) {
+        Ok(p) => p,
+        // The waypoints are constants checked by `tests/spec_table3.rs`.
+        Err(e) => unreachable!("reference waypoints are valid: {e}"),
+    }
+}
+
+/// §IV's controller settings for one row of Table III on the reference contour.
+pub fn reference_settings(row: &TableIIIRow) -> ControllerSettings {
+    ControllerSettings::paper(row.q_c, row.q_theta, REFERENCE_V_MAX)
+}
