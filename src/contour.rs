@@ -111,18 +111,25 @@ fn refine(path: &dyn Path, x: f64, y: f64, mut th: f64, mut lo: f64, mut hi: f64
     if glo <= 0.0 && ghi <= 0.0 {
         return hi;
     }
-    for _ in 0..60 {
+    for _ in 0..100 {
         let (gv, h) = g(th);
+        if gv == 0.0 {
+            return th;
+        }
         if gv < 0.0 {
             lo = th;
         } else {
             hi = th;
         }
-        let newton = if h > 0.0 { th - gv / h } else { f64::NAN };
-        th = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
-        if gv.abs() < 1e-15 || hi - lo < 1e-13 {
+        if hi - lo <= 1e-14 * (1.0 + th.abs()) {
             break;
         }
+        let newton = if h > 0.0 { th - gv / h } else { f64::NAN };
+        let next = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+        if next == th {
+            return th;
+        }
+        th = next;
     }
     th
 }

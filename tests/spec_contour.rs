@@ -1,0 +1,124 @@
+//! Spec tests for (3), (5), (6) and the gradients used by (11)-(12) (spec/contour.md).
+
+use approx::assert_relative_eq;
+use mpcc::contour::*;
+use mpcc::path::*;
+use proptest::prelude::*;
+
+fn test_path(seed: u64) -> QuinticSpline {
+    // A wavy spline whose shape depends on the seed.
+    let a = 1.0 + (seed % 7) as f64;
+    let w: Vec<[f64; 2]> = (0..6).map(|i| [i as f64 * 8.0, a * ((i as f64) * 1.3 + seed as f64).sin()]).collect();
+    QuinticSpline::through(&w, SplineOptions::default()).unwrap()
+}
+
+#[test]
+fn sign_convention_right_of_travel_is_positive_and_lag_is_positive_behind() {
+    // Travel along +x: a point 1 mm to the right (y = −1) has ε̂c = +1; a point 2 mm behind
+    // the reference point has ε̂l = +2.
+    let l = Line::new([0.0, 0.0], [10.0, 0.0]).unwrap();
+    let e = contour_errors(&l, 5.0, -1.0, -5.0);
+    assert_relative_eq!(e.ec, 1.0, epsilon = 1e-15);
+    assert_relative_eq!(e.el, 0.0, epsilon = 1e-15);
+    let e = contour_errors(&l, 3.0, 0.0, -5.0);
+    assert_relative_eq!(e.el, 2.0, epsilon = 1e-15);
+    assert_relative_eq!(e.ec, 0.0, epsilon = 1e-15);
+    // On a counter-clockwise circle, right of travel is outside.
+    let c = Arc::new([0.0, 0.0], 5.0, 0.0, 1.0).unwrap();
+    let e = contour_errors(&c, 6.0, 0.0, c.theta_start());
+    assert_relative_eq!(e.ec, 1.0, epsilon = 1e-14);
+}
+
+#[test]
+fn errors_on_an_arc_match_geometry() {
+    // At angle a on a circle of radius r centred at 0, the point at radius ρ on the same ray has
+    // ε̂c = ρ − r (outward = right for CCW travel) and ε̂l = 0.
+    let r = 4.0;
+    let c = Arc::new([0.0, 0.0], r, 0.0, 2.0).unwrap();
+    let th = c.theta_start() + r * 0.7;
+    let rho = 4.3;
+    let e = contour_errors(&c, rho * 0.7f64.cos(), rho * 0.7f64.sin(), th);
+    assert_relative_eq!(e.ec, rho - r, epsilon = 1e-12);
+    assert_relative_eq!(e.el, 0.0, epsilon = 1e-12);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, .. ProptestConfig::default() })]
+
+    #[test]
+    fn gradients_match_central_differences(seed in 0u64..1000, frac in 0.05f64..0.95, dx in -2.0f64..2.0, dy in -2.0f64..2.0) {
+        let p = test_path(seed);
+        let th = p.theta_start() * frac;
+        let base = p.point(th).pos;
+        let (x, y) = (base.x + dx, base.y + dy);
+        let e = contour_errors(&p, x, y, th);
+        let h = 1e-6;
+        let f = |x: f64, y: f64, t: f64| { let e = contour_errors(&p, x, y, t); [e.ec, e.el] };
+        let d = [
+            (f(x + h, y, th), f(x - h, y, th)),
+            (f(x, y + h, th), f(x, y - h, th)),
+            (f(x, y, th + h), f(x, y, th - h)),
+        ];
+        for (k, (a, b)) in d.iter().enumerate() {
+            let fd_c = (a[0] - b[0]) / (2.0 * h);
+            let fd_l = (a[1] - b[1]) / (2.0 * h);
+            // O(h²) truncation ≈ 1e-12 plus rounding ≈ 1e-16·|ε|/h ≈ 1e-9, and a knot inside
+            // [θ−h, θ+h] where φ'' jumps: O(h |Δφ''| |p − p_d|) ≲ 1e-5.
+            prop_assert!((fd_c - e.grad_ec[k]).abs() < 1e-5, "∂ε̂c/∂{k}: fd {fd_c} vs {}", e.grad_ec[k]);
+            prop_assert!((fd_l - e.grad_el[k]).abs() < 1e-5, "∂ε̂l/∂{k}: fd {fd_l} vs {}", e.grad_el[k]);
+        }
+    }
+
+    #[test]
+    fn at_the_projection_lag_vanishes_and_contour_error_is_the_distance(seed in 0u64..1000, frac in 0.1f64..0.9, off in -1.0f64..1.0) {
+        let p = test_path(seed);
+        let pp = p.point(p.theta_start() * frac);
+        let n = nalgebra::Vector2::new(-pp.tangent().y, pp.tangent().x);
+        let q = pp.pos + n * off;
+        let pr = project(&p, q.x, q.y);
+        let e = contour_errors(&p, q.x, q.y, pr.theta_r);
+        // 1e-9 mm: the projection's Newton iteration stops at |∂d²/∂θ| ~ 1e-15.
+        prop_assert!(e.el.abs() < 1e-9, "ε̂l at θ_r = {}", e.el);
+        prop_assert!((e.ec.abs() - pr.distance).abs() < 1e-9);
+        prop_assert!((e.ec - pr.ec).abs() < 1e-12);
+        // The projection is the global minimum: no sampled path point is closer.
+        for i in 0..=2000 {
+            let s = p.point(p.theta_start() * (1.0 - i as f64 / 2000.0)).pos;
+            prop_assert!((s - q).norm() >= pr.distance - 1e-9);
+        }
+    }
+
+    #[test]
+    fn errors_are_invariant_under_rigid_motion(seed in 0u64..1000, frac in 0.1f64..0.9, rot in -3.0f64..3.0, tx in -50.0f64..50.0, ty in -50.0f64..50.0, dx in -1.0f64..1.0, dy in -1.0f64..1.0) {
+        let p = test_path(seed);
+        let (c, s) = (rot.cos(), rot.sin());
+        let tf = |q: [f64; 2]| [c * q[0] - s * q[1] + tx, s * q[0] + c * q[1] + ty];
+        let a = 1.0 + (seed % 7) as f64;
+        let w: Vec<[f64; 2]> = (0..6).map(|i| tf([i as f64 * 8.0, a * ((i as f64) * 1.3 + seed as f64).sin()])).collect();
+        let moved = QuinticSpline::through(&w, SplineOptions::default()).unwrap();
+        let th = p.theta_start() * frac;
+        let b = p.point(th).pos;
+        let q = [b.x + dx, b.y + dy];
+        let qm = tf(q);
+        let e1 = contour_errors(&p, q[0], q[1], th);
+        let e2 = contour_errors(&moved, qm[0], qm[1], th);
+        // The two splines are fitted independently; chord lengths agree to rounding, so the
+        // errors agree to ~1e-9 mm (speed tolerance 1e-7 times distances ≲ 10 mm).
+        prop_assert!((e1.ec - e2.ec).abs() < 1e-6 && (e1.el - e2.el).abs() < 1e-6, "{e1:?} vs {e2:?}");
+    }
+}
+
+#[test]
+fn projection_picks_the_earliest_of_equidistant_points() {
+    // The centre of a semicircle is equidistant from all of it (Fig. 1's non-uniqueness):
+    // the documented choice is the smallest θ.
+    let c = Arc::new([0.0, 0.0], 3.0, 0.0, std::f64::consts::PI).unwrap();
+    let pr = project(&c, 0.0, 0.0);
+    assert_relative_eq!(pr.distance, 3.0, epsilon = 1e-12);
+    assert!(pr.theta_r < c.theta_start() + 0.05, "θ_r = {}", pr.theta_r);
+    // A point past the end projects onto the end point.
+    let l = Line::new([0.0, 0.0], [10.0, 0.0]).unwrap();
+    let pr = project(&l, 12.0, 1.0);
+    assert_eq!(pr.theta_r, 0.0);
+    assert_relative_eq!(pr.distance, (5.0f64).sqrt(), epsilon = 1e-12);
+}

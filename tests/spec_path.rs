@@ -1,0 +1,176 @@
+//! Spec tests for the path (2) and the arc-length spline of ref. [9] (spec/path.md).
+
+use approx::assert_relative_eq;
+use mpcc::path::*;
+use proptest::prelude::*;
+
+fn max_speed_error(path: &dyn Path, samples: usize) -> f64 {
+    (0..=samples)
+        .map(|i| path.theta_start() * (1.0 - i as f64 / samples as f64))
+        .map(|th| (path.point(th).d1.norm() - 1.0).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn line_is_exactly_arc_length() {
+    let l = Line::new([1.0, 2.0], [4.0, 6.0]).unwrap();
+    assert_relative_eq!(l.theta_start(), -5.0);
+    let p = l.point(-2.5);
+    assert_relative_eq!(p.pos.x, 2.5, epsilon = 1e-14);
+    assert_relative_eq!(p.pos.y, 4.0, epsilon = 1e-14);
+    assert_relative_eq!(p.phi, (4.0f64).atan2(3.0));
+    assert_eq!(p.curvature(), 0.0);
+    assert!(max_speed_error(&l, 100) < 1e-15);
+    // clamping outside [θs, 0]
+    assert_eq!(l.point(1.0).pos, l.point(0.0).pos);
+    assert!(Line::new([0.0, 0.0], [0.0, 0.0]).is_err());
+}
+
+#[test]
+fn arc_is_exactly_arc_length_with_curvature_one_over_r() {
+    let a = Arc::new([0.0, 0.0], 2.0, 0.0, std::f64::consts::PI).unwrap();
+    assert_relative_eq!(a.length(), 2.0 * std::f64::consts::PI, max_relative = 1e-15);
+    let mid = a.point(a.theta_start() / 2.0);
+    assert_relative_eq!(mid.pos.x, 0.0, epsilon = 1e-14);
+    assert_relative_eq!(mid.pos.y, 2.0, epsilon = 1e-14);
+    assert_relative_eq!(mid.curvature(), 0.5, max_relative = 1e-14);
+    assert_relative_eq!(mid.phi, std::f64::consts::PI, max_relative = 1e-14);
+    let cw = Arc::new([0.0, 0.0], 2.0, 0.0, -1.0).unwrap();
+    assert_relative_eq!(cw.point(-1.0).curvature(), -0.5, max_relative = 1e-14);
+    assert!(max_speed_error(&a, 100) < 1e-14);
+    assert!(Arc::new([0.0, 0.0], -1.0, 0.0, 1.0).is_err());
+    assert!(Arc::new([0.0, 0.0], 1.0, 0.0, 0.0).is_err());
+}
+
+#[test]
+fn phi_is_unwrapped_along_a_full_circle() {
+    // One and a half turns through a spline of a circle: φ grows monotonically past 2π.
+    let w: Vec<[f64; 2]> = (0..=18)
+        .map(|i| {
+            let a = i as f64 * std::f64::consts::PI / 6.0;
+            [5.0 * a.cos(), 5.0 * a.sin()]
+        })
+        .collect();
+    let s = QuinticSpline::through(&w, SplineOptions::default()).unwrap();
+    let mut prev = s.point(s.theta_start()).phi;
+    for i in 1..=1000 {
+        let phi = s.point(s.theta_start() * (1.0 - i as f64 / 1000.0)).phi;
+        assert!(phi > prev - 1e-9, "φ decreased: {prev} -> {phi}");
+        assert!(phi - prev < 0.1, "φ jumped: {prev} -> {phi}");
+        prev = phi;
+    }
+    assert!(prev > 2.9 * std::f64::consts::PI, "total turning {prev}");
+}
+
+fn waypoints() -> impl Strategy<Value = Vec<[f64; 2]>> {
+    // Random walks: 3-8 steps of 2-20 mm with turns up to ±100°, so no two points coincide.
+    (3usize..8, any::<u64>()).prop_map(|(n, seed)| {
+        let mut rng = seed;
+        let mut next = || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut pts = vec![[0.0, 0.0]];
+        let mut heading = next() * std::f64::consts::TAU;
+        for _ in 0..n {
+            heading += (next() - 0.5) * 3.5;
+            let step = 2.0 + 18.0 * next();
+            let last = pts[pts.len() - 1];
+            pts.push([last[0] + step * heading.cos(), last[1] + step * heading.sin()]);
+        }
+        pts
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, .. ProptestConfig::default() })]
+
+    #[test]
+    fn spline_is_arc_length_to_1e6_and_hits_its_ends(w in waypoints()) {
+        let s = QuinticSpline::through(&w, SplineOptions::default()).unwrap();
+        // The re-fit targets 1e-7 at 7 points per piece; 1e-6 allows for the sampling here
+        // falling between those points (spec/path.md, "Accuracy").
+        let e = max_speed_error(&s, 20_000);
+        prop_assert!(e <= 1e-6, "speed error {e}");
+        let first = s.point(s.theta_start()).pos;
+        let last = s.point(0.0).pos;
+        prop_assert!((first.x - w[0][0]).abs() < 1e-12 && (first.y - w[0][1]).abs() < 1e-12);
+        let n = w.len() - 1;
+        prop_assert!((last.x - w[n][0]).abs() < 1e-9 && (last.y - w[n][1]).abs() < 1e-9);
+        // every waypoint lies on the curve
+        for p in &w {
+            let d = mpcc::contour::project(&s, p[0], p[1]).distance;
+            prop_assert!(d < 1e-9, "waypoint {p:?} is {d} mm off the path");
+        }
+    }
+
+    #[test]
+    fn spline_is_c2_at_its_knots(w in waypoints()) {
+        let s = QuinticSpline::through(&w, SplineOptions::default()).unwrap();
+        let h = 1e-9;
+        for &k in s.knots().iter().skip(1).rev().skip(1) {
+            let (a, b) = (s.point(k - h), s.point(k + h));
+            // Left and right limits 2e-9 apart: position moves by ~2e-9, the tangent by
+            // ~2e-9 κ, the curvature vector by ~2e-9 |d³P| — all far below the tolerances.
+            prop_assert!((a.pos - b.pos).norm() < 1e-8);
+            prop_assert!((a.d1 - b.d1).norm() < 1e-7);
+            prop_assert!((a.d2 - b.d2).norm() < 1e-5 * (1.0 + a.d2.norm()), "curvature jump at {k}: {} vs {}", a.d2, b.d2);
+            prop_assert!((a.phi - b.phi).abs() < 1e-7);
+        }
+    }
+
+    #[test]
+    fn derivatives_match_finite_differences(w in waypoints(), frac in 0.01f64..0.99) {
+        let s = QuinticSpline::through(&w, SplineOptions::default()).unwrap();
+        let th = s.theta_start() * frac;
+        let h = 1e-5;
+        let (m, p, c) = (s.point(th - h), s.point(th + h), s.point(th));
+        let fd1 = (p.pos - m.pos) / (2.0 * h);
+        let fd2 = (p.d1 - m.d1) / (2.0 * h);
+        // central differences: O(h²|d³P|) ≈ 1e-10 plus a possible knot inside [θ−h, θ+h]
+        // where d³P jumps: O(h|Δd³P|) ≲ 1e-4.
+        prop_assert!((fd1 - c.d1).norm() < 1e-6, "{fd1} vs {}", c.d1);
+        prop_assert!((fd2 - c.d2).norm() < 1e-3 * (1.0 + c.d2.norm()), "{fd2} vs {}", c.d2);
+        let fdphi = (p.phi - m.phi) / (2.0 * h);
+        prop_assert!((fdphi - c.dphi).abs() < 1e-3 * (1.0 + c.dphi.abs()));
+    }
+}
+
+#[test]
+fn spline_speed_error_shrinks_with_knot_spacing() {
+    // Quintic Hermite interpolation of the arc-length curve has speed error O(h⁵):
+    // halving the spacing divides it by ≈ 32; accept ≥ 16 for the sampled maximum.
+    // A gentle curve (radius 20 mm ≫ spacing) so the asymptotic regime applies.
+    let w: Vec<[f64; 2]> = (0..=8)
+        .map(|i| {
+            let a = i as f64 * 0.35;
+            [20.0 * a.cos(), 20.0 * a.sin()]
+        })
+        .collect();
+    let coarse = SplineOptions { max_knot_spacing: 1.0, speed_tolerance: 1.0 };
+    let fine = SplineOptions { max_knot_spacing: 0.5, speed_tolerance: 1.0 };
+    let e1 = max_speed_error(&QuinticSpline::through(&w, coarse).unwrap(), 50_000);
+    let e2 = max_speed_error(&QuinticSpline::through(&w, fine).unwrap(), 50_000);
+    assert!(e1 / e2 > 16.0, "coarse {e1:e}, fine {e2:e}");
+    // and the adaptive default meets its target on the reference contour
+    let e = max_speed_error(&mpcc::reference::reference_path(), 200_000);
+    assert!(e < 2e-7, "reference speed error {e:e}");
+}
+
+#[test]
+fn bad_waypoints_are_rejected_with_field_names() {
+    let o = SplineOptions::default();
+    let e = QuinticSpline::through(&[[0.0, 0.0]], o).unwrap_err().to_string();
+    assert!(e.contains("path.waypoints") && e.contains("at least 2"), "{e}");
+    let e = QuinticSpline::through(&[[0.0, 0.0], [1.0, 0.0], [1.0, 0.0]], o).unwrap_err().to_string();
+    assert!(e.contains("path.waypoints[2]") && e.contains("repeated"), "{e}");
+    let e = QuinticSpline::through(&[[0.0, 0.0], [f64::NAN, 0.0]], o).unwrap_err().to_string();
+    assert!(e.contains("path.waypoints[1]") && e.contains("finite"), "{e}");
+    let bad = SplineOptions { max_knot_spacing: 0.0, ..o };
+    assert!(QuinticSpline::through(&[[0.0, 0.0], [1.0, 0.0]], bad)
+        .unwrap_err()
+        .to_string()
+        .contains("max_knot_spacing"));
+}

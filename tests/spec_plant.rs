@@ -1,0 +1,146 @@
+//! Spec tests for eq. (1), (33) and Table II (spec/plant.md).
+
+use approx::assert_relative_eq;
+use mpcc::plant::*;
+
+#[test]
+fn table_ii_values() {
+    // Table II of the paper, verbatim.
+    let p = PlantParams::table_ii();
+    assert_eq!(
+        [p.j_m, p.j_l, p.b_m, p.b_l, p.k_t, p.k, p.c, p.tau, p.ts],
+        [1.9e-5, 1.93e-5, 1.37e-4, 1.44e-5, 0.5105, 2.5450, 0.001, 0.7958, 0.001]
+    );
+    assert_eq!(PlantParams::default(), p);
+}
+
+/// The coupling mode of one axis without friction (spec/plant.md, "Spectrum"):
+/// ω² = k (J_m + J_l)/(J_m J_l), 2ζω = c (J_m + J_l)/(J_m J_l).
+fn coupling_mode(p: &PlantParams) -> (f64, f64) {
+    let inv = (p.j_m + p.j_l) / (p.j_m * p.j_l);
+    let omega = (p.k * inv).sqrt();
+    let zeta = p.c * inv / (2.0 * omega);
+    (omega, zeta)
+}
+
+#[test]
+fn coupling_mode_is_lightly_damped_at_515_rad_per_s() {
+    let (omega, zeta) = coupling_mode(&PlantParams::table_ii());
+    // Closed form above evaluated by hand: ω = 515.6 rad/s, ζ = 0.1013.
+    assert_relative_eq!(omega, 515.6, max_relative = 1e-3);
+    assert_relative_eq!(zeta, 0.1013, max_relative = 2e-3);
+}
+
+#[test]
+fn euler_eigenvalues_are_one_plus_ts_times_continuous_ones() {
+    let p = PlantParams::table_ii();
+    let (ac, _) = p.continuous();
+    let mut cont: Vec<_> = ac.complex_eigenvalues().iter().map(|s| (1.0 + p.ts * s.re, p.ts * s.im)).collect();
+    let mut disc: Vec<_> =
+        p.discrete(Discretisation::Euler).a.complex_eigenvalues().iter().map(|z| (z.re, z.im)).collect();
+    let key = |a: &(f64, f64), b: &(f64, f64)| (a.0, a.1).partial_cmp(&(b.0, b.1)).unwrap();
+    cont.sort_by(key);
+    disc.sort_by(key);
+    for (c, d) in cont.iter().zip(&disc) {
+        // 1e-9: eigenvalues of I + Ts·Ac vs 1 + Ts·eig(Ac), both from the same Schur iteration.
+        assert!((c.0 - d.0).abs() < 1e-9 && (c.1 - d.1).abs() < 1e-9, "{c:?} vs {d:?}");
+    }
+}
+
+#[test]
+fn printed_euler_model_is_unstable_while_zoh_is_stable() {
+    // errata E1b: forward Euler maps s = −ζω ± jω√(1−ζ²) to |1 + Ts s| > 1.
+    let p = PlantParams::table_ii();
+    let (omega, zeta) = coupling_mode(&p);
+    let re = 1.0 - p.ts * zeta * omega;
+    let im = p.ts * omega * (1.0 - zeta * zeta).sqrt();
+    let predicted = (re * re + im * im).sqrt(); // ≈ 1.0777, friction neglected
+    let rho_euler = p.discrete(Discretisation::Euler).spectral_radius();
+    // 2e-3: the closed form neglects b_m, b_l, which add ~ Ts (b_m/J_m + b_l/J_l)/4 ≈ 2e-3 damping.
+    assert!((rho_euler - predicted).abs() < 2e-3, "Euler spectral radius {rho_euler}, closed form {predicted}");
+    assert!(rho_euler > 1.07, "the printed Euler model must be unstable: {rho_euler}");
+    // ZOH: z = exp(Ts s); the rigid-body integrator stays at 1, the coupling mode at e^{−ζωTs}.
+    let zoh = p.discrete(Discretisation::Zoh);
+    assert!(zoh.spectral_radius() <= 1.0 + 1e-9, "ZOH spectral radius {}", zoh.spectral_radius());
+    let flex = zoh.a.complex_eigenvalues().iter().map(|z| z.norm()).filter(|m| *m < 0.99).fold(0.0, f64::max);
+    // 2e-3 for the neglected friction, as above.
+    assert!((flex - (-zeta * omega * p.ts).exp()).abs() < 2e-3, "ZOH coupling mode modulus {flex}");
+}
+
+#[test]
+fn zoh_agrees_with_euler_to_first_order_in_ts() {
+    // exp(Ac Ts) = I + Ac Ts + O(Ts²): halving Ts quarters the difference to Euler.
+    let mut p = PlantParams::table_ii();
+    let diff = |p: &PlantParams| (p.zoh().0 - p.euler_as_printed().0).norm();
+    let d1 = diff(&p);
+    p.ts /= 2.0;
+    let d2 = diff(&p);
+    // ratio 4 up to O(Ts³) terms, which at ωTs ≈ 0.5 are ~25 %.
+    assert!(d1 / d2 > 3.0 && d1 / d2 < 5.0, "ratio {}", d1 / d2);
+}
+
+#[test]
+fn rigid_body_acceleration_is_10_6_m_per_s2_per_amp() {
+    let p = PlantParams::table_ii();
+    // K_t τ / (J_m + J_l) = 0.5105 · 0.7958 / 3.83e-5 mm/s² (hand computation: 10 607).
+    assert_relative_eq!(p.rigid_acceleration_per_amp(), 10_607.0, max_relative = 1e-3);
+    // Simulated: 1 A on both axes from rest for 100 ms; x ≈ ½ a t² within friction losses.
+    for method in [Discretisation::Euler, Discretisation::Zoh] {
+        let m = p.discrete(method);
+        let mut xi = State::zeros();
+        let u = Input::new(1.0, 1.0);
+        for _ in 0..100 {
+            xi = m.step(&xi, &u);
+        }
+        let t = 0.1;
+        let a_eff = 2.0 * xi[IX] / (t * t);
+        // friction (b_m + b_l)/(J_m + J_l) ≈ 3.95 1/s slows the average by ≈ 3.95·t/3 ≈ 13 %,
+        // and the coupling oscillation adds a few per cent: accept 80 %-100 % of the rigid value.
+        let ratio = a_eff / p.rigid_acceleration_per_amp();
+        assert!(ratio > 0.8 && ratio < 1.0, "{method}: ratio {ratio}");
+        assert_relative_eq!(xi[IX], xi[IY], max_relative = 1e-12);
+    }
+}
+
+#[test]
+fn equilibria_are_fixed_points_with_zero_input() {
+    let p = PlantParams::table_ii();
+    for method in [Discretisation::Euler, Discretisation::Zoh] {
+        let m = p.discrete(method);
+        let eq = p.equilibrium(12.5, -3.0);
+        let next = m.step(&eq, &Input::zeros());
+        // 1e-10 mm: ZOH entries come from a matrix exponential accurate to ~1e-13 relative.
+        assert!((next - eq).norm() < 1e-10, "{method}: {}", (next - eq).norm());
+        assert_relative_eq!(eq[AXIS_X[0]], 12.5 / p.tau, max_relative = 1e-15);
+        // a state off the manifold (motor ahead of load) is not a fixed point
+        let mut off = eq;
+        off[AXIS_X[0]] += 0.01;
+        assert!((m.step(&off, &Input::zeros()) - off).norm() > 1e-6);
+    }
+}
+
+#[test]
+fn state_order_follows_33() {
+    // x responds to φ̇x only, ψx to ψ̇x only, and current ix drives ψ̇x only.
+    let p = PlantParams::table_ii();
+    let (a, b) = p.euler_as_printed();
+    assert_relative_eq!(a[(IX, 4)], p.ts * p.tau);
+    assert_relative_eq!(a[(2, 3)], p.ts);
+    assert_relative_eq!(b[(3, 0)], p.ts * p.k_t / p.j_m);
+    assert_eq!(b[(6, 1)], b[(3, 0)]);
+    assert_eq!(b.iter().filter(|v| **v != 0.0).count(), 2);
+}
+
+#[test]
+fn invalid_parameters_are_rejected_with_field_names() {
+    let mut p = PlantParams::table_ii();
+    p.j_m = 0.0;
+    let e = p.validate().unwrap_err().to_string();
+    assert!(e.contains("plant.j_m") && e.contains("> 0"), "{e}");
+    let mut p = PlantParams::table_ii();
+    p.ts = f64::NAN;
+    assert!(p.validate().unwrap_err().to_string().contains("plant.ts"));
+    let mut p = PlantParams::table_ii();
+    p.b_m = -1.0;
+    assert!(p.validate().unwrap_err().to_string().contains("plant.b_m"));
+}
