@@ -76,3 +76,92 @@ pub fn reference_path() -> QuinticSpline {
 pub fn reference_settings(row: &TableIIIRow) -> ControllerSettings {
     ControllerSettings::paper(row.q_c, row.q_theta, REFERENCE_V_MAX)
 }
+
+/// Options of the Table III reproduction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReproduceOptions {
+    /// Run the full Control Algorithm 1 with §IV's contraction constraint (else the LTV QP (14)).
+    pub contraction: bool,
+    /// QP backend.
+    pub backend: crate::qp::BackendKind,
+    /// Discretisation of model and plant.
+    pub discretisation: crate::plant::Discretisation,
+    /// v_max, mm per sample.
+    pub v_max: f64,
+}
+
+impl Default for ReproduceOptions {
+    fn default() -> Self {
+        ReproduceOptions {
+            contraction: true,
+            backend: crate::qp::BackendKind::Clarabel,
+            discretisation: crate::plant::Discretisation::Zoh,
+            v_max: REFERENCE_V_MAX,
+        }
+    }
+}
+
+/// The controller settings of one Table III row under `opts`.
+pub fn settings_for(row: &TableIIIRow, opts: &ReproduceOptions) -> ControllerSettings {
+    let mut s = ControllerSettings::paper(row.q_c, row.q_theta, opts.v_max);
+    s.backend = opts.backend;
+    if opts.contraction {
+        s.contraction = Some(crate::contraction::ContractionSettings::paper());
+    }
+    s
+}
+
+/// Runs one row of Table III on the reference contour.
+pub fn run_row(
+    row: &TableIIIRow,
+    opts: &ReproduceOptions,
+) -> Result<crate::closed_loop::RunResult, crate::error::ConfigError> {
+    let path = reference_path();
+    let sim = crate::closed_loop::SimulationSettings::nominal(opts.discretisation);
+    crate::closed_loop::simulate(&path, &sim, &settings_for(row, opts))
+}
+
+/// The header of a golden file for one row (spec/golden-format.md).
+pub fn golden_header(row: &TableIIIRow, opts: &ReproduceOptions) -> std::collections::BTreeMap<String, String> {
+    let s = settings_for(row, opts);
+    let mut h = std::collections::BTreeMap::new();
+    h.insert("crate".into(), format!("mpcc {}", env!("CARGO_PKG_VERSION")));
+    h.insert("path".into(), "reference contour (src/reference.rs, spec/table3.md)".into());
+    h.insert("discretisation".into(), opts.discretisation.to_string());
+    h.insert("backend".into(), format!("{:?}", opts.backend).to_lowercase());
+    h.insert("q_c".into(), format!("{:?}", row.q_c));
+    h.insert("q_theta".into(), format!("{:?}", row.q_theta));
+    h.insert("controller".into(), serde_json::to_string(&s).unwrap_or_default());
+    h
+}
+
+/// Finds the v_max at which the (q_c, q_θ) = (10, 10) run's traversal time is closest to
+/// `target` s by bisection on [lo, hi] (traversal time decreases with v_max), without the
+/// contraction constraint. Returns (v_max, traversal time).
+pub fn calibrate_v_max(
+    target: f64,
+    mut lo: f64,
+    mut hi: f64,
+    iterations: usize,
+    discretisation: crate::plant::Discretisation,
+) -> Result<(f64, f64), crate::error::ConfigError> {
+    let row = TABLE_III[0];
+    let time_at = |v: f64| -> Result<f64, crate::error::ConfigError> {
+        let opts = ReproduceOptions { contraction: false, v_max: v, discretisation, ..ReproduceOptions::default() };
+        Ok(run_row(&row, &opts)?.summary.traversal_time.unwrap_or(f64::INFINITY))
+    };
+    let mut best = (hi, time_at(hi)?);
+    for _ in 0..iterations {
+        let mid = 0.5 * (lo + hi);
+        let t = time_at(mid)?;
+        if (t - target).abs() < (best.1 - target).abs() {
+            best = (mid, t);
+        }
+        if t > target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Ok(best)
+}

@@ -29,7 +29,7 @@ pub struct Procedure1Settings {
 
 impl Default for Procedure1Settings {
     fn default() -> Self {
-        Procedure1Settings { eps_u: 1e-6, eps_v: 1e-8, max_iter: 50 }
+        Procedure1Settings { eps_u: 1e-5, eps_v: 1e-6, max_iter: 50 }
     }
 }
 

@@ -1,1 +1,219 @@
-fn main() {}
+//! The `mpcc` command line: parse, call the library, print.
+
+use clap::{Parser, Subcommand};
+use mpcc::golden::{compare, default_tolerance, Trajectory};
+use mpcc::plant::Discretisation;
+use mpcc::qp::BackendKind;
+use mpcc::reference::{golden_header, run_row, ReproduceOptions, PAPER_STEP_TIME, TABLE_III};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "mpcc", version, about = "Model Predictive Contouring Control (Lam, Manzie, Good, CDC 2010)")]
+struct Cli {
+    /// Print only the essential result lines.
+    #[arg(long, global = true)]
+    quiet: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Reproduce Table III: both weight settings on the reference contour, side by side with the paper.
+    ///
+    /// Example: mpcc reproduce --out out
+    Reproduce {
+        /// Directory for the trajectories (golden CSV format).
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Run the plain LTV QP (14) without the contraction constraint (20).
+        #[arg(long)]
+        no_contraction: bool,
+        /// Discretisation of model and plant: zoh or euler (33).
+        #[arg(long, default_value = "zoh")]
+        discretisation: String,
+        /// QP backend: clarabel.
+        #[arg(long, default_value = "clarabel")]
+        backend: String,
+        /// Write the trajectories into golden/ as the new baselines.
+        #[arg(long)]
+        bless: bool,
+    },
+    /// Find the v_max at which the (10, 10) run takes the paper's 0.759 s.
+    ///
+    /// Example: mpcc calibrate --lo 0.15 --hi 0.3
+    Calibrate {
+        /// Lower end of the bracket, mm per sample.
+        #[arg(long, default_value_t = 0.15)]
+        lo: f64,
+        /// Upper end of the bracket, mm per sample.
+        #[arg(long, default_value_t = 0.30)]
+        hi: f64,
+        /// Bisection steps.
+        #[arg(long, default_value_t = 8)]
+        iterations: usize,
+    },
+    /// Compare two trajectories in the golden format; exits 1 on mismatch.
+    ///
+    /// Example: mpcc compare golden/table3_qc10_qt10.csv out/table3_qc10_qt10.csv
+    Compare {
+        /// Reference trajectory.
+        a: PathBuf,
+        /// Trajectory to check.
+        b: PathBuf,
+        /// One absolute tolerance for every column (default: per-column, spec/golden-format.md).
+        #[arg(long)]
+        tol: Option<f64>,
+        /// Allowed difference in row count.
+        #[arg(long, default_value_t = 0)]
+        row_tol: usize,
+    },
+}
+
+fn parse_discretisation(s: &str) -> Result<Discretisation, String> {
+    match s {
+        "zoh" => Ok(Discretisation::Zoh),
+        "euler" => Ok(Discretisation::Euler),
+        _ => Err(format!("invalid --discretisation `{s}`: must be `zoh` or `euler`")),
+    }
+}
+
+fn parse_backend(s: &str) -> Result<BackendKind, String> {
+    match s {
+        "clarabel" => Ok(BackendKind::Clarabel),
+        _ => Err(format!("invalid --backend `{s}`: must be `clarabel`")),
+    }
+}
+
+fn file_name(q_c: f64, q_theta: f64) -> String {
+    format!("table3_qc{q_c}_qt{q_theta}.csv")
+}
+
+fn reproduce(
+    out: PathBuf,
+    no_contraction: bool,
+    disc: &str,
+    backend: &str,
+    bless: bool,
+    quiet: bool,
+) -> Result<(), String> {
+    let opts = ReproduceOptions {
+        contraction: !no_contraction,
+        backend: parse_backend(backend)?,
+        discretisation: parse_discretisation(disc)?,
+        ..ReproduceOptions::default()
+    };
+    let results: Vec<_> = std::thread::scope(|s| {
+        let handles: Vec<_> = TABLE_III.iter().map(|row| s.spawn(move || run_row(row, &opts))).collect();
+        handles.into_iter().map(|h| h.join().map_err(|_| "a run panicked".to_string())).collect()
+    });
+    let mut runs = Vec::new();
+    for r in results {
+        runs.push(r?.map_err(|e| e.to_string())?);
+    }
+    let dir = if bless { PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("golden") } else { out };
+    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    for (row, run) in TABLE_III.iter().zip(&runs) {
+        let t = Trajectory::from_log(&run.log, golden_header(row, &opts));
+        let f = dir.join(file_name(row.q_c, row.q_theta));
+        std::fs::write(&f, t.to_csv()).map_err(|e| format!("{}: {e}", f.display()))?;
+    }
+    println!(
+        "Table III: paper vs mpcc on the reference contour (spec/table3.md); N = 50, v_max = {} mm/sample, {}, {}, {}",
+        opts.v_max,
+        opts.discretisation,
+        backend,
+        if opts.contraction { "contraction (20) on" } else { "no contraction" }
+    );
+    println!(
+        "{:>6} {:>6} | {:>12} {:>12} | {:>10} {:>10} | status",
+        "q_c", "q_θ", "max ε^c paper", "mpcc (mm)", "T paper", "mpcc (s)"
+    );
+    for (row, run) in TABLE_III.iter().zip(&runs) {
+        let t = run.summary.traversal_time.map_or("—".to_string(), |t| format!("{t:.3}"));
+        println!(
+            "{:>6} {:>6} | {:>12} {:>12.4} | {:>10} {:>10} | {:?}",
+            row.q_c,
+            row.q_theta,
+            row.max_contour_error,
+            run.summary.max_contour_error,
+            row.traversal_time,
+            t,
+            run.status
+        );
+    }
+    let ratio_paper = TABLE_III[0].max_contour_error / TABLE_III[1].max_contour_error;
+    let ratio_ours = runs[0].summary.max_contour_error / runs[1].summary.max_contour_error;
+    println!("error ratio (10,10)/(1000,0.1): paper {ratio_paper:.0}x, mpcc {ratio_ours:.1}x");
+    if !quiet {
+        for (row, run) in TABLE_III.iter().zip(&runs) {
+            let s = &run.summary;
+            println!(
+                "({}, {}): per-step linearise+solve median {:.2} ms, max {:.2} ms (paper {:.0} ms: {:.0}x); QCQP (20) solved {} of {} steps, failed {}; QP failures {}; Procedure 1: {} iterations, converged {}",
+                row.q_c,
+                row.q_theta,
+                s.median_solve_time * 1e3,
+                s.max_solve_time * 1e3,
+                PAPER_STEP_TIME * 1e3,
+                PAPER_STEP_TIME / s.median_solve_time.max(1e-12),
+                s.qcqp_solves,
+                s.steps,
+                s.qcqp_failures,
+                s.solver_failures,
+                run.procedure1.iterations.len(),
+                run.procedure1.converged
+            );
+        }
+        println!("trajectories written to {}", dir.display());
+    }
+    Ok(())
+}
+
+fn compare_cmd(a: PathBuf, b: PathBuf, tol: Option<f64>, row_tol: usize) -> Result<bool, String> {
+    let ta = Trajectory::read(&a).map_err(|e| e.to_string())?;
+    let tb = Trajectory::read(&b).map_err(|e| e.to_string())?;
+    let c = compare(&ta, &tb, |col| tol.unwrap_or_else(|| default_tolerance(col)));
+    println!("rows: {} vs {}", c.rows.0, c.rows.1);
+    println!("{:>8} {:>14} {:>8} {:>10} {:>10}", "column", "max |a-b|", "at row", "tol", "first >tol");
+    for d in &c.columns {
+        let f = d.first_divergence.map_or("-".to_string(), |i| i.to_string());
+        println!("{:>8} {:>14.3e} {:>8} {:>10.1e} {:>10}", d.column, d.max_abs, d.at_row, d.tol, f);
+    }
+    let ok = c.matches(row_tol);
+    match c.first_divergence {
+        Some(i) => println!("MISMATCH: first divergence beyond tolerance at row {i}"),
+        None if !ok => println!("MISMATCH: row counts differ by more than {row_tol}"),
+        None => println!("MATCH"),
+    }
+    Ok(ok)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Reproduce { out, no_contraction, discretisation, backend, bless } => {
+            reproduce(out, no_contraction, &discretisation, &backend, bless, cli.quiet).map(|_| true)
+        }
+        Command::Calibrate { lo, hi, iterations } => {
+            mpcc::reference::calibrate_v_max(TABLE_III[0].traversal_time, lo, hi, iterations, Discretisation::Zoh)
+                .map(|(v, t)| {
+                    println!(
+                        "v_max = {v} mm/sample gives traversal time {t} s for (q_c, q_θ) = (10, 10) (target {})",
+                        TABLE_III[0].traversal_time
+                    );
+                    true
+                })
+                .map_err(|e| e.to_string())
+        }
+        Command::Compare { a, b, tol, row_tol } => compare_cmd(a, b, tol, row_tol),
+    };
+    match result {
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(1),
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -65,6 +65,10 @@ pub fn solve_conic(qp: &SparseQp, settings: &SolverSettings) -> ConicResult {
         .tol_gap_abs(settings.tol)
         .tol_gap_rel(settings.tol)
         .presolve_enable(false)
+        // Ruiz equilibration makes this problem worse: with it Clarabel ends 6 of 120 sampled
+        // steps of the (1000, 0.1) run at reduced accuracy or with a numerical error, and the
+        // accepted solutions miss the optimum by up to 15 %; without it, none (spec/ltv.md).
+        .equilibrate_enable(false)
         .build()
     else {
         return failed(QpStatus::InvalidData);

@@ -83,7 +83,7 @@ pub fn condense(problem: &MpcProblem) -> SparseQp {
         let cd = DVector::from_column_slice(c.as_slice());
         q += k.transpose() * (&qd * &cd) * 2.0;
         q -= theta_row(i) * problem.weights.q_theta;
-        constant += (c.transpose() * qm * c)[0];
+        constant += (c.transpose() * qm * c)[0] - problem.weights.q_theta * problem.theta0;
     }
     let prev = Vector3::new(problem.u_prev[0], problem.u_prev[1], problem.v_prev);
     for i in 0..n {

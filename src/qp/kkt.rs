@@ -5,7 +5,8 @@
 //!   cones: max(0, ‖s₁..‖ − s₀));
 //! - stationarity: `Px + q + Aᵀz = 0`;
 //! - dual feasibility: the distance of z from 𝒦*;
-//! - complementarity: `sᵀz` per cone with s = b − Ax.
+//! - complementarity: the duality gap `Σ sᵀz` over the cones with s = b − Ax (clipped to the
+//!   cone for inequality rows), which bounds the objective's distance from the optimum.
 //!
 //! Each is reported relative to the data's scale (spec/ltv.md, "KKT scaling"):
 //! primal by `1 + max(‖Ax‖∞, ‖b‖∞)`, stationarity by `1 + max(‖Px‖∞, ‖q‖∞, ‖Aᵀz‖∞)`,
@@ -56,14 +57,14 @@ pub fn kkt_residuals(qp: &SparseQp, x: &[f64], z: &[f64]) -> KktResiduals {
                 for (si, zi) in sv.iter().zip(zv) {
                     rp = rp.max((-si).max(0.0));
                     rd = rd.max((-zi).max(0.0));
-                    rc = rc.max((si.max(0.0) * zi.max(0.0)).abs());
+                    rc += si.max(0.0) * zi.max(0.0);
                 }
             }
             Cone::Soc(_) => {
                 let tail = |v: &[f64]| v[1..].iter().map(|a| a * a).sum::<f64>().sqrt();
                 rp = rp.max((tail(sv) - sv[0]).max(0.0));
                 rd = rd.max((tail(zv) - zv[0]).max(0.0));
-                rc = rc.max(dot(sv, zv).abs());
+                rc += dot(sv, zv).abs();
             }
         }
         row += k;

@@ -231,6 +231,6 @@ pub struct SolverSettings {
 
 impl Default for SolverSettings {
     fn default() -> Self {
-        SolverSettings { max_iter: 100, tol: 1e-9 }
+        SolverSettings { max_iter: 100, tol: 1e-10 }
     }
 }
