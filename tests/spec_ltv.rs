@@ -1,0 +1,232 @@
+//! Spec tests for (7)-(14), the trajectory approximation and Procedure 1 (spec/ltv.md).
+
+use approx::assert_relative_eq;
+use mpcc::closed_loop::{Controller, SimulationSettings};
+use mpcc::cost::{cost_7, Weights};
+use mpcc::ltv::{linearise_at, linearise_at_as_printed, rollout};
+use mpcc::path::Path;
+use mpcc::plant::{Discretisation, Input, State};
+use mpcc::qp::condensed::{condense, solve_condensed};
+use mpcc::qp::kkt::kkt_residuals;
+use mpcc::qp::{MpcProblem, Plan, StageLayout};
+use mpcc::reference::{reference_path, settings_for, ReproduceOptions, TABLE_III};
+use mpcc::warm_start::shift;
+
+/// A controller on the reference contour at rest at its start, and that state.
+fn start(row: usize) -> (mpcc::path::QuinticSpline, SimulationSettings, mpcc::closed_loop::ControllerSettings) {
+    let opts = ReproduceOptions { contraction: false, ..ReproduceOptions::default() };
+    (reference_path(), SimulationSettings::nominal(Discretisation::Zoh), settings_for(&TABLE_III[row], &opts))
+}
+
+/// A plan that is feasible but not optimal: constant currents and speed.
+fn some_plan(n: usize) -> Plan {
+    Plan {
+        u: (0..n).map(|i| Input::new(0.3 * (i as f64 * 0.2).sin(), -0.2 + 0.01 * i as f64)).collect(),
+        v: (0..n).map(|i| 0.05 + 0.002 * i as f64).collect(),
+    }
+}
+
+/// The staged QP variables of a plan rolled out from the problem's initial state.
+fn staged_x(p: &MpcProblem, plan: &Plan) -> Vec<f64> {
+    let (xs, ts) = rollout(&p.model, &p.xi0, p.theta0, plan);
+    let mut x = vec![0.0; StageLayout::WIDTH * p.horizon()];
+    for i in 0..p.horizon() {
+        x[StageLayout::u(i, 0)] = plan.u[i][0];
+        x[StageLayout::u(i, 1)] = plan.u[i][1];
+        x[StageLayout::v(i)] = plan.v[i];
+        for j in 0..8 {
+            x[StageLayout::xi(i, j)] = xs[i][j];
+        }
+        x[StageLayout::theta(i)] = ts[i];
+    }
+    x
+}
+
+fn condensed_x(plan: &Plan) -> Vec<f64> {
+    plan.u.iter().zip(&plan.v).flat_map(|(u, v)| [u[0], u[1], *v]).collect()
+}
+
+#[test]
+fn linearisation_11_12_is_exact_at_the_linearisation_point_and_first_order_near_it() {
+    let path = reference_path();
+    let (x, y, th) = (25.0, 0.4, path.theta_start() + 26.0);
+    let st = linearise_at(&path, x, y, th);
+    let e = mpcc::contour::contour_errors(&path, x, y, th);
+    let at = st.errors(x, y, th);
+    assert_relative_eq!(at[0], e.ec, epsilon = 1e-12);
+    assert_relative_eq!(at[1], e.el, epsilon = 1e-12);
+    // A step h away the error of the linear model is O(h²).
+    for h in [1e-2, 1e-3] {
+        let e2 = mpcc::contour::contour_errors(&path, x + h, y - h, th + h);
+        let lin = st.errors(x + h, y - h, th + h);
+        assert!((lin[0] - e2.ec).abs() < 10.0 * h * h && (lin[1] - e2.el).abs() < 10.0 * h * h);
+    }
+    // errata E2: the printed form ε̂(ŵ) + ∇ε̂(ŵ)·w is off by ∇ε̂(ŵ)·ŵ, tens of mm here.
+    let printed = linearise_at_as_printed(&path, x, y, th).errors(x, y, th);
+    assert!((printed[0] - e.ec).abs() > 1.0, "printed (11) at ŵ: {} vs {}", printed[0], e.ec);
+}
+
+#[test]
+fn cost_13_equals_cost_7_at_the_linearisation_point() {
+    // J^a of (13) built about the rollout of a plan, evaluated at that same plan, is J of (7).
+    let (path, sim, s) = start(0);
+    let ctrl = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
+    let p0 = path.point(path.theta_start() + 3.0).pos;
+    let xi0 = sim.model.equilibrium(p0.x + 0.05, p0.y - 0.02);
+    let th0 = path.theta_start() + 3.0;
+    let plan = some_plan(s.horizon);
+    let prob = ctrl.problem(&xi0, th0, &plan);
+    let qp = prob.to_sparse();
+    let ja = qp.objective(&staged_x(&prob, &plan));
+    let (xs, ts) = rollout(ctrl.model(), &xi0, th0, &plan);
+    let j = cost_7(&path, &s.weights, &xs, &ts, &plan.u, &plan.v, &Input::zeros(), 0.0);
+    // 1e-9 relative: the same sums in a different order.
+    assert_relative_eq!(ja, j, max_relative = 1e-9);
+}
+
+#[test]
+fn staged_and_condensed_qps_are_the_same_function() {
+    // The two constructions evaluated at the same (non-optimal) plan agree, with and without
+    // Δu history, at several points along the path.
+    let (path, sim, s) = start(1);
+    let mut ctrl = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
+    let p0 = path.point(path.theta_start()).pos;
+    let mut xi = sim.model.equilibrium(p0.x, p0.y);
+    let mut th = path.theta_start();
+    ctrl.initialise(&xi, th);
+    let plant = sim.plant.discrete(Discretisation::Zoh);
+    for k in 0..120 {
+        if k % 40 == 0 {
+            let plan = some_plan(s.horizon);
+            let prob = ctrl.problem(&xi, th, ctrl.warm_start());
+            let a = prob.to_sparse().objective(&staged_x(&prob, &plan));
+            let b = condense(&prob).objective(&condensed_x(&plan));
+            // 1e-10 relative: exact algebra in both, rounding only.
+            assert_relative_eq!(a, b, max_relative = 1e-10);
+        }
+        let out = ctrl.step(&xi, th);
+        xi = plant.step(&xi, &out.u);
+        th += out.v;
+    }
+}
+
+#[test]
+fn dynamics_rows_encode_1_and_4() {
+    // A rolled-out plan satisfies every equality row; a perturbed state violates them.
+    let (path, sim, s) = start(0);
+    let ctrl = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
+    let xi0 = sim.model.equilibrium(0.0, 0.0);
+    let plan = some_plan(s.horizon);
+    let prob = ctrl.problem(&xi0, path.theta_start(), &plan);
+    let qp = prob.to_sparse();
+    let mut x = staged_x(&prob, &plan);
+    let r = kkt_residuals(&qp, &x, &vec![0.0; qp.b.len()]);
+    assert!(r.primal < 1e-12, "rollout violates (10): {}", r.primal);
+    x[StageLayout::xi(10, 3)] += 1.0;
+    assert!(kkt_residuals(&qp, &x, &vec![0.0; qp.b.len()]).primal > 1e-6);
+    // and v out of [0, v_max] violates the bounds
+    let mut x = staged_x(&prob, &plan);
+    x[StageLayout::v(3)] = s.v_max * 1.5;
+    assert!(kkt_residuals(&qp, &x, &vec![0.0; qp.b.len()]).primal > 1e-3);
+}
+
+#[test]
+fn shift_drops_the_first_input_and_appends_zero() {
+    let p = some_plan(5);
+    let s = shift(&p, Input::zeros(), 0.0);
+    assert_eq!(s.len(), 5);
+    assert_eq!(&s.u[..4], &p.u[1..]);
+    assert_eq!(&s.v[..4], &p.v[1..]);
+    assert_eq!(s.u[4], Input::zeros());
+    assert_eq!(s.v[4], 0.0);
+}
+
+#[test]
+fn procedure_1_converges_and_its_fixed_point_reproduces_itself() {
+    for row in 0..2 {
+        let (path, sim, s) = start(row);
+        let mut ctrl = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
+        let p0 = path.point(path.theta_start()).pos;
+        let xi0 = sim.model.equilibrium(p0.x, p0.y);
+        let th0 = path.theta_start();
+        let report = ctrl.initialise(&xi0, th0);
+        assert!(report.converged, "row {row}: {:?}", report.iterations);
+        let it = &report.iterations;
+        assert!(it.len() >= 2 && it.len() <= 10, "row {row}: {} iterations", it.len());
+        // Newton-like: each step shrinks by at least 10× until the tolerance is met.
+        for w in it.windows(2) {
+            assert!(w[1].du < 0.1 * w[0].du || w[1].du <= s.procedure1.eps_u, "row {row}: {:?}", it);
+        }
+        // J^a converges to J of (7) as the linearisation point converges.
+        let last = it[it.len() - 1];
+        assert_relative_eq!(last.cost_ltv, last.cost_true, max_relative = 1e-8);
+        // ... while the first linearisation (about the zero plan) is visibly inexact.
+        let gap = |i: &mpcc::warm_start::Procedure1Iteration| (i.cost_ltv - i.cost_true).abs();
+        assert!(gap(&it[0]) > 100.0 * gap(&last), "row {row}: {:?} vs {:?}", it[0], last);
+        // The fixed point: linearising about it and solving returns it.
+        let plan = ctrl.warm_start().clone();
+        let prob = ctrl.problem(&xi0, th0, &plan);
+        let sol = mpcc::qp::ClarabelBackend::new(s.solver);
+        let mut b = sol;
+        let again = mpcc::qp::QpBackend::solve(&mut b, &prob);
+        let (du, dv) = again.plan.distance(&plan);
+        assert!(du <= 10.0 * s.procedure1.eps_u && dv <= 10.0 * s.procedure1.eps_v, "row {row}: moved {du} {dv}");
+    }
+}
+
+#[test]
+fn kkt_residuals_and_condensed_agreement_on_a_closed_loop_run() {
+    // Every step of the first 300 steps of the (1000, 0.1) run (the harder one) — spec/ltv.md
+    // "KKT scaling" defines the relative residuals; 1e-6 is the issue's acceptance bound.
+    let (path, sim, s) = start(1);
+    let mut ctrl = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
+    let p0 = path.point(path.theta_start()).pos;
+    let mut xi: State = sim.model.equilibrium(p0.x, p0.y);
+    let mut th = path.theta_start();
+    ctrl.initialise(&xi, th);
+    let plant = sim.plant.discrete(Discretisation::Zoh);
+    let mut du0 = Vec::new();
+    let mut worst_kkt: f64 = 0.0;
+    for k in 0..300 {
+        let prob = ctrl.problem(&xi, th, ctrl.warm_start());
+        let out = ctrl.step(&xi, th);
+        let sol = out.solution.as_ref().expect("QP solved");
+        let r = kkt_residuals(&prob.to_sparse(), &sol.x, &sol.z);
+        worst_kkt = worst_kkt.max(r.max());
+        assert!(r.max() <= 1e-6, "step {k}: {r:?}");
+        if k % 15 == 0 {
+            let c = solve_condensed(&prob, &s.solver);
+            assert!(c.status.is_usable());
+            let rel = (c.objective - sol.objective).abs() / sol.objective.abs();
+            // Objective agreement: both solved to gap 1e-10; the flat directions of the problem
+            // leave ~1e-5 relative (measured max 2.5e-5 over whole runs, spec/ltv.md).
+            assert!(rel <= 1e-4, "step {k}: objectives {} vs {}", sol.objective, c.objective);
+            du0.push((c.plan.u[0] - sol.plan.u[0]).norm());
+        }
+        xi = plant.step(&xi, &out.u);
+        th += out.v;
+    }
+    du0.sort_by(f64::total_cmp);
+    let median = du0[du0.len() / 2];
+    let max = du0[du0.len() - 1];
+    // First-input agreement (spec/ltv.md, "Two formulations"): median ≤ 1e-4 A, max ≤ 5e-3 A.
+    assert!(median <= 1e-4 && max <= 5e-3, "median {median:e}, max {max:e}, worst KKT {worst_kkt:e}");
+}
+
+#[test]
+fn weights_are_validated() {
+    let mut w = Weights::paper(10.0, 10.0);
+    assert!(w.validate().is_ok());
+    w.q_c = 0.0;
+    assert!(w.validate().unwrap_err().to_string().contains("weights.q_c"));
+    let mut w = Weights::paper(10.0, 10.0);
+    w.r[2][2] = -1.0;
+    let e = w.validate().unwrap_err().to_string();
+    assert!(e.contains("weights.r") && e.contains("positive definite"), "{e}");
+    let mut w = Weights::paper(10.0, 10.0);
+    w.r[0][1] = 1.0;
+    assert!(w.validate().unwrap_err().to_string().contains("symmetric"));
+    let mut w = Weights::paper(10.0, 10.0);
+    w.q_theta = f64::INFINITY;
+    assert!(w.validate().unwrap_err().to_string().contains("weights.q_theta"));
+}
