@@ -372,6 +372,8 @@ pub struct SimulationSettings {
     pub end_tolerance: f64,
     /// Step cap; reaching it ends the run with [`RunStatus::MaxSteps`].
     pub max_steps: usize,
+    /// |θ_k − θ_r| above which the path counts as lost (mm).
+    pub lost_threshold: f64,
 }
 
 impl SimulationSettings {
@@ -384,6 +386,7 @@ impl SimulationSettings {
             plant_discretisation: method,
             end_tolerance: 1e-3,
             max_steps: 5000,
+            lost_threshold: 1.0,
         }
     }
 
@@ -392,6 +395,7 @@ impl SimulationSettings {
         self.model.validate()?;
         self.plant.validate()?;
         require_positive("simulation.end_tolerance", self.end_tolerance)?;
+        require_positive("simulation.lost_threshold", self.lost_threshold)?;
         if self.max_steps == 0 {
             return Err(ConfigError::out_of_range("simulation.max_steps", 0, ">= 1"));
         }
@@ -420,6 +424,9 @@ pub struct StepRecord {
     pub el_hat: f64,
     /// ε^c of (3) by projection, mm.
     pub ec_true: f64,
+    /// θ_r(x_k, y_k) of (3), mm: θ_k approximates it (§III); |θ_k − θ_r| measures the
+    /// approximation's breakdown.
+    pub theta_r: f64,
     /// QP status of the solve at k ("end" rows: solved with 0 iterations).
     pub status: QpStatus,
     /// Interior-point iterations at k.
@@ -473,6 +480,11 @@ pub struct Summary {
     pub qcqp_solves: usize,
     /// Steps where the QCQP failed (Assumption 3).
     pub qcqp_failures: usize,
+    /// max_k |θ_k − θ_r(x_k, y_k)|, mm: how far the path parameter strayed from the projection.
+    pub max_theta_mismatch: f64,
+    /// First k at which |θ_k − θ_r| exceeded `SimulationSettings::lost_threshold`: the LTV
+    /// approximation lost the path there (spec/table3.md, "Where the LTV scheme breaks down").
+    pub path_lost_at: Option<usize>,
     /// Median wall time of linearise + solve, s.
     pub median_solve_time: f64,
     /// Largest wall time of linearise + solve, s.
@@ -509,6 +521,7 @@ fn record(path: &dyn Path, k: usize, ts: f64, xi: &State, theta: f64) -> StepRec
         ec_hat: e.ec,
         el_hat: e.el,
         ec_true: pr.ec,
+        theta_r: pr.theta_r,
         status: QpStatus::Solved,
         iterations: 0,
         fallback: false,
@@ -582,12 +595,12 @@ pub fn simulate_from(
             break;
         }
     }
-    let summary = summarise(path, &log, ts, &status);
+    let summary = summarise(path, &log, ts, &status, sim.lost_threshold);
     Ok(RunResult { log, procedure1, summary, status, block_norms })
 }
 
 /// The metrics of a step log (spec/table3.md, "Metrics").
-pub fn summarise(path: &dyn Path, log: &[StepRecord], ts: f64, status: &RunStatus) -> Summary {
+pub fn summarise(path: &dyn Path, log: &[StepRecord], ts: f64, status: &RunStatus, lost_threshold: f64) -> Summary {
     let traversal_time = match (status, log.last()) {
         (RunStatus::Completed, Some(last)) => Some(last.k as f64 * ts),
         _ => None,
@@ -609,6 +622,8 @@ pub fn summarise(path: &dyn Path, log: &[StepRecord], ts: f64, status: &RunStatu
         solver_failures: controlled.iter().filter(|r| r.fallback).count(),
         qcqp_solves: log.iter().filter(|r| r.contraction == ContractionOutcome::QcqpSolved).count(),
         qcqp_failures: log.iter().filter(|r| r.contraction == ContractionOutcome::QcqpFailed).count(),
+        max_theta_mismatch: log.iter().fold(0.0, |m, r| m.max((r.theta - r.theta_r).abs())),
+        path_lost_at: log.iter().find(|r| (r.theta - r.theta_r).abs() > lost_threshold).map(|r| r.k),
         median_solve_time: times.get(times.len() / 2).copied().unwrap_or(0.0),
         max_solve_time: times.last().copied().unwrap_or(0.0),
     }

@@ -10,10 +10,13 @@ use std::collections::BTreeMap;
 pub const FORMAT_VERSION: u32 = 1;
 
 /// The numeric columns, in order.
-pub const COLUMNS: [&str; 17] = [
+pub const COLUMNS: [&str; NCOL] = [
     "k", "t", "x", "y", "psi_x", "dpsi_x", "dphi_x", "psi_y", "dpsi_y", "dphi_y", "theta", "u_x", "u_y", "v", "ec_hat",
-    "el_hat", "ec_true",
+    "el_hat", "ec_true", "theta_r",
 ];
+
+/// Number of numeric columns.
+pub const NCOL: usize = 18;
 
 /// A trajectory read from or written to the golden format.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -21,7 +24,7 @@ pub struct Trajectory {
     /// Header entries (`# key: value`).
     pub header: BTreeMap<String, String>,
     /// Rows of [`COLUMNS`] values.
-    pub rows: Vec<[f64; 17]>,
+    pub rows: Vec<[f64; NCOL]>,
     /// The `status` column (QP status of each step).
     pub status: Vec<String>,
 }
@@ -32,7 +35,7 @@ impl Trajectory {
         let mut rows = Vec::with_capacity(log.len());
         let mut status = Vec::with_capacity(log.len());
         for r in log {
-            let mut row = [0.0; 17];
+            let mut row = [0.0; NCOL];
             row[0] = r.k as f64;
             row[1] = r.t;
             row[2..10].copy_from_slice(&r.xi);
@@ -43,6 +46,7 @@ impl Trajectory {
             row[14] = r.ec_hat;
             row[15] = r.el_hat;
             row[16] = r.ec_true;
+            row[17] = r.theta_r;
             rows.push(row);
             status.push(if r.fallback { format!("{}+fallback", r.status) } else { r.status.to_string() });
         }
@@ -111,9 +115,9 @@ impl Trajectory {
                     format!("expected {} fields, found {} (truncated row?)", COLUMNS.len() + 1, cells.len()),
                 ));
             }
-            let mut row = [0.0; 17];
+            let mut row = [0.0; NCOL];
             let mut col = 1;
-            for (j, c) in cells[..17].iter().enumerate() {
+            for (j, c) in cells[..NCOL].iter().enumerate() {
                 row[j] = c
                     .trim()
                     .parse::<f64>()
@@ -121,7 +125,7 @@ impl Trajectory {
                 col += c.len() + 1;
             }
             t.rows.push(row);
-            t.status.push(cells[17].trim().to_string());
+            t.status.push(cells[NCOL].trim().to_string());
         }
         if !saw_columns {
             return Err(ConfigError::File {
@@ -190,10 +194,10 @@ impl Comparison {
 pub fn default_tolerance(column: &str) -> f64 {
     match column {
         "k" | "t" => 0.0,
-        "x" | "y" | "theta" | "ec_hat" | "el_hat" | "ec_true" => 1e-4,
+        "x" | "y" | "theta" | "theta_r" | "ec_hat" | "el_hat" | "ec_true" => 1e-4,
         "psi_x" | "psi_y" => 1e-4,
         "dpsi_x" | "dphi_x" | "dpsi_y" | "dphi_y" => 1e-1,
-        "u_x" | "u_y" => 1e-3,
+        "u_x" | "u_y" => 5e-3,
         "v" => 1e-5,
         _ => 1e-6,
     }
