@@ -146,6 +146,8 @@ pub struct StepOutput {
     pub contraction: ContractionOutcome,
     /// ‖ξ̃_{lN}, θ_{lN}‖_V at the start of the current block (if the constraint is on).
     pub v_norm_block: Option<f64>,
+    /// The linearised contraction constraint (20)-(21) in force at this step.
+    pub constraint: Option<SocConstraint>,
     /// Wall time of linearise + solve, s.
     pub solve_time: f64,
     /// The solution whose first element was applied (None on fallback).
@@ -302,7 +304,8 @@ impl<'a> Controller<'a> {
         let mut sol = self.backend.solve(&problem);
         let mut iterations = sol.iterations;
         let mut contraction = ContractionOutcome::Off;
-        if let Some(soc) = self.contraction_constraint() {
+        let constraint = self.contraction_constraint();
+        if let Some(soc) = constraint {
             contraction = ContractionOutcome::SatisfiedByQp;
             let i = soc.stage - 1;
             let violated = sol.status.is_usable() && soc.lhs(&sol.xi[i], sol.theta[i]) > soc.rhs * (1.0 + 1e-9) + 1e-12;
@@ -350,6 +353,7 @@ impl<'a> Controller<'a> {
             fallback,
             contraction,
             v_norm_block: self.block.map(|b| b.v_ln),
+            constraint,
             solve_time,
             solution,
         }
