@@ -1,4 +1,4 @@
-//! Spec tests for (3), (5), (6) and the gradients used by (11)-(12) (spec/contour.md).
+//! Spec tests for (3), (5), (6) and the gradients used by (11)-(12) (spec/s2-problem.md).
 
 use approx::assert_relative_eq;
 use mpcc::contour::*;

@@ -1,4 +1,4 @@
-//! Spec tests for (7)-(14), the trajectory approximation and Procedure 1 (spec/ltv.md).
+//! Spec tests for (7)-(14), the trajectory approximation and Procedure 1 (spec/s3a-ltv.md).
 
 use approx::assert_relative_eq;
 use mpcc::closed_loop::{Controller, SimulationSettings};
@@ -176,7 +176,7 @@ fn procedure_1_converges_and_its_fixed_point_reproduces_itself() {
 
 #[test]
 fn kkt_residuals_and_condensed_agreement_on_a_closed_loop_run() {
-    // Every step of the first 300 steps of the (1000, 0.1) run (the harder one) — spec/ltv.md
+    // Every step of the first 300 steps of the (1000, 0.1) run (the harder one) — spec/s3a-ltv.md
     // "KKT scaling" defines the relative residuals; 1e-6 is the acceptance bound.
     let (path, sim, s) = start(1);
     let mut ctrl = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
@@ -199,7 +199,7 @@ fn kkt_residuals_and_condensed_agreement_on_a_closed_loop_run() {
             assert!(c.status.is_usable());
             let rel = (c.objective - sol.objective).abs() / sol.objective.abs();
             // Objective agreement: both solved to gap 1e-10; the flat directions of the problem
-            // leave ~1e-5 relative (measured max 2.5e-5 over whole runs, spec/ltv.md).
+            // leave ~1e-5 relative (measured max 2.5e-5 over whole runs, spec/s3a-ltv.md).
             assert!(rel <= 1e-4, "step {k}: objectives {} vs {}", sol.objective, c.objective);
             du0.push((c.plan.u[0] - sol.plan.u[0]).norm());
         }
@@ -209,7 +209,7 @@ fn kkt_residuals_and_condensed_agreement_on_a_closed_loop_run() {
     du0.sort_by(f64::total_cmp);
     let median = du0[du0.len() / 2];
     let max = du0[du0.len() - 1];
-    // First-input agreement (spec/ltv.md, "Two formulations"): median ≤ 1e-4 A, max ≤ 5e-3 A.
+    // First-input agreement (spec/s3a-ltv.md, "Two formulations"): median ≤ 1e-4 A, max ≤ 5e-3 A.
     assert!(median <= 1e-4 && max <= 5e-3, "median {median:e}, max {max:e}, worst KKT {worst_kkt:e}");
 }
 

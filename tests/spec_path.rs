@@ -1,4 +1,4 @@
-//! Spec tests for the path (2) and the arc-length spline of ref. [9] (spec/path.md).
+//! Spec tests for the path (2) and the arc-length spline of ref. [9] (spec/s2-problem.md).
 
 use approx::assert_relative_eq;
 use mpcc::path::*;
@@ -91,7 +91,7 @@ proptest! {
     fn spline_is_arc_length_to_1e6_and_hits_its_ends(w in waypoints()) {
         let s = QuinticSpline::through(&w, SplineOptions::default()).unwrap();
         // The re-fit targets 1e-7 at 7 points per piece; 1e-6 allows for the sampling here
-        // falling between those points (spec/path.md, "Accuracy").
+        // falling between those points (spec/s2-problem.md, "Accuracy").
         let e = max_speed_error(&s, 20_000);
         prop_assert!(e <= 1e-6, "speed error {e}");
         let first = s.point(s.theta_start()).pos;

@@ -1,4 +1,4 @@
-//! Spec tests for eq. (1), (33) and Table II (spec/plant.md).
+//! Spec tests for eq. (1), (33) and Table II (spec/s4-simulation.md).
 
 use approx::assert_relative_eq;
 use mpcc::plant::*;
@@ -14,7 +14,7 @@ fn table_ii_values() {
     assert_eq!(PlantParams::default(), p);
 }
 
-/// The coupling mode of one axis without friction (spec/plant.md, "Spectrum"):
+/// The coupling mode of one axis without friction (spec/s4-simulation.md, "Spectrum"):
 /// ω² = k (J_m + J_l)/(J_m J_l), 2ζω = c (J_m + J_l)/(J_m J_l).
 fn coupling_mode(p: &PlantParams) -> (f64, f64) {
     let inv = (p.j_m + p.j_l) / (p.j_m * p.j_l);

@@ -1,5 +1,5 @@
 //! Spec tests for §III-B: (15)-(32), Assumptions 1-4, Lemma 1, Theorem 1, Remarks 1-5
-//! (spec/stability.md).
+//! (spec/s3b-stability.md).
 
 use approx::assert_relative_eq;
 use mpcc::closed_loop::*;
@@ -97,7 +97,7 @@ fn theorem_1_holds_for_the_paper_parameters_on_the_reference_contour() {
     assert_relative_eq!(t.lemma1.lambda1, s * g * 50.0 * 0.22 / 100.0, max_relative = 1e-14);
     assert_relative_eq!(t.lemma1.lambda2, s * g * 2500.0 * 0.22 * 0.22, max_relative = 1e-14);
     assert_relative_eq!(t.condition1.margin, 1.0 - 0.997 - t.lemma1.lambda1, max_relative = 1e-12);
-    // What α = 0.997, α̃ = 4.138 imply (spec/stability.md): G v_max < 1.897, G v_max² < 0.5234.
+    // What α = 0.997, α̃ = 4.138 imply (spec/s3b-stability.md): G v_max < 1.897, G v_max² < 0.5234.
     let (gv, gv2) = implied_path_limits(50, &c);
     assert_relative_eq!(gv, 0.003 * 100.0 / (s * 50.0), max_relative = 1e-12);
     assert_relative_eq!(gv2, 4.138 / (s * 2500.0), max_relative = 1e-12);
@@ -248,4 +248,15 @@ fn the_qcqp_20_is_solved_when_the_qp_violates_the_contraction() {
     }
     assert!(qcqp > 0, "the QCQP was never needed");
     eprintln!("QCQP solved on {qcqp} of 150 steps");
+}
+
+#[test]
+fn remark_4_without_linearisation_error_any_alpha_in_0_1_works() {
+    // G = 0 (a straight line): λ1 = λ2 = 0, so Theorem 1 reduces to α ∈ (0, 1), α̃ > 0.
+    for (alpha, alpha_tilde) in [(0.5, 1e-6), (0.999_999, 1e-3), (1e-6, 100.0)] {
+        let c = ContractionSettings { alpha, alpha_tilde, ..ContractionSettings::paper() };
+        let t = theorem1(0.0, 50, 10.0, &c);
+        assert!(t.stable, "α = {alpha}, α̃ = {alpha_tilde}");
+        assert_eq!(t.lemma1.lambda1, 0.0);
+    }
 }

@@ -67,7 +67,7 @@ pub fn solve_conic(qp: &SparseQp, settings: &SolverSettings) -> ConicResult {
         .presolve_enable(false)
         // Ruiz equilibration makes this problem worse: with it Clarabel ends 6 of 120 sampled
         // steps of the (1000, 0.1) run at reduced accuracy or with a numerical error, and the
-        // accepted solutions miss the optimum by up to 15 %; without it, none (spec/ltv.md).
+        // accepted solutions miss the optimum by up to 15 %; without it, none (spec/s3a-ltv.md).
         .equilibrate_enable(false)
         .build()
     else {

@@ -8,7 +8,7 @@
 //! - complementarity: the duality gap `Σ sᵀz` over the cones with s = b − Ax (clipped to the
 //!   cone for inequality rows), which bounds the objective's distance from the optimum.
 //!
-//! Each is reported relative to the data's scale (spec/ltv.md, "KKT scaling"):
+//! Each is reported relative to the data's scale (spec/s3a-ltv.md, "KKT scaling"):
 //! primal by `1 + max(‖Ax‖∞, ‖b‖∞)`, stationarity by `1 + max(‖Px‖∞, ‖q‖∞, ‖Aᵀz‖∞)`,
 //! dual feasibility by `1 + ‖z‖∞`, complementarity by `1 + |½xᵀPx + qᵀx|`.
 

@@ -1,0 +1,38 @@
+//! Prints the derived numbers quoted in spec/ (run: cargo run --release --example numbers).
+use mpcc::contraction::ContractionSettings;
+use mpcc::path::{Path, QuinticSpline, SplineOptions};
+use mpcc::plant::{Discretisation, PlantParams};
+use mpcc::reference::*;
+use mpcc::stability::*;
+
+fn max_speed_error(path: &dyn Path, samples: usize) -> f64 {
+    (0..=samples)
+        .map(|i| path.theta_start() * (1.0 - i as f64 / samples as f64))
+        .map(|th| (path.point(th).d1.norm() - 1.0).abs())
+        .fold(0.0, f64::max)
+}
+
+fn main() {
+    let plant = PlantParams::table_ii();
+    println!("rigid acceleration per A: {:.1} mm/s^2", plant.rigid_acceleration_per_amp());
+    for m in [Discretisation::Euler, Discretisation::Zoh] {
+        println!("spectral radius ({m}): {:.5}", plant.discrete(m).spectral_radius());
+    }
+    let path = reference_path();
+    println!("reference contour: length {:.4} mm, {} knots", path.length(), path.knots().len());
+    println!("reference speed error max |‖dP/dθ‖−1| (1e6 samples): {:.2e}", max_speed_error(&path, 1_000_000));
+    for h in [1.0, 0.5, 0.25] {
+        let o = SplineOptions { max_knot_spacing: h, speed_tolerance: 1.0 };
+        let p = QuinticSpline::through(&REFERENCE_WAYPOINTS, o).unwrap();
+        println!("  fixed spacing {h} mm: speed error {:.2e}", max_speed_error(&p, 200_000));
+    }
+    let g = g_assumption4(&plant, &path, 16);
+    let c = ContractionSettings::paper();
+    let t = theorem1(g, 50, REFERENCE_V_MAX, &c);
+    println!("G = {g:.5} 1/mm; G v_max = {:.5}; G v_max^2 = {:.5}", g * REFERENCE_V_MAX, g * REFERENCE_V_MAX.powi(2));
+    println!("lambda1 = {:.4e}, lambda2 = {:.5}", t.lemma1.lambda1, t.lemma1.lambda2);
+    println!("alpha + lambda1 = {:.6} (margin {:.3e}); alpha_tilde - lambda2 = {:.4}", 0.997 + t.lemma1.lambda1, t.condition1.margin, t.condition2.margin);
+    println!("alpha_max = {:.6}, alpha_tilde_min = {:.5}, p_min(alpha=0.997) = {:.4}", t.alpha_max, t.alpha_tilde_min, t.p_min_for_alpha);
+    let (gv, gv2) = implied_path_limits(50, &c);
+    println!("implied by alpha=0.997, alpha_tilde=4.138: G v_max < {gv:.4}, G v_max^2 < {gv2:.5}");
+}
