@@ -9,9 +9,16 @@ fn main() {
     let sim = SimulationSettings::nominal(Discretisation::Zoh);
     println!("| v_max (mm/sample) | q_c | q_θ | traversal (s) | max ε^c (mm) | max ε̂c (mm) | max |θ−θ_r| (mm) | path lost at k |");
     println!("|---|---|---|---|---|---|---|---|");
-    for (v_max, q_c, q_theta) in
-        [(0.22, 10.0, 10.0), (0.4, 10.0, 10.0), (0.8, 10.0, 10.0), (0.4, 1.0, 10.0), (0.8, 1.0, 10.0), (0.8, 1.0, 100.0), (1.5, 1.0, 100.0), (2.0, 0.1, 100.0)]
-    {
+    for (v_max, q_c, q_theta) in [
+        (0.22, 10.0, 10.0),
+        (0.4, 10.0, 10.0),
+        (0.8, 10.0, 10.0),
+        (0.4, 1.0, 10.0),
+        (0.8, 1.0, 10.0),
+        (0.8, 1.0, 100.0),
+        (1.5, 1.0, 100.0),
+        (2.0, 0.1, 100.0),
+    ] {
         let s = ControllerSettings::paper(q_c, q_theta, v_max);
         let r = simulate(&path, &sim, &s).expect("valid settings");
         let m = &r.summary;

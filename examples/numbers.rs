@@ -31,8 +31,16 @@ fn main() {
     let t = theorem1(g, 50, REFERENCE_V_MAX, &c);
     println!("G = {g:.5} 1/mm; G v_max = {:.5}; G v_max^2 = {:.5}", g * REFERENCE_V_MAX, g * REFERENCE_V_MAX.powi(2));
     println!("lambda1 = {:.4e}, lambda2 = {:.5}", t.lemma1.lambda1, t.lemma1.lambda2);
-    println!("alpha + lambda1 = {:.6} (margin {:.3e}); alpha_tilde - lambda2 = {:.4}", 0.997 + t.lemma1.lambda1, t.condition1.margin, t.condition2.margin);
-    println!("alpha_max = {:.6}, alpha_tilde_min = {:.5}, p_min(alpha=0.997) = {:.4}", t.alpha_max, t.alpha_tilde_min, t.p_min_for_alpha);
+    println!(
+        "alpha + lambda1 = {:.6} (margin {:.3e}); alpha_tilde - lambda2 = {:.4}",
+        0.997 + t.lemma1.lambda1,
+        t.condition1.margin,
+        t.condition2.margin
+    );
+    println!(
+        "alpha_max = {:.6}, alpha_tilde_min = {:.5}, p_min(alpha=0.997) = {:.4}",
+        t.alpha_max, t.alpha_tilde_min, t.p_min_for_alpha
+    );
     let (gv, gv2) = implied_path_limits(50, &c);
     println!("implied by alpha=0.997, alpha_tilde=4.138: G v_max < {gv:.4}, G v_max^2 < {gv2:.5}");
 }

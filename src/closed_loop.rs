@@ -275,7 +275,7 @@ impl<'a> Controller<'a> {
     /// J of (7) for `plan` from (ξ, θ).
     pub fn true_cost(&self, xi: &State, theta: f64, plan: &Plan) -> f64 {
         let (xs, ts) = rollout(&self.model, xi, theta, plan);
-        cost_7(self.path, &self.settings.weights, &xs, &ts, &plan.u, &plan.v, &self.u_prev, self.v_prev)
+        cost_7(self.path, &self.settings.weights, &xs, &ts, plan, &self.u_prev, self.v_prev)
     }
 
     /// The linearised contraction constraint in force at the current step, if any.

@@ -4,6 +4,7 @@ use crate::contour::contour_errors;
 use crate::error::{require_positive, ConfigError};
 use crate::path::Path;
 use crate::plant::{Input, State, IX, IY};
+use crate::qp::Plan;
 use nalgebra::{Matrix2, Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -61,14 +62,13 @@ impl Weights {
 /// errors at ξ_{k+1..k+N}, θ_{k+1..k+N}; increments Δu_{k+i−1} = u_{k+i−1} − u_{k+i−2} over the
 /// inputs u_k..u_{k+N−1} actually decided, with u_{k−1}, v_{k−1} the last applied inputs.
 ///
-/// `xi[i]`, `theta[i]` are the states at k+i+1; `u[i]`, `v[i]` the inputs at k+i.
+/// `xi[i]`, `theta[i]` are the states at k+i+1; `plan.u[i]`, `plan.v[i]` the inputs at k+i.
 pub fn cost_7(
     path: &dyn Path,
     weights: &Weights,
     xi: &[State],
     theta: &[f64],
-    u: &[Input],
-    v: &[f64],
+    plan: &Plan,
     u_prev: &Input,
     v_prev: f64,
 ) -> f64 {
@@ -79,10 +79,11 @@ pub fn cost_7(
     for i in 0..xi.len() {
         let e = contour_errors(path, xi[i][IX], xi[i][IY], theta[i]);
         let ev = nalgebra::Vector2::new(e.ec, e.el);
-        let d = Vector3::new(u[i][0] - up[0], u[i][1] - up[1], v[i] - vp);
+        let (u, v) = (plan.u[i], plan.v[i]);
+        let d = Vector3::new(u[0] - up[0], u[1] - up[1], v - vp);
         j += (ev.transpose() * q * ev)[0] - weights.q_theta * theta[i] + (d.transpose() * r * d)[0];
-        up = u[i];
-        vp = v[i];
+        up = u;
+        vp = v;
     }
     j
 }

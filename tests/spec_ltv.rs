@@ -79,7 +79,7 @@ fn cost_13_equals_cost_7_at_the_linearisation_point() {
     let qp = prob.to_sparse();
     let ja = qp.objective(&staged_x(&prob, &plan));
     let (xs, ts) = rollout(ctrl.model(), &xi0, th0, &plan);
-    let j = cost_7(&path, &s.weights, &xs, &ts, &plan.u, &plan.v, &Input::zeros(), 0.0);
+    let j = cost_7(&path, &s.weights, &xs, &ts, &plan, &Input::zeros(), 0.0);
     // 1e-9 relative: the same sums in a different order.
     assert_relative_eq!(ja, j, max_relative = 1e-9);
 }

@@ -14,7 +14,10 @@ fn required() -> Vec<String> {
     let mut v: Vec<String> = (1..=33).map(|i| format!("({i})")).collect();
     v.extend((1..=4).map(|i| format!("Assumption {i}")));
     v.extend((1..=5).map(|i| format!("Remark {i}")));
-    v.extend(["Lemma 1", "Theorem 1", "Procedure 1", "Control Algorithm 1", "Table I", "Table II", "Table III"].map(String::from));
+    v.extend(
+        ["Lemma 1", "Theorem 1", "Procedure 1", "Control Algorithm 1", "Table I", "Table II", "Table III"]
+            .map(String::from),
+    );
     v
 }
 
@@ -50,7 +53,10 @@ fn entries() -> BTreeMap<String, Entry> {
             if let Some(h) = line.strip_prefix("### ") {
                 let id = h.trim().to_string();
                 assert!(!map.contains_key(&id), "{id} has two entries");
-                map.insert(id.clone(), Entry { file: f.file_name().unwrap().to_string_lossy().into(), ..Entry::default() });
+                map.insert(
+                    id.clone(),
+                    Entry { file: f.file_name().unwrap().to_string_lossy().into(), ..Entry::default() },
+                );
                 current = Some(id);
             } else if line.starts_with("## ") || line.starts_with("# ") {
                 current = None;
@@ -157,7 +163,8 @@ fn every_numbered_item_has_an_entry_with_code_and_tests_or_a_reason() {
                 match e.status.as_deref() {
                     Some(s) if s.starts_with("planned: issue") => planned.push(format!("{id}: {s}")),
                     Some(s) if s.starts_with("not applicable:") && s.len() > "not applicable:".len() + 10 => {}
-                    Some(s) => problems.push(format!("{id}: status `{s}` must be `planned: issue N` or `not applicable: <reason>`")),
+                    Some(s) => problems
+                        .push(format!("{id}: status `{s}` must be `planned: issue N` or `not applicable: <reason>`")),
                     None if e.code.is_empty() || e.tests.is_empty() => {
                         problems.push(format!("{id} ({}): needs code and tests, or a status", e.file))
                     }

@@ -32,7 +32,7 @@ impl Triplets {
     /// Compressed sparse column arrays (colptr, rowval, nzval) with duplicates summed.
     pub fn to_csc(&self) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
         let mut e = self.entries.clone();
-        e.sort_by(|a, b| (a.1, a.0).cmp(&(b.1, b.0)));
+        e.sort_by_key(|t| (t.1, t.0));
         let mut colptr = vec![0usize; self.cols + 1];
         let mut rowval = Vec::with_capacity(e.len());
         let mut nzval: Vec<f64> = Vec::with_capacity(e.len());
