@@ -24,6 +24,7 @@
 #![deny(missing_docs)]
 
 pub mod closed_loop;
+pub mod config;
 pub mod contour;
 pub mod contraction;
 pub mod cost;

@@ -68,15 +68,32 @@ fn printed_euler_model_is_unstable_while_zoh_is_stable() {
 }
 
 #[test]
-fn zoh_agrees_with_euler_to_first_order_in_ts() {
-    // exp(Ac Ts) = I + Ac Ts + O(Ts²): halving Ts quarters the difference to Euler.
-    let mut p = PlantParams::table_ii();
-    let diff = |p: &PlantParams| (p.zoh().0 - p.euler_as_printed().0).norm();
-    let d1 = diff(&p);
-    p.ts /= 2.0;
-    let d2 = diff(&p);
-    // ratio 4 up to O(Ts³) terms, which at ωTs ≈ 0.5 are ~25 %.
-    assert!(d1 / d2 > 3.0 && d1 / d2 < 5.0, "ratio {}", d1 / d2);
+fn zoh_matches_an_independent_taylor_series_of_the_matrix_exponential() {
+    // [A B; 0 I] = exp([Ac Bc; 0 0] Ts): recompute A = Σ (Ac Ts)^j / j! and B = Σ Ac^j Bc Ts^{j+1}/(j+1)!
+    // with 60 terms (‖Ac Ts‖ ≈ 270, but the series is summed in scaled steps below).
+    let p = PlantParams::table_ii();
+    let (ac, bc) = p.continuous();
+    // scaling and squaring by hand: h = Ts / 2^10, series for exp(Ac h), then square 10 times.
+    let h = p.ts / 1024.0;
+    let mut a = StateMatrix::identity();
+    let mut b = InputMatrix::zeros();
+    let mut term = StateMatrix::identity();
+    let mut fact = 1.0;
+    for j in 1..=20 {
+        fact *= j as f64;
+        b += term * bc * (h.powi(j) / fact); // term = Ac^{j−1}
+        term *= ac;
+        a += term * (h.powi(j) / fact);
+    }
+    for _ in 0..10 {
+        // exp(2X): A₂ = A², B₂ = (A + I) B
+        b = (a + StateMatrix::identity()) * b;
+        a = a * a;
+    }
+    let (az, bz) = p.zoh();
+    // 1e-9 relative: 10 squarings amplify rounding by ~2^10 · 1e-16 · ‖A‖.
+    assert_relative_eq!(az, a, max_relative = 1e-9, epsilon = 1e-9);
+    assert_relative_eq!(bz, b, max_relative = 1e-9, epsilon = 1e-12);
 }
 
 #[test]
@@ -84,8 +101,10 @@ fn rigid_body_acceleration_is_10_6_m_per_s2_per_amp() {
     let p = PlantParams::table_ii();
     // K_t τ / (J_m + J_l) = 0.5105 · 0.7958 / 3.83e-5 mm/s² (hand computation: 10 607).
     assert_relative_eq!(p.rigid_acceleration_per_amp(), 10_607.0, max_relative = 1e-3);
-    // Simulated: 1 A on both axes from rest for 100 ms; x ≈ ½ a t² within friction losses.
-    for method in [Discretisation::Euler, Discretisation::Zoh] {
+    // Simulated (ZOH; the printed Euler model's unstable coupling mode, E1b, grows by 1.0758^100
+    // ≈ 1500 over this horizon and swamps the rigid motion): 1 A on both axes from rest for
+    // 100 ms; x ≈ ½ a t² within friction losses.
+    for method in [Discretisation::Zoh] {
         let m = p.discrete(method);
         let mut xi = State::zeros();
         let u = Input::new(1.0, 1.0);

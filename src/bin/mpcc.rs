@@ -54,6 +54,17 @@ enum Command {
         #[arg(long, default_value_t = 8)]
         iterations: usize,
     },
+    /// Audit Theorem 1's conditions for a configuration (default: Table III's first row); exits 1 on FAIL.
+    ///
+    /// Example: mpcc audit --config configs/violating.toml --json
+    Audit {
+        /// TOML configuration (configs/*.toml); the reference (10, 10) setup if omitted.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Print the report as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Compare two trajectories in the golden format; exits 1 on mismatch.
     ///
     /// Example: mpcc compare golden/table3_qc10_qt10.csv out/table3_qc10_qt10.csv
@@ -189,6 +200,98 @@ fn compare_cmd(a: PathBuf, b: PathBuf, tol: Option<f64>, row_tol: usize) -> Resu
     Ok(ok)
 }
 
+fn audit(config: Option<PathBuf>, json: bool) -> Result<bool, String> {
+    let cfg = match &config {
+        Some(p) => mpcc::config::RunConfig::read(p).map_err(|e| e.to_string())?,
+        None => mpcc::config::RunConfig::from_toml(
+            include_str!("../../configs/table3_qc10_qt10.toml"),
+            "configs/table3_qc10_qt10.toml",
+        )
+        .map_err(|e| e.to_string())?,
+    };
+    let contraction = cfg
+        .controller
+        .contraction
+        .ok_or_else(|| "the configuration has no [controller.contraction]: nothing to audit".to_string())?;
+    let path = cfg.path.build().map_err(|e| e.to_string())?;
+    let g = mpcc::stability::g_assumption4(&cfg.plant, path.as_ref(), 32);
+    let t = mpcc::stability::theorem1(g, cfg.controller.horizon, cfg.controller.v_max, &contraction);
+    // Assumption 1: ξ_d(0) is an equilibrium of the model (1).
+    let model = cfg.plant.discrete(cfg.discretisation);
+    let xd0 = mpcc::contraction::xi_d(&cfg.plant, path.as_ref(), 0.0);
+    let eq_residual = (model.step(&xd0, &mpcc::plant::Input::zeros()) - xd0).norm();
+    let a1_pass = eq_residual <= 1e-9 * (1.0 + xd0.norm());
+    let pass = t.stable && a1_pass;
+    if json {
+        let v = serde_json::json!({
+            "config": config.as_ref().map(|p| p.display().to_string()),
+            "horizon": cfg.controller.horizon,
+            "v_max": cfg.controller.v_max,
+            "contraction": contraction,
+            "assumption1": { "equilibrium_residual": eq_residual, "pass": a1_pass },
+            "assumption4": { "g": g },
+            "theorem1": t,
+            "pass": pass,
+        });
+        println!("{}", serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?);
+        return Ok(pass);
+    }
+    let verdict = |p: bool| if p { "PASS" } else { "FAIL" };
+    println!(
+        "audit of {} (N = {}, v_max = {} mm/sample, σmax(P) = {:e}, p = {}, α = {}, α̃ = {})",
+        config.as_ref().map_or("configs/table3_qc10_qt10.toml (built in)".to_string(), |p| p.display().to_string()),
+        cfg.controller.horizon,
+        cfg.controller.v_max,
+        contraction.sigma_max(),
+        contraction.p,
+        contraction.alpha,
+        contraction.alpha_tilde
+    );
+    println!("{:<34} {:<28} {:>12} {:>12} {:>12}  verdict", "item", "condition", "value", "bound", "margin");
+    println!(
+        "{:<34} {:<28} {:>12.3e} {:>12.1e} {:>12}  {}",
+        "Assumption 1",
+        "xi_d(0) is an equilibrium",
+        eq_residual,
+        1e-9,
+        "",
+        verdict(a1_pass)
+    );
+    println!("{:<34} {:<28} {:>12.5} {:>12} {:>12}  (1/mm)", "Assumption 4", "G = max |1/2 d2 xi_d|", g, "", "");
+    println!("{:<34} {:<28} {:>12.5e} {:>12} {:>12}", "Lemma 1", "lambda1", t.lemma1.lambda1, "", "");
+    println!("{:<34} {:<28} {:>12.5e} {:>12} {:>12}", "Lemma 1", "lambda2", t.lemma1.lambda2, "", "");
+    for c in [&t.condition1, &t.condition2, &t.remark3] {
+        println!(
+            "{:<34} {:<28} {:>12.6} {:>12.6} {:>12.3e}  {}",
+            c.name,
+            c.statement,
+            c.value,
+            c.bound,
+            c.margin,
+            verdict(c.pass)
+        );
+    }
+    let c = &t.condition1_as_printed;
+    println!(
+        "{:<34} {:<28} {:>12.6} {:>12.6} {:>12.3e}  {} (errata E4: not used)",
+        c.name,
+        c.statement,
+        c.value,
+        c.bound,
+        c.margin,
+        verdict(c.pass)
+    );
+    println!(
+        "admissible: alpha < {:.6}, alpha_tilde > {:.6}; Remark 5: p > {:.4} for alpha = {}",
+        t.alpha_max, t.alpha_tilde_min, t.p_min_for_alpha, contraction.alpha
+    );
+    println!(
+        "verdict: {}",
+        if pass { "PASS — Theorem 1's conditions hold" } else { "FAIL — Theorem 1's conditions do not hold" }
+    );
+    Ok(pass)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -207,6 +310,7 @@ fn main() -> ExitCode {
                 .map_err(|e| e.to_string())
         }
         Command::Compare { a, b, tol, row_tol } => compare_cmd(a, b, tol, row_tol),
+        Command::Audit { config, json } => audit(config, json),
     };
     match result {
         Ok(true) => ExitCode::SUCCESS,

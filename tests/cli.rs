@@ -1,0 +1,84 @@
+//! End-to-end tests of the `mpcc` binary: audit, compare and their error paths.
+
+use std::process::Command;
+
+fn mpcc(args: &[&str]) -> (i32, String, String) {
+    let out =
+        Command::new(env!("CARGO_BIN_EXE_mpcc")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
+#[test]
+fn audit_passes_on_the_table_iii_configs() {
+    for cfg in ["configs/table3_qc10_qt10.toml", "configs/table3_qc1000_qt0.1.toml"] {
+        let (code, out, err) = mpcc(&["audit", "--config", cfg]);
+        assert_eq!(code, 0, "{cfg}: {out}{err}");
+        assert!(out.contains("verdict: PASS") && out.contains("alpha + lambda1 < 1"), "{out}");
+    }
+}
+
+#[test]
+fn audit_fails_on_a_violating_config_with_exit_1_and_json() {
+    let (code, out, _) = mpcc(&["audit", "--config", "configs/violating.toml"]);
+    assert_eq!(code, 1, "{out}");
+    assert!(out.contains("FAIL"));
+    let (code, out, _) = mpcc(&["audit", "--config", "configs/violating.toml", "--json"]);
+    assert_eq!(code, 1);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["pass"], false);
+    assert_eq!(v["theorem1"]["condition2"]["pass"], false);
+    assert_eq!(v["theorem1"]["condition1"]["pass"], false);
+    assert_eq!(v["theorem1"]["condition1_as_printed"]["pass"], true);
+}
+
+#[test]
+fn bad_invocations_get_one_line_errors() {
+    let dir = std::env::temp_dir().join(format!("mpcc-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let unknown = dir.join("unknown.toml");
+    std::fs::write(&unknown, "bogus = 1\n").unwrap();
+    let (code, _, err) = mpcc(&["audit", "--config", unknown.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("unknown field `bogus`") && err.contains("line 1"), "{err}");
+    let bad = dir.join("bad.toml");
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/table3_qc10_qt10.toml")).unwrap();
+    std::fs::write(&bad, text.replace("q_c = 10.0", "q_c = -1.0")).unwrap();
+    let (code, _, err) = mpcc(&["audit", "--config", bad.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("weights.q_c") && err.contains("-1"), "{err}");
+    let (code, _, err) = mpcc(&["audit", "--config", "no/such/file.toml"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("no/such/file.toml"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    let empty = dir.join("empty.csv");
+    std::fs::write(&empty, "").unwrap();
+    let (code, _, err) = mpcc(&["compare", "golden/table3_qc10_qt10.csv", empty.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("empty or truncated"), "{err}");
+}
+
+#[test]
+fn compare_matches_a_file_with_itself_and_finds_a_divergence() {
+    let g = "golden/table3_qc10_qt10.csv";
+    let (code, out, _) = mpcc(&["compare", g, g]);
+    assert_eq!(code, 0, "{out}");
+    assert!(out.contains("MATCH"));
+    // perturb x in row 100 by 1e-3 mm (10× the tolerance)
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/golden/table3_qc10_qt10.csv")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let first_data = lines.iter().position(|l| l.starts_with("k,")).unwrap() + 1;
+    let row = &mut lines[first_data + 100];
+    let mut cells: Vec<String> = row.split(',').map(String::from).collect();
+    let x: f64 = cells[2].parse().unwrap();
+    cells[2] = format!("{:?}", x + 1e-3);
+    *row = cells.join(",");
+    let p = std::env::temp_dir().join(format!("mpcc-cmp-{}.csv", std::process::id()));
+    std::fs::write(&p, lines.join("\n")).unwrap();
+    let (code, out, _) = mpcc(&["compare", g, p.to_str().unwrap()]);
+    assert_eq!(code, 1, "{out}");
+    assert!(out.contains("first divergence beyond tolerance at row 100"), "{out}");
+}
