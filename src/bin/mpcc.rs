@@ -260,9 +260,15 @@ fn audit(config: Option<PathBuf>, json: bool) -> Result<bool, String> {
     println!("{:<34} {:<28} {:>12.5} {:>12} {:>12}  (1/mm)", "Assumption 4", "G = max |1/2 d2 xi_d|", g, "", "");
     println!("{:<34} {:<28} {:>12.5e} {:>12} {:>12}", "Lemma 1", "lambda1", t.lemma1.lambda1, "", "");
     println!("{:<34} {:<28} {:>12.5e} {:>12} {:>12}", "Lemma 1", "lambda2", t.lemma1.lambda2, "", "");
-    for c in [&t.condition1, &t.condition2, &t.remark3] {
+    let conditions = [
+        (&t.condition1, ""),
+        (&t.condition2, ""),
+        (&t.remark3, ""),
+        (&t.condition1_as_printed, " (errata E4: not used)"),
+    ];
+    for (c, note) in conditions {
         println!(
-            "{:<34} {:<28} {:>12.6} {:>12.6} {:>12.3e}  {}",
+            "{:<34} {:<28} {:>12.6} {:>12.6} {:>12.3e}  {}{note}",
             c.name,
             c.statement,
             c.value,
@@ -271,16 +277,6 @@ fn audit(config: Option<PathBuf>, json: bool) -> Result<bool, String> {
             verdict(c.pass)
         );
     }
-    let c = &t.condition1_as_printed;
-    println!(
-        "{:<34} {:<28} {:>12.6} {:>12.6} {:>12.3e}  {} (errata E4: not used)",
-        c.name,
-        c.statement,
-        c.value,
-        c.bound,
-        c.margin,
-        verdict(c.pass)
-    );
     println!(
         "admissible: alpha < {:.6}, alpha_tilde > {:.6}; Remark 5: p > {:.4} for alpha = {}",
         t.alpha_max, t.alpha_tilde_min, t.p_min_for_alpha, contraction.alpha
