@@ -105,6 +105,8 @@ impl ControllerSettings {
         }
         self.procedure1.validate()?;
         require_positive("controller.solver.tol", self.solver.tol)?;
+        require_positive("controller.solver.tol_gap_abs", self.solver.tol_gap_abs)?;
+        require_positive("controller.solver.tol_gap_rel", self.solver.tol_gap_rel)?;
         if self.solver.max_iter == 0 {
             return Err(ConfigError::out_of_range("controller.solver.max_iter", 0, ">= 1"));
         }

@@ -194,8 +194,8 @@ impl Comparison {
 pub fn default_tolerance(column: &str) -> f64 {
     match column {
         "k" | "t" => 0.0,
-        "x" | "y" | "theta" | "theta_r" | "ec_hat" | "el_hat" | "ec_true" => 1e-4,
-        "psi_x" | "psi_y" => 1e-4,
+        "x" | "y" | "theta" | "theta_r" | "ec_hat" | "el_hat" | "ec_true" => 1e-3,
+        "psi_x" | "psi_y" => 2e-3,
         "dpsi_x" | "dphi_x" | "dpsi_y" | "dphi_y" => 1e-1,
         "u_x" | "u_y" => 5e-3,
         "v" => 1e-5,

@@ -67,14 +67,14 @@ fn compare_matches_a_file_with_itself_and_finds_a_divergence() {
     let (code, out, _) = mpcc(&["compare", g, g]);
     assert_eq!(code, 0, "{out}");
     assert!(out.contains("MATCH"));
-    // perturb x in row 100 by 1e-3 mm (10× the tolerance)
+    // perturb x in row 100 by 1e-2 mm (10× the tolerance)
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/golden/table3_qc10_qt10.csv")).unwrap();
     let mut lines: Vec<String> = text.lines().map(String::from).collect();
     let first_data = lines.iter().position(|l| l.starts_with("k,")).unwrap() + 1;
     let row = &mut lines[first_data + 100];
     let mut cells: Vec<String> = row.split(',').map(String::from).collect();
     let x: f64 = cells[2].parse().unwrap();
-    cells[2] = format!("{:?}", x + 1e-3);
+    cells[2] = format!("{:?}", x + 1e-2);
     *row = cells.join(",");
     let p = std::env::temp_dir().join(format!("mpcc-cmp-{}.csv", std::process::id()));
     std::fs::write(&p, lines.join("\n")).unwrap();

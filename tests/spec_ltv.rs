@@ -176,9 +176,15 @@ fn procedure_1_converges_and_its_fixed_point_reproduces_itself() {
 
 #[test]
 fn kkt_residuals_and_condensed_agreement_on_a_closed_loop_run() {
-    // Every step of the first 300 steps of the (1000, 0.1) run (the harder one) — spec/s3a-ltv.md
-    // "KKT scaling" defines the relative residuals; 1e-6 is the acceptance bound.
-    let (path, sim, s) = start(1);
+    // Every step of both Table III runs — spec/s3a-ltv.md "KKT scaling" defines the relative
+    // residuals; 1e-6 is the acceptance bound.
+    for row in 0..2 {
+        kkt_and_condensed(row);
+    }
+}
+
+fn kkt_and_condensed(row: usize) {
+    let (path, sim, s) = start(row);
     let mut ctrl = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
     let p0 = path.point(path.theta_start()).pos;
     let mut xi: State = sim.model.equilibrium(p0.x, p0.y);
@@ -187,7 +193,9 @@ fn kkt_residuals_and_condensed_agreement_on_a_closed_loop_run() {
     let plant = sim.plant.discrete(Discretisation::Zoh);
     let mut du0 = Vec::new();
     let mut worst_kkt: f64 = 0.0;
-    for k in 0..300 {
+    let mut k = 0;
+    while th < -1e-3 {
+        k += 1;
         let prob = ctrl.problem(&xi, th, ctrl.warm_start());
         let out = ctrl.step(&xi, th);
         let sol = out.solution.as_ref().expect("QP solved");
@@ -198,9 +206,8 @@ fn kkt_residuals_and_condensed_agreement_on_a_closed_loop_run() {
             let c = solve_condensed(&prob, &s.solver);
             assert!(c.status.is_usable());
             let rel = (c.objective - sol.objective).abs() / sol.objective.abs();
-            // Objective agreement: both solved to gap 1e-10; the flat directions of the problem
-            // leave ~1e-5 relative (measured max 2.5e-5 over whole runs, spec/s3a-ltv.md).
-            assert!(rel <= 1e-4, "step {k}: objectives {} vs {}", sol.objective, c.objective);
+            // Objective agreement: 1e-6 relative, the bound for the two formulations.
+            assert!(rel <= 1e-6, "step {k}: objectives {} vs {}", sol.objective, c.objective);
             du0.push((c.plan.u[0] - sol.plan.u[0]).norm());
         }
         xi = plant.step(&xi, &out.u);
@@ -209,8 +216,9 @@ fn kkt_residuals_and_condensed_agreement_on_a_closed_loop_run() {
     du0.sort_by(f64::total_cmp);
     let median = du0[du0.len() / 2];
     let max = du0[du0.len() - 1];
-    // First-input agreement (spec/s3a-ltv.md, "Two formulations"): median ≤ 1e-4 A, max ≤ 5e-3 A.
-    assert!(median <= 1e-4 && max <= 5e-3, "median {median:e}, max {max:e}, worst KKT {worst_kkt:e}");
+    // First-input agreement (spec/s3a-ltv.md, "Two formulations"): the 1e-5 A.
+    eprintln!("first-input agreement: median {median:e}, max {max:e}, worst KKT {worst_kkt:e}, {k} steps");
+    assert!(max <= 1e-5, "median {median:e}, max {max:e}, worst KKT {worst_kkt:e}");
 }
 
 #[test]

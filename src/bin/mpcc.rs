@@ -33,7 +33,7 @@ enum Command {
         /// Discretisation of model and plant: zoh or euler (33).
         #[arg(long, default_value = "zoh")]
         discretisation: String,
-        /// QP backend: clarabel.
+        /// QP backend: clarabel (reference) or riccati (real time).
         #[arg(long, default_value = "clarabel")]
         backend: String,
         /// Write the trajectories into golden/ as the new baselines.
@@ -93,7 +93,8 @@ fn parse_discretisation(s: &str) -> Result<Discretisation, String> {
 fn parse_backend(s: &str) -> Result<BackendKind, String> {
     match s {
         "clarabel" => Ok(BackendKind::Clarabel),
-        _ => Err(format!("invalid --backend `{s}`: must be `clarabel`")),
+        "riccati" => Ok(BackendKind::Riccati),
+        _ => Err(format!("invalid --backend `{s}`: must be `clarabel` or `riccati`")),
     }
 }
 

@@ -62,8 +62,8 @@ pub fn solve_conic(qp: &SparseQp, settings: &SolverSettings) -> ConicResult {
         .verbose(false)
         .max_iter(settings.max_iter)
         .tol_feas(settings.tol)
-        .tol_gap_abs(settings.tol)
-        .tol_gap_rel(settings.tol)
+        .tol_gap_abs(settings.tol_gap_abs)
+        .tol_gap_rel(settings.tol_gap_rel)
         .presolve_enable(false)
         // Ruiz equilibration makes this problem worse: with it Clarabel ends 6 of 120 sampled
         // steps of the (1000, 0.1) run at reduced accuracy or with a numerical error, and the

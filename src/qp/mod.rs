@@ -8,9 +8,11 @@
 pub mod clarabel_backend;
 pub mod condensed;
 pub mod kkt;
+pub mod riccati;
 mod sparse;
 
 pub use clarabel_backend::ClarabelBackend;
+pub use riccati::RiccatiBackend;
 pub use sparse::{Cone, SparseQp, StageLayout, Triplets};
 
 use crate::cost::Weights;
@@ -208,6 +210,8 @@ pub enum BackendKind {
     /// Clarabel on the sparse staged QP (reference).
     #[default]
     Clarabel,
+    /// Structure-exploiting interior point with a Riccati recursion (real time).
+    Riccati,
 }
 
 impl BackendKind {
@@ -215,6 +219,7 @@ impl BackendKind {
     pub fn create(self, settings: &SolverSettings) -> Box<dyn QpBackend> {
         match self {
             BackendKind::Clarabel => Box::new(ClarabelBackend::new(*settings)),
+            BackendKind::Riccati => Box::new(RiccatiBackend::new(*settings)),
         }
     }
 }
@@ -225,12 +230,19 @@ impl BackendKind {
 pub struct SolverSettings {
     /// Iteration cap.
     pub max_iter: u32,
-    /// Feasibility and gap tolerance.
+    /// Feasibility tolerance (Clarabel's `tol_feas`; the Riccati backend's primal, dual and
+    /// complementarity tolerance).
     pub tol: f64,
+    /// Clarabel's absolute duality-gap tolerance.
+    pub tol_gap_abs: f64,
+    /// Clarabel's relative duality-gap tolerance. Clarabel measures the gap relative to its own
+    /// objective, which lacks J^a's constant and is ~1e5 times larger than J^a here, so 1e-14 is
+    /// needed for J^a to within ~1e-8 relative (spec/s3a-ltv.md).
+    pub tol_gap_rel: f64,
 }
 
 impl Default for SolverSettings {
     fn default() -> Self {
-        SolverSettings { max_iter: 100, tol: 1e-10 }
+        SolverSettings { max_iter: 100, tol: 1e-10, tol_gap_abs: 1e-12, tol_gap_rel: 1e-14 }
     }
 }

@@ -1,0 +1,65 @@
+//! Riccati vs Clarabel on every step of both Table III runs (spec/performance.md):
+//! `cargo run --release --example cmp_backends`.
+use mpcc::closed_loop::{Controller, SimulationSettings};
+use mpcc::path::Path;
+use mpcc::plant::Discretisation;
+use mpcc::qp::{kkt::kkt_residuals, ClarabelBackend, QpBackend, RiccatiBackend};
+use mpcc::reference::*;
+
+fn main() {
+    for row in &TABLE_III {
+        let opts = ReproduceOptions { contraction: false, ..ReproduceOptions::default() };
+        let path = reference_path();
+        let mut s = settings_for(row, &opts);
+        s.backend = mpcc::qp::BackendKind::Riccati;
+        let sim = SimulationSettings::nominal(Discretisation::Zoh);
+        let mut c = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
+        let plant = sim.plant.discrete(Discretisation::Zoh);
+        let p0 = path.point(path.theta_start()).pos;
+        let mut xi = sim.model.equilibrium(p0.x, p0.y);
+        let mut th = path.theta_start();
+        c.initialise(&xi, th);
+        let mut cl = ClarabelBackend::new(s.solver);
+        let mut rc = RiccatiBackend::new(s.solver).with_full_duals();
+        let (mut du, mut dobj, mut kkt, mut its) = (Vec::new(), 0.0f64, 0.0f64, Vec::new());
+        let mut k = 0;
+        let (mut dc, mut dcobj) = (Vec::new(), 0.0f64);
+        let mut nsol = 0;
+        while th < -1e-3 && k < 3000 {
+            let prob = c.problem(&xi, th, c.warm_start());
+            let a = cl.solve(&prob);
+            let b = rc.solve(&prob);
+            assert!(b.status.is_usable(), "k {k}: riccati {}", b.status);
+            if a.status != mpcc::qp::QpStatus::Solved {
+                nsol += 1;
+            }
+            du.push((a.plan.u[0] - b.plan.u[0]).norm());
+            if k % 10 == 0 {
+                let cs = mpcc::qp::condensed::solve_condensed(&prob, &s.solver);
+                dc.push((cs.plan.u[0] - b.plan.u[0]).norm());
+                dcobj = dcobj.max((cs.objective - b.objective) / b.objective.abs());
+            }
+            dobj = dobj.max((a.objective - b.objective) / a.objective.abs());
+            kkt = kkt.max(kkt_residuals(&prob.to_sparse(), &b.x, &b.z).max());
+            its.push(b.iterations);
+            let out = c.step(&xi, th);
+            xi = plant.step(&xi, &out.u);
+            th += out.v;
+            k += 1;
+        }
+        du.sort_by(f64::total_cmp);
+        dc.sort_by(f64::total_cmp);
+        println!("  clarabel not Solved: {nsol}");
+        println!(
+            "  condensed vs riccati: |u0| median {:.1e} max {:.1e}; (J_cond − J_ric)/|J| max {:.1e}",
+            dc[dc.len() / 2],
+            dc[dc.len() - 1],
+            dcobj
+        );
+        its.sort();
+        println!(
+            "({}, {}): {k} steps; |u0 clarabel − riccati| median {:.1e} max {:.1e} A; (J_clarabel − J_riccati)/|J| max {:.1e}; riccati KKT max {:.1e}; iterations median {} max {}",
+            row.q_c, row.q_theta, du[du.len() / 2], du[du.len() - 1], dobj, kkt, its[its.len() / 2], its[its.len() - 1]
+        );
+    }
+}

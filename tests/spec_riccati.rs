@@ -1,0 +1,118 @@
+//! The structure-exploiting backend agrees with the reference formulations (spec/performance.md).
+
+use mpcc::closed_loop::{Controller, SimulationSettings};
+use mpcc::golden::{compare, default_tolerance, Trajectory};
+use mpcc::path::Path;
+use mpcc::plant::Discretisation;
+use mpcc::qp::condensed::solve_condensed;
+use mpcc::qp::kkt::kkt_residuals;
+use mpcc::qp::{BackendKind, ClarabelBackend, QpBackend, RiccatiBackend};
+use mpcc::reference::*;
+
+#[test]
+fn riccati_agrees_with_the_reference_qps_on_every_step_of_both_runs() {
+    for row in &TABLE_III {
+        let opts =
+            ReproduceOptions { contraction: false, backend: BackendKind::Riccati, ..ReproduceOptions::default() };
+        let path = reference_path();
+        let s = settings_for(row, &opts);
+        let sim = SimulationSettings::nominal(Discretisation::Zoh);
+        let mut c = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
+        let plant = sim.plant.discrete(Discretisation::Zoh);
+        let p0 = path.point(path.theta_start()).pos;
+        let mut xi = sim.model.equilibrium(p0.x, p0.y);
+        let mut th = path.theta_start();
+        c.initialise(&xi, th);
+        let mut clarabel = ClarabelBackend::new(s.solver);
+        let mut riccati = RiccatiBackend::new(s.solver).with_full_duals();
+        let mut k = 0;
+        while th < -1e-3 {
+            let prob = c.problem(&xi, th, c.warm_start());
+            let r = riccati.solve(&prob);
+            assert!(r.status.is_usable(), "k {k}: {}", r.status);
+            // KKT of the staged QP, from its data (spec/s3a-ltv.md scaling): the Riccati
+            // iterate is an optimum of the same QP that Clarabel solves.
+            let kkt = kkt_residuals(&prob.to_sparse(), &r.x, &r.z);
+            assert!(kkt.max() <= 1e-9, "k {k}: {kkt:?}");
+            // Against staged Clarabel: never a lower objective than Riccati's (Riccati is at
+            // least as accurate); first inputs within 5e-4 A (measured max 1.2e-4 A).
+            let a = clarabel.solve(&prob);
+            // 1e-8 relative + 1e-6 absolute: Riccati stops at μ ≤ 1e-11 and a scaled dual residual
+            // ≤ 1e-10, which leaves its objective within ~1e-9 relative (measured ≤ 2e-8 near the
+            // end of the path where J^a is small) of the optimum.
+            assert!(
+                a.objective >= r.objective - 1e-8 * r.objective.abs() - 1e-6,
+                "k {k}: {} < {}",
+                a.objective,
+                r.objective
+            );
+            assert!((a.plan.u[0] - r.plan.u[0]).norm() <= 5e-4, "k {k}");
+            // Against the condensed QP (every 10th step): the 1e-5 A and 1e-6 relative.
+            if k % 10 == 0 {
+                let cs = solve_condensed(&prob, &s.solver);
+                assert!((cs.plan.u[0] - r.plan.u[0]).norm() <= 1e-5, "k {k}: {}", (cs.plan.u[0] - r.plan.u[0]).norm());
+                assert!((cs.objective - r.objective).abs() <= 1e-6 * r.objective.abs(), "k {k}");
+            }
+            let out = c.step(&xi, th);
+            xi = plant.step(&xi, &out.u);
+            th += out.v;
+            k += 1;
+        }
+        assert!(k > 700);
+    }
+}
+
+#[test]
+fn riccati_closed_loops_match_the_golden_baselines() {
+    for row in &TABLE_III {
+        let opts = ReproduceOptions { backend: BackendKind::Riccati, ..ReproduceOptions::default() };
+        let run = run_row(row, &opts).unwrap();
+        let ours = Trajectory::from_log(&run.log, golden_header(row, &opts));
+        let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join(format!("golden/table3_qc{}_qt{}.csv", row.q_c, row.q_theta));
+        let gold = Trajectory::read(&file).unwrap();
+        let c = compare(&gold, &ours, default_tolerance);
+        assert!(c.matches(0), "{:?}", c.columns.iter().filter(|d| d.first_divergence.is_some()).collect::<Vec<_>>());
+        assert_eq!(run.summary.solver_failures, 0);
+    }
+}
+
+#[test]
+fn riccati_iteration_cap_is_an_outcome_and_the_qcqp_is_delegated() {
+    let path = reference_path();
+    let sim = SimulationSettings::nominal(Discretisation::Zoh);
+    let mut s =
+        settings_for(&TABLE_III[0], &ReproduceOptions { backend: BackendKind::Riccati, ..ReproduceOptions::default() });
+    s.solver.max_iter = 2;
+    let c = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
+    let p0 = path.point(path.theta_start()).pos;
+    let xi = sim.model.equilibrium(p0.x, p0.y);
+    let prob = c.problem(&xi, path.theta_start(), &mpcc::qp::Plan::zeros(50));
+    let r = RiccatiBackend::new(s.solver).solve(&prob);
+    // two iterations cannot reach 1e-10: an outcome, not a panic
+    assert_eq!(r.status, mpcc::qp::QpStatus::MaxIterations);
+    assert_eq!(r.iterations, 2);
+    // With the contraction constraint set, the backend hands the problem to Clarabel.
+    let mut c2 = Controller::new(
+        &path,
+        sim.model,
+        Discretisation::Zoh,
+        settings_for(&TABLE_III[0], &ReproduceOptions::default()),
+    )
+    .unwrap();
+    c2.initialise(&xi, path.theta_start());
+    let mut prob = c2.problem(&xi, path.theta_start(), c2.warm_start());
+    let soc = mpcc::contraction::ContractionSettings::paper().linearise(
+        &mpcc::plant::PlantParams::table_ii(),
+        &path,
+        50,
+        0,
+        -150.0,
+        1e4,
+    );
+    prob.contraction = Some(soc);
+    let solver = mpcc::qp::SolverSettings::default();
+    let a = RiccatiBackend::new(solver).solve(&prob);
+    let b = ClarabelBackend::new(solver).solve(&prob);
+    assert_eq!(a.plan, b.plan);
+}
