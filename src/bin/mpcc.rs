@@ -65,6 +65,15 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Time both backends on both Table III runs in this process, one core, and the Riccati
+    /// backend over horizons N ∈ {10, 25, 50, 100, 200}.
+    ///
+    /// Example: mpcc bench
+    Bench {
+        /// Skip the horizon sweep.
+        #[arg(long)]
+        no_horizons: bool,
+    },
     /// Compare two trajectories in the golden format; exits 1 on mismatch.
     ///
     /// Example: mpcc compare golden/table3_qc10_qt10.csv out/table3_qc10_qt10.csv
@@ -289,6 +298,84 @@ fn audit(config: Option<PathBuf>, json: bool) -> Result<bool, String> {
     Ok(pass)
 }
 
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let i = ((sorted.len() - 1) as f64 * p).round() as usize;
+    sorted[i.min(sorted.len() - 1)]
+}
+
+fn step_times(run: &mpcc::closed_loop::RunResult) -> Vec<f64> {
+    let mut t: Vec<f64> = run.log[..run.summary.steps].iter().map(|r| r.solve_time).collect();
+    t.sort_by(f64::total_cmp);
+    t
+}
+
+fn bench(no_horizons: bool) -> Result<bool, String> {
+    println!("per-step time = linearise (11)-(12) + solve (14), wall clock, release build, one thread");
+    println!(
+        "{:>12} {:>10} {:>8} {:>10} {:>10} {:>10} {:>12} {:>10}",
+        "setting", "backend", "steps", "median ms", "p99 ms", "max ms", "paper/median", "run s"
+    );
+    let mut medians = Vec::new();
+    for row in &TABLE_III {
+        for backend in [BackendKind::Clarabel, BackendKind::Riccati] {
+            let opts = ReproduceOptions { backend, ..ReproduceOptions::default() };
+            let t0 = std::time::Instant::now();
+            let run = run_row(row, &opts).map_err(|e| e.to_string())?;
+            let wall = t0.elapsed().as_secs_f64();
+            let t = step_times(&run);
+            let med = percentile(&t, 0.5);
+            medians.push((row.q_c, backend, med, wall));
+            println!(
+                "{:>12} {:>10} {:>8} {:>10.3} {:>10.3} {:>10.3} {:>11.0}x {:>10.2}",
+                format!("({}, {})", row.q_c, row.q_theta),
+                format!("{backend:?}").to_lowercase(),
+                t.len(),
+                med * 1e3,
+                percentile(&t, 0.99) * 1e3,
+                t.last().copied().unwrap_or(f64::NAN) * 1e3,
+                PAPER_STEP_TIME / med,
+                wall
+            );
+        }
+    }
+    for q_c in [10.0, 1000.0] {
+        let c = medians.iter().find(|m| m.0 == q_c && m.1 == BackendKind::Clarabel).map(|m| m.2);
+        let r = medians.iter().find(|m| m.0 == q_c && m.1 == BackendKind::Riccati).map(|m| m.2);
+        if let (Some(c), Some(r)) = (c, r) {
+            println!("q_c = {q_c}: Clarabel/Riccati median ratio {:.1}x", c / r);
+        }
+    }
+    let both: f64 = medians.iter().filter(|m| m.1 == BackendKind::Riccati).map(|m| m.3).sum();
+    println!(
+        "both Table III closed loops with the Riccati backend: {both:.2} s wall (including logging and projection)"
+    );
+    if !no_horizons {
+        println!("horizon sweep, (10, 10), Riccati backend, no contraction:");
+        println!("{:>6} {:>10} {:>10} {:>14}", "N", "median ms", "max ms", "t(N)/t(50)");
+        let mut rows = Vec::new();
+        for n in [10usize, 25, 50, 100, 200] {
+            let mut s = mpcc::reference::settings_for(
+                &TABLE_III[0],
+                &ReproduceOptions { contraction: false, backend: BackendKind::Riccati, ..ReproduceOptions::default() },
+            );
+            s.horizon = n;
+            let path = mpcc::reference::reference_path();
+            let sim = mpcc::closed_loop::SimulationSettings::nominal(Discretisation::Zoh);
+            let run = mpcc::closed_loop::simulate(&path, &sim, &s).map_err(|e| e.to_string())?;
+            let t = step_times(&run);
+            rows.push((n, percentile(&t, 0.5), t.last().copied().unwrap_or(f64::NAN)));
+        }
+        let t50 = rows.iter().find(|r| r.0 == 50).map_or(f64::NAN, |r| r.1);
+        for (n, med, max) in rows {
+            println!("{n:>6} {:>10.3} {:>10.3} {:>14.2}", med * 1e3, max * 1e3, med / t50);
+        }
+    }
+    Ok(true)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -308,6 +395,7 @@ fn main() -> ExitCode {
         }
         Command::Compare { a, b, tol, row_tol } => compare_cmd(a, b, tol, row_tol),
         Command::Audit { config, json } => audit(config, json),
+        Command::Bench { no_horizons } => bench(no_horizons),
     };
     match result {
         Ok(true) => ExitCode::SUCCESS,
