@@ -1,0 +1,118 @@
+//! Bad input and solver failures are outcomes with clear reports, never panics
+//! (spec/robustness.md).
+
+use mpcc::closed_loop::*;
+use mpcc::path::{Line, Path};
+use mpcc::plant::{Discretisation, PlantParams, State};
+use mpcc::qp::{BackendKind, QpStatus};
+
+fn line() -> Line {
+    Line::new([0.0, 0.0], [20.0, 0.0]).unwrap()
+}
+
+fn settings(backend: BackendKind) -> ControllerSettings {
+    let mut s = ControllerSettings::paper(10.0, 10.0, 0.2);
+    s.horizon = 20;
+    s.backend = backend;
+    s
+}
+
+#[test]
+fn an_iteration_cap_of_one_ends_the_run_with_solver_failures() {
+    for backend in [BackendKind::Clarabel, BackendKind::Riccati] {
+        let mut s = settings(backend);
+        s.solver.max_iter = 1;
+        let sim = SimulationSettings::nominal(Discretisation::Zoh);
+        let r = simulate(&line(), &sim, &s).unwrap();
+        assert_eq!(r.status, RunStatus::SolverFailures { k: s.max_consecutive_failures - 1 }, "{backend:?}");
+        assert_eq!(r.summary.solver_failures, s.max_consecutive_failures);
+        assert!(r.log.iter().all(|row| row.fallback && row.status == QpStatus::MaxIterations));
+        // Procedure 1 stops at its first failed QP and says so.
+        assert!(!r.procedure1.converged);
+        assert_eq!(r.procedure1.iterations.len(), 1);
+        // the fallback applies the shifted previous plan: zeros here, so the stage never moves
+        assert!(r.log.iter().all(|row| row.u == [0.0, 0.0] && row.v == 0.0));
+    }
+}
+
+#[test]
+fn an_infeasible_state_box_is_reported_as_infeasible() {
+    // 𝒳 demands x ≥ 5 mm from the first predicted state on, but the stage starts at x = 0 at rest.
+    let mut s = settings(BackendKind::Clarabel);
+    let mut lo = [f64::NEG_INFINITY; 8];
+    lo[0] = 5.0;
+    s.state_box = Some((lo, [f64::INFINITY; 8]));
+    let sim = SimulationSettings::nominal(Discretisation::Zoh);
+    let r = simulate(&line(), &sim, &s).unwrap();
+    assert!(matches!(r.status, RunStatus::SolverFailures { .. }), "{:?}", r.status);
+    assert!(r.log.iter().all(|row| row.status == QpStatus::Infeasible), "{:?}", r.log[0].status);
+}
+
+#[test]
+fn a_nan_in_the_state_stops_the_run_saying_where() {
+    for backend in [BackendKind::Clarabel, BackendKind::Riccati] {
+        let s = settings(backend);
+        let sim = SimulationSettings::nominal(Discretisation::Zoh);
+        let mut xi = State::zeros();
+        xi[3] = f64::NAN;
+        let r = simulate_from(&line(), &sim, &s, xi, line().theta_start()).unwrap();
+        match &r.status {
+            RunStatus::NonFinite { location, k } => {
+                assert!(location.contains("plant state"), "{location}");
+                assert_eq!(*k, 0);
+            }
+            other => panic!("{backend:?}: {other:?}"),
+        }
+        assert_ne!(r.log[0].status, QpStatus::Solved);
+        assert!(r.log[0].fallback);
+    }
+}
+
+#[test]
+fn every_settings_rule_names_its_field() {
+    let base = settings(BackendKind::Clarabel);
+    let cases: Vec<(Box<dyn Fn(&mut ControllerSettings)>, &str)> = vec![
+        (Box::new(|s| s.horizon = 0), "controller.horizon"),
+        (Box::new(|s| s.u_max = 0.0), "controller.u_max"),
+        (Box::new(|s| s.v_max = -1.0), "controller.v_max"),
+        (Box::new(|s| s.v_max = f64::NAN), "controller.v_max"),
+        (Box::new(|s| s.weights.q_l = 0.0), "weights.q_l"),
+        (Box::new(|s| s.solver.tol = 0.0), "controller.solver.tol"),
+        (Box::new(|s| s.solver.max_iter = 0), "controller.solver.max_iter"),
+        (Box::new(|s| s.max_consecutive_failures = 0), "controller.max_consecutive_failures"),
+        (Box::new(|s| s.procedure1.eps_u = 0.0), "procedure1.eps_u"),
+        (Box::new(|s| s.procedure1.max_iter = 0), "procedure1.max_iter"),
+        (Box::new(|s| s.state_box = Some(([1.0; 8], [0.0; 8]))), "controller.state_box[0]"),
+    ];
+    for (f, field) in cases {
+        let mut s = base.clone();
+        f(&mut s);
+        let e = s.validate().unwrap_err().to_string();
+        assert!(e.contains(field), "expected `{field}` in `{e}`");
+        // and the driver refuses it instead of panicking
+        assert!(simulate(&line(), &SimulationSettings::nominal(Discretisation::Zoh), &s).is_err());
+    }
+    let mut sim = SimulationSettings::nominal(Discretisation::Zoh);
+    sim.end_tolerance = 0.0;
+    assert!(sim.validate().unwrap_err().to_string().contains("simulation.end_tolerance"));
+    let mut sim = SimulationSettings::nominal(Discretisation::Zoh);
+    sim.max_steps = 0;
+    assert!(sim.validate().unwrap_err().to_string().contains("simulation.max_steps"));
+    let mut sim = SimulationSettings::nominal(Discretisation::Zoh);
+    sim.plant = PlantParams { k: -1.0, ..PlantParams::table_ii() };
+    assert!(sim.validate().unwrap_err().to_string().contains("plant.k"));
+}
+
+#[test]
+fn model_mismatch_keeps_the_loop_bounded() {
+    // ±20 % inertia on the simulated plant, controller on the nominal model: the run finishes.
+    for scale in [0.8, 1.2] {
+        let s = settings(BackendKind::Riccati);
+        let mut sim = SimulationSettings::nominal(Discretisation::Zoh);
+        sim.plant.j_l *= scale;
+        sim.plant.j_m *= scale;
+        let r = simulate(&line(), &sim, &s).unwrap();
+        assert_eq!(r.status, RunStatus::Completed, "scale {scale}");
+        assert!(r.summary.max_contour_error < 0.05, "scale {scale}: {}", r.summary.max_contour_error);
+    }
+}
