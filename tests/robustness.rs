@@ -71,7 +71,8 @@ fn a_nan_in_the_state_stops_the_run_saying_where() {
 #[test]
 fn every_settings_rule_names_its_field() {
     let base = settings(BackendKind::Clarabel);
-    let cases: Vec<(Box<dyn Fn(&mut ControllerSettings)>, &str)> = vec![
+    type Mutation = Box<dyn Fn(&mut ControllerSettings)>;
+    let cases: Vec<(Mutation, &str)> = vec![
         (Box::new(|s| s.horizon = 0), "controller.horizon"),
         (Box::new(|s| s.u_max = 0.0), "controller.u_max"),
         (Box::new(|s| s.v_max = -1.0), "controller.v_max"),
