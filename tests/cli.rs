@@ -82,3 +82,27 @@ fn compare_matches_a_file_with_itself_and_finds_a_divergence() {
     assert_eq!(code, 1, "{out}");
     assert!(out.contains("first divergence beyond tolerance at row 100"), "{out}");
 }
+
+#[test]
+fn simulate_export_qp_and_sweep_write_their_files() {
+    let dir = std::env::temp_dir().join(format!("mpcc-cli-run-{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    let (code, out, err) = mpcc(&["simulate", "--config", "configs/circle.toml", "--out", d]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("Completed"));
+    let t = mpcc::golden::Trajectory::read(&dir.join("circle.csv")).unwrap();
+    assert!(t.rows.len() > 100);
+    let qp = dir.join("qp.json");
+    let (code, out, err) =
+        mpcc(&["export-qp", "--config", "configs/line.toml", "--step", "3", "--out", qp.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}{err}");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&qp).unwrap()).unwrap();
+    assert_eq!(v["q"].as_array().unwrap().len(), 600);
+    assert_eq!(v["solution"]["status"], "solved");
+    assert_eq!(v["step"], 3);
+    let (code, out, err) = mpcc(&["sweep", "--q-c", "10", "--q-theta", "10", "--v-max", "0.3", "--out", d]);
+    assert_eq!(code, 0, "{out}{err}");
+    let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 2);
+    assert!(csv.lines().nth(1).unwrap().starts_with("10.0,10.0,0.3,Completed,"));
+}

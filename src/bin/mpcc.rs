@@ -74,6 +74,49 @@ enum Command {
         #[arg(long)]
         no_horizons: bool,
     },
+    /// Run one closed loop from a TOML configuration and write its trajectory (golden format).
+    ///
+    /// Example: mpcc simulate --config configs/circle.toml --out out
+    Simulate {
+        /// TOML configuration (spec/config.md).
+        #[arg(long)]
+        config: PathBuf,
+        /// Directory for the trajectory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
+    /// Write the QP (14) of step K of a configuration's closed loop as JSON (spec/config.md).
+    ///
+    /// Example: mpcc export-qp --config configs/table3_qc10_qt10.toml --step 100 --out qp.json
+    ExportQp {
+        /// TOML configuration.
+        #[arg(long)]
+        config: PathBuf,
+        /// Time step k whose QP is written.
+        #[arg(long, default_value_t = 0)]
+        step: usize,
+        /// Output file.
+        #[arg(long, default_value = "qp.json")]
+        out: PathBuf,
+    },
+    /// The accuracy/productivity trade-off: a grid over (q_c, q_θ) on the reference contour,
+    /// run on all cores; writes CSV (max contouring error vs traversal time).
+    ///
+    /// Example: mpcc sweep --q-c 1,10,100,1000 --q-theta 0.1,1,10 --out out
+    Sweep {
+        /// Contouring weights.
+        #[arg(long, value_delimiter = ',', default_value = "1,10,100,1000")]
+        q_c: Vec<f64>,
+        /// Progress weights.
+        #[arg(long, value_delimiter = ',', default_value = "0.1,1,10")]
+        q_theta: Vec<f64>,
+        /// v_max values, mm per sample.
+        #[arg(long, value_delimiter = ',', default_value = "0.22")]
+        v_max: Vec<f64>,
+        /// Directory for sweep.csv.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
     /// Compare two trajectories in the golden format; exits 1 on mismatch.
     ///
     /// Example: mpcc compare golden/table3_qc10_qt10.csv out/table3_qc10_qt10.csv
@@ -376,6 +419,148 @@ fn bench(no_horizons: bool) -> Result<bool, String> {
     Ok(true)
 }
 
+fn simulate_cmd(config: PathBuf, out: PathBuf, quiet: bool) -> Result<bool, String> {
+    let cfg = mpcc::config::RunConfig::read(&config).map_err(|e| e.to_string())?;
+    let path = cfg.path.build().map_err(|e| e.to_string())?;
+    let run =
+        mpcc::closed_loop::simulate(path.as_ref(), &cfg.simulation(), &cfg.controller).map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let mut header = std::collections::BTreeMap::new();
+    header.insert("crate".to_string(), format!("mpcc {}", env!("CARGO_PKG_VERSION")));
+    header.insert("config".to_string(), config.display().to_string());
+    header.insert("discretisation".to_string(), cfg.discretisation.to_string());
+    header.insert("controller".to_string(), serde_json::to_string(&cfg.controller).unwrap_or_default());
+    let stem = config.file_stem().map_or("run".into(), |s| s.to_string_lossy().to_string());
+    let file = out.join(format!("{stem}.csv"));
+    std::fs::write(&file, Trajectory::from_log(&run.log, header).to_csv())
+        .map_err(|e| format!("{}: {e}", file.display()))?;
+    let s = &run.summary;
+    println!(
+        "{}: {:?}; traversal {} s, max contouring error {:.4} mm, {} steps, {} QP failures, {} QCQP solves, path lost at {:?}",
+        config.display(),
+        run.status,
+        s.traversal_time.map_or("—".into(), |t| format!("{t:.3}")),
+        s.max_contour_error,
+        s.steps,
+        s.solver_failures,
+        s.qcqp_solves,
+        s.path_lost_at
+    );
+    if !quiet {
+        println!("trajectory written to {}", file.display());
+    }
+    Ok(run.status == mpcc::closed_loop::RunStatus::Completed)
+}
+
+fn export_qp(config: PathBuf, step: usize, out: PathBuf) -> Result<bool, String> {
+    let cfg = mpcc::config::RunConfig::read(&config).map_err(|e| e.to_string())?;
+    let path = cfg.path.build().map_err(|e| e.to_string())?;
+    let sim = cfg.simulation();
+    let mut ctrl =
+        mpcc::closed_loop::Controller::new(path.as_ref(), sim.model, sim.model_discretisation, cfg.controller.clone())
+            .map_err(|e| e.to_string())?;
+    let plant = sim.plant.discrete(sim.plant_discretisation);
+    let p0 = path.point(path.theta_start()).pos;
+    let mut xi = sim.plant.equilibrium(p0.x, p0.y);
+    let mut th = path.theta_start();
+    ctrl.initialise(&xi, th);
+    for _ in 0..step {
+        let o = ctrl.step(&xi, th);
+        xi = plant.step(&xi, &o.u);
+        th += o.v;
+    }
+    let problem = ctrl.problem(&xi, th, ctrl.warm_start());
+    let qp = problem.to_sparse();
+    let sol = mpcc::qp::QpBackend::solve(&mut mpcc::qp::ClarabelBackend::new(cfg.controller.solver), &problem);
+    let trip = |t: &mpcc::qp::Triplets| -> serde_json::Value {
+        serde_json::json!({
+            "rows": t.rows, "cols": t.cols,
+            "i": t.entries.iter().map(|e| e.0).collect::<Vec<_>>(),
+            "j": t.entries.iter().map(|e| e.1).collect::<Vec<_>>(),
+            "v": t.entries.iter().map(|e| e.2).collect::<Vec<_>>(),
+        })
+    };
+    let cones: Vec<serde_json::Value> = qp
+        .cones
+        .iter()
+        .map(|c| match c {
+            mpcc::qp::Cone::Zero(n) => serde_json::json!({"zero": n}),
+            mpcc::qp::Cone::Nonneg(n) => serde_json::json!({"nonneg": n}),
+            mpcc::qp::Cone::Soc(n) => serde_json::json!({"soc": n}),
+        })
+        .collect();
+    let v = serde_json::json!({
+        "format": "mpcc qp 1: minimise 1/2 x'Px + q'x + constant s.t. Ax + s = b, s in cones (in row order); P upper triangle, triplets summed",
+        "config": config.display().to_string(),
+        "step": step,
+        "variables": "stage i = 0..N-1: [u_i (2), v_i, xi_{i+1} (8), theta_{i+1}]",
+        "P": trip(&qp.p), "q": qp.q, "constant": qp.constant, "A": trip(&qp.a), "b": qp.b, "cones": cones,
+        "solution": { "status": sol.status.to_string(), "x": sol.x, "z": sol.z, "objective": sol.objective },
+    });
+    std::fs::write(&out, serde_json::to_string(&v).map_err(|e| e.to_string())?)
+        .map_err(|e| format!("{}: {e}", out.display()))?;
+    println!(
+        "QP of step {step} ({} variables, {} constraint rows, status {}) written to {}",
+        qp.q.len(),
+        qp.b.len(),
+        sol.status,
+        out.display()
+    );
+    Ok(true)
+}
+
+fn sweep(q_c: Vec<f64>, q_theta: Vec<f64>, v_max: Vec<f64>, out: PathBuf) -> Result<bool, String> {
+    let mut grid = Vec::new();
+    for &v in &v_max {
+        for &c in &q_c {
+            for &t in &q_theta {
+                grid.push((c, t, v));
+            }
+        }
+    }
+    let path = mpcc::reference::reference_path();
+    let sim = mpcc::closed_loop::SimulationSettings::nominal(Discretisation::Zoh);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results = std::sync::Mutex::new(Vec::new());
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    std::thread::scope(|s| {
+        for _ in 0..threads {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(&(c, t, v)) = grid.get(i) else { break };
+                let mut st = mpcc::closed_loop::ControllerSettings::paper(c, t, v);
+                st.backend = BackendKind::Riccati;
+                let r = mpcc::closed_loop::simulate(&path, &sim, &st);
+                if let Ok(mut g) = results.lock() {
+                    g.push((i, c, t, v, r));
+                }
+                eprintln!("sweep: {}/{} done", i + 1, grid.len());
+            });
+        }
+    });
+    let mut rows = results.into_inner().map_err(|_| "a sweep thread panicked".to_string())?;
+    rows.sort_by_key(|r| r.0);
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let mut csv = String::from("q_c,q_theta,v_max,status,traversal_time_s,max_contour_error_mm,max_theta_mismatch_mm,path_lost_at,solver_failures\n");
+    println!("{:>8} {:>8} {:>6} {:>10} {:>12} {:>10}", "q_c", "q_θ", "v_max", "T (s)", "max ε^c mm", "lost at");
+    for (_, c, t, v, r) in rows {
+        let r = r.map_err(|e| e.to_string())?;
+        let s = &r.summary;
+        let tt = s.traversal_time.map_or(String::new(), |x| format!("{x:?}"));
+        let lost = s.path_lost_at.map_or(String::new(), |k| k.to_string());
+        csv.push_str(&format!(
+            "{c:?},{t:?},{v:?},{:?},{tt},{:?},{:?},{lost},{}\n",
+            r.status, s.max_contour_error, s.max_theta_mismatch, s.solver_failures
+        ));
+        let tshow = s.traversal_time.map_or("—".to_string(), |x| format!("{x:.3}"));
+        println!("{c:>8} {t:>8} {v:>6} {tshow:>10} {:>12.4} {lost:>10}", s.max_contour_error);
+    }
+    let file = out.join("sweep.csv");
+    std::fs::write(&file, csv).map_err(|e| format!("{}: {e}", file.display()))?;
+    println!("written to {}", file.display());
+    Ok(true)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -396,6 +581,9 @@ fn main() -> ExitCode {
         Command::Compare { a, b, tol, row_tol } => compare_cmd(a, b, tol, row_tol),
         Command::Audit { config, json } => audit(config, json),
         Command::Bench { no_horizons } => bench(no_horizons),
+        Command::Simulate { config, out } => simulate_cmd(config, out, cli.quiet),
+        Command::ExportQp { config, step, out } => export_qp(config, step, out),
+        Command::Sweep { q_c, q_theta, v_max, out } => sweep(q_c, q_theta, v_max, out),
     };
     match result {
         Ok(true) => ExitCode::SUCCESS,
