@@ -47,6 +47,8 @@ struct Bound {
 pub struct RiccatiBackend {
     settings: SolverSettings,
     full_duals: bool,
+    /// Whether w and z hold the last usable solution (for the shifted warm start).
+    warm: bool,
     fallback: ClarabelBackend,
     // workspace, sized for the horizon
     n: usize,
@@ -54,16 +56,17 @@ pub struct RiccatiBackend {
     w: Vec<Sw>,  // w_0..w_{N−1}
     dx: Vec<Sx>, // Δx_0..Δx_N
     dw: Vec<Sw>,
-    p: Vec<Mss>,        // Riccati P_i
-    pv: Vec<Sx>,        // Riccati p_i
-    k: Vec<Mws>,        // feedback K_i
-    kv: Vec<Sw>,        // feedforward k_i
-    minv: Vec<Mww>,     // (R + GᵀP_{i+1}G)⁻¹
-    pftg: Vec<Msw>,     // (P_{i+1}F)ᵀG
-    qh: Vec<Mss>,       // stage Hessians Q_i (without barrier), i = 1..N at index i
-    qg: Vec<Sx>,        // stage gradients q_i
-    bounds: Vec<Bound>, // per stage, the same list
-    s: Vec<f64>,        // slacks, stage-major
+    p: Vec<Mss>,                    // Riccati P_i
+    pv: Vec<Sx>,                    // Riccati p_i
+    k: Vec<Mws>,                    // feedback K_i
+    kv: Vec<Sw>,                    // feedforward k_i
+    f_cols: Vec<Vec<(usize, f64)>>, // nonzeros (row, value) of each column of F
+    minv: Vec<Mww>,                 // (R + GᵀP_{i+1}G)⁻¹
+    pftg: Vec<Msw>,                 // (P_{i+1}F)ᵀG
+    qh: Vec<Mss>,                   // stage Hessians Q_i (without barrier), i = 1..N at index i
+    qg: Vec<Sx>,                    // stage gradients q_i
+    bounds: Vec<Bound>,             // per stage, the same list
+    s: Vec<f64>,                    // slacks, stage-major
     z: Vec<f64>,
     ds: Vec<f64>,
     dz: Vec<f64>,
@@ -77,6 +80,7 @@ impl RiccatiBackend {
         RiccatiBackend {
             settings,
             full_duals: false,
+            warm: false,
             fallback: ClarabelBackend::new(settings),
             n: 0,
             x: Vec::new(),
@@ -87,6 +91,7 @@ impl RiccatiBackend {
             pv: Vec::new(),
             k: Vec::new(),
             kv: Vec::new(),
+            f_cols: vec![Vec::new(); NS],
             minv: Vec::new(),
             pftg: Vec::new(),
             qh: Vec::new(),
@@ -111,6 +116,7 @@ impl RiccatiBackend {
 
     fn resize(&mut self, n: usize, nb: usize) {
         if self.n != n || self.s.len() != n * nb {
+            self.warm = false;
             self.n = n;
             self.x = vec![Sx::zeros(); n + 1];
             self.dx = vec![Sx::zeros(); n + 1];
@@ -188,6 +194,12 @@ impl QpBackend for RiccatiBackend {
         let nb = bounds.len();
         self.resize(n, nb);
         let (f, g) = dynamics(problem);
+        // G = F[:, IU..]: the Riccati products below use F's nonzeros only.
+        debug_assert_eq!(g, f.fixed_view::<NS, NW>(0, IU).into_owned());
+        for (c, col) in self.f_cols.iter_mut().enumerate() {
+            col.clear();
+            col.extend((0..NS).filter(|&r| f[(r, c)] != 0.0).map(|r| (r, f[(r, c)])));
+        }
         let r2: Mww = problem.weights.r_matrix() * 2.0;
         let qm = problem.weights.q_matrix();
         let idx3 = [0usize, 1, ITH];
@@ -206,22 +218,27 @@ impl QpBackend for RiccatiBackend {
             }
             qg[ITH] -= problem.weights.q_theta;
         }
-        // initial point: the rollout of w = 0 (dynamics feasible), slacks and duals at 1 or more
+        // Initial point: the rollout of the previous solution's increments shifted by one
+        // stage (receding horizon), or of w = 0; it satisfies the dynamics exactly. Slacks are
+        // the rollout's, floored; duals the previous ones shifted, floored (or 1).
         let mut x0 = Sx::zeros();
         x0.fixed_rows_mut::<NX>(0).copy_from(&problem.xi0);
         x0[ITH] = problem.theta0;
         x0.fixed_rows_mut::<NU>(IU).copy_from(&problem.u_prev);
         x0[IV] = problem.v_prev;
         self.x[0] = x0;
+        let warm = self.warm;
         for i in 0..n {
-            self.w[i] = Sw::zeros();
-            self.x[i + 1] = f * self.x[i];
+            self.w[i] = if warm && i + 1 < n { self.w[i + 1] } else { Sw::zeros() };
+            self.x[i + 1] = f * self.x[i] + g * self.w[i];
         }
+        const FLOOR: f64 = 1e-2;
         for i in 0..n {
             for (r, bd) in bounds.iter().enumerate() {
+                let k = i * nb + r;
                 let slack = bd.sigma * self.x[i + 1][bd.j] - bd.b;
-                self.s[i * nb + r] = slack.max(1.0);
-                self.z[i * nb + r] = 1.0;
+                self.s[k] = if warm { slack.max(FLOOR) } else { slack.max(1.0) };
+                self.z[k] = if warm { self.z[(k + nb).min(n * nb - nb + r)].max(FLOOR) } else { 1.0 };
             }
         }
         let m = (n * nb) as f64;
@@ -254,7 +271,7 @@ impl QpBackend for RiccatiBackend {
                 break;
             }
             // one factorisation per iteration serves predictor and corrector
-            if !self.factor(&f, &g, &r2, &bounds) {
+            if !self.factor(&r2, &bounds) {
                 status = QpStatus::NumericalError;
                 break;
             }
@@ -285,12 +302,16 @@ impl QpBackend for RiccatiBackend {
             }
         }
         self.bounds = bounds;
+        self.warm = status.is_usable();
         self.solution(problem, status, iterations)
     }
 }
 
 impl RiccatiBackend {
     /// ‖∇_w L‖∞ with the costates of the current iterate (x_0 fixed, dynamics satisfied).
+    // `&a * &b` on purpose: by value, nalgebra copies each 12×12 operand (memmove was 13 % of the
+    // solve time under perf).
+    #[allow(clippy::op_ref)]
     fn dual_residual(&mut self, f: &Mss, g: &Msw, r2: &Mww, bounds: &[Bound]) -> f64 {
         let n = self.n;
         let nb = bounds.len();
@@ -298,12 +319,12 @@ impl RiccatiBackend {
         let mut worst: f64 = 0.0;
         for i in (0..n).rev() {
             // costate at x_{i+1}: Q x + q − Cᵀz + Fᵀ λ_{i+2}
-            let mut gx = self.qh[i + 1] * self.x[i + 1] + self.qg[i + 1];
+            let mut gx = &self.qh[i + 1] * &self.x[i + 1] + self.qg[i + 1];
             for (r, bd) in bounds.iter().enumerate() {
                 gx[bd.j] -= bd.sigma * self.z[i * nb + r];
             }
-            lam = gx + f.transpose() * lam;
-            let gw = r2 * self.w[i] + g.transpose() * lam;
+            lam = gx + f.tr_mul(&lam);
+            let gw = r2 * self.w[i] + g.tr_mul(&lam);
             worst = worst.max(gw.amax());
         }
         worst
@@ -311,10 +332,11 @@ impl RiccatiBackend {
 
     /// The matrix part of the Riccati recursion for the barrier-augmented Hessians:
     /// P_i, K_i, (R + GᵀP_{i+1}G)⁻¹ and (P_{i+1}F)ᵀG. Returns false if a factorisation fails.
-    fn factor(&mut self, f: &Mss, g: &Msw, r2: &Mww, bounds: &[Bound]) -> bool {
+    fn factor(&mut self, r2: &Mww, bounds: &[Bound]) -> bool {
         let n = self.n;
         let nb = bounds.len();
         for i in (0..=n).rev() {
+            // P_i starts as Q_i plus the barrier's diagonal
             let mut q = if i > 0 { self.qh[i] } else { Mss::zeros() };
             if i > 0 {
                 for (r, bd) in bounds.iter().enumerate() {
@@ -326,14 +348,40 @@ impl RiccatiBackend {
                 self.p[i] = q;
                 continue;
             }
-            let pn = self.p[i + 1];
-            let pf = pn * f;
-            let pftg = pf.transpose() * g;
-            let mm = r2 + g.transpose() * (pn * g);
+            // H = FᵀP_{i+1}F by column axpys over F's nonzeros: X = P F column by column, then
+            // H = XᵀF = Σ_k F[k][c] (row k of X), i.e. axpys on the columns of Xᵀ. Since G is F's
+            // last three columns, GᵀPG, GᵀPF and PᵀFG are blocks of H.
+            let pn = &self.p[i + 1];
+            let mut x = Mss::zeros();
+            for (c, col) in self.f_cols.iter().enumerate() {
+                let mut xc = x.column_mut(c);
+                for &(r, v) in col {
+                    xc.axpy(v, &pn.column(r), 1.0);
+                }
+            }
+            let xt = x.transpose();
+            let mut h = Mss::zeros();
+            for (c, col) in self.f_cols.iter().enumerate() {
+                let mut hc = h.column_mut(c);
+                for &(r, v) in col {
+                    hc.axpy(v, &xt.column(r), 1.0);
+                }
+            }
+            let pftg: Msw = h.fixed_view::<NS, NW>(0, IU).into_owned();
+            let mm: Mww = r2 + h.fixed_view::<NW, NW>(IU, IU);
             let Some(minv) = mm.try_inverse() else { return false };
             let kk = -minv * pftg.transpose();
-            let p = q + f.transpose() * pf + pftg * kk;
-            self.p[i] = (p + p.transpose()) * 0.5;
+            // P_i = Q_i + H + H[:, u v] K, symmetrised in place
+            q += h;
+            q.gemm(1.0, &pftg, &kk, 1.0);
+            for c in 0..NS {
+                for r in 0..c {
+                    let m = 0.5 * (q[(r, c)] + q[(c, r)]);
+                    q[(r, c)] = m;
+                    q[(c, r)] = m;
+                }
+            }
+            self.p[i] = q;
             self.k[i] = kk;
             self.minv[i] = minv;
             self.pftg[i] = pftg;
@@ -343,12 +391,13 @@ impl RiccatiBackend {
 
     /// The vector part of the Riccati recursion and the forward pass for the current r_p, r_c;
     /// fills dx, dw, ds, dz.
+    #[allow(clippy::op_ref)] // see dual_residual
     fn solve_newton(&mut self, f: &Mss, g: &Msw, r2: &Mww, bounds: &[Bound]) {
         let n = self.n;
         let nb = bounds.len();
         let mut pv_next = Sx::zeros();
         for i in (0..=n).rev() {
-            let mut qv = if i > 0 { self.qh[i] * self.x[i] + self.qg[i] } else { Sx::zeros() };
+            let mut qv = if i > 0 { &self.qh[i] * &self.x[i] + self.qg[i] } else { Sx::zeros() };
             if i > 0 {
                 for (r, bd) in bounds.iter().enumerate() {
                     let k = (i - 1) * nb + r;
@@ -360,16 +409,16 @@ impl RiccatiBackend {
                 pv_next = qv;
                 continue;
             }
-            let rw = r2 * self.w[i] + g.transpose() * pv_next;
-            let kv = -(self.minv[i] * rw);
+            let rw = r2 * self.w[i] + g.tr_mul(&pv_next);
+            let kv = -(&self.minv[i] * rw);
             self.kv[i] = kv;
-            pv_next = qv + f.transpose() * pv_next + self.pftg[i] * kv;
+            pv_next = qv + f.tr_mul(&pv_next) + &self.pftg[i] * kv;
         }
         // forward pass (x_0 fixed: Δx_0 = 0)
         self.dx[0] = Sx::zeros();
         for i in 0..n {
-            self.dw[i] = self.k[i] * self.dx[i] + self.kv[i];
-            self.dx[i + 1] = f * self.dx[i] + g * self.dw[i];
+            self.dw[i] = &self.k[i] * &self.dx[i] + self.kv[i];
+            self.dx[i + 1] = f * &self.dx[i] + g * &self.dw[i];
         }
         for i in 0..n {
             for (r, bd) in bounds.iter().enumerate() {
