@@ -69,7 +69,7 @@ pub fn project(path: &dyn Path, x: f64, y: f64) -> Projection {
     }
     grid.push(0.0);
     let dist2 = |th: f64| {
-        let p = path.point(th).pos;
+        let p = path.jet(th).0;
         (p.x - x).powi(2) + (p.y - y).powi(2)
     };
     let d: Vec<f64> = grid.iter().map(|&t| dist2(t)).collect();
@@ -98,9 +98,9 @@ pub fn project(path: &dyn Path, x: f64, y: f64) -> Projection {
 /// when Newton leaves the bracket or the curvature term makes it ascend).
 fn refine(path: &dyn Path, x: f64, y: f64, mut th: f64, mut lo: f64, mut hi: f64) -> f64 {
     let g = |t: f64| {
-        let pp = path.point(t);
-        let r = pp.pos - nalgebra::Vector2::new(x, y);
-        (r.dot(&pp.d1), pp.d1.norm_squared() + r.dot(&pp.d2))
+        let (pos, d1, d2) = path.jet(t);
+        let r = pos - nalgebra::Vector2::new(x, y);
+        (r.dot(&d1), d1.norm_squared() + r.dot(&d2))
     };
     let (glo, _) = g(lo);
     let (ghi, _) = g(hi);

@@ -59,6 +59,13 @@ pub trait Path: Send + Sync + std::fmt::Debug {
     /// Evaluates the path at θ, clamped into [θs, 0].
     fn point(&self, theta: f64) -> PathPoint;
 
+    /// Position, first and second derivative at θ (clamped) without the tangent angle — the
+    /// projection of (3) evaluates thousands of these per step, and φ needs an atan2.
+    fn jet(&self, theta: f64) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>) {
+        let p = self.point(theta);
+        (p.pos, p.d1, p.d2)
+    }
+
     /// Length of the path, mm.
     fn length(&self) -> f64 {
         -self.theta_start()

@@ -352,6 +352,12 @@ impl Path for QuinticSpline {
         PathPoint::new(th, j.p, j.d1, j.d2, phi)
     }
 
+    fn jet(&self, theta: f64) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>) {
+        let th = theta.clamp(self.theta_s, 0.0);
+        let j = self.pieces[self.piece_index(th)].jet(th);
+        (j.p, j.d1, j.d2)
+    }
+
     fn breakpoints(&self) -> Vec<f64> {
         self.knots()
     }

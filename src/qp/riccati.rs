@@ -243,6 +243,7 @@ impl QpBackend for RiccatiBackend {
         }
         let m = (n * nb) as f64;
         let tol = self.settings.tol;
+        let dual_scale = 1.0 + self.qg[1..=n].iter().map(|v| v.amax()).fold(0.0, f64::max);
         let mut status = QpStatus::MaxIterations;
         let mut iterations = 0;
         for it in 0..self.settings.max_iter {
@@ -259,16 +260,22 @@ impl QpBackend for RiccatiBackend {
                 }
             }
             let mu = gap / m;
-            let rd = self.dual_residual(&f, &g, &r2, &bounds);
-            if !(mu.is_finite() && rd.is_finite() && rp_max.is_finite()) {
+            if !(mu.is_finite() && rp_max.is_finite()) {
                 status = QpStatus::NumericalError;
                 break;
             }
-            let scale = 1.0 + self.qg.iter().map(|v| v.amax()).fold(0.0, f64::max);
-            if rp_max <= tol * (1.0 + problem.limits.theta_s.abs()) && rd <= tol * scale && mu <= tol * 1e-1 {
-                status = QpStatus::Solved;
-                iterations = it;
-                break;
+            // the dual residual costs a backward pass: evaluate it only once the cheap tests pass
+            if rp_max <= tol * (1.0 + problem.limits.theta_s.abs()) && mu <= tol * 1e-1 {
+                let rd = self.dual_residual(&f, &g, &r2, &bounds);
+                if !rd.is_finite() {
+                    status = QpStatus::NumericalError;
+                    break;
+                }
+                if rd <= tol * dual_scale {
+                    status = QpStatus::Solved;
+                    iterations = it;
+                    break;
+                }
             }
             // one factorisation per iteration serves predictor and corrector
             if !self.factor(&r2, &bounds) {
