@@ -22,6 +22,9 @@ use crate::plant::{Input, State, NU, NX};
 use nalgebra::{SMatrix, SVector};
 
 const NS: usize = NX + 1 + NU + 1; // 12
+/// μ must fall to `MU_FACTOR · tol`: 1e-1 keeps the first input within 5e-7 A of the condensed
+/// QP (at 1e1 it drifts to 7e-6 A for a 4 % gain in speed; spec/performance.md).
+const MU_FACTOR: f64 = 1e-1;
 const NW: usize = NU + 1; // 3
 const ITH: usize = NX; // θ
 const IU: usize = NX + 1; // u
@@ -265,7 +268,7 @@ impl QpBackend for RiccatiBackend {
                 break;
             }
             // the dual residual costs a backward pass: evaluate it only once the cheap tests pass
-            if rp_max <= tol * (1.0 + problem.limits.theta_s.abs()) && mu <= tol * 1e-1 {
+            if rp_max <= tol * (1.0 + problem.limits.theta_s.abs()) && mu <= tol * MU_FACTOR {
                 let rd = self.dual_residual(&f, &g, &r2, &bounds);
                 if !rd.is_finite() {
                     status = QpStatus::NumericalError;
