@@ -33,6 +33,7 @@ pub mod golden;
 pub mod ltv;
 pub mod path;
 pub mod plant;
+pub mod plot;
 pub mod qp;
 pub mod reference;
 pub mod stability;

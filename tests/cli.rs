@@ -105,4 +105,30 @@ fn simulate_export_qp_and_sweep_write_their_files() {
     let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
     assert_eq!(csv.lines().count(), 2);
     assert!(csv.lines().nth(1).unwrap().starts_with("10.0,10.0,0.3,Completed,"));
+    assert!(std::fs::read_to_string(dir.join("pareto.svg")).unwrap().contains("traversal time (s)"));
+}
+
+#[test]
+fn reproduce_prints_the_side_by_side_table_and_writes_pictures() {
+    let dir = std::env::temp_dir().join(format!("mpcc-cli-repro-{}", std::process::id()));
+    let (code, out, err) = mpcc(&["reproduce", "--backend", "riccati", "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("0.932") && out.contains("0.759") && out.contains("0.0074") && out.contains("0.832"), "{out}");
+    assert!(out.contains("Completed"));
+    for f in [
+        "table3_qc10_qt10.csv",
+        "table3_qc1000_qt0.1.csv",
+        "contour.svg",
+        "contour_error.svg",
+        "path_speed.svg",
+        "currents.svg",
+    ] {
+        let p = dir.join(f);
+        assert!(std::fs::metadata(&p).map(|m| m.len() > 1000).unwrap_or(false), "{} missing", p.display());
+    }
+    let svg = std::fs::read_to_string(dir.join("contour.svg")).unwrap();
+    assert!(svg.contains("x (mm)") && svg.contains("desired path") && svg.contains("q_c = 1000"));
+    let (code, _, err) = mpcc(&["reproduce", "--backend", "nope"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--backend") && err.contains("riccati"), "{err}");
 }

@@ -176,8 +176,25 @@ fn reproduce(
     for r in results {
         runs.push(r?.map_err(|e| e.to_string())?);
     }
-    let dir = if bless { PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("golden") } else { out };
+    let dir = if bless { PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("golden") } else { out.clone() };
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let path = mpcc::reference::reference_path();
+    let traces: Vec<mpcc::plot::Trace> = TABLE_III
+        .iter()
+        .zip(&runs)
+        .map(|(row, run)| mpcc::plot::Trace {
+            label: format!("q_c = {}, q_θ = {}", row.q_c, row.q_theta),
+            log: &run.log,
+        })
+        .collect();
+    let pictures = mpcc::plot::run_pictures(
+        &out,
+        "Table III runs on the reference contour (cf. the paper's Fig. 3)",
+        &path,
+        &traces,
+        1e-3,
+    )?;
     for (row, run) in TABLE_III.iter().zip(&runs) {
         let t = Trajectory::from_log(&run.log, golden_header(row, &opts));
         let f = dir.join(file_name(row.q_c, row.q_theta));
@@ -229,7 +246,11 @@ fn reproduce(
                 run.procedure1.converged
             );
         }
-        println!("trajectories written to {}", dir.display());
+        println!(
+            "trajectories written to {}; pictures: {}",
+            dir.display(),
+            pictures.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+        );
     }
     Ok(())
 }
@@ -434,6 +455,14 @@ fn simulate_cmd(config: PathBuf, out: PathBuf, quiet: bool) -> Result<bool, Stri
     let file = out.join(format!("{stem}.csv"));
     std::fs::write(&file, Trajectory::from_log(&run.log, header).to_csv())
         .map_err(|e| format!("{}: {e}", file.display()))?;
+    let label = format!("q_c = {}, q_θ = {}", cfg.controller.weights.q_c, cfg.controller.weights.q_theta);
+    let pictures = mpcc::plot::run_pictures(
+        &out,
+        &format!("{}", config.display()),
+        path.as_ref(),
+        &[mpcc::plot::Trace { label, log: &run.log }],
+        cfg.plant.ts,
+    )?;
     let s = &run.summary;
     println!(
         "{}: {:?}; traversal {} s, max contouring error {:.4} mm, {} steps, {} QP failures, {} QCQP solves, path lost at {:?}",
@@ -447,7 +476,11 @@ fn simulate_cmd(config: PathBuf, out: PathBuf, quiet: bool) -> Result<bool, Stri
         s.path_lost_at
     );
     if !quiet {
-        println!("trajectory written to {}", file.display());
+        println!(
+            "trajectory written to {}; pictures: {}",
+            file.display(),
+            pictures.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+        );
     }
     Ok(run.status == mpcc::closed_loop::RunStatus::Completed)
 }
@@ -543,9 +576,15 @@ fn sweep(q_c: Vec<f64>, q_theta: Vec<f64>, v_max: Vec<f64>, out: PathBuf) -> Res
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let mut csv = String::from("q_c,q_theta,v_max,status,traversal_time_s,max_contour_error_mm,max_theta_mismatch_mm,path_lost_at,solver_failures\n");
     println!("{:>8} {:>8} {:>6} {:>10} {:>12} {:>10}", "q_c", "q_θ", "v_max", "T (s)", "max ε^c mm", "lost at");
+    let mut points = Vec::new();
     for (_, c, t, v, r) in rows {
         let r = r.map_err(|e| e.to_string())?;
         let s = &r.summary;
+        if let Some(tt) = s.traversal_time {
+            let table3 = TABLE_III.iter().any(|row| row.q_c == c && row.q_theta == t)
+                && (v - mpcc::reference::REFERENCE_V_MAX).abs() < 1e-12;
+            points.push((tt, s.max_contour_error.max(1e-6), format!(" ({c}, {t}, {v})"), table3));
+        }
         let tt = s.traversal_time.map_or(String::new(), |x| format!("{x:?}"));
         let lost = s.path_lost_at.map_or(String::new(), |k| k.to_string());
         csv.push_str(&format!(
@@ -557,7 +596,9 @@ fn sweep(q_c: Vec<f64>, q_theta: Vec<f64>, v_max: Vec<f64>, out: PathBuf) -> Res
     }
     let file = out.join("sweep.csv");
     std::fs::write(&file, csv).map_err(|e| format!("{}: {e}", file.display()))?;
-    println!("written to {}", file.display());
+    let svg = out.join("pareto.svg");
+    mpcc::plot::pareto(&svg, &points)?;
+    println!("written to {} and {}", file.display(), svg.display());
     Ok(true)
 }
 
