@@ -380,6 +380,57 @@ pub struct SimulationSettings {
     pub max_steps: usize,
     /// |θ_k − θ_r| above which the path counts as lost (mm).
     pub lost_threshold: f64,
+    /// A step disturbance torque on the loads (not known to the controller).
+    #[serde(default)]
+    pub disturbance: Option<Disturbance>,
+    /// Gaussian measurement noise on the measured x, y (the plant itself is not perturbed).
+    #[serde(default)]
+    pub noise: Option<MeasurementNoise>,
+}
+
+/// A step disturbance torque on the loads from step `start` on.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Disturbance {
+    /// First step at which the torque acts.
+    pub start: usize,
+    /// Torque on the x and y loads, N m.
+    pub torque: [f64; 2],
+}
+
+/// Zero-mean Gaussian noise on the measured positions.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeasurementNoise {
+    /// Standard deviation, mm.
+    pub std: f64,
+    /// Seed of the generator (xorshift64* with Box–Muller), so runs repeat exactly.
+    pub seed: u64,
+}
+
+/// A seeded standard-normal generator (xorshift64*, Box–Muller).
+#[derive(Debug, Clone)]
+struct Gaussian {
+    state: u64,
+}
+
+impl Gaussian {
+    fn new(seed: u64) -> Self {
+        Gaussian { state: seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1 }
+    }
+
+    fn uniform(&mut self) -> f64 {
+        self.state ^= self.state >> 12;
+        self.state ^= self.state << 25;
+        self.state ^= self.state >> 27;
+        let v = self.state.wrapping_mul(0x2545_F491_4F6C_DD1D);
+        ((v >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+
+    fn sample(&mut self) -> f64 {
+        let (u1, u2) = (self.uniform(), self.uniform());
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
 }
 
 impl SimulationSettings {
@@ -393,6 +444,8 @@ impl SimulationSettings {
             end_tolerance: 1e-3,
             max_steps: 5000,
             lost_threshold: 1.0,
+            disturbance: None,
+            noise: None,
         }
     }
 
@@ -402,6 +455,14 @@ impl SimulationSettings {
         self.plant.validate()?;
         require_positive("simulation.end_tolerance", self.end_tolerance)?;
         require_positive("simulation.lost_threshold", self.lost_threshold)?;
+        if let Some(d) = &self.disturbance {
+            for (i, t) in d.torque.iter().enumerate() {
+                crate::error::require_finite(&format!("simulation.disturbance.torque[{i}]"), *t)?;
+            }
+        }
+        if let Some(n) = &self.noise {
+            crate::error::require_nonnegative("simulation.noise.std", n.std)?;
+        }
         if self.max_steps == 0 {
             return Err(ConfigError::out_of_range("simulation.max_steps", 0, ">= 1"));
         }
@@ -561,6 +622,8 @@ pub fn simulate_from(
     sim.validate()?;
     let mut ctrl = Controller::new(path, sim.model, sim.model_discretisation, settings.clone())?;
     let plant = sim.plant.discrete(sim.plant_discretisation);
+    let bd = sim.plant.disturbance_input(sim.plant_discretisation);
+    let mut rng = sim.noise.map(|n| (Gaussian::new(n.seed), n.std));
     let ts = sim.plant.ts;
     let (mut xi, mut theta) = (xi0, theta0);
     let procedure1 = ctrl.initialise(&xi, theta);
@@ -578,7 +641,13 @@ pub fn simulate_from(
             log.push(rec);
             break;
         }
-        let out = ctrl.step(&xi, theta);
+        // the controller sees the measured state: positions with noise, if configured
+        let mut measured = xi;
+        if let Some((g, std)) = rng.as_mut() {
+            measured[IX] += *std * g.sample();
+            measured[IY] += *std * g.sample();
+        }
+        let out = ctrl.step(&measured, theta);
         if let (Some(v), 0) = (out.v_norm_block, k % settings.horizon) {
             block_norms.push(v);
         }
@@ -595,6 +664,9 @@ pub fn simulate_from(
             break;
         }
         xi = plant.step(&xi, &out.u);
+        if let Some(d) = sim.disturbance.filter(|d| k >= d.start) {
+            xi += bd * Input::new(d.torque[0], d.torque[1]);
+        }
         theta += out.v;
         if !xi.iter().all(|v| v.is_finite()) || !theta.is_finite() {
             status = RunStatus::NonFinite { location: "plant state after applying u_k".into(), k };

@@ -176,6 +176,24 @@ impl PlantParams {
         (e.fixed_view::<NX, NX>(0, 0).into_owned(), e.fixed_view::<NX, NU>(0, NX).into_owned())
     }
 
+    /// The discrete input matrix of a disturbance torque on each load (N m, columns x, y): the
+    /// continuous input is e_{φ̇}/J_l, discretised like (A, B).
+    pub fn disturbance_input(&self, method: Discretisation) -> InputMatrix {
+        let (ac, _) = self.continuous();
+        let mut bd = InputMatrix::zeros();
+        bd[(AXIS_X[2], 0)] = 1.0 / self.j_l;
+        bd[(AXIS_Y[2], 1)] = 1.0 / self.j_l;
+        match method {
+            Discretisation::Euler => bd * self.ts,
+            Discretisation::Zoh => {
+                let mut m = SMatrix::<f64, { NX + NU }, { NX + NU }>::zeros();
+                m.fixed_view_mut::<NX, NX>(0, 0).copy_from(&(ac * self.ts));
+                m.fixed_view_mut::<NX, NU>(0, NX).copy_from(&(bd * self.ts));
+                m.exp().fixed_view::<NX, NU>(0, NX).into_owned()
+            }
+        }
+    }
+
     /// The discrete model (A, B) of (1) for the chosen discretisation.
     pub fn discrete(&self, method: Discretisation) -> LinearModel {
         let (a, b) = match method {

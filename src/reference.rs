@@ -165,3 +165,42 @@ pub fn calibrate_v_max(
     }
     Ok(best)
 }
+
+/// The model-mismatch and disturbance cases of spec/robustness.md: (name, simulation settings).
+/// The controller always uses Table II with ZOH (except the Euler-model case).
+pub fn robustness_cases() -> Vec<(String, crate::closed_loop::SimulationSettings)> {
+    use crate::closed_loop::{Disturbance, MeasurementNoise, SimulationSettings};
+    use crate::plant::{Discretisation, PlantParams};
+    let nominal = SimulationSettings::nominal(Discretisation::Zoh);
+    let with_plant = |name: &str, f: &dyn Fn(&mut PlantParams)| {
+        let mut s = nominal.clone();
+        f(&mut s.plant);
+        (name.to_string(), s)
+    };
+    let mut cases = vec![("nominal".to_string(), nominal.clone())];
+    for scale in [0.8, 1.2] {
+        let pct = ((scale - 1.0) * 100.0_f64).round();
+        cases.push(with_plant(&format!("inertia J_m, J_l {pct:+}%"), &|p| {
+            p.j_m *= scale;
+            p.j_l *= scale;
+        }));
+        cases.push(with_plant(&format!("stiffness k {pct:+}%"), &|p| p.k *= scale));
+        cases.push(with_plant(&format!("friction b_m, b_l {pct:+}%"), &|p| {
+            p.b_m *= scale;
+            p.b_l *= scale;
+        }));
+    }
+    let mut euler = nominal.clone();
+    euler.model_discretisation = Discretisation::Euler;
+    cases.push(("controller on Euler (33), plant ZOH".to_string(), euler));
+    let mut dist = nominal.clone();
+    dist.disturbance = Some(Disturbance { start: 200, torque: [0.05, -0.05] });
+    dist.max_steps = 2000;
+    cases.push(("step torque ±0.05 N m on the loads from 0.2 s".to_string(), dist));
+    for std in [1e-3, 1e-2] {
+        let mut n = nominal.clone();
+        n.noise = Some(MeasurementNoise { std, seed: 7 });
+        cases.push((format!("measurement noise σ = {} µm on x, y", std * 1e3), n));
+    }
+    cases
+}

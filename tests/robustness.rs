@@ -117,3 +117,28 @@ fn model_mismatch_keeps_the_loop_bounded() {
         assert!(r.summary.max_contour_error < 0.05, "scale {scale}: {}", r.summary.max_contour_error);
     }
 }
+
+#[test]
+fn mismatch_and_disturbance_cases_stay_bounded() {
+    // The cases of spec/robustness.md on the reference contour, both Table III settings.
+    use mpcc::reference::*;
+    let path = reference_path();
+    for (name, sim) in robustness_cases() {
+        for row in &TABLE_III {
+            let s =
+                settings_for(row, &ReproduceOptions { backend: BackendKind::Riccati, ..ReproduceOptions::default() });
+            let r = simulate(&path, &sim, &s).unwrap();
+            // bounded: within 1.5 mm of the path everywhere (nominal (10, 10): 0.91 mm)
+            assert!(r.summary.max_contour_error < 1.5, "{name}, q_c = {}: {}", row.q_c, r.summary.max_contour_error);
+            assert_eq!(r.summary.solver_failures, 0, "{name}");
+            if sim.disturbance.is_some() {
+                // no integral action: θ stalls short of the end by the steady lag (spec/robustness.md)
+                assert_eq!(r.status, RunStatus::MaxSteps, "{name}");
+                let last = r.log.last().unwrap().theta;
+                assert!(last > -0.05 && last < -sim.end_tolerance, "{name}: θ = {last}");
+            } else {
+                assert_eq!(r.status, RunStatus::Completed, "{name}, q_c = {}", row.q_c);
+            }
+        }
+    }
+}

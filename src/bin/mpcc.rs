@@ -117,6 +117,11 @@ enum Command {
         #[arg(long, default_value = "out")]
         out: PathBuf,
     },
+    /// Model mismatch and disturbances: both Table III settings under each case of
+    /// spec/robustness.md (Riccati backend), as a markdown table.
+    ///
+    /// Example: mpcc robustness
+    Robustness,
     /// Compare two trajectories in the golden format; exits 1 on mismatch.
     ///
     /// Example: mpcc compare golden/table3_qc10_qt10.csv out/table3_qc10_qt10.csv
@@ -602,6 +607,35 @@ fn sweep(q_c: Vec<f64>, q_theta: Vec<f64>, v_max: Vec<f64>, out: PathBuf) -> Res
     Ok(true)
 }
 
+fn robustness() -> Result<bool, String> {
+    let path = mpcc::reference::reference_path();
+    println!(
+        "| case | (10, 10) max ε^c (mm) | (10, 10) T (s) | (1000, 0.1) max ε^c (mm) | (1000, 0.1) T (s) | status |"
+    );
+    println!("|---|---|---|---|---|---|");
+    let mut all_ok = true;
+    for (name, sim) in mpcc::reference::robustness_cases() {
+        let mut cells = Vec::new();
+        let mut statuses = Vec::new();
+        for row in &TABLE_III {
+            let s = mpcc::reference::settings_for(
+                row,
+                &ReproduceOptions { backend: BackendKind::Riccati, ..ReproduceOptions::default() },
+            );
+            let r = mpcc::closed_loop::simulate(&path, &sim, &s).map_err(|e| e.to_string())?;
+            cells.push(format!("{:.4}", r.summary.max_contour_error));
+            cells.push(r.summary.traversal_time.map_or("—".into(), |t| format!("{t:.3}")));
+            all_ok &= r.status == mpcc::closed_loop::RunStatus::Completed;
+            statuses.push(match r.status {
+                mpcc::closed_loop::RunStatus::Completed => "Completed".to_string(),
+                ref other => format!("{other:?} (θ stalled at {:.3} mm)", r.log.last().map_or(f64::NAN, |l| l.theta)),
+            });
+        }
+        println!("| {name} | {} | {} |", cells.join(" | "), statuses.join(", "));
+    }
+    Ok(all_ok)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -622,6 +656,7 @@ fn main() -> ExitCode {
         Command::Compare { a, b, tol, row_tol } => compare_cmd(a, b, tol, row_tol),
         Command::Audit { config, json } => audit(config, json),
         Command::Bench { no_horizons } => bench(no_horizons),
+        Command::Robustness => robustness(),
         Command::Simulate { config, out } => simulate_cmd(config, out, cli.quiet),
         Command::ExportQp { config, step, out } => export_qp(config, step, out),
         Command::Sweep { q_c, q_theta, v_max, out } => sweep(q_c, q_theta, v_max, out),
