@@ -22,6 +22,8 @@
 //! [`closed_loop`] Control Algorithm 1; [`reference`] the Table III setup; [`golden`] the
 //! golden trajectory format.
 #![deny(missing_docs)]
+// Library code reports bad input as `Err` and solver trouble as a status, never by panicking.
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
 pub mod closed_loop;
 pub mod config;

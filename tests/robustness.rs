@@ -142,3 +142,67 @@ fn mismatch_and_disturbance_cases_stay_bounded() {
         }
     }
 }
+
+mod random {
+    use super::*;
+    use mpcc::config::RunConfig;
+    use mpcc::path::{QuinticSpline, SplineOptions};
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 12, .. ProptestConfig::default() })]
+
+        #[test]
+        fn every_random_run_completes_or_reports_a_status(
+            pts in proptest::collection::vec((-15.0f64..15.0, -15.0f64..15.0), 3..6),
+            q_c in 0.1f64..2000.0, q_theta in 0.01f64..50.0, v_max in 0.02f64..1.0,
+            horizon in 5usize..30, riccati in any::<bool>(), contraction in any::<bool>(),
+        ) {
+            // a random walk through the sampled offsets, so consecutive waypoints differ
+            let mut w = vec![[0.0, 0.0]];
+            for (dx, dy) in &pts {
+                let last = w[w.len() - 1];
+                w.push([last[0] + 5.0 + dx.abs(), last[1] + dy]);
+            }
+            let path = QuinticSpline::through(&w, SplineOptions::default()).unwrap();
+            let mut s = ControllerSettings::paper(q_c, q_theta, v_max);
+            s.horizon = horizon;
+            s.backend = if riccati { BackendKind::Riccati } else { BackendKind::Clarabel };
+            if contraction {
+                s.contraction = Some(mpcc::contraction::ContractionSettings::paper());
+            }
+            let mut sim = SimulationSettings::nominal(Discretisation::Zoh);
+            sim.max_steps = 800;
+            let r = simulate(&path, &sim, &s).unwrap();
+            prop_assert!(!r.log.is_empty());
+            match &r.status {
+                RunStatus::Completed => prop_assert!(r.summary.traversal_time.is_some()),
+                RunStatus::MaxSteps => prop_assert_eq!(r.log.len(), sim.max_steps + 1),
+                RunStatus::SolverFailures { .. } => prop_assert!(r.summary.solver_failures >= s.max_consecutive_failures),
+                RunStatus::NonFinite { .. } => {}
+            }
+            prop_assert!(r.summary.max_contour_error.is_finite());
+        }
+
+        #[test]
+        fn the_config_parser_never_panics_on_arbitrary_text(text in "\\PC{0,200}") {
+            let _ = RunConfig::from_toml(&text, "random.toml");
+        }
+
+        #[test]
+        fn a_mutated_number_is_accepted_or_named(value in prop_oneof![Just(f64::NAN), Just(-1.0), Just(0.0), Just(1e300), -1e3f64..1e3], field in 0usize..6) {
+            let names = ["horizon = 50", "u_max = 1.0", "v_max = 0.22", "q_c = 10.0", "p = 100.0", "alpha = 0.997"];
+            let key = names[field].split(" = ").next().unwrap();
+            let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/table3_qc10_qt10.toml")).unwrap();
+            let replaced = if key == "horizon" { format!("horizon = {}", value as i64) } else { format!("{key} = {value:?}").replace("NaN", "nan") };
+            let text = text.replacen(names[field], &replaced, 1);
+            match RunConfig::from_toml(&text, "mutated.toml") {
+                Ok(c) => prop_assert!(c.controller.validate().is_ok()),
+                Err(e) => {
+                    let m = e.to_string();
+                    prop_assert!(m.contains(key) || m.contains("mutated.toml"), "{m}");
+                }
+            }
+        }
+    }
+}
