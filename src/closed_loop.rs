@@ -619,6 +619,19 @@ pub fn simulate_from(
     xi0: State,
     theta0: f64,
 ) -> Result<RunResult, ConfigError> {
+    simulate_observed(path, sim, settings, xi0, theta0, &mut |_, _| {})
+}
+
+/// [`simulate_from`] calling `progress(k, fraction of the path traversed)` after every step
+/// (for progress bars; the run itself is unchanged).
+pub fn simulate_observed(
+    path: &dyn Path,
+    sim: &SimulationSettings,
+    settings: &ControllerSettings,
+    xi0: State,
+    theta0: f64,
+    progress: &mut dyn FnMut(usize, f64),
+) -> Result<RunResult, ConfigError> {
     sim.validate()?;
     let mut ctrl = Controller::new(path, sim.model, sim.model_discretisation, settings.clone())?;
     let plant = sim.plant.discrete(sim.plant_discretisation);
@@ -668,6 +681,7 @@ pub fn simulate_from(
             xi += bd * Input::new(d.torque[0], d.torque[1]);
         }
         theta += out.v;
+        progress(k, ((theta - theta0) / (-theta0).max(1e-12)).clamp(0.0, 1.0));
         if !xi.iter().all(|v| v.is_finite()) || !theta.is_finite() {
             status = RunStatus::NonFinite { location: "plant state after applying u_k".into(), k };
             break;

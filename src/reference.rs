@@ -116,9 +116,21 @@ pub fn run_row(
     row: &TableIIIRow,
     opts: &ReproduceOptions,
 ) -> Result<crate::closed_loop::RunResult, crate::error::ConfigError> {
+    run_row_observed(row, opts, &mut |_, _| {})
+}
+
+/// [`run_row`] reporting progress (see [`crate::closed_loop::simulate_observed`]).
+pub fn run_row_observed(
+    row: &TableIIIRow,
+    opts: &ReproduceOptions,
+    progress: &mut dyn FnMut(usize, f64),
+) -> Result<crate::closed_loop::RunResult, crate::error::ConfigError> {
+    use crate::path::Path;
     let path = reference_path();
     let sim = crate::closed_loop::SimulationSettings::nominal(opts.discretisation);
-    crate::closed_loop::simulate(&path, &sim, &settings_for(row, opts))
+    let start = path.point(path.theta_start()).pos;
+    let xi0 = sim.plant.equilibrium(start.x, start.y);
+    crate::closed_loop::simulate_observed(&path, &sim, &settings_for(row, opts), xi0, path.theta_start(), progress)
 }
 
 /// The header of a golden file for one row (spec/golden-format.md).

@@ -155,6 +155,49 @@ fn parse_backend(s: &str) -> Result<BackendKind, String> {
     }
 }
 
+/// Progress on stderr: a bar when stderr is a terminal, otherwise a plain line at each quarter.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    label: String,
+    quarter: usize,
+    quiet: bool,
+}
+
+impl Progress {
+    fn new(multi: Option<&indicatif::MultiProgress>, label: &str, quiet: bool) -> Self {
+        use std::io::IsTerminal;
+        let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+            let b = indicatif::ProgressBar::new(1000);
+            let style = indicatif::ProgressStyle::with_template("{prefix:>18} [{bar:40}] {percent:>3}% {msg}")
+                .map(|s| s.progress_chars("=> "))
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+            b.set_style(style);
+            b.set_prefix(label.to_string());
+            match multi {
+                Some(m) => m.add(b),
+                None => b,
+            }
+        });
+        Progress { bar, label: label.to_string(), quarter: 0, quiet }
+    }
+
+    fn update(&mut self, k: usize, fraction: f64) {
+        if let Some(b) = &self.bar {
+            b.set_position((fraction * 1000.0) as u64);
+            b.set_message(format!("k = {k}"));
+        } else if !self.quiet && fraction * 4.0 >= (self.quarter + 1) as f64 {
+            self.quarter += 1;
+            eprintln!("{}: {}% of the path at k = {k}", self.label, self.quarter * 25);
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish();
+        }
+    }
+}
+
 fn file_name(q_c: f64, q_theta: f64) -> String {
     format!("table3_qc{q_c}_qt{q_theta}.csv")
 }
@@ -173,8 +216,19 @@ fn reproduce(
         discretisation: parse_discretisation(disc)?,
         ..ReproduceOptions::default()
     };
+    let multi = indicatif::MultiProgress::new();
     let results: Vec<_> = std::thread::scope(|s| {
-        let handles: Vec<_> = TABLE_III.iter().map(|row| s.spawn(move || run_row(row, &opts))).collect();
+        let handles: Vec<_> = TABLE_III
+            .iter()
+            .map(|row| {
+                let mut p = Progress::new(Some(&multi), &format!("({}, {})", row.q_c, row.q_theta), quiet);
+                s.spawn(move || {
+                    let r = mpcc::reference::run_row_observed(row, &opts, &mut |k, f| p.update(k, f));
+                    p.finish();
+                    r
+                })
+            })
+            .collect();
         handles.into_iter().map(|h| h.join().map_err(|_| "a run panicked".to_string())).collect()
     });
     let mut runs = Vec::new();
@@ -547,7 +601,7 @@ fn export_qp(config: PathBuf, step: usize, out: PathBuf) -> Result<bool, String>
     Ok(true)
 }
 
-fn sweep(q_c: Vec<f64>, q_theta: Vec<f64>, v_max: Vec<f64>, out: PathBuf) -> Result<bool, String> {
+fn sweep(q_c: Vec<f64>, q_theta: Vec<f64>, v_max: Vec<f64>, out: PathBuf, quiet: bool) -> Result<bool, String> {
     let mut grid = Vec::new();
     for &v in &v_max {
         for &c in &q_c {
@@ -559,6 +613,10 @@ fn sweep(q_c: Vec<f64>, q_theta: Vec<f64>, v_max: Vec<f64>, out: PathBuf) -> Res
     let path = mpcc::reference::reference_path();
     let sim = mpcc::closed_loop::SimulationSettings::nominal(Discretisation::Zoh);
     let next = std::sync::atomic::AtomicUsize::new(0);
+    let bar = {
+        use std::io::IsTerminal;
+        (!quiet && std::io::stderr().is_terminal()).then(|| indicatif::ProgressBar::new(grid.len() as u64))
+    };
     let results = std::sync::Mutex::new(Vec::new());
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     std::thread::scope(|s| {
@@ -572,10 +630,17 @@ fn sweep(q_c: Vec<f64>, q_theta: Vec<f64>, v_max: Vec<f64>, out: PathBuf) -> Res
                 if let Ok(mut g) = results.lock() {
                     g.push((i, c, t, v, r));
                 }
-                eprintln!("sweep: {}/{} done", i + 1, grid.len());
+                if let Some(b) = &bar {
+                    b.inc(1);
+                } else if !quiet {
+                    eprintln!("sweep: run {}/{} done", i + 1, grid.len());
+                }
             });
         }
     });
+    if let Some(b) = &bar {
+        b.finish();
+    }
     let mut rows = results.into_inner().map_err(|_| "a sweep thread panicked".to_string())?;
     rows.sort_by_key(|r| r.0);
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
@@ -659,7 +724,7 @@ fn main() -> ExitCode {
         Command::Robustness => robustness(),
         Command::Simulate { config, out } => simulate_cmd(config, out, cli.quiet),
         Command::ExportQp { config, step, out } => export_qp(config, step, out),
-        Command::Sweep { q_c, q_theta, v_max, out } => sweep(q_c, q_theta, v_max, out),
+        Command::Sweep { q_c, q_theta, v_max, out } => sweep(q_c, q_theta, v_max, out, cli.quiet),
     };
     match result {
         Ok(true) => ExitCode::SUCCESS,
