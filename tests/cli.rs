@@ -50,6 +50,12 @@ fn bad_invocations_get_one_line_errors() {
     let (code, _, err) = mpcc(&["audit", "--config", bad.to_str().unwrap()]);
     assert_eq!(code, 2);
     assert!(err.contains("weights.q_c") && err.contains("-1"), "{err}");
+    let wrong_type = dir.join("wrong_type.toml");
+    std::fs::write(&wrong_type, text.replace("horizon = 50", "horizon = \"fifty\"")).unwrap();
+    let (code, _, err) = mpcc(&["simulate", "--config", wrong_type.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("wrong_type.toml") && err.contains("invalid type") && err.contains("line"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
     let (code, _, err) = mpcc(&["audit", "--config", "no/such/file.toml"]);
     assert_eq!(code, 2);
     assert!(err.contains("no/such/file.toml"), "{err}");
