@@ -3,7 +3,6 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use mpcc::closed_loop::{Controller, SimulationSettings};
-use mpcc::path::Path;
 use mpcc::plant::Discretisation;
 use mpcc::qp::BackendKind;
 use mpcc::reference::*;
@@ -17,9 +16,7 @@ fn step(c: &mut Criterion) {
         let s = settings_for(&TABLE_III[0], &opts);
         let mut ctrl = Controller::new(&path, sim.model, Discretisation::Zoh, s).expect("valid settings");
         let plant = sim.plant.discrete(Discretisation::Zoh);
-        let p0 = path.point(path.theta_start()).pos;
-        let mut xi = sim.model.equilibrium(p0.x, p0.y);
-        let mut th = path.theta_start();
+        let (mut xi, mut th) = mpcc::closed_loop::rest_at_start(&path, &sim.model);
         ctrl.initialise(&xi, th);
         // Each iteration advances the closed loop by one step (restarting at the path's end), so
         // the warm starts are the ones the controller really sees.
@@ -29,9 +26,7 @@ fn step(c: &mut Criterion) {
                 xi = plant.step(&xi, &out.u);
                 th += out.v;
                 if th >= -1e-3 {
-                    let p0 = path.point(path.theta_start()).pos;
-                    xi = sim.model.equilibrium(p0.x, p0.y);
-                    th = path.theta_start();
+                    (xi, th) = mpcc::closed_loop::rest_at_start(&path, &sim.model);
                     ctrl.initialise(&xi, th);
                 }
             })

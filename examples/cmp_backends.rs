@@ -1,7 +1,6 @@
 //! Riccati vs Clarabel on every step of both Table III runs (spec/performance.md):
 //! `cargo run --release --example cmp_backends`.
 use mpcc::closed_loop::{Controller, SimulationSettings};
-use mpcc::path::Path;
 use mpcc::plant::Discretisation;
 use mpcc::qp::{kkt::kkt_residuals, ClarabelBackend, QpBackend, RiccatiBackend};
 use mpcc::reference::*;
@@ -15,9 +14,7 @@ fn main() {
         let sim = SimulationSettings::nominal(Discretisation::Zoh);
         let mut c = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
         let plant = sim.plant.discrete(Discretisation::Zoh);
-        let p0 = path.point(path.theta_start()).pos;
-        let mut xi = sim.model.equilibrium(p0.x, p0.y);
-        let mut th = path.theta_start();
+        let (mut xi, mut th) = mpcc::closed_loop::rest_at_start(&path, &sim.model);
         c.initialise(&xi, th);
         let mut cl = ClarabelBackend::new(s.solver);
         let mut rc = RiccatiBackend::new(s.solver).with_full_duals();

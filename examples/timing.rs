@@ -1,6 +1,5 @@
 //! Profiles one Riccati solve (`cargo run --release --example timing`).
 use mpcc::closed_loop::{Controller, SimulationSettings};
-use mpcc::path::Path;
 use mpcc::plant::Discretisation;
 use mpcc::qp::{QpBackend, RiccatiBackend};
 use mpcc::reference::*;
@@ -11,10 +10,9 @@ fn main() {
     let s = settings_for(&TABLE_III[0], &opts);
     let sim = SimulationSettings::nominal(Discretisation::Zoh);
     let mut c = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
-    let p0 = path.point(path.theta_start()).pos;
-    let xi = sim.model.equilibrium(p0.x, p0.y);
-    c.initialise(&xi, path.theta_start());
-    let prob = c.problem(&xi, path.theta_start(), c.warm_start());
+    let (xi, th0) = mpcc::closed_loop::rest_at_start(&path, &sim.model);
+    c.initialise(&xi, th0);
+    let prob = c.problem(&xi, th0, c.warm_start());
     let mut sv = s.solver;
     if let Some(t) = std::env::args().nth(2) {
         sv.tol = t.parse().unwrap();

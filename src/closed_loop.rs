@@ -597,6 +597,14 @@ fn record(path: &dyn Path, k: usize, ts: f64, xi: &State, theta: f64) -> StepRec
     }
 }
 
+/// The initial condition of §IV's runs: at rest at the path start (motor angle = load angle),
+/// θ_0 = θs.
+pub fn rest_at_start(path: &dyn Path, plant: &PlantParams) -> (State, f64) {
+    let theta0 = path.theta_start();
+    let start = path.point(theta0).pos;
+    (plant.equilibrium(start.x, start.y), theta0)
+}
+
 /// Runs Control Algorithm 1 in closed loop from rest at the path start (θ_0 = θs, motor angle =
 /// load angle, u_{−1} = 0, v_{−1} = 0) until θ_k ≥ −δ, the step cap, or a stop.
 pub fn simulate(
@@ -605,9 +613,7 @@ pub fn simulate(
     settings: &ControllerSettings,
 ) -> Result<RunResult, ConfigError> {
     sim.validate()?;
-    let theta0 = path.theta_start();
-    let start = path.point(theta0).pos;
-    let xi0 = sim.plant.equilibrium(start.x, start.y);
+    let (xi0, theta0) = rest_at_start(path, &sim.plant);
     simulate_from(path, sim, settings, xi0, theta0)
 }
 

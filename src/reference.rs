@@ -125,12 +125,10 @@ pub fn run_row_observed(
     opts: &ReproduceOptions,
     progress: &mut dyn FnMut(usize, f64),
 ) -> Result<crate::closed_loop::RunResult, crate::error::ConfigError> {
-    use crate::path::Path;
     let path = reference_path();
     let sim = crate::closed_loop::SimulationSettings::nominal(opts.discretisation);
-    let start = path.point(path.theta_start()).pos;
-    let xi0 = sim.plant.equilibrium(start.x, start.y);
-    crate::closed_loop::simulate_observed(&path, &sim, &settings_for(row, opts), xi0, path.theta_start(), progress)
+    let (xi0, theta0) = crate::closed_loop::rest_at_start(&path, &sim.plant);
+    crate::closed_loop::simulate_observed(&path, &sim, &settings_for(row, opts), xi0, theta0, progress)
 }
 
 /// The header of a golden file for one row (spec/golden-format.md).

@@ -552,9 +552,7 @@ fn export_qp(config: PathBuf, step: usize, out: PathBuf) -> Result<bool, String>
         mpcc::closed_loop::Controller::new(path.as_ref(), sim.model, sim.model_discretisation, cfg.controller.clone())
             .map_err(|e| e.to_string())?;
     let plant = sim.plant.discrete(sim.plant_discretisation);
-    let p0 = path.point(path.theta_start()).pos;
-    let mut xi = sim.plant.equilibrium(p0.x, p0.y);
-    let mut th = path.theta_start();
+    let (mut xi, mut th) = mpcc::closed_loop::rest_at_start(path.as_ref(), &sim.plant);
     ctrl.initialise(&xi, th);
     for _ in 0..step {
         let o = ctrl.step(&xi, th);
