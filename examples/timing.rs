@@ -1,28 +1,31 @@
-//! Profiles one Riccati solve (`cargo run --release --example timing`).
-use mpcc::closed_loop::{Controller, SimulationSettings};
-use mpcc::plant::Discretisation;
-use mpcc::qp::{QpBackend, RiccatiBackend};
+//! Median per-step time of the Riccati backend along both Table III runs, and its IPM
+//! iteration counts (`cargo run --release --example timing`); for profiling under `perf`.
+use mpcc::qp::BackendKind;
 use mpcc::reference::*;
-use std::time::Instant;
+
 fn main() {
-    let opts = ReproduceOptions { contraction: false, ..ReproduceOptions::default() };
-    let path = reference_path();
-    let s = settings_for(&TABLE_III[0], &opts);
-    let sim = SimulationSettings::nominal(Discretisation::Zoh);
-    let mut c = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
-    let (xi, th0) = mpcc::closed_loop::rest_at_start(&path, &sim.model);
-    c.initialise(&xi, th0);
-    let prob = c.problem(&xi, th0, c.warm_start());
-    let mut sv = s.solver;
-    if let Some(t) = std::env::args().nth(2) {
-        sv.tol = t.parse().unwrap();
+    let passes: usize = std::env::args().nth(1).map_or(3, |v| v.parse().unwrap_or(3));
+    for pass in 0..passes {
+        println!("pass {pass}");
+        for row in &TABLE_III {
+            let opts =
+                ReproduceOptions { contraction: false, backend: BackendKind::Riccati, ..ReproduceOptions::default() };
+            let run = run_row(row, &opts).expect("valid settings");
+            let n = run.summary.steps;
+            let mut t: Vec<f64> = run.log[..n].iter().map(|r| r.solve_time).collect();
+            let mut it: Vec<u32> = run.log[..n].iter().map(|r| r.iterations).collect();
+            t.sort_by(f64::total_cmp);
+            it.sort();
+            println!(
+                "({}, {}): median {:.3} ms, p99 {:.3} ms, max {:.3} ms; iterations median {} max {}",
+                row.q_c,
+                row.q_theta,
+                t[n / 2] * 1e3,
+                t[n * 99 / 100] * 1e3,
+                t[n - 1] * 1e3,
+                it[n / 2],
+                it[n - 1]
+            );
+        }
     }
-    let mut r = RiccatiBackend::new(sv);
-    let n = std::env::args().nth(1).map_or(200, |v| v.parse().unwrap());
-    let t = Instant::now();
-    let mut it = 0;
-    for _ in 0..n {
-        it = r.solve(&prob).iterations;
-    }
-    println!("riccati solve: {:?} ({it} iterations)", t.elapsed() / n as u32);
 }
