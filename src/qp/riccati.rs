@@ -19,7 +19,7 @@
 use super::clarabel_backend::ClarabelBackend;
 use super::{MpcProblem, Plan, QpBackend, QpSolution, QpStatus, SolverSettings, StageLayout};
 use crate::plant::{Input, State, NU, NX};
-use nalgebra::{SMatrix, SVector};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 const NS: usize = NX + 1 + NU + 1; // 12
 /// μ must fall to `MU_FACTOR · tol`: 1e-1 keeps the first input within 5e-7 A of the condensed
@@ -27,6 +27,8 @@ const NS: usize = NX + 1 + NU + 1; // 12
 const MU_FACTOR: f64 = 1e-1;
 const NW: usize = NU + 1; // 3
 const ITH: usize = NX; // θ
+/// The state components the stage cost (13) touches: x, y, θ.
+const IDX3: [usize; 3] = [0, 1, ITH];
 const IU: usize = NX + 1; // u
 const IV: usize = NX + 1 + NU; // v
 
@@ -66,7 +68,7 @@ pub struct RiccatiBackend {
     f_cols: Vec<Vec<(usize, f64)>>, // nonzeros (row, value) of each column of F
     minv: Vec<Mww>,                 // (R + GᵀP_{i+1}G)⁻¹
     pftg: Vec<Msw>,                 // (P_{i+1}F)ᵀG
-    qh: Vec<Mss>,                   // stage Hessians Q_i (without barrier), i = 1..N at index i
+    q3: Vec<Matrix3<f64>>,          // stage Hessians Q_i on (x, y, θ) (without barrier), index i = 1..N
     qg: Vec<Sx>,                    // stage gradients q_i
     bounds: Vec<Bound>,             // per stage, the same list
     s: Vec<f64>,                    // slacks, stage-major
@@ -97,7 +99,7 @@ impl RiccatiBackend {
             f_cols: vec![Vec::new(); NS],
             minv: Vec::new(),
             pftg: Vec::new(),
-            qh: Vec::new(),
+            q3: Vec::new(),
             qg: Vec::new(),
             bounds: Vec::new(),
             s: Vec::new(),
@@ -131,7 +133,7 @@ impl RiccatiBackend {
             self.kv = vec![Sw::zeros(); n];
             self.minv = vec![Mww::zeros(); n];
             self.pftg = vec![Msw::zeros(); n];
-            self.qh = vec![Mss::zeros(); n + 1];
+            self.q3 = vec![Matrix3::zeros(); n + 1];
             self.qg = vec![Sx::zeros(); n + 1];
             for v in [&mut self.s, &mut self.z, &mut self.ds, &mut self.dz, &mut self.rp, &mut self.rc] {
                 *v = vec![0.0; n * nb];
@@ -205,19 +207,15 @@ impl QpBackend for RiccatiBackend {
         }
         let r2: Mww = problem.weights.r_matrix() * 2.0;
         let qm = problem.weights.q_matrix();
-        let idx3 = [0usize, 1, ITH];
         // stage cost ½xᵀQx + qᵀx on (x, y, θ)
         for (i, st) in problem.stages.iter().enumerate() {
             let h = st.j.transpose() * qm * st.j * 2.0;
             let gq = st.j.transpose() * qm * st.c * 2.0;
-            let (qh, qg) = (&mut self.qh[i + 1], &mut self.qg[i + 1]);
-            qh.fill(0.0);
+            self.q3[i + 1] = h;
+            let qg = &mut self.qg[i + 1];
             qg.fill(0.0);
             for a in 0..3 {
-                for b in 0..3 {
-                    qh[(idx3[a], idx3[b])] = h[(a, b)];
-                }
-                qg[idx3[a]] = gq[a];
+                qg[IDX3[a]] = gq[a];
             }
             qg[ITH] -= problem.weights.q_theta;
         }
@@ -318,6 +316,32 @@ impl QpBackend for RiccatiBackend {
 }
 
 impl RiccatiBackend {
+    /// Q_i x + q_i with Q_i nonzero only on (x, y, θ).
+    #[inline]
+    fn stage_gradient(&self, i: usize, x: &Sx) -> Sx {
+        let mut g = self.qg[i];
+        let q = &self.q3[i] * Vector3::new(x[IDX3[0]], x[IDX3[1]], x[IDX3[2]]);
+        for a in 0..3 {
+            g[IDX3[a]] += q[a];
+        }
+        g
+    }
+
+    /// Adds Q_i and the barrier's diagonal z/s of stage i to `m`.
+    #[inline]
+    fn add_stage_hessian(&self, i: usize, m: &mut Mss, bounds: &[Bound]) {
+        let nb = bounds.len();
+        for a in 0..3 {
+            for b in 0..3 {
+                m[(IDX3[a], IDX3[b])] += self.q3[i][(a, b)];
+            }
+        }
+        for (r, bd) in bounds.iter().enumerate() {
+            let k = (i - 1) * nb + r;
+            m[(bd.j, bd.j)] += self.z[k] / self.s[k];
+        }
+    }
+
     /// ‖∇_w L‖∞ with the costates of the current iterate (x_0 fixed, dynamics satisfied).
     // `&a * &b` on purpose: by value, nalgebra copies each 12×12 operand (memmove was 13 % of the
     // solve time under perf).
@@ -329,7 +353,7 @@ impl RiccatiBackend {
         let mut worst: f64 = 0.0;
         for i in (0..n).rev() {
             // costate at x_{i+1}: Q x + q − Cᵀz + Fᵀ λ_{i+2}
-            let mut gx = &self.qh[i + 1] * &self.x[i + 1] + self.qg[i + 1];
+            let mut gx = self.stage_gradient(i + 1, &self.x[i + 1]);
             for (r, bd) in bounds.iter().enumerate() {
                 gx[bd.j] -= bd.sigma * self.z[i * nb + r];
             }
@@ -344,17 +368,10 @@ impl RiccatiBackend {
     /// P_i, K_i, (R + GᵀP_{i+1}G)⁻¹ and (P_{i+1}F)ᵀG. Returns false if a factorisation fails.
     fn factor(&mut self, r2: &Mww, bounds: &[Bound]) -> bool {
         let n = self.n;
-        let nb = bounds.len();
         for i in (0..=n).rev() {
-            // P_i starts as Q_i plus the barrier's diagonal
-            let mut q = if i > 0 { self.qh[i] } else { Mss::zeros() };
-            if i > 0 {
-                for (r, bd) in bounds.iter().enumerate() {
-                    let k = (i - 1) * nb + r;
-                    q[(bd.j, bd.j)] += self.z[k] / self.s[k];
-                }
-            }
             if i == n {
+                let mut q = Mss::zeros();
+                self.add_stage_hessian(i, &mut q, bounds);
                 self.p[i] = q;
                 continue;
             }
@@ -381,8 +398,11 @@ impl RiccatiBackend {
             let mm: Mww = r2 + h.fixed_view::<NW, NW>(IU, IU);
             let Some(minv) = mm.try_inverse() else { return false };
             let kk = -minv * pftg.transpose();
-            // P_i = Q_i + H + H[:, u v] K, symmetrised in place
-            q += h;
+            // P_i = Q_i + barrier + H + H[:, u v] K, symmetrised in place
+            let mut q = h;
+            if i > 0 {
+                self.add_stage_hessian(i, &mut q, bounds);
+            }
             q.gemm(1.0, &pftg, &kk, 1.0);
             for c in 0..NS {
                 for r in 0..c {
@@ -407,7 +427,7 @@ impl RiccatiBackend {
         let nb = bounds.len();
         let mut pv_next = Sx::zeros();
         for i in (0..=n).rev() {
-            let mut qv = if i > 0 { &self.qh[i] * &self.x[i] + self.qg[i] } else { Sx::zeros() };
+            let mut qv = if i > 0 { self.stage_gradient(i, &self.x[i]) } else { Sx::zeros() };
             if i > 0 {
                 for (r, bd) in bounds.iter().enumerate() {
                     let k = (i - 1) * nb + r;
