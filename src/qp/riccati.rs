@@ -320,7 +320,7 @@ impl RiccatiBackend {
     #[inline]
     fn stage_gradient(&self, i: usize, x: &Sx) -> Sx {
         let mut g = self.qg[i];
-        let q = &self.q3[i] * Vector3::new(x[IDX3[0]], x[IDX3[1]], x[IDX3[2]]);
+        let q = self.q3[i] * Vector3::new(x[IDX3[0]], x[IDX3[1]], x[IDX3[2]]);
         for a in 0..3 {
             g[IDX3[a]] += q[a];
         }
