@@ -39,6 +39,47 @@ pub enum PathConfig {
         #[serde(default)]
         options: SplineOptions,
     },
+    /// The same, with the waypoints read from a CSV file of `x,y` rows (mm; `#` comments and
+    /// one header line `x,y` allowed), relative to the configuration file's folder.
+    SplineFile {
+        /// The CSV file.
+        file: String,
+        /// Re-fit options.
+        #[serde(default)]
+        options: SplineOptions,
+    },
+}
+
+/// Reads `x,y` waypoints from CSV text; errors name the file, line and column.
+pub fn read_waypoints(text: &str, file: &str) -> Result<Vec<[f64; 2]>, ConfigError> {
+    let mut pts = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let l = line.trim();
+        if l.is_empty() || l.starts_with('#') || (pts.is_empty() && l.replace(' ', "") == "x,y") {
+            continue;
+        }
+        let cells: Vec<&str> = l.split(',').collect();
+        if cells.len() != 2 {
+            return Err(ConfigError::File {
+                file: file.into(),
+                message: format!("line {}, column 1: expected `x,y`, found {} fields", i + 1, cells.len()),
+            });
+        }
+        let mut xy = [0.0; 2];
+        let mut col = 1;
+        for (j, c) in cells.iter().enumerate() {
+            xy[j] = c.trim().parse::<f64>().map_err(|_| ConfigError::File {
+                file: file.into(),
+                message: format!("line {}, column {col}: `{}` is not a number", i + 1, c.trim()),
+            })?;
+            col += c.len() + 1;
+        }
+        pts.push(xy);
+    }
+    if pts.is_empty() {
+        return Err(ConfigError::File { file: file.into(), message: "no waypoints: empty file".into() });
+    }
+    Ok(pts)
 }
 
 impl PathConfig {
@@ -51,6 +92,11 @@ impl PathConfig {
                 Box::new(Arc::new(*centre, *radius, *start_angle, *sweep)?)
             }
             PathConfig::Spline { waypoints, options } => Box::new(QuinticSpline::through(waypoints, *options)?),
+            PathConfig::SplineFile { file, options } => {
+                let text = std::fs::read_to_string(file)
+                    .map_err(|e| ConfigError::File { file: file.clone(), message: e.to_string() })?;
+                Box::new(QuinticSpline::through(&read_waypoints(&text, file)?, *options)?)
+            }
         })
     }
 }
@@ -81,12 +127,16 @@ impl RunConfig {
         Ok(c)
     }
 
-    /// Reads and parses a TOML file.
+    /// Reads and parses a TOML file; a `spline_file` path is taken relative to its folder.
     pub fn read(path: &std::path::Path) -> Result<Self, ConfigError> {
         let name = path.display().to_string();
         let text = std::fs::read_to_string(path)
             .map_err(|e| ConfigError::File { file: name.clone(), message: e.to_string() })?;
-        Self::from_toml(&text, &name)
+        let mut c = Self::from_toml(&text, &name)?;
+        if let (PathConfig::SplineFile { file, .. }, Some(dir)) = (&mut c.path, path.parent()) {
+            *file = dir.join(&*file).display().to_string();
+        }
+        Ok(c)
     }
 
     /// The nominal simulation of this configuration.

@@ -138,3 +138,25 @@ fn reproduce_prints_the_side_by_side_table_and_writes_pictures() {
     assert_eq!(code, 2);
     assert!(err.contains("--backend") && err.contains("riccati"), "{err}");
 }
+
+#[test]
+fn waypoints_from_a_csv_file_and_their_errors() {
+    let dir = std::env::temp_dir().join(format!("mpcc-cli-csv-{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    let (code, out, err) = mpcc(&["simulate", "--config", "configs/user_waypoints.toml", "--out", d]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("Completed"));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("bad.csv"), "x,y\n0,0\n1,abc\n").unwrap();
+    let cfg = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/user_waypoints.toml")).unwrap();
+    std::fs::write(dir.join("bad.toml"), cfg.replace("profile_waypoints.csv", "bad.csv")).unwrap();
+    let (code, _, err) = mpcc(&["simulate", "--config", dir.join("bad.toml").to_str().unwrap(), "--out", d]);
+    assert_eq!(code, 2);
+    assert!(err.contains("bad.csv") && err.contains("line 3, column 3") && err.contains("abc"), "{err}");
+    std::fs::write(dir.join("bad.csv"), "x,y\n").unwrap();
+    let (_, _, err) = mpcc(&["simulate", "--config", dir.join("bad.toml").to_str().unwrap(), "--out", d]);
+    assert!(err.contains("empty file"), "{err}");
+    std::fs::write(dir.join("bad.csv"), "0,0\n0,0\n").unwrap();
+    let (_, _, err) = mpcc(&["simulate", "--config", dir.join("bad.toml").to_str().unwrap(), "--out", d]);
+    assert!(err.contains("path.waypoints[1]") && err.contains("repeated"), "{err}");
+}
