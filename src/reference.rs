@@ -67,7 +67,7 @@ pub const PAPER_STEP_TIME: f64 = 0.19;
 pub fn reference_path() -> QuinticSpline {
     match QuinticSpline::through(&REFERENCE_WAYPOINTS, SplineOptions::default()) {
         Ok(p) => p,
-        // The waypoints are constants checked by `tests/spec_table3.rs`.
+        // The waypoints are constants; every closed-loop test builds this path.
         Err(e) => unreachable!("reference waypoints are valid: {e}"),
     }
 }

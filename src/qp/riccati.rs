@@ -233,7 +233,7 @@ impl QpBackend for RiccatiBackend {
             self.w[i] = if warm && i + 1 < n { self.w[i + 1] } else { Sw::zeros() };
             self.x[i + 1] = f * self.x[i] + g * self.w[i];
         }
-        const FLOOR: f64 = 1e-2;
+        const FLOOR: f64 = 1e-4;
         for i in 0..n {
             for (r, bd) in bounds.iter().enumerate() {
                 let k = i * nb + r;
