@@ -66,6 +66,8 @@ pub struct RiccatiBackend {
     k: Vec<Mws>,                    // feedback K_i
     kv: Vec<Sw>,                    // feedforward k_i
     f_cols: Vec<Vec<(usize, f64)>>, // nonzeros (row, value) of each column of F
+    a: crate::plant::StateMatrix,   // A of (1), for the structured products with F
+    b: crate::plant::InputMatrix,   // B of (1)
     minv: Vec<Mww>,                 // (R + GᵀP_{i+1}G)⁻¹
     pftg: Vec<Msw>,                 // (P_{i+1}F)ᵀG
     q3: Vec<Matrix3<f64>>,          // stage Hessians Q_i on (x, y, θ) (without barrier), index i = 1..N
@@ -97,6 +99,8 @@ impl RiccatiBackend {
             k: Vec::new(),
             kv: Vec::new(),
             f_cols: vec![Vec::new(); NS],
+            a: crate::plant::StateMatrix::zeros(),
+            b: crate::plant::InputMatrix::zeros(),
             minv: Vec::new(),
             pftg: Vec::new(),
             q3: Vec::new(),
@@ -201,6 +205,8 @@ impl QpBackend for RiccatiBackend {
         let (f, g) = dynamics(problem);
         // G = F[:, IU..]: the Riccati products below use F's nonzeros only.
         debug_assert_eq!(g, f.fixed_view::<NS, NW>(0, IU).into_owned());
+        self.a = problem.model.a;
+        self.b = problem.model.b;
         for (c, col) in self.f_cols.iter_mut().enumerate() {
             col.clear();
             col.extend((0..NS).filter(|&r| f[(r, c)] != 0.0).map(|r| (r, f[(r, c)])));
@@ -231,7 +237,7 @@ impl QpBackend for RiccatiBackend {
         let warm = self.warm;
         for i in 0..n {
             self.w[i] = if warm && i + 1 < n { self.w[i + 1] } else { Sw::zeros() };
-            self.x[i + 1] = f * self.x[i] + g * self.w[i];
+            self.x[i + 1] = self.f_apply(&self.x[i], &self.w[i]);
         }
         const FLOOR: f64 = 1e-4;
         for i in 0..n {
@@ -267,7 +273,7 @@ impl QpBackend for RiccatiBackend {
             }
             // the dual residual costs a backward pass: evaluate it only once the cheap tests pass
             if rp_max <= tol * (1.0 + problem.limits.theta_s.abs()) && mu <= tol * MU_FACTOR {
-                let rd = self.dual_residual(&f, &g, &r2, &bounds);
+                let rd = self.dual_residual(&r2, &bounds);
                 if !rd.is_finite() {
                     status = QpStatus::NumericalError;
                     break;
@@ -287,7 +293,7 @@ impl QpBackend for RiccatiBackend {
             for k in 0..n * nb {
                 self.rc[k] = self.s[k] * self.z[k];
             }
-            self.solve_newton(&f, &g, &r2, &bounds);
+            self.solve_newton(&r2, &bounds);
             let a_aff = self.step_length(1.0);
             let mut gap_aff = 0.0;
             for k in 0..n * nb {
@@ -298,7 +304,7 @@ impl QpBackend for RiccatiBackend {
             for k in 0..n * nb {
                 self.rc[k] = self.s[k] * self.z[k] + self.ds[k] * self.dz[k] - sigma * mu;
             }
-            self.solve_newton(&f, &g, &r2, &bounds);
+            self.solve_newton(&r2, &bounds);
             let a = self.step_length(0.99);
             for i in 0..n {
                 self.w[i] += self.dw[i] * a;
@@ -316,6 +322,33 @@ impl QpBackend for RiccatiBackend {
 }
 
 impl RiccatiBackend {
+    /// F x + G w = [A ξ + B (u + Δu); θ + v + Δv; u + Δu; v + Δv] with 8×8 and 8×2 products
+    /// instead of a 12×12 one.
+    #[inline]
+    fn f_apply(&self, x: &Sx, w: &Sw) -> Sx {
+        let u = x.fixed_rows::<NU>(IU) + w.fixed_rows::<NU>(0);
+        let v = x[IV] + w[NU];
+        let xi = self.a * x.fixed_rows::<NX>(0) + self.b * u;
+        let mut out = Sx::zeros();
+        out.fixed_rows_mut::<NX>(0).copy_from(&xi);
+        out[ITH] = x[ITH] + v;
+        out.fixed_rows_mut::<NU>(IU).copy_from(&u);
+        out[IV] = v;
+        out
+    }
+
+    /// Fᵀ v = [Aᵀ v_ξ; v_θ; Bᵀ v_ξ + v_u; v_θ + v_v]; its last three entries are Gᵀ v.
+    #[inline]
+    fn ft_apply(&self, v: &Sx) -> Sx {
+        let vxi = v.fixed_rows::<NX>(0);
+        let mut out = Sx::zeros();
+        out.fixed_rows_mut::<NX>(0).copy_from(&self.a.tr_mul(&vxi));
+        out[ITH] = v[ITH];
+        out.fixed_rows_mut::<NU>(IU).copy_from(&(self.b.tr_mul(&vxi) + v.fixed_rows::<NU>(IU)));
+        out[IV] = v[ITH] + v[IV];
+        out
+    }
+
     /// Q_i x + q_i with Q_i nonzero only on (x, y, θ).
     #[inline]
     fn stage_gradient(&self, i: usize, x: &Sx) -> Sx {
@@ -346,7 +379,7 @@ impl RiccatiBackend {
     // `&a * &b` on purpose: by value, nalgebra copies each 12×12 operand (memmove was 13 % of the
     // solve time under perf).
     #[allow(clippy::op_ref)]
-    fn dual_residual(&mut self, f: &Mss, g: &Msw, r2: &Mww, bounds: &[Bound]) -> f64 {
+    fn dual_residual(&mut self, r2: &Mww, bounds: &[Bound]) -> f64 {
         let n = self.n;
         let nb = bounds.len();
         let mut lam = Sx::zeros();
@@ -357,8 +390,8 @@ impl RiccatiBackend {
             for (r, bd) in bounds.iter().enumerate() {
                 gx[bd.j] -= bd.sigma * self.z[i * nb + r];
             }
-            lam = gx + f.tr_mul(&lam);
-            let gw = r2 * self.w[i] + g.tr_mul(&lam);
+            lam = gx + self.ft_apply(&lam);
+            let gw = r2 * self.w[i] + self.ft_apply(&lam).fixed_rows::<NW>(IU);
             worst = worst.max(gw.amax());
         }
         worst
@@ -422,7 +455,7 @@ impl RiccatiBackend {
     /// The vector part of the Riccati recursion and the forward pass for the current r_p, r_c;
     /// fills dx, dw, ds, dz.
     #[allow(clippy::op_ref)] // see dual_residual
-    fn solve_newton(&mut self, f: &Mss, g: &Msw, r2: &Mww, bounds: &[Bound]) {
+    fn solve_newton(&mut self, r2: &Mww, bounds: &[Bound]) {
         let n = self.n;
         let nb = bounds.len();
         let mut pv_next = Sx::zeros();
@@ -439,16 +472,17 @@ impl RiccatiBackend {
                 pv_next = qv;
                 continue;
             }
-            let rw = r2 * self.w[i] + g.tr_mul(&pv_next);
+            let ftp = self.ft_apply(&pv_next);
+            let rw = r2 * self.w[i] + ftp.fixed_rows::<NW>(IU);
             let kv = -(&self.minv[i] * rw);
             self.kv[i] = kv;
-            pv_next = qv + f.tr_mul(&pv_next) + &self.pftg[i] * kv;
+            pv_next = qv + ftp + &self.pftg[i] * kv;
         }
         // forward pass (x_0 fixed: Δx_0 = 0)
         self.dx[0] = Sx::zeros();
         for i in 0..n {
             self.dw[i] = &self.k[i] * &self.dx[i] + self.kv[i];
-            self.dx[i + 1] = f * &self.dx[i] + g * &self.dw[i];
+            self.dx[i + 1] = self.f_apply(&self.dx[i], &self.dw[i]);
         }
         for i in 0..n {
             for (r, bd) in bounds.iter().enumerate() {
