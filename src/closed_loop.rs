@@ -154,6 +154,9 @@ pub struct StepOutput {
     pub solve_time: f64,
     /// The solution whose first element was applied (None on fallback).
     pub solution: Option<QpSolution>,
+    /// Where a non-finite value was met in this step, if anywhere: `"measured state"`,
+    /// `"linearisation (11)-(12)"` or `"QP solution"`. The fallback was applied.
+    pub non_finite: Option<&'static str>,
 }
 
 /// Contraction data held constant over one block of N steps (Algorithm 1 step 2).
@@ -302,6 +305,13 @@ impl<'a> Controller<'a> {
         }
         // step 3: linearise (11)-(12) about the rollout of the warm start.
         let mut problem = self.problem(xi, theta, &self.warm);
+        let mut non_finite = if !(xi.iter().all(|v| v.is_finite()) && theta.is_finite()) {
+            Some("measured state")
+        } else if !problem.stages.iter().all(|s| s.c.iter().chain(s.j.iter()).all(|v| v.is_finite())) {
+            Some("linearisation (11)-(12)")
+        } else {
+            None
+        };
         // step 4: QP (14) first; QCQP (20) only if the QP's prediction violates the contraction.
         let mut sol = self.backend.solve(&problem);
         let mut iterations = sol.iterations;
@@ -324,6 +334,11 @@ impl<'a> Controller<'a> {
             }
         }
         let solve_time = t0.elapsed().as_secs_f64();
+        let finite_solution =
+            sol.plan.u.iter().all(|u| u.iter().all(|x| x.is_finite())) && sol.plan.v.iter().all(|v| v.is_finite());
+        if non_finite.is_none() && sol.status.is_usable() && !finite_solution {
+            non_finite = Some("QP solution");
+        }
         let usable = sol.status.is_usable()
             && sol.plan.u.iter().all(|u| u.iter().all(|x| x.is_finite()))
             && sol.plan.v.iter().all(|v| v.is_finite());
@@ -358,6 +373,7 @@ impl<'a> Controller<'a> {
             constraint,
             solve_time,
             solution,
+            non_finite,
         }
     }
 }
@@ -678,6 +694,10 @@ pub fn simulate_observed(
         rec.contraction = out.contraction;
         rec.solve_time = out.solve_time;
         log.push(rec);
+        if let Some(location) = out.non_finite {
+            status = RunStatus::NonFinite { location: location.into(), k };
+            break;
+        }
         if ctrl.consecutive_failures() >= settings.max_consecutive_failures {
             status = RunStatus::SolverFailures { k };
             break;

@@ -58,13 +58,31 @@ fn a_nan_in_the_state_stops_the_run_saying_where() {
         let r = simulate_from(&line(), &sim, &s, xi, line().theta_start()).unwrap();
         match &r.status {
             RunStatus::NonFinite { location, k } => {
-                assert!(location.contains("plant state"), "{location}");
+                assert_eq!(location, "measured state");
                 assert_eq!(*k, 0);
             }
             other => panic!("{backend:?}: {other:?}"),
         }
         assert_ne!(r.log[0].status, QpStatus::Solved);
         assert!(r.log[0].fallback);
+    }
+}
+
+#[test]
+fn a_nan_arising_in_the_plant_stops_the_run_there() {
+    // Validation keeps NaN out of the settings, so make the plant state overflow mid-run with a
+    // huge disturbance torque (finite, so it passes validation).
+    let s = settings(BackendKind::Riccati);
+    let mut sim = SimulationSettings::nominal(Discretisation::Zoh);
+    sim.disturbance = Some(Disturbance { start: 5, torque: [f64::MAX, 0.0] });
+    let r = simulate(&line(), &sim, &s).unwrap();
+    // f64::MAX times the disturbance input overflows to ∞ in the plant update at k = 5
+    match &r.status {
+        RunStatus::NonFinite { location, k } => {
+            assert!(location.contains("plant state") || location == "measured state", "{location}");
+            assert!(*k >= 5 && *k <= 6, "k = {k}");
+        }
+        other => panic!("{other:?}"),
     }
 }
 
