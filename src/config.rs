@@ -31,7 +31,7 @@ pub enum PathConfig {
         /// Signed sweep, rad (positive counter-clockwise).
         sweep: f64,
     },
-    /// An arc-length quintic spline through waypoints (ref. [9]).
+    /// An arc-length quintic spline through waypoints (ref. \[9\]).
     Spline {
         /// Waypoints, mm.
         waypoints: Vec<[f64; 2]>,

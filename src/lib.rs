@@ -19,7 +19,7 @@
 //! Modules follow the paper's order: [`plant`] (1), (33); [`path`] (2); [`contour`] (3), (5),
 //! (6); [`cost`] (7), (8); [`ltv`] (11)-(13); [`qp`] (14); [`warm_start`] §III-A-2 and
 //! Procedure 1; [`contraction`] (15)-(21); [`stability`] Lemma 1 and Theorem 1;
-//! [`closed_loop`] Control Algorithm 1; [`reference`] the Table III setup; [`golden`] the
+//! [`closed_loop`] Control Algorithm 1; [`reference`](mod@reference) the Table III setup; [`golden`] the
 //! golden trajectory format.
 #![deny(missing_docs)]
 // Library code reports bad input as `Err` and solver trouble as a status, never by panicking.

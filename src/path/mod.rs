@@ -3,7 +3,7 @@
 //! A [`Path`] gives the position (x_d, y_d), the first and second derivatives with respect to
 //! θ, the tangent angle φ(θ) of (3) (continuous, unwrapped) and the signed curvature. Exact
 //! arc-length paths ([`Line`], [`Arc`]) serve exact tests; [`QuinticSpline`] is the
-//! approximately arc-length parameterised quintic spline of the paper's ref. [9].
+//! approximately arc-length parameterised quintic spline of the paper's ref. \[9\].
 
 mod arc;
 mod line;

@@ -162,7 +162,7 @@ fn natural_cubic_derivatives(t: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
     (d, m)
 }
 
-/// Arc-length parameterised quintic spline (eq. (2) with ds/dθ ≈ 1; ref. [9]).
+/// Arc-length parameterised quintic spline (eq. (2) with ds/dθ ≈ 1; ref. \[9\]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct QuinticSpline {
     pieces: Vec<Piece>,

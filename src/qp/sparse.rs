@@ -142,7 +142,7 @@ pub struct StageLayout;
 impl StageLayout {
     /// Variables per stage.
     pub const WIDTH: usize = NU + 1 + NX + 1;
-    /// Index of u_i[j].
+    /// Index of u_i\[j\].
     #[inline]
     pub fn u(i: usize, j: usize) -> usize {
         Self::WIDTH * i + j
@@ -152,7 +152,7 @@ impl StageLayout {
     pub fn v(i: usize) -> usize {
         Self::WIDTH * i + NU
     }
-    /// Index of ξ_{i+1}[j].
+    /// Index of ξ_{i+1}\[j\].
     #[inline]
     pub fn xi(i: usize, j: usize) -> usize {
         Self::WIDTH * i + NU + 1 + j
