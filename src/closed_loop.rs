@@ -18,13 +18,13 @@ use crate::contour::{contour_errors, project};
 use crate::contraction::{block_index, xi_tilde, ContractionSettings};
 use crate::cost::{cost_7, Weights};
 use crate::error::{require_positive, ConfigError};
-use crate::ltv::{linearise, rollout};
+use crate::ltv::{linearise, linearise_into, rollout};
 use crate::path::Path;
 use crate::plant::{Discretisation, Input, LinearModel, PlantParams, State, IX, IY, NX};
 use crate::qp::{
     BackendKind, Limits, MpcProblem, Plan, QpBackend, QpSolution, QpStatus, SocConstraint, SolverSettings,
 };
-use crate::warm_start::{procedure_1, shift, Procedure1Report, Procedure1Settings};
+use crate::warm_start::{procedure_1, shift_in_place, Procedure1Report, Procedure1Settings};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -152,8 +152,6 @@ pub struct StepOutput {
     pub constraint: Option<SocConstraint>,
     /// Wall time of linearise + solve, s.
     pub solve_time: f64,
-    /// The solution whose first element was applied (None on fallback).
-    pub solution: Option<QpSolution>,
     /// Where a non-finite value was met in this step, if anywhere: `"measured state"`,
     /// `"linearisation (11)-(12)"` or `"QP solution"`. The fallback was applied.
     pub non_finite: Option<&'static str>,
@@ -179,6 +177,11 @@ pub struct Controller<'a> {
     k: usize,
     block: Option<Block>,
     consecutive_failures: usize,
+    // buffers reused by every step, so that a step allocates nothing once warm
+    problem: MpcProblem,
+    sol: QpSolution,
+    qcqp: QpSolution,
+    applied_solution: bool,
 }
 
 impl<'a> Controller<'a> {
@@ -192,10 +195,27 @@ impl<'a> Controller<'a> {
         plant.validate()?;
         settings.validate()?;
         let backend = settings.backend.create(&settings.solver);
+        let model = plant.discrete(method);
+        let problem = MpcProblem {
+            model,
+            xi0: State::zeros(),
+            theta0: path.theta_start(),
+            u_prev: Input::zeros(),
+            v_prev: 0.0,
+            stages: Vec::with_capacity(settings.horizon),
+            weights: settings.weights,
+            limits: Limits {
+                u_max: settings.u_max,
+                v_max: settings.v_max,
+                theta_s: path.theta_start(),
+                state_box: None,
+            },
+            contraction: None,
+        };
         Ok(Controller {
             path,
             plant,
-            model: plant.discrete(method),
+            model,
             warm: Plan::zeros(settings.horizon),
             settings,
             backend,
@@ -204,7 +224,17 @@ impl<'a> Controller<'a> {
             k: 0,
             block: None,
             consecutive_failures: 0,
+            problem,
+            sol: QpSolution::empty(),
+            qcqp: QpSolution::empty(),
+            applied_solution: false,
         })
+    }
+
+    /// The solution whose first element the last [`Controller::step`] applied (None after a
+    /// fallback or before the first step).
+    pub fn last_solution(&self) -> Option<&QpSolution> {
+        self.applied_solution.then_some(&self.sol)
     }
 
     /// The prediction model.
@@ -291,42 +321,51 @@ impl<'a> Controller<'a> {
         Some(c.linearise(&self.plant, self.path, self.settings.horizon, m, b.theta_hat_end, b.v_ln))
     }
 
-    /// One pass of Algorithm 1 steps 2-7 at the measured (ξ_k, θ_k).
+    /// One pass of Algorithm 1 steps 2-7 at the measured (ξ_k, θ_k). With the Riccati backend it
+    /// allocates nothing once warm (`tests/alloc.rs`); the QCQP (20) goes to Clarabel, which does.
     pub fn step(&mut self, xi: &State, theta: f64) -> StepOutput {
         let t0 = Instant::now();
         let n = self.settings.horizon;
         let (_, m) = block_index(self.k, n);
         // step 2: once per block, linearise the contraction about the warm start at lN.
         if let (Some(c), 0) = (self.settings.contraction, m) {
-            let (_, th) = rollout(&self.model, xi, theta, &self.warm);
-            let theta_hat_end = th.last().copied().unwrap_or(theta);
+            let theta_hat_end = theta + self.warm.v.iter().sum::<f64>();
             let v_ln = c.v_norm(&xi_tilde(&self.plant, self.path, xi, theta), theta);
             self.block = Some(Block { v_ln, theta_hat_end });
         }
         // step 3: linearise (11)-(12) about the rollout of the warm start.
-        let mut problem = self.problem(xi, theta, &self.warm);
+        let limits = self.limits();
+        let p = &mut self.problem;
+        linearise_into(self.path, &self.model, xi, theta, &self.warm, &mut p.stages);
+        p.xi0 = *xi;
+        p.theta0 = theta;
+        p.u_prev = self.u_prev;
+        p.v_prev = self.v_prev;
+        p.limits = limits;
+        p.contraction = None;
         let mut non_finite = if !(xi.iter().all(|v| v.is_finite()) && theta.is_finite()) {
             Some("measured state")
-        } else if !problem.stages.iter().all(|s| s.c.iter().chain(s.j.iter()).all(|v| v.is_finite())) {
+        } else if !p.stages.iter().all(|s| s.c.iter().chain(s.j.iter()).all(|v| v.is_finite())) {
             Some("linearisation (11)-(12)")
         } else {
             None
         };
         // step 4: QP (14) first; QCQP (20) only if the QP's prediction violates the contraction.
-        let mut sol = self.backend.solve(&problem);
-        let mut iterations = sol.iterations;
+        self.backend.solve_into(&self.problem, &mut self.sol);
+        let mut iterations = self.sol.iterations;
         let mut contraction = ContractionOutcome::Off;
         let constraint = self.contraction_constraint();
         if let Some(soc) = constraint {
             contraction = ContractionOutcome::SatisfiedByQp;
             let i = soc.stage - 1;
-            let violated = sol.status.is_usable() && soc.lhs(&sol.xi[i], sol.theta[i]) > soc.rhs * (1.0 + 1e-9) + 1e-12;
+            let s = &self.sol;
+            let violated = s.status.is_usable() && soc.lhs(&s.xi[i], s.theta[i]) > soc.rhs * (1.0 + 1e-9) + 1e-12;
             if violated {
-                problem.contraction = Some(soc);
-                let qcqp = self.backend.solve(&problem);
-                iterations += qcqp.iterations;
-                if qcqp.status.is_usable() {
-                    sol = qcqp;
+                self.problem.contraction = Some(soc);
+                self.backend.solve_into(&self.problem, &mut self.qcqp);
+                iterations += self.qcqp.iterations;
+                if self.qcqp.status.is_usable() {
+                    std::mem::swap(&mut self.sol, &mut self.qcqp);
                     contraction = ContractionOutcome::QcqpSolved;
                 } else {
                     contraction = ContractionOutcome::QcqpFailed;
@@ -334,32 +373,33 @@ impl<'a> Controller<'a> {
             }
         }
         let solve_time = t0.elapsed().as_secs_f64();
+        let sol = &self.sol;
         let finite_solution =
             sol.plan.u.iter().all(|u| u.iter().all(|x| x.is_finite())) && sol.plan.v.iter().all(|v| v.is_finite());
         if non_finite.is_none() && sol.status.is_usable() && !finite_solution {
             non_finite = Some("QP solution");
         }
-        let usable = sol.status.is_usable()
-            && sol.plan.u.iter().all(|u| u.iter().all(|x| x.is_finite()))
-            && sol.plan.v.iter().all(|v| v.is_finite());
+        let usable = sol.status.is_usable() && finite_solution;
         let status = if sol.status.is_usable() && !usable { QpStatus::NumericalError } else { sol.status };
         // Fallback: the shifted previous plan (still feasible for (10) on the nominal model).
-        let (plan, fallback, solution) = if usable {
+        let fallback = !usable;
+        if usable {
             self.consecutive_failures = 0;
-            (sol.plan.clone(), false, Some(sol))
+            self.warm.u.copy_from_slice(&sol.plan.u);
+            self.warm.v.copy_from_slice(&sol.plan.v);
         } else {
             self.consecutive_failures += 1;
-            (self.warm.clone(), true, None)
-        };
+        }
+        self.applied_solution = usable;
         // step 5: apply the first elements, projected onto 𝒰 and [0, v_max] to remove
         // solver-tolerance violations (≤ tol).
         let umax = self.settings.u_max;
-        let u = plan.u[0].map(|x| x.clamp(-umax, umax));
-        let v = plan.v[0].clamp(0.0, self.settings.v_max);
+        let u = self.warm.u[0].map(|x| x.clamp(-umax, umax));
+        let v = self.warm.v[0].clamp(0.0, self.settings.v_max);
         self.u_prev = u;
         self.v_prev = v;
-        // step 6: shift and append zero inputs (§III-A-2).
-        self.warm = shift(&plan, Input::zeros(), 0.0);
+        // step 6: shift and append zero inputs (§III-A-2), in place.
+        shift_in_place(&mut self.warm, Input::zeros(), 0.0);
         // step 7: advance k = lN + m.
         self.k += 1;
         StepOutput {
@@ -372,7 +412,6 @@ impl<'a> Controller<'a> {
             v_norm_block: self.block.map(|b| b.v_ln),
             constraint,
             solve_time,
-            solution,
             non_finite,
         }
     }

@@ -55,8 +55,27 @@ pub fn linearise_at_as_printed(path: &dyn Path, x: f64, y: f64, theta: f64) -> S
 
 /// The stage data of (13) about the rollout of `plan`: one [`StageCost`] per i = 1..N.
 pub fn linearise(path: &dyn Path, model: &LinearModel, xi0: &State, theta0: f64, plan: &Plan) -> Vec<StageCost> {
-    let (xi, th) = rollout(model, xi0, theta0, plan);
-    xi.iter().zip(&th).map(|(x, &t)| linearise_at(path, x[IX], x[IY], t)).collect()
+    let mut out = Vec::with_capacity(plan.len());
+    linearise_into(path, model, xi0, theta0, plan, &mut out);
+    out
+}
+
+/// [`linearise`] into a reused vector (no allocation once its capacity is N).
+pub fn linearise_into(
+    path: &dyn Path,
+    model: &LinearModel,
+    xi0: &State,
+    theta0: f64,
+    plan: &Plan,
+    out: &mut Vec<StageCost>,
+) {
+    out.clear();
+    let (mut x, mut t) = (*xi0, theta0);
+    for (u, v) in plan.u.iter().zip(&plan.v) {
+        x = model.step(&x, u);
+        t += v;
+        out.push(linearise_at(path, x[IX], x[IY], t));
+    }
 }
 
 impl StageCost {

@@ -15,6 +15,18 @@ pub fn shift(plan: &Plan, u_append: Input, v_append: f64) -> Plan {
     Plan { u, v }
 }
 
+/// [`shift`] in place: no allocation.
+pub fn shift_in_place(plan: &mut Plan, u_append: Input, v_append: f64) {
+    if plan.is_empty() {
+        return;
+    }
+    plan.u.rotate_left(1);
+    plan.v.rotate_left(1);
+    let n = plan.len();
+    plan.u[n - 1] = u_append;
+    plan.v[n - 1] = v_append;
+}
+
 /// Tolerances of Procedure 1 step 5.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

@@ -43,7 +43,7 @@ fn step_applies_the_first_element_and_shifts_the_plan() {
     c.initialise(&xi, path.theta_start());
     assert_eq!(c.k(), 0);
     let out = c.step(&xi, path.theta_start());
-    let sol = out.solution.clone().unwrap();
+    let sol = c.last_solution().cloned().unwrap();
     // step 5: the first elements are applied
     assert_eq!(out.u, sol.plan.u[0]);
     assert_eq!(out.v, sol.plan.v[0]);

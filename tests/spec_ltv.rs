@@ -198,7 +198,7 @@ fn kkt_and_condensed(row: usize) {
         k += 1;
         let prob = ctrl.problem(&xi, th, ctrl.warm_start());
         let out = ctrl.step(&xi, th);
-        let sol = out.solution.as_ref().expect("QP solved");
+        let sol = ctrl.last_solution().expect("QP solved");
         let r = kkt_residuals(&prob.to_sparse(), &sol.x, &sol.z);
         worst_kkt = worst_kkt.max(r.max());
         assert!(r.max() <= 1e-6, "step {k}: {r:?}");

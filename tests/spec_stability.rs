@@ -233,7 +233,7 @@ fn the_qcqp_20_is_solved_when_the_qp_violates_the_contraction() {
         if out.contraction == ContractionOutcome::QcqpSolved {
             qcqp += 1;
             let soc = out.constraint.unwrap();
-            let sol = out.solution.as_ref().unwrap();
+            let sol = ctrl.last_solution().unwrap();
             let i = soc.stage - 1;
             // 1e-6 relative: the interior-point tolerance on a cone of this scale.
             assert!(

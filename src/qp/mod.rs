@@ -201,6 +201,28 @@ pub trait QpBackend: Send {
     fn name(&self) -> &'static str;
     /// Solves (14), or (20) when `problem.contraction` is set.
     fn solve(&mut self, problem: &MpcProblem) -> QpSolution;
+
+    /// [`QpBackend::solve`] into a caller-owned solution, reusing its buffers: backends that
+    /// override it (the Riccati one) do not allocate once the sizes are set.
+    fn solve_into(&mut self, problem: &MpcProblem, out: &mut QpSolution) {
+        *out = self.solve(problem);
+    }
+}
+
+impl QpSolution {
+    /// An empty solution, to be filled by [`QpBackend::solve_into`].
+    pub fn empty() -> Self {
+        QpSolution {
+            plan: Plan::default(),
+            xi: Vec::new(),
+            theta: Vec::new(),
+            objective: f64::NAN,
+            status: QpStatus::InvalidData,
+            iterations: 0,
+            x: Vec::new(),
+            z: Vec::new(),
+        }
+    }
 }
 
 /// Which QP backend the controller uses.

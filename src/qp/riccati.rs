@@ -194,8 +194,15 @@ impl QpBackend for RiccatiBackend {
     }
 
     fn solve(&mut self, problem: &MpcProblem) -> QpSolution {
+        let mut out = QpSolution::empty();
+        self.solve_into(problem, &mut out);
+        out
+    }
+
+    fn solve_into(&mut self, problem: &MpcProblem, out: &mut QpSolution) {
         if problem.contraction.is_some() {
-            return self.fallback.solve(problem);
+            *out = self.fallback.solve(problem);
+            return;
         }
         let n = problem.horizon();
         let mut bounds = std::mem::take(&mut self.bounds);
@@ -317,7 +324,7 @@ impl QpBackend for RiccatiBackend {
         }
         self.bounds = bounds;
         self.warm = status.is_usable();
-        self.solution(problem, status, iterations)
+        self.solution_into(problem, status, iterations, out);
     }
 }
 
@@ -508,31 +515,37 @@ impl RiccatiBackend {
         a
     }
 
-    fn solution(&self, problem: &MpcProblem, status: QpStatus, iterations: u32) -> QpSolution {
+    fn solution_into(&self, problem: &MpcProblem, status: QpStatus, iterations: u32, out: &mut QpSolution) {
         let n = self.n;
         let nb = self.bounds.len();
-        let mut plan = Plan::zeros(n);
-        let mut xi = vec![State::zeros(); n];
-        let mut theta = vec![0.0; n];
-        let mut xv = vec![0.0; StageLayout::WIDTH * n];
+        out.plan.u.resize(n, Input::zeros());
+        out.plan.v.resize(n, 0.0);
+        out.xi.resize(n, State::zeros());
+        out.theta.resize(n, 0.0);
+        out.x.resize(StageLayout::WIDTH * n, 0.0);
         for i in 0..n {
             let s = &self.x[i + 1];
-            plan.u[i] = Input::new(s[IU], s[IU + 1]);
-            plan.v[i] = s[IV];
-            xi[i] = s.fixed_rows::<NX>(0).into_owned();
-            theta[i] = s[ITH];
-            xv[StageLayout::u(i, 0)] = s[IU];
-            xv[StageLayout::u(i, 1)] = s[IU + 1];
-            xv[StageLayout::v(i)] = s[IV];
+            out.plan.u[i] = Input::new(s[IU], s[IU + 1]);
+            out.plan.v[i] = s[IV];
+            out.xi[i] = s.fixed_rows::<NX>(0).into_owned();
+            out.theta[i] = s[ITH];
+            out.x[StageLayout::u(i, 0)] = s[IU];
+            out.x[StageLayout::u(i, 1)] = s[IU + 1];
+            out.x[StageLayout::v(i)] = s[IV];
             for j in 0..NX {
-                xv[StageLayout::xi(i, j)] = s[j];
+                out.x[StageLayout::xi(i, j)] = s[j];
             }
-            xv[StageLayout::theta(i)] = s[ITH];
+            out.x[StageLayout::theta(i)] = s[ITH];
         }
-        let zb: Vec<f64> = self.z[..n * nb].to_vec();
-        let z = if self.full_duals { complete_duals(problem, &xv, &zb, nb) } else { zb };
-        let objective = objective_13(problem, &plan, &xi, &theta);
-        QpSolution { plan, xi, theta, objective, status, iterations, x: xv, z }
+        if self.full_duals {
+            out.z = complete_duals(problem, &out.x, &self.z[..n * nb], nb);
+        } else {
+            out.z.clear();
+            out.z.extend_from_slice(&self.z[..n * nb]);
+        }
+        out.objective = objective_13(problem, &out.plan, &out.xi, &out.theta);
+        out.status = status;
+        out.iterations = iterations;
     }
 }
 
