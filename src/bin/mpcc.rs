@@ -73,6 +73,10 @@ enum Command {
         /// Skip the horizon sweep.
         #[arg(long)]
         no_horizons: bool,
+        /// Runs per measurement; each figure is the median over the runs, and the spread of
+        /// the per-run medians is printed (the machine's speed drifts between runs).
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
     },
     /// Run one closed loop from a TOML configuration and write its trajectory (golden format).
     ///
@@ -435,32 +439,61 @@ fn step_times(run: &mpcc::closed_loop::RunResult) -> Vec<f64> {
     t
 }
 
-fn bench(no_horizons: bool) -> Result<bool, String> {
-    println!("per-step time = linearise (11)-(12) + solve (14), wall clock, release build, one thread");
+/// Per-step statistics of `repeats` runs: medians over the runs of (median, p99, max, wall),
+/// and the smallest and largest per-run median.
+/// (median, p99, max, wall) medians over the runs, the spread of the run medians, steps.
+type Measured = ([f64; 4], (f64, f64), usize);
+
+fn measure(
+    repeats: usize,
+    mut run: impl FnMut() -> Result<mpcc::closed_loop::RunResult, String>,
+) -> Result<Measured, String> {
+    let mut stats: Vec<[f64; 4]> = Vec::new();
+    let mut steps = 0;
+    for _ in 0..repeats.max(1) {
+        let t0 = std::time::Instant::now();
+        let r = run()?;
+        let wall = t0.elapsed().as_secs_f64();
+        let t = step_times(&r);
+        steps = t.len();
+        stats.push([percentile(&t, 0.5), percentile(&t, 0.99), t.last().copied().unwrap_or(f64::NAN), wall]);
+    }
+    let med = |j: usize| {
+        let mut v: Vec<f64> = stats.iter().map(|s| s[j]).collect();
+        v.sort_by(f64::total_cmp);
+        percentile(&v, 0.5)
+    };
+    let medians: Vec<f64> = stats.iter().map(|s| s[0]).collect();
+    let spread = (medians.iter().copied().fold(f64::INFINITY, f64::min), medians.iter().copied().fold(0.0, f64::max));
+    Ok(([med(0), med(1), med(2), med(3)], spread, steps))
+}
+
+fn bench(no_horizons: bool, repeats: usize) -> Result<bool, String> {
     println!(
-        "{:>12} {:>10} {:>8} {:>10} {:>10} {:>10} {:>12} {:>10}",
-        "setting", "backend", "steps", "median ms", "p99 ms", "max ms", "paper/median", "run s"
+        "per-step time = linearise (11)-(12) + solve (14), wall clock, release build, one thread; median over {} runs each",
+        repeats.max(1)
+    );
+    println!(
+        "{:>12} {:>10} {:>8} {:>10} {:>16} {:>10} {:>10} {:>12} {:>8}",
+        "setting", "backend", "steps", "median ms", "run medians ms", "p99 ms", "max ms", "paper/median", "run s"
     );
     let mut medians = Vec::new();
     for row in &TABLE_III {
         for backend in [BackendKind::Clarabel, BackendKind::Riccati] {
             let opts = ReproduceOptions { backend, ..ReproduceOptions::default() };
-            let t0 = std::time::Instant::now();
-            let run = run_row(row, &opts).map_err(|e| e.to_string())?;
-            let wall = t0.elapsed().as_secs_f64();
-            let t = step_times(&run);
-            let med = percentile(&t, 0.5);
-            medians.push((row.q_c, backend, med, wall));
+            let (m, spread, steps) = measure(repeats, || run_row(row, &opts).map_err(|e| e.to_string()))?;
+            medians.push((row.q_c, backend, m[0], m[3]));
             println!(
-                "{:>12} {:>10} {:>8} {:>10.3} {:>10.3} {:>10.3} {:>11.0}x {:>10.2}",
+                "{:>12} {:>10} {:>8} {:>10.3} {:>16} {:>10.3} {:>10.3} {:>11.0}x {:>8.2}",
                 format!("({}, {})", row.q_c, row.q_theta),
                 format!("{backend:?}").to_lowercase(),
-                t.len(),
-                med * 1e3,
-                percentile(&t, 0.99) * 1e3,
-                t.last().copied().unwrap_or(f64::NAN) * 1e3,
-                PAPER_STEP_TIME / med,
-                wall
+                steps,
+                m[0] * 1e3,
+                format!("{:.3}-{:.3}", spread.0 * 1e3, spread.1 * 1e3),
+                m[1] * 1e3,
+                m[2] * 1e3,
+                PAPER_STEP_TIME / m[0],
+                m[3]
             );
         }
     }
@@ -477,7 +510,7 @@ fn bench(no_horizons: bool) -> Result<bool, String> {
     );
     if !no_horizons {
         println!("horizon sweep, (10, 10), Riccati backend, no contraction:");
-        println!("{:>6} {:>10} {:>10} {:>14}", "N", "median ms", "max ms", "t(N)/t(50)");
+        println!("{:>6} {:>10} {:>16} {:>10} {:>14}", "N", "median ms", "run medians ms", "max ms", "t(N)/t(50)");
         let mut rows = Vec::new();
         for n in [10usize, 25, 50, 100, 200] {
             let mut s = mpcc::reference::settings_for(
@@ -487,13 +520,19 @@ fn bench(no_horizons: bool) -> Result<bool, String> {
             s.horizon = n;
             let path = mpcc::reference::reference_path();
             let sim = mpcc::closed_loop::SimulationSettings::nominal(Discretisation::Zoh);
-            let run = mpcc::closed_loop::simulate(&path, &sim, &s).map_err(|e| e.to_string())?;
-            let t = step_times(&run);
-            rows.push((n, percentile(&t, 0.5), t.last().copied().unwrap_or(f64::NAN)));
+            let (m, spread, _) =
+                measure(repeats, || mpcc::closed_loop::simulate(&path, &sim, &s).map_err(|e| e.to_string()))?;
+            rows.push((n, m[0], spread, m[2]));
         }
         let t50 = rows.iter().find(|r| r.0 == 50).map_or(f64::NAN, |r| r.1);
-        for (n, med, max) in rows {
-            println!("{n:>6} {:>10.3} {:>10.3} {:>14.2}", med * 1e3, max * 1e3, med / t50);
+        for (n, med, spread, max) in rows {
+            println!(
+                "{n:>6} {:>10.3} {:>16} {:>10.3} {:>14.2}",
+                med * 1e3,
+                format!("{:.3}-{:.3}", spread.0 * 1e3, spread.1 * 1e3),
+                max * 1e3,
+                med / t50
+            );
         }
     }
     Ok(true)
@@ -718,7 +757,7 @@ fn main() -> ExitCode {
         }
         Command::Compare { a, b, tol, row_tol } => compare_cmd(a, b, tol, row_tol),
         Command::Audit { config, json } => audit(config, json),
-        Command::Bench { no_horizons } => bench(no_horizons),
+        Command::Bench { no_horizons, repeats } => bench(no_horizons, repeats),
         Command::Robustness => robustness(),
         Command::Simulate { config, out } => simulate_cmd(config, out, cli.quiet),
         Command::ExportQp { config, step, out } => export_qp(config, step, out),
