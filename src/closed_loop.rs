@@ -18,7 +18,7 @@ use crate::contour::{contour_errors, project};
 use crate::contraction::{block_index, xi_tilde, ContractionSettings};
 use crate::cost::{cost_7, Weights};
 use crate::error::{require_positive, ConfigError};
-use crate::ltv::{linearise, linearise_into, rollout};
+use crate::ltv::{linearise_into, rollout};
 use crate::path::Path;
 use crate::plant::{Discretisation, Input, LinearModel, PlantParams, State, IX, IY, NX};
 use crate::qp::{
@@ -196,22 +196,7 @@ impl<'a> Controller<'a> {
         settings.validate()?;
         let backend = settings.backend.create(&settings.solver);
         let model = plant.discrete(method);
-        let problem = MpcProblem {
-            model,
-            xi0: State::zeros(),
-            theta0: path.theta_start(),
-            u_prev: Input::zeros(),
-            v_prev: 0.0,
-            stages: Vec::with_capacity(settings.horizon),
-            weights: settings.weights,
-            limits: Limits {
-                u_max: settings.u_max,
-                v_max: settings.v_max,
-                theta_s: path.theta_start(),
-                state_box: None,
-            },
-            contraction: None,
-        };
+        let problem = empty_problem(model, &settings, path.theta_start());
         Ok(Controller {
             path,
             plant,
@@ -264,18 +249,22 @@ impl<'a> Controller<'a> {
 
     /// The problem (14) at (ξ, θ) linearised about `plan` (Algorithm 1 step 3).
     pub fn problem(&self, xi: &State, theta: f64, plan: &Plan) -> MpcProblem {
-        let stages = linearise(self.path, &self.model, xi, theta, plan);
-        MpcProblem {
-            model: self.model,
-            xi0: *xi,
-            theta0: theta,
-            u_prev: self.u_prev,
-            v_prev: self.v_prev,
-            stages,
-            weights: self.settings.weights,
-            limits: self.limits(),
-            contraction: None,
-        }
+        let mut p = empty_problem(self.model, &self.settings, self.path.theta_start());
+        self.fill_problem(&mut p, xi, theta, plan);
+        p
+    }
+
+    /// Fills `p` with (14) at (ξ, θ) linearised about `plan`, reusing its stage vector.
+    fn fill_problem(&self, p: &mut MpcProblem, xi: &State, theta: f64, plan: &Plan) {
+        linearise_into(self.path, &self.model, xi, theta, plan, &mut p.stages);
+        p.model = self.model;
+        p.xi0 = *xi;
+        p.theta0 = theta;
+        p.u_prev = self.u_prev;
+        p.v_prev = self.v_prev;
+        p.weights = self.settings.weights;
+        p.limits = self.limits();
+        p.contraction = None;
     }
 
     fn limits(&self) -> Limits {
@@ -333,16 +322,10 @@ impl<'a> Controller<'a> {
             let v_ln = c.v_norm(&xi_tilde(&self.plant, self.path, xi, theta), theta);
             self.block = Some(Block { v_ln, theta_hat_end });
         }
-        // step 3: linearise (11)-(12) about the rollout of the warm start.
-        let limits = self.limits();
-        let p = &mut self.problem;
-        linearise_into(self.path, &self.model, xi, theta, &self.warm, &mut p.stages);
-        p.xi0 = *xi;
-        p.theta0 = theta;
-        p.u_prev = self.u_prev;
-        p.v_prev = self.v_prev;
-        p.limits = limits;
-        p.contraction = None;
+        // step 3: linearise (11)-(12) about the rollout of the warm start (the problem's buffers
+        // are taken out and put back, so nothing is allocated).
+        let mut p = std::mem::replace(&mut self.problem, empty_problem(self.model, &self.settings, 0.0));
+        self.fill_problem(&mut p, xi, theta, &self.warm);
         let mut non_finite = if !(xi.iter().all(|v| v.is_finite()) && theta.is_finite()) {
             Some("measured state")
         } else if !p.stages.iter().all(|s| s.c.iter().chain(s.j.iter()).all(|v| v.is_finite())) {
@@ -351,7 +334,7 @@ impl<'a> Controller<'a> {
             None
         };
         // step 4: QP (14) first; QCQP (20) only if the QP's prediction violates the contraction.
-        self.backend.solve_into(&self.problem, &mut self.sol);
+        self.backend.solve_into(&p, &mut self.sol);
         let mut iterations = self.sol.iterations;
         let mut contraction = ContractionOutcome::Off;
         let constraint = self.contraction_constraint();
@@ -361,8 +344,8 @@ impl<'a> Controller<'a> {
             let s = &self.sol;
             let violated = s.status.is_usable() && soc.lhs(&s.xi[i], s.theta[i]) > soc.rhs * (1.0 + 1e-9) + 1e-12;
             if violated {
-                self.problem.contraction = Some(soc);
-                self.backend.solve_into(&self.problem, &mut self.qcqp);
+                p.contraction = Some(soc);
+                self.backend.solve_into(&p, &mut self.qcqp);
                 iterations += self.qcqp.iterations;
                 if self.qcqp.status.is_usable() {
                     std::mem::swap(&mut self.sol, &mut self.qcqp);
@@ -372,6 +355,7 @@ impl<'a> Controller<'a> {
                 }
             }
         }
+        self.problem = p;
         let solve_time = t0.elapsed().as_secs_f64();
         let sol = &self.sol;
         let finite_solution =
@@ -414,6 +398,21 @@ impl<'a> Controller<'a> {
             solve_time,
             non_finite,
         }
+    }
+}
+
+/// A problem (14) with no stages yet (no allocation), filled by `Controller::fill_problem`.
+fn empty_problem(model: LinearModel, settings: &ControllerSettings, theta_s: f64) -> MpcProblem {
+    MpcProblem {
+        model,
+        xi0: State::zeros(),
+        theta0: theta_s,
+        u_prev: Input::zeros(),
+        v_prev: 0.0,
+        stages: Vec::new(),
+        weights: settings.weights,
+        limits: Limits { u_max: settings.u_max, v_max: settings.v_max, theta_s, state_box: None },
+        contraction: None,
     }
 }
 

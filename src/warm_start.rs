@@ -8,11 +8,9 @@ use serde::{Deserialize, Serialize};
 /// §III-A-2: drop the first element of the last optimal plan and append a feasible input
 /// û*_{k+N−1} = `u_append`, v̂*_{k+N−1} = `v_append` (the paper: typically 0).
 pub fn shift(plan: &Plan, u_append: Input, v_append: f64) -> Plan {
-    let mut u: Vec<Input> = plan.u.iter().skip(1).copied().collect();
-    let mut v: Vec<f64> = plan.v.iter().skip(1).copied().collect();
-    u.push(u_append);
-    v.push(v_append);
-    Plan { u, v }
+    let mut shifted = plan.clone();
+    shift_in_place(&mut shifted, u_append, v_append);
+    shifted
 }
 
 /// [`shift`] in place: no allocation.

@@ -62,7 +62,6 @@ pub struct RiccatiBackend {
     dx: Vec<Sx>, // Δx_0..Δx_N
     dw: Vec<Sw>,
     p: Vec<Mss>,                    // Riccati P_i
-    pv: Vec<Sx>,                    // Riccati p_i
     k: Vec<Mws>,                    // feedback K_i
     kv: Vec<Sw>,                    // feedforward k_i
     f_cols: Vec<Vec<(usize, f64)>>, // nonzeros (row, value) of each column of F
@@ -95,7 +94,6 @@ impl RiccatiBackend {
             dx: Vec::new(),
             dw: Vec::new(),
             p: Vec::new(),
-            pv: Vec::new(),
             k: Vec::new(),
             kv: Vec::new(),
             f_cols: vec![Vec::new(); NS],
@@ -132,7 +130,6 @@ impl RiccatiBackend {
             self.w = vec![Sw::zeros(); n];
             self.dw = vec![Sw::zeros(); n];
             self.p = vec![Mss::zeros(); n + 1];
-            self.pv = vec![Sx::zeros(); n + 1];
             self.k = vec![Mws::zeros(); n];
             self.kv = vec![Sw::zeros(); n];
             self.minv = vec![Mww::zeros(); n];
