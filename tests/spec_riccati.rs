@@ -116,3 +116,55 @@ fn riccati_iteration_cap_is_an_outcome_and_the_qcqp_is_delegated() {
     let b = ClarabelBackend::new(solver).solve(&prob);
     assert_eq!(a.plan, b.plan);
 }
+
+#[test]
+fn the_vector_builds_of_the_riccati_iterations_give_bit_identical_solutions() {
+    // Same operations in the same order (no fused multiply-add), so the AVX2 build must agree
+    // to the last bit with the baseline one; on a CPU without AVX2 both runs are the baseline.
+    let row = &TABLE_III[1];
+    let opts = ReproduceOptions { contraction: false, backend: BackendKind::Riccati, ..ReproduceOptions::default() };
+    let path = reference_path();
+    let s = settings_for(row, &opts);
+    let sim = SimulationSettings::nominal(Discretisation::Zoh);
+    let mut c = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
+    let plant = sim.plant.discrete(Discretisation::Zoh);
+    let (mut xi, mut th) = mpcc::closed_loop::rest_at_start(&path, &sim.model);
+    c.initialise(&xi, th);
+    let mut fast = RiccatiBackend::new(s.solver);
+    let mut base = RiccatiBackend::new(s.solver).with_baseline_simd();
+    eprintln!("riccati build on this CPU: {}", fast.simd());
+    for k in 0..300 {
+        let prob = c.problem(&xi, th, c.warm_start());
+        let (a, b) = (fast.solve(&prob), base.solve(&prob));
+        assert_eq!((a.plan, a.iterations, a.status), (b.plan, b.iterations, b.status), "k {k}");
+        let out = c.step(&xi, th);
+        xi = plant.step(&xi, &out.u);
+        th += out.v;
+    }
+}
+
+#[test]
+fn a_model_that_couples_the_axes_is_handed_to_clarabel() {
+    // The Riccati kernels assume F block diagonal per axis (as every model built from (33) is);
+    // a coupled A would make them wrong, so such a problem goes to the reference backend.
+    let path = reference_path();
+    let sim = SimulationSettings::nominal(Discretisation::Zoh);
+    let s =
+        settings_for(&TABLE_III[0], &ReproduceOptions { backend: BackendKind::Riccati, ..ReproduceOptions::default() });
+    let mut c = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
+    let (xi, th) = mpcc::closed_loop::rest_at_start(&path, &sim.model);
+    c.initialise(&xi, th);
+    let mut prob = c.problem(&xi, th, c.warm_start());
+    prob.model.a[(0, 1)] = 1e-3;
+    let a = RiccatiBackend::new(s.solver).solve(&prob);
+    let b = ClarabelBackend::new(s.solver).solve(&prob);
+    assert_eq!(a.plan, b.plan);
+    // and the uncoupled problem is solved by the Riccati iterations, to the same optimum
+    prob.model.a[(0, 1)] = 0.0;
+    let r = RiccatiBackend::new(s.solver).solve(&prob);
+    let cl = ClarabelBackend::new(s.solver).solve(&prob);
+    assert_ne!(r.plan, cl.plan);
+    // 1e-3 A: the two are optima of the same QP; staged Clarabel's first input is within
+    // 1.2e-4 A of the Riccati one on every step of both runs (spec/performance.md)
+    assert!((r.plan.u[0] - cl.plan.u[0]).norm() < 1e-3);
+}

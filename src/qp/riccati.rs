@@ -8,43 +8,279 @@
 //! constraint of (10) is a bound on a state component, handled by diagonal barrier terms:
 //!
 //! ```text
-//! x_{i+1} = F x_i + G w_i,   F = [A 0 B 0; 0 1 0 1; 0 0 I 0; 0 0 0 1],  G = [B 0; 0 1; I 0; 0 1]
+//! x_{i+1} = F (x_i + E w_i),   F = [A 0 B 0; 0 1 0 1; 0 0 I 0; 0 0 0 1],  E w = w placed at (u, v)
 //! ```
+//!
+//! Internally the state is permuted to (axis x, axis y, (θ, v)), where F is block diagonal with
+//! blocks of 5, 5 and 2 (the axes of (33) are decoupled; a model that couples them goes to
+//! Clarabel). The kernels are fixed-size array loops that LLVM vectorises; on x86-64 the
+//! iterations also have an AVX2 build, picked at run time, with bit-identical results. Per stage
+//! the factorisation keeps only `L` (Cholesky of `R + GᵀPG`) and `Y = L⁻¹GᵀPF`.
 //!
 //! The iterates satisfy the dynamics exactly (they start from the rollout of w = 0 and every
 //! Newton step satisfies the linearised, i.e. the same, dynamics). All work arrays are allocated
 //! once per horizon length and reused. The contraction QCQP (20) is delegated to Clarabel: it is
 //! rarely needed (never in the Table III runs).
 
+// The kernels index fixed-size arrays with constant bounds on purpose: LLVM unrolls and
+// vectorises them (spec/performance.md).
+#![allow(clippy::needless_range_loop)]
+
 use super::clarabel_backend::ClarabelBackend;
 use super::{MpcProblem, Plan, QpBackend, QpSolution, QpStatus, SolverSettings, StageLayout};
 use crate::plant::{Input, State, NU, NX};
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{SMatrix, SVector};
 
-const NS: usize = NX + 1 + NU + 1; // 12
+/// Stage state dimension: ξ (8), θ, u_{i−1} (2), v_{i−1}.
+const NS: usize = NX + 1 + NU + 1;
+/// Stage input dimension: Δu (2), Δv.
+const NW: usize = NU + 1;
+/// One axis block of the permuted state: position, ψ, ψ̇, φ̇, u.
+const NA: usize = 5;
 /// μ must fall to `MU_FACTOR · tol`: 1e-1 keeps the first input within 5e-7 A of the condensed
 /// QP (at 1e1 it drifts to 7e-6 A for a 4 % gain in speed; spec/performance.md).
 const MU_FACTOR: f64 = 1e-1;
-const NW: usize = NU + 1; // 3
-const ITH: usize = NX; // θ
-/// The state components the stage cost (13) touches: x, y, θ.
-const IDX3: [usize; 3] = [0, 1, ITH];
-const IU: usize = NX + 1; // u
-const IV: usize = NX + 1 + NU; // v
+/// Indices of θ, u and v in the natural stage order `[ξ, θ, u, v]`.
+const ITH: usize = NX;
+const IU: usize = NX + 1;
+const IV: usize = NX + 1 + NU;
 
-type Sx = SVector<f64, NS>;
-type Sw = SVector<f64, NW>;
-type Mss = SMatrix<f64, NS, NS>;
-type Msw = SMatrix<f64, NS, NW>;
-type Mws = SMatrix<f64, NW, NS>;
-type Mww = SMatrix<f64, NW, NW>;
+/// Position p of the permuted stage state holds component `PERM[p]` of `[ξ, θ, u, v]`:
+/// axis x (x, ψx, ψ̇x, φ̇x, ux), axis y (y, ψy, ψ̇y, φ̇y, uy), then (θ, v). In this order F is
+/// block diagonal with blocks of 5, 5 and 2, and every product with F is three small dense ones.
+const PERM: [usize; NS] = [0, 2, 3, 4, IU, 1, 5, 6, 7, IU + 1, ITH, IV];
+/// The inverse of [`PERM`]: component j of `[ξ, θ, u, v]` is at position `INV[j]`.
+const INV: [usize; NS] = [0, 5, 1, 2, 3, 6, 7, 8, 10, 4, 9, 11];
+/// Offsets of the two axis blocks.
+const AXES: [usize; 2] = [0, NA];
+/// Positions of θ and v.
+const PTH: usize = 2 * NA;
+const PV: usize = 2 * NA + 1;
+/// Positions of u_x, u_y, v: the input enters as G = F[:, W] (w increments u and v).
+const W: [usize; NW] = [NA - 1, 2 * NA - 1, PV];
+/// Positions of x, y, θ, the variables of the stage cost (13).
+const C3: [usize; 3] = [0, NA, PTH];
 
-/// One bound `σ x[j] ≥ b` on a stage state, in the row order of [`MpcProblem::to_sparse`].
+/// A permuted stage vector.
+type V = [f64; NS];
+/// A 12×12 matrix, column-major: `m[c][r]`.
+type M = [[f64; NS]; NS];
+type V3 = [f64; NW];
+type M3 = [[f64; 3]; 3];
+
+/// One bound `σ x[j] ≥ b` on a stage state (j a permuted position), in the row order of
+/// [`MpcProblem::to_sparse`].
 #[derive(Debug, Clone, Copy)]
 struct Bound {
     j: usize,
     sigma: f64,
     b: f64,
+}
+
+/// F of the permuted stage, `F = diag(F_x, F_y, [1 1; 0 1])` with `F_a = [A_a B_a; 0 1]`.
+#[derive(Debug, Clone, Copy, Default)]
+struct Dynamics {
+    /// The two 5×5 axis blocks, column-major: `f[a][c][r]`.
+    f: [[[f64; NA]; NA]; 2],
+}
+
+impl Dynamics {
+    /// The blocks of the model's F, or None if the model couples the axes (then the block
+    /// products would be wrong and the backend hands the problem to Clarabel).
+    fn from_model(problem: &MpcProblem) -> Option<Self> {
+        let (a, b) = (&problem.model.a, &problem.model.b);
+        // F in the natural order [ξ, θ, u, v]: x_{i+1} = F (x_i + E w_i)
+        let mut full = SMatrix::<f64, NS, NS>::zeros();
+        full.fixed_view_mut::<NX, NX>(0, 0).copy_from(a);
+        full.fixed_view_mut::<NX, NU>(0, IU).copy_from(b);
+        full[(ITH, ITH)] = 1.0;
+        full[(ITH, IV)] = 1.0;
+        for j in 0..NU {
+            full[(IU + j, IU + j)] = 1.0;
+        }
+        full[(IV, IV)] = 1.0;
+        let block = |p: usize| p.min(PTH) / NA;
+        let mut d = Dynamics::default();
+        for pc in 0..NS {
+            for pr in 0..NS {
+                let v = full[(PERM[pr], PERM[pc])];
+                if block(pr) != block(pc) {
+                    if v != 0.0 {
+                        return None;
+                    }
+                } else if pr < PTH {
+                    d.f[block(pr)][pc % NA][pr % NA] = v;
+                }
+            }
+        }
+        Some(d)
+    }
+
+    /// F x.
+    #[inline(always)]
+    fn apply(&self, x: &V) -> V {
+        let mut out = [0.0; NS];
+        for (fa, &o) in self.f.iter().zip(&AXES) {
+            for (c, col) in fa.iter().enumerate() {
+                let xc = x[o + c];
+                for r in 0..NA {
+                    out[o + r] += col[r] * xc;
+                }
+            }
+        }
+        out[PTH] = x[PTH] + x[PV];
+        out[PV] = x[PV];
+        out
+    }
+
+    /// F (x + E w): the step of the stage dynamics.
+    #[inline(always)]
+    fn step(&self, x: &V, w: &V3) -> V {
+        let mut xe = *x;
+        for r in 0..NW {
+            xe[W[r]] += w[r];
+        }
+        self.apply(&xe)
+    }
+
+    /// Fᵀ v; its entries at W are Gᵀ v.
+    #[inline(always)]
+    fn apply_t(&self, v: &V) -> V {
+        let mut out = [0.0; NS];
+        for (fa, &o) in self.f.iter().zip(&AXES) {
+            for (c, col) in fa.iter().enumerate() {
+                let mut acc = 0.0;
+                for r in 0..NA {
+                    acc += col[r] * v[o + r];
+                }
+                out[o + c] = acc;
+            }
+        }
+        out[PTH] = v[PTH];
+        out[PV] = v[PTH] + v[PV];
+        out
+    }
+
+    /// H = Fᵀ P F for symmetric P, column by column (H[:, j] = Fᵀ (P F[:, j])), symmetrised.
+    #[inline(always)]
+    fn congruence(&self, p: &M, h: &mut M) {
+        for (fa, &o) in self.f.iter().zip(&AXES) {
+            for (c, col) in fa.iter().enumerate() {
+                let mut x = [0.0; NS];
+                for (k, &f) in col.iter().enumerate() {
+                    for r in 0..NS {
+                        x[r] += f * p[o + k][r];
+                    }
+                }
+                h[o + c] = self.apply_t(&x);
+            }
+        }
+        h[PTH] = self.apply_t(&p[PTH]);
+        let mut x = p[PTH];
+        for r in 0..NS {
+            x[r] += p[PV][r];
+        }
+        h[PV] = self.apply_t(&x);
+        for c in 0..NS {
+            for r in 0..c {
+                let m = 0.5 * (h[c][r] + h[r][c]);
+                h[c][r] = m;
+                h[r][c] = m;
+            }
+        }
+    }
+}
+
+/// The Cholesky factor of a 3×3 positive definite matrix, with reciprocal pivots.
+#[derive(Debug, Clone, Copy, Default)]
+struct Chol3 {
+    l10: f64,
+    l20: f64,
+    l21: f64,
+    inv: V3,
+}
+
+impl Chol3 {
+    /// None unless every pivot is positive and finite.
+    #[inline(always)]
+    fn new(m: &M3) -> Option<Self> {
+        let ok = |d: f64| (d > 0.0 && d.is_finite()).then(|| 1.0 / d.sqrt());
+        let i0 = ok(m[0][0])?;
+        let (l10, l20) = (m[1][0] * i0, m[2][0] * i0);
+        let i1 = ok(m[1][1] - l10 * l10)?;
+        let l21 = (m[2][1] - l20 * l10) * i1;
+        let i2 = ok(m[2][2] - l20 * l20 - l21 * l21)?;
+        Some(Chol3 { l10, l20, l21, inv: [i0, i1, i2] })
+    }
+
+    /// L⁻¹ b.
+    #[inline(always)]
+    fn solve_lower(&self, b: &V3) -> V3 {
+        let t0 = b[0] * self.inv[0];
+        let t1 = (b[1] - self.l10 * t0) * self.inv[1];
+        let t2 = (b[2] - self.l20 * t0 - self.l21 * t1) * self.inv[2];
+        [t0, t1, t2]
+    }
+
+    /// L⁻ᵀ t.
+    #[inline(always)]
+    fn solve_upper(&self, t: &V3) -> V3 {
+        let x2 = t[2] * self.inv[2];
+        let x1 = (t[1] - self.l21 * x2) * self.inv[1];
+        let x0 = (t[0] - self.l10 * x1 - self.l20 * x2) * self.inv[0];
+        [x0, x1, x2]
+    }
+}
+
+/// What the factorisation keeps of stage i: with `M_i = R + GᵀP_{i+1}G = LLᵀ` and
+/// `Y = L⁻¹ GᵀP_{i+1}F`, the feedback is `K = −L⁻ᵀY` and `P_i = Q_i + FᵀP_{i+1}F − YᵀY`.
+#[derive(Debug, Clone, Copy)]
+struct StageFactor {
+    y: [V; NW],
+    l: Chol3,
+}
+
+impl Default for StageFactor {
+    fn default() -> Self {
+        StageFactor { y: [[0.0; NS]; NW], l: Chol3::default() }
+    }
+}
+
+#[inline(always)]
+fn dot(a: &V, b: &V) -> f64 {
+    let mut s = 0.0;
+    for r in 0..NS {
+        s += a[r] * b[r];
+    }
+    s
+}
+
+#[inline(always)]
+fn mul3(m: &M3, v: &V3) -> V3 {
+    [
+        m[0][0] * v[0] + m[0][1] * v[1] + m[0][2] * v[2],
+        m[1][0] * v[0] + m[1][1] * v[1] + m[1][2] * v[2],
+        m[2][0] * v[0] + m[2][1] * v[1] + m[2][2] * v[2],
+    ]
+}
+
+/// The instruction sets the iterations are compiled for; chosen once, at construction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Simd {
+    /// The target's baseline (SSE2 on x86-64).
+    Baseline,
+    /// 256-bit vectors (x86-64 with AVX2, detected at run time).
+    Avx2,
+}
+
+impl Simd {
+    fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return Simd::Avx2;
+        }
+        Simd::Baseline
+    }
 }
 
 /// The Riccati interior-point backend.
@@ -55,24 +291,22 @@ pub struct RiccatiBackend {
     /// Whether w and z hold the last usable solution (for the shifted warm start).
     warm: bool,
     fallback: ClarabelBackend,
+    simd: Simd,
+    dynamics: Dynamics,
+    /// 2R of (7), row-major.
+    r2: M3,
     // workspace, sized for the horizon
     n: usize,
-    x: Vec<Sx>,  // x_0..x_N
-    w: Vec<Sw>,  // w_0..w_{N−1}
-    dx: Vec<Sx>, // Δx_0..Δx_N
-    dw: Vec<Sw>,
-    p: Vec<Mss>,                    // Riccati P_i
-    k: Vec<Mws>,                    // feedback K_i
-    kv: Vec<Sw>,                    // feedforward k_i
-    f_cols: Vec<Vec<(usize, f64)>>, // nonzeros (row, value) of each column of F
-    a: crate::plant::StateMatrix,   // A of (1), for the structured products with F
-    b: crate::plant::InputMatrix,   // B of (1)
-    minv: Vec<Mww>,                 // (R + GᵀP_{i+1}G)⁻¹
-    pftg: Vec<Msw>,                 // (P_{i+1}F)ᵀG
-    q3: Vec<Matrix3<f64>>,          // stage Hessians Q_i on (x, y, θ) (without barrier), index i = 1..N
-    qg: Vec<Sx>,                    // stage gradients q_i
-    bounds: Vec<Bound>,             // per stage, the same list
-    s: Vec<f64>,                    // slacks, stage-major
+    x: Vec<V>,   // x_0..x_N, permuted
+    w: Vec<V3>,  // w_0..w_{N−1}
+    dx: Vec<V>,  // Δx_0..Δx_N
+    dw: Vec<V3>, // Δw_0..Δw_{N−1}
+    factors: Vec<StageFactor>,
+    t: Vec<V3>,         // L⁻¹ r_w of the backward vector pass
+    q3: Vec<M3>,        // stage Hessians Q_i on (x, y, θ) (without barrier), index i = 1..N
+    qg: Vec<V>,         // stage gradients q_i
+    bounds: Vec<Bound>, // per stage, the same list
+    s: Vec<f64>,        // slacks, stage-major
     z: Vec<f64>,
     ds: Vec<f64>,
     dz: Vec<f64>,
@@ -88,19 +322,16 @@ impl RiccatiBackend {
             full_duals: false,
             warm: false,
             fallback: ClarabelBackend::new(settings),
+            simd: Simd::detect(),
+            dynamics: Dynamics::default(),
+            r2: [[0.0; 3]; 3],
             n: 0,
             x: Vec::new(),
             w: Vec::new(),
             dx: Vec::new(),
             dw: Vec::new(),
-            p: Vec::new(),
-            k: Vec::new(),
-            kv: Vec::new(),
-            f_cols: vec![Vec::new(); NS],
-            a: crate::plant::StateMatrix::zeros(),
-            b: crate::plant::InputMatrix::zeros(),
-            minv: Vec::new(),
-            pftg: Vec::new(),
+            factors: Vec::new(),
+            t: Vec::new(),
             q3: Vec::new(),
             qg: Vec::new(),
             bounds: Vec::new(),
@@ -121,21 +352,33 @@ impl RiccatiBackend {
         self
     }
 
+    /// Always run the baseline build of the iterations, whatever the CPU has (to check that the
+    /// vector builds give bit-identical results).
+    pub fn with_baseline_simd(mut self) -> Self {
+        self.simd = Simd::Baseline;
+        self
+    }
+
+    /// Which build of the iterations runs on this CPU: "avx2" or "baseline".
+    pub fn simd(&self) -> &'static str {
+        match self.simd {
+            Simd::Baseline => "baseline",
+            Simd::Avx2 => "avx2",
+        }
+    }
+
     fn resize(&mut self, n: usize, nb: usize) {
         if self.n != n || self.s.len() != n * nb {
             self.warm = false;
             self.n = n;
-            self.x = vec![Sx::zeros(); n + 1];
-            self.dx = vec![Sx::zeros(); n + 1];
-            self.w = vec![Sw::zeros(); n];
-            self.dw = vec![Sw::zeros(); n];
-            self.p = vec![Mss::zeros(); n + 1];
-            self.k = vec![Mws::zeros(); n];
-            self.kv = vec![Sw::zeros(); n];
-            self.minv = vec![Mww::zeros(); n];
-            self.pftg = vec![Msw::zeros(); n];
-            self.q3 = vec![Matrix3::zeros(); n + 1];
-            self.qg = vec![Sx::zeros(); n + 1];
+            self.x = vec![[0.0; NS]; n + 1];
+            self.dx = vec![[0.0; NS]; n + 1];
+            self.w = vec![[0.0; NW]; n];
+            self.dw = vec![[0.0; NW]; n];
+            self.factors = vec![StageFactor::default(); n];
+            self.t = vec![[0.0; NW]; n];
+            self.q3 = vec![[[0.0; 3]; 3]; n + 1];
+            self.qg = vec![[0.0; NS]; n + 1];
             for v in [&mut self.s, &mut self.z, &mut self.ds, &mut self.dz, &mut self.rp, &mut self.rc] {
                 *v = vec![0.0; n * nb];
             }
@@ -143,43 +386,25 @@ impl RiccatiBackend {
     }
 }
 
-fn dynamics(problem: &MpcProblem) -> (Mss, Msw) {
-    let mut f = Mss::zeros();
-    let mut g = Msw::zeros();
-    f.fixed_view_mut::<NX, NX>(0, 0).copy_from(&problem.model.a);
-    f.fixed_view_mut::<NX, NU>(0, IU).copy_from(&problem.model.b);
-    g.fixed_view_mut::<NX, NU>(0, 0).copy_from(&problem.model.b);
-    f[(ITH, ITH)] = 1.0;
-    f[(ITH, IV)] = 1.0;
-    g[(ITH, NU)] = 1.0;
-    for j in 0..NU {
-        f[(IU + j, IU + j)] = 1.0;
-        g[(IU + j, j)] = 1.0;
-    }
-    f[(IV, IV)] = 1.0;
-    g[(IV, NU)] = 1.0;
-    (f, g)
-}
-
 /// The bounds of (10) on one stage state, in the row order of `to_sparse`.
 fn stage_bounds(problem: &MpcProblem, out: &mut Vec<Bound>) {
     out.clear();
     let l = &problem.limits;
     for j in 0..NU {
-        out.push(Bound { j: IU + j, sigma: -1.0, b: -l.u_max });
-        out.push(Bound { j: IU + j, sigma: 1.0, b: -l.u_max });
+        out.push(Bound { j: W[j], sigma: -1.0, b: -l.u_max });
+        out.push(Bound { j: W[j], sigma: 1.0, b: -l.u_max });
     }
-    out.push(Bound { j: IV, sigma: -1.0, b: -l.v_max });
-    out.push(Bound { j: IV, sigma: 1.0, b: 0.0 });
-    out.push(Bound { j: ITH, sigma: -1.0, b: 0.0 });
-    out.push(Bound { j: ITH, sigma: 1.0, b: l.theta_s });
+    out.push(Bound { j: PV, sigma: -1.0, b: -l.v_max });
+    out.push(Bound { j: PV, sigma: 1.0, b: 0.0 });
+    out.push(Bound { j: PTH, sigma: -1.0, b: 0.0 });
+    out.push(Bound { j: PTH, sigma: 1.0, b: l.theta_s });
     if let Some((lo, hi)) = &l.state_box {
         for j in 0..NX {
             if hi[j].is_finite() {
-                out.push(Bound { j, sigma: -1.0, b: -hi[j] });
+                out.push(Bound { j: INV[j], sigma: -1.0, b: -hi[j] });
             }
             if lo[j].is_finite() {
-                out.push(Bound { j, sigma: 1.0, b: lo[j] });
+                out.push(Bound { j: INV[j], sigma: 1.0, b: lo[j] });
             }
         }
     }
@@ -197,51 +422,56 @@ impl QpBackend for RiccatiBackend {
     }
 
     fn solve_into(&mut self, problem: &MpcProblem, out: &mut QpSolution) {
-        if problem.contraction.is_some() {
-            *out = self.fallback.solve(problem);
-            return;
-        }
+        let dynamics = match Dynamics::from_model(problem) {
+            Some(d) if problem.contraction.is_none() => d,
+            _ => {
+                *out = self.fallback.solve(problem);
+                self.warm = false;
+                return;
+            }
+        };
+        self.dynamics = dynamics;
         let n = problem.horizon();
         let mut bounds = std::mem::take(&mut self.bounds);
         stage_bounds(problem, &mut bounds);
         let nb = bounds.len();
         self.resize(n, nb);
-        let (f, g) = dynamics(problem);
-        // G = F[:, IU..]: the Riccati products below use F's nonzeros only.
-        debug_assert_eq!(g, f.fixed_view::<NS, NW>(0, IU).into_owned());
-        self.a = problem.model.a;
-        self.b = problem.model.b;
-        for (c, col) in self.f_cols.iter_mut().enumerate() {
-            col.clear();
-            col.extend((0..NS).filter(|&r| f[(r, c)] != 0.0).map(|r| (r, f[(r, c)])));
+        let r = problem.weights.r_matrix();
+        for a in 0..NW {
+            for b in 0..NW {
+                self.r2[a][b] = 2.0 * r[(a, b)];
+            }
         }
-        let r2: Mww = problem.weights.r_matrix() * 2.0;
         let qm = problem.weights.q_matrix();
         // stage cost ½xᵀQx + qᵀx on (x, y, θ)
         for (i, st) in problem.stages.iter().enumerate() {
             let h = st.j.transpose() * qm * st.j * 2.0;
             let gq = st.j.transpose() * qm * st.c * 2.0;
-            self.q3[i + 1] = h;
             let qg = &mut self.qg[i + 1];
             qg.fill(0.0);
             for a in 0..3 {
-                qg[IDX3[a]] = gq[a];
+                qg[C3[a]] = gq[a];
+                for b in 0..3 {
+                    self.q3[i + 1][a][b] = h[(a, b)];
+                }
             }
-            qg[ITH] -= problem.weights.q_theta;
+            qg[PTH] -= problem.weights.q_theta;
         }
         // Initial point: the rollout of the previous solution's increments shifted by one
         // stage (receding horizon), or of w = 0; it satisfies the dynamics exactly. Slacks are
         // the rollout's, floored; duals the previous ones shifted, floored (or 1).
-        let mut x0 = Sx::zeros();
-        x0.fixed_rows_mut::<NX>(0).copy_from(&problem.xi0);
-        x0[ITH] = problem.theta0;
-        x0.fixed_rows_mut::<NU>(IU).copy_from(&problem.u_prev);
-        x0[IV] = problem.v_prev;
-        self.x[0] = x0;
+        let mut natural = [0.0; NS];
+        natural[..NX].copy_from_slice(problem.xi0.as_slice());
+        natural[ITH] = problem.theta0;
+        natural[IU..IU + NU].copy_from_slice(problem.u_prev.as_slice());
+        natural[IV] = problem.v_prev;
+        for p in 0..NS {
+            self.x[0][p] = natural[PERM[p]];
+        }
         let warm = self.warm;
         for i in 0..n {
-            self.w[i] = if warm && i + 1 < n { self.w[i + 1] } else { Sw::zeros() };
-            self.x[i + 1] = self.f_apply(&self.x[i], &self.w[i]);
+            self.w[i] = if warm && i + 1 < n { self.w[i + 1] } else { [0.0; NW] };
+            self.x[i + 1] = self.dynamics.step(&self.x[i], &self.w[i]);
         }
         const FLOOR: f64 = 1e-4;
         for i in 0..n {
@@ -252,9 +482,41 @@ impl QpBackend for RiccatiBackend {
                 self.z[k] = if warm { self.z[(k + nb).min(n * nb - nb + r)].max(FLOOR) } else { 1.0 };
             }
         }
+        let theta_scale = 1.0 + problem.limits.theta_s.abs();
+        let (status, iterations) = self.iterate_dispatch(&bounds, theta_scale);
+        self.bounds = bounds;
+        self.warm = status.is_usable();
+        self.solution_into(problem, status, iterations, out);
+    }
+}
+
+impl RiccatiBackend {
+    /// The interior-point iterations from the current point, on the CPU's widest vector unit
+    /// this backend has a build of. The same operations in the same order either way, so the
+    /// results are bit-identical (tested); only the width of the vector instructions differs.
+    fn iterate_dispatch(&mut self, bounds: &[Bound], theta_scale: f64) -> (QpStatus, u32) {
+        #[cfg(target_arch = "x86_64")]
+        if self.simd == Simd::Avx2 {
+            // SAFETY: `Simd::Avx2` is set only where the CPU was detected to have AVX2.
+            return unsafe { self.iterate_avx2(bounds, theta_scale) };
+        }
+        self.iterate(bounds, theta_scale)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn iterate_avx2(&mut self, bounds: &[Bound], theta_scale: f64) -> (QpStatus, u32) {
+        self.iterate(bounds, theta_scale)
+    }
+
+    /// Mehrotra predictor-corrector iterations; returns the status and the iteration count.
+    #[inline(always)]
+    fn iterate(&mut self, bounds: &[Bound], theta_scale: f64) -> (QpStatus, u32) {
+        let n = self.n;
+        let nb = bounds.len();
         let m = (n * nb) as f64;
         let tol = self.settings.tol;
-        let dual_scale = 1.0 + self.qg[1..=n].iter().map(|v| v.amax()).fold(0.0, f64::max);
+        let dual_scale = 1.0 + self.qg[1..=n].iter().flatten().fold(0.0, |m: f64, v| m.max(v.abs()));
         let mut status = QpStatus::MaxIterations;
         let mut iterations = 0;
         for it in 0..self.settings.max_iter {
@@ -276,8 +538,8 @@ impl QpBackend for RiccatiBackend {
                 break;
             }
             // the dual residual costs a backward pass: evaluate it only once the cheap tests pass
-            if rp_max <= tol * (1.0 + problem.limits.theta_s.abs()) && mu <= tol * MU_FACTOR {
-                let rd = self.dual_residual(&r2, &bounds);
+            if rp_max <= tol * theta_scale && mu <= tol * MU_FACTOR {
+                let rd = self.dual_residual(bounds);
                 if !rd.is_finite() {
                     status = QpStatus::NumericalError;
                     break;
@@ -289,7 +551,7 @@ impl QpBackend for RiccatiBackend {
                 }
             }
             // one factorisation per iteration serves predictor and corrector
-            if !self.factor(&r2, &bounds) {
+            if !self.factor(bounds) {
                 status = QpStatus::NumericalError;
                 break;
             }
@@ -297,7 +559,7 @@ impl QpBackend for RiccatiBackend {
             for k in 0..n * nb {
                 self.rc[k] = self.s[k] * self.z[k];
             }
-            self.solve_newton(&r2, &bounds);
+            self.solve_newton(bounds);
             let a_aff = self.step_length(1.0);
             let mut gap_aff = 0.0;
             for k in 0..n * nb {
@@ -308,163 +570,130 @@ impl QpBackend for RiccatiBackend {
             for k in 0..n * nb {
                 self.rc[k] = self.s[k] * self.z[k] + self.ds[k] * self.dz[k] - sigma * mu;
             }
-            self.solve_newton(&r2, &bounds);
+            self.solve_newton(bounds);
             let a = self.step_length(0.99);
             for i in 0..n {
-                self.w[i] += self.dw[i] * a;
-                self.x[i + 1] += self.dx[i + 1] * a;
+                for r in 0..NW {
+                    self.w[i][r] += a * self.dw[i][r];
+                }
+                for r in 0..NS {
+                    self.x[i + 1][r] += a * self.dx[i + 1][r];
+                }
             }
             for k in 0..n * nb {
                 self.s[k] += a * self.ds[k];
                 self.z[k] += a * self.dz[k];
             }
         }
-        self.bounds = bounds;
-        self.warm = status.is_usable();
-        self.solution_into(problem, status, iterations, out);
+        (status, iterations)
     }
 }
 
 impl RiccatiBackend {
-    /// F x + G w = [A ξ + B (u + Δu); θ + v + Δv; u + Δu; v + Δv] with 8×8 and 8×2 products
-    /// instead of a 12×12 one.
-    #[inline]
-    fn f_apply(&self, x: &Sx, w: &Sw) -> Sx {
-        let u = x.fixed_rows::<NU>(IU) + w.fixed_rows::<NU>(0);
-        let v = x[IV] + w[NU];
-        let xi = self.a * x.fixed_rows::<NX>(0) + self.b * u;
-        let mut out = Sx::zeros();
-        out.fixed_rows_mut::<NX>(0).copy_from(&xi);
-        out[ITH] = x[ITH] + v;
-        out.fixed_rows_mut::<NU>(IU).copy_from(&u);
-        out[IV] = v;
-        out
-    }
-
-    /// Fᵀ v = [Aᵀ v_ξ; v_θ; Bᵀ v_ξ + v_u; v_θ + v_v]; its last three entries are Gᵀ v.
-    #[inline]
-    fn ft_apply(&self, v: &Sx) -> Sx {
-        let vxi = v.fixed_rows::<NX>(0);
-        let mut out = Sx::zeros();
-        out.fixed_rows_mut::<NX>(0).copy_from(&self.a.tr_mul(&vxi));
-        out[ITH] = v[ITH];
-        out.fixed_rows_mut::<NU>(IU).copy_from(&(self.b.tr_mul(&vxi) + v.fixed_rows::<NU>(IU)));
-        out[IV] = v[ITH] + v[IV];
-        out
-    }
-
     /// Q_i x + q_i with Q_i nonzero only on (x, y, θ).
-    #[inline]
-    fn stage_gradient(&self, i: usize, x: &Sx) -> Sx {
+    #[inline(always)]
+    fn stage_gradient(&self, i: usize, x: &V) -> V {
         let mut g = self.qg[i];
-        let q = self.q3[i] * Vector3::new(x[IDX3[0]], x[IDX3[1]], x[IDX3[2]]);
+        let q = &self.q3[i];
         for a in 0..3 {
-            g[IDX3[a]] += q[a];
+            g[C3[a]] += q[a][0] * x[C3[0]] + q[a][1] * x[C3[1]] + q[a][2] * x[C3[2]];
         }
         g
     }
 
     /// Adds Q_i and the barrier's diagonal z/s of stage i to `m`.
-    #[inline]
-    fn add_stage_hessian(&self, i: usize, m: &mut Mss, bounds: &[Bound]) {
+    #[inline(always)]
+    fn add_stage_hessian(&self, i: usize, m: &mut M, bounds: &[Bound]) {
         let nb = bounds.len();
         for a in 0..3 {
             for b in 0..3 {
-                m[(IDX3[a], IDX3[b])] += self.q3[i][(a, b)];
+                m[C3[b]][C3[a]] += self.q3[i][a][b];
             }
         }
         for (r, bd) in bounds.iter().enumerate() {
             let k = (i - 1) * nb + r;
-            m[(bd.j, bd.j)] += self.z[k] / self.s[k];
+            m[bd.j][bd.j] += self.z[k] / self.s[k];
         }
     }
 
     /// ‖∇_w L‖∞ with the costates of the current iterate (x_0 fixed, dynamics satisfied).
-    // `&a * &b` on purpose: by value, nalgebra copies each 12×12 operand (memmove was 13 % of the
-    // solve time under perf).
-    #[allow(clippy::op_ref)]
-    fn dual_residual(&mut self, r2: &Mww, bounds: &[Bound]) -> f64 {
-        let n = self.n;
+    #[inline(always)]
+    fn dual_residual(&self, bounds: &[Bound]) -> f64 {
         let nb = bounds.len();
-        let mut lam = Sx::zeros();
+        let mut ft_lam = [0.0; NS]; // Fᵀ λ_{i+2}
         let mut worst: f64 = 0.0;
-        for i in (0..n).rev() {
+        for i in (0..self.n).rev() {
             // costate at x_{i+1}: Q x + q − Cᵀz + Fᵀ λ_{i+2}
-            let mut gx = self.stage_gradient(i + 1, &self.x[i + 1]);
+            let mut lam = self.stage_gradient(i + 1, &self.x[i + 1]);
             for (r, bd) in bounds.iter().enumerate() {
-                gx[bd.j] -= bd.sigma * self.z[i * nb + r];
+                lam[bd.j] -= bd.sigma * self.z[i * nb + r];
             }
-            lam = gx + self.ft_apply(&lam);
-            let gw = r2 * self.w[i] + self.ft_apply(&lam).fixed_rows::<NW>(IU);
-            worst = worst.max(gw.amax());
+            for r in 0..NS {
+                lam[r] += ft_lam[r];
+            }
+            ft_lam = self.dynamics.apply_t(&lam);
+            let rw = mul3(&self.r2, &self.w[i]);
+            for r in 0..NW {
+                worst = worst.max((rw[r] + ft_lam[W[r]]).abs());
+            }
         }
         worst
     }
 
-    /// The matrix part of the Riccati recursion for the barrier-augmented Hessians:
-    /// P_i, K_i, (R + GᵀP_{i+1}G)⁻¹ and (P_{i+1}F)ᵀG. Returns false if a factorisation fails.
-    fn factor(&mut self, r2: &Mww, bounds: &[Bound]) -> bool {
+    /// The matrix part of the Riccati recursion for the barrier-augmented Hessians (the
+    /// [`StageFactor`]s). Returns false if a factorisation fails.
+    #[inline(always)]
+    fn factor(&mut self, bounds: &[Bound]) -> bool {
         let n = self.n;
-        for i in (0..=n).rev() {
-            if i == n {
-                let mut q = Mss::zeros();
-                self.add_stage_hessian(i, &mut q, bounds);
-                self.p[i] = q;
-                continue;
-            }
-            // H = FᵀP_{i+1}F by column axpys over F's nonzeros: X = P F column by column, then
-            // H = XᵀF = Σ_k F[k][c] (row k of X), i.e. axpys on the columns of Xᵀ. Since G is F's
-            // last three columns, GᵀPG, GᵀPF and PᵀFG are blocks of H.
-            let pn = &self.p[i + 1];
-            let mut x = Mss::zeros();
-            for (c, col) in self.f_cols.iter().enumerate() {
-                let mut xc = x.column_mut(c);
-                for &(r, v) in col {
-                    xc.axpy(v, &pn.column(r), 1.0);
+        let mut p: M = [[0.0; NS]; NS];
+        self.add_stage_hessian(n, &mut p, bounds);
+        let mut h: M = [[0.0; NS]; NS];
+        for i in (0..n).rev() {
+            self.dynamics.congruence(&p, &mut h);
+            let mut mm = self.r2;
+            for a in 0..NW {
+                for b in 0..NW {
+                    mm[a][b] += h[W[b]][W[a]];
                 }
             }
-            let xt = x.transpose();
-            let mut h = Mss::zeros();
-            for (c, col) in self.f_cols.iter().enumerate() {
-                let mut hc = h.column_mut(c);
-                for &(r, v) in col {
-                    hc.axpy(v, &xt.column(r), 1.0);
-                }
+            let Some(l) = Chol3::new(&mm) else { return false };
+            // Y = L⁻¹ H[W, :], row by row (H symmetric: row W[r] is column W[r])
+            let f = &mut self.factors[i];
+            f.l = l;
+            for j in 0..NS {
+                f.y[0][j] = h[W[0]][j] * l.inv[0];
             }
-            let pftg: Msw = h.fixed_view::<NS, NW>(0, IU).into_owned();
-            let mm: Mww = r2 + h.fixed_view::<NW, NW>(IU, IU);
-            let Some(minv) = mm.try_inverse() else { return false };
-            let kk = -minv * pftg.transpose();
-            // P_i = Q_i + barrier + H + H[:, u v] K, symmetrised in place
-            let mut q = h;
-            if i > 0 {
-                self.add_stage_hessian(i, &mut q, bounds);
+            for j in 0..NS {
+                f.y[1][j] = (h[W[1]][j] - l.l10 * f.y[0][j]) * l.inv[1];
             }
-            q.gemm(1.0, &pftg, &kk, 1.0);
+            for j in 0..NS {
+                f.y[2][j] = (h[W[2]][j] - l.l20 * f.y[0][j] - l.l21 * f.y[1][j]) * l.inv[2];
+            }
+            if i == 0 {
+                break; // P_0 is not needed: x_0 is fixed
+            }
+            let y = f.y;
             for c in 0..NS {
-                for r in 0..c {
-                    let m = 0.5 * (q[(r, c)] + q[(c, r)]);
-                    q[(r, c)] = m;
-                    q[(c, r)] = m;
+                let (a, b, d) = (y[0][c], y[1][c], y[2][c]);
+                let (pc, hc) = (&mut p[c], &h[c]);
+                for r in 0..NS {
+                    pc[r] = hc[r] - (a * y[0][r] + b * y[1][r] + d * y[2][r]);
                 }
             }
-            self.p[i] = q;
-            self.k[i] = kk;
-            self.minv[i] = minv;
-            self.pftg[i] = pftg;
+            self.add_stage_hessian(i, &mut p, bounds);
         }
         true
     }
 
     /// The vector part of the Riccati recursion and the forward pass for the current r_p, r_c;
     /// fills dx, dw, ds, dz.
-    #[allow(clippy::op_ref)] // see dual_residual
-    fn solve_newton(&mut self, r2: &Mww, bounds: &[Bound]) {
+    #[inline(always)]
+    fn solve_newton(&mut self, bounds: &[Bound]) {
         let n = self.n;
         let nb = bounds.len();
-        let mut pv_next = Sx::zeros();
+        let mut pv = [0.0; NS];
         for i in (0..=n).rev() {
-            let mut qv = if i > 0 { self.stage_gradient(i, &self.x[i]) } else { Sx::zeros() };
+            let mut qv = if i > 0 { self.stage_gradient(i, &self.x[i]) } else { [0.0; NS] };
             if i > 0 {
                 for (r, bd) in bounds.iter().enumerate() {
                     let k = (i - 1) * nb + r;
@@ -473,20 +702,34 @@ impl RiccatiBackend {
                 }
             }
             if i == n {
-                pv_next = qv;
+                pv = qv;
                 continue;
             }
-            let ftp = self.ft_apply(&pv_next);
-            let rw = r2 * self.w[i] + ftp.fixed_rows::<NW>(IU);
-            let kv = -(&self.minv[i] * rw);
-            self.kv[i] = kv;
-            pv_next = qv + ftp + &self.pftg[i] * kv;
+            let ftp = self.dynamics.apply_t(&pv);
+            let mut rw = mul3(&self.r2, &self.w[i]);
+            for r in 0..NW {
+                rw[r] += ftp[W[r]];
+            }
+            let f = &self.factors[i];
+            let t = f.l.solve_lower(&rw);
+            self.t[i] = t;
+            if i > 0 {
+                for r in 0..NS {
+                    pv[r] = qv[r] + ftp[r] - (f.y[0][r] * t[0] + f.y[1][r] * t[1] + f.y[2][r] * t[2]);
+                }
+            }
         }
-        // forward pass (x_0 fixed: Δx_0 = 0)
-        self.dx[0] = Sx::zeros();
+        // forward pass (x_0 fixed: Δx_0 = 0): Δw = −L⁻ᵀ (Y Δx + t)
+        self.dx[0] = [0.0; NS];
         for i in 0..n {
-            self.dw[i] = &self.k[i] * &self.dx[i] + self.kv[i];
-            self.dx[i + 1] = self.f_apply(&self.dx[i], &self.dw[i]);
+            let f = &self.factors[i];
+            let dx = &self.dx[i];
+            let t = &self.t[i];
+            let rhs = [dot(&f.y[0], dx) + t[0], dot(&f.y[1], dx) + t[1], dot(&f.y[2], dx) + t[2]];
+            let u = f.l.solve_upper(&rhs);
+            let dw = [-u[0], -u[1], -u[2]];
+            self.dw[i] = dw;
+            self.dx[i + 1] = self.dynamics.step(dx, &dw);
         }
         for i in 0..n {
             for (r, bd) in bounds.iter().enumerate() {
@@ -499,6 +742,7 @@ impl RiccatiBackend {
     }
 
     /// Largest step in (0, 1] keeping s, z ≥ (1 − fraction)·current.
+    #[inline(always)]
     fn step_length(&self, fraction: f64) -> f64 {
         let mut a: f64 = 1.0;
         for k in 0..self.s.len() {
@@ -522,17 +766,19 @@ impl RiccatiBackend {
         out.x.resize(StageLayout::WIDTH * n, 0.0);
         for i in 0..n {
             let s = &self.x[i + 1];
-            out.plan.u[i] = Input::new(s[IU], s[IU + 1]);
-            out.plan.v[i] = s[IV];
-            out.xi[i] = s.fixed_rows::<NX>(0).into_owned();
-            out.theta[i] = s[ITH];
-            out.x[StageLayout::u(i, 0)] = s[IU];
-            out.x[StageLayout::u(i, 1)] = s[IU + 1];
-            out.x[StageLayout::v(i)] = s[IV];
+            let u = Input::new(s[W[0]], s[W[1]]);
+            let xi = State::from_fn(|j, _| s[INV[j]]);
+            out.plan.u[i] = u;
+            out.plan.v[i] = s[PV];
+            out.xi[i] = xi;
+            out.theta[i] = s[PTH];
+            out.x[StageLayout::u(i, 0)] = u[0];
+            out.x[StageLayout::u(i, 1)] = u[1];
+            out.x[StageLayout::v(i)] = s[PV];
             for j in 0..NX {
-                out.x[StageLayout::xi(i, j)] = s[j];
+                out.x[StageLayout::xi(i, j)] = xi[j];
             }
-            out.x[StageLayout::theta(i)] = s[ITH];
+            out.x[StageLayout::theta(i)] = s[PTH];
         }
         if self.full_duals {
             out.z = complete_duals(problem, &out.x, &self.z[..n * nb], nb);
@@ -592,4 +838,20 @@ pub fn complete_duals(problem: &MpcProblem, x: &[f64], z_bounds: &[f64], nb: usi
         nu_next = nu;
     }
     z
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_permutation_is_inverted_and_f_is_block_diagonal_in_it() {
+        for p in 0..NS {
+            assert_eq!(INV[PERM[p]], p);
+        }
+        for (j, &w) in W.iter().enumerate() {
+            assert_eq!(PERM[w], if j < NU { IU + j } else { IV });
+        }
+        assert_eq!([PERM[C3[0]], PERM[C3[1]], PERM[C3[2]]], [0, 1, ITH]);
+    }
 }
