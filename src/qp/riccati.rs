@@ -80,8 +80,10 @@ struct Bound {
 /// F of the permuted stage, `F = diag(F_x, F_y, [1 1; 0 1])` with `F_a = [A_a B_a; 0 1]`.
 #[derive(Debug, Clone, Copy, Default)]
 struct Dynamics {
-    /// The two 5×5 axis blocks, column-major: `f[a][c][r]`.
-    f: [[[f64; NA]; NA]; 2],
+    /// The 4×4 blocks A_a of the two axes, column-major: `a[axis][c][r]`.
+    a: [[[f64; 4]; 4]; 2],
+    /// The input columns B_a.
+    b: [[f64; 4]; 2],
 }
 
 impl Dynamics {
@@ -104,12 +106,17 @@ impl Dynamics {
         for pc in 0..NS {
             for pr in 0..NS {
                 let v = full[(PERM[pr], PERM[pc])];
-                if block(pr) != block(pc) {
+                let (ax, r, c) = (block(pr), pr % NA, pc % NA);
+                if ax != block(pc) {
                     if v != 0.0 {
                         return None;
                     }
-                } else if pr < PTH {
-                    d.f[block(pr)][pc % NA][pr % NA] = v;
+                } else if pr < PTH && r < 4 {
+                    if c < 4 {
+                        d.a[ax][c][r] = v;
+                    } else {
+                        d.b[ax][r] = v;
+                    }
                 }
             }
         }
@@ -120,13 +127,17 @@ impl Dynamics {
     #[inline(always)]
     fn apply(&self, x: &V) -> V {
         let mut out = [0.0; NS];
-        for (fa, &o) in self.f.iter().zip(&AXES) {
-            for (c, col) in fa.iter().enumerate() {
+        for (ax, &o) in AXES.iter().enumerate() {
+            for r in 0..4 {
+                out[o + r] = self.b[ax][r] * x[o + 4];
+            }
+            for c in 0..4 {
                 let xc = x[o + c];
-                for r in 0..NA {
-                    out[o + r] += col[r] * xc;
+                for r in 0..4 {
+                    out[o + r] += self.a[ax][c][r] * xc;
                 }
             }
+            out[o + 4] = x[o + 4];
         }
         out[PTH] = x[PTH] + x[PV];
         out[PV] = x[PV];
@@ -143,49 +154,98 @@ impl Dynamics {
         self.apply(&xe)
     }
 
+    /// `out[axis] = F_aᵀ v[axis]` for one axis block.
+    #[inline(always)]
+    fn axis_t(&self, ax: usize, v: &V, out: &mut V) {
+        let o = AXES[ax];
+        for c in 0..4 {
+            let mut acc = 0.0;
+            for r in 0..4 {
+                acc += self.a[ax][c][r] * v[o + r];
+            }
+            out[o + c] = acc;
+        }
+        let mut acc = v[o + 4];
+        for r in 0..4 {
+            acc += self.b[ax][r] * v[o + r];
+        }
+        out[o + 4] = acc;
+    }
+
+    /// `out[(θ, v)] = [1 0; 1 1] v[(θ, v)]`.
+    #[inline(always)]
+    fn theta_t(v: &V, out: &mut V) {
+        out[PTH] = v[PTH];
+        out[PV] = v[PTH] + v[PV];
+    }
+
     /// Fᵀ v; its entries at W are Gᵀ v.
     #[inline(always)]
     fn apply_t(&self, v: &V) -> V {
         let mut out = [0.0; NS];
-        for (fa, &o) in self.f.iter().zip(&AXES) {
-            for (c, col) in fa.iter().enumerate() {
-                let mut acc = 0.0;
-                for r in 0..NA {
-                    acc += col[r] * v[o + r];
-                }
-                out[o + c] = acc;
-            }
-        }
-        out[PTH] = v[PTH];
-        out[PV] = v[PTH] + v[PV];
+        self.axis_t(0, v, &mut out);
+        self.axis_t(1, v, &mut out);
+        Self::theta_t(v, &mut out);
         out
     }
 
-    /// H = Fᵀ P F for symmetric P, column by column (H[:, j] = Fᵀ (P F[:, j])), symmetrised.
+    /// Column c of axis `ax` of P F, rows `R0..`: `Σ_k F_a[k][c] P[:, o + k]`.
     #[inline(always)]
-    fn congruence(&self, p: &M, h: &mut M) {
-        for (fa, &o) in self.f.iter().zip(&AXES) {
-            for (c, col) in fa.iter().enumerate() {
-                let mut x = [0.0; NS];
-                for (k, &f) in col.iter().enumerate() {
-                    for r in 0..NS {
-                        x[r] += f * p[o + k][r];
-                    }
-                }
-                h[o + c] = self.apply_t(&x);
+    fn pf_column<const R0: usize>(&self, p: &M, ax: usize, c: usize) -> V {
+        let o = AXES[ax];
+        let mut x = [0.0; NS];
+        let f = if c < 4 {
+            &self.a[ax][c]
+        } else {
+            x[R0..].copy_from_slice(&p[o + 4][R0..]);
+            &self.b[ax]
+        };
+        for k in 0..4 {
+            for r in R0..NS {
+                x[r] += f[k] * p[o + k][r];
             }
         }
-        h[PTH] = self.apply_t(&p[PTH]);
+        x
+    }
+
+    /// The lower block triangle and the diagonal blocks of H = Fᵀ P F from those of P (the
+    /// upper blocks of P are never read), plus columns W of H in full; the diagonal blocks
+    /// symmetrised.
+    #[inline(always)]
+    fn congruence(&self, p: &M, h: &mut M) {
+        // columns of axis x: every row
+        for c in 0..NA {
+            let x = self.pf_column::<0>(p, 0, c);
+            h[c] = self.apply_t(&x);
+        }
+        // columns of axis y: rows of axis y and (θ, v)
+        for c in 0..NA {
+            let x = self.pf_column::<NA>(p, 1, c);
+            self.axis_t(1, &x, &mut h[NA + c]);
+            Self::theta_t(&x, &mut h[NA + c]);
+        }
+        // columns θ and v: rows (θ, v); F[:, θ] = e_θ, F[:, v] = e_θ + e_v
+        let x = p[PTH];
+        Self::theta_t(&x, &mut h[PTH]);
         let mut x = p[PTH];
-        for r in 0..NS {
+        for r in PTH..NS {
             x[r] += p[PV][r];
         }
-        h[PV] = self.apply_t(&x);
-        for c in 0..NS {
-            for r in 0..c {
-                let m = 0.5 * (h[c][r] + h[r][c]);
-                h[c][r] = m;
-                h[r][c] = m;
+        Self::theta_t(&x, &mut h[PV]);
+        // the upper rows of columns u_y and v, which Y = L⁻¹H[W, :] reads
+        for i in 0..NA {
+            h[W[1]][i] = h[i][W[1]];
+        }
+        for i in 0..PTH {
+            h[PV][i] = h[i][PV];
+        }
+        for (lo, hi) in [(0, NA), (NA, PTH), (PTH, NS)] {
+            for c in lo..hi {
+                for r in lo..c {
+                    let m = 0.5 * (h[c][r] + h[r][c]);
+                    h[c][r] = m;
+                    h[r][c] = m;
+                }
             }
         }
     }
@@ -243,6 +303,15 @@ struct StageFactor {
 impl Default for StageFactor {
     fn default() -> Self {
         StageFactor { y: [[0.0; NS]; NW], l: Chol3::default() }
+    }
+}
+
+/// Rows `R0..` of column c of `H − YᵀY`.
+#[inline(always)]
+fn downdate<const R0: usize>(pc: &mut V, hc: &V, y: &[V; NW], c: usize) {
+    let (a, b, d) = (y[0][c], y[1][c], y[2][c]);
+    for r in R0..NS {
+        pc[r] = hc[r] - (a * y[0][r] + b * y[1][r] + d * y[2][r]);
     }
 }
 
@@ -653,7 +722,7 @@ impl RiccatiBackend {
             let mut mm = self.r2;
             for a in 0..NW {
                 for b in 0..NW {
-                    mm[a][b] += h[W[b]][W[a]];
+                    mm[a][b] += h[W[a.min(b)]][W[a.max(b)]];
                 }
             }
             let Some(l) = Chol3::new(&mm) else { return false };
@@ -672,13 +741,16 @@ impl RiccatiBackend {
             if i == 0 {
                 break; // P_0 is not needed: x_0 is fixed
             }
+            // only the lower block triangle and the diagonal blocks: all `congruence` reads
             let y = f.y;
-            for c in 0..NS {
-                let (a, b, d) = (y[0][c], y[1][c], y[2][c]);
-                let (pc, hc) = (&mut p[c], &h[c]);
-                for r in 0..NS {
-                    pc[r] = hc[r] - (a * y[0][r] + b * y[1][r] + d * y[2][r]);
-                }
+            for c in 0..NA {
+                downdate::<0>(&mut p[c], &h[c], &y, c);
+            }
+            for c in NA..PTH {
+                downdate::<NA>(&mut p[c], &h[c], &y, c);
+            }
+            for c in PTH..NS {
+                downdate::<PTH>(&mut p[c], &h[c], &y, c);
             }
             self.add_stage_hessian(i, &mut p, bounds);
         }
