@@ -77,6 +77,18 @@ struct Bound {
     b: f64,
 }
 
+/// The interior-point quantities of one bound `σ x[j] − b = s ≥ 0` with multiplier z ≥ 0: the
+/// iterate, its Newton step and the residuals r_p (primal) and r_c (complementarity).
+#[derive(Debug, Clone, Copy, Default)]
+struct Slack {
+    s: f64,
+    z: f64,
+    ds: f64,
+    dz: f64,
+    rp: f64,
+    rc: f64,
+}
+
 /// F of the permuted stage, `F = diag(F_x, F_y, [1 1; 0 1])` with `F_a = [A_a B_a; 0 1]`.
 #[derive(Debug, Clone, Copy, Default)]
 struct Dynamics {
@@ -375,12 +387,7 @@ pub struct RiccatiBackend {
     q3: Vec<M3>,        // stage Hessians Q_i on (x, y, θ) (without barrier), index i = 1..N
     qg: Vec<V>,         // stage gradients q_i
     bounds: Vec<Bound>, // per stage, the same list
-    s: Vec<f64>,        // slacks, stage-major
-    z: Vec<f64>,
-    ds: Vec<f64>,
-    dz: Vec<f64>,
-    rp: Vec<f64>,
-    rc: Vec<f64>,
+    slacks: Vec<Slack>, // per bound, stage-major
 }
 
 impl RiccatiBackend {
@@ -404,12 +411,7 @@ impl RiccatiBackend {
             q3: Vec::new(),
             qg: Vec::new(),
             bounds: Vec::new(),
-            s: Vec::new(),
-            z: Vec::new(),
-            ds: Vec::new(),
-            dz: Vec::new(),
-            rp: Vec::new(),
-            rc: Vec::new(),
+            slacks: Vec::new(),
         }
     }
 
@@ -437,7 +439,7 @@ impl RiccatiBackend {
     }
 
     fn resize(&mut self, n: usize, nb: usize) {
-        if self.n != n || self.s.len() != n * nb {
+        if self.n != n || self.slacks.len() != n * nb {
             self.warm = false;
             self.n = n;
             self.x = vec![[0.0; NS]; n + 1];
@@ -448,9 +450,7 @@ impl RiccatiBackend {
             self.t = vec![[0.0; NW]; n];
             self.q3 = vec![[[0.0; 3]; 3]; n + 1];
             self.qg = vec![[0.0; NS]; n + 1];
-            for v in [&mut self.s, &mut self.z, &mut self.ds, &mut self.dz, &mut self.rp, &mut self.rc] {
-                *v = vec![0.0; n * nb];
-            }
+            self.slacks = vec![Slack::default(); n * nb];
         }
     }
 }
@@ -547,8 +547,10 @@ impl QpBackend for RiccatiBackend {
             for (r, bd) in bounds.iter().enumerate() {
                 let k = i * nb + r;
                 let slack = bd.sigma * self.x[i + 1][bd.j] - bd.b;
-                self.s[k] = if warm { slack.max(FLOOR) } else { slack.max(1.0) };
-                self.z[k] = if warm { self.z[(k + nb).min(n * nb - nb + r)].max(FLOOR) } else { 1.0 };
+                let z_next = self.slacks[(k + nb).min(n * nb - nb + r)].z;
+                let b = &mut self.slacks[k];
+                b.s = if warm { slack.max(FLOOR) } else { slack.max(1.0) };
+                b.z = if warm { z_next.max(FLOOR) } else { 1.0 };
             }
         }
         let theta_scale = 1.0 + problem.limits.theta_s.abs();
@@ -593,12 +595,11 @@ impl RiccatiBackend {
             // residuals
             let mut rp_max: f64 = 0.0;
             let mut gap = 0.0;
-            for i in 0..n {
-                for (r, bd) in bounds.iter().enumerate() {
-                    let k = i * nb + r;
-                    self.rp[k] = bd.sigma * self.x[i + 1][bd.j] - bd.b - self.s[k];
-                    rp_max = rp_max.max(self.rp[k].abs());
-                    gap += self.s[k] * self.z[k];
+            for (x, stage) in self.x[1..].iter().zip(self.slacks.chunks_exact_mut(nb)) {
+                for (bd, b) in bounds.iter().zip(stage) {
+                    b.rp = bd.sigma * x[bd.j] - bd.b - b.s;
+                    rp_max = rp_max.max(b.rp.abs());
+                    gap += b.s * b.z;
                 }
             }
             let mu = gap / m;
@@ -625,33 +626,32 @@ impl RiccatiBackend {
                 break;
             }
             // predictor (affine): r_c = s∘z
-            for k in 0..n * nb {
-                self.rc[k] = self.s[k] * self.z[k];
+            for b in &mut self.slacks {
+                b.rc = b.s * b.z;
             }
             self.solve_newton(bounds);
             let a_aff = self.step_length(1.0);
-            let mut gap_aff = 0.0;
-            for k in 0..n * nb {
-                gap_aff += (self.s[k] + a_aff * self.ds[k]) * (self.z[k] + a_aff * self.dz[k]);
-            }
+            let gap_aff: f64 = self.slacks.iter().map(|b| (b.s + a_aff * b.ds) * (b.z + a_aff * b.dz)).sum();
             let sigma = (gap_aff / gap).powi(3).clamp(0.0, 1.0);
             // corrector: r_c = s∘z + Δs_aff∘Δz_aff − σμ
-            for k in 0..n * nb {
-                self.rc[k] = self.s[k] * self.z[k] + self.ds[k] * self.dz[k] - sigma * mu;
+            for b in &mut self.slacks {
+                b.rc = b.s * b.z + b.ds * b.dz - sigma * mu;
             }
             self.solve_newton(bounds);
             let a = self.step_length(0.99);
-            for i in 0..n {
+            for (w, dw) in self.w.iter_mut().zip(&self.dw) {
                 for r in 0..NW {
-                    self.w[i][r] += a * self.dw[i][r];
-                }
-                for r in 0..NS {
-                    self.x[i + 1][r] += a * self.dx[i + 1][r];
+                    w[r] += a * dw[r];
                 }
             }
-            for k in 0..n * nb {
-                self.s[k] += a * self.ds[k];
-                self.z[k] += a * self.dz[k];
+            for (x, dx) in self.x[1..].iter_mut().zip(&self.dx[1..]) {
+                for r in 0..NS {
+                    x[r] += a * dx[r];
+                }
+            }
+            for b in &mut self.slacks {
+                b.s += a * b.ds;
+                b.z += a * b.dz;
             }
         }
         (status, iterations)
@@ -679,9 +679,8 @@ impl RiccatiBackend {
                 m[C3[b]][C3[a]] += self.q3[i][a][b];
             }
         }
-        for (r, bd) in bounds.iter().enumerate() {
-            let k = (i - 1) * nb + r;
-            m[bd.j][bd.j] += self.z[k] / self.s[k];
+        for (bd, b) in bounds.iter().zip(&self.slacks[(i - 1) * nb..i * nb]) {
+            m[bd.j][bd.j] += b.z / b.s;
         }
     }
 
@@ -694,8 +693,8 @@ impl RiccatiBackend {
         for i in (0..self.n).rev() {
             // costate at x_{i+1}: Q x + q − Cᵀz + Fᵀ λ_{i+2}
             let mut lam = self.stage_gradient(i + 1, &self.x[i + 1]);
-            for (r, bd) in bounds.iter().enumerate() {
-                lam[bd.j] -= bd.sigma * self.z[i * nb + r];
+            for (bd, b) in bounds.iter().zip(&self.slacks[i * nb..(i + 1) * nb]) {
+                lam[bd.j] -= bd.sigma * b.z;
             }
             for r in 0..NS {
                 lam[r] += ft_lam[r];
@@ -767,10 +766,8 @@ impl RiccatiBackend {
         for i in (0..=n).rev() {
             let mut qv = if i > 0 { self.stage_gradient(i, &self.x[i]) } else { [0.0; NS] };
             if i > 0 {
-                for (r, bd) in bounds.iter().enumerate() {
-                    let k = (i - 1) * nb + r;
-                    let (s, z) = (self.s[k], self.z[k]);
-                    qv[bd.j] += bd.sigma * (-z + (z * self.rp[k] + self.rc[k]) / s);
+                for (bd, b) in bounds.iter().zip(&self.slacks[(i - 1) * nb..i * nb]) {
+                    qv[bd.j] += bd.sigma * (-b.z + (b.z * b.rp + b.rc) / b.s);
                 }
             }
             if i == n {
@@ -803,12 +800,10 @@ impl RiccatiBackend {
             self.dw[i] = dw;
             self.dx[i + 1] = self.dynamics.step(dx, &dw);
         }
-        for i in 0..n {
-            for (r, bd) in bounds.iter().enumerate() {
-                let k = i * nb + r;
-                let cdx = bd.sigma * self.dx[i + 1][bd.j];
-                self.ds[k] = cdx + self.rp[k];
-                self.dz[k] = -(self.z[k] * (cdx + self.rp[k]) + self.rc[k]) / self.s[k];
+        for (dx, stage) in self.dx[1..].iter().zip(self.slacks.chunks_exact_mut(nb)) {
+            for (bd, b) in bounds.iter().zip(stage) {
+                b.ds = bd.sigma * dx[bd.j] + b.rp;
+                b.dz = -(b.z * b.ds + b.rc) / b.s;
             }
         }
     }
@@ -817,12 +812,12 @@ impl RiccatiBackend {
     #[inline(always)]
     fn step_length(&self, fraction: f64) -> f64 {
         let mut a: f64 = 1.0;
-        for k in 0..self.s.len() {
-            if self.ds[k] < 0.0 {
-                a = a.min(-fraction * self.s[k] / self.ds[k]);
+        for b in &self.slacks {
+            if b.ds < 0.0 {
+                a = a.min(-fraction * b.s / b.ds);
             }
-            if self.dz[k] < 0.0 {
-                a = a.min(-fraction * self.z[k] / self.dz[k]);
+            if b.dz < 0.0 {
+                a = a.min(-fraction * b.z / b.dz);
             }
         }
         a
@@ -852,11 +847,10 @@ impl RiccatiBackend {
             }
             out.x[StageLayout::theta(i)] = s[PTH];
         }
+        out.z.clear();
+        out.z.extend(self.slacks[..n * nb].iter().map(|b| b.z));
         if self.full_duals {
-            out.z = complete_duals(problem, &out.x, &self.z[..n * nb], nb);
-        } else {
-            out.z.clear();
-            out.z.extend_from_slice(&self.z[..n * nb]);
+            out.z = complete_duals(problem, &out.x, &out.z, nb);
         }
         out.objective = objective_13(problem, &out.plan, &out.xi, &out.theta);
         out.status = status;
