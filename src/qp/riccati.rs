@@ -40,6 +40,14 @@ const NA: usize = 5;
 /// μ must fall to `MU_FACTOR · tol`: 1e-1 keeps the first input within 5e-7 A of the condensed
 /// QP (at 1e1 it drifts to 7e-6 A for a 4 % gain in speed; spec/performance.md).
 const MU_FACTOR: f64 = 1e-1;
+/// Warm start: slacks and multipliers are floored at `FLOOR`, and every multiplier is raised so
+/// that `s z ≥ MU_WARM`: without the second floor the shifted multipliers of inactive bounds
+/// (~1e-13) leave the start badly off-centre, and the steps where the active set changes took
+/// up to 18 iterations (spec/performance.md has the sweep that chose both values).
+const FLOOR: f64 = 1e-4;
+const MU_WARM: f64 = 3e-4;
+/// The fraction to the boundary is `1 − ETA_SLOPE·μ`, clamped to [0.99, 1 − 1e-6].
+const ETA_SLOPE: f64 = 1e2;
 /// Indices of θ, u and v in the natural stage order `[ξ, θ, u, v]`.
 const ITH: usize = NX;
 const IU: usize = NX + 1;
@@ -528,7 +536,7 @@ impl QpBackend for RiccatiBackend {
         }
         // Initial point: the rollout of the previous solution's increments shifted by one
         // stage (receding horizon), or of w = 0; it satisfies the dynamics exactly. Slacks are
-        // the rollout's, floored; duals the previous ones shifted, floored (or 1).
+        // the rollout's, floored; duals the previous ones shifted, floored and raised to s z ≥ MU_WARM (or 1).
         let mut natural = [0.0; NS];
         natural[..NX].copy_from_slice(problem.xi0.as_slice());
         natural[ITH] = problem.theta0;
@@ -542,7 +550,7 @@ impl QpBackend for RiccatiBackend {
             self.w[i] = if warm && i + 1 < n { self.w[i + 1] } else { [0.0; NW] };
             self.x[i + 1] = self.dynamics.step(&self.x[i], &self.w[i]);
         }
-        const FLOOR: f64 = 1e-4;
+
         for i in 0..n {
             for (r, bd) in bounds.iter().enumerate() {
                 let k = i * nb + r;
@@ -550,7 +558,7 @@ impl QpBackend for RiccatiBackend {
                 let z_next = self.slacks[(k + nb).min(n * nb - nb + r)].z;
                 let b = &mut self.slacks[k];
                 b.s = if warm { slack.max(FLOOR) } else { slack.max(1.0) };
-                b.z = if warm { z_next.max(FLOOR) } else { 1.0 };
+                b.z = if warm { z_next.max(FLOOR).max(MU_WARM / b.s) } else { 1.0 };
             }
         }
         let theta_scale = 1.0 + problem.limits.theta_s.abs();
@@ -638,7 +646,10 @@ impl RiccatiBackend {
                 b.rc = b.s * b.z + b.ds * b.dz - sigma * mu;
             }
             self.solve_newton(bounds);
-            let a = self.step_length(0.99);
+            // fraction to the boundary: 0.99 far from the optimum, closer to 1 as μ → 0, so that
+            // the last iterations are not held to a 100-fold reduction of μ each
+            let eta = (1.0 - ETA_SLOPE * mu).clamp(0.99, 1.0 - 1e-6);
+            let a = self.step_length(eta);
             for (w, dw) in self.w.iter_mut().zip(&self.dw) {
                 for r in 0..NW {
                     w[r] += a * dw[r];
