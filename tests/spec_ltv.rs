@@ -111,6 +111,30 @@ fn staged_and_condensed_qps_are_the_same_function() {
 }
 
 #[test]
+fn the_qp_shifted_to_the_hold_rollout_is_the_same_problem() {
+    // Clarabel solves (14) for the step from the hold rollout (spec/s3a-ltv.md): the shifted data
+    // must give the same objective and the same constraint values at every point, and the hold
+    // rollout itself must satisfy the dynamics rows.
+    let (path, sim, s) = start(1);
+    let mut ctrl = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
+    let (xi, th) = mpcc::closed_loop::rest_at_start(&path, &sim.model);
+    ctrl.initialise(&xi, th);
+    let prob = ctrl.problem(&xi, th, ctrl.warm_start());
+    let qp = prob.to_sparse();
+    let x_hat = prob.hold_rollout();
+    assert!(kkt_residuals(&qp, &x_hat, &vec![0.0; qp.b.len()]).primal < 1e-12);
+    let shifted = qp.shifted(&x_hat);
+    let x = staged_x(&prob, &some_plan(s.horizon));
+    let delta: Vec<f64> = x.iter().zip(&x_hat).map(|(a, b)| a - b).collect();
+    // 1e-9 relative: the terms are ~1e8 in absolute coordinates, rounding only
+    assert_relative_eq!(shifted.objective(&delta), qp.objective(&x), max_relative = 1e-9);
+    let (ax, ad) = (qp.a.mul(&x), shifted.a.mul(&delta));
+    for r in 0..qp.b.len() {
+        assert_relative_eq!(shifted.b[r] - ad[r], qp.b[r] - ax[r], epsilon = 1e-9, max_relative = 1e-9);
+    }
+}
+
+#[test]
 fn dynamics_rows_encode_1_and_4() {
     // A rolled-out plan satisfies every equality row; a perturbed state violates them.
     let (path, sim, s) = start(0);

@@ -34,20 +34,15 @@ fn riccati_agrees_with_the_reference_qps_on_every_step_of_both_runs() {
             // iterate is an optimum of the same QP that Clarabel solves.
             let kkt = kkt_residuals(&prob.to_sparse(), &r.x, &r.z);
             assert!(kkt.max() <= 1e-9, "k {k}: {kkt:?}");
-            // Against staged Clarabel: never a lower objective than Riccati's (Riccati is at
-            // least as accurate); first inputs within 5e-4 A (measured max 1.2e-4 A).
+            // Against the reference backend (Clarabel on the staged QP), every step: the issue's
+            // 1e-5 A on the first input and 1e-6 relative on J^a (measured: 6.5e-7 A, 2e-9).
             let a = clarabel.solve(&prob);
-            // 1e-8 relative + 1e-6 absolute: Riccati stops at μ ≤ 1e-11 and a scaled dual residual
-            // ≤ 1e-10, which leaves its objective within ~1e-9 relative (measured ≤ 2e-8 near the
-            // end of the path where J^a is small) of the optimum.
-            assert!(
-                a.objective >= r.objective - 1e-8 * r.objective.abs() - 1e-6,
-                "k {k}: {} < {}",
-                a.objective,
-                r.objective
-            );
-            assert!((a.plan.u[0] - r.plan.u[0]).norm() <= 5e-4, "k {k}");
-            // Against the condensed QP (every 10th step): the 1e-5 A and 1e-6 relative.
+            assert_eq!(a.status, mpcc::qp::QpStatus::Solved, "k {k}");
+            let du = (a.plan.u[0] - r.plan.u[0]).norm();
+            assert!(du <= 1e-5, "k {k}: |u0 clarabel - riccati| = {du:.2e} A");
+            let dj = (a.objective - r.objective).abs() / r.objective.abs();
+            assert!(dj <= 1e-6, "k {k}: J^a {} vs {} ({dj:.1e} relative)", a.objective, r.objective);
+            // And against the condensed QP (every 10th step; it costs more than the rest).
             if k % 10 == 0 {
                 let cs = solve_condensed(&prob, &s.solver);
                 assert!((cs.plan.u[0] - r.plan.u[0]).norm() <= 1e-5, "k {k}: {}", (cs.plan.u[0] - r.plan.u[0]).norm());

@@ -106,14 +106,22 @@ impl QpBackend for ClarabelBackend {
     }
 
     fn solve(&mut self, problem: &MpcProblem) -> QpSolution {
+        // Solved for the step from the hold rollout: in absolute coordinates the linear term is
+        // ~1e5 (it carries the linearisation point), Clarabel's relative dual tolerance is then
+        // loose in absolute terms, and its first input was up to 1.2e-4 A from the optimum; from
+        // the rollout, 6.5e-7 A (spec/s3a-ltv.md, "Clarabel in shifted variables").
         let qp = problem.to_sparse();
-        let r = solve_conic(&qp, &self.settings);
+        let x_hat = problem.hold_rollout();
+        let mut r = solve_conic(&qp.shifted(&x_hat), &self.settings);
+        for (x, h) in r.x.iter_mut().zip(&x_hat) {
+            *x += h;
+        }
         let (plan, xi, theta) = StageLayout::unpack(&r.x, problem.horizon());
         QpSolution {
+            objective: problem.objective_13(&plan, &xi, &theta),
             plan,
             xi,
             theta,
-            objective: qp.objective(&r.x),
             status: r.status,
             iterations: r.iterations,
             x: r.x,

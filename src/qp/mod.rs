@@ -99,6 +99,25 @@ impl MpcProblem {
     pub fn horizon(&self) -> usize {
         self.stages.len()
     }
+
+    /// J^a of (13) for a plan and its predicted trajectory, summed from the stage errors: the
+    /// backends report this rather than `½xᵀPx + qᵀx + constant`, whose terms are ~1e8 at the
+    /// path's start (the linearisation is in absolute coordinates) and cancel to J^a ~ 1e-2 at
+    /// its end, with a rounding error of ~1e-7.
+    pub fn objective_13(&self, plan: &Plan, xi: &[State], theta: &[f64]) -> f64 {
+        let qm = self.weights.q_matrix();
+        let rm = self.weights.r_matrix();
+        let mut j = 0.0;
+        let mut prev = nalgebra::Vector3::new(self.u_prev[0], self.u_prev[1], self.v_prev);
+        for i in 0..self.horizon() {
+            let e = self.stages[i].errors(xi[i][0], xi[i][1], theta[i]);
+            let cur = nalgebra::Vector3::new(plan.u[i][0], plan.u[i][1], plan.v[i]);
+            let d = cur - prev;
+            j += (e.transpose() * qm * e)[0] - self.weights.q_theta * theta[i] + (d.transpose() * rm * d)[0];
+            prev = cur;
+        }
+        j
+    }
 }
 
 /// Input sequences over the horizon: `u[i]`, `v[i]` at time k+i.

@@ -27,7 +27,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::clarabel_backend::ClarabelBackend;
-use super::{MpcProblem, Plan, QpBackend, QpSolution, QpStatus, SolverSettings, StageLayout};
+use super::{MpcProblem, QpBackend, QpSolution, QpStatus, SolverSettings, StageLayout};
 use crate::plant::{Input, State, NU, NX};
 use nalgebra::{SMatrix, SVector};
 
@@ -863,26 +863,10 @@ impl RiccatiBackend {
         if self.full_duals {
             out.z = complete_duals(problem, &out.x, &out.z, nb);
         }
-        out.objective = objective_13(problem, &out.plan, &out.xi, &out.theta);
+        out.objective = problem.objective_13(&out.plan, &out.xi, &out.theta);
         out.status = status;
         out.iterations = iterations;
     }
-}
-
-/// J^a of (13) for a plan and its predicted trajectory.
-pub fn objective_13(problem: &MpcProblem, plan: &Plan, xi: &[State], theta: &[f64]) -> f64 {
-    let qm = problem.weights.q_matrix();
-    let rm = problem.weights.r_matrix();
-    let mut j = 0.0;
-    let mut prev = nalgebra::Vector3::new(problem.u_prev[0], problem.u_prev[1], problem.v_prev);
-    for i in 0..problem.horizon() {
-        let e = problem.stages[i].errors(xi[i][0], xi[i][1], theta[i]);
-        let cur = nalgebra::Vector3::new(plan.u[i][0], plan.u[i][1], plan.v[i]);
-        let d = cur - prev;
-        j += (e.transpose() * qm * e)[0] - problem.weights.q_theta * theta[i] + (d.transpose() * rm * d)[0];
-        prev = cur;
-    }
-    j
 }
 
 /// The multipliers of the staged QP (`to_sparse` row order) for a primal point and the bound

@@ -131,6 +131,24 @@ impl SparseQp {
     }
 }
 
+impl SparseQp {
+    /// The same QP in the variable `δ = x − x̂`: `q + P x̂`, `b − A x̂` and the constant of x̂, so
+    /// that `objective_shifted(δ) = objective(x̂ + δ)`. About a point near the optimum the data
+    /// are of the size of the optimal step rather than of the positions (spec/s3a-ltv.md).
+    pub fn shifted(&self, x_hat: &[f64]) -> SparseQp {
+        let px = self.p.mul_symmetric_upper(x_hat);
+        let ax = self.a.mul(x_hat);
+        SparseQp {
+            p: self.p.clone(),
+            q: self.q.iter().zip(&px).map(|(q, p)| q + p).collect(),
+            constant: self.objective(x_hat),
+            a: self.a.clone(),
+            b: self.b.iter().zip(&ax).map(|(b, a)| b - a).collect(),
+            cones: self.cones.clone(),
+        }
+    }
+}
+
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
@@ -197,6 +215,26 @@ fn add_block(p: &mut Triplets, ia: &[usize; 3], ib: &[usize; 3], m: &Matrix3<f64
 }
 
 impl MpcProblem {
+    /// The staged vector of the plan that holds u_{k−1}, v_{k−1} over the horizon (Δ = 0) and
+    /// its trajectory: a point that satisfies the dynamics rows of [`MpcProblem::to_sparse`].
+    pub fn hold_rollout(&self) -> Vec<f64> {
+        let n = self.horizon();
+        let mut x = vec![0.0; StageLayout::WIDTH * n];
+        let (mut xi, mut th) = (self.xi0, self.theta0);
+        for i in 0..n {
+            xi = self.model.a * xi + self.model.b * self.u_prev;
+            th += self.v_prev;
+            x[StageLayout::u(i, 0)] = self.u_prev[0];
+            x[StageLayout::u(i, 1)] = self.u_prev[1];
+            x[StageLayout::v(i)] = self.v_prev;
+            for j in 0..NX {
+                x[StageLayout::xi(i, j)] = xi[j];
+            }
+            x[StageLayout::theta(i)] = th;
+        }
+        x
+    }
+
     /// The sparse staged QP of (14) (and the cone of (20) if `contraction` is set).
     pub fn to_sparse(&self) -> SparseQp {
         let n = self.horizon();
