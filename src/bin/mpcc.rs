@@ -509,29 +509,59 @@ fn bench(no_horizons: bool, repeats: usize) -> Result<bool, String> {
         "both Table III closed loops with the Riccati backend: {both:.2} s wall (including logging and projection)"
     );
     if !no_horizons {
-        println!("horizon sweep, (10, 10), Riccati backend, no contraction:");
-        println!("{:>6} {:>10} {:>16} {:>10} {:>14}", "N", "median ms", "run medians ms", "max ms", "t(N)/t(50)");
-        let mut rows = Vec::new();
-        for n in [10usize, 25, 50, 100, 200] {
-            let mut s = mpcc::reference::settings_for(
-                &TABLE_III[0],
-                &ReproduceOptions { contraction: false, backend: BackendKind::Riccati, ..ReproduceOptions::default() },
-            );
-            s.horizon = n;
-            let path = mpcc::reference::reference_path();
-            let sim = mpcc::closed_loop::SimulationSettings::nominal(Discretisation::Zoh);
-            let (m, spread, _) =
-                measure(repeats, || mpcc::closed_loop::simulate(&path, &sim, &s).map_err(|e| e.to_string()))?;
-            rows.push((n, m[0], spread, m[2]));
+        // The horizons are interleaved within each repeat, and t(N)/t(50) is taken within a
+        // repeat: the VM's speed drifts between phases of a run, which a sweep measured one N
+        // after the other turns into a false trend.
+        println!(
+            "horizon sweep, (10, 10), Riccati backend, no contraction, horizons interleaved in each of {} runs:",
+            repeats.max(1)
+        );
+        println!(
+            "{:>6} {:>10} {:>16} {:>10} {:>14} {:>16}",
+            "N", "median ms", "run medians ms", "max ms", "t(N)/t(50)", "IPM its mean/max"
+        );
+        const HORIZONS: [usize; 5] = [10, 25, 50, 100, 200];
+        let path = mpcc::reference::reference_path();
+        let sim = mpcc::closed_loop::SimulationSettings::nominal(Discretisation::Zoh);
+        // per horizon, per repeat: (median, max, mean iterations, max iterations)
+        let mut runs: Vec<Vec<[f64; 4]>> = vec![Vec::new(); HORIZONS.len()];
+        for _ in 0..repeats.max(1) {
+            for (h, &n) in HORIZONS.iter().enumerate() {
+                let mut s = mpcc::reference::settings_for(
+                    &TABLE_III[0],
+                    &ReproduceOptions {
+                        contraction: false,
+                        backend: BackendKind::Riccati,
+                        ..ReproduceOptions::default()
+                    },
+                );
+                s.horizon = n;
+                let r = mpcc::closed_loop::simulate(&path, &sim, &s).map_err(|e| e.to_string())?;
+                let t = step_times(&r);
+                let its: Vec<f64> = r.log[..r.summary.steps].iter().map(|l| f64::from(l.iterations)).collect();
+                let mean_its = its.iter().sum::<f64>() / its.len().max(1) as f64;
+                let max_its = its.iter().copied().fold(0.0, f64::max);
+                runs[h].push([percentile(&t, 0.5), t.last().copied().unwrap_or(f64::NAN), mean_its, max_its]);
+            }
         }
-        let t50 = rows.iter().find(|r| r.0 == 50).map_or(f64::NAN, |r| r.1);
-        for (n, med, spread, max) in rows {
+        let median_of = |v: &mut Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            percentile(v, 0.5)
+        };
+        let i50 = HORIZONS.iter().position(|&n| n == 50).unwrap_or(0);
+        for (h, &n) in HORIZONS.iter().enumerate() {
+            let mut med: Vec<f64> = runs[h].iter().map(|r| r[0]).collect();
+            let mut max: Vec<f64> = runs[h].iter().map(|r| r[1]).collect();
+            let mut ratio: Vec<f64> = runs[h].iter().zip(&runs[i50]).map(|(r, b)| r[0] / b[0]).collect();
+            let spread = (med.iter().copied().fold(f64::INFINITY, f64::min), med.iter().copied().fold(0.0, f64::max));
+            let (its_mean, its_max) = (runs[h][0][2], runs[h][0][3]);
             println!(
-                "{n:>6} {:>10.3} {:>16} {:>10.3} {:>14.2}",
-                med * 1e3,
+                "{n:>6} {:>10.3} {:>16} {:>10.3} {:>14.2} {:>16}",
+                median_of(&mut med) * 1e3,
                 format!("{:.3}-{:.3}", spread.0 * 1e3, spread.1 * 1e3),
-                max * 1e3,
-                med / t50
+                median_of(&mut max) * 1e3,
+                median_of(&mut ratio),
+                format!("{its_mean:.2}/{its_max:.0}")
             );
         }
     }
