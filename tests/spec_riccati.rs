@@ -159,7 +159,7 @@ fn a_model_that_couples_the_axes_is_handed_to_clarabel() {
     let r = RiccatiBackend::new(s.solver).solve(&prob);
     let cl = ClarabelBackend::new(s.solver).solve(&prob);
     assert_ne!(r.plan, cl.plan);
-    // 1e-3 A: the two are optima of the same QP; staged Clarabel's first input is within
-    // 1.2e-4 A of the Riccati one on every step of both runs (spec/performance.md)
-    assert!((r.plan.u[0] - cl.plan.u[0]).norm() < 1e-3);
+    // 1e-5 A, the agreement bound: the two are optima of the same QP (measured within
+    // 6.5e-7 A on every step of both runs, spec/performance.md)
+    assert!((r.plan.u[0] - cl.plan.u[0]).norm() < 1e-5);
 }
