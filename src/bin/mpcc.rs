@@ -470,8 +470,9 @@ fn measure(
 
 fn bench(no_horizons: bool, repeats: usize) -> Result<bool, String> {
     println!(
-        "per-step time = linearise (11)-(12) + solve (14), wall clock, release build, one thread; median over {} runs each",
-        repeats.max(1)
+        "per-step time = linearise (11)-(12) + solve (14), wall clock, release build, one thread; median over {} runs each; Riccati iterations built for: {}",
+        repeats.max(1),
+        mpcc::qp::RiccatiBackend::new(mpcc::qp::SolverSettings::default()).simd()
     );
     println!(
         "{:>12} {:>10} {:>8} {:>10} {:>16} {:>10} {:>10} {:>12} {:>8}",

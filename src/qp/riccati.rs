@@ -359,6 +359,7 @@ enum Simd {
     /// The target's baseline (SSE2 on x86-64).
     Baseline,
     /// 256-bit vectors (x86-64 with AVX2, detected at run time).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     Avx2,
 }
 
