@@ -163,3 +163,45 @@ fn a_model_that_couples_the_axes_is_handed_to_clarabel() {
     // 6.5e-7 A on every step of both runs, spec/performance.md)
     assert!((r.plan.u[0] - cl.plan.u[0]).norm() < 1e-5);
 }
+
+#[test]
+fn riccati_agrees_with_clarabel_when_a_state_box_is_active() {
+    // The Table III runs never touch 𝒳; here the motor speeds ψ̇x, ψ̇y are held to ±200 rad/s
+    // (full path speed needs ~276 rad/s), so the state bounds are active on straight runs.
+    let path = reference_path();
+    let sim = SimulationSettings::nominal(Discretisation::Zoh);
+    let mut s = settings_for(
+        &TABLE_III[0],
+        &ReproduceOptions { contraction: false, backend: BackendKind::Riccati, ..ReproduceOptions::default() },
+    );
+    let (mut lo, mut hi) = ([f64::NEG_INFINITY; 8], [f64::INFINITY; 8]);
+    for j in [3, 6] {
+        lo[j] = -200.0;
+        hi[j] = 200.0;
+    }
+    s.state_box = Some((lo, hi));
+    let mut c = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
+    let plant = sim.plant.discrete(Discretisation::Zoh);
+    let (mut xi, mut th) = mpcc::closed_loop::rest_at_start(&path, &sim.model);
+    c.initialise(&xi, th);
+    let mut clarabel = ClarabelBackend::new(s.solver);
+    let mut riccati = RiccatiBackend::new(s.solver).with_full_duals();
+    let mut active = 0;
+    for k in 0..250 {
+        let prob = c.problem(&xi, th, c.warm_start());
+        let r = riccati.solve(&prob);
+        assert!(r.status.is_usable(), "k {k}: {}", r.status);
+        let kkt = kkt_residuals(&prob.to_sparse(), &r.x, &r.z);
+        assert!(kkt.max() <= 1e-9, "k {k}: {kkt:?}");
+        let a = clarabel.solve(&prob);
+        // the agreement bound, as on the Table III runs
+        assert!((a.plan.u[0] - r.plan.u[0]).norm() <= 1e-5, "k {k}: {}", (a.plan.u[0] - r.plan.u[0]).norm());
+        // a bound counts as active within 1e-6 rad/s of its limit
+        active += r.xi.iter().filter(|x| x[3].abs() > 200.0 - 1e-6 || x[6].abs() > 200.0 - 1e-6).count();
+        let out = c.step(&xi, th);
+        xi = plant.step(&xi, &out.u);
+        th += out.v;
+        assert!(xi[3].abs() <= 200.0 + 1e-3 && xi[6].abs() <= 200.0 + 1e-3, "k {k}: {xi}");
+    }
+    assert!(active > 100, "the box was active at only {active} predicted stages");
+}
