@@ -1,4 +1,4 @@
-//! End-to-end tests of the `mpcc` binary: audit, compare and their error paths.
+//! End-to-end tests of the `mpcc` binary: audit, compare, simulate, reproduce, bench and their error paths.
 
 use std::process::Command;
 
@@ -159,4 +159,21 @@ fn waypoints_from_a_csv_file_and_their_errors() {
     std::fs::write(dir.join("bad.csv"), "0,0\n0,0\n").unwrap();
     let (_, _, err) = mpcc(&["simulate", "--config", dir.join("bad.toml").to_str().unwrap(), "--out", d]);
     assert!(err.contains("path.waypoints[1]") && err.contains("repeated"), "{err}");
+}
+
+#[test]
+fn bench_prints_both_backends_on_both_settings_and_their_ratio() {
+    // The structure of the report only: timings belong in the benchmark itself, not in a test.
+    let (code, out, err) = mpcc(&["bench", "--repeats", "1", "--no-horizons", "--quiet"]);
+    assert_eq!(code, 0, "{out}{err}");
+    for setting in ["(10, 10)", "(1000, 0.1)"] {
+        for backend in ["clarabel", "riccati"] {
+            assert!(
+                out.lines().any(|l| l.contains(setting) && l.contains(backend) && l.contains('x')),
+                "no {setting} {backend} row in\n{out}"
+            );
+        }
+    }
+    assert!(out.contains("Clarabel/Riccati median ratio") && out.contains("Riccati iterations built for"), "{out}");
+    assert!(!out.contains("horizon sweep"));
 }
