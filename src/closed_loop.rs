@@ -283,13 +283,16 @@ impl<'a> Controller<'a> {
     pub fn initialise(&mut self, xi0: &State, theta0: f64) -> Procedure1Report {
         let settings = self.settings.procedure1;
         let initial = Plan::zeros(self.settings.horizon);
-        let mut backend = self.settings.backend.create(&self.settings.solver);
+        // Procedure 1 runs on the controller's own backend, so that the first step starts from
+        // its last iterate (the Riccati backend warm-starts; a cold first step took 14 iterations).
+        let mut backend = std::mem::replace(&mut self.backend, self.settings.backend.create(&self.settings.solver));
         let (plan, report) = procedure_1(initial, &settings, |plan| {
             let problem = self.problem(xi0, theta0, plan);
             let sol = backend.solve(&problem);
             let cost = self.true_cost(xi0, theta0, &sol.plan);
             (sol, cost)
         });
+        self.backend = backend;
         self.warm = plan;
         self.k = 0;
         self.block = None;

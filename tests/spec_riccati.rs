@@ -205,3 +205,46 @@ fn riccati_agrees_with_clarabel_when_a_state_box_is_active() {
     }
     assert!(active > 100, "the box was active at only {active} predicted stages");
 }
+
+#[test]
+fn riccati_warm_starts_from_procedure_1_and_survives_an_iteration_cap() {
+    // Procedure 1 runs on the controller's own backend and re-solves the same time step, which
+    // the backend does not shift: the first closed-loop step starts warm (a cold start took 14 /
+    // 11 iterations on the two settings).
+    for row in &TABLE_III {
+        let opts =
+            ReproduceOptions { contraction: false, backend: BackendKind::Riccati, ..ReproduceOptions::default() };
+        let path = reference_path();
+        let s = settings_for(row, &opts);
+        let sim = SimulationSettings::nominal(Discretisation::Zoh);
+        let mut c = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
+        let (xi, th) = mpcc::closed_loop::rest_at_start(&path, &sim.model);
+        let report = c.initialise(&xi, th);
+        assert!(report.converged);
+        let out = c.step(&xi, th);
+        assert!(
+            out.status.is_usable() && out.iterations <= 6,
+            "first step: {} in {} iterations",
+            out.status,
+            out.iterations
+        );
+    }
+    // A real-time cap below the hardest steps' 12 iterations: the capped steps are QP failures
+    // with the documented fallback, and the next step starts from the capped iterate, so both
+    // runs still complete with the uncapped accuracy (measured: 15 / 7 capped steps).
+    for row in &TABLE_III {
+        let opts = ReproduceOptions { backend: BackendKind::Riccati, ..ReproduceOptions::default() };
+        let mut s = settings_for(row, &opts);
+        s.solver.max_iter = 10;
+        let path = reference_path();
+        let sim = SimulationSettings::nominal(Discretisation::Zoh);
+        let run = mpcc::closed_loop::simulate(&path, &sim, &s).unwrap();
+        let sum = &run.summary;
+        assert!(sum.traversal_time.is_some(), "({}, {}): {:?}", row.q_c, row.q_theta, run.status);
+        assert!(sum.solver_failures > 0 && sum.solver_failures < 30, "{} capped steps", sum.solver_failures);
+        // within 1 % of the uncapped Table III figures (0.9113 / 0.0044 mm): the fallback steps
+        // apply the previous plan, which is close to optimal
+        let reference = if row.q_c == 10.0 { 0.9113 } else { 0.0044 };
+        assert!((sum.max_contour_error - reference).abs() <= 0.01 * reference + 1e-4, "{}", sum.max_contour_error);
+    }
+}

@@ -380,6 +380,8 @@ pub struct RiccatiBackend {
     full_duals: bool,
     /// Whether w and z hold the last usable solution (for the shifted warm start).
     warm: bool,
+    /// x_0 of the last solve, permuted: a problem with the same one is not shifted.
+    x0_last: V,
     fallback: ClarabelBackend,
     simd: Simd,
     dynamics: Dynamics,
@@ -406,6 +408,7 @@ impl RiccatiBackend {
             settings,
             full_duals: false,
             warm: false,
+            x0_last: [f64::NAN; NS],
             fallback: ClarabelBackend::new(settings),
             simd: Simd::detect(),
             dynamics: Dynamics::default(),
@@ -547,8 +550,12 @@ impl QpBackend for RiccatiBackend {
             self.x[0][p] = natural[PERM[p]];
         }
         let warm = self.warm;
+        // Receding horizon: shift by one stage, unless this is the same time step again (the
+        // same initial state: Procedure 1's iterations, and the first step after it).
+        let shift = usize::from(self.x0_last != self.x[0]);
+        self.x0_last = self.x[0];
         for i in 0..n {
-            self.w[i] = if warm && i + 1 < n { self.w[i + 1] } else { [0.0; NW] };
+            self.w[i] = if warm && i + shift < n { self.w[i + shift] } else { [0.0; NW] };
             self.x[i + 1] = self.dynamics.step(&self.x[i], &self.w[i]);
         }
 
@@ -556,7 +563,7 @@ impl QpBackend for RiccatiBackend {
             for (r, bd) in bounds.iter().enumerate() {
                 let k = i * nb + r;
                 let slack = bd.sigma * self.x[i + 1][bd.j] - bd.b;
-                let z_next = self.slacks[(k + nb).min(n * nb - nb + r)].z;
+                let z_next = self.slacks[(k + shift * nb).min(n * nb - nb + r)].z;
                 let b = &mut self.slacks[k];
                 b.s = if warm { slack.max(FLOOR) } else { slack.max(1.0) };
                 b.z = if warm { z_next.max(FLOOR).max(MU_WARM / b.s) } else { 1.0 };
@@ -565,7 +572,10 @@ impl QpBackend for RiccatiBackend {
         let theta_scale = 1.0 + problem.limits.theta_s.abs();
         let (status, iterations) = self.iterate_dispatch(&bounds, theta_scale);
         self.bounds = bounds;
-        self.warm = status.is_usable();
+        // An iterate stopped by the iteration cap is still interior and satisfies the dynamics:
+        // the next problem starts from it (a cold start needs 10-17 iterations on average here,
+        // so discarding it would make one capped step the first of a run of them).
+        self.warm = status.is_usable() || status == QpStatus::MaxIterations;
         self.solution_into(problem, status, iterations, out);
     }
 }
