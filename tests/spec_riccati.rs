@@ -9,6 +9,29 @@ use mpcc::qp::kkt::kkt_residuals;
 use mpcc::qp::{BackendKind, ClarabelBackend, QpBackend, RiccatiBackend};
 use mpcc::reference::*;
 
+/// Solves `prob` with both backends and checks the Riccati solution: KKT of the staged QP from
+/// its data (spec/s3a-ltv.md scaling), and against the reference backend (Clarabel on the staged
+/// QP) the 1e-5 A on the first input and 1e-6 relative on J^a (measured on the Table III
+/// runs: 6.5e-7 A, 2e-9).
+fn riccati_matches_clarabel(
+    prob: &mpcc::qp::MpcProblem,
+    riccati: &mut RiccatiBackend,
+    clarabel: &mut ClarabelBackend,
+    k: usize,
+) -> mpcc::qp::QpSolution {
+    let r = riccati.solve(prob);
+    assert!(r.status.is_usable(), "k {k}: {}", r.status);
+    let kkt = kkt_residuals(&prob.to_sparse(), &r.x, &r.z);
+    assert!(kkt.max() <= 1e-9, "k {k}: {kkt:?}");
+    let a = clarabel.solve(prob);
+    assert_eq!(a.status, mpcc::qp::QpStatus::Solved, "k {k}");
+    let du = (a.plan.u[0] - r.plan.u[0]).norm();
+    assert!(du <= 1e-5, "k {k}: |u0 clarabel - riccati| = {du:.2e} A");
+    let dj = (a.objective - r.objective).abs() / r.objective.abs();
+    assert!(dj <= 1e-6, "k {k}: J^a {} vs {} ({dj:.1e} relative)", a.objective, r.objective);
+    r
+}
+
 #[test]
 fn riccati_agrees_with_the_reference_qps_on_every_step_of_both_runs() {
     for row in &TABLE_III {
@@ -28,20 +51,7 @@ fn riccati_agrees_with_the_reference_qps_on_every_step_of_both_runs() {
         let mut k = 0;
         while th < -1e-3 {
             let prob = c.problem(&xi, th, c.warm_start());
-            let r = riccati.solve(&prob);
-            assert!(r.status.is_usable(), "k {k}: {}", r.status);
-            // KKT of the staged QP, from its data (spec/s3a-ltv.md scaling): the Riccati
-            // iterate is an optimum of the same QP that Clarabel solves.
-            let kkt = kkt_residuals(&prob.to_sparse(), &r.x, &r.z);
-            assert!(kkt.max() <= 1e-9, "k {k}: {kkt:?}");
-            // Against the reference backend (Clarabel on the staged QP), every step: the issue's
-            // 1e-5 A on the first input and 1e-6 relative on J^a (measured: 6.5e-7 A, 2e-9).
-            let a = clarabel.solve(&prob);
-            assert_eq!(a.status, mpcc::qp::QpStatus::Solved, "k {k}");
-            let du = (a.plan.u[0] - r.plan.u[0]).norm();
-            assert!(du <= 1e-5, "k {k}: |u0 clarabel - riccati| = {du:.2e} A");
-            let dj = (a.objective - r.objective).abs() / r.objective.abs();
-            assert!(dj <= 1e-6, "k {k}: J^a {} vs {} ({dj:.1e} relative)", a.objective, r.objective);
+            let r = riccati_matches_clarabel(&prob, &mut riccati, &mut clarabel, k);
             // And against the condensed QP (every 10th step; it costs more than the rest).
             if k % 10 == 0 {
                 let cs = solve_condensed(&prob, &s.solver);
@@ -189,13 +199,7 @@ fn riccati_agrees_with_clarabel_when_a_state_box_is_active() {
     let mut active = 0;
     for k in 0..250 {
         let prob = c.problem(&xi, th, c.warm_start());
-        let r = riccati.solve(&prob);
-        assert!(r.status.is_usable(), "k {k}: {}", r.status);
-        let kkt = kkt_residuals(&prob.to_sparse(), &r.x, &r.z);
-        assert!(kkt.max() <= 1e-9, "k {k}: {kkt:?}");
-        let a = clarabel.solve(&prob);
-        // the agreement bound, as on the Table III runs
-        assert!((a.plan.u[0] - r.plan.u[0]).norm() <= 1e-5, "k {k}: {}", (a.plan.u[0] - r.plan.u[0]).norm());
+        let r = riccati_matches_clarabel(&prob, &mut riccati, &mut clarabel, k);
         // a bound counts as active within 1e-6 rad/s of its limit
         active += r.xi.iter().filter(|x| x[3].abs() > 200.0 - 1e-6 || x[6].abs() > 200.0 - 1e-6).count();
         let out = c.step(&xi, th);
