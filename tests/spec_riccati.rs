@@ -1,6 +1,6 @@
 //! The structure-exploiting backend agrees with the reference formulations (spec/performance.md).
 
-use mpcc::closed_loop::{Controller, SimulationSettings};
+use mpcc::closed_loop::{Controller, ControllerSettings, SimulationSettings};
 use mpcc::golden::{compare, default_tolerance, Trajectory};
 use mpcc::path::Path;
 use mpcc::plant::Discretisation;
@@ -8,6 +8,13 @@ use mpcc::qp::condensed::solve_condensed;
 use mpcc::qp::kkt::kkt_residuals;
 use mpcc::qp::{BackendKind, ClarabelBackend, QpBackend, RiccatiBackend};
 use mpcc::reference::*;
+
+/// The reference contour, the nominal ZOH simulation, and the Table III settings of `row` with
+/// the Riccati backend and without the contraction constraint.
+fn riccati_setup(row: &TableIIIRow) -> (mpcc::path::QuinticSpline, SimulationSettings, ControllerSettings) {
+    let opts = ReproduceOptions { contraction: false, backend: BackendKind::Riccati, ..ReproduceOptions::default() };
+    (reference_path(), SimulationSettings::nominal(Discretisation::Zoh), settings_for(row, &opts))
+}
 
 /// Solves `prob` with both backends and checks the Riccati solution: KKT of the staged QP from
 /// its data (spec/s3a-ltv.md scaling), and against the reference backend (Clarabel on the staged
@@ -35,11 +42,7 @@ fn riccati_matches_clarabel(
 #[test]
 fn riccati_agrees_with_the_reference_qps_on_every_step_of_both_runs() {
     for row in &TABLE_III {
-        let opts =
-            ReproduceOptions { contraction: false, backend: BackendKind::Riccati, ..ReproduceOptions::default() };
-        let path = reference_path();
-        let s = settings_for(row, &opts);
-        let sim = SimulationSettings::nominal(Discretisation::Zoh);
+        let (path, sim, s) = riccati_setup(row);
         let mut c = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
         let plant = sim.plant.discrete(Discretisation::Zoh);
         let p0 = path.point(path.theta_start()).pos;
@@ -126,11 +129,7 @@ fn riccati_iteration_cap_is_an_outcome_and_the_qcqp_is_delegated() {
 fn the_vector_builds_of_the_riccati_iterations_give_bit_identical_solutions() {
     // Same operations in the same order (no fused multiply-add), so the AVX2 build must agree
     // to the last bit with the baseline one; on a CPU without AVX2 both runs are the baseline.
-    let row = &TABLE_III[1];
-    let opts = ReproduceOptions { contraction: false, backend: BackendKind::Riccati, ..ReproduceOptions::default() };
-    let path = reference_path();
-    let s = settings_for(row, &opts);
-    let sim = SimulationSettings::nominal(Discretisation::Zoh);
+    let (path, sim, s) = riccati_setup(&TABLE_III[1]);
     let mut c = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
     let plant = sim.plant.discrete(Discretisation::Zoh);
     let (mut xi, mut th) = mpcc::closed_loop::rest_at_start(&path, &sim.model);
@@ -178,12 +177,7 @@ fn a_model_that_couples_the_axes_is_handed_to_clarabel() {
 fn riccati_agrees_with_clarabel_when_a_state_box_is_active() {
     // The Table III runs never touch 𝒳; here the motor speeds ψ̇x, ψ̇y are held to ±200 rad/s
     // (full path speed needs ~276 rad/s), so the state bounds are active on straight runs.
-    let path = reference_path();
-    let sim = SimulationSettings::nominal(Discretisation::Zoh);
-    let mut s = settings_for(
-        &TABLE_III[0],
-        &ReproduceOptions { contraction: false, backend: BackendKind::Riccati, ..ReproduceOptions::default() },
-    );
+    let (path, sim, mut s) = riccati_setup(&TABLE_III[0]);
     let (mut lo, mut hi) = ([f64::NEG_INFINITY; 8], [f64::INFINITY; 8]);
     for j in [3, 6] {
         lo[j] = -200.0;
@@ -216,11 +210,7 @@ fn riccati_warm_starts_from_procedure_1_and_survives_an_iteration_cap() {
     // the backend does not shift: the first closed-loop step starts warm (a cold start took 14 /
     // 11 iterations on the two settings).
     for row in &TABLE_III {
-        let opts =
-            ReproduceOptions { contraction: false, backend: BackendKind::Riccati, ..ReproduceOptions::default() };
-        let path = reference_path();
-        let s = settings_for(row, &opts);
-        let sim = SimulationSettings::nominal(Discretisation::Zoh);
+        let (path, sim, s) = riccati_setup(row);
         let mut c = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
         let (xi, th) = mpcc::closed_loop::rest_at_start(&path, &sim.model);
         let report = c.initialise(&xi, th);
