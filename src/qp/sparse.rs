@@ -132,7 +132,7 @@ impl SparseQp {
 }
 
 impl SparseQp {
-    /// The same QP in the variable `δ = x − x̂`: `q + P x̂`, `b − A x̂` and the constant of x̂, so
+    /// The same QP (14) in the variable `δ = x − x̂`: `q + P x̂`, `b − A x̂` and the constant of x̂, so
     /// that `objective_shifted(δ) = objective(x̂ + δ)`. About a point near the optimum the data
     /// are of the size of the optimal step rather than of the positions (spec/s3a-ltv.md).
     pub fn shifted(&self, x_hat: &[f64]) -> SparseQp {
@@ -216,7 +216,8 @@ fn add_block(p: &mut Triplets, ia: &[usize; 3], ib: &[usize; 3], m: &Matrix3<f64
 
 impl MpcProblem {
     /// The staged vector of the plan that holds u_{k−1}, v_{k−1} over the horizon (Δ = 0) and
-    /// its trajectory: a point that satisfies the dynamics rows of [`MpcProblem::to_sparse`].
+    /// its trajectory under (1) and (4): a point that satisfies the dynamics rows of
+    /// [`MpcProblem::to_sparse`].
     pub fn hold_rollout(&self) -> Vec<f64> {
         let n = self.horizon();
         let mut x = vec![0.0; StageLayout::WIDTH * n];
