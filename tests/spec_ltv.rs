@@ -29,17 +29,7 @@ fn some_plan(n: usize) -> Plan {
 /// The staged QP variables of a plan rolled out from the problem's initial state.
 fn staged_x(p: &MpcProblem, plan: &Plan) -> Vec<f64> {
     let (xs, ts) = rollout(&p.model, &p.xi0, p.theta0, plan);
-    let mut x = vec![0.0; StageLayout::WIDTH * p.horizon()];
-    for i in 0..p.horizon() {
-        x[StageLayout::u(i, 0)] = plan.u[i][0];
-        x[StageLayout::u(i, 1)] = plan.u[i][1];
-        x[StageLayout::v(i)] = plan.v[i];
-        for j in 0..8 {
-            x[StageLayout::xi(i, j)] = xs[i][j];
-        }
-        x[StageLayout::theta(i)] = ts[i];
-    }
-    x
+    StageLayout::pack(plan, &xs, &ts)
 }
 
 fn condensed_x(plan: &Plan) -> Vec<f64> {

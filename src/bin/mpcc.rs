@@ -433,6 +433,13 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[i.min(sorted.len() - 1)]
 }
 
+/// The median of unsorted values and their (smallest, largest).
+fn median_and_range(values: &[f64]) -> (f64, (f64, f64)) {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    (percentile(&v, 0.5), (v.first().copied().unwrap_or(f64::NAN), v.last().copied().unwrap_or(f64::NAN)))
+}
+
 fn step_times(run: &mpcc::closed_loop::RunResult) -> Vec<f64> {
     let mut t: Vec<f64> = run.log[..run.summary.steps].iter().map(|r| r.solve_time).collect();
     t.sort_by(f64::total_cmp);
@@ -440,8 +447,7 @@ fn step_times(run: &mpcc::closed_loop::RunResult) -> Vec<f64> {
 }
 
 /// Per-step statistics of `repeats` runs: medians over the runs of (median, p99, max, wall),
-/// and the smallest and largest per-run median.
-/// (median, p99, max, wall) medians over the runs, the spread of the run medians, steps.
+/// the smallest and largest per-run median, and the step count.
 type Measured = ([f64; 4], (f64, f64), usize);
 
 fn measure(
@@ -458,14 +464,8 @@ fn measure(
         steps = t.len();
         stats.push([percentile(&t, 0.5), percentile(&t, 0.99), t.last().copied().unwrap_or(f64::NAN), wall]);
     }
-    let med = |j: usize| {
-        let mut v: Vec<f64> = stats.iter().map(|s| s[j]).collect();
-        v.sort_by(f64::total_cmp);
-        percentile(&v, 0.5)
-    };
-    let medians: Vec<f64> = stats.iter().map(|s| s[0]).collect();
-    let spread = (medians.iter().copied().fold(f64::INFINITY, f64::min), medians.iter().copied().fold(0.0, f64::max));
-    Ok(([med(0), med(1), med(2), med(3)], spread, steps))
+    let med = |j: usize| median_and_range(&stats.iter().map(|s| s[j]).collect::<Vec<_>>());
+    Ok(([med(0).0, med(1).0, med(2).0, med(3).0], med(0).1, steps))
 }
 
 fn bench(no_horizons: bool, repeats: usize) -> Result<bool, String> {
@@ -525,19 +525,24 @@ fn bench(no_horizons: bool, repeats: usize) -> Result<bool, String> {
         let path = mpcc::reference::reference_path();
         let sim = mpcc::closed_loop::SimulationSettings::nominal(Discretisation::Zoh);
         // per horizon, per repeat: (median, max, mean iterations, max iterations)
+        let settings: Vec<_> = HORIZONS
+            .iter()
+            .map(|&n| {
+                let opts = ReproduceOptions {
+                    contraction: false,
+                    backend: BackendKind::Riccati,
+                    ..ReproduceOptions::default()
+                };
+                mpcc::closed_loop::ControllerSettings {
+                    horizon: n,
+                    ..mpcc::reference::settings_for(&TABLE_III[0], &opts)
+                }
+            })
+            .collect();
         let mut runs: Vec<Vec<[f64; 4]>> = vec![Vec::new(); HORIZONS.len()];
         for _ in 0..repeats.max(1) {
-            for (h, &n) in HORIZONS.iter().enumerate() {
-                let mut s = mpcc::reference::settings_for(
-                    &TABLE_III[0],
-                    &ReproduceOptions {
-                        contraction: false,
-                        backend: BackendKind::Riccati,
-                        ..ReproduceOptions::default()
-                    },
-                );
-                s.horizon = n;
-                let r = mpcc::closed_loop::simulate(&path, &sim, &s).map_err(|e| e.to_string())?;
+            for (h, s) in settings.iter().enumerate() {
+                let r = mpcc::closed_loop::simulate(&path, &sim, s).map_err(|e| e.to_string())?;
                 let t = step_times(&r);
                 let its: Vec<f64> = r.log[..r.summary.steps].iter().map(|l| f64::from(l.iterations)).collect();
                 let mean_its = its.iter().sum::<f64>() / its.len().max(1) as f64;
@@ -545,23 +550,18 @@ fn bench(no_horizons: bool, repeats: usize) -> Result<bool, String> {
                 runs[h].push([percentile(&t, 0.5), t.last().copied().unwrap_or(f64::NAN), mean_its, max_its]);
             }
         }
-        let median_of = |v: &mut Vec<f64>| {
-            v.sort_by(f64::total_cmp);
-            percentile(v, 0.5)
-        };
         let i50 = HORIZONS.iter().position(|&n| n == 50).unwrap_or(0);
         for (h, &n) in HORIZONS.iter().enumerate() {
-            let mut med: Vec<f64> = runs[h].iter().map(|r| r[0]).collect();
-            let mut max: Vec<f64> = runs[h].iter().map(|r| r[1]).collect();
-            let mut ratio: Vec<f64> = runs[h].iter().zip(&runs[i50]).map(|(r, b)| r[0] / b[0]).collect();
-            let spread = (med.iter().copied().fold(f64::INFINITY, f64::min), med.iter().copied().fold(0.0, f64::max));
+            let (med, spread) = median_and_range(&runs[h].iter().map(|r| r[0]).collect::<Vec<_>>());
+            let (max, _) = median_and_range(&runs[h].iter().map(|r| r[1]).collect::<Vec<_>>());
+            let ratios: Vec<f64> = runs[h].iter().zip(&runs[i50]).map(|(r, b)| r[0] / b[0]).collect();
             let (its_mean, its_max) = (runs[h][0][2], runs[h][0][3]);
             println!(
                 "{n:>6} {:>10.3} {:>16} {:>10.3} {:>14.2} {:>16}",
-                median_of(&mut med) * 1e3,
+                med * 1e3,
                 format!("{:.3}-{:.3}", spread.0 * 1e3, spread.1 * 1e3),
-                median_of(&mut max) * 1e3,
-                median_of(&mut ratio),
+                max * 1e3,
+                median_and_range(&ratios).0,
                 format!("{its_mean:.2}/{its_max:.0}")
             );
         }

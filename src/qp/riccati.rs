@@ -378,7 +378,7 @@ impl Simd {
 pub struct RiccatiBackend {
     settings: SolverSettings,
     full_duals: bool,
-    /// Whether w and z hold the last usable solution (for the shifted warm start).
+    /// Whether w and z hold the last usable or capped iterate (for the warm start).
     warm: bool,
     /// x_0 of the last solve, permuted: a problem with the same one is not shifted.
     x0_last: V,
@@ -538,9 +538,9 @@ impl QpBackend for RiccatiBackend {
             }
             qg[PTH] -= problem.weights.q_theta;
         }
-        // Initial point: the rollout of the previous solution's increments shifted by one
-        // stage (receding horizon), or of w = 0; it satisfies the dynamics exactly. Slacks are
-        // the rollout's, floored; duals the previous ones shifted, floored and raised to s z ≥ MU_WARM (or 1).
+        // Initial point: the rollout of the previous iterate's increments (shifted below), or of
+        // w = 0; it satisfies the dynamics exactly. Slacks are the rollout's, floored; duals the
+        // previous ones, shifted likewise, floored and raised to s z ≥ MU_WARM (or 1).
         let mut natural = [0.0; NS];
         natural[..NX].copy_from_slice(problem.xi0.as_slice());
         natural[ITH] = problem.theta0;
@@ -861,13 +861,7 @@ impl RiccatiBackend {
             out.plan.v[i] = s[PV];
             out.xi[i] = xi;
             out.theta[i] = s[PTH];
-            out.x[StageLayout::u(i, 0)] = u[0];
-            out.x[StageLayout::u(i, 1)] = u[1];
-            out.x[StageLayout::v(i)] = s[PV];
-            for j in 0..NX {
-                out.x[StageLayout::xi(i, j)] = xi[j];
-            }
-            out.x[StageLayout::theta(i)] = s[PTH];
+            StageLayout::write_stage(&mut out.x, i, &u, s[PV], &xi, s[PTH]);
         }
         out.z.clear();
         out.z.extend(self.slacks[..n * nb].iter().map(|b| b.z));
@@ -917,7 +911,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_permutation_is_inverted_and_f_is_block_diagonal_in_it() {
+    fn the_permutation_is_inverted_and_places_the_inputs_and_the_cost_variables() {
         for p in 0..NS {
             assert_eq!(INV[PERM[p]], p);
         }

@@ -129,9 +129,7 @@ impl SparseQp {
         let px = self.p.mul_symmetric_upper(x);
         0.5 * dot(x, &px) + dot(&self.q, x) + self.constant
     }
-}
 
-impl SparseQp {
     /// The same QP (14) in the variable `δ = x − x̂`: `q + P x̂`, `b − A x̂` and the constant of x̂, so
     /// that `objective_shifted(δ) = objective(x̂ + δ)`. About a point near the optimum the data
     /// are of the size of the optimal step rather than of the positions (spec/s3a-ltv.md).
@@ -181,6 +179,27 @@ impl StageLayout {
         Self::WIDTH * i + NU + 1 + NX
     }
 
+    /// Writes stage i, `[u_i, v_i, ξ_{i+1}, θ_{i+1}]`, into a staged vector.
+    #[inline]
+    pub fn write_stage(x: &mut [f64], i: usize, u: &crate::plant::Input, v: f64, xi: &State, theta: f64) {
+        x[Self::u(i, 0)] = u[0];
+        x[Self::u(i, 1)] = u[1];
+        x[Self::v(i)] = v;
+        for j in 0..NX {
+            x[Self::xi(i, j)] = xi[j];
+        }
+        x[Self::theta(i)] = theta;
+    }
+
+    /// The staged vector of a plan and its predicted trajectories (the inverse of `unpack`).
+    pub fn pack(plan: &Plan, xi: &[State], theta: &[f64]) -> Vec<f64> {
+        let mut x = vec![0.0; Self::WIDTH * plan.len()];
+        for i in 0..plan.len() {
+            Self::write_stage(&mut x, i, &plan.u[i], plan.v[i], &xi[i], theta[i]);
+        }
+        x
+    }
+
     /// Reads the plan and predicted trajectories from a staged solution vector.
     pub fn unpack(x: &[f64], n: usize) -> (Plan, Vec<State>, Vec<f64>) {
         let mut plan = Plan::zeros(n);
@@ -220,20 +239,9 @@ impl MpcProblem {
     /// [`MpcProblem::to_sparse`].
     pub fn hold_rollout(&self) -> Vec<f64> {
         let n = self.horizon();
-        let mut x = vec![0.0; StageLayout::WIDTH * n];
-        let (mut xi, mut th) = (self.xi0, self.theta0);
-        for i in 0..n {
-            xi = self.model.a * xi + self.model.b * self.u_prev;
-            th += self.v_prev;
-            x[StageLayout::u(i, 0)] = self.u_prev[0];
-            x[StageLayout::u(i, 1)] = self.u_prev[1];
-            x[StageLayout::v(i)] = self.v_prev;
-            for j in 0..NX {
-                x[StageLayout::xi(i, j)] = xi[j];
-            }
-            x[StageLayout::theta(i)] = th;
-        }
-        x
+        let plan = Plan { u: vec![self.u_prev; n], v: vec![self.v_prev; n] };
+        let (xi, theta) = crate::ltv::rollout(&self.model, &self.xi0, self.theta0, &plan);
+        StageLayout::pack(&plan, &xi, &theta)
     }
 
     /// The sparse staged QP of (14) (and the cone of (20) if `contraction` is set).
