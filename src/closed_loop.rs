@@ -28,6 +28,11 @@ use crate::warm_start::{procedure_1, shift_in_place, Procedure1Report, Procedure
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
+/// Relative tolerance of the linearised (20) on the QP's prediction: `lhs ≤ rhs (1 + CONE_TOL)`
+/// counts as satisfied. The QCQP is solved to KKT residuals ≤ 1e-9 relative
+/// ([`crate::qp::clarabel_backend::ACCEPT_KKT`]), so its own solutions pass this test.
+pub const CONE_TOL: f64 = 1e-9;
+
 /// Settings of the controller: the paper's parameters of (7)-(10), (18)-(20) and the numerics.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -117,18 +122,60 @@ impl ControllerSettings {
     }
 }
 
-/// What step 4 did about the contraction constraint.
+/// What step 4 did about the contraction constraint (20), recorded for every step.
+///
+/// Whenever the QCQP is solved or found infeasible, its solution (or the QP's) is the one applied;
+/// the documented fallback for [`ContractionOutcome::QcqpFailed`] and
+/// [`ContractionOutcome::Infeasible`] is the QP (14)'s solution (spec/s3b-stability.md, "Solving
+/// the QCQP (20)").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ContractionOutcome {
     /// No contraction constraint configured.
     Off,
+    /// The QP (14) itself failed, so its prediction could not be checked against (20): the
+    /// fallback plan was applied.
+    QpFailed,
     /// The QP (14) already satisfied the linearised constraint.
     SatisfiedByQp,
     /// The QCQP (20) was solved and applied.
     QcqpSolved,
-    /// The QCQP failed (Assumption 3 violated): the QP's solution was applied instead.
+    /// The QCQP solver failed on a problem it did not show infeasible (a solver defect, counted and
+    /// reported): the QP's solution was applied.
     QcqpFailed,
+    /// The QCQP (20) is infeasible, proven by a checked Farkas certificate (Assumption 3
+    /// violated): the QP's solution was applied.
+    Infeasible,
+}
+
+impl ContractionOutcome {
+    /// All outcomes, in the order of the summaries.
+    pub const ALL: [ContractionOutcome; 6] = [
+        ContractionOutcome::Off,
+        ContractionOutcome::QpFailed,
+        ContractionOutcome::SatisfiedByQp,
+        ContractionOutcome::QcqpSolved,
+        ContractionOutcome::QcqpFailed,
+        ContractionOutcome::Infeasible,
+    ];
+
+    /// The snake_case name used in logs and the trajectory CSV.
+    pub fn name(self) -> &'static str {
+        match self {
+            ContractionOutcome::Off => "off",
+            ContractionOutcome::QpFailed => "qp_failed",
+            ContractionOutcome::SatisfiedByQp => "satisfied_by_qp",
+            ContractionOutcome::QcqpSolved => "qcqp_solved",
+            ContractionOutcome::QcqpFailed => "qcqp_failed",
+            ContractionOutcome::Infeasible => "infeasible",
+        }
+    }
+}
+
+impl std::fmt::Display for ContractionOutcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// The outcome of one [`Controller::step`].
@@ -160,7 +207,11 @@ pub struct StepOutput {
 /// Contraction data held constant over one block of N steps (Algorithm 1 step 2).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Block {
+    /// l of (17): the block these data belong to.
+    l: usize,
+    /// ‖ξ̃_{lN}, θ_{lN}‖_V.
     v_ln: f64,
+    /// θ̂*_{(l+1)N,lN} = θ_{lN} + Σ v̂*: the end of the warm start's θ rollout (errata E8).
     theta_hat_end: f64,
 }
 
@@ -305,10 +356,28 @@ impl<'a> Controller<'a> {
         cost_7(self.path, &self.settings.weights, &xs, &ts, plan, &self.u_prev, self.v_prev)
     }
 
-    /// The linearised contraction constraint in force at the current step, if any.
-    pub fn contraction_constraint(&self) -> Option<SocConstraint> {
-        let c = self.settings.contraction?;
-        let b = self.block?;
+    /// Algorithm 1 step 2 for the current k at the measured (ξ, θ): a new block at k = lN
+    /// (linearised about the warm start û*_{lN}, v̂*_{lN}), else the current block.
+    fn block_at(&self, xi: &State, theta: f64) -> Option<Block> {
+        let c = self.settings.contraction.as_ref()?;
+        let (l, _) = block_index(self.k, self.settings.horizon);
+        match self.block {
+            Some(b) if b.l == l => Some(b),
+            _ => Some(Block {
+                l,
+                v_ln: c.v_norm(&xi_tilde(&self.plant, self.path, xi, theta), theta),
+                theta_hat_end: theta + self.warm.v.iter().sum::<f64>(),
+            }),
+        }
+    }
+
+    /// The linearised contraction constraint (20)-(21) that [`Controller::step`] imposes at the
+    /// current k when it measures (ξ, θ): at k = lN a new block is linearised from (ξ_{lN}, θ_{lN})
+    /// and the warm start, for 0 < m < N the block's constraint holds (binding stage N − m).
+    /// None without a contraction constraint.
+    pub fn contraction_constraint(&self, xi: &State, theta: f64) -> Option<SocConstraint> {
+        let c = self.settings.contraction.as_ref()?;
+        let b = self.block_at(xi, theta)?;
         let (_, m) = block_index(self.k, self.settings.horizon);
         Some(c.linearise(&self.plant, self.path, self.settings.horizon, m, b.theta_hat_end, b.v_ln))
     }
@@ -317,14 +386,9 @@ impl<'a> Controller<'a> {
     /// allocates nothing once warm (`tests/alloc.rs`); the QCQP (20) goes to Clarabel, which does.
     pub fn step(&mut self, xi: &State, theta: f64) -> StepOutput {
         let t0 = Instant::now();
-        let n = self.settings.horizon;
-        let (_, m) = block_index(self.k, n);
-        // step 2: once per block, linearise the contraction about the warm start at lN.
-        if let (Some(c), 0) = (self.settings.contraction, m) {
-            let theta_hat_end = theta + self.warm.v.iter().sum::<f64>();
-            let v_ln = c.v_norm(&xi_tilde(&self.plant, self.path, xi, theta), theta);
-            self.block = Some(Block { v_ln, theta_hat_end });
-        }
+        // step 2: once per block (k = lN), linearise the contraction about the warm start.
+        let constraint = self.contraction_constraint(xi, theta);
+        self.block = self.block_at(xi, theta);
         // step 3: linearise (11)-(12) about the rollout of the warm start (the problem's buffers
         // are taken out and put back, so nothing is allocated).
         let mut p = std::mem::replace(&mut self.problem, empty_problem(self.model, &self.settings, 0.0));
@@ -340,23 +404,26 @@ impl<'a> Controller<'a> {
         self.backend.solve_into(&p, &mut self.sol);
         let mut iterations = self.sol.iterations;
         let mut contraction = ContractionOutcome::Off;
-        let constraint = self.contraction_constraint();
         if let Some(soc) = constraint {
-            contraction = ContractionOutcome::SatisfiedByQp;
             let i = soc.stage - 1;
             let s = &self.sol;
-            let violated = s.status.is_usable() && soc.lhs(&s.xi[i], s.theta[i]) > soc.rhs * (1.0 + 1e-9) + 1e-12;
-            if violated {
+            contraction = if !s.status.is_usable() {
+                ContractionOutcome::QpFailed
+            } else if soc.lhs(&s.xi[i], s.theta[i]) <= soc.rhs * (1.0 + CONE_TOL) {
+                ContractionOutcome::SatisfiedByQp
+            } else {
                 p.contraction = Some(soc);
                 self.backend.solve_into(&p, &mut self.qcqp);
                 iterations += self.qcqp.iterations;
-                if self.qcqp.status.is_usable() {
-                    std::mem::swap(&mut self.sol, &mut self.qcqp);
-                    contraction = ContractionOutcome::QcqpSolved;
-                } else {
-                    contraction = ContractionOutcome::QcqpFailed;
+                match self.qcqp.status {
+                    st if st.is_usable() => {
+                        std::mem::swap(&mut self.sol, &mut self.qcqp);
+                        ContractionOutcome::QcqpSolved
+                    }
+                    QpStatus::Infeasible => ContractionOutcome::Infeasible,
+                    _ => ContractionOutcome::QcqpFailed,
                 }
-            }
+            };
         }
         self.problem = p;
         let solve_time = t0.elapsed().as_secs_f64();
@@ -602,8 +669,10 @@ pub struct Summary {
     pub solver_failures: usize,
     /// Steps where the QCQP (20) was solved.
     pub qcqp_solves: usize,
-    /// Steps where the QCQP failed (Assumption 3).
+    /// Steps where the QCQP solver failed on a problem not shown infeasible (QP solution applied).
     pub qcqp_failures: usize,
+    /// Steps where the QCQP was proven infeasible (Assumption 3 violated; QP solution applied).
+    pub qcqp_infeasible: usize,
     /// max_k |θ_k − θ_r(x_k, y_k)|, mm: how far the path parameter strayed from the projection.
     pub max_theta_mismatch: f64,
     /// First k at which |θ_k − θ_r| exceeded `SimulationSettings::lost_threshold`: the LTV
@@ -613,6 +682,17 @@ pub struct Summary {
     pub median_solve_time: f64,
     /// Largest wall time of linearise + solve, s.
     pub max_solve_time: f64,
+}
+
+impl Summary {
+    /// The QCQP counts in one phrase, as `simulate`, `reproduce` and `sweep` print them:
+    /// `QCQP (20) solved S, failed F, infeasible I`.
+    pub fn qcqp_counts(&self) -> String {
+        format!(
+            "QCQP (20) solved {}, failed {}, infeasible {}",
+            self.qcqp_solves, self.qcqp_failures, self.qcqp_infeasible
+        )
+    }
 }
 
 /// A closed-loop run.
@@ -781,6 +861,7 @@ pub fn summarise(path: &dyn Path, log: &[StepRecord], ts: f64, status: &RunStatu
         solver_failures: controlled.iter().filter(|r| r.fallback).count(),
         qcqp_solves: log.iter().filter(|r| r.contraction == ContractionOutcome::QcqpSolved).count(),
         qcqp_failures: log.iter().filter(|r| r.contraction == ContractionOutcome::QcqpFailed).count(),
+        qcqp_infeasible: log.iter().filter(|r| r.contraction == ContractionOutcome::Infeasible).count(),
         max_theta_mismatch: log.iter().fold(0.0, |m, r| m.max((r.theta - r.theta_r).abs())),
         path_lost_at: log.iter().find(|r| (r.theta - r.theta_r).abs() > lost_threshold).map(|r| r.k),
         median_solve_time: times.get(times.len() / 2).copied().unwrap_or(0.0),

@@ -7,7 +7,7 @@ use crate::error::ConfigError;
 use std::collections::BTreeMap;
 
 /// Format version written in the header.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// The numeric columns, in order.
 pub const COLUMNS: [&str; NCOL] = [
@@ -27,6 +27,9 @@ pub struct Trajectory {
     pub rows: Vec<[f64; NCOL]>,
     /// The `status` column (QP status of each step).
     pub status: Vec<String>,
+    /// The `contraction` column ([`crate::closed_loop::ContractionOutcome`] of each step; format
+    /// 2 on, empty for format 1 files).
+    pub contraction: Vec<String>,
 }
 
 impl Trajectory {
@@ -34,6 +37,7 @@ impl Trajectory {
     pub fn from_log(log: &[StepRecord], header: BTreeMap<String, String>) -> Self {
         let mut rows = Vec::with_capacity(log.len());
         let mut status = Vec::with_capacity(log.len());
+        let mut contraction = Vec::with_capacity(log.len());
         for r in log {
             let mut row = [0.0; NCOL];
             row[0] = r.k as f64;
@@ -49,8 +53,9 @@ impl Trajectory {
             row[17] = r.theta_r;
             rows.push(row);
             status.push(if r.fallback { format!("{}+fallback", r.status) } else { r.status.to_string() });
+            contraction.push(r.contraction.name().to_string());
         }
-        Trajectory { header, rows, status }
+        Trajectory { header, rows, status, contraction }
     }
 
     /// The CSV text.
@@ -61,12 +66,14 @@ impl Trajectory {
             s.push_str(&format!("# {k}: {v}\n"));
         }
         s.push_str(&COLUMNS.join(","));
-        s.push_str(",status\n");
-        for (row, st) in self.rows.iter().zip(&self.status) {
+        s.push_str(",status,contraction\n");
+        for ((row, st), c) in self.rows.iter().zip(&self.status).zip(&self.contraction) {
             let cells: Vec<String> = row.iter().map(|v| format!("{v:?}")).collect();
             s.push_str(&cells.join(","));
             s.push(',');
             s.push_str(st);
+            s.push(',');
+            s.push_str(c);
             s.push('\n');
         }
         s
@@ -80,6 +87,7 @@ impl Trajectory {
         };
         let mut t = Trajectory::default();
         let mut saw_columns = false;
+        let mut text_columns = 2;
         let mut first_line = true;
         for (i, line) in text.lines().enumerate() {
             let ln = i + 1;
@@ -101,18 +109,24 @@ impl Trajectory {
             }
             let cells: Vec<&str> = line.split(',').collect();
             if !saw_columns {
-                let expected: Vec<&str> = COLUMNS.iter().copied().chain(["status"]).collect();
-                if cells != expected {
-                    return Err(err(ln, 1, format!("column line must be `{}`", expected.join(","))));
+                // format 2 (with `contraction`), or format 1 without it
+                let v2: Vec<&str> = COLUMNS.iter().copied().chain(["status", "contraction"]).collect();
+                let v1 = &v2[..v2.len() - 1];
+                if cells == v2 {
+                    text_columns = 2;
+                } else if cells == v1 {
+                    text_columns = 1;
+                } else {
+                    return Err(err(ln, 1, format!("column line must be `{}`", v2.join(","))));
                 }
                 saw_columns = true;
                 continue;
             }
-            if cells.len() != COLUMNS.len() + 1 {
+            if cells.len() != NCOL + text_columns {
                 return Err(err(
                     ln,
                     1,
-                    format!("expected {} fields, found {} (truncated row?)", COLUMNS.len() + 1, cells.len()),
+                    format!("expected {} fields, found {} (truncated row?)", NCOL + text_columns, cells.len()),
                 ));
             }
             let mut row = [0.0; NCOL];
@@ -126,6 +140,7 @@ impl Trajectory {
             }
             t.rows.push(row);
             t.status.push(cells[NCOL].trim().to_string());
+            t.contraction.push(cells.get(NCOL + 1).map_or(String::new(), |c| c.trim().to_string()));
         }
         if !saw_columns {
             return Err(ConfigError::File {

@@ -53,7 +53,7 @@ fn step_applies_the_first_element_and_shifts_the_plan() {
     assert_eq!(c.warm_start().u[49], Input::zeros());
     // step 7: k advances; block (17): k = 1 is l = 0, m = 1, so the constraint binds stage N − 1
     assert_eq!(c.k(), 1);
-    assert_eq!(c.contraction_constraint().unwrap().stage, 49);
+    assert_eq!(c.contraction_constraint(&xi, path.theta_start()).unwrap().stage, 49);
     assert_eq!(out.contraction, ContractionOutcome::SatisfiedByQp);
     assert!(!out.fallback);
 }

@@ -103,8 +103,9 @@ enum Command {
         #[arg(long, default_value = "qp.json")]
         out: PathBuf,
     },
-    /// The accuracy/productivity trade-off: a grid over (q_c, q_θ) on the reference contour,
-    /// run on all cores; writes CSV (max contouring error vs traversal time).
+    /// The accuracy/productivity trade-off: a grid over (q_c, q_θ) on the reference contour with
+    /// §IV's contraction constraint, run on all cores; writes CSV (max contouring error vs
+    /// traversal time, QCQP counts).
     ///
     /// Example: mpcc sweep --q-c 1,10,100,1000 --q-theta 0.1,1,10 --out out
     Sweep {
@@ -120,6 +121,9 @@ enum Command {
         /// Directory for sweep.csv.
         #[arg(long, default_value = "out")]
         out: PathBuf,
+        /// Run the plain LTV QP (14) without §IV's contraction constraint (20).
+        #[arg(long)]
+        no_contraction: bool,
     },
     /// Model mismatch and disturbances: both Table III settings under each case of
     /// spec/robustness.md (Riccati backend), as a markdown table.
@@ -294,16 +298,15 @@ fn reproduce(
         for (row, run) in TABLE_III.iter().zip(&runs) {
             let s = &run.summary;
             println!(
-                "({}, {}): per-step linearise+solve median {:.2} ms, max {:.2} ms (paper {:.0} ms: {:.0}x); QCQP (20) solved {} of {} steps, failed {}; QP failures {}; Procedure 1: {} iterations, converged {}",
+                "({}, {}): per-step linearise+solve median {:.2} ms, max {:.2} ms (paper {:.0} ms: {:.0}x); {} steps, {}; QP failures {}; Procedure 1: {} iterations, converged {}",
                 row.q_c,
                 row.q_theta,
                 s.median_solve_time * 1e3,
                 s.max_solve_time * 1e3,
                 PAPER_STEP_TIME * 1e3,
                 PAPER_STEP_TIME / s.median_solve_time.max(1e-12),
-                s.qcqp_solves,
                 s.steps,
-                s.qcqp_failures,
+                s.qcqp_counts(),
                 s.solver_failures,
                 run.procedure1.iterations.len(),
                 run.procedure1.converged
@@ -594,14 +597,14 @@ fn simulate_cmd(config: PathBuf, out: PathBuf, quiet: bool) -> Result<bool, Stri
     )?;
     let s = &run.summary;
     println!(
-        "{}: {:?}; traversal {} s, max contouring error {:.4} mm, {} steps, {} QP failures, {} QCQP solves, path lost at {:?}",
+        "{}: {:?}; traversal {} s, max contouring error {:.4} mm, {} steps, {} QP failures, {}, path lost at {:?}",
         config.display(),
         run.status,
         s.traversal_time.map_or("—".into(), |t| format!("{t:.3}")),
         s.max_contour_error,
         s.steps,
         s.solver_failures,
-        s.qcqp_solves,
+        s.qcqp_counts(),
         s.path_lost_at
     );
     if !quiet {
@@ -669,7 +672,14 @@ fn export_qp(config: PathBuf, step: usize, out: PathBuf) -> Result<bool, String>
     Ok(true)
 }
 
-fn sweep(q_c: Vec<f64>, q_theta: Vec<f64>, v_max: Vec<f64>, out: PathBuf, quiet: bool) -> Result<bool, String> {
+fn sweep(
+    q_c: Vec<f64>,
+    q_theta: Vec<f64>,
+    v_max: Vec<f64>,
+    out: PathBuf,
+    no_contraction: bool,
+    quiet: bool,
+) -> Result<bool, String> {
     let mut grid = Vec::new();
     for &v in &v_max {
         for &c in &q_c {
@@ -694,6 +704,9 @@ fn sweep(q_c: Vec<f64>, q_theta: Vec<f64>, v_max: Vec<f64>, out: PathBuf, quiet:
                 let Some(&(c, t, v)) = grid.get(i) else { break };
                 let mut st = mpcc::closed_loop::ControllerSettings::paper(c, t, v);
                 st.backend = BackendKind::Riccati;
+                if !no_contraction {
+                    st.contraction = Some(mpcc::contraction::ContractionSettings::paper());
+                }
                 let r = mpcc::closed_loop::simulate(&path, &sim, &st);
                 if let Ok(mut g) = results.lock() {
                     g.push((i, c, t, v, r));
@@ -712,8 +725,11 @@ fn sweep(q_c: Vec<f64>, q_theta: Vec<f64>, v_max: Vec<f64>, out: PathBuf, quiet:
     let mut rows = results.into_inner().map_err(|_| "a sweep thread panicked".to_string())?;
     rows.sort_by_key(|r| r.0);
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let mut csv = String::from("q_c,q_theta,v_max,status,traversal_time_s,max_contour_error_mm,max_theta_mismatch_mm,path_lost_at,solver_failures\n");
-    println!("{:>8} {:>8} {:>6} {:>10} {:>12} {:>10}", "q_c", "q_θ", "v_max", "T (s)", "max ε^c mm", "lost at");
+    let mut csv = String::from("q_c,q_theta,v_max,status,traversal_time_s,max_contour_error_mm,max_theta_mismatch_mm,path_lost_at,solver_failures,qcqp_solved,qcqp_failed,qcqp_infeasible\n");
+    println!(
+        "{:>8} {:>8} {:>6} {:>10} {:>12} {:>10} {:>16}",
+        "q_c", "q_θ", "v_max", "T (s)", "max ε^c mm", "lost at", "QCQP s/f/inf"
+    );
     let mut points = Vec::new();
     for (_, c, t, v, r) in rows {
         let r = r.map_err(|e| e.to_string())?;
@@ -726,11 +742,18 @@ fn sweep(q_c: Vec<f64>, q_theta: Vec<f64>, v_max: Vec<f64>, out: PathBuf, quiet:
         let tt = s.traversal_time.map_or(String::new(), |x| format!("{x:?}"));
         let lost = s.path_lost_at.map_or(String::new(), |k| k.to_string());
         csv.push_str(&format!(
-            "{c:?},{t:?},{v:?},{:?},{tt},{:?},{:?},{lost},{}\n",
-            r.status, s.max_contour_error, s.max_theta_mismatch, s.solver_failures
+            "{c:?},{t:?},{v:?},{:?},{tt},{:?},{:?},{lost},{},{},{},{}\n",
+            r.status,
+            s.max_contour_error,
+            s.max_theta_mismatch,
+            s.solver_failures,
+            s.qcqp_solves,
+            s.qcqp_failures,
+            s.qcqp_infeasible
         ));
         let tshow = s.traversal_time.map_or("—".to_string(), |x| format!("{x:.3}"));
-        println!("{c:>8} {t:>8} {v:>6} {tshow:>10} {:>12.4} {lost:>10}", s.max_contour_error);
+        let qcqp = format!("{}/{}/{}", s.qcqp_solves, s.qcqp_failures, s.qcqp_infeasible);
+        println!("{c:>8} {t:>8} {v:>6} {tshow:>10} {:>12.4} {lost:>10} {qcqp:>16}", s.max_contour_error);
     }
     let file = out.join("sweep.csv");
     std::fs::write(&file, csv).map_err(|e| format!("{}: {e}", file.display()))?;
@@ -792,7 +815,9 @@ fn main() -> ExitCode {
         Command::Robustness => robustness(),
         Command::Simulate { config, out } => simulate_cmd(config, out, cli.quiet),
         Command::ExportQp { config, step, out } => export_qp(config, step, out),
-        Command::Sweep { q_c, q_theta, v_max, out } => sweep(q_c, q_theta, v_max, out, cli.quiet),
+        Command::Sweep { q_c, q_theta, v_max, out, no_contraction } => {
+            sweep(q_c, q_theta, v_max, out, no_contraction, cli.quiet)
+        }
     };
     match result {
         Ok(true) => ExitCode::SUCCESS,

@@ -1,5 +1,6 @@
 //! The reference backend: Clarabel (interior point, sparse LDLᵀ) on the staged QP.
 
+use super::kkt::{farkas_certificate, kkt_residuals};
 use super::{Cone, MpcProblem, QpBackend, QpSolution, QpStatus, SolverSettings, SparseQp, StageLayout};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
@@ -100,6 +101,139 @@ impl ClarabelBackend {
     }
 }
 
+/// Relative KKT residual (the scaling of [`kkt_residuals`]) at or below which a conic solution is
+/// accepted as solved, whatever Clarabel's own status says. Clarabel's gap tolerances here
+/// (1e-12 abs, 1e-14 rel) sit at the floor of what double precision reaches, so on the cone of
+/// (20) it often stops with `InsufficientProgress` or `NumericalError` at an iterate that is
+/// optimal to 1e-11 (spec/s3b-stability.md, "Solving the QCQP (20)").
+pub const ACCEPT_KKT: f64 = 1e-9;
+
+/// A point that is not accepted but has residuals ≤ this, and that Clarabel itself calls solved or
+/// almost solved, is reported [`QpStatus::AlmostSolved`] (usable); above it, a numerical error.
+pub const ACCEPT_ALMOST_KKT: f64 = 1e-6;
+
+/// The solves [`solve_accepted`] tries in turn until one is accepted: (shift about the given point
+/// or about the best iterate so far, scale the cones). Unscaled is the second try because on the
+/// rare problem where the scaled cone makes Clarabel stop early the unscaled one often does not.
+const ATTEMPTS: [(Shift, bool); 3] = [(Shift::Given, true), (Shift::Given, false), (Shift::BestIterate, true)];
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Shift {
+    Given,
+    BestIterate,
+}
+
+/// Scales the rows of every second-order cone by the reciprocal of the largest coefficient of its
+/// first row (a positive multiple of a cone's rows keeps the cone; its multipliers scale by the
+/// same factor). For (20) this is 1/p: the θ coefficient becomes 1 and the right-hand side the
+/// path length left, instead of ~1e4 against the O(1) rows of (10). Returns the factor per row.
+fn scale_cones(qp: &mut SparseQp) -> Vec<f64> {
+    let mut factor = vec![1.0; qp.b.len()];
+    let mut row = 0;
+    for c in &qp.cones {
+        if let Cone::Soc(k) = *c {
+            let lead = qp.a.entries.iter().filter(|e| e.0 == row).fold(0.0f64, |m, e| m.max(e.2.abs()));
+            if lead > 0.0 && lead.is_finite() {
+                factor[row..row + k].fill(1.0 / lead);
+            }
+        }
+        row += c.dim();
+    }
+    for e in &mut qp.a.entries {
+        e.2 *= factor[e.0];
+    }
+    for (b, f) in qp.b.iter_mut().zip(&factor) {
+        *b *= f;
+    }
+    factor
+}
+
+/// How a [`solve_accepted`] ended, beside the solution.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Acceptance {
+    /// Clarabel's own status of the last solve.
+    pub clarabel: QpStatus,
+    /// Largest relative KKT residual of the returned point (infinite if it is not finite).
+    pub kkt: f64,
+    /// Solves made (at most the length of [`ATTEMPTS`]).
+    pub solves: u32,
+}
+
+/// Solves `qp` with Clarabel in the variable `δ = x − x̂` (see [`SparseQp::shifted`]) with its cones
+/// scaled, and judges the result by its own KKT residuals rather than by Clarabel's status: a point
+/// with residuals ≤ [`ACCEPT_KKT`] is [`QpStatus::Solved`]; a certificate that passes
+/// [`farkas_certificate`] over the box `bounds` (which must contain every feasible x) is
+/// [`QpStatus::Infeasible`]; otherwise the next of [`ATTEMPTS`] is tried, and in the end the best
+/// point is reported as almost solved (residuals ≤
+/// [`ACCEPT_ALMOST_KKT`] and Clarabel agreeing), or with Clarabel's failure status. The
+/// returned x is in the original variables and z in the original rows.
+pub fn solve_accepted(
+    qp: &SparseQp,
+    x_hat: &[f64],
+    bounds: &[(f64, f64)],
+    settings: &SolverSettings,
+) -> (ConicResult, Acceptance) {
+    let mut iterations = 0;
+    let mut best: Option<(ConicResult, Acceptance)> = None;
+    for (solve, &(shift, scale)) in (1..).zip(ATTEMPTS.iter()) {
+        let centre = match (shift, &best) {
+            (Shift::BestIterate, Some((r, _))) => r.x.clone(),
+            _ => x_hat.to_vec(),
+        };
+        let shifted = qp.shifted(&centre);
+        let mut scaled = shifted.clone();
+        let factor = if scale { scale_cones(&mut scaled) } else { vec![1.0; qp.b.len()] };
+        let mut r = solve_conic(&scaled, settings);
+        iterations += r.iterations;
+        r.iterations = iterations;
+        for ((z, s), f) in r.z.iter_mut().zip(r.s.iter_mut()).zip(&factor) {
+            *z *= f;
+            *s /= f;
+        }
+        let clarabel = r.status;
+        if clarabel == QpStatus::Infeasible {
+            let shifted_bounds: Vec<(f64, f64)> =
+                bounds.iter().zip(&centre).map(|(&(lo, hi), h)| (lo - h, hi - h)).collect();
+            if farkas_certificate(&shifted, &r.z, &shifted_bounds).is_some() {
+                return (r, Acceptance { clarabel, kkt: f64::INFINITY, solves: solve });
+            }
+            r.status = QpStatus::NumericalError;
+        }
+        let finite = r.x.iter().chain(&r.z).all(|v| v.is_finite());
+        let kkt = if finite { kkt_residuals(&shifted, &r.x, &r.z).max() } else { f64::NAN };
+        let kkt = if kkt.is_nan() { f64::INFINITY } else { kkt };
+        for (x, h) in r.x.iter_mut().zip(&centre) {
+            *x += h;
+        }
+        let accepted = Acceptance { clarabel, kkt, solves: solve };
+        if kkt <= ACCEPT_KKT {
+            r.status = QpStatus::Solved;
+            return (r, accepted);
+        }
+        if finite && best.as_ref().map_or(true, |(_, a)| kkt < a.kkt) {
+            best = Some((r, accepted));
+        }
+    }
+    // not accepted: the best point, almost solved if Clarabel says so and its residuals allow
+    let (mut r, mut a) = best.unwrap_or_else(|| {
+        let a = Acceptance { clarabel: QpStatus::NumericalError, kkt: f64::INFINITY, solves: 0 };
+        (failed_result(qp, QpStatus::NumericalError), a)
+    });
+    r.status = match r.status {
+        QpStatus::Solved | QpStatus::AlmostSolved if a.kkt <= ACCEPT_ALMOST_KKT => QpStatus::AlmostSolved,
+        QpStatus::Solved | QpStatus::AlmostSolved => QpStatus::NumericalError,
+        other => other,
+    };
+    r.iterations = iterations;
+    a.solves = ATTEMPTS.len() as u32;
+    (r, a)
+}
+
+fn failed_result(qp: &SparseQp, status: QpStatus) -> ConicResult {
+    let (n, m) = (qp.q.len(), qp.b.len());
+    ConicResult { status, x: vec![f64::NAN; n], z: vec![f64::NAN; m], s: vec![f64::NAN; m], iterations: 0 }
+}
+
 impl QpBackend for ClarabelBackend {
     fn name(&self) -> &'static str {
         "clarabel"
@@ -111,11 +245,7 @@ impl QpBackend for ClarabelBackend {
         // loose in absolute terms, and its first input was up to 1.2e-4 A from the optimum; from
         // the rollout, 6.5e-7 A (spec/s3a-ltv.md, "Clarabel in shifted variables").
         let qp = problem.to_sparse();
-        let x_hat = problem.hold_rollout();
-        let mut r = solve_conic(&qp.shifted(&x_hat), &self.settings);
-        for (x, h) in r.x.iter_mut().zip(&x_hat) {
-            *x += h;
-        }
+        let (r, _) = solve_accepted(&qp, &problem.hold_rollout(), &problem.variable_box(), &self.settings);
         let (plan, xi, theta) = StageLayout::unpack(&r.x, problem.horizon());
         QpSolution {
             objective: problem.objective_13(&plan, &xi, &theta),

@@ -77,3 +77,73 @@ pub fn kkt_residuals(qp: &SparseQp, x: &[f64], z: &[f64]) -> KktResiduals {
         complementarity: rc / (1.0 + obj.abs()),
     }
 }
+
+/// A Farkas certificate of primal infeasibility, checked from the data alone. For z ∈ 𝒦* and every
+/// x with `s = b − Ax ∈ 𝒦`, `0 ≤ zᵀs = bᵀz − (Aᵀz)ᵀx`; so if every x in a box known to contain the
+/// feasible set has `(Aᵀz)ᵀx > bᵀz`, no x is feasible.
+///
+/// z is first projected onto 𝒦* (so the argument needs no dual tolerance) and normalised to
+/// `bᵀz = −1`; `bounds[i] = (lo, hi)` must contain `x_i` for every feasible x (for (14)/(20):
+/// [`crate::qp::MpcProblem::variable_box`]). The certificate holds when
+/// `margin = min over the box of (Aᵀz)ᵀx − bᵀz` is positive, by more than the rounding of the sums
+/// (`1e-9` relative). None if it does not.
+pub fn farkas_certificate(qp: &SparseQp, z: &[f64], bounds: &[(f64, f64)]) -> Option<FarkasCertificate> {
+    let mut zp = z.to_vec();
+    let mut row = 0;
+    for cone in &qp.cones {
+        let k = cone.dim();
+        let v = &mut zp[row..row + k];
+        match cone {
+            Cone::Zero(_) => {}
+            Cone::Nonneg(_) => v.iter_mut().for_each(|zi| *zi = zi.max(0.0)),
+            Cone::Soc(_) => project_soc(v),
+        }
+        row += k;
+    }
+    let btz = dot(&qp.b, &zp);
+    if !(btz.is_finite() && btz < 0.0) {
+        return None;
+    }
+    zp.iter_mut().for_each(|v| *v /= -btz);
+    let atz = qp.a.mul_transpose(&zp);
+    let mut min = 0.0;
+    let mut size = 0.0;
+    for (r, &(lo, hi)) in atz.iter().zip(bounds) {
+        let term = (r * lo).min(r * hi);
+        min += term;
+        size += term.abs();
+    }
+    let margin = min + 1.0;
+    let c = FarkasCertificate {
+        margin,
+        dual_projection: inf_norm(&z.iter().zip(&zp).map(|(a, b)| a / -btz - b).collect::<Vec<_>>()),
+    };
+    (margin.is_finite() && margin > 1e-9 * (1.0 + size)).then_some(c)
+}
+
+/// Projects `v = (t, w)` onto the second-order cone `t ≥ ‖w‖`.
+fn project_soc(v: &mut [f64]) {
+    let w = v[1..].iter().map(|a| a * a).sum::<f64>().sqrt();
+    let t = v[0];
+    if w <= t {
+        return;
+    }
+    if w <= -t {
+        v.iter_mut().for_each(|a| *a = 0.0);
+        return;
+    }
+    let f = 0.5 * (t + w);
+    v[0] = f;
+    for a in &mut v[1..] {
+        *a *= f / w;
+    }
+}
+
+/// A checked certificate of infeasibility (see [`farkas_certificate`]), normalised to `bᵀz = −1`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FarkasCertificate {
+    /// `min over the box of (Aᵀz)ᵀx − bᵀz`: by how much every candidate x violates `zᵀ(b − Ax) ≥ 0`.
+    pub margin: f64,
+    /// How far the solver's z was from 𝒦* (∞-norm of the projection's change, normalised).
+    pub dual_projection: f64,
+}

@@ -244,6 +244,43 @@ impl MpcProblem {
         StageLayout::pack(&plan, &xi, &theta)
     }
 
+    /// A box `(lo, hi)` per variable of the staged layout that contains every point satisfying the
+    /// dynamics and bounds of (10): u and v within their limits, θ within [θs, 0], and each
+    /// ξ_{i+1} within the free response `A^{i+1}ξ_k` plus `Σ_j |A^{i−j}B| u_max` (intersected with
+    /// the state box, if any). Used to check infeasibility certificates
+    /// ([`super::kkt::farkas_certificate`]).
+    pub fn variable_box(&self) -> Vec<(f64, f64)> {
+        let n = self.horizon();
+        let lim = &self.limits;
+        let mut bounds = vec![(0.0, 0.0); StageLayout::WIDTH * n];
+        // |A^d B| u_max summed over the inputs, per state row, for d = 0..N−1
+        let mut ad_b = self.model.b;
+        let mut spread: Vec<State> = Vec::with_capacity(n);
+        for _ in 0..n {
+            spread.push(State::from_fn(|r, _| (0..NU).map(|c| ad_b[(r, c)].abs()).sum::<f64>() * lim.u_max));
+            ad_b = self.model.a * ad_b;
+        }
+        let mut free = self.xi0;
+        for i in 0..n {
+            for j in 0..NU {
+                bounds[StageLayout::u(i, j)] = (-lim.u_max, lim.u_max);
+            }
+            bounds[StageLayout::v(i)] = (0.0, lim.v_max);
+            bounds[StageLayout::theta(i)] = (lim.theta_s, 0.0);
+            free = self.model.a * free;
+            for r in 0..NX {
+                let radius: f64 = spread[..=i].iter().map(|d| d[r]).sum();
+                let (mut lo, mut hi) = (free[r] - radius, free[r] + radius);
+                if let Some((blo, bhi)) = &lim.state_box {
+                    lo = lo.max(blo[r]);
+                    hi = hi.min(bhi[r]);
+                }
+                bounds[StageLayout::xi(i, r)] = (lo, hi);
+            }
+        }
+        bounds
+    }
+
     /// The sparse staged QP of (14) (and the cone of (20) if `contraction` is set).
     pub fn to_sparse(&self) -> SparseQp {
         let n = self.horizon();
