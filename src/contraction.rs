@@ -37,12 +37,17 @@ pub fn block_index(k: usize, n: usize) -> (usize, usize) {
     (k / n, k % n)
 }
 
-/// Parameters of (18)-(20).
+/// Parameters of (18)-(20). P is given either by its diagonal (`p_diag`, as §IV's P = 1e-5 I) or in
+/// full (`p_matrix`, any symmetric positive definite matrix); exactly one of the two.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ContractionSettings {
-    /// Diagonal of P of (18), positive (§IV: P = 1e-5 I).
-    pub p_diag: [f64; NX],
+    /// P of (18) as its diagonal, every entry > 0 (§IV: P = 1e-5 I).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p_diag: Option<[f64; NX]>,
+    /// P of (18) in full (rows), symmetric positive definite.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p_matrix: Option<[[f64; NX]; NX]>,
     /// p of (18), > 0 (§IV: 100).
     pub p: f64,
     /// α of (19), in (0, 1) (§IV: 0.997).
@@ -54,13 +59,66 @@ pub struct ContractionSettings {
 impl ContractionSettings {
     /// §IV's values: P = 1e-5 I, p = 100, α = 0.997, α̃ = 4.138.
     pub fn paper() -> Self {
-        ContractionSettings { p_diag: [1e-5; NX], p: 100.0, alpha: 0.997, alpha_tilde: 4.138 }
+        ContractionSettings { p_diag: Some([1e-5; NX]), p_matrix: None, p: 100.0, alpha: 0.997, alpha_tilde: 4.138 }
     }
 
-    /// P positive definite, p > 0, α ∈ (0, 1), α̃ > 0.
+    /// The same with P given in full.
+    pub fn with_p_matrix(self, p: StateMatrix) -> Self {
+        let rows = std::array::from_fn(|i| std::array::from_fn(|j| p[(i, j)]));
+        ContractionSettings { p_diag: None, p_matrix: Some(rows), ..self }
+    }
+
+    /// P symmetric positive definite (exactly one of `p_diag`, `p_matrix`), p > 0, α ∈ (0, 1),
+    /// α̃ > 0.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        for (i, v) in self.p_diag.iter().enumerate() {
-            require_positive(&format!("contraction.p_diag[{i}]"), *v)?;
+        match (&self.p_diag, &self.p_matrix) {
+            (Some(d), None) => {
+                for (i, v) in d.iter().enumerate() {
+                    require_positive(&format!("contraction.p_diag[{i}]"), *v)?;
+                }
+            }
+            (None, Some(m)) => {
+                for (i, row) in m.iter().enumerate() {
+                    for (j, v) in row.iter().enumerate() {
+                        crate::error::require_finite(&format!("contraction.p_matrix[{i}][{j}]"), *v)?;
+                    }
+                }
+                let pm = self.p_matrix();
+                let scale = pm.abs().max();
+                for i in 0..NX {
+                    for j in 0..i {
+                        if (pm[(i, j)] - pm[(j, i)]).abs() > 1e-12 * scale {
+                            return Err(ConfigError::out_of_range(
+                                format!("contraction.p_matrix[{i}][{j}]"),
+                                pm[(i, j)],
+                                format!("equal to p_matrix[{j}][{i}] = {} (P symmetric)", pm[(j, i)]),
+                            ));
+                        }
+                    }
+                }
+                let lmin = pm.symmetric_eigenvalues().min();
+                if !(pm.cholesky().is_some() && lmin > 0.0) {
+                    return Err(ConfigError::out_of_range(
+                        "contraction.p_matrix",
+                        format!("smallest eigenvalue {lmin:e}"),
+                        "positive definite (all eigenvalues > 0)",
+                    ));
+                }
+            }
+            (Some(_), Some(_)) => {
+                return Err(ConfigError::out_of_range(
+                    "contraction.p_matrix",
+                    "given with contraction.p_diag",
+                    "exactly one of p_diag and p_matrix",
+                ))
+            }
+            (None, None) => {
+                return Err(ConfigError::out_of_range(
+                    "contraction.p_diag",
+                    "missing",
+                    "exactly one of p_diag (diagonal P) and p_matrix (full P)",
+                ))
+            }
         }
         require_positive("contraction.p", self.p)?;
         if !(self.alpha.is_finite() && self.alpha > 0.0 && self.alpha < 1.0) {
@@ -70,19 +128,30 @@ impl ContractionSettings {
         Ok(())
     }
 
-    /// P of (18).
+    /// P of (18) (NaN if neither form is given; [`ContractionSettings::validate`] rejects that).
     pub fn p_matrix(&self) -> StateMatrix {
-        StateMatrix::from_diagonal(&State::from_column_slice(&self.p_diag))
+        match (&self.p_diag, &self.p_matrix) {
+            (_, Some(m)) => StateMatrix::from_fn(|i, j| m[i][j]),
+            (Some(d), None) => StateMatrix::from_diagonal(&State::from_column_slice(d)),
+            (None, None) => StateMatrix::from_element(f64::NAN),
+        }
     }
 
-    /// σ_max{P}.
+    /// σ_max{P}: the largest eigenvalue of P (Lemma 1).
     pub fn sigma_max(&self) -> f64 {
-        self.p_diag.iter().fold(0.0, |m, v| m.max(*v))
+        match (&self.p_diag, &self.p_matrix) {
+            (Some(d), None) => d.iter().fold(0.0, |m, v| m.max(*v)),
+            _ => self.p_matrix().symmetric_eigenvalues().max(),
+        }
     }
 
-    /// L with P = LᵀL (P diagonal: L = diag(√P_ii)).
+    /// The upper Cholesky factor L with P = LᵀL (NaN if P is not positive definite, which
+    /// [`ContractionSettings::validate`] rejects).
     pub fn chol_upper(&self) -> StateMatrix {
-        StateMatrix::from_diagonal(&State::from_iterator(self.p_diag.iter().map(|v| v.sqrt())))
+        match self.p_matrix().cholesky() {
+            Some(c) => c.l().transpose(),
+            None => StateMatrix::from_element(f64::NAN),
+        }
     }
 
     /// (18) in the reading used by the code (errata E5): `‖ξ̃, θ‖_V = √(ξ̃ᵀPξ̃) + p|θ|`, a norm.

@@ -1,25 +1,26 @@
 //! Lemma 1's bounds and Theorem 1's conditions (with Remarks 3-5), and the audit built on them.
 
-use crate::contraction::{hess_xi_d, ContractionSettings};
+use crate::contraction::ContractionSettings;
 use crate::path::Path;
 use crate::plant::PlantParams;
 use serde::{Deserialize, Serialize};
 
-/// G of Assumption 4: max over θ of ‖½∇²ξ_d(θ)‖ (Euclidean), including the η_d components.
+/// G of Assumption 4: an upper bound of sup over θ of ‖½∇²ξ_d(θ)‖ (Euclidean), including the η_d
+/// components, so that Theorem 1's conditions evaluated with it are sufficient.
 ///
-/// Estimated by sampling every piece between breakpoints at `per_piece` points and at both ends
-/// (the splines are piecewise polynomial, so this converges from below as `per_piece` grows;
-/// the tests check it against the exact value for lines and arcs and against a finer sampling).
-pub fn g_assumption4(plant: &PlantParams, path: &dyn Path, per_piece: usize) -> f64 {
-    let bps = path.breakpoints();
-    let mut g: f64 = 0.0;
-    for w in bps.windows(2) {
-        for j in 0..=per_piece {
-            let th = w[0] + (w[1] - w[0]) * j as f64 / per_piece as f64;
-            g = g.max(0.5 * hess_xi_d(plant, path, th).norm());
-        }
+/// η_d of the XY table is linear in the position, ξ_d = M (x_d, y_d) with M = [∂ξ_d/∂x ∂ξ_d/∂y],
+/// so ‖∇²ξ_d‖² = ∇²pᵀ (MᵀM) ∇²p and G = ½ [`Path::second_derivative_bound`]`(MᵀM)`: exact for
+/// lines and arcs, a certified bound per polynomial piece for splines, and `f64::INFINITY` for a
+/// path that cannot be bounded (then Theorem 1 fails, never passes by default).
+pub fn g_assumption4(plant: &PlantParams, path: &dyn Path) -> f64 {
+    let (mx, my) = (plant.equilibrium(1.0, 0.0), plant.equilibrium(0.0, 1.0));
+    let gram = nalgebra::Matrix2::new(mx.dot(&mx), mx.dot(&my), my.dot(&mx), my.dot(&my));
+    let b = path.second_derivative_bound(&gram);
+    if b.is_nan() {
+        f64::INFINITY
+    } else {
+        0.5 * b
     }
-    g
 }
 
 /// λ1, λ2 of Lemma 1 (22), (25).
@@ -46,11 +47,20 @@ impl Lemma1Bounds {
         (self.lambda1 * v_ln).min(self.lambda2)
     }
 
-    /// (25) before the last step of the proof: √σmax G N v_max min{N v_max, |θ_{lN}|}.
+    /// (25): √σmax G N v_max min{N v_max, |θ_{lN}|}, the bound before the proof's last step; it
+    /// is at most [`Lemma1Bounds::bound`] (since p|θ_{lN}| ≤ ‖ξ̃_{lN}, θ_{lN}‖_V) and tighter when
+    /// ξ̃_{lN} ≠ 0.
     pub fn bound_25(&self, c: &ContractionSettings, horizon: usize, v_max: f64, theta_ln: f64) -> f64 {
         let nv = horizon as f64 * v_max;
         c.sigma_max().sqrt() * self.g * nv * nv.min(theta_ln.abs())
     }
+}
+
+/// (24): the bound N v_max min{N v_max, |θ_{lN}|} on |θ_{(l+1)N} − θ̂*_{(l+1)N,lN}|², which holds
+/// because both θ's lie in [θ_{lN}, min(θ_{lN} + N v_max, 0)] (v ∈ [0, v_max], θ ≤ 0).
+pub fn theta_deviation_bound_24(horizon: usize, v_max: f64, theta_ln: f64) -> f64 {
+    let nv = horizon as f64 * v_max;
+    nv * nv.min(theta_ln.abs())
 }
 
 /// One checked condition: value, bound, margin (positive when it holds) and the verdict.
@@ -95,14 +105,15 @@ pub struct Theorem1Report {
     pub alpha_max: f64,
     /// The smallest admissible α̃: λ2 (strict).
     pub alpha_tilde_min: f64,
-    /// Remark 5: the smallest p for which some α ∈ (0, 1) satisfies (32) with the chosen α:
-    /// p > √σmax G N v_max / (1 − α).
+    /// From (32): the smallest p for which the chosen α satisfies α + λ1 < 1,
+    /// p > √σmax G N v_max / (1 − α) (Remark 5 advises a large p; this says how large).
     pub p_min_for_alpha: f64,
     /// True when conditions 1 and 2 hold.
     pub stable: bool,
 }
 
-/// Checks Theorem 1's conditions 1)-2) (equivalently (32) and (28)).
+/// Checks Theorem 1's conditions 1)-2) (equivalently (32) and (28)); `stable` also needs a finite G
+/// (Assumption 4).
 pub fn theorem1(g: f64, horizon: usize, v_max: f64, c: &ContractionSettings) -> Theorem1Report {
     let l = lemma1(g, horizon, v_max, c);
     let condition1 = less("Theorem 1, condition 1 / (32)", "alpha + lambda1 < 1", c.alpha + l.lambda1, 1.0);
@@ -111,7 +122,7 @@ pub fn theorem1(g: f64, horizon: usize, v_max: f64, c: &ContractionSettings) -> 
     let condition2 = greater("Theorem 1, condition 2 / (28)", "alpha_tilde > lambda2", c.alpha_tilde, l.lambda2);
     let remark3 = less("Remark 3", "lambda1 < 1", l.lambda1, 1.0);
     let p_min = c.sigma_max().sqrt() * g * horizon as f64 * v_max / (1.0 - c.alpha);
-    let stable = condition1.pass && condition2.pass && c.alpha > 0.0;
+    let stable = condition1.pass && condition2.pass && c.alpha > 0.0 && g.is_finite();
     Theorem1Report {
         lemma1: l,
         condition1,
@@ -131,4 +142,73 @@ pub fn implied_path_limits(horizon: usize, c: &ContractionSettings) -> (f64, f64
     let s = c.sigma_max().sqrt();
     let n = horizon as f64;
     ((1.0 - c.alpha) * c.p / (s * n), c.alpha_tilde / (s * n * n))
+}
+
+/// Assumption 1 as checked by the audit: ξ_d(0) is an equilibrium of the model (1) with u = 0.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Assumption1Check {
+    /// ‖A ξ_d(0) − ξ_d(0)‖.
+    pub equilibrium_residual: f64,
+    /// The residual is at most 1e-9 (1 + ‖ξ_d(0)‖): rounding of one step of (1).
+    pub pass: bool,
+}
+
+/// Assumption 4 as checked by the audit.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Assumption4Check {
+    /// The certified G of [`g_assumption4`] (JSON `null` when unbounded).
+    pub g: f64,
+    /// G is finite: ξ_d is C² with bounded second derivative.
+    pub pass: bool,
+}
+
+/// The audit of one configuration: Assumptions 1 and 4, Lemma 1 and Theorem 1 (`mpcc audit`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AuditReport {
+    /// N.
+    pub horizon: usize,
+    /// v_max, mm per sample.
+    pub v_max: f64,
+    /// P, p, α, α̃.
+    pub contraction: ContractionSettings,
+    /// σmax{P}.
+    pub sigma_max: f64,
+    /// Assumption 1.
+    pub assumption1: Assumption1Check,
+    /// Assumption 4.
+    pub assumption4: Assumption4Check,
+    /// Lemma 1 and Theorem 1.
+    pub theorem1: Theorem1Report,
+    /// Every check passes.
+    pub pass: bool,
+}
+
+/// Audits Theorem 1 for the model (`plant` discretised by `method`), `path`, horizon N, v_max and
+/// the contraction parameters.
+pub fn audit(
+    plant: &PlantParams,
+    method: crate::plant::Discretisation,
+    path: &dyn Path,
+    horizon: usize,
+    v_max: f64,
+    contraction: &ContractionSettings,
+) -> AuditReport {
+    let model = plant.discrete(method);
+    let xd0 = crate::contraction::xi_d(plant, path, 0.0);
+    let residual = (model.step(&xd0, &crate::plant::Input::zeros()) - xd0).norm();
+    let assumption1 = Assumption1Check { equilibrium_residual: residual, pass: residual <= 1e-9 * (1.0 + xd0.norm()) };
+    let g = g_assumption4(plant, path);
+    let assumption4 = Assumption4Check { g, pass: g.is_finite() };
+    let theorem1 = theorem1(g, horizon, v_max, contraction);
+    let pass = assumption1.pass && assumption4.pass && theorem1.stable;
+    AuditReport {
+        horizon,
+        v_max,
+        contraction: *contraction,
+        sigma_max: contraction.sigma_max(),
+        assumption1,
+        assumption4,
+        theorem1,
+        pass,
+    }
 }

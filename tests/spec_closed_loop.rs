@@ -84,7 +84,7 @@ fn table_iii_is_reproduced_qualitatively_and_calibrated() {
 fn contraction_19_holds_at_every_block_start() {
     // ‖ξ̃, θ‖_V sampled at k = lN obeys (19) up to Lemma 1's linearisation bound (22).
     let c = mpcc::contraction::ContractionSettings::paper();
-    let g = mpcc::stability::g_assumption4(&mpcc::plant::PlantParams::table_ii(), &reference_path(), 16);
+    let g = mpcc::stability::g_assumption4(&mpcc::plant::PlantParams::table_ii(), &reference_path());
     let l1 = mpcc::stability::lemma1(g, 50, REFERENCE_V_MAX, &c);
     for run in runs() {
         let v = &run.block_norms;

@@ -73,23 +73,111 @@ fn contraction_bound_19_has_two_regimes() {
 fn g_of_assumption_4_is_exact_for_lines_and_arcs() {
     let plant = PlantParams::table_ii();
     let line = Line::new([0.0, 0.0], [10.0, 3.0]).unwrap();
-    assert_eq!(g_assumption4(&plant, &line, 16), 0.0);
+    assert_eq!(g_assumption4(&plant, &line), 0.0);
     // arc of radius r: ‖½∇²ξ_d‖ = (1/2r) √(1 + 1/τ²) (x_d'' and ψ_d'' = x_d''/τ components).
     let r = 2.5;
     let arc = Arc::new([0.0, 0.0], r, 0.3, 2.0).unwrap();
     let exact = 0.5 / r * (1.0 + 1.0 / plant.tau.powi(2)).sqrt();
-    assert_relative_eq!(g_assumption4(&plant, &arc, 16), exact, max_relative = 1e-12);
-    // the spline estimate converges: 4× finer sampling changes it by < 0.1 %.
-    let path = reference_path();
-    let (g16, g64) = (g_assumption4(&plant, &path, 16), g_assumption4(&plant, &path, 64));
-    assert!(g64 >= g16 && (g64 - g16) / g64 < 1e-3, "{g16} vs {g64}");
+    // 1e-14: the same few operations in another order.
+    assert_relative_eq!(g_assumption4(&plant, &arc), exact, max_relative = 1e-14);
+}
+
+/// max over [0, 1] of |c(t)|² for a vector cubic c given by its values at t = 0, 1/3, 2/3, 1, by an
+/// independent route: Lagrange interpolation, then the real roots of the derivative of |c|² from
+/// the eigenvalues of its companion matrix.
+fn max_norm2_of_cubic(samples: &[nalgebra::Vector2<f64>; 4]) -> f64 {
+    // power-basis coefficients of each component from the 4 samples (Vandermonde solve)
+    let ts: [f64; 4] = [0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0];
+    let v = nalgebra::Matrix4::from_fn(|i, j| ts[i].powi(j as i32));
+    let inv = v.try_inverse().unwrap();
+    let cx = inv * nalgebra::Vector4::from_fn(|i, _| samples[i].x);
+    let cy = inv * nalgebra::Vector4::from_fn(|i, _| samples[i].y);
+    let mut g = [0.0; 7];
+    for i in 0..4 {
+        for j in 0..4 {
+            g[i + j] += cx[i] * cx[j] + cy[i] * cy[j];
+        }
+    }
+    let eval = |t: f64| g.iter().rev().fold(0.0, |acc, c| acc * t + c);
+    let d: Vec<f64> = (1..7).map(|k| k as f64 * g[k]).collect(); // g' (degree 5)
+    let mut best = eval(0.0).max(eval(1.0));
+    let lead = d[5];
+    if lead.abs() > 1e-300 {
+        let comp = nalgebra::DMatrix::from_fn(5, 5, |i, j| {
+            if i == 0 {
+                -d[4 - j] / lead
+            } else if j + 1 == i {
+                1.0
+            } else {
+                0.0
+            }
+        });
+        for z in comp.complex_eigenvalues().iter() {
+            if z.im.abs() < 1e-7 && (0.0..=1.0).contains(&z.re) {
+                best = best.max(eval(z.re));
+            }
+        }
+    }
+    best
+}
+
+#[test]
+fn g_of_assumption_4_is_a_tight_upper_bound_on_splines_by_an_independent_computation() {
+    let plant = PlantParams::table_ii();
+    let eta = (1.0 + 1.0 / plant.tau.powi(2)).sqrt();
+    for w in [
+        REFERENCE_WAYPOINTS.to_vec(),
+        vec![[0.0, 0.0], [8.0, 5.0], [14.0, -5.0], [22.0, 2.5]],
+        vec![[0.0, 0.0], [1.0, 3.0], [-2.0, 1.0], [0.5, -1.0]],
+    ] {
+        let path = QuinticSpline::through(&w, SplineOptions::default()).unwrap();
+        let bps = path.breakpoints();
+        let mut exact: f64 = 0.0;
+        for k in bps.windows(2) {
+            // ∇²p is one cubic between knots; sample it strictly inside the piece
+            let at = |f: f64| path.point(k[0] + (k[1] - k[0]) * (1e-9 + f * (1.0 - 2e-9))).d2;
+            exact = exact.max(max_norm2_of_cubic(&[at(0.0), at(1.0 / 3.0), at(2.0 / 3.0), at(1.0)]));
+        }
+        let exact = 0.5 * eta * exact.sqrt();
+        let g = g_assumption4(&plant, &path);
+        // Upper bound, and tight: the certified bound is within 1e-9 relative of the maximum (the
+        // bound's tolerance is 1e-10 of the coefficients' size; the independent route's root and
+        // interpolation errors are ~1e-10).
+        assert!(g >= exact * (1.0 - 1e-10), "G = {g} below the maximum {exact}");
+        assert!(g <= exact * (1.0 + 1e-8), "G = {g} loose against {exact}");
+    }
+}
+
+#[test]
+fn g_is_infinite_for_a_path_without_a_bound_and_a_cusp_is_rejected() {
+    // A path type that does not bound its second derivative: G = ∞ and Theorem 1 fails.
+    #[derive(Debug)]
+    struct Unknown;
+    impl Path for Unknown {
+        fn theta_start(&self) -> f64 {
+            -1.0
+        }
+        fn point(&self, theta: f64) -> PathPoint {
+            let z = nalgebra::Vector2::zeros();
+            PathPoint::new(theta, z, nalgebra::Vector2::new(1.0, 0.0), z, 0.0)
+        }
+    }
+    let plant = PlantParams::table_ii();
+    assert_eq!(g_assumption4(&plant, &Unknown), f64::INFINITY);
+    let t = theorem1(f64::INFINITY, 50, 0.22, &ContractionSettings::paper());
+    assert!(!t.stable && !t.condition1.pass && !t.condition2.pass);
+    let a = audit(&plant, Discretisation::Zoh, &Unknown, 50, 0.22, &ContractionSettings::paper());
+    assert!(!a.pass && !a.assumption4.pass);
+    // The cusp of the issue: the spline through it has no arc-length parameterisation.
+    let e = QuinticSpline::through(&[[0.0, 0.0], [10.0, 0.0], [0.0, 0.0]], SplineOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("path.waypoints[0..=1]") && e.to_string().contains("cusp"), "{e}");
 }
 
 #[test]
 fn theorem_1_holds_for_the_paper_parameters_on_the_reference_contour() {
     let plant = PlantParams::table_ii();
     let c = ContractionSettings::paper();
-    let g = g_assumption4(&plant, &reference_path(), 16);
+    let g = g_assumption4(&plant, &reference_path());
     let t = theorem1(g, 50, REFERENCE_V_MAX, &c);
     assert!(t.stable && t.condition1.pass && t.condition2.pass && t.remark3.pass, "{t:?}");
     // λ1 = √σ G N v / p and λ2 = √σ G N² v², recomputed by hand.
@@ -138,7 +226,7 @@ fn contraction_settings_are_validated() {
         (ContractionSettings { alpha_tilde: 0.0, ..base }, "contraction.alpha_tilde"),
         (ContractionSettings { p: -1.0, ..base }, "contraction.p"),
         (
-            ContractionSettings { p_diag: [1e-5, 1e-5, -1.0, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5], ..base },
+            ContractionSettings { p_diag: Some([1e-5, 1e-5, -1.0, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5]), ..base },
             "contraction.p_diag[2]",
         ),
     ] {
@@ -163,7 +251,7 @@ fn check_lemma1(
     let c = ContractionSettings::paper();
     s.contraction = Some(c);
     let model = plant.discrete(Discretisation::Zoh);
-    let g = g_assumption4(&plant, path, 32);
+    let g = g_assumption4(&plant, path);
     let l1 = lemma1(g, horizon, v_max, &c);
     let mut ctrl = Controller::new(path, plant, Discretisation::Zoh, s).map_err(|e| e.to_string())?;
     let p0 = path.point(path.theta_start()).pos;
@@ -259,4 +347,49 @@ fn remark_4_without_linearisation_error_any_alpha_in_0_1_works() {
         assert!(t.stable, "α = {alpha}, α̃ = {alpha_tilde}");
         assert_eq!(t.lemma1.lambda1, 0.0);
     }
+}
+
+#[test]
+fn p_of_18_may_be_any_symmetric_positive_definite_matrix() {
+    // P = Qᵀ D Q with a rotation Q mixing every pair of states and D = diag(1..8)·1e-3.
+    let mut q = nalgebra::SMatrix::<f64, 8, 8>::identity();
+    for i in 0..7 {
+        let (s, c) = (0.3 * (i + 1) as f64).sin_cos();
+        let mut g = nalgebra::SMatrix::<f64, 8, 8>::identity();
+        g[(i, i)] = c;
+        g[(i + 1, i + 1)] = c;
+        g[(i, i + 1)] = -s;
+        g[(i + 1, i)] = s;
+        q = g * q;
+    }
+    let d = nalgebra::SMatrix::<f64, 8, 8>::from_diagonal(&State::from_fn(|i, _| 1e-3 * (i + 1) as f64));
+    let p = q.transpose() * d * q;
+    let c = ContractionSettings::paper().with_p_matrix(p);
+    c.validate().unwrap();
+    // σmax is the largest eigenvalue (8e-3), not the largest entry or diagonal element
+    assert_relative_eq!(c.sigma_max(), 8e-3, max_relative = 1e-12);
+    assert!(p.diagonal().max() < 7.9e-3);
+    // P = LᵀL, and the V-norm (18) is √(ξ̃ᵀPξ̃) + p|θ| (errata E5)
+    let l = c.chol_upper();
+    assert_relative_eq!(l.transpose() * l, p, max_relative = 1e-12, epsilon = 1e-15);
+    let xi = State::from_fn(|i, _| (i as f64 - 3.5) * 7.0);
+    assert_relative_eq!(c.v_norm(&xi, -2.0), (xi.transpose() * p * xi)[0].sqrt() + 200.0, max_relative = 1e-13);
+    // the diagonal shorthand and the full form agree
+    let diag = ContractionSettings { p_diag: Some([2e-3; 8]), ..ContractionSettings::paper() };
+    let full = ContractionSettings::paper().with_p_matrix(nalgebra::SMatrix::<f64, 8, 8>::identity() * 2e-3);
+    assert_relative_eq!(diag.v_norm(&xi, -1.0), full.v_norm(&xi, -1.0), max_relative = 1e-14);
+    assert_eq!(diag.sigma_max(), full.sigma_max());
+    // rejected: asymmetric, indefinite, both forms, neither
+    let mut asym = p;
+    asym[(0, 5)] += 1e-6;
+    let e = ContractionSettings::paper().with_p_matrix(asym).validate().unwrap_err().to_string();
+    assert!(e.contains("contraction.p_matrix[5][0]") && e.contains("symmetric"), "{e}");
+    let mut indef = p;
+    indef[(3, 3)] = -1e-3;
+    let e = ContractionSettings::paper().with_p_matrix(indef).validate().unwrap_err().to_string();
+    assert!(e.contains("contraction.p_matrix") && e.contains("positive definite"), "{e}");
+    let both = ContractionSettings { p_matrix: c.p_matrix, ..ContractionSettings::paper() };
+    assert!(both.validate().unwrap_err().to_string().contains("exactly one"));
+    let neither = ContractionSettings { p_diag: None, ..ContractionSettings::paper() };
+    assert!(neither.validate().unwrap_err().to_string().contains("exactly one"));
 }

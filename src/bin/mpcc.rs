@@ -354,25 +354,19 @@ fn audit(config: Option<PathBuf>, json: bool) -> Result<bool, String> {
         .contraction
         .ok_or_else(|| "the configuration has no [controller.contraction]: nothing to audit".to_string())?;
     let path = cfg.path.build().map_err(|e| e.to_string())?;
-    let g = mpcc::stability::g_assumption4(&cfg.plant, path.as_ref(), 32);
-    let t = mpcc::stability::theorem1(g, cfg.controller.horizon, cfg.controller.v_max, &contraction);
-    // Assumption 1: ξ_d(0) is an equilibrium of the model (1).
-    let model = cfg.plant.discrete(cfg.discretisation);
-    let xd0 = mpcc::contraction::xi_d(&cfg.plant, path.as_ref(), 0.0);
-    let eq_residual = (model.step(&xd0, &mpcc::plant::Input::zeros()) - xd0).norm();
-    let a1_pass = eq_residual <= 1e-9 * (1.0 + xd0.norm());
-    let pass = t.stable && a1_pass;
+    let report = mpcc::stability::audit(
+        &cfg.plant,
+        cfg.discretisation,
+        path.as_ref(),
+        cfg.controller.horizon,
+        cfg.controller.v_max,
+        &contraction,
+    );
+    let (t, g, pass) = (&report.theorem1, report.assumption4.g, report.pass);
+    let (eq_residual, a1_pass) = (report.assumption1.equilibrium_residual, report.assumption1.pass);
     if json {
-        let v = serde_json::json!({
-            "config": config.as_ref().map(|p| p.display().to_string()),
-            "horizon": cfg.controller.horizon,
-            "v_max": cfg.controller.v_max,
-            "contraction": contraction,
-            "assumption1": { "equilibrium_residual": eq_residual, "pass": a1_pass },
-            "assumption4": { "g": g },
-            "theorem1": t,
-            "pass": pass,
-        });
+        let mut v = serde_json::to_value(&report).map_err(|e| e.to_string())?;
+        v["config"] = serde_json::json!(config.as_ref().map(|p| p.display().to_string()));
         println!("{}", serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?);
         return Ok(pass);
     }
@@ -382,7 +376,7 @@ fn audit(config: Option<PathBuf>, json: bool) -> Result<bool, String> {
         config.as_ref().map_or("configs/table3_qc10_qt10.toml (built in)".to_string(), |p| p.display().to_string()),
         cfg.controller.horizon,
         cfg.controller.v_max,
-        contraction.sigma_max(),
+        report.sigma_max,
         contraction.p,
         contraction.alpha,
         contraction.alpha_tilde
@@ -397,7 +391,15 @@ fn audit(config: Option<PathBuf>, json: bool) -> Result<bool, String> {
         "",
         verdict(a1_pass)
     );
-    println!("{:<34} {:<28} {:>12.5} {:>12} {:>12}  (1/mm)", "Assumption 4", "G = max |1/2 d2 xi_d|", g, "", "");
+    println!(
+        "{:<34} {:<28} {:>12.5} {:>12} {:>12}  {} (1/mm, certified upper bound)",
+        "Assumption 4",
+        "G >= max |1/2 d2 xi_d|",
+        g,
+        "",
+        "",
+        verdict(report.assumption4.pass)
+    );
     println!("{:<34} {:<28} {:>12.5e} {:>12} {:>12}", "Lemma 1", "lambda1", t.lemma1.lambda1, "", "");
     println!("{:<34} {:<28} {:>12.5e} {:>12} {:>12}", "Lemma 1", "lambda2", t.lemma1.lambda2, "", "");
     let conditions = [
@@ -418,7 +420,7 @@ fn audit(config: Option<PathBuf>, json: bool) -> Result<bool, String> {
         );
     }
     println!(
-        "admissible: alpha < {:.6}, alpha_tilde > {:.6}; Remark 5: p > {:.4} for alpha = {}",
+        "admissible: alpha < {:.6}, alpha_tilde > {:.6}; from (32): p > {:.4} for alpha = {}",
         t.alpha_max, t.alpha_tilde_min, t.p_min_for_alpha, contraction.alpha
     );
     println!(

@@ -1,6 +1,6 @@
 use super::{Path, PathPoint};
 use crate::error::{require_finite, require_positive, ConfigError};
-use nalgebra::Vector2;
+use nalgebra::{Matrix2, Vector2};
 
 /// A circular arc, exactly arc-length parameterised: centre, radius, start angle (rad, of
 /// the start point seen from the centre) and signed sweep (rad, positive counter-clockwise).
@@ -41,5 +41,17 @@ impl Path for Arc {
         let d1 = Vector2::new(-sn, cs) * sign;
         let d2 = Vector2::new(-cs, -sn) / self.radius;
         PathPoint::new(th, pos, d1, d2, ang + sign * std::f64::consts::FRAC_PI_2)
+    }
+
+    /// ∇²p = −(cos a, sin a)/r, so the bound is `max over the swept angles of √(uᵀSu)/r`; taken
+    /// as `√λmax(S)/r`, exact when S is a multiple of I (every η_d built from (33)) and an upper
+    /// bound otherwise.
+    fn second_derivative_bound(&self, s: &Matrix2<f64>) -> f64 {
+        let l = s.symmetric_eigenvalues().max();
+        if l.is_finite() {
+            l.max(0.0).sqrt() / self.radius
+        } else {
+            f64::INFINITY
+        }
     }
 }

@@ -1,6 +1,6 @@
 use super::{Path, PathPoint};
 use crate::error::ConfigError;
-use nalgebra::Vector2;
+use nalgebra::{Matrix2, Vector2};
 
 /// A straight segment from `start` to `end`, exactly arc-length parameterised.
 #[derive(Debug, Clone, PartialEq)]
@@ -37,5 +37,10 @@ impl Path for Line {
         let th = theta.clamp(-self.len, 0.0);
         let s = th + self.len;
         PathPoint::new(th, self.start + self.dir * s, self.dir, Vector2::zeros(), self.dir.y.atan2(self.dir.x))
+    }
+
+    /// Exact: ∇²p = 0.
+    fn second_derivative_bound(&self, _s: &Matrix2<f64>) -> f64 {
+        0.0
     }
 }

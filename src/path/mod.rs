@@ -6,6 +6,7 @@
 //! approximately arc-length parameterised quintic spline of the paper's ref. \[9\].
 
 mod arc;
+pub mod bound;
 mod line;
 mod spline;
 
@@ -13,7 +14,7 @@ pub use arc::Arc;
 pub use line::Line;
 pub use spline::{QuinticSpline, SplineOptions};
 
-use nalgebra::Vector2;
+use nalgebra::{Matrix2, Vector2};
 
 /// One evaluation of the path at θ.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,6 +70,16 @@ pub trait Path: Send + Sync + std::fmt::Debug {
     /// Length of the path, mm.
     fn length(&self) -> f64 {
         -self.theta_start()
+    }
+
+    /// A certified upper bound of `sup over θ ∈ (θs, 0) of √(∇²p(θ)ᵀ S ∇²p(θ))`, p = (x_d, y_d), for
+    /// a symmetric positive semi-definite S: with `S = MᵀM` and ξ_d = M p (Assumption 1's η_d linear
+    /// in the position), this is `sup ‖∇²ξ_d‖ = 2G` of Assumption 4. `f64::INFINITY` when the path
+    /// cannot be bounded (not C², or unknown): the default, so that a path type without a bound
+    /// fails Theorem 1's audit rather than passing it.
+    fn second_derivative_bound(&self, s: &Matrix2<f64>) -> f64 {
+        let _ = s;
+        f64::INFINITY
     }
 
     /// Parameter values at which the path's pieces join (empty for one-piece paths); used to

@@ -16,7 +16,7 @@
 
 use super::{unwrap_near, Path, PathPoint};
 use crate::error::{require_positive, ConfigError};
-use nalgebra::Vector2;
+use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
 /// Settings of the arc-length re-fit.
@@ -239,6 +239,18 @@ impl QuinticSpline {
                 m *= 2;
                 local = resample(piece, len, m);
             }
+            // the arc-length jets divide by the first curve's speed: a waypoint where the curve
+            // stops and turns back (a cusp, e.g. [0,0], [10,0], [0,0]) has none
+            let regular =
+                local.iter().all(|(_, j)| [j.p.x, j.p.y, j.d1.x, j.d1.y, j.d2.x, j.d2.y].iter().all(|v| v.is_finite()));
+            if !(regular && len.is_finite()) {
+                return Err(ConfigError::out_of_range(
+                    format!("path.waypoints[{}..={}]", pi, pi + 1),
+                    format!("{:?} to {:?}", waypoints[pi], waypoints[pi + 1]),
+                    "a regular curve: the spline through the waypoints stops (speed 0) on this segment, \
+                     a cusp or reversal, so it has no arc-length parameterisation",
+                ));
+            }
             let first = if pi == 0 { 0 } else { 1 };
             for (s, jet) in local.into_iter().skip(first) {
                 knots.push((s_acc + s, jet));
@@ -360,5 +372,30 @@ impl Path for QuinticSpline {
 
     fn breakpoints(&self) -> Vec<f64> {
         self.knots()
+    }
+
+    /// Per piece, ∇²p is a cubic in the local variable, so `∇²pᵀ S ∇²p` is a polynomial of degree
+    /// 6 whose maximum on the piece is bounded by [`super::bound::max_on_unit_interval`]
+    /// (Bernstein coefficients with subdivision, to 1e-10 relative); the bound is the largest over
+    /// the pieces, ∞ if any coefficient is not finite.
+    fn second_derivative_bound(&self, s: &Matrix2<f64>) -> f64 {
+        let mut worst: f64 = 0.0;
+        for p in &self.pieces {
+            let ih2 = 1.0 / (p.h * p.h);
+            let dd = |c: &[f64; 6]| [2.0 * c[2] * ih2, 6.0 * c[3] * ih2, 12.0 * c[4] * ih2, 20.0 * c[5] * ih2];
+            let (ax, ay) = (dd(&p.cx), dd(&p.cy));
+            let mut f = [0.0; 7];
+            for i in 0..4 {
+                for j in 0..4 {
+                    f[i + j] += s[(0, 0)] * ax[i] * ax[j] + 2.0 * s[(0, 1)] * ax[i] * ay[j] + s[(1, 1)] * ay[i] * ay[j];
+                }
+            }
+            let m = super::bound::max_on_unit_interval(&f, 1e-10);
+            if !m.is_finite() {
+                return f64::INFINITY;
+            }
+            worst = worst.max(m);
+        }
+        worst.max(0.0).sqrt()
     }
 }
