@@ -695,6 +695,23 @@ impl Summary {
     }
 }
 
+/// The contraction data of one block (Algorithm 1 step 2, at k = lN), for checking (19).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BlockRecord {
+    /// l of (17).
+    pub l: usize,
+    /// k = lN.
+    pub k: usize,
+    /// θ_{lN}, mm.
+    pub theta: f64,
+    /// ‖ξ̃_{lN}, θ_{lN}‖_V of (18) (errata E5).
+    pub v_norm: f64,
+    /// The right-hand side of (19)/(20) for the block's end (l+1)N.
+    pub bound: f64,
+    /// θ̂*_{(l+1)N,lN}, the expansion point of (21).
+    pub theta_hat_end: f64,
+}
+
 /// A closed-loop run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunResult {
@@ -706,8 +723,9 @@ pub struct RunResult {
     pub summary: Summary,
     /// How it ended.
     pub status: RunStatus,
-    /// ‖ξ̃_{lN}, θ_{lN}‖_V at each block start (if the contraction constraint is on).
-    pub block_norms: Vec<f64>,
+    /// One record per block l = 0, 1, … (if the contraction constraint is on): the data of
+    /// Algorithm 1 step 2 at k = lN.
+    pub blocks: Vec<BlockRecord>,
 }
 
 fn record(path: &dyn Path, k: usize, ts: f64, xi: &State, theta: f64) -> StepRecord {
@@ -784,7 +802,7 @@ pub fn simulate_observed(
     let (mut xi, mut theta) = (xi0, theta0);
     let procedure1 = ctrl.initialise(&xi, theta);
     let mut log = Vec::new();
-    let mut block_norms = Vec::new();
+    let mut blocks = Vec::new();
     let mut status = RunStatus::MaxSteps;
     for k in 0..=sim.max_steps {
         let mut rec = record(path, k, ts, &xi, theta);
@@ -804,8 +822,9 @@ pub fn simulate_observed(
             measured[IY] += *std * g.sample();
         }
         let out = ctrl.step(&measured, theta);
-        if let (Some(v), 0) = (out.v_norm_block, k % settings.horizon) {
-            block_norms.push(v);
+        if let (Some(v_norm), Some(soc), 0) = (out.v_norm_block, out.constraint, k % settings.horizon) {
+            let l = k / settings.horizon;
+            blocks.push(BlockRecord { l, k, theta, v_norm, bound: soc.rhs, theta_hat_end: soc.theta_hat });
         }
         rec.u = [out.u[0], out.u[1]];
         rec.v = out.v;
@@ -835,7 +854,7 @@ pub fn simulate_observed(
         }
     }
     let summary = summarise(path, &log, ts, &status, sim.lost_threshold);
-    Ok(RunResult { log, procedure1, summary, status, block_norms })
+    Ok(RunResult { log, procedure1, summary, status, blocks })
 }
 
 /// The metrics of a step log (spec/table3.md, "Metrics").

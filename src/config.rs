@@ -139,6 +139,17 @@ impl RunConfig {
         Ok(c)
     }
 
+    /// The header of the trajectory file `mpcc simulate` writes for this configuration, read from
+    /// the file `name` (spec/golden-format.md).
+    pub fn golden_header(&self, name: &str) -> std::collections::BTreeMap<String, String> {
+        let mut header = std::collections::BTreeMap::new();
+        header.insert("crate".to_string(), format!("mpcc {}", env!("CARGO_PKG_VERSION")));
+        header.insert("config".to_string(), name.to_string());
+        header.insert("discretisation".to_string(), self.discretisation.to_string());
+        header.insert("controller".to_string(), serde_json::to_string(&self.controller).unwrap_or_default());
+        header
+    }
+
     /// The nominal simulation of this configuration.
     pub fn simulation(&self) -> SimulationSettings {
         SimulationSettings { model: self.plant, plant: self.plant, ..SimulationSettings::nominal(self.discretisation) }

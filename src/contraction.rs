@@ -32,6 +32,20 @@ pub fn xi_tilde(plant: &PlantParams, path: &dyn Path, xi: &State, theta: f64) ->
     xi - xi_d(plant, path, theta)
 }
 
+/// The linearisation error of (21) at θ in the V-norm, `‖ξ_d(θ) − ξᵃ_d(θ), 0‖_V` with ξᵃ_d expanded
+/// about θ̂: the left-hand side of Lemma 1 (22) for a nominal closed loop (model = plant), where the
+/// predicted and true ξ at (l+1)N agree and only ξ_d is approximated, (23).
+pub fn linearisation_error_21(
+    c: &ContractionSettings,
+    plant: &PlantParams,
+    path: &dyn Path,
+    theta_hat: f64,
+    theta: f64,
+) -> f64 {
+    let lin = xi_d(plant, path, theta_hat) + grad_xi_d(plant, path, theta_hat) * (theta - theta_hat);
+    c.v_norm(&(xi_d(plant, path, theta) - lin), 0.0)
+}
+
 /// (17): k = lN + m, m ∈ {0..N−1} (Table I).
 pub fn block_index(k: usize, n: usize) -> (usize, usize) {
     (k / n, k % n)

@@ -3,6 +3,8 @@
 //! --test spec_closed_loop` (CSV) and `INSTA_UPDATE=always` (snapshots).
 
 use mpcc::closed_loop::*;
+use mpcc::config::RunConfig;
+use mpcc::contraction::linearisation_error_21;
 use mpcc::golden::{compare, default_tolerance, Trajectory};
 use mpcc::path::Path;
 use mpcc::plant::{Discretisation, Input};
@@ -26,10 +28,6 @@ fn runs() -> &'static Vec<RunResult> {
 
 fn golden_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("golden")
-}
-
-fn golden_name(row: &TableIIIRow) -> String {
-    format!("table3_qc{}_qt{}.csv", row.q_c, row.q_theta)
 }
 
 #[test]
@@ -80,35 +78,113 @@ fn table_iii_is_reproduced_qualitatively_and_calibrated() {
     assert!((a.max_contour_error - a.max_contour_error_hat).abs() < 0.01 * a.max_contour_error);
 }
 
-#[test]
-fn contraction_19_holds_at_every_block_start() {
-    // ‖ξ̃, θ‖_V sampled at k = lN obeys (19) up to Lemma 1's linearisation bound (22).
-    let c = mpcc::contraction::ContractionSettings::paper();
-    let g = mpcc::stability::g_assumption4(&mpcc::plant::PlantParams::table_ii(), &reference_path());
-    let l1 = mpcc::stability::lemma1(g, 50, REFERENCE_V_MAX, &c);
-    for run in runs() {
-        let v = &run.block_norms;
-        assert!(v.len() >= 10);
-        for w in v.windows(2) {
-            let bound = c.bound(w[0]) + l1.bound(w[0]);
-            assert!(w[1] <= bound + 1e-9, "V went from {} to {} > {bound}", w[0], w[1]);
-        }
+/// The binding reference run (configs/contraction_binding.toml), computed once.
+fn binding_run() -> &'static (RunConfig, RunResult) {
+    static RUN: OnceLock<(RunConfig, RunResult)> = OnceLock::new();
+    RUN.get_or_init(|| {
+        let cfg = RunConfig::read(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(BINDING_CONFIG)).unwrap();
+        let path = cfg.path.build().unwrap();
+        let run = simulate(path.as_ref(), &cfg.simulation(), &cfg.controller).unwrap();
+        (cfg, run)
+    })
+}
+
+const BINDING_CONFIG: &str = "configs/contraction_binding.toml";
+
+/// max over the block ends of `V_{(l+1)N} − (bound of (19) + the linearisation error of (21))`,
+/// relative to the bound: (26) with the constraint enforced at m = N − 1 says it is ≤ 0 up to the
+/// QCQP's tolerance on a nominal loop (the prediction of ξ_{(l+1)N} one step ahead is exact).
+fn worst_excess_19(cfg: &RunConfig, run: &RunResult) -> f64 {
+    let c = cfg.controller.contraction.unwrap();
+    let path = cfg.path.build().unwrap();
+    let mut worst = f64::NEG_INFINITY;
+    for w in run.blocks.windows(2) {
+        let lin = linearisation_error_21(&c, &cfg.plant, path.as_ref(), w[0].theta_hat_end, w[1].theta);
+        worst = worst.max((w[1].v_norm - w[0].bound - lin) / w[0].bound);
     }
+    worst
+}
+
+#[test]
+fn contraction_19_holds_at_every_block_end_where_it_binds() {
+    let (cfg, run) = binding_run();
+    // (19) on the true closed loop at every block end, allowing only the linearisation error of
+    // (21) and 1e-9 of the bound (the QCQP's acceptance tolerance; CONE_TOL for the QP's own
+    // solutions)
+    assert!(run.blocks.len() >= 15);
+    let worst = worst_excess_19(cfg, run);
+    assert!(worst <= 1e-9, "(19) violated by {worst:e} of the bound");
+    assert_eq!(run.status, RunStatus::Completed);
+    let s = &run.summary;
+    assert_eq!((s.qcqp_failures, s.qcqp_infeasible, s.solver_failures), (0, 0, 0), "{}", s.qcqp_counts());
+    // it binds: the QCQP is solved on at least 20 % of the first two blocks' steps
+    let first =
+        run.log[..2 * cfg.controller.horizon].iter().filter(|r| r.contraction == ContractionOutcome::QcqpSolved);
+    assert!(first.count() >= 20, "{}", s.qcqp_counts());
+    // and the same run without the constraint violates (19) by more than even Lemma 1's bound (25)
+    // allows, so the test above can fail
+    let mut plain = cfg.controller.clone();
+    plain.contraction = None;
+    plain.backend = mpcc::qp::BackendKind::Riccati;
+    let path = cfg.path.build().unwrap();
+    let free = simulate(path.as_ref(), &cfg.simulation(), &plain).unwrap();
+    let c = cfg.controller.contraction.unwrap();
+    let g = mpcc::stability::g_assumption4(&cfg.plant, path.as_ref());
+    let l1 = mpcc::stability::lemma1(g, cfg.controller.horizon, cfg.controller.v_max, &c);
+    let n = cfg.controller.horizon;
+    let v_at = |r: &StepRecord| {
+        let xi = mpcc::plant::State::from_column_slice(&r.xi);
+        c.v_norm(&mpcc::contraction::xi_tilde(&cfg.plant, path.as_ref(), &xi, r.theta), r.theta)
+    };
+    let (a, b) = (&free.log[0], &free.log[n]);
+    let allowance = l1.bound_25(&c, n, cfg.controller.v_max, a.theta);
+    let excess = v_at(b) - c.bound(v_at(a));
+    assert!(excess > allowance, "without (20): V exceeds (19) by {excess}, Lemma 1 allows {allowance}");
+}
+
+#[test]
+fn contraction_19_holds_at_every_block_end_of_the_table_iii_runs() {
+    // There the constraint never binds; (19) still holds at every block end up to (21)'s error.
+    for (row, run) in TABLE_III.iter().zip(runs()) {
+        let cfg = RunConfig {
+            plant: mpcc::plant::PlantParams::table_ii(),
+            discretisation: Discretisation::Zoh,
+            path: mpcc::config::PathConfig::Reference,
+            controller: settings_for(row, &ReproduceOptions::default()),
+        };
+        assert!(run.blocks.len() >= 15);
+        let worst = worst_excess_19(&cfg, run);
+        assert!(worst <= 1e-9, "({}, {}): (19) violated by {worst:e} of the bound", row.q_c, row.q_theta);
+    }
+}
+
+/// The three golden runs: (file stem, trajectory as written, run).
+fn golden_runs() -> Vec<(String, Trajectory, &'static RunResult)> {
+    let mut out: Vec<_> = TABLE_III
+        .iter()
+        .zip(runs())
+        .map(|(row, run)| {
+            let t = Trajectory::from_log(&run.log, golden_header(row, &ReproduceOptions::default()));
+            (format!("table3_qc{}_qt{}", row.q_c, row.q_theta), t, run)
+        })
+        .collect();
+    let (cfg, run) = binding_run();
+    out.push(("contraction_binding".into(), Trajectory::from_log(&run.log, cfg.golden_header(BINDING_CONFIG)), run));
+    out
 }
 
 #[test]
 fn golden_trajectories_match() {
-    for (row, run) in TABLE_III.iter().zip(runs()) {
-        let opts = ReproduceOptions::default();
-        let ours = Trajectory::from_log(&run.log, golden_header(row, &opts));
-        let file = golden_dir().join(golden_name(row));
+    for (stem, ours, _) in golden_runs() {
+        let file = golden_dir().join(format!("{stem}.csv"));
         if std::env::var("MPCC_BLESS").is_ok() {
             std::fs::write(&file, ours.to_csv()).unwrap();
         }
         let gold = Trajectory::read(&file).unwrap_or_else(|e| panic!("{e}; bless with MPCC_BLESS=1"));
         // Round trip of the format is lossless.
-        assert_eq!(Trajectory::from_csv(&ours.to_csv(), "mem").unwrap().rows, ours.rows);
-        // Per-column tolerances of spec/golden-format.md; same row count.
+        let back = Trajectory::from_csv(&ours.to_csv(), "mem").unwrap();
+        assert_eq!((&back.rows, &back.status, &back.contraction), (&ours.rows, &ours.status, &ours.contraction));
+        // Per-column tolerances of spec/golden-format.md; same row count; the same outcomes.
         let c = compare(&gold, &ours, default_tolerance);
         assert!(
             c.matches(0),
@@ -116,18 +192,20 @@ fn golden_trajectories_match() {
             file.display(),
             c.columns.iter().filter(|d| d.first_divergence.is_some()).collect::<Vec<_>>()
         );
+        assert_eq!(gold.contraction, ours.contraction, "{}: contraction outcomes differ", file.display());
     }
 }
 
 #[test]
 fn golden_summaries_and_decimated_contours_snapshot() {
-    for (row, run) in TABLE_III.iter().zip(runs()) {
+    for (stem, _, run) in golden_runs() {
         let s = &run.summary;
         // Rounded so that solver-level noise does not churn the snapshot; golden CSVs carry full precision.
         let summary = format!(
-            "q_c = {}, q_theta = {}\ntraversal_time_s = {:.3}\nmax_contour_error_mm = {:.4}\nmax_contour_error_hat_mm = {:.4}\nmean_path_speed_mm_per_s = {:.1}\nsteps = {}\nsolver_failures = {}\nqcqp_solves = {}\nprocedure1_iterations = {}\n",
-            row.q_c, row.q_theta, s.traversal_time.unwrap_or(f64::NAN), s.max_contour_error, s.max_contour_error_hat,
-            s.mean_path_speed.unwrap_or(0.0), s.steps, s.solver_failures, s.qcqp_solves, run.procedure1.iterations.len()
+            "{stem}\ntraversal_time_s = {:.3}\nmax_contour_error_mm = {:.4}\nmax_contour_error_hat_mm = {:.4}\nmean_path_speed_mm_per_s = {:.1}\nsteps = {}\nsolver_failures = {}\nqcqp_solves = {}\nqcqp_failures = {}\nqcqp_infeasible = {}\nprocedure1_iterations = {}\n",
+            s.traversal_time.unwrap_or(f64::NAN), s.max_contour_error, s.max_contour_error_hat,
+            s.mean_path_speed.unwrap_or(0.0), s.steps, s.solver_failures, s.qcqp_solves, s.qcqp_failures,
+            s.qcqp_infeasible, run.procedure1.iterations.len()
         );
         let contour: String = run
             .log
@@ -135,9 +213,10 @@ fn golden_summaries_and_decimated_contours_snapshot() {
             .step_by(25)
             .map(|r| format!("{:4} {:9.3} {:9.3} {:8.3}\n", r.k, r.xi[0], r.xi[1], r.ec_true))
             .collect();
+        let name = stem.trim_start_matches("table3_");
         insta::with_settings!({ snapshot_path => "../golden/snapshots", prepend_module_to_snapshot => false }, {
-            insta::assert_snapshot!(format!("summary_qc{}_qt{}", row.q_c, row.q_theta), summary);
-            insta::assert_snapshot!(format!("contour_qc{}_qt{}", row.q_c, row.q_theta), contour);
+            insta::assert_snapshot!(format!("summary_{name}"), summary);
+            insta::assert_snapshot!(format!("contour_{name}"), contour);
         });
     }
 }

@@ -580,11 +580,7 @@ fn simulate_cmd(config: PathBuf, out: PathBuf, quiet: bool) -> Result<bool, Stri
     let run =
         mpcc::closed_loop::simulate(path.as_ref(), &cfg.simulation(), &cfg.controller).map_err(|e| e.to_string())?;
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let mut header = std::collections::BTreeMap::new();
-    header.insert("crate".to_string(), format!("mpcc {}", env!("CARGO_PKG_VERSION")));
-    header.insert("config".to_string(), config.display().to_string());
-    header.insert("discretisation".to_string(), cfg.discretisation.to_string());
-    header.insert("controller".to_string(), serde_json::to_string(&cfg.controller).unwrap_or_default());
+    let header = cfg.golden_header(&config.display().to_string());
     let stem = config.file_stem().map_or("run".into(), |s| s.to_string_lossy().to_string());
     let file = out.join(format!("{stem}.csv"));
     std::fs::write(&file, Trajectory::from_log(&run.log, header).to_csv())
