@@ -267,6 +267,13 @@ impl<'a> Controller<'a> {
         })
     }
 
+    /// The same controller with `backend` solving its QPs (14) and QCQPs (20) instead of the one
+    /// `settings.backend` names (for a solver of one's own, or to test the fallbacks).
+    pub fn with_backend(mut self, backend: Box<dyn QpBackend>) -> Self {
+        self.backend = backend;
+        self
+    }
+
     /// The solution whose first element the last [`Controller::step`] applied (None after a
     /// fallback or before the first step).
     pub fn last_solution(&self) -> Option<&QpSolution> {

@@ -203,3 +203,76 @@ pub fn pareto(file: &std::path::Path, points: &[(f64, f64, String, bool)]) -> Re
         .map_err(err(file))?;
     root.present().map_err(err(file))
 }
+
+/// One series of [`block_norms`]: label, points (t, value), and whether it is a bound (drawn as
+/// crosses) or a measured value (a line with dots).
+pub struct BlockSeries {
+    /// Legend label.
+    pub label: String,
+    /// (t_{lN}, value) points.
+    pub points: Vec<(f64, f64)>,
+    /// A bound of (19) rather than a measured ‖ξ̃_{lN}, θ_{lN}‖_V.
+    pub bound: bool,
+}
+
+/// The series of one run's blocks: V at each block start, and the bound of (19) that block l set
+/// for (l+1)N, placed at (l+1)N.
+pub fn block_series(label: &str, blocks: &[crate::closed_loop::BlockRecord], ts: f64, n: usize) -> [BlockSeries; 2] {
+    let t = |k: usize| k as f64 * ts;
+    [
+        BlockSeries {
+            label: format!("{label}: ‖ξ̃_lN, θ_lN‖_V"),
+            points: blocks.iter().map(|b| (t(b.k), b.v_norm)).collect(),
+            bound: false,
+        },
+        BlockSeries {
+            label: format!("{label}: bound of (19) from the block before"),
+            points: blocks.iter().map(|b| (t(b.k + n), b.bound)).collect(),
+            bound: true,
+        },
+    ]
+}
+/// ‖ξ̃_{lN}, θ_{lN}‖_V at each block start against the bound of (19) carried over from the block
+/// before (the contraction constraint at work).
+pub fn block_norms(file: &std::path::Path, title: &str, series: &[BlockSeries]) -> Result<(), String> {
+    let root = SVGBackend::new(file, (900, 480)).into_drawing_area();
+    root.fill(&WHITE).map_err(err(file))?;
+    let ((t0, t1), (v0, v1)) = bounds(series.iter().flat_map(|s| s.points.iter().copied()));
+    if !(t0.is_finite() && t1.is_finite() && v0.is_finite() && v1.is_finite()) {
+        return Err(format!("{}: no blocks to draw", file.display()));
+    }
+    let pad = 0.05 * (v1 - v0).max(1e-9);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(80)
+        .build_cartesian_2d((t0 - 0.02)..(t1 + 0.02), (v0 - pad)..(v1 + pad))
+        .map_err(err(file))?;
+    chart.configure_mesh().x_desc("time of the block start lN (s)").y_desc("‖ξ̃, θ‖_V").draw().map_err(err(file))?;
+    for (i, s) in series.iter().enumerate() {
+        let c = COLOURS[i % COLOURS.len()];
+        if s.bound {
+            chart
+                .draw_series(s.points.iter().map(|&(t, v)| Cross::new((t, v), 5, c.stroke_width(1))))
+                .map_err(err(file))?
+                .label(s.label.clone())
+                .legend(move |(x, y)| Cross::new((x + 10, y), 5, c.stroke_width(1)));
+        } else {
+            chart
+                .draw_series(LineSeries::new(s.points.iter().copied(), c.stroke_width(2)))
+                .map_err(err(file))?
+                .label(s.label.clone())
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c.stroke_width(2)));
+            chart.draw_series(s.points.iter().map(|&(t, v)| Circle::new((t, v), 3, c.filled()))).map_err(err(file))?;
+        }
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(err(file))?;
+    root.present().map_err(err(file))
+}

@@ -95,9 +95,10 @@ fn simulate_export_qp_and_sweep_write_their_files() {
     let d = dir.to_str().unwrap();
     let (code, out, err) = mpcc(&["simulate", "--config", "configs/circle.toml", "--out", d]);
     assert_eq!(code, 0, "{out}{err}");
-    assert!(out.contains("Completed"));
+    assert!(out.contains("Completed") && out.contains("QCQP (20) solved 0, failed 0, infeasible 0"), "{out}");
     let t = mpcc::golden::Trajectory::read(&dir.join("circle.csv")).unwrap();
     assert!(t.rows.len() > 100);
+    assert!(t.contraction.iter().all(|c| c == "off"));
     let qp = dir.join("qp.json");
     let (code, out, err) =
         mpcc(&["export-qp", "--config", "configs/line.toml", "--step", "3", "--out", qp.to_str().unwrap()]);
@@ -111,6 +112,8 @@ fn simulate_export_qp_and_sweep_write_their_files() {
     let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
     assert_eq!(csv.lines().count(), 2);
     assert!(csv.lines().nth(1).unwrap().starts_with("10.0,10.0,0.3,Completed,"));
+    assert!(csv.lines().next().unwrap().ends_with(",qcqp_solved,qcqp_failed,qcqp_infeasible"), "{csv}");
+    assert!(out.contains("QCQP s/f/inf"), "{out}");
     assert!(std::fs::read_to_string(dir.join("pareto.svg")).unwrap().contains("traversal time (s)"));
 }
 
@@ -120,7 +123,7 @@ fn reproduce_prints_the_side_by_side_table_and_writes_pictures() {
     let (code, out, err) = mpcc(&["reproduce", "--backend", "riccati", "--out", dir.to_str().unwrap()]);
     assert_eq!(code, 0, "{out}{err}");
     assert!(out.contains("0.932") && out.contains("0.759") && out.contains("0.0074") && out.contains("0.832"), "{out}");
-    assert!(out.contains("Completed"));
+    assert!(out.contains("Completed") && out.contains("QCQP (20) solved 0, failed 0, infeasible 0"), "{out}");
     for f in [
         "table3_qc10_qt10.csv",
         "table3_qc1000_qt0.1.csv",
@@ -176,4 +179,57 @@ fn bench_prints_both_backends_on_both_settings_and_their_ratio() {
     }
     assert!(out.contains("Clarabel/Riccati median ratio") && out.contains("Riccati iterations built for"), "{out}");
     assert!(!out.contains("horizon sweep"));
+}
+
+#[test]
+fn audit_certifies_g_rejects_a_cusp_and_reads_a_full_p() {
+    let (code, out, err) = mpcc(&["audit", "--config", "configs/contraction_binding.toml"]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("certified upper bound") && out.contains("verdict: PASS"), "{out}");
+    let dir = std::env::temp_dir().join(format!("mpcc-cli-audit-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/table3_qc10_qt10.toml")).unwrap();
+    // the cusp of issue 11: an error naming the waypoints, never G = 0 and PASS
+    let cusp = dir.join("cusp.toml");
+    std::fs::write(
+        &cusp,
+        text.replace("kind = \"reference\"", "kind = \"spline\"\nwaypoints = [[0.0, 0.0], [10.0, 0.0], [0.0, 0.0]]"),
+    )
+    .unwrap();
+    let (code, out, err) = mpcc(&["audit", "--config", cusp.to_str().unwrap()]);
+    assert_eq!(code, 2, "{out}{err}");
+    assert!(err.contains("path.waypoints[0..=1]") && err.contains("cusp"), "{err}");
+    // P given in full: the same verdict and σmax as the diagonal 1e-5 I
+    let rows: Vec<String> = (0..8)
+        .map(|i| format!("[{}]", (0..8).map(|j| if i == j { "1e-5" } else { "0.0" }).collect::<Vec<_>>().join(", ")))
+        .collect();
+    let full = dir.join("full.toml");
+    std::fs::write(
+        &full,
+        text.replace(
+            "p_diag = [1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5]",
+            &format!("p_matrix = [{}]", rows.join(", ")),
+        ),
+    )
+    .unwrap();
+    let (code, out, err) = mpcc(&["audit", "--config", full.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0, "{out}{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["sigma_max"], 1e-5);
+    assert!(v["contraction"]["p_matrix"].is_array() && v["pass"] == true);
+    // an asymmetric P is refused, naming the entry
+    let asym = dir.join("asym.toml");
+    let mut bad = rows.clone();
+    bad[0] = "[1e-5, 1e-6, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]".into();
+    std::fs::write(
+        &asym,
+        text.replace(
+            "p_diag = [1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5]",
+            &format!("p_matrix = [{}]", bad.join(", ")),
+        ),
+    )
+    .unwrap();
+    let (code, _, err) = mpcc(&["audit", "--config", asym.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("contraction.p_matrix[1][0]") && err.contains("symmetric"), "{err}");
 }

@@ -72,7 +72,7 @@ fn table_iii_is_reproduced_qualitatively_and_calibrated() {
     for s in [a, b] {
         assert_eq!(s.solver_failures, 0);
         assert_eq!(s.path_lost_at, None);
-        assert_eq!(s.qcqp_failures, 0);
+        assert_eq!((s.qcqp_failures, s.qcqp_infeasible), (0, 0));
     }
     // The true error (3) and its approximation (5) agree when θ tracks θ_r.
     assert!((a.max_contour_error - a.max_contour_error_hat).abs() < 0.01 * a.max_contour_error);

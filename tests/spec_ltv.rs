@@ -252,3 +252,64 @@ fn weights_are_validated() {
     w.q_theta = f64::INFINITY;
     assert!(w.validate().unwrap_err().to_string().contains("weights.q_theta"));
 }
+
+#[test]
+fn procedure_1_fixed_point_is_a_kkt_point_of_the_nonlinear_problem_9_10() {
+    // At a fixed point p* of Procedure 1, J^a of (13) linearised about p* has the gradient of J of
+    // (7) there (ε̂ᵃ matches ε̂ to first order), so the QP's multipliers must make p* stationary
+    // for the nonlinear (9)-(10): ∇J(p*) + Aᵀz = 0 with A the (linear) constraints of (10) in the
+    // inputs. ∇J is taken by central differences of (7) itself, independent of the QP data.
+    let (path, sim, mut s) = start(0);
+    s.procedure1.eps_u = 1e-9;
+    s.procedure1.eps_v = 1e-10;
+    let mut ctrl = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
+    let p0 = path.point(path.theta_start()).pos;
+    let (xi0, th0) = (sim.model.equilibrium(p0.x, p0.y), path.theta_start());
+    assert!(ctrl.initialise(&xi0, th0).converged);
+    let plan = ctrl.warm_start().clone();
+    let prob = ctrl.problem(&xi0, th0, &plan);
+    let cond = solve_condensed(&prob, &s.solver);
+    let w = condensed_x(&plan);
+    let j_of = |w: &[f64]| {
+        let n = w.len() / 3;
+        let p = Plan {
+            u: (0..n).map(|i| Input::new(w[3 * i], w[3 * i + 1])).collect(),
+            v: (0..n).map(|i| w[3 * i + 2]).collect(),
+        };
+        let (xs, ts) = rollout(&sim.model.discrete(Discretisation::Zoh), &xi0, th0, &p);
+        cost_7(&path, &s.weights, &xs, &ts, &p, &Input::zeros(), 0.0)
+    };
+    let h = 1e-6;
+    let grad: Vec<f64> = (0..w.len())
+        .map(|i| {
+            let (mut a, mut b) = (w.clone(), w.clone());
+            a[i] += h;
+            b[i] -= h;
+            (j_of(&a) - j_of(&b)) / (2.0 * h)
+        })
+        .collect();
+    let atz = cond.qp.a.mul_transpose(&cond.z);
+    let scale = grad.iter().chain(&atz).fold(0.0f64, |m, v| m.max(v.abs()));
+    let worst = grad.iter().zip(&atz).fold(0.0f64, |m, (g, a)| m.max((g + a).abs()));
+    // 1e-6 of the gradient's size (2.8e2): measured 4.4e-5, i.e. 1.6e-7 of it, from the central
+    // differences' rounding (eps J / h) and the fixed point's tolerance; a 6x margin.
+    assert!(worst <= 1e-6 * scale, "stationarity residual {worst:e} of gradient scale {scale:e}");
+    // dual feasibility and complementarity of the multipliers
+    let s_ineq: Vec<f64> = cond.qp.b.iter().zip(cond.qp.a.mul(&w)).map(|(b, a)| b - a).collect();
+    assert!(cond.z.iter().all(|z| *z >= -1e-9) && s_ineq.iter().all(|s| *s >= -1e-9));
+    let gap: f64 = cond.z.iter().zip(&s_ineq).map(|(z, s)| (z * s).abs()).sum();
+    assert!(gap <= 1e-6 * scale, "complementarity {gap:e}");
+    // and the test can fail: a plan 1e-3 A away on one current is not stationary
+    let mut off = w.clone();
+    off[3 * 10] += 1e-3;
+    let g10 = (j_of(&{
+        let mut a = off.clone();
+        a[3 * 10] += h;
+        a
+    }) - j_of(&{
+        let mut b = off.clone();
+        b[3 * 10] -= h;
+        b
+    })) / (2.0 * h);
+    assert!((g10 + atz[3 * 10]).abs() > 1e3 * 1e-6 * scale, "{g10} vs {}", atz[3 * 10]);
+}

@@ -393,3 +393,305 @@ fn p_of_18_may_be_any_symmetric_positive_definite_matrix() {
     let neither = ContractionSettings { p_diag: None, ..ContractionSettings::paper() };
     assert!(neither.validate().unwrap_err().to_string().contains("exactly one"));
 }
+
+/// The half circle of issue 11 (Euler model and plant), where (20) binds with P = 9 I.
+fn half_circle_settings(alpha_tilde: f64) -> (Arc, SimulationSettings, ControllerSettings) {
+    let path = Arc::new([0.0, 50.0], 50.0, -std::f64::consts::FRAC_PI_2, std::f64::consts::PI).unwrap();
+    let sim = SimulationSettings::nominal(Discretisation::Euler);
+    let mut s = ControllerSettings::paper(10.0, 10.0, 0.5);
+    s.contraction = Some(ContractionSettings { p_diag: Some([9.0; 8]), alpha_tilde, ..ContractionSettings::paper() });
+    (path, sim, s)
+}
+
+/// Clarabel, except that the problems `fail_qp` / `fail_qcqp` select are reported as failed.
+struct Failing {
+    inner: mpcc::qp::ClarabelBackend,
+    fail_qp: bool,
+    fail_qcqp: bool,
+}
+
+impl mpcc::qp::QpBackend for Failing {
+    fn name(&self) -> &'static str {
+        "failing"
+    }
+    fn solve(&mut self, p: &mpcc::qp::MpcProblem) -> mpcc::qp::QpSolution {
+        let mut s = self.inner.solve(p);
+        if (p.contraction.is_some() && self.fail_qcqp) || (p.contraction.is_none() && self.fail_qp) {
+            s.status = mpcc::qp::QpStatus::NumericalError;
+        }
+        s
+    }
+}
+
+#[test]
+fn step_4_reports_a_failed_qp_a_failed_qcqp_and_an_infeasible_qcqp_and_applies_the_fallbacks() {
+    use mpcc::qp::{ClarabelBackend, QpBackend, QpStatus};
+    let (path, sim, s) = half_circle_settings(4.138);
+    let (xi, th) = rest_at_start(&path, &sim.plant);
+    let failing = |fail_qp, fail_qcqp| {
+        let inner = ClarabelBackend::new(s.solver);
+        let c = Controller::new(&path, sim.model, Discretisation::Euler, s.clone()).unwrap();
+        c.with_backend(Box::new(Failing { inner, fail_qp, fail_qcqp }))
+    };
+    // The QP fails: (20) cannot be checked, the fallback plan is applied (bug 2: this was logged
+    // as satisfied by the QP).
+    let mut c = failing(true, false);
+    c.initialise(&xi, th);
+    let out = c.step(&xi, th);
+    assert_eq!((out.contraction, out.fallback), (ContractionOutcome::QpFailed, true));
+    // The QCQP fails on its first (binding) step: the QP's solution is applied, and the outcome says so.
+    let mut c = failing(false, true);
+    c.initialise(&xi, th);
+    let problem = c.problem(&xi, th, c.warm_start());
+    let qp = ClarabelBackend::new(s.solver).solve(&problem);
+    let out = c.step(&xi, th);
+    assert_eq!((out.contraction, out.fallback), (ContractionOutcome::QcqpFailed, false));
+    assert_eq!(out.u, qp.plan.u[0]);
+    // A QCQP that is truly infeasible: α̃ = 15 000 asks V to fall from p|θs| = 15 708 to 708 within
+    // one block, i.e. 150 mm of progress where N v_max = 25 mm is possible. Clarabel's certificate
+    // passes the independent Farkas check, and the QP's solution is applied.
+    let (path, sim, s) = half_circle_settings(15_000.0);
+    let mut c = Controller::new(&path, sim.model, Discretisation::Euler, s.clone()).unwrap();
+    c.initialise(&xi, th);
+    let mut problem = c.problem(&xi, th, c.warm_start());
+    let qp = ClarabelBackend::new(s.solver).solve(&problem);
+    problem.contraction = c.contraction_constraint(&xi, th);
+    let qcqp = ClarabelBackend::new(s.solver).solve(&problem);
+    assert_eq!(qcqp.status, QpStatus::Infeasible);
+    let out = c.step(&xi, th);
+    assert_eq!((out.contraction, out.fallback), (ContractionOutcome::Infeasible, false));
+    assert_eq!(out.u, qp.plan.u[0]);
+    // and the run counts every such step
+    let mut short = sim.clone();
+    short.max_steps = 60;
+    let r = simulate(&path, &short, &s).unwrap();
+    assert!(r.summary.qcqp_infeasible >= 1 && r.summary.qcqp_failures == 0, "{}", r.summary.qcqp_counts());
+    assert_eq!(
+        r.summary.qcqp_infeasible,
+        r.log.iter().filter(|l| l.contraction == ContractionOutcome::Infeasible).count()
+    );
+}
+
+#[test]
+fn a_farkas_certificate_is_checked_independently_of_the_solver() {
+    use mpcc::qp::kkt::farkas_certificate;
+    let (path, sim, s) = half_circle_settings(15_000.0);
+    let (xi, th) = rest_at_start(&path, &sim.plant);
+    let mut c = Controller::new(&path, sim.model, Discretisation::Euler, s.clone()).unwrap();
+    c.initialise(&xi, th);
+    let mut problem = c.problem(&xi, th, c.warm_start());
+    problem.contraction = c.contraction_constraint(&xi, th);
+    let qp = problem.to_sparse();
+    let hold = problem.hold_rollout();
+    let shifted = qp.shifted(&hold);
+    let bounds: Vec<(f64, f64)> = problem.variable_box().iter().zip(&hold).map(|(&(l, h), x)| (l - x, h - x)).collect();
+    let r = mpcc::qp::clarabel_backend::solve_conic(&shifted, &s.solver);
+    assert_eq!(r.status, mpcc::qp::QpStatus::Infeasible);
+    let cert = farkas_certificate(&shifted, &r.z, &bounds).expect("Clarabel's certificate");
+    assert!(cert.margin > 0.5, "{cert:?}");
+    // not a certificate: the cone's multipliers removed, or the dynamics' ones halved
+    let n_soc = 9;
+    let mut z = r.z.clone();
+    let m = z.len();
+    z[m - n_soc..].iter_mut().for_each(|v| *v = 0.0);
+    assert!(farkas_certificate(&shifted, &z, &bounds).is_none());
+    let mut z = r.z.clone();
+    z[..(8 + 1) * 50].iter_mut().for_each(|v| *v *= 0.5);
+    assert!(farkas_certificate(&shifted, &z, &bounds).is_none());
+    // and the box matters: over a box 1e6 times larger the same z proves nothing
+    let wide: Vec<(f64, f64)> = bounds.iter().map(|&(l, h)| (l * 1e6 - 1e6, h * 1e6 + 1e6)).collect();
+    assert!(farkas_certificate(&shifted, &r.z, &wide).is_none());
+}
+
+#[test]
+fn linearisation_21_is_about_the_warm_start_end_and_constant_over_a_block() {
+    let (path, sim, s) = half_circle_settings(4.138);
+    let c = s.contraction.unwrap();
+    let n = s.horizon;
+    let model = sim.model.discrete(Discretisation::Euler);
+    let mut ctrl = Controller::new(&path, sim.model, Discretisation::Euler, s.clone()).unwrap();
+    let (mut xi, mut th) = rest_at_start(&path, &sim.plant);
+    ctrl.initialise(&xi, th);
+    let mut first: Option<mpcc::qp::SocConstraint> = None;
+    for k in 0..n + 3 {
+        let (_, m) = block_index(k, n);
+        let warm = ctrl.warm_start().clone();
+        // what step() will impose, asked before it runs (bug 3: at k = lN this was the last block's)
+        let announced = ctrl.contraction_constraint(&xi, th).unwrap();
+        let out = ctrl.step(&xi, th);
+        let soc = out.constraint.unwrap();
+        assert_eq!(announced, soc, "k = {k}");
+        assert_eq!(soc.stage, n - m, "k = {k}: binds stage N − m");
+        if m == 0 {
+            // (21) about θ̂*_{(l+1)N,lN} = θ_{lN} + Σ_{i<N} v̂_i: the last state of the rollout of the
+            // N warm-start inputs, i.e. time lN + N (errata E8), not θ̂*_{lN+N−1}
+            let (_, thetas) = mpcc::ltv::rollout(&model, &xi, th, &warm);
+            // 1e-15: the same sum in another order
+            assert_relative_eq!(soc.theta_hat, thetas[n - 1], max_relative = 1e-15);
+            assert_relative_eq!(soc.theta_hat, th + warm.v.iter().sum::<f64>(), max_relative = 1e-15);
+            if k == 0 {
+                // after Procedure 1 the last warm-start speed is not zero: the readings differ
+                assert!((soc.theta_hat - thetas[n - 2]).abs() > 1e-6, "{} vs {}", soc.theta_hat, thetas[n - 2]);
+            }
+            assert_eq!(soc.xi_d, xi_d(&sim.plant, &path, soc.theta_hat));
+            assert_eq!(soc.grad_xi_d, grad_xi_d(&sim.plant, &path, soc.theta_hat));
+            assert_eq!(soc.rhs, c.bound(c.v_norm(&xi_tilde(&sim.plant, &path, &xi, th), th)));
+            first = Some(soc);
+        } else {
+            // constant over the block: only the binding stage moves
+            let f = first.unwrap();
+            assert_eq!((soc.theta_hat, soc.rhs, soc.xi_d, soc.grad_xi_d), (f.theta_hat, f.rhs, f.xi_d, f.grad_xi_d));
+        }
+        xi = model.step(&xi, &out.u);
+        th += out.v;
+    }
+}
+
+#[test]
+fn linearisations_11_12_use_the_rollout_at_k_plus_1_to_k_plus_n() {
+    // errata E8: stage i of (13) is linearised about the rollout's state at k + i (i = 1..N), the
+    // state after the warm start's i-th input, not about ξ̂*_{k+i−1}.
+    let path = reference_path();
+    let plant = PlantParams::table_ii();
+    let model = plant.discrete(Discretisation::Zoh);
+    let plan = mpcc::qp::Plan { u: vec![nalgebra::Vector2::new(0.5, -0.3); 20], v: vec![0.2; 20] };
+    let p0 = path.point(path.theta_start()).pos;
+    let (xi0, th0) = (plant.equilibrium(p0.x, p0.y), path.theta_start());
+    let stages = mpcc::ltv::linearise(&path, &model, &xi0, th0, &plan);
+    let (xs, ts) = mpcc::ltv::rollout(&model, &xi0, th0, &plan);
+    for i in 0..20 {
+        assert_eq!(stages[i], mpcc::ltv::linearise_at(&path, xs[i][0], xs[i][1], ts[i]));
+    }
+    let shifted = mpcc::ltv::linearise_at(&path, xs[4][0], xs[4][1], ts[4]);
+    assert_ne!(stages[5], shifted);
+}
+
+#[test]
+fn lemma_1_is_nearly_attained_when_the_plan_predicted_no_progress_on_an_arc() {
+    // θ̂ = θ_{lN} (v̂ = 0) and θ_{(l+1)N} = θ_{lN} + N v_max on an arc of radius r: the error of
+    // (21) is √σ √(1 + 1/τ²) r |e^{iΔ/r} − 1 − iΔ/r| with Δ = N v_max, which tends to
+    // √σ G Δ² = λ2 as Δ/r → 0 (relative gap ≈ Δ²/(12 r²)). So the bound is nearly attained and a G
+    // half as large would be violated.
+    let plant = PlantParams::table_ii();
+    for (r, n, v, sigma) in [(50.0, 50, 0.1, 9.0), (200.0, 20, 0.5, 1e-5), (20.0, 10, 0.05, 1.0)] {
+        let arc = Arc::new([3.0, -1.0], r, 0.7, 2.5).unwrap();
+        let c = ContractionSettings { p_diag: Some([sigma; 8]), ..ContractionSettings::paper() };
+        let g = g_assumption4(&plant, &arc);
+        let l1 = lemma1(g, n, v, &c);
+        let dtheta = n as f64 * v;
+        let theta_ln = arc.theta_start() + 1.0;
+        let err = linearisation_error_21(&c, &plant, &arc, theta_ln, theta_ln + dtheta);
+        // ‖ξ̃_{lN}, θ_{lN}‖_V ≥ p|θ_{lN}| puts (22) in its λ2 branch here
+        let v_ln = c.p * theta_ln.abs();
+        let bound = l1.bound(v_ln);
+        assert_eq!(bound, l1.lambda2);
+        let b25 = l1.bound_25(&c, n, v, theta_ln);
+        assert!(err <= b25 && b25 <= bound * (1.0 + 1e-15), "{err} {b25} {bound}");
+        let ratio = err / bound;
+        let x = dtheta / r;
+        assert!(ratio >= 1.0 - x * x / 6.0 && ratio <= 1.0, "r = {r}: error/bound = {ratio}");
+        let half = lemma1(0.5 * g, n, v, &c);
+        assert!(err > half.bound(v_ln), "a G half as large would not bound it");
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, .. ProptestConfig::default() })]
+
+    #[test]
+    fn lemma_1_24_25_bound_every_linearisation_error_in_a_block(
+        bend in -6.0f64..6.0, frac in 0.0f64..1.0, a in 0.0f64..1.0, b in 0.0f64..1.0,
+        n in 5usize..60, v in 0.01f64..0.5, sigma in 1e-6f64..10.0, p in 1.0f64..1e3,
+    ) {
+        // any θ̂, θ the block can produce: both in [θ_{lN}, min(θ_{lN} + N v_max, 0)]
+        let w = [[0.0, 0.0], [8.0, bend], [14.0, -bend], [22.0, 0.5 * bend]];
+        let path = QuinticSpline::through(&w, SplineOptions::default()).unwrap();
+        let plant = PlantParams::table_ii();
+        let c = ContractionSettings { p_diag: Some([sigma; 8]), p, ..ContractionSettings::paper() };
+        let theta_ln = path.theta_start() * (1.0 - frac);
+        let end = (theta_ln + n as f64 * v).min(0.0);
+        let (theta_hat, theta) = (theta_ln + a * (end - theta_ln), theta_ln + b * (end - theta_ln));
+        prop_assert!((theta - theta_hat).powi(2) <= theta_deviation_bound_24(n, v, theta_ln) * (1.0 + 1e-12));
+        let l1 = lemma1(g_assumption4(&plant, &path), n, v, &c);
+        let err = linearisation_error_21(&c, &plant, &path, theta_hat, theta);
+        let b25 = l1.bound_25(&c, n, v, theta_ln);
+        prop_assert!(err <= b25 * (1.0 + 1e-12) + 1e-15, "{err} > (25) {b25}");
+        // and (22) with any ξ̃_{lN}: V ≥ p|θ_{lN}|
+        prop_assert!(b25 <= l1.bound(c.p * theta_ln.abs()) * (1.0 + 1e-12) + 1e-15);
+    }
+}
+
+#[test]
+fn no_feasible_qcqp_falls_back_to_the_qp_on_binding_settings() {
+    // Every QCQP that is not solved must be proven infeasible (a checked Farkas certificate); a
+    // solver failure on any of these runs would be a dropped feasible constraint.
+    let line = Line::new([0.0, 0.0], [87.758, 47.943]).unwrap(); // 100 mm at 0.5 rad
+    let circle: Vec<[f64; 2]> = (0..=12)
+        .map(|i| (i as f64 * std::f64::consts::PI / 6.0).sin_cos())
+        .map(|(s, c)| [10.0 * c, 10.0 * s])
+        .collect();
+    let circle = QuinticSpline::through(&circle, SplineOptions::default()).unwrap();
+    let reference = reference_path();
+    // a full P: eigenvalues 1..9 in a basis that mixes every pair of states
+    let mut q = nalgebra::SMatrix::<f64, 8, 8>::identity();
+    for i in 0..7 {
+        let (s, c) = (0.4 + 0.2 * i as f64).sin_cos();
+        let mut g = nalgebra::SMatrix::<f64, 8, 8>::identity();
+        g[(i, i)] = c;
+        g[(i + 1, i + 1)] = c;
+        g[(i, i + 1)] = -s;
+        g[(i + 1, i)] = s;
+        q = g * q;
+    }
+    let full_p = q.transpose()
+        * nalgebra::SMatrix::<f64, 8, 8>::from_diagonal(&State::from_fn(|i, _| 1.0 + i as f64 * 8.0 / 7.0))
+        * q;
+    let (half, half_sim, half_s) = half_circle_settings(4.138);
+    let with = |q_c: f64, q_theta: f64, v: f64, c: ContractionSettings| {
+        let mut s = ControllerSettings::paper(q_c, q_theta, v);
+        s.contraction = Some(c);
+        s
+    };
+    let binding =
+        ContractionSettings { p_diag: Some([9.0; 8]), alpha: 0.5, alpha_tilde: 450.0, ..ContractionSettings::paper() };
+    let mut line_sim = half_sim.clone();
+    line_sim.max_steps = 150;
+    let zoh = SimulationSettings::nominal(Discretisation::Zoh);
+    let cases: Vec<(&str, &dyn Path, SimulationSettings, ControllerSettings)> = vec![
+        ("half circle, Euler, P = 9 I", &half, half_sim.clone(), half_s.clone()),
+        ("line at 0.5 rad, Euler, P = 9 I, 150 steps", &line, line_sim, half_s.clone()),
+        (
+            "circle spline, (1000, 0.1), P = 4 I",
+            &circle,
+            zoh.clone(),
+            with(
+                1000.0,
+                0.1,
+                0.2,
+                ContractionSettings { p_diag: Some([4.0; 8]), alpha: 0.5, alpha_tilde: 200.0, ..binding },
+            ),
+        ),
+        (
+            "reference, (1000, 0.1), full P",
+            &reference,
+            zoh.clone(),
+            with(1000.0, 0.1, 0.22, binding.with_p_matrix(full_p)),
+        ),
+    ];
+    let results: Vec<_> = std::thread::scope(|sc| {
+        let h: Vec<_> = cases.iter().map(|(_, p, sim, s)| sc.spawn(move || simulate(*p, sim, s).unwrap())).collect();
+        h.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for ((name, ..), r) in cases.iter().zip(&results) {
+        let s = &r.summary;
+        eprintln!("{name}: {:?}, {}, max error {:.4} mm", r.status, s.qcqp_counts(), s.max_contour_error);
+        assert_eq!(s.qcqp_failures, 0, "{name}: {}", s.qcqp_counts());
+        assert!(s.qcqp_solves >= 20, "{name}: does not bind: {}", s.qcqp_counts());
+    }
+    // the issue's half circle: with (20) enforced on every step the error is 0.671 mm (0.813 mm
+    // when 11 feasible QCQPs fell back to the QP)
+    assert_eq!(results[0].status, RunStatus::Completed);
+    assert!(results[0].summary.max_contour_error < 0.70, "{:?}", results[0].summary);
+    // the line loses Assumption 3 at block 2 (the Euler model's unstable coupling mode), proven
+    assert!(results[1].summary.qcqp_infeasible > 0);
+}

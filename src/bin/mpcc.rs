@@ -593,6 +593,13 @@ fn simulate_cmd(config: PathBuf, out: PathBuf, quiet: bool) -> Result<bool, Stri
         &[mpcc::plot::Trace { label, log: &run.log }],
         cfg.plant.ts,
     )?;
+    let mut pictures = pictures;
+    if !run.blocks.is_empty() {
+        let f = out.join("contraction.svg");
+        let series = mpcc::plot::block_series("this run", &run.blocks, cfg.plant.ts, cfg.controller.horizon);
+        mpcc::plot::block_norms(&f, "the contraction constraint: (19) at every block start", &series)?;
+        pictures.push(f);
+    }
     let s = &run.summary;
     println!(
         "{}: {:?}; traversal {} s, max contouring error {:.4} mm, {} steps, {} QP failures, {}, path lost at {:?}",
