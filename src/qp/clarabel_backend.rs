@@ -155,7 +155,7 @@ pub struct Acceptance {
     pub clarabel: QpStatus,
     /// Largest relative KKT residual of the returned point (infinite if it is not finite).
     pub kkt: f64,
-    /// Solves made (at most the length of [`ATTEMPTS`]).
+    /// Solves made (at most three: scaled, unscaled, about the best iterate).
     pub solves: u32,
 }
 
@@ -163,7 +163,7 @@ pub struct Acceptance {
 /// scaled, and judges the result by its own KKT residuals rather than by Clarabel's status: a point
 /// with residuals ≤ [`ACCEPT_KKT`] is [`QpStatus::Solved`]; a certificate that passes
 /// [`farkas_certificate`] over the box `bounds` (which must contain every feasible x) is
-/// [`QpStatus::Infeasible`]; otherwise the next of [`ATTEMPTS`] is tried, and in the end the best
+/// [`QpStatus::Infeasible`]; otherwise it is solved again unscaled, then about the best iterate, and the best
 /// point is reported as almost solved (residuals ≤
 /// [`ACCEPT_ALMOST_KKT`] and Clarabel agreeing), or with Clarabel's failure status. The
 /// returned x is in the original variables and z in the original rows.
