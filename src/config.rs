@@ -1,10 +1,12 @@
 //! TOML run configurations: plant, path, controller and simulation settings, with unknown fields
 //! rejected and every value validated.
 
-use crate::closed_loop::{ControllerSettings, SimulationSettings};
-use crate::error::ConfigError;
+use crate::controller::{Controller, ControllerSettings};
+use crate::error::{ConfigError, FormatError, ModelError};
+use crate::model::xy_table::{Discretisation, PlantParams};
+use crate::model::{LinearEquilibrium, LinearModel, Matrix, Model};
 use crate::path::{Arc, Line, Path, QuinticSpline, SplineOptions};
-use crate::plant::{Discretisation, PlantParams};
+use crate::simulation::{ClosedLoop, Plant, RunOptions, SimulationSettings};
 use serde::{Deserialize, Serialize};
 
 /// The path of a configuration.
@@ -51,7 +53,7 @@ pub enum PathConfig {
 }
 
 /// Reads `x,y` waypoints from CSV text; errors name the file, line and column.
-pub fn read_waypoints(text: &str, file: &str) -> Result<Vec<[f64; 2]>, ConfigError> {
+pub fn read_waypoints(text: &str, file: &str) -> Result<Vec<[f64; 2]>, FormatError> {
     let mut pts = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let l = line.trim();
@@ -60,24 +62,23 @@ pub fn read_waypoints(text: &str, file: &str) -> Result<Vec<[f64; 2]>, ConfigErr
         }
         let cells: Vec<&str> = l.split(',').collect();
         if cells.len() != 2 {
-            return Err(ConfigError::File {
-                file: file.into(),
-                message: format!("line {}, column 1: expected `x,y`, found {} fields", i + 1, cells.len()),
-            });
+            return Err(FormatError::new(
+                file,
+                format!("line {}, column 1: expected `x,y`, found {} fields", i + 1, cells.len()),
+            ));
         }
         let mut xy = [0.0; 2];
         let mut col = 1;
         for (j, c) in cells.iter().enumerate() {
-            xy[j] = c.trim().parse::<f64>().map_err(|_| ConfigError::File {
-                file: file.into(),
-                message: format!("line {}, column {col}: `{}` is not a number", i + 1, c.trim()),
+            xy[j] = c.trim().parse::<f64>().map_err(|_| {
+                FormatError::new(file, format!("line {}, column {col}: `{}` is not a number", i + 1, c.trim()))
             })?;
             col += c.len() + 1;
         }
         pts.push(xy);
     }
     if pts.is_empty() {
-        return Err(ConfigError::File { file: file.into(), message: "no waypoints: empty file".into() });
+        return Err(FormatError::new(file, "no waypoints: empty file"));
     }
     Ok(pts)
 }
@@ -93,11 +94,49 @@ impl PathConfig {
             }
             PathConfig::Spline { waypoints, options } => Box::new(QuinticSpline::through(waypoints, *options)?),
             PathConfig::SplineFile { file, options } => {
-                let text = std::fs::read_to_string(file)
-                    .map_err(|e| ConfigError::File { file: file.clone(), message: e.to_string() })?;
+                let text = std::fs::read_to_string(file).map_err(|e| FormatError::new(file.clone(), e.to_string()))?;
                 Box::new(QuinticSpline::through(&read_waypoints(&text, file)?, *options)?)
             }
         })
+    }
+}
+
+/// A linear model (1) of one's own instead of the XY table (spec/config.md, `[model]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelConfig {
+    /// A, n rows of n.
+    pub a: Vec<Vec<f64>>,
+    /// B, n rows of n_u.
+    pub b: Vec<Vec<f64>>,
+    /// The rows of ξ that hold x and y.
+    pub position: [usize; 2],
+    /// ξ_d = M (x_d, y_d): M as n rows of 2 (default: at rest, x_d and y_d in the position rows and
+    /// 0 elsewhere).
+    #[serde(default)]
+    pub equilibrium: Option<Vec<Vec<f64>>>,
+    /// The sample period T_s, s (for the log's time column).
+    pub ts: f64,
+}
+
+fn matrix(name: &'static str, rows: &[Vec<f64>]) -> Result<Matrix, ModelError> {
+    let (r, c) = (rows.len(), rows.first().map_or(0, Vec::len));
+    if rows.iter().any(|row| row.len() != c) {
+        return Err(ModelError::Shape { matrix: name, rows: r, cols: c, expected: "rows of equal length" });
+    }
+    Ok(Matrix::from_fn(r, c, |i, j| rows[i][j]))
+}
+
+impl ModelConfig {
+    /// The model.
+    pub fn model(&self) -> Result<Model, ModelError> {
+        crate::error::require_positive("model.ts", self.ts)?;
+        let dynamics = LinearModel::new(matrix("A", &self.a)?, matrix("B", &self.b)?, self.position)?;
+        let eq = match &self.equilibrium {
+            Some(m) => LinearEquilibrium::new(&dynamics, matrix("equilibrium", m)?)?,
+            None => LinearEquilibrium::at_rest(&dynamics),
+        };
+        Model::new(dynamics, eq)
     }
 }
 
@@ -105,12 +144,15 @@ impl PathConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunConfig {
-    /// Table II parameters (default: Table II).
+    /// Table II parameters of the XY table (default: Table II); not allowed with `model`.
     #[serde(default)]
-    pub plant: PlantParams,
-    /// Discretisation of model and plant (default: zoh).
+    pub plant: Option<PlantParams>,
+    /// Discretisation of the XY table's model and plant (default: zoh).
     #[serde(default)]
     pub discretisation: Discretisation,
+    /// A linear model of one's own instead of the XY table.
+    #[serde(default)]
+    pub model: Option<ModelConfig>,
     /// The path.
     pub path: PathConfig,
     /// The controller.
@@ -120,23 +162,66 @@ pub struct RunConfig {
 impl RunConfig {
     /// Parses TOML text; `file` names the source in errors (toml reports line and column).
     pub fn from_toml(text: &str, file: &str) -> Result<Self, ConfigError> {
-        let c: RunConfig = toml::from_str(text)
-            .map_err(|e| ConfigError::File { file: file.into(), message: e.to_string().trim().replace('\n', " ") })?;
-        c.plant.validate()?;
-        c.controller.validate()?;
+        let c: RunConfig =
+            toml::from_str(text).map_err(|e| FormatError::new(file, e.to_string().trim().replace('\n', " ")))?;
+        if c.model.is_some() && c.plant.is_some() {
+            return Err(crate::error::OutOfRange::new("plant", "given with [model]", "either [plant] (the XY table) or [model]").into());
+        }
+        c.table().validate()?;
+        let m = c.controller_model()?;
+        c.controller.validate(m.nx(), m.nu())?;
         Ok(c)
     }
 
     /// Reads and parses a TOML file; a `spline_file` path is taken relative to its folder.
     pub fn read(path: &std::path::Path) -> Result<Self, ConfigError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ConfigError::File { file: name.clone(), message: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|e| FormatError::new(name.clone(), e.to_string()))?;
         let mut c = Self::from_toml(&text, &name)?;
         if let (PathConfig::SplineFile { file, .. }, Some(dir)) = (&mut c.path, path.parent()) {
             *file = dir.join(&*file).display().to_string();
         }
         Ok(c)
+    }
+
+    /// The XY table's parameters (Table II unless given).
+    pub fn table(&self) -> PlantParams {
+        self.plant.unwrap_or_default()
+    }
+
+    /// The controller's model: `[model]`, or the XY table discretised as configured.
+    pub fn controller_model(&self) -> Result<Model, ModelError> {
+        match &self.model {
+            Some(m) => m.model(),
+            None => Ok(self.table().model(self.discretisation)),
+        }
+    }
+
+    /// The sample period, s.
+    pub fn ts(&self) -> f64 {
+        self.model.as_ref().map_or(self.table().ts, |m| m.ts)
+    }
+
+    /// The nominal XY-table simulation of this configuration (None with a `[model]` of one's own).
+    pub fn simulation(&self) -> Option<SimulationSettings> {
+        self.model.is_none().then(|| SimulationSettings {
+            model: self.table(),
+            plant: self.table(),
+            ..SimulationSettings::nominal(self.discretisation)
+        })
+    }
+
+    /// The nominal closed loop of this configuration on `path` (plant = model), from rest at the
+    /// path's start.
+    pub fn closed_loop<'a>(&self, path: &'a dyn Path) -> Result<ClosedLoop<'a>, ConfigError> {
+        let model = self.controller_model()?;
+        let (xi0, theta0) = crate::simulation::rest_at_start(path, &model);
+        let (plant, options) = match self.simulation() {
+            Some(sim) => (sim.plant_model(), sim.options()),
+            None => (Plant::nominal(&model), RunOptions { ts: self.ts(), ..RunOptions::default() }),
+        };
+        let controller = Controller::new(path, model, self.controller.clone())?;
+        Ok(ClosedLoop::new(controller, plant, options, xi0, theta0)?)
     }
 
     /// The header of the trajectory file `mpcc simulate` writes for this configuration, read from
@@ -148,10 +233,5 @@ impl RunConfig {
         header.insert("discretisation".to_string(), self.discretisation.to_string());
         header.insert("controller".to_string(), serde_json::to_string(&self.controller).unwrap_or_default());
         header
-    }
-
-    /// The nominal simulation of this configuration.
-    pub fn simulation(&self) -> SimulationSettings {
-        SimulationSettings { model: self.plant, plant: self.plant, ..SimulationSettings::nominal(self.discretisation) }
     }
 }

@@ -1,15 +1,15 @@
 //! The cost function (7) with the weights of (8).
 
 use crate::contour::contour_errors;
-use crate::error::{require_positive, ConfigError};
+use crate::error::{require_positive, OutOfRange};
+use crate::model::{Matrix, Vector};
 use crate::path::Path;
-use crate::plant::{Input, State, IX, IY};
-use crate::qp::Plan;
-use nalgebra::{Matrix2, Matrix3, Vector3};
+use crate::plan::Plan;
+use nalgebra::Matrix2;
 use serde::{Deserialize, Serialize};
 
 /// The weights of (7)-(8): Q = diag(q_c, q_l), q_θ, and R ∈ ℝ^{(n_u+1)×(n_u+1)}.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Weights {
     /// q_c > 0: contouring-error weight (Table III: 10 or 1000).
@@ -18,15 +18,15 @@ pub struct Weights {
     pub q_l: f64,
     /// q_θ > 0: path-progress reward (Table III: 10 or 0.1), per mm.
     pub q_theta: f64,
-    /// R, symmetric positive definite, on [Δu_x, Δu_y, Δv] (§IV: diag{5, 5, 2000});
-    /// units A⁻² and (mm/sample)⁻².
-    pub r: [[f64; 3]; 3],
+    /// R, (n_u + 1)×(n_u + 1) rows, symmetric positive definite, on [Δu, Δv] (§IV, n_u = 2:
+    /// diag{5, 5, 2000}, units A⁻² and (mm/sample)⁻²).
+    pub r: Vec<Vec<f64>>,
 }
 
 impl Weights {
     /// §IV's weights with the given (q_c, q_θ) of Table III.
     pub fn paper(q_c: f64, q_theta: f64) -> Self {
-        Weights { q_c, q_l: 1e3, q_theta, r: [[5.0, 0.0, 0.0], [0.0, 5.0, 0.0], [0.0, 0.0, 2000.0]] }
+        Weights { q_c, q_l: 1e3, q_theta, r: vec![vec![5.0, 0.0, 0.0], vec![0.0, 5.0, 0.0], vec![0.0, 0.0, 2000.0]] }
     }
 
     /// Q of (8).
@@ -34,25 +34,35 @@ impl Weights {
         Matrix2::new(self.q_c, 0.0, 0.0, self.q_l)
     }
 
-    /// R of (7)-(8).
-    pub fn r_matrix(&self) -> Matrix3<f64> {
-        Matrix3::from_fn(|i, j| self.r[i][j])
+    /// R of (7)-(8) (NaN entries where the rows are ragged; [`Weights::validate`] rejects that).
+    pub fn r_matrix(&self) -> Matrix {
+        let n = self.r.len();
+        Matrix::from_fn(n, n, |i, j| self.r[i].get(j).copied().unwrap_or(f64::NAN))
     }
 
-    /// (8): q_c, q_l, q_θ > 0 and R symmetric positive definite.
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    /// (8): q_c, q_l, q_θ > 0 and R symmetric positive definite, (n_u + 1)×(n_u + 1).
+    pub fn validate(&self, nu: usize) -> Result<(), OutOfRange> {
         require_positive("weights.q_c", self.q_c)?;
         require_positive("weights.q_l", self.q_l)?;
         require_positive("weights.q_theta", self.q_theta)?;
+        let m = nu + 1;
+        if self.r.len() != m || self.r.iter().any(|row| row.len() != m) {
+            let shape: Vec<usize> = self.r.iter().map(Vec::len).collect();
+            return Err(OutOfRange::new(
+                "weights.r",
+                format!("rows of lengths {shape:?}"),
+                format!("{m} rows of {m} (n_u + 1 with n_u = {nu} inputs)"),
+            ));
+        }
         let r = self.r_matrix();
         if r.iter().any(|v| !v.is_finite()) {
-            return Err(ConfigError::out_of_range("weights.r", format!("{:?}", self.r), "finite entries"));
+            return Err(OutOfRange::new("weights.r", format!("{:?}", self.r), "finite entries"));
         }
-        if (r - r.transpose()).abs().max() > 1e-12 * r.abs().max() {
-            return Err(ConfigError::out_of_range("weights.r", format!("{:?}", self.r), "symmetric"));
+        if (&r - r.transpose()).abs().max() > 1e-12 * r.abs().max() {
+            return Err(OutOfRange::new("weights.r", format!("{:?}", self.r), "symmetric"));
         }
         if r.cholesky().is_none() {
-            return Err(ConfigError::out_of_range("weights.r", format!("{:?}", self.r), "positive definite"));
+            return Err(OutOfRange::new("weights.r", format!("{:?}", self.r), "positive definite"));
         }
         Ok(())
     }
@@ -62,28 +72,36 @@ impl Weights {
 /// errors at ξ_{k+1..k+N}, θ_{k+1..k+N}; increments Δu_{k+i−1} = u_{k+i−1} − u_{k+i−2} over the
 /// inputs u_k..u_{k+N−1} actually decided, with u_{k−1}, v_{k−1} the last applied inputs.
 ///
-/// `xi[i]`, `theta[i]` are the states at k+i+1; `plan.u[i]`, `plan.v[i]` the inputs at k+i.
+/// `xi[i]`, `theta[i]` are the states at k+i+1 (x, y in the rows `position`); `plan.u[i]`,
+/// `plan.v[i]` the inputs at k+i.
+#[allow(clippy::too_many_arguments)]
 pub fn cost_7(
     path: &dyn Path,
     weights: &Weights,
-    xi: &[State],
+    position: [usize; 2],
+    xi: &[Vector],
     theta: &[f64],
     plan: &Plan,
-    u_prev: &Input,
+    u_prev: &Vector,
     v_prev: f64,
 ) -> f64 {
     let q = weights.q_matrix();
     let r = weights.r_matrix();
+    let nu = u_prev.len();
     let mut j = 0.0;
-    let (mut up, mut vp) = (*u_prev, v_prev);
+    let mut prev = u_prev.clone();
+    let mut vp = v_prev;
+    let mut d = Vector::zeros(nu + 1);
     for i in 0..xi.len() {
-        let e = contour_errors(path, xi[i][IX], xi[i][IY], theta[i]);
+        let e = contour_errors(path, xi[i][position[0]], xi[i][position[1]], theta[i]);
         let ev = nalgebra::Vector2::new(e.ec, e.el);
-        let (u, v) = (plan.u[i], plan.v[i]);
-        let d = Vector3::new(u[0] - up[0], u[1] - up[1], v - vp);
-        j += (ev.transpose() * q * ev)[0] - weights.q_theta * theta[i] + (d.transpose() * r * d)[0];
-        up = u;
-        vp = v;
+        for c in 0..nu {
+            d[c] = plan.u[i][c] - prev[c];
+        }
+        d[nu] = plan.v[i] - vp;
+        j += (ev.transpose() * q * ev)[0] - weights.q_theta * theta[i] + d.dot(&(&r * &d));
+        prev.copy_from(&plan.u[i]);
+        vp = plan.v[i];
     }
     j
 }

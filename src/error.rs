@@ -1,61 +1,171 @@
-//! Error types. Bad input is an `Err` naming the field, the value and the allowed range;
-//! solver outcomes are not errors (see [`crate::qp::QpStatus`]).
+//! Error types, one per concern. Bad input is an `Err` naming the field, the value and the allowed
+//! range; solver outcomes are not errors (see [`crate::qp::QpStatus`]).
+//!
+//! | type | raised by |
+//! |---|---|
+//! | [`OutOfRange`] | every `validate()` of the settings |
+//! | [`ModelError`] | [`crate::model`]: shapes and entries of A, B, the position rows, ξ_d |
+//! | [`PathError`] | the paths of [`crate::path`] |
+//! | [`SetupError`] | building a controller or a simulation: any of the three above, or sizes that disagree |
+//! | [`FormatError`] | reading and writing files: trajectories, waypoints, configurations |
+//! | [`ConfigError`] | a run configuration: any of the above |
 
 use thiserror::Error;
 
-/// Invalid input: a configuration field, an API argument or a data file.
+/// A value outside its allowed range.
 #[derive(Debug, Clone, PartialEq, Error)]
-pub enum ConfigError {
-    /// A scalar or matrix field outside its allowed range.
-    #[error("invalid `{field}` = {value}: must be {allowed}")]
-    OutOfRange {
-        /// Dotted name of the field, e.g. `weights.q_c`.
-        field: String,
-        /// The offending value, formatted.
-        value: String,
-        /// The allowed range in words, e.g. `> 0` or `in (0, 1)`.
-        allowed: String,
-    },
-    /// A file that could not be read or parsed.
-    #[error("{file}: {message}")]
-    File {
-        /// Path of the file.
-        file: String,
-        /// What was wrong, with line and column where known.
-        message: String,
-    },
+#[error("invalid `{field}` = {value}: must be {allowed}")]
+pub struct OutOfRange {
+    /// Dotted name of the field, e.g. `weights.q_c`.
+    pub field: String,
+    /// The offending value, formatted.
+    pub value: String,
+    /// The allowed range in words, e.g. `> 0` or `in (0, 1)`.
+    pub allowed: String,
 }
 
-impl ConfigError {
-    /// Shorthand for [`ConfigError::OutOfRange`].
-    pub fn out_of_range(field: impl Into<String>, value: impl ToString, allowed: impl Into<String>) -> Self {
-        ConfigError::OutOfRange { field: field.into(), value: value.to_string(), allowed: allowed.into() }
+impl OutOfRange {
+    /// An error for `field` = `value`, which must be `allowed`.
+    pub fn new(field: impl Into<String>, value: impl ToString, allowed: impl Into<String>) -> Self {
+        OutOfRange { field: field.into(), value: value.to_string(), allowed: allowed.into() }
+    }
+}
+
+/// A model (1) or desired state ξ_d that cannot be used.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ModelError {
+    /// A matrix of the wrong shape.
+    #[error("model: {matrix} is {rows}×{cols}: must be {expected}")]
+    Shape {
+        /// Which matrix.
+        matrix: &'static str,
+        /// Its rows.
+        rows: usize,
+        /// Its columns.
+        cols: usize,
+        /// The shape required.
+        expected: &'static str,
+    },
+    /// A non-finite entry.
+    #[error("model: {matrix}[{row}][{col}] = {value}: must be finite")]
+    NonFinite {
+        /// Which matrix.
+        matrix: &'static str,
+        /// Row.
+        row: usize,
+        /// Column.
+        col: usize,
+        /// The entry.
+        value: f64,
+    },
+    /// Position rows outside ξ or equal.
+    #[error("model: position rows {position:?} must be two different indices below n = {nx}")]
+    Position {
+        /// The rows given.
+        position: [usize; 2],
+        /// n.
+        nx: usize,
+    },
+    /// A linear ξ_d whose position rows are not x_d, y_d themselves.
+    #[error("model: row {row} of the equilibrium map is a position row: it must be the unit row of x_d or y_d")]
+    EquilibriumPosition {
+        /// The row.
+        row: usize,
+    },
+    /// A parameter out of range (e.g. of Table II).
+    #[error(transparent)]
+    Parameter(#[from] OutOfRange),
+}
+
+/// A path of (2) that cannot be built.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum PathError {
+    /// A parameter out of range (waypoints, radius, knot spacing, …).
+    #[error(transparent)]
+    Parameter(#[from] OutOfRange),
+}
+
+/// Building a controller or a simulation.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SetupError {
+    /// A setting out of range.
+    #[error(transparent)]
+    Settings(#[from] OutOfRange),
+    /// The model.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// The path.
+    #[error(transparent)]
+    Path(#[from] PathError),
+}
+
+/// Reading or writing a file: what is wrong, with the line and column where known.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error("{file}: {message}")]
+pub struct FormatError {
+    /// Path of the file.
+    pub file: String,
+    /// What was wrong.
+    pub message: String,
+}
+
+impl FormatError {
+    /// An error about `file`.
+    pub fn new(file: impl Into<String>, message: impl Into<String>) -> Self {
+        FormatError { file: file.into(), message: message.into() }
     }
 }
 
 /// Checks that `value` is finite and strictly positive.
-pub fn require_positive(field: &str, value: f64) -> Result<(), ConfigError> {
+pub fn require_positive(field: &str, value: f64) -> Result<(), OutOfRange> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(ConfigError::out_of_range(field, value, "finite and > 0"))
+        Err(OutOfRange::new(field, value, "finite and > 0"))
     }
 }
 
 /// Checks that `value` is finite and `>= 0`.
-pub fn require_nonnegative(field: &str, value: f64) -> Result<(), ConfigError> {
+pub fn require_nonnegative(field: &str, value: f64) -> Result<(), OutOfRange> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
-        Err(ConfigError::out_of_range(field, value, "finite and >= 0"))
+        Err(OutOfRange::new(field, value, "finite and >= 0"))
     }
 }
 
 /// Checks that `value` is finite.
-pub fn require_finite(field: &str, value: f64) -> Result<(), ConfigError> {
+pub fn require_finite(field: &str, value: f64) -> Result<(), OutOfRange> {
     if value.is_finite() {
         Ok(())
     } else {
-        Err(ConfigError::out_of_range(field, value, "a finite number"))
+        Err(OutOfRange::new(field, value, "a finite number"))
+    }
+}
+
+/// A run configuration (TOML) that cannot be used: its file, a setting, its path or its model.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ConfigError {
+    /// The file could not be read or parsed (with line and column).
+    #[error(transparent)]
+    Format(#[from] FormatError),
+    /// A setting out of range.
+    #[error(transparent)]
+    Settings(#[from] OutOfRange),
+    /// The path.
+    #[error(transparent)]
+    Path(#[from] PathError),
+    /// The model.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+}
+
+impl From<SetupError> for ConfigError {
+    fn from(e: SetupError) -> Self {
+        match e {
+            SetupError::Settings(e) => ConfigError::Settings(e),
+            SetupError::Model(e) => ConfigError::Model(e),
+            SetupError::Path(e) => ConfigError::Path(e),
+        }
     }
 }

@@ -2,8 +2,8 @@
 //! floats (Rust's shortest round-trip formatting), one row per time step; and the comparison of
 //! two such files.
 
-use crate::closed_loop::StepRecord;
-use crate::error::ConfigError;
+use crate::error::FormatError;
+use crate::simulation::StepRecord;
 use std::collections::BTreeMap;
 
 /// Format version written in the header.
@@ -33,7 +33,9 @@ pub struct Trajectory {
 }
 
 impl Trajectory {
-    /// Builds a trajectory from a step log with the given header entries.
+    /// Builds a trajectory from a step log with the given header entries. The state columns are
+    /// those of the XY table's ξ of (33); a model with other states fills the first of them (NaN
+    /// where it has fewer).
     pub fn from_log(log: &[StepRecord], header: BTreeMap<String, String>) -> Self {
         let mut rows = Vec::with_capacity(log.len());
         let mut status = Vec::with_capacity(log.len());
@@ -42,10 +44,12 @@ impl Trajectory {
             let mut row = [0.0; NCOL];
             row[0] = r.k as f64;
             row[1] = r.t;
-            row[2..10].copy_from_slice(&r.xi);
+            for (j, cell) in row[2..10].iter_mut().enumerate() {
+                *cell = r.xi.get(j).copied().unwrap_or(f64::NAN);
+            }
             row[10] = r.theta;
-            row[11] = r.u[0];
-            row[12] = r.u[1];
+            row[11] = r.u.first().copied().unwrap_or(f64::NAN);
+            row[12] = r.u.get(1).copied().unwrap_or(f64::NAN);
             row[13] = r.v;
             row[14] = r.ec_hat;
             row[15] = r.el_hat;
@@ -80,11 +84,8 @@ impl Trajectory {
     }
 
     /// Parses the CSV text; `file` names the source in errors (with line and column).
-    pub fn from_csv(text: &str, file: &str) -> Result<Self, ConfigError> {
-        let err = |line: usize, col: usize, msg: String| ConfigError::File {
-            file: file.to_string(),
-            message: format!("line {line}, column {col}: {msg}"),
-        };
+    pub fn from_csv(text: &str, file: &str) -> Result<Self, FormatError> {
+        let err = |line: usize, col: usize, msg: String| FormatError::new(file, format!("line {line}, column {col}: {msg}"));
         let mut t = Trajectory::default();
         let mut saw_columns = false;
         let mut text_columns = 2;
@@ -143,25 +144,19 @@ impl Trajectory {
             t.contraction.push(cells.get(NCOL + 1).map_or(String::new(), |c| c.trim().to_string()));
         }
         if !saw_columns {
-            return Err(ConfigError::File {
-                file: file.into(),
-                message: "no column line: empty or truncated file".into(),
-            });
+            return Err(FormatError::new(file, "no column line: empty or truncated file"));
         }
         if t.rows.is_empty() {
-            return Err(ConfigError::File {
-                file: file.into(),
-                message: "no data rows: empty or truncated trajectory".into(),
-            });
+            return Err(FormatError::new(file, "no data rows: empty or truncated trajectory"));
         }
         Ok(t)
     }
 
     /// Reads a golden CSV file.
-    pub fn read(path: &std::path::Path) -> Result<Self, ConfigError> {
+    pub fn read(path: &std::path::Path) -> Result<Self, FormatError> {
         let name = path.display().to_string();
         let text = std::fs::read_to_string(path)
-            .map_err(|e| ConfigError::File { file: name.clone(), message: e.to_string() })?;
+            .map_err(|e| FormatError::new(name.clone(), e.to_string()))?;
         Self::from_csv(&text, &name)
     }
 

@@ -4,7 +4,7 @@
 //! Contouring Control*, IEEE CDC 2010. Every numbered item of the paper maps to one item here;
 //! `spec/` holds the map from equation numbers to code and tests.
 //!
-//! The plant (1) `ξ_{k+1} = A ξ_k + B u_k` is steered along the arc-length path
+//! A linear plant (1) `ξ_{k+1} = A ξ_k + B u_k` is steered along the arc-length path
 //! (x_d(θ), y_d(θ)), θ ∈ [θs, 0] of (2), with the path parameter driven by the virtual input
 //! of (4), `θ_{k+1} = θ_k + v_k`, `v_k ∈ [0, v_max]`. At every step the controller solves
 //!
@@ -16,29 +16,79 @@
 //! in its linear time-varying form (14), with the errors linearised by (11)-(12) about the
 //! rollout of the shifted previous plan, and optionally the contraction constraint (20).
 //!
-//! Modules follow the paper's order: [`plant`] (1), (33); [`path`] (2); [`contour`] (3), (5),
-//! (6); [`cost`] (7), (8); [`ltv`] (11)-(13); [`qp`] (14); [`warm_start`] §III-A-2 and
-//! Procedure 1; [`contraction`] (15)-(21); [`stability`] Lemma 1 and Theorem 1;
-//! [`closed_loop`] Control Algorithm 1; [`reference`](mod@reference) the Table III setup; [`golden`] the
-//! golden trajectory format.
+//! ## Stepping the loop by hand
+//!
+//! A path, a model of one's own plant (here the XY table of §IV), a controller, and the loop:
+//!
+//! ```
+//! use mpcc::{Controller, ControllerSettings, ContractionSettings, Discretisation, PlantParams};
+//! use mpcc::path::{Path, QuinticSpline, SplineOptions};
+//!
+//! let path = QuinticSpline::through(&[[0.0, 0.0], [10.0, 0.0], [20.0, 5.0]], SplineOptions::default())?;
+//! let table = PlantParams::table_ii();
+//! let model = table.model(Discretisation::Zoh); // (1) from (33), with η_d of Assumption 1
+//! let plant = table.discrete(Discretisation::Zoh); // the "real" plant the loop drives
+//! let mut settings = ControllerSettings::paper(1000.0, 0.1, 0.22); // N = 50, Table III's accurate weights
+//! settings.contraction = Some(ContractionSettings::paper()); // (20) with §IV's P, p, α, α̃
+//! let mut controller = Controller::new(&path, model.clone(), settings)?;
+//!
+//! let (mut xi, mut theta) = (model.at_rest(&path, path.theta_start()), path.theta_start());
+//! controller.initialise(&xi, theta); // Control Algorithm 1, step 1 (Procedure 1)
+//! while theta < -1e-3 && controller.k() < 2000 {
+//!     let out = controller.step(&xi, theta); // steps 2-7
+//!     assert!(out.status.is_usable(), "{:?}", out.status);
+//!     xi = plant.step(&xi, &out.u);
+//!     theta += out.v;
+//! }
+//! assert!(theta >= -1e-3, "the path was traversed in {} steps", controller.k());
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! [`simulation::ClosedLoop`] writes that loop once, with the step log and the metrics of §IV.
+//!
+//! ## Modules, in the paper's order
+//! [`model`] (1), (33) · [`path`] (2) · [`contour`] (3), (5), (6) · [`cost`] (7), (8) · [`plan`] ·
+//! [`ltv`] (11)-(13) · [`qp`] (14), (20) and its backends · [`warm_start`] §III-A-2, Procedure 1 ·
+//! [`contraction`] (15)-(21) · [`stability`] Lemma 1, Theorem 1 · [`controller`] Control
+//! Algorithm 1 · [`simulation`] the closed loop and its metrics · [`reference`](mod@reference) the
+//! Table III setup · [`golden`] the trajectory format · [`study`] sweeps and robustness ·
+//! [`export`] the QP as JSON · [`bench`] timing statistics; with the `cli` feature also
+//! `config` (TOML) and `plot` (SVG). ARCHITECTURE.md describes the layout.
 #![deny(missing_docs)]
 // Library code reports bad input as `Err` and solver trouble as a status, never by panicking.
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
-pub mod closed_loop;
+pub mod bench;
+#[cfg(feature = "cli")]
 pub mod config;
 pub mod contour;
 pub mod contraction;
+pub mod controller;
 pub mod cost;
 pub mod error;
+pub mod export;
 pub mod golden;
 pub mod ltv;
+pub mod model;
 pub mod path;
-pub mod plant;
+pub mod plan;
+#[cfg(feature = "cli")]
 pub mod plot;
 pub mod qp;
 pub mod reference;
+pub mod simulation;
 pub mod stability;
+pub mod study;
 pub mod warm_start;
 
-pub use error::ConfigError;
+pub use contraction::ContractionSettings;
+pub use controller::{ContractionOutcome, Controller, ControllerSettings, StepOutput};
+pub use cost::Weights;
+pub use error::{FormatError, ModelError, OutOfRange, PathError, SetupError};
+pub use model::xy_table::{Discretisation, PlantParams};
+pub use model::{Equilibrium, LinearEquilibrium, LinearModel, Model, Vector};
+pub use path::{Arc, Line, Path, QuinticSpline, SplineOptions};
+pub use plan::Plan;
+pub use qp::{BackendKind, ClarabelBackend, QpBackend, QpSolution, QpStatus, RiccatiBackend, SolverSettings};
+pub use simulation::{ClosedLoop, Plant, RunOptions, RunResult, RunStatus, SimulationSettings, Summary};
+pub use stability::{audit, AuditReport};

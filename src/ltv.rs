@@ -3,21 +3,30 @@
 //! cost (13).
 
 use crate::contour::contour_errors;
+use crate::model::{LinearModel, Vector};
 use crate::path::Path;
-use crate::plant::{LinearModel, State, IX, IY};
-use crate::qp::{Plan, StageCost};
+use crate::plan::Plan;
 use nalgebra::{Matrix2x3, Vector2, Vector3};
+
+/// The linearised errors (11)-(12) at stage i: `[ε̂ᵃᶜ, ε̂ᵃˡ] = c + J (x_i, y_i, θ_i)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StageCost {
+    /// Affine part: ε̂(ŵ) − J ŵ with ŵ the linearisation point (errata E2).
+    pub c: Vector2<f64>,
+    /// Rows ∇ε̂c, ∇ε̂l with respect to (x, y, θ).
+    pub j: Matrix2x3<f64>,
+}
 
 /// ξ̂*_{k+i,k}, θ̂*_{k+i,k} for i = 1..N: the states reached by applying `plan` to (1) and (4)
 /// from ξ̂*_{k,k} = ξ_k, θ̂*_{k,k} = θ_k.
-pub fn rollout(model: &LinearModel, xi0: &State, theta0: f64, plan: &Plan) -> (Vec<State>, Vec<f64>) {
+pub fn rollout(model: &LinearModel, xi0: &Vector, theta0: f64, plan: &Plan) -> (Vec<Vector>, Vec<f64>) {
     let mut xi = Vec::with_capacity(plan.len());
     let mut th = Vec::with_capacity(plan.len());
-    let (mut x, mut t) = (*xi0, theta0);
+    let (mut x, mut t) = (xi0.clone(), theta0);
     for (u, v) in plan.u.iter().zip(&plan.v) {
         x = model.step(&x, u);
         t += v;
-        xi.push(x);
+        xi.push(x.clone());
         th.push(t);
     }
     (xi, th)
@@ -54,27 +63,34 @@ pub fn linearise_at_as_printed(path: &dyn Path, x: f64, y: f64, theta: f64) -> S
 }
 
 /// The stage data of (13) about the rollout of `plan`: one [`StageCost`] per i = 1..N.
-pub fn linearise(path: &dyn Path, model: &LinearModel, xi0: &State, theta0: f64, plan: &Plan) -> Vec<StageCost> {
+pub fn linearise(path: &dyn Path, model: &LinearModel, xi0: &Vector, theta0: f64, plan: &Plan) -> Vec<StageCost> {
     let mut out = Vec::with_capacity(plan.len());
-    linearise_into(path, model, xi0, theta0, plan, &mut out);
+    let mut work = [Vector::zeros(model.nx()), Vector::zeros(model.nx())];
+    linearise_into(path, model, xi0, theta0, plan, &mut out, &mut work);
     out
 }
 
-/// [`linearise`] into a reused vector (no allocation once its capacity is N).
+/// [`linearise`] into a reused vector, with two state-sized work vectors (no allocation once the
+/// capacity of `out` is N).
 pub fn linearise_into(
     path: &dyn Path,
     model: &LinearModel,
-    xi0: &State,
+    xi0: &Vector,
     theta0: f64,
     plan: &Plan,
     out: &mut Vec<StageCost>,
+    work: &mut [Vector; 2],
 ) {
     out.clear();
-    let (mut x, mut t) = (*xi0, theta0);
+    let [x, next] = work;
+    x.copy_from(xi0);
+    let mut t = theta0;
+    let [ix, iy] = model.position();
     for (u, v) in plan.u.iter().zip(&plan.v) {
-        x = model.step(&x, u);
+        model.step_into(x, u, next);
+        std::mem::swap(x, next);
         t += v;
-        out.push(linearise_at(path, x[IX], x[IY], t));
+        out.push(linearise_at(path, x[ix], x[iy], t));
     }
 }
 

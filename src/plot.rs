@@ -1,6 +1,7 @@
 //! SVG pictures of closed-loop runs (like the paper's Fig. 3) and of the weight sweep.
 
-use crate::closed_loop::StepRecord;
+use crate::error::FormatError;
+use crate::simulation::StepRecord;
 use crate::path::Path;
 use plotters::prelude::*;
 
@@ -15,8 +16,8 @@ pub struct Trace<'a> {
 const COLOURS: [RGBColor; 4] =
     [RGBColor(214, 39, 40), RGBColor(31, 119, 180), RGBColor(44, 160, 44), RGBColor(148, 103, 189)];
 
-fn err<E: std::fmt::Display>(file: &std::path::Path) -> impl Fn(E) -> String + '_ {
-    move |e| format!("{}: {e}", file.display())
+fn err<E: std::fmt::Display>(file: &std::path::Path) -> impl Fn(E) -> FormatError + '_ {
+    move |e| FormatError::new(file.display().to_string(), e.to_string())
 }
 
 fn bounds(pts: impl Iterator<Item = (f64, f64)>) -> ((f64, f64), (f64, f64)) {
@@ -32,7 +33,7 @@ fn bounds(pts: impl Iterator<Item = (f64, f64)>) -> ((f64, f64), (f64, f64)) {
 
 /// The contour: desired path and the traces (left, equal axes), and a zoomed panel around the
 /// point of the largest contouring error of the first trace (right).
-pub fn contour(file: &std::path::Path, title: &str, path: &dyn Path, traces: &[Trace]) -> Result<(), String> {
+pub fn contour(file: &std::path::Path, title: &str, path: &dyn Path, traces: &[Trace]) -> Result<(), FormatError> {
     let root = SVGBackend::new(file, (1200, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(err(file))?;
     let root = root.titled(title, ("sans-serif", 22)).map_err(err(file))?;
@@ -49,7 +50,7 @@ pub fn contour(file: &std::path::Path, title: &str, path: &dyn Path, traces: &[T
     let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
     // zoom window: around the worst error of the first trace
     let worst = traces.first().and_then(|t| t.log.iter().max_by(|a, b| a.ec_true.abs().total_cmp(&b.ec_true.abs())));
-    let (zx, zy, zr) = worst.map_or((cx, cy, span / 10.0), |r| (r.xi[0], r.xi[1], (4.0 * r.ec_true.abs()).max(0.5)));
+    let (zx, zy, zr) = worst.map_or((cx, cy, span / 10.0), |r| (r.position[0], r.position[1], (4.0 * r.ec_true.abs()).max(0.5)));
     for (area, (xc, yc, half), caption) in [
         (&left, (cx, cy, 0.5 * span), "contour (mm)".to_string()),
         (
@@ -74,7 +75,7 @@ pub fn contour(file: &std::path::Path, title: &str, path: &dyn Path, traces: &[T
         for (i, t) in traces.iter().enumerate() {
             let c = COLOURS[i % COLOURS.len()];
             chart
-                .draw_series(LineSeries::new(t.log.iter().map(|r| (r.xi[0], r.xi[1])), c.stroke_width(1)))
+                .draw_series(LineSeries::new(t.log.iter().map(|r| (r.position[0], r.position[1])), c.stroke_width(1)))
                 .map_err(err(file))?
                 .label(t.label.clone())
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c.stroke_width(2)));
@@ -97,7 +98,7 @@ pub fn time_series(
     y_desc: &str,
     traces: &[Trace],
     value: impl Fn(&StepRecord) -> f64,
-) -> Result<(), String> {
+) -> Result<(), FormatError> {
     let root = SVGBackend::new(file, (900, 420)).into_drawing_area();
     root.fill(&WHITE).map_err(err(file))?;
     let t1 = traces.iter().filter_map(|t| t.log.last()).map(|r| r.t).fold(0.0, f64::max);
@@ -130,7 +131,7 @@ pub fn run_pictures(
     path: &dyn Path,
     traces: &[Trace],
     ts: f64,
-) -> Result<Vec<std::path::PathBuf>, String> {
+) -> Result<Vec<std::path::PathBuf>, FormatError> {
     let files: Vec<std::path::PathBuf> =
         ["contour.svg", "contour_error.svg", "path_speed.svg", "currents.svg"].iter().map(|f| dir.join(f)).collect();
     contour(&files[0], title, path, traces)?;
@@ -174,7 +175,7 @@ pub fn run_pictures(
 
 /// The trade-off: max contouring error (log scale) against traversal time, one point per run,
 /// the Table III settings marked.
-pub fn pareto(file: &std::path::Path, points: &[(f64, f64, String, bool)]) -> Result<(), String> {
+pub fn pareto(file: &std::path::Path, points: &[(f64, f64, String, bool)]) -> Result<(), FormatError> {
     let root = SVGBackend::new(file, (900, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(err(file))?;
     let ((t0, t1), (e0, e1)) = bounds(points.iter().map(|p| (p.0, p.1)));
@@ -217,7 +218,7 @@ pub struct BlockSeries {
 
 /// The series of one run's blocks: V at each block start, and the bound of (19) that block l set
 /// for (l+1)N, placed at (l+1)N.
-pub fn block_series(label: &str, blocks: &[crate::closed_loop::BlockRecord], ts: f64, n: usize) -> [BlockSeries; 2] {
+pub fn block_series(label: &str, blocks: &[crate::simulation::BlockRecord], ts: f64, n: usize) -> [BlockSeries; 2] {
     let t = |k: usize| k as f64 * ts;
     [
         BlockSeries {
@@ -234,12 +235,12 @@ pub fn block_series(label: &str, blocks: &[crate::closed_loop::BlockRecord], ts:
 }
 /// ‖ξ̃_{lN}, θ_{lN}‖_V at each block start against the bound of (19) carried over from the block
 /// before (the contraction constraint at work).
-pub fn block_norms(file: &std::path::Path, title: &str, series: &[BlockSeries]) -> Result<(), String> {
+pub fn block_norms(file: &std::path::Path, title: &str, series: &[BlockSeries]) -> Result<(), FormatError> {
     let root = SVGBackend::new(file, (900, 480)).into_drawing_area();
     root.fill(&WHITE).map_err(err(file))?;
     let ((t0, t1), (v0, v1)) = bounds(series.iter().flat_map(|s| s.points.iter().copied()));
     if !(t0.is_finite() && t1.is_finite() && v0.is_finite() && v1.is_finite()) {
-        return Err(format!("{}: no blocks to draw", file.display()));
+        return Err(FormatError::new(file.display().to_string(), "no blocks to draw"));
     }
     let pad = 0.05 * (v1 - v0).max(1e-9);
     let mut chart = ChartBuilder::on(&root)

@@ -1,8 +1,10 @@
 //! The Table III setup: the reference contour (the paper's Fig. 3 contour is not given in the
 //! text, see spec/table3.md), the two weight settings, and the paper's reported numbers.
 
-use crate::closed_loop::ControllerSettings;
+use crate::controller::ControllerSettings;
+use crate::error::SetupError;
 use crate::path::{QuinticSpline, SplineOptions};
+use crate::simulation::{RunResult, SimulationSettings, Step};
 
 /// Waypoints of the reference contour, mm (spec/table3.md, "Reference contour"): a machining
 /// test profile with straight runs, two tight 90° corners, a hairpin and a gentle S.
@@ -85,7 +87,7 @@ pub struct ReproduceOptions {
     /// QP backend.
     pub backend: crate::qp::BackendKind,
     /// Discretisation of model and plant.
-    pub discretisation: crate::plant::Discretisation,
+    pub discretisation: crate::model::xy_table::Discretisation,
     /// v_max, mm per sample.
     pub v_max: f64,
 }
@@ -95,7 +97,7 @@ impl Default for ReproduceOptions {
         ReproduceOptions {
             contraction: true,
             backend: crate::qp::BackendKind::Clarabel,
-            discretisation: crate::plant::Discretisation::Zoh,
+            discretisation: crate::model::xy_table::Discretisation::Zoh,
             v_max: REFERENCE_V_MAX,
         }
     }
@@ -112,23 +114,21 @@ pub fn settings_for(row: &TableIIIRow, opts: &ReproduceOptions) -> ControllerSet
 }
 
 /// Runs one row of Table III on the reference contour.
-pub fn run_row(
-    row: &TableIIIRow,
-    opts: &ReproduceOptions,
-) -> Result<crate::closed_loop::RunResult, crate::error::ConfigError> {
-    run_row_observed(row, opts, &mut |_, _| {})
+pub fn run_row(row: &TableIIIRow, opts: &ReproduceOptions) -> Result<RunResult, SetupError> {
+    run_row_observed(row, opts, &mut |_| {})
 }
 
-/// [`run_row`] reporting progress (see [`crate::closed_loop::simulate_observed`]).
+/// [`run_row`] calling `observe` after every step (see [`crate::simulation::ClosedLoop::run_observed`]).
 pub fn run_row_observed(
     row: &TableIIIRow,
     opts: &ReproduceOptions,
-    progress: &mut dyn FnMut(usize, f64),
-) -> Result<crate::closed_loop::RunResult, crate::error::ConfigError> {
+    observe: &mut dyn FnMut(&Step<'_, '_>),
+) -> Result<RunResult, SetupError> {
     let path = reference_path();
-    let sim = crate::closed_loop::SimulationSettings::nominal(opts.discretisation);
-    let (xi0, theta0) = crate::closed_loop::rest_at_start(&path, &sim.plant);
-    crate::closed_loop::simulate_observed(&path, &sim, &settings_for(row, opts), xi0, theta0, progress)
+    let sim = SimulationSettings::nominal(opts.discretisation);
+    let (xi0, theta0) = crate::simulation::rest_at_start(&path, &sim.controller_model());
+    let run = crate::simulation::closed_loop(&path, &sim, &settings_for(row, opts), xi0, theta0)?;
+    Ok(run.run_observed(observe))
 }
 
 /// The header of a golden file for one row (spec/golden-format.md).
@@ -153,10 +153,10 @@ pub fn calibrate_v_max(
     mut lo: f64,
     mut hi: f64,
     iterations: usize,
-    discretisation: crate::plant::Discretisation,
-) -> Result<(f64, f64), crate::error::ConfigError> {
+    discretisation: crate::model::xy_table::Discretisation,
+) -> Result<(f64, f64), SetupError> {
     let row = TABLE_III[0];
-    let time_at = |v: f64| -> Result<f64, crate::error::ConfigError> {
+    let time_at = |v: f64| -> Result<f64, SetupError> {
         let opts = ReproduceOptions { contraction: false, v_max: v, discretisation, ..ReproduceOptions::default() };
         Ok(run_row(&row, &opts)?.summary.traversal_time.unwrap_or(f64::INFINITY))
     };
@@ -178,9 +178,9 @@ pub fn calibrate_v_max(
 
 /// The model-mismatch and disturbance cases of spec/robustness.md: (name, simulation settings).
 /// The controller always uses Table II with ZOH (except the Euler-model case).
-pub fn robustness_cases() -> Vec<(String, crate::closed_loop::SimulationSettings)> {
-    use crate::closed_loop::{Disturbance, MeasurementNoise, SimulationSettings};
-    use crate::plant::{Discretisation, PlantParams};
+pub fn robustness_cases() -> Vec<(String, SimulationSettings)> {
+    use crate::model::xy_table::{Discretisation, PlantParams};
+    use crate::simulation::{Disturbance, MeasurementNoise};
     let nominal = SimulationSettings::nominal(Discretisation::Zoh);
     let with_plant = |name: &str, f: &dyn Fn(&mut PlantParams)| {
         let mut s = nominal.clone();

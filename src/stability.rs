@@ -1,21 +1,22 @@
 //! Lemma 1's bounds and Theorem 1's conditions (with Remarks 3-5), and the audit built on them.
 
 use crate::contraction::ContractionSettings;
+use crate::model::Model;
 use crate::path::Path;
-use crate::plant::PlantParams;
 use serde::{Deserialize, Serialize};
 
 /// G of Assumption 4: an upper bound of sup over θ of ‖½∇²ξ_d(θ)‖ (Euclidean), including the η_d
 /// components, so that Theorem 1's conditions evaluated with it are sufficient.
 ///
-/// η_d of the XY table is linear in the position, ξ_d = M (x_d, y_d) with M = [∂ξ_d/∂x ∂ξ_d/∂y],
-/// so ‖∇²ξ_d‖² = ∇²pᵀ (MᵀM) ∇²p and G = ½ [`Path::second_derivative_bound`]`(MᵀM)`: exact for
-/// lines and arcs, a certified bound per polynomial piece for splines, and `f64::INFINITY` for a
-/// path that cannot be bounded (then Theorem 1 fails, never passes by default).
-pub fn g_assumption4(plant: &PlantParams, path: &dyn Path) -> f64 {
-    let (mx, my) = (plant.equilibrium(1.0, 0.0), plant.equilibrium(0.0, 1.0));
-    let gram = nalgebra::Matrix2::new(mx.dot(&mx), mx.dot(&my), my.dot(&mx), my.dot(&my));
-    let b = path.second_derivative_bound(&gram);
+/// It is ½ of the model's [`Equilibrium::second_derivative_bound`]: for η_d linear in the position
+/// (ξ_d = M (x_d, y_d), the XY table), ‖∇²ξ_d‖² = ∇²pᵀ (MᵀM) ∇²p and the bound is the path's
+/// ([`Path::second_derivative_bound`]): exact for lines and arcs, certified per polynomial piece
+/// for splines, and `f64::INFINITY` for a path or ξ_d that cannot be bounded (then Theorem 1
+/// fails, never passes by default).
+///
+/// [`Equilibrium::second_derivative_bound`]: crate::model::Equilibrium::second_derivative_bound
+pub fn g_assumption4(model: &Model, path: &dyn Path) -> f64 {
+    let b = model.equilibrium().second_derivative_bound(path);
     if b.is_nan() {
         f64::INFINITY
     } else {
@@ -183,28 +184,35 @@ pub struct AuditReport {
     pub pass: bool,
 }
 
-/// Audits Theorem 1 for the model (`plant` discretised by `method`), `path`, horizon N, v_max and
-/// the contraction parameters.
+/// Audits Theorem 1 for the controller's `model`, `path`, horizon N, v_max and the contraction
+/// parameters.
+///
+/// ```
+/// use mpcc::{stability, ContractionSettings, Discretisation, PlantParams};
+/// let path = mpcc::reference::reference_path();
+/// let model = PlantParams::table_ii().model(Discretisation::Zoh);
+/// let report = stability::audit(&model, &path, 50, 0.22, &ContractionSettings::paper());
+/// assert!(report.pass); // §IV's parameters satisfy Theorem 1 on the reference contour
+/// assert!((report.assumption4.g - 1.1665).abs() < 1e-4);
+/// ```
 pub fn audit(
-    plant: &PlantParams,
-    method: crate::plant::Discretisation,
+    model: &Model,
     path: &dyn Path,
     horizon: usize,
     v_max: f64,
     contraction: &ContractionSettings,
 ) -> AuditReport {
-    let model = plant.discrete(method);
-    let xd0 = crate::contraction::xi_d(plant, path, 0.0);
-    let residual = (model.step(&xd0, &crate::plant::Input::zeros()) - xd0).norm();
+    let xd0 = model.at_rest(path, 0.0);
+    let residual = model.equilibrium_residual(path);
     let assumption1 = Assumption1Check { equilibrium_residual: residual, pass: residual <= 1e-9 * (1.0 + xd0.norm()) };
-    let g = g_assumption4(plant, path);
+    let g = g_assumption4(model, path);
     let assumption4 = Assumption4Check { g, pass: g.is_finite() };
     let theorem1 = theorem1(g, horizon, v_max, contraction);
     let pass = assumption1.pass && assumption4.pass && theorem1.stable;
     AuditReport {
         horizon,
         v_max,
-        contraction: *contraction,
+        contraction: contraction.clone(),
         sigma_max: contraction.sigma_max(),
         assumption1,
         assumption4,

@@ -1,28 +1,41 @@
 //! Trajectory approximation (§III-A-2): the shifted previous plan, and Procedure 1 for k = 0.
 
-use crate::error::{require_positive, ConfigError};
-use crate::plant::Input;
-use crate::qp::{Plan, QpSolution, QpStatus};
+use crate::error::{require_positive, OutOfRange};
+use crate::model::Vector;
+use crate::plan::Plan;
+use crate::qp::{QpSolution, QpStatus};
 use serde::{Deserialize, Serialize};
 
 /// §III-A-2: drop the first element of the last optimal plan and append a feasible input
 /// û*_{k+N−1} = `u_append`, v̂*_{k+N−1} = `v_append` (the paper: typically 0).
-pub fn shift(plan: &Plan, u_append: Input, v_append: f64) -> Plan {
+pub fn shift(plan: &Plan, u_append: &Vector, v_append: f64) -> Plan {
     let mut shifted = plan.clone();
     shift_in_place(&mut shifted, u_append, v_append);
     shifted
 }
 
 /// [`shift`] in place: no allocation.
-pub fn shift_in_place(plan: &mut Plan, u_append: Input, v_append: f64) {
+pub fn shift_in_place(plan: &mut Plan, u_append: &Vector, v_append: f64) {
     if plan.is_empty() {
         return;
     }
     plan.u.rotate_left(1);
     plan.v.rotate_left(1);
     let n = plan.len();
-    plan.u[n - 1] = u_append;
+    crate::plan::assign(&mut plan.u[n - 1], u_append);
     plan.v[n - 1] = v_append;
+}
+
+/// [`shift_in_place`] with the paper's typical û*_{k+N−1} = 0, v̂*_{k+N−1} = 0 appended.
+pub fn shift_zero_in_place(plan: &mut Plan) {
+    if plan.is_empty() {
+        return;
+    }
+    plan.u.rotate_left(1);
+    plan.v.rotate_left(1);
+    let n = plan.len();
+    plan.u[n - 1].fill(0.0);
+    plan.v[n - 1] = 0.0;
 }
 
 /// Tolerances of Procedure 1 step 5.
@@ -45,11 +58,11 @@ impl Default for Procedure1Settings {
 
 impl Procedure1Settings {
     /// ε_u, ε_v > 0 and at least one iteration.
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub fn validate(&self) -> Result<(), OutOfRange> {
         require_positive("procedure1.eps_u", self.eps_u)?;
         require_positive("procedure1.eps_v", self.eps_v)?;
         if self.max_iter == 0 {
-            return Err(ConfigError::out_of_range("procedure1.max_iter", 0, ">= 1"));
+            return Err(OutOfRange::new("procedure1.max_iter", 0, ">= 1"));
         }
         Ok(())
     }

@@ -2,12 +2,14 @@
 //! spec/golden-format.md). Re-bless the baselines with `MPCC_BLESS=1 cargo test --release
 //! --test spec_closed_loop` (CSV) and `INSTA_UPDATE=always` (snapshots).
 
-use mpcc::closed_loop::*;
+use mpcc::controller::*;
+use mpcc::simulation::*;
 use mpcc::config::RunConfig;
 use mpcc::contraction::linearisation_error_21;
 use mpcc::golden::{compare, default_tolerance, Trajectory};
 use mpcc::path::Path;
-use mpcc::plant::{Discretisation, Input};
+use mpcc::model::xy_table::Discretisation;
+use mpcc::model::Vector;
 use mpcc::reference::*;
 use std::path::PathBuf;
 use std::sync::OnceLock;
@@ -35,12 +37,12 @@ fn step_applies_the_first_element_and_shifts_the_plan() {
     let path = reference_path();
     let sim = SimulationSettings::nominal(Discretisation::Zoh);
     let s = settings_for(&TABLE_III[0], &ReproduceOptions::default());
-    let mut c = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
+    let mut c = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
     let p0 = path.point(path.theta_start()).pos;
     let xi = sim.model.equilibrium(p0.x, p0.y);
     c.initialise(&xi, path.theta_start());
     assert_eq!(c.k(), 0);
-    let out = c.step(&xi, path.theta_start());
+    let out = c.step(&xi, path.theta_start()).clone();
     let sol = c.last_solution().cloned().unwrap();
     // step 5: the first elements are applied
     assert_eq!(out.u, sol.plan.u[0]);
@@ -48,7 +50,7 @@ fn step_applies_the_first_element_and_shifts_the_plan() {
     assert!(out.v > 0.0 && out.v <= s.v_max && out.u.amax() <= 1.0);
     // step 6: the warm start is the shifted solution with a zero appended
     assert_eq!(&c.warm_start().u[..49], &sol.plan.u[1..]);
-    assert_eq!(c.warm_start().u[49], Input::zeros());
+    assert_eq!(c.warm_start().u[49], Vector::zeros(2));
     // step 7: k advances; block (17): k = 1 is l = 0, m = 1, so the constraint binds stage N − 1
     assert_eq!(c.k(), 1);
     assert_eq!(c.contraction_constraint(&xi, path.theta_start()).unwrap().stage, 49);
@@ -84,7 +86,7 @@ fn binding_run() -> &'static (RunConfig, RunResult) {
     RUN.get_or_init(|| {
         let cfg = RunConfig::read(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(BINDING_CONFIG)).unwrap();
         let path = cfg.path.build().unwrap();
-        let run = simulate(path.as_ref(), &cfg.simulation(), &cfg.controller).unwrap();
+        let run = cfg.closed_loop(path.as_ref()).unwrap().run();
         (cfg, run)
     })
 }
@@ -95,11 +97,12 @@ const BINDING_CONFIG: &str = "configs/contraction_binding.toml";
 /// relative to the bound: (26) with the constraint enforced at m = N − 1 says it is ≤ 0 up to the
 /// QCQP's tolerance on a nominal loop (the prediction of ξ_{(l+1)N} one step ahead is exact).
 fn worst_excess_19(cfg: &RunConfig, run: &RunResult) -> f64 {
-    let c = cfg.controller.contraction.unwrap();
+    let c = cfg.controller.contraction.clone().unwrap();
     let path = cfg.path.build().unwrap();
+    let model = cfg.controller_model().unwrap();
     let mut worst = f64::NEG_INFINITY;
     for w in run.blocks.windows(2) {
-        let lin = linearisation_error_21(&c, &cfg.plant, path.as_ref(), w[0].theta_hat_end, w[1].theta);
+        let lin = linearisation_error_21(&c, &model, path.as_ref(), w[0].theta_hat_end, w[1].theta);
         worst = worst.max((w[1].v_norm - w[0].bound - lin) / w[0].bound);
     }
     worst
@@ -127,14 +130,15 @@ fn contraction_19_holds_at_every_block_end_where_it_binds() {
     plain.contraction = None;
     plain.backend = mpcc::qp::BackendKind::Riccati;
     let path = cfg.path.build().unwrap();
-    let free = simulate(path.as_ref(), &cfg.simulation(), &plain).unwrap();
-    let c = cfg.controller.contraction.unwrap();
-    let g = mpcc::stability::g_assumption4(&cfg.plant, path.as_ref());
+    let free = simulate(path.as_ref(), &cfg.simulation().unwrap(), &plain).unwrap();
+    let c = cfg.controller.contraction.clone().unwrap();
+    let model = cfg.controller_model().unwrap();
+    let g = mpcc::stability::g_assumption4(&model, path.as_ref());
     let l1 = mpcc::stability::lemma1(g, cfg.controller.horizon, cfg.controller.v_max, &c);
     let n = cfg.controller.horizon;
     let v_at = |r: &StepRecord| {
-        let xi = mpcc::plant::State::from_column_slice(&r.xi);
-        c.v_norm(&mpcc::contraction::xi_tilde(&cfg.plant, path.as_ref(), &xi, r.theta), r.theta)
+        let xi = Vector::from_column_slice(&r.xi);
+        c.v_norm(&mpcc::contraction::xi_tilde(&model, path.as_ref(), &xi, r.theta), r.theta)
     };
     let (a, b) = (&free.log[0], &free.log[n]);
     let allowance = l1.bound_25(&c, n, cfg.controller.v_max, a.theta);
@@ -147,8 +151,9 @@ fn contraction_19_holds_at_every_block_end_of_the_table_iii_runs() {
     // There the constraint never binds; (19) still holds at every block end up to (21)'s error.
     for (row, run) in TABLE_III.iter().zip(runs()) {
         let cfg = RunConfig {
-            plant: mpcc::plant::PlantParams::table_ii(),
+            plant: None,
             discretisation: Discretisation::Zoh,
+            model: None,
             path: mpcc::config::PathConfig::Reference,
             controller: settings_for(row, &ReproduceOptions::default()),
         };

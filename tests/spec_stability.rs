@@ -2,10 +2,12 @@
 //! (spec/s3b-stability.md).
 
 use approx::assert_relative_eq;
-use mpcc::closed_loop::*;
+use mpcc::controller::*;
+use mpcc::model::Vector;
+use mpcc::simulation::*;
 use mpcc::contraction::*;
 use mpcc::path::*;
-use mpcc::plant::{Discretisation, PlantParams, State};
+use mpcc::model::xy_table::{Discretisation, PlantParams};
 use mpcc::reference::*;
 use mpcc::stability::*;
 use proptest::prelude::*;
@@ -14,18 +16,19 @@ use proptest::prelude::*;
 fn xi_d_lies_on_the_equilibrium_manifold_assumption_1() {
     let plant = PlantParams::table_ii();
     let path = reference_path();
-    let model = plant.discrete(Discretisation::Zoh);
+    let model = plant.model(Discretisation::Zoh);
     for th in [path.theta_start(), -80.0, -3.0, 0.0] {
-        let xd = xi_d(&plant, &path, th);
+        let xd = xi_d(&model, &path, th);
         // ξ_d(θ) is an equilibrium of (1) with u = 0 for every θ, in particular θ = 0.
-        assert!((model.step(&xd, &nalgebra::Vector2::zeros()) - xd).norm() < 1e-10);
+        assert!((model.dynamics().step(&xd, &Vector::zeros(2)) - &xd).norm() < 1e-10);
         assert_relative_eq!(xd[2], xd[0] / plant.tau, max_relative = 1e-15);
         assert_eq!([xd[3], xd[4], xd[6], xd[7]], [0.0; 4]);
     }
+    assert!(model.equilibrium_residual(&path) < 1e-10);
     // ∇ξ_d matches central differences of ξ_d.
     let (th, h) = (-50.0, 1e-6);
-    let fd = (xi_d(&plant, &path, th + h) - xi_d(&plant, &path, th - h)) / (2.0 * h);
-    assert!((fd - grad_xi_d(&plant, &path, th)).norm() < 1e-7);
+    let fd = (xi_d(&model, &path, th + h) - xi_d(&model, &path, th - h)) / (2.0 * h);
+    assert!((fd - grad_xi_d(&model, &path, th)).norm() < 1e-7);
 }
 
 #[test]
@@ -47,18 +50,18 @@ fn block_index_17_follows_table_i() {
 fn v_norm_18_is_a_norm_while_the_printed_quadratic_form_is_not() {
     // errata E5: with √(ξᵀPξ) the triangle inequality (26) holds; with ξᵀPξ it fails.
     let c = ContractionSettings::paper();
-    let a = State::from_element(100.0);
-    let b = State::from_element(100.0);
-    let lhs = c.v_norm(&(a + b), 0.0);
+    let a = Vector::from_element(8, 100.0);
+    let b = Vector::from_element(8, 100.0);
+    let lhs = c.v_norm(&(&a + &b), 0.0);
     assert!(lhs <= c.v_norm(&a, 0.0) + c.v_norm(&b, 0.0) + 1e-12);
-    let lhs_p = c.v_norm_as_printed(&(a + b), 0.0);
+    let lhs_p = c.v_norm_as_printed(&(&a + &b), 0.0);
     assert!(
         lhs_p > c.v_norm_as_printed(&a, 0.0) + c.v_norm_as_printed(&b, 0.0),
         "printed form obeys the triangle inequality?"
     );
     // and the √ form is what Lemma 1's √σmax bound needs: ‖ξ, 0‖_V ≤ √σmax ‖ξ‖.
     assert!(c.v_norm(&a, 0.0) <= c.sigma_max().sqrt() * a.norm() + 1e-15);
-    assert_relative_eq!(c.v_norm(&State::zeros(), -2.0), 200.0);
+    assert_relative_eq!(c.v_norm(&Vector::zeros(8), -2.0), 200.0);
 }
 
 #[test]
@@ -73,13 +76,13 @@ fn contraction_bound_19_has_two_regimes() {
 fn g_of_assumption_4_is_exact_for_lines_and_arcs() {
     let plant = PlantParams::table_ii();
     let line = Line::new([0.0, 0.0], [10.0, 3.0]).unwrap();
-    assert_eq!(g_assumption4(&plant, &line), 0.0);
+    assert_eq!(g_assumption4(&plant.model(Discretisation::Zoh), &line), 0.0);
     // arc of radius r: ‖½∇²ξ_d‖ = (1/2r) √(1 + 1/τ²) (x_d'' and ψ_d'' = x_d''/τ components).
     let r = 2.5;
     let arc = Arc::new([0.0, 0.0], r, 0.3, 2.0).unwrap();
     let exact = 0.5 / r * (1.0 + 1.0 / plant.tau.powi(2)).sqrt();
     // 1e-14: the same few operations in another order.
-    assert_relative_eq!(g_assumption4(&plant, &arc), exact, max_relative = 1e-14);
+    assert_relative_eq!(g_assumption4(&plant.model(Discretisation::Zoh), &arc), exact, max_relative = 1e-14);
 }
 
 /// max over [0, 1] of |c(t)|² for a vector cubic c given by its values at t = 0, 1/3, 2/3, 1, by an
@@ -139,7 +142,7 @@ fn g_of_assumption_4_is_a_tight_upper_bound_on_splines_by_an_independent_computa
             exact = exact.max(max_norm2_of_cubic(&[at(0.0), at(1.0 / 3.0), at(2.0 / 3.0), at(1.0)]));
         }
         let exact = 0.5 * eta * exact.sqrt();
-        let g = g_assumption4(&plant, &path);
+        let g = g_assumption4(&plant.model(Discretisation::Zoh), &path);
         // Upper bound, and tight: the certified bound is within 1e-9 relative of the maximum (the
         // bound's tolerance is 1e-10 of the coefficients' size; the independent route's root and
         // interpolation errors are ~1e-10).
@@ -163,10 +166,10 @@ fn g_is_infinite_for_a_path_without_a_bound_and_a_cusp_is_rejected() {
         }
     }
     let plant = PlantParams::table_ii();
-    assert_eq!(g_assumption4(&plant, &Unknown), f64::INFINITY);
+    assert_eq!(g_assumption4(&plant.model(Discretisation::Zoh), &Unknown), f64::INFINITY);
     let t = theorem1(f64::INFINITY, 50, 0.22, &ContractionSettings::paper());
     assert!(!t.stable && !t.condition1.pass && !t.condition2.pass);
-    let a = audit(&plant, Discretisation::Zoh, &Unknown, 50, 0.22, &ContractionSettings::paper());
+    let a = audit(&plant.model(Discretisation::Zoh), &Unknown, 50, 0.22, &ContractionSettings::paper());
     assert!(!a.pass && !a.assumption4.pass);
     // The cusp of the issue: the spline through it has no arc-length parameterisation.
     let e = QuinticSpline::through(&[[0.0, 0.0], [10.0, 0.0], [0.0, 0.0]], SplineOptions::default()).unwrap_err();
@@ -177,7 +180,7 @@ fn g_is_infinite_for_a_path_without_a_bound_and_a_cusp_is_rejected() {
 fn theorem_1_holds_for_the_paper_parameters_on_the_reference_contour() {
     let plant = PlantParams::table_ii();
     let c = ContractionSettings::paper();
-    let g = g_assumption4(&plant, &reference_path());
+    let g = g_assumption4(&plant.model(Discretisation::Zoh), &reference_path());
     let t = theorem1(g, 50, REFERENCE_V_MAX, &c);
     assert!(t.stable && t.condition1.pass && t.condition2.pass && t.remark3.pass, "{t:?}");
     // λ1 = √σ G N v / p and λ2 = √σ G N² v², recomputed by hand.
@@ -197,23 +200,23 @@ fn each_condition_of_theorem_1_can_fail() {
     let g = 1.0;
     let base = ContractionSettings::paper();
     // condition 1 / (32): α + λ1 ≥ 1 — but the printed "α − λ1 < 1" still passes (errata E4).
-    let c1 = ContractionSettings { alpha: 0.9999, ..base };
+    let c1 = ContractionSettings { alpha: 0.9999, ..base.clone() };
     let t = theorem1(g, 50, 0.22, &c1);
     assert!(!t.condition1.pass && t.condition1_as_printed.pass && !t.stable);
     assert!(t.condition1.margin < 0.0);
     // condition 2 / (28): α̃ ≤ λ2
-    let c2 = ContractionSettings { alpha_tilde: 0.1, ..base };
+    let c2 = ContractionSettings { alpha_tilde: 0.1, ..base.clone() };
     let t = theorem1(g, 50, 0.22, &c2);
     assert!(!t.condition2.pass && t.condition1.pass && !t.stable);
     assert_relative_eq!(t.alpha_tilde_min, t.lemma1.lambda2);
     // Remark 3: p too small makes λ1 ≥ 1, and no α ∈ (0, 1) can satisfy (32).
-    let c3 = ContractionSettings { p: 1e-3, ..base };
+    let c3 = ContractionSettings { p: 1e-3, ..base.clone() };
     let t = theorem1(g, 50, 0.22, &c3);
     assert!(!t.remark3.pass && !t.condition1.pass && t.alpha_max <= 0.0);
     // Remark 5: p above p_min_for_alpha restores condition 1 for α = 0.997.
-    let c4 = ContractionSettings { p: t.p_min_for_alpha * 1.01, ..c3 };
+    let c4 = ContractionSettings { p: t.p_min_for_alpha * 1.01, ..c3.clone() };
     assert!(theorem1(g, 50, 0.22, &c4).condition1.pass);
-    let c5 = ContractionSettings { p: t.p_min_for_alpha * 0.99, ..c3 };
+    let c5 = ContractionSettings { p: t.p_min_for_alpha * 0.99, ..c3.clone() };
     assert!(!theorem1(g, 50, 0.22, &c5).condition1.pass);
 }
 
@@ -221,21 +224,21 @@ fn each_condition_of_theorem_1_can_fail() {
 fn contraction_settings_are_validated() {
     let base = ContractionSettings::paper();
     for (c, field) in [
-        (ContractionSettings { alpha: 1.0, ..base }, "contraction.alpha"),
-        (ContractionSettings { alpha: 0.0, ..base }, "contraction.alpha"),
-        (ContractionSettings { alpha_tilde: 0.0, ..base }, "contraction.alpha_tilde"),
-        (ContractionSettings { p: -1.0, ..base }, "contraction.p"),
+        (ContractionSettings { alpha: 1.0, ..base.clone() }, "contraction.alpha"),
+        (ContractionSettings { alpha: 0.0, ..base.clone() }, "contraction.alpha"),
+        (ContractionSettings { alpha_tilde: 0.0, ..base.clone() }, "contraction.alpha_tilde"),
+        (ContractionSettings { p: -1.0, ..base.clone() }, "contraction.p"),
         (
-            ContractionSettings { p_diag: Some([1e-5, 1e-5, -1.0, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5]), ..base },
+            ContractionSettings { p_diag: Some(vec![1e-5, 1e-5, -1.0, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5]), ..base.clone() },
             "contraction.p_diag[2]",
         ),
     ] {
-        let e = c.validate().unwrap_err().to_string();
+        let e = c.validate(8).unwrap_err().to_string();
         assert!(e.contains(field), "{e}");
     }
 }
 
-/// Runs a closed loop by hand and checks Lemma 1 (22) at every block end.
+/// Runs a closed loop and checks Lemma 1 (22) at every block end.
 fn check_lemma1(
     path: &dyn Path,
     q_c: f64,
@@ -246,42 +249,28 @@ fn check_lemma1(
     steps: usize,
 ) -> Result<usize, String> {
     let plant = PlantParams::table_ii();
+    let model = plant.model(Discretisation::Zoh);
     let mut s = ControllerSettings::paper(q_c, q_theta, v_max);
     s.horizon = horizon;
     let c = ContractionSettings::paper();
-    s.contraction = Some(c);
-    let model = plant.discrete(Discretisation::Zoh);
-    let g = g_assumption4(&plant, path);
+    s.contraction = Some(c.clone());
+    let g = g_assumption4(&model, path);
     let l1 = lemma1(g, horizon, v_max, &c);
-    let mut ctrl = Controller::new(path, plant, Discretisation::Zoh, s).map_err(|e| e.to_string())?;
+    let ctrl = Controller::new(path, model.clone(), s).map_err(|e| e.to_string())?;
     let p0 = path.point(path.theta_start()).pos;
-    let mut xi = plant.equilibrium(p0.x + offset[0], p0.y + offset[1]);
-    let mut th = path.theta_start();
-    ctrl.initialise(&xi, th);
-    let mut pending: Option<(mpcc::qp::SocConstraint, f64)> = None;
+    let xi = plant.equilibrium(p0.x + offset[0], p0.y + offset[1]);
+    let options = RunOptions { max_steps: steps, ..RunOptions::default() };
+    let run = ClosedLoop::new(ctrl, Plant::nominal(&model), options, xi, path.theta_start()).map_err(|e| e.to_string())?;
+    let blocks = run.run().blocks;
     let mut checked = 0;
-    for k in 0..steps {
-        if k % horizon == 0 {
-            if let Some((soc, v_ln)) = pending.take() {
-                // the actual linearisation error of (21) at θ_{(l+1)N}, in the V-norm with θ = 0
-                let lin = soc.xi_d + soc.grad_xi_d * (th - soc.theta_hat);
-                let err = c.v_norm(&(xi_d(&plant, path, th) - lin), 0.0);
-                let bound = l1.bound(v_ln);
-                if err > bound * (1.0 + 1e-9) + 1e-15 {
-                    return Err(format!("block ending at {k}: error {err:e} > bound {bound:e}"));
-                }
-                checked += 1;
-            }
+    for w in blocks.windows(2) {
+        // the actual linearisation error of (21) at θ_{(l+1)N}, in the V-norm with θ = 0
+        let err = linearisation_error_21(&c, &model, path, w[0].theta_hat_end, w[1].theta);
+        let bound = l1.bound(w[0].v_norm);
+        if err > bound * (1.0 + 1e-9) + 1e-15 {
+            return Err(format!("block ending at {}: error {err:e} > bound {bound:e}", w[1].k));
         }
-        let out = ctrl.step(&xi, th);
-        if k % horizon == 0 {
-            pending = out.constraint.map(|soc| (soc, out.v_norm_block.unwrap_or(0.0)));
-        }
-        xi = model.step(&xi, &out.u);
-        th += out.v;
-        if th >= -1e-3 {
-            break;
-        }
+        checked += 1;
     }
     Ok(checked)
 }
@@ -306,33 +295,28 @@ fn the_qcqp_20_is_solved_when_the_qp_violates_the_contraction() {
     // α̃ = 900 demands 9 mm of progress per block: more than the QP plans while accelerating
     // from rest, so the QCQP must act; each QCQP solution satisfies the linearised (20).
     let path = reference_path();
-    let sim = SimulationSettings::nominal(Discretisation::Zoh);
+    let mut sim = SimulationSettings::nominal(Discretisation::Zoh);
+    sim.max_steps = 150;
     let mut s = settings_for(&TABLE_III[0], &ReproduceOptions::default());
     s.contraction = Some(ContractionSettings { alpha_tilde: 900.0, ..ContractionSettings::paper() });
-    let mut ctrl = Controller::new(&path, sim.model, Discretisation::Zoh, s).unwrap();
-    let model = sim.plant.discrete(Discretisation::Zoh);
-    let p0 = path.point(path.theta_start()).pos;
-    let mut xi = sim.model.equilibrium(p0.x, p0.y);
-    let mut th = path.theta_start();
-    ctrl.initialise(&xi, th);
+    let (xi, th) = rest_at_start(&path, &sim.controller_model());
+    let mut run = closed_loop(&path, &sim, &s, xi, th).unwrap();
     let mut qcqp = 0;
-    for _ in 0..150 {
-        let out = ctrl.step(&xi, th);
-        if out.contraction == ContractionOutcome::QcqpSolved {
+    while let Some(step) = run.advance() {
+        if step.output.is_some_and(|o| o.contraction == ContractionOutcome::QcqpSolved) {
             qcqp += 1;
-            let soc = out.constraint.unwrap();
-            let sol = ctrl.last_solution().unwrap();
+            let soc = step.controller.last_constraint().unwrap();
+            let sol = step.controller.last_solution().unwrap();
             let i = soc.stage - 1;
-            // 1e-6 relative: the interior-point tolerance on a cone of this scale.
+            // 1e-9 relative: the QCQP is accepted at KKT residuals ≤ 1e-9 (ACCEPT_KKT), whose
+            // primal part bounds the cone's violation relative to the data's scale.
             assert!(
-                soc.lhs(&sol.xi[i], sol.theta[i]) <= soc.rhs * (1.0 + 1e-6),
+                soc.lhs(&sol.xi[i], sol.theta[i]) <= soc.rhs * (1.0 + 1e-9),
                 "{} > {}",
                 soc.lhs(&sol.xi[i], sol.theta[i]),
                 soc.rhs
             );
         }
-        xi = model.step(&xi, &out.u);
-        th += out.v;
     }
     assert!(qcqp > 0, "the QCQP was never needed");
     eprintln!("QCQP solved on {qcqp} of 150 steps");
@@ -362,36 +346,38 @@ fn p_of_18_may_be_any_symmetric_positive_definite_matrix() {
         g[(i + 1, i)] = s;
         q = g * q;
     }
-    let d = nalgebra::SMatrix::<f64, 8, 8>::from_diagonal(&State::from_fn(|i, _| 1e-3 * (i + 1) as f64));
-    let p = q.transpose() * d * q;
-    let c = ContractionSettings::paper().with_p_matrix(p);
-    c.validate().unwrap();
+    let d = nalgebra::SMatrix::<f64, 8, 8>::from_diagonal(&nalgebra::SVector::<f64, 8>::from_fn(|i, _| 1e-3 * (i + 1) as f64));
+    let p = mpcc::model::Matrix::from_column_slice(8, 8, (q.transpose() * d * q).as_slice());
+    let c = ContractionSettings::paper().with_p_matrix(&p);
+    c.validate(8).unwrap();
     // σmax is the largest eigenvalue (8e-3), not the largest entry or diagonal element
     assert_relative_eq!(c.sigma_max(), 8e-3, max_relative = 1e-12);
     assert!(p.diagonal().max() < 7.9e-3);
     // P = LᵀL, and the V-norm (18) is √(ξ̃ᵀPξ̃) + p|θ| (errata E5)
     let l = c.chol_upper();
     assert_relative_eq!(l.transpose() * l, p, max_relative = 1e-12, epsilon = 1e-15);
-    let xi = State::from_fn(|i, _| (i as f64 - 3.5) * 7.0);
-    assert_relative_eq!(c.v_norm(&xi, -2.0), (xi.transpose() * p * xi)[0].sqrt() + 200.0, max_relative = 1e-13);
+    let xi = Vector::from_fn(8, |i, _| (i as f64 - 3.5) * 7.0);
+    assert_relative_eq!(c.v_norm(&xi, -2.0), xi.dot(&(&p * &xi)).sqrt() + 200.0, max_relative = 1e-13);
     // the diagonal shorthand and the full form agree
-    let diag = ContractionSettings { p_diag: Some([2e-3; 8]), ..ContractionSettings::paper() };
-    let full = ContractionSettings::paper().with_p_matrix(nalgebra::SMatrix::<f64, 8, 8>::identity() * 2e-3);
+    let diag = ContractionSettings { p_diag: Some(vec![2e-3; 8]), ..ContractionSettings::paper() };
+    let full = ContractionSettings::paper().with_p_matrix(&(mpcc::model::Matrix::identity(8, 8) * 2e-3));
     assert_relative_eq!(diag.v_norm(&xi, -1.0), full.v_norm(&xi, -1.0), max_relative = 1e-14);
     assert_eq!(diag.sigma_max(), full.sigma_max());
     // rejected: asymmetric, indefinite, both forms, neither
-    let mut asym = p;
+    let mut asym = p.clone();
     asym[(0, 5)] += 1e-6;
-    let e = ContractionSettings::paper().with_p_matrix(asym).validate().unwrap_err().to_string();
+    let e = ContractionSettings::paper().with_p_matrix(&asym).validate(8).unwrap_err().to_string();
     assert!(e.contains("contraction.p_matrix[5][0]") && e.contains("symmetric"), "{e}");
-    let mut indef = p;
+    let mut indef = p.clone();
     indef[(3, 3)] = -1e-3;
-    let e = ContractionSettings::paper().with_p_matrix(indef).validate().unwrap_err().to_string();
+    let e = ContractionSettings::paper().with_p_matrix(&indef).validate(8).unwrap_err().to_string();
     assert!(e.contains("contraction.p_matrix") && e.contains("positive definite"), "{e}");
-    let both = ContractionSettings { p_matrix: c.p_matrix, ..ContractionSettings::paper() };
-    assert!(both.validate().unwrap_err().to_string().contains("exactly one"));
+    let both = ContractionSettings { p_matrix: c.p_matrix.clone(), ..ContractionSettings::paper() };
+    assert!(both.validate(8).unwrap_err().to_string().contains("exactly one"));
     let neither = ContractionSettings { p_diag: None, ..ContractionSettings::paper() };
-    assert!(neither.validate().unwrap_err().to_string().contains("exactly one"));
+    assert!(neither.validate(8).unwrap_err().to_string().contains("exactly one"));
+    let short = ContractionSettings { p_diag: Some(vec![1.0; 7]), ..ContractionSettings::paper() };
+    assert!(short.validate(8).unwrap_err().to_string().contains("8 entries"));
 }
 
 /// The half circle of issue 11 (Euler model and plant), where (20) binds with P = 9 I.
@@ -399,7 +385,7 @@ fn half_circle_settings(alpha_tilde: f64) -> (Arc, SimulationSettings, Controlle
     let path = Arc::new([0.0, 50.0], 50.0, -std::f64::consts::FRAC_PI_2, std::f64::consts::PI).unwrap();
     let sim = SimulationSettings::nominal(Discretisation::Euler);
     let mut s = ControllerSettings::paper(10.0, 10.0, 0.5);
-    s.contraction = Some(ContractionSettings { p_diag: Some([9.0; 8]), alpha_tilde, ..ContractionSettings::paper() });
+    s.contraction = Some(ContractionSettings { p_diag: Some(vec![9.0; 8]), alpha_tilde, ..ContractionSettings::paper() });
     (path, sim, s)
 }
 
@@ -427,10 +413,10 @@ impl mpcc::qp::QpBackend for Failing {
 fn step_4_reports_a_failed_qp_a_failed_qcqp_and_an_infeasible_qcqp_and_applies_the_fallbacks() {
     use mpcc::qp::{ClarabelBackend, QpBackend, QpStatus};
     let (path, sim, s) = half_circle_settings(4.138);
-    let (xi, th) = rest_at_start(&path, &sim.plant);
+    let (xi, th) = rest_at_start(&path, &sim.controller_model());
     let failing = |fail_qp, fail_qcqp| {
         let inner = ClarabelBackend::new(s.solver);
-        let c = Controller::new(&path, sim.model, Discretisation::Euler, s.clone()).unwrap();
+        let c = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
         c.with_backend(Box::new(Failing { inner, fail_qp, fail_qcqp }))
     };
     // The QP fails: (20) cannot be checked, the fallback plan is applied (bug 2: this was logged
@@ -451,7 +437,7 @@ fn step_4_reports_a_failed_qp_a_failed_qcqp_and_an_infeasible_qcqp_and_applies_t
     // one block, i.e. 150 mm of progress where N v_max = 25 mm is possible. Clarabel's certificate
     // passes the independent Farkas check, and the QP's solution is applied.
     let (path, sim, s) = half_circle_settings(15_000.0);
-    let mut c = Controller::new(&path, sim.model, Discretisation::Euler, s.clone()).unwrap();
+    let mut c = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
     c.initialise(&xi, th);
     let mut problem = c.problem(&xi, th, c.warm_start());
     let qp = ClarabelBackend::new(s.solver).solve(&problem);
@@ -476,8 +462,8 @@ fn step_4_reports_a_failed_qp_a_failed_qcqp_and_an_infeasible_qcqp_and_applies_t
 fn a_farkas_certificate_is_checked_independently_of_the_solver() {
     use mpcc::qp::kkt::farkas_certificate;
     let (path, sim, s) = half_circle_settings(15_000.0);
-    let (xi, th) = rest_at_start(&path, &sim.plant);
-    let mut c = Controller::new(&path, sim.model, Discretisation::Euler, s.clone()).unwrap();
+    let (xi, th) = rest_at_start(&path, &sim.controller_model());
+    let mut c = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
     c.initialise(&xi, th);
     let mut problem = c.problem(&xi, th, c.warm_start());
     problem.contraction = c.contraction_constraint(&xi, th);
@@ -505,27 +491,29 @@ fn a_farkas_certificate_is_checked_independently_of_the_solver() {
 
 #[test]
 fn linearisation_21_is_about_the_warm_start_end_and_constant_over_a_block() {
-    let (path, sim, s) = half_circle_settings(4.138);
-    let c = s.contraction.unwrap();
+    let (path, mut sim, s) = half_circle_settings(4.138);
+    let c = s.contraction.clone().unwrap();
     let n = s.horizon;
-    let model = sim.model.discrete(Discretisation::Euler);
-    let mut ctrl = Controller::new(&path, sim.model, Discretisation::Euler, s.clone()).unwrap();
-    let (mut xi, mut th) = rest_at_start(&path, &sim.plant);
-    ctrl.initialise(&xi, th);
+    sim.max_steps = n + 3;
+    let model = sim.controller_model();
+    let (xi0, th0) = rest_at_start(&path, &model);
+    let mut run = closed_loop(&path, &sim, &s, xi0, th0).unwrap();
     let mut first: Option<mpcc::qp::SocConstraint> = None;
-    for k in 0..n + 3 {
+    while run.has_next_step() {
+        let k = run.k();
         let (_, m) = block_index(k, n);
-        let warm = ctrl.warm_start().clone();
+        let (xi, th) = (run.state().0.clone(), run.state().1);
+        let warm = run.controller().warm_start().clone();
         // what step() will impose, asked before it runs (bug 3: at k = lN this was the last block's)
-        let announced = ctrl.contraction_constraint(&xi, th).unwrap();
-        let out = ctrl.step(&xi, th);
-        let soc = out.constraint.unwrap();
+        let announced = run.controller().contraction_constraint(&xi, th).unwrap();
+        let step = run.advance().unwrap();
+        let soc = step.controller.last_constraint().unwrap().clone();
         assert_eq!(announced, soc, "k = {k}");
         assert_eq!(soc.stage, n - m, "k = {k}: binds stage N − m");
         if m == 0 {
             // (21) about θ̂*_{(l+1)N,lN} = θ_{lN} + Σ_{i<N} v̂_i: the last state of the rollout of the
             // N warm-start inputs, i.e. time lN + N (errata E8), not θ̂*_{lN+N−1}
-            let (_, thetas) = mpcc::ltv::rollout(&model, &xi, th, &warm);
+            let (_, thetas) = mpcc::ltv::rollout(model.dynamics(), &xi, th, &warm);
             // 1e-15: the same sum in another order
             assert_relative_eq!(soc.theta_hat, thetas[n - 1], max_relative = 1e-15);
             assert_relative_eq!(soc.theta_hat, th + warm.v.iter().sum::<f64>(), max_relative = 1e-15);
@@ -533,18 +521,17 @@ fn linearisation_21_is_about_the_warm_start_end_and_constant_over_a_block() {
                 // after Procedure 1 the last warm-start speed is not zero: the readings differ
                 assert!((soc.theta_hat - thetas[n - 2]).abs() > 1e-6, "{} vs {}", soc.theta_hat, thetas[n - 2]);
             }
-            assert_eq!(soc.xi_d, xi_d(&sim.plant, &path, soc.theta_hat));
-            assert_eq!(soc.grad_xi_d, grad_xi_d(&sim.plant, &path, soc.theta_hat));
-            assert_eq!(soc.rhs, c.bound(c.v_norm(&xi_tilde(&sim.plant, &path, &xi, th), th)));
+            assert_eq!(soc.xi_d, xi_d(&model, &path, soc.theta_hat));
+            assert_eq!(soc.grad_xi_d, grad_xi_d(&model, &path, soc.theta_hat));
+            assert_eq!(soc.rhs, c.bound(c.v_norm(&xi_tilde(&model, &path, &xi, th), th)));
             first = Some(soc);
         } else {
             // constant over the block: only the binding stage moves
-            let f = first.unwrap();
-            assert_eq!((soc.theta_hat, soc.rhs, soc.xi_d, soc.grad_xi_d), (f.theta_hat, f.rhs, f.xi_d, f.grad_xi_d));
+            let f = first.clone().unwrap();
+            assert_eq!((soc.theta_hat, soc.rhs, &soc.xi_d, &soc.grad_xi_d), (f.theta_hat, f.rhs, &f.xi_d, &f.grad_xi_d));
         }
-        xi = model.step(&xi, &out.u);
-        th += out.v;
     }
+    assert!(first.is_some_and(|f| f.stage == n), "the second block was reached");
 }
 
 #[test]
@@ -554,7 +541,7 @@ fn linearisations_11_12_use_the_rollout_at_k_plus_1_to_k_plus_n() {
     let path = reference_path();
     let plant = PlantParams::table_ii();
     let model = plant.discrete(Discretisation::Zoh);
-    let plan = mpcc::qp::Plan { u: vec![nalgebra::Vector2::new(0.5, -0.3); 20], v: vec![0.2; 20] };
+    let plan = mpcc::qp::Plan { u: vec![Vector::from_vec(vec![0.5, -0.3]); 20], v: vec![0.2; 20] };
     let p0 = path.point(path.theta_start()).pos;
     let (xi0, th0) = (plant.equilibrium(p0.x, p0.y), path.theta_start());
     let stages = mpcc::ltv::linearise(&path, &model, &xi0, th0, &plan);
@@ -575,12 +562,13 @@ fn lemma_1_is_nearly_attained_when_the_plan_predicted_no_progress_on_an_arc() {
     let plant = PlantParams::table_ii();
     for (r, n, v, sigma) in [(50.0, 50, 0.1, 9.0), (200.0, 20, 0.5, 1e-5), (20.0, 10, 0.05, 1.0)] {
         let arc = Arc::new([3.0, -1.0], r, 0.7, 2.5).unwrap();
-        let c = ContractionSettings { p_diag: Some([sigma; 8]), ..ContractionSettings::paper() };
-        let g = g_assumption4(&plant, &arc);
+        let c = ContractionSettings { p_diag: Some(vec![sigma; 8]), ..ContractionSettings::paper() };
+        let model = plant.model(Discretisation::Zoh);
+        let g = g_assumption4(&plant.model(Discretisation::Zoh), &arc);
         let l1 = lemma1(g, n, v, &c);
         let dtheta = n as f64 * v;
         let theta_ln = arc.theta_start() + 1.0;
-        let err = linearisation_error_21(&c, &plant, &arc, theta_ln, theta_ln + dtheta);
+        let err = linearisation_error_21(&c, &model, &arc, theta_ln, theta_ln + dtheta);
         // ‖ξ̃_{lN}, θ_{lN}‖_V ≥ p|θ_{lN}| puts (22) in its λ2 branch here
         let v_ln = c.p * theta_ln.abs();
         let bound = l1.bound(v_ln);
@@ -607,13 +595,14 @@ proptest! {
         let w = [[0.0, 0.0], [8.0, bend], [14.0, -bend], [22.0, 0.5 * bend]];
         let path = QuinticSpline::through(&w, SplineOptions::default()).unwrap();
         let plant = PlantParams::table_ii();
-        let c = ContractionSettings { p_diag: Some([sigma; 8]), p, ..ContractionSettings::paper() };
+        let c = ContractionSettings { p_diag: Some(vec![sigma; 8]), p, ..ContractionSettings::paper() };
+        let model = plant.model(Discretisation::Zoh);
         let theta_ln = path.theta_start() * (1.0 - frac);
         let end = (theta_ln + n as f64 * v).min(0.0);
         let (theta_hat, theta) = (theta_ln + a * (end - theta_ln), theta_ln + b * (end - theta_ln));
         prop_assert!((theta - theta_hat).powi(2) <= theta_deviation_bound_24(n, v, theta_ln) * (1.0 + 1e-12));
-        let l1 = lemma1(g_assumption4(&plant, &path), n, v, &c);
-        let err = linearisation_error_21(&c, &plant, &path, theta_hat, theta);
+        let l1 = lemma1(g_assumption4(&plant.model(Discretisation::Zoh), &path), n, v, &c);
+        let err = linearisation_error_21(&c, &model, &path, theta_hat, theta);
         let b25 = l1.bound_25(&c, n, v, theta_ln);
         prop_assert!(err <= b25 * (1.0 + 1e-12) + 1e-15, "{err} > (25) {b25}");
         // and (22) with any ξ̃_{lN}: V ≥ p|θ_{lN}|
@@ -644,8 +633,9 @@ fn no_feasible_qcqp_falls_back_to_the_qp_on_binding_settings() {
         q = g * q;
     }
     let full_p = q.transpose()
-        * nalgebra::SMatrix::<f64, 8, 8>::from_diagonal(&State::from_fn(|i, _| 1.0 + i as f64 * 8.0 / 7.0))
+        * nalgebra::SMatrix::<f64, 8, 8>::from_diagonal(&nalgebra::SVector::<f64, 8>::from_fn(|i, _| 1.0 + i as f64 * 8.0 / 7.0))
         * q;
+    let full_p = mpcc::model::Matrix::from_column_slice(8, 8, full_p.as_slice());
     let (half, half_sim, half_s) = half_circle_settings(4.138);
     let with = |q_c: f64, q_theta: f64, v: f64, c: ContractionSettings| {
         let mut s = ControllerSettings::paper(q_c, q_theta, v);
@@ -653,7 +643,7 @@ fn no_feasible_qcqp_falls_back_to_the_qp_on_binding_settings() {
         s
     };
     let binding =
-        ContractionSettings { p_diag: Some([9.0; 8]), alpha: 0.5, alpha_tilde: 450.0, ..ContractionSettings::paper() };
+        ContractionSettings { p_diag: Some(vec![9.0; 8]), alpha: 0.5, alpha_tilde: 450.0, ..ContractionSettings::paper() };
     let mut line_sim = half_sim.clone();
     line_sim.max_steps = 150;
     let zoh = SimulationSettings::nominal(Discretisation::Zoh);
@@ -668,14 +658,14 @@ fn no_feasible_qcqp_falls_back_to_the_qp_on_binding_settings() {
                 1000.0,
                 0.1,
                 0.2,
-                ContractionSettings { p_diag: Some([4.0; 8]), alpha: 0.5, alpha_tilde: 200.0, ..binding },
+                ContractionSettings { p_diag: Some(vec![4.0; 8]), alpha: 0.5, alpha_tilde: 200.0, ..binding.clone() },
             ),
         ),
         (
             "reference, (1000, 0.1), full P",
             &reference,
             zoh.clone(),
-            with(1000.0, 0.1, 0.22, binding.with_p_matrix(full_p)),
+            with(1000.0, 0.1, 0.22, binding.with_p_matrix(&full_p)),
         ),
     ];
     let results: Vec<_> = std::thread::scope(|sc| {

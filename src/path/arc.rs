@@ -1,5 +1,5 @@
 use super::{Path, PathPoint};
-use crate::error::{require_finite, require_positive, ConfigError};
+use crate::error::{require_finite, require_positive, OutOfRange, PathError};
 use nalgebra::{Matrix2, Vector2};
 
 /// A circular arc, exactly arc-length parameterised: centre, radius, start angle (rad, of
@@ -14,13 +14,13 @@ pub struct Arc {
 
 impl Arc {
     /// An arc; radius > 0, sweep ≠ 0 and |sweep| ≤ 2π.
-    pub fn new(centre: [f64; 2], radius: f64, start_angle: f64, sweep: f64) -> Result<Self, ConfigError> {
+    pub fn new(centre: [f64; 2], radius: f64, start_angle: f64, sweep: f64) -> Result<Self, PathError> {
         require_finite("path.centre[0]", centre[0])?;
         require_finite("path.centre[1]", centre[1])?;
         require_positive("path.radius", radius)?;
         require_finite("path.start_angle", start_angle)?;
         if !(sweep.is_finite() && sweep != 0.0 && sweep.abs() <= std::f64::consts::TAU) {
-            return Err(ConfigError::out_of_range("path.sweep", sweep, "non-zero with |sweep| <= 2π"));
+            return Err(PathError::Parameter(OutOfRange::new("path.sweep", sweep, "non-zero with |sweep| <= 2π")));
         }
         Ok(Arc { centre: Vector2::from(centre), radius, start_angle, sweep })
     }

@@ -1,5 +1,5 @@
 use super::{Path, PathPoint};
-use crate::error::ConfigError;
+use crate::error::{OutOfRange, PathError};
 use nalgebra::{Matrix2, Vector2};
 
 /// A straight segment from `start` to `end`, exactly arc-length parameterised.
@@ -12,17 +12,17 @@ pub struct Line {
 
 impl Line {
     /// A segment; the two ends must be finite and distinct.
-    pub fn new(start: [f64; 2], end: [f64; 2]) -> Result<Self, ConfigError> {
+    pub fn new(start: [f64; 2], end: [f64; 2]) -> Result<Self, PathError> {
         for (name, p) in [("path.start", start), ("path.end", end)] {
             if !(p[0].is_finite() && p[1].is_finite()) {
-                return Err(ConfigError::out_of_range(name, format!("{p:?}"), "finite coordinates"));
+                return Err(PathError::Parameter(OutOfRange::new(name, format!("{p:?}"), "finite coordinates")));
             }
         }
         let s = Vector2::from(start);
         let d = Vector2::from(end) - s;
         let len = d.norm();
         if len <= 1e-9 {
-            return Err(ConfigError::out_of_range("path.end", format!("{end:?}"), "distinct from path.start"));
+            return Err(PathError::Parameter(OutOfRange::new("path.end", format!("{end:?}"), "distinct from path.start")));
         }
         Ok(Line { start: s, dir: d / len, len })
     }

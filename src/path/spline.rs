@@ -15,7 +15,7 @@
 //! shrinks like h⁶ (measured in `tests/spec_path.rs`).
 
 use super::{unwrap_near, Path, PathPoint};
-use crate::error::{require_positive, ConfigError};
+use crate::error::{require_positive, OutOfRange, PathError};
 use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
@@ -174,33 +174,33 @@ pub struct QuinticSpline {
 
 impl QuinticSpline {
     /// Fits the spline through `waypoints` (at least two, finite, no two consecutive equal).
-    pub fn through(waypoints: &[[f64; 2]], options: SplineOptions) -> Result<Self, ConfigError> {
+    pub fn through(waypoints: &[[f64; 2]], options: SplineOptions) -> Result<Self, PathError> {
         require_positive("path.max_knot_spacing", options.max_knot_spacing)?;
         if waypoints.len() < 2 {
-            return Err(ConfigError::out_of_range(
+            return Err(PathError::Parameter(OutOfRange::new(
                 "path.waypoints",
                 format!("{} points", waypoints.len()),
                 "at least 2 points",
-            ));
+            )));
         }
         for (i, w) in waypoints.iter().enumerate() {
             if !(w[0].is_finite() && w[1].is_finite()) {
-                return Err(ConfigError::out_of_range(
+                return Err(PathError::Parameter(OutOfRange::new(
                     format!("path.waypoints[{i}]"),
                     format!("{w:?}"),
                     "finite coordinates",
-                ));
+                )));
             }
         }
         for i in 1..waypoints.len() {
             let d = ((waypoints[i][0] - waypoints[i - 1][0]).powi(2) + (waypoints[i][1] - waypoints[i - 1][1]).powi(2))
                 .sqrt();
             if d <= 1e-6 {
-                return Err(ConfigError::out_of_range(
+                return Err(PathError::Parameter(OutOfRange::new(
                     format!("path.waypoints[{i}]"),
                     format!("{:?}", waypoints[i]),
                     format!("more than 1e-6 mm from path.waypoints[{}] (no repeated consecutive waypoints)", i - 1),
-                ));
+                )));
             }
         }
         // Step 1: the first curve, on chord-length parameters.
@@ -244,12 +244,12 @@ impl QuinticSpline {
             let regular =
                 local.iter().all(|(_, j)| [j.p.x, j.p.y, j.d1.x, j.d1.y, j.d2.x, j.d2.y].iter().all(|v| v.is_finite()));
             if !(regular && len.is_finite()) {
-                return Err(ConfigError::out_of_range(
+                return Err(PathError::Parameter(OutOfRange::new(
                     format!("path.waypoints[{}..={}]", pi, pi + 1),
                     format!("{:?} to {:?}", waypoints[pi], waypoints[pi + 1]),
                     "a regular curve: the spline through the waypoints stops (speed 0) on this segment, \
                      a cusp or reversal, so it has no arc-length parameterisation",
-                ));
+                )));
             }
             let first = if pi == 0 { 0 } else { 1 };
             for (s, jet) in local.into_iter().skip(first) {

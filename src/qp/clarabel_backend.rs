@@ -246,7 +246,7 @@ impl QpBackend for ClarabelBackend {
         // the rollout, 6.5e-7 A (spec/s3a-ltv.md, "Clarabel in shifted variables").
         let qp = problem.to_sparse();
         let (r, _) = solve_accepted(&qp, &problem.hold_rollout(), &problem.variable_box(), &self.settings);
-        let (plan, xi, theta) = StageLayout::unpack(&r.x, problem.horizon());
+        let (plan, xi, theta) = StageLayout::of(problem).unpack(&r.x, problem.horizon());
         QpSolution {
             objective: problem.objective_13(&plan, &xi, &theta),
             plan,

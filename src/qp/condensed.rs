@@ -4,7 +4,7 @@
 
 use super::clarabel_backend::solve_conic;
 use super::{Cone, MpcProblem, Plan, QpStatus, SolverSettings, SparseQp, Triplets};
-use crate::plant::{Input, InputMatrix, State, NU, NX};
+use crate::model::{Matrix, Vector};
 use nalgebra::{DMatrix, DVector, Vector2, Vector3};
 
 /// Solution of the condensed QP.
@@ -24,32 +24,33 @@ pub struct CondensedSolution {
     pub z: Vec<f64>,
 }
 
-const W: usize = NU + 1;
-
-/// Builds the condensed QP of `problem`.
+/// Builds the condensed QP of `problem` (variables `[u_0, v_0, u_1, v_1, …]`, n_u + 1 per step).
 pub fn condense(problem: &MpcProblem) -> SparseQp {
     let n = problem.horizon();
+    let (nx, nu) = (problem.model.nx(), problem.model.nu());
+    #[allow(non_snake_case)]
+    let W = nu + 1;
     let nz = W * n;
-    let a = problem.model.a;
+    let a = problem.model.a();
     // G[d] = A^d B.
-    let mut g: Vec<InputMatrix> = Vec::with_capacity(n);
-    let mut cur = problem.model.b;
+    let mut g: Vec<Matrix> = Vec::with_capacity(n);
+    let mut cur = problem.model.b().clone();
     for _ in 0..n {
-        g.push(cur);
+        g.push(cur.clone());
         cur = a * cur;
     }
     // Free response f_i = A^i ξ0, i = 1..N.
-    let mut f: Vec<State> = Vec::with_capacity(n);
-    let mut xf = problem.xi0;
+    let mut f: Vec<Vector> = Vec::with_capacity(n);
+    let mut xf = problem.xi0.clone();
     for _ in 0..n {
         xf = a * xf;
-        f.push(xf);
+        f.push(xf.clone());
     }
     // Row of ξ_i[r] as a function of z.
     let xi_row = |i: usize, r: usize| -> DVector<f64> {
         let mut row = DVector::zeros(nz);
         for j in 0..i {
-            for c in 0..NU {
+            for c in 0..nu {
                 row[W * j + c] = g[i - 1 - j][(r, c)];
             }
         }
@@ -58,23 +59,24 @@ pub fn condense(problem: &MpcProblem) -> SparseQp {
     let theta_row = |i: usize| -> DVector<f64> {
         let mut row = DVector::zeros(nz);
         for j in 0..i {
-            row[W * j + NU] = 1.0;
+            row[W * j + nu] = 1.0;
         }
         row
     };
 
     let qm = problem.weights.q_matrix();
     let rm = problem.weights.r_matrix();
+    let [ix, iy] = problem.model.position();
     let mut h = DMatrix::<f64>::zeros(nz, nz);
     let mut q = DVector::<f64>::zeros(nz);
     let mut constant = 0.0;
     for (idx, st) in problem.stages.iter().enumerate() {
         let i = idx + 1;
         let mut m = DMatrix::<f64>::zeros(3, nz);
-        m.row_mut(0).copy_from(&xi_row(i, 0).transpose());
-        m.row_mut(1).copy_from(&xi_row(i, 1).transpose());
+        m.row_mut(0).copy_from(&xi_row(i, ix).transpose());
+        m.row_mut(1).copy_from(&xi_row(i, iy).transpose());
         m.row_mut(2).copy_from(&theta_row(i).transpose());
-        let wbar = Vector3::new(f[idx][0], f[idx][1], problem.theta0);
+        let wbar = Vector3::new(f[idx][ix], f[idx][iy], problem.theta0);
         let c: Vector2<f64> = st.c + st.j * wbar;
         let jd = DMatrix::from_fn(2, 3, |r, cc| st.j[(r, cc)]);
         let k = &jd * &m;
@@ -85,7 +87,7 @@ pub fn condense(problem: &MpcProblem) -> SparseQp {
         q -= theta_row(i) * problem.weights.q_theta;
         constant += (c.transpose() * qm * c)[0] - problem.weights.q_theta * problem.theta0;
     }
-    let prev = Vector3::new(problem.u_prev[0], problem.u_prev[1], problem.v_prev);
+    let prev = Vector::from_fn(W, |r, _| if r < nu { problem.u_prev[r] } else { problem.v_prev });
     for i in 0..n {
         for r in 0..W {
             for c in 0..W {
@@ -98,11 +100,11 @@ pub fn condense(problem: &MpcProblem) -> SparseQp {
             }
         }
     }
-    let gprev = rm * prev * -2.0;
+    let gprev = &rm * &prev * -2.0;
     for r in 0..W {
         q[r] += gprev[r];
     }
-    constant += (prev.transpose() * rm * prev)[0];
+    constant += prev.dot(&(&rm * &prev));
 
     let mut p = Triplets::new(nz, nz);
     for c in 0..nz {
@@ -124,7 +126,7 @@ pub fn condense(problem: &MpcProblem) -> SparseQp {
         for j in 0..W {
             let mut e = DVector::zeros(nz);
             e[W * i + j] = 1.0;
-            let (hi, lo) = if j < NU { (lim.u_max, -lim.u_max) } else { (lim.v_max, 0.0) };
+            let (hi, lo) = if j < nu { (lim.u_max, -lim.u_max) } else { (lim.v_max, 0.0) };
             push_row(&mut at, &mut b, &e, hi);
             push_row(&mut at, &mut b, &(-&e), -lo);
         }
@@ -132,7 +134,7 @@ pub fn condense(problem: &MpcProblem) -> SparseQp {
         push_row(&mut at, &mut b, &tr, -problem.theta0);
         push_row(&mut at, &mut b, &(-&tr), problem.theta0 - lim.theta_s);
         if let Some((lo, hi)) = &lim.state_box {
-            for r in 0..NX {
+            for r in 0..nx {
                 let xr = xi_row(i + 1, r);
                 if hi[r].is_finite() {
                     push_row(&mut at, &mut b, &xr, hi[r] - f[i][r]);
@@ -149,18 +151,18 @@ pub fn condense(problem: &MpcProblem) -> SparseQp {
         let i = soc.stage;
         let tr = theta_row(i);
         push_row(&mut at, &mut b, &(-&tr * soc.p), soc.rhs + soc.p * problem.theta0);
-        let offset = soc.xi_d - soc.grad_xi_d * soc.theta_hat;
-        let resid0 = soc.chol_upper * (f[i - 1] - offset - soc.grad_xi_d * problem.theta0);
-        let lg = soc.chol_upper * soc.grad_xi_d;
-        for r in 0..NX {
+        let offset = &soc.xi_d - &soc.grad_xi_d * soc.theta_hat;
+        let resid0 = &soc.chol_upper * (&f[i - 1] - offset - &soc.grad_xi_d * problem.theta0);
+        let lg = &soc.chol_upper * &soc.grad_xi_d;
+        for r in 0..nx {
             let mut coeff = DVector::zeros(nz);
-            for c in 0..NX {
+            for c in 0..nx {
                 coeff -= xi_row(i, c) * soc.chol_upper[(r, c)];
             }
             coeff += &tr * lg[r];
             push_row(&mut at, &mut b, &coeff, resid0[r]);
         }
-        cones.push(Cone::Soc(NX + 1));
+        cones.push(Cone::Soc(nx + 1));
     }
     at.rows = b.len();
     SparseQp { p, q: q.as_slice().to_vec(), constant, a: at, b, cones }
@@ -171,9 +173,11 @@ pub fn solve_condensed(problem: &MpcProblem, settings: &SolverSettings) -> Conde
     let qp = condense(problem);
     let r = solve_conic(&qp, settings);
     let n = problem.horizon();
+    let nu = problem.model.nu();
+    let w = nu + 1;
     let plan = Plan {
-        u: (0..n).map(|i| Input::new(r.x[W * i], r.x[W * i + 1])).collect(),
-        v: (0..n).map(|i| r.x[W * i + NU]).collect(),
+        u: (0..n).map(|i| Vector::from_column_slice(&r.x[w * i..w * i + nu])).collect(),
+        v: (0..n).map(|i| r.x[w * i + nu]).collect(),
     };
     CondensedSolution { plan, objective: qp.objective(&r.x), status: r.status, qp, x: r.x, z: r.z }
 }

@@ -11,27 +11,19 @@ pub mod kkt;
 pub mod riccati;
 mod sparse;
 
+pub use crate::ltv::StageCost;
+pub use crate::plan::Plan;
 pub use clarabel_backend::ClarabelBackend;
 pub use riccati::RiccatiBackend;
 pub use sparse::{Cone, SparseQp, StageLayout, Triplets};
 
 use crate::cost::Weights;
-use crate::plant::{Input, LinearModel, State, StateMatrix};
-use nalgebra::{Matrix2x3, Vector2};
+use crate::model::{LinearModel, Matrix, Vector};
 use serde::{Deserialize, Serialize};
-
-/// The linearised errors (11)-(12) at stage i: `[ε̂ᵃᶜ, ε̂ᵃˡ] = c + J (x_i, y_i, θ_i)`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StageCost {
-    /// Affine part: ε̂(ŵ) − J ŵ with ŵ the linearisation point (errata E2).
-    pub c: Vector2<f64>,
-    /// Rows ∇ε̂c, ∇ε̂l with respect to (x, y, θ).
-    pub j: Matrix2x3<f64>,
-}
 
 /// The constraint set of (10): 𝒰 = {|u_j| ≤ u_max}, v ∈ [0, v_max], θ ∈ [θs, 0] and an optional
 /// box for 𝒳.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Limits {
     /// Current limit per axis, A (§IV: 1).
     pub u_max: f64,
@@ -40,21 +32,21 @@ pub struct Limits {
     /// θs of (2), mm (< 0).
     pub theta_s: f64,
     /// Optional box 𝒳 = {lower ≤ ξ ≤ upper}.
-    pub state_box: Option<(State, State)>,
+    pub state_box: Option<(Vector, Vector)>,
 }
 
 /// The linearised contraction constraint (20)-(21) as a second-order cone on stage `stage`:
 /// `‖L (ξ − ξ_d(θ̂) − ∇ξ_d(θ̂)(θ − θ̂))‖ + p |θ| ≤ rhs`, with `P = LᵀL` and θ ≤ 0 so |θ| = −θ.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct SocConstraint {
     /// Horizon stage (1..=N) that is time (l+1)N.
     pub stage: usize,
     /// L with P = LᵀL (upper Cholesky factor of P of (18)).
-    pub chol_upper: StateMatrix,
+    pub chol_upper: Matrix,
     /// ξ_d(θ̂*) of (21).
-    pub xi_d: State,
+    pub xi_d: Vector,
     /// ∇ξ_d(θ̂*) of (21).
-    pub grad_xi_d: State,
+    pub grad_xi_d: Vector,
     /// θ̂*_{(l+1)N,lN}, the expansion point of (21).
     pub theta_hat: f64,
     /// p of (18).
@@ -64,10 +56,20 @@ pub struct SocConstraint {
 }
 
 impl SocConstraint {
-    /// Left-hand side of (20) at (ξ, θ): `‖ξ̃ᵃ, θ‖_V` with the linearised ξ_d of (21).
-    pub fn lhs(&self, xi: &State, theta: f64) -> f64 {
-        let e = xi - self.xi_d - self.grad_xi_d * (theta - self.theta_hat);
-        (self.chol_upper * e).norm() + self.p * theta.abs()
+    /// Left-hand side of (20) at (ξ, θ): `‖ξ̃ᵃ, θ‖_V` with the linearised ξ_d of (21). Allocates
+    /// nothing (L is applied row by row).
+    pub fn lhs(&self, xi: &Vector, theta: f64) -> f64 {
+        let dt = theta - self.theta_hat;
+        let n = self.xi_d.len();
+        let mut sum = 0.0;
+        for r in 0..n {
+            let mut acc = 0.0;
+            for c in 0..n {
+                acc += self.chol_upper[(r, c)] * (xi[c] - self.xi_d[c] - self.grad_xi_d[c] * dt);
+            }
+            sum += acc * acc;
+        }
+        sum.sqrt() + self.p * theta.abs()
     }
 }
 
@@ -77,11 +79,11 @@ pub struct MpcProblem {
     /// The prediction model (1).
     pub model: LinearModel,
     /// ξ_k.
-    pub xi0: State,
+    pub xi0: Vector,
     /// θ_k.
     pub theta0: f64,
     /// u_{k−1}, for Δu_k.
-    pub u_prev: Input,
+    pub u_prev: Vector,
     /// v_{k−1}, for Δv_k.
     pub v_prev: f64,
     /// Stage data for i = 1..N (index i−1).
@@ -104,52 +106,33 @@ impl MpcProblem {
     /// backends report this rather than `½xᵀPx + qᵀx + constant`, whose terms are ~1e8 at the
     /// path's start (the linearisation is in absolute coordinates) and cancel to J^a ~ 1e-2 at
     /// its end, with a rounding error of ~1e-7.
-    pub fn objective_13(&self, plan: &Plan, xi: &[State], theta: &[f64]) -> f64 {
+    pub fn objective_13(&self, plan: &Plan, xi: &[Vector], theta: &[f64]) -> f64 {
         let qm = self.weights.q_matrix();
-        let rm = self.weights.r_matrix();
+        let r = &self.weights.r;
+        let nu = self.u_prev.len();
+        let [ix, iy] = self.model.position();
         let mut j = 0.0;
-        let mut prev = nalgebra::Vector3::new(self.u_prev[0], self.u_prev[1], self.v_prev);
         for i in 0..self.horizon() {
-            let e = self.stages[i].errors(xi[i][0], xi[i][1], theta[i]);
-            let cur = nalgebra::Vector3::new(plan.u[i][0], plan.u[i][1], plan.v[i]);
-            let d = cur - prev;
-            j += (e.transpose() * qm * e)[0] - self.weights.q_theta * theta[i] + (d.transpose() * rm * d)[0];
-            prev = cur;
+            let e = self.stages[i].errors(xi[i][ix], xi[i][iy], theta[i]);
+            // Δ = w_i − w_{i−1} with w = (u, v), w_{−1} = (u_{k−1}, v_{k−1})
+            let delta = |c: usize| {
+                let (cur, prev) = if c < nu {
+                    (plan.u[i][c], if i == 0 { self.u_prev[c] } else { plan.u[i - 1][c] })
+                } else {
+                    (plan.v[i], if i == 0 { self.v_prev } else { plan.v[i - 1] })
+                };
+                cur - prev
+            };
+            let mut quad = 0.0;
+            for a in 0..=nu {
+                let da = delta(a);
+                for b in 0..=nu {
+                    quad += da * r[a][b] * delta(b);
+                }
+            }
+            j += (e.transpose() * qm * e)[0] - self.weights.q_theta * theta[i] + quad;
         }
         j
-    }
-}
-
-/// Input sequences over the horizon: `u[i]`, `v[i]` at time k+i.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Plan {
-    /// u_k..u_{k+N−1}, A.
-    pub u: Vec<Input>,
-    /// v_k..v_{k+N−1}, mm per sample.
-    pub v: Vec<f64>,
-}
-
-impl Plan {
-    /// The all-zero plan of Procedure 1 step 1.
-    pub fn zeros(n: usize) -> Self {
-        Plan { u: vec![Input::zeros(); n], v: vec![0.0; n] }
-    }
-
-    /// Horizon length.
-    pub fn len(&self) -> usize {
-        self.v.len()
-    }
-
-    /// True if the plan is empty.
-    pub fn is_empty(&self) -> bool {
-        self.v.is_empty()
-    }
-
-    /// Euclidean norms (‖u − other.u‖, ‖v − other.v‖) over the whole horizon (Procedure 1 step 5).
-    pub fn distance(&self, other: &Plan) -> (f64, f64) {
-        let du: f64 = self.u.iter().zip(&other.u).map(|(a, b)| (a - b).norm_squared()).sum();
-        let dv: f64 = self.v.iter().zip(&other.v).map(|(a, b)| (a - b).powi(2)).sum();
-        (du.sqrt(), dv.sqrt())
     }
 }
 
@@ -199,7 +182,7 @@ pub struct QpSolution {
     /// Optimal inputs u*, v*.
     pub plan: Plan,
     /// Predicted ξ_{k+1..k+N}.
-    pub xi: Vec<State>,
+    pub xi: Vec<Vector>,
     /// Predicted θ_{k+1..k+N}.
     pub theta: Vec<f64>,
     /// J^a of (13) at the solution (including constants).

@@ -1,8 +1,7 @@
 //! The sparse staged form of (14)/(20): states kept as decision variables.
 
 use super::{MpcProblem, Plan, SocConstraint};
-use crate::plant::{State, NU, NX};
-use nalgebra::{Matrix3, Vector3};
+use crate::model::{Matrix, Vector};
 
 /// Sparse matrix entries (row, column, value); duplicates are summed on compression.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -151,76 +150,93 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// Variable layout of the staged QP: stage i (0-based) holds `[u_i (2), v_i, ξ_{i+1} (8), θ_{i+1}]`.
+/// Variable layout of the staged QP for n states and n_u inputs: stage i (0-based) holds
+/// `[u_i (n_u), v_i, ξ_{i+1} (n), θ_{i+1}]`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct StageLayout;
+pub struct StageLayout {
+    /// n.
+    pub nx: usize,
+    /// n_u.
+    pub nu: usize,
+}
 
 impl StageLayout {
-    /// Variables per stage.
-    pub const WIDTH: usize = NU + 1 + NX + 1;
+    /// The layout of `problem`.
+    pub fn of(problem: &MpcProblem) -> Self {
+        StageLayout { nx: problem.model.nx(), nu: problem.model.nu() }
+    }
+
+    /// Variables per stage: n_u + 1 + n + 1.
+    #[inline]
+    pub fn width(&self) -> usize {
+        self.nu + 1 + self.nx + 1
+    }
     /// Index of u_i\[j\].
     #[inline]
-    pub fn u(i: usize, j: usize) -> usize {
-        Self::WIDTH * i + j
+    pub fn u(&self, i: usize, j: usize) -> usize {
+        self.width() * i + j
     }
     /// Index of v_i.
     #[inline]
-    pub fn v(i: usize) -> usize {
-        Self::WIDTH * i + NU
+    pub fn v(&self, i: usize) -> usize {
+        self.width() * i + self.nu
     }
     /// Index of ξ_{i+1}\[j\].
     #[inline]
-    pub fn xi(i: usize, j: usize) -> usize {
-        Self::WIDTH * i + NU + 1 + j
+    pub fn xi(&self, i: usize, j: usize) -> usize {
+        self.width() * i + self.nu + 1 + j
     }
     /// Index of θ_{i+1}.
     #[inline]
-    pub fn theta(i: usize) -> usize {
-        Self::WIDTH * i + NU + 1 + NX
+    pub fn theta(&self, i: usize) -> usize {
+        self.width() * i + self.nu + 1 + self.nx
     }
 
     /// Writes stage i, `[u_i, v_i, ξ_{i+1}, θ_{i+1}]`, into a staged vector.
     #[inline]
-    pub fn write_stage(x: &mut [f64], i: usize, u: &crate::plant::Input, v: f64, xi: &State, theta: f64) {
-        x[Self::u(i, 0)] = u[0];
-        x[Self::u(i, 1)] = u[1];
-        x[Self::v(i)] = v;
-        for j in 0..NX {
-            x[Self::xi(i, j)] = xi[j];
+    pub fn write_stage(&self, x: &mut [f64], i: usize, u: &Vector, v: f64, xi: &Vector, theta: f64) {
+        for j in 0..self.nu {
+            x[self.u(i, j)] = u[j];
         }
-        x[Self::theta(i)] = theta;
+        x[self.v(i)] = v;
+        for j in 0..self.nx {
+            x[self.xi(i, j)] = xi[j];
+        }
+        x[self.theta(i)] = theta;
     }
 
     /// The staged vector of a plan and its predicted trajectories (the inverse of `unpack`).
-    pub fn pack(plan: &Plan, xi: &[State], theta: &[f64]) -> Vec<f64> {
-        let mut x = vec![0.0; Self::WIDTH * plan.len()];
+    pub fn pack(&self, plan: &Plan, xi: &[Vector], theta: &[f64]) -> Vec<f64> {
+        let mut x = vec![0.0; self.width() * plan.len()];
         for i in 0..plan.len() {
-            Self::write_stage(&mut x, i, &plan.u[i], plan.v[i], &xi[i], theta[i]);
+            self.write_stage(&mut x, i, &plan.u[i], plan.v[i], &xi[i], theta[i]);
         }
         x
     }
 
-    /// Reads the plan and predicted trajectories from a staged solution vector.
-    pub fn unpack(x: &[f64], n: usize) -> (Plan, Vec<State>, Vec<f64>) {
-        let mut plan = Plan::zeros(n);
-        let mut xi = vec![State::zeros(); n];
+    /// Reads the plan and predicted trajectories of `n` stages from a staged solution vector.
+    pub fn unpack(&self, x: &[f64], n: usize) -> (Plan, Vec<Vector>, Vec<f64>) {
+        let mut plan = Plan::zeros(n, self.nu);
+        let mut xi = vec![Vector::zeros(self.nx); n];
         let mut th = vec![0.0; n];
         for i in 0..n {
-            plan.u[i] = crate::plant::Input::new(x[Self::u(i, 0)], x[Self::u(i, 1)]);
-            plan.v[i] = x[Self::v(i)];
-            for j in 0..NX {
-                xi[i][j] = x[Self::xi(i, j)];
+            for j in 0..self.nu {
+                plan.u[i][j] = x[self.u(i, j)];
             }
-            th[i] = x[Self::theta(i)];
+            plan.v[i] = x[self.v(i)];
+            for j in 0..self.nx {
+                xi[i][j] = x[self.xi(i, j)];
+            }
+            th[i] = x[self.theta(i)];
         }
         (plan, xi, th)
     }
 }
 
 /// Adds `2 m` on the (a, b) block of the upper-triangular Hessian, a[i] and b[j] being indices.
-fn add_block(p: &mut Triplets, ia: &[usize; 3], ib: &[usize; 3], m: &Matrix3<f64>) {
-    for r in 0..3 {
-        for c in 0..3 {
+fn add_block(p: &mut Triplets, ia: &[usize], ib: &[usize], m: &Matrix) {
+    for r in 0..ia.len() {
+        for c in 0..ib.len() {
             let (i, j) = (ia[r], ib[c]);
             if i <= j {
                 p.push(i, j, 2.0 * m[(r, c)]);
@@ -239,9 +255,9 @@ impl MpcProblem {
     /// [`MpcProblem::to_sparse`].
     pub fn hold_rollout(&self) -> Vec<f64> {
         let n = self.horizon();
-        let plan = Plan { u: vec![self.u_prev; n], v: vec![self.v_prev; n] };
+        let plan = Plan { u: vec![self.u_prev.clone(); n], v: vec![self.v_prev; n] };
         let (xi, theta) = crate::ltv::rollout(&self.model, &self.xi0, self.theta0, &plan);
-        StageLayout::pack(&plan, &xi, &theta)
+        StageLayout::of(self).pack(&plan, &xi, &theta)
     }
 
     /// A box `(lo, hi)` per variable of the staged layout that contains every point satisfying the
@@ -251,31 +267,34 @@ impl MpcProblem {
     /// ([`super::kkt::farkas_certificate`]).
     pub fn variable_box(&self) -> Vec<(f64, f64)> {
         let n = self.horizon();
+        let lay = StageLayout::of(self);
+        let (nx, nu) = (lay.nx, lay.nu);
         let lim = &self.limits;
-        let mut bounds = vec![(0.0, 0.0); StageLayout::WIDTH * n];
+        let mut bounds = vec![(0.0, 0.0); lay.width() * n];
         // |A^d B| u_max summed over the inputs, per state row, for d = 0..N−1
-        let mut ad_b = self.model.b;
-        let mut spread: Vec<State> = Vec::with_capacity(n);
+        let (a, b) = (self.model.a(), self.model.b());
+        let mut ad_b = b.clone();
+        let mut spread: Vec<Vector> = Vec::with_capacity(n);
         for _ in 0..n {
-            spread.push(State::from_fn(|r, _| (0..NU).map(|c| ad_b[(r, c)].abs()).sum::<f64>() * lim.u_max));
-            ad_b = self.model.a * ad_b;
+            spread.push(Vector::from_fn(nx, |r, _| (0..nu).map(|c| ad_b[(r, c)].abs()).sum::<f64>() * lim.u_max));
+            ad_b = a * ad_b;
         }
-        let mut free = self.xi0;
+        let mut free = self.xi0.clone();
         for i in 0..n {
-            for j in 0..NU {
-                bounds[StageLayout::u(i, j)] = (-lim.u_max, lim.u_max);
+            for j in 0..nu {
+                bounds[lay.u(i, j)] = (-lim.u_max, lim.u_max);
             }
-            bounds[StageLayout::v(i)] = (0.0, lim.v_max);
-            bounds[StageLayout::theta(i)] = (lim.theta_s, 0.0);
-            free = self.model.a * free;
-            for r in 0..NX {
+            bounds[lay.v(i)] = (0.0, lim.v_max);
+            bounds[lay.theta(i)] = (lim.theta_s, 0.0);
+            free = a * free;
+            for r in 0..nx {
                 let radius: f64 = spread[..=i].iter().map(|d| d[r]).sum();
                 let (mut lo, mut hi) = (free[r] - radius, free[r] + radius);
                 if let Some((blo, bhi)) = &lim.state_box {
                     lo = lo.max(blo[r]);
                     hi = hi.min(bhi[r]);
                 }
-                bounds[StageLayout::xi(i, r)] = (lo, hi);
+                bounds[lay.xi(i, r)] = (lo, hi);
             }
         }
         bounds
@@ -284,18 +303,21 @@ impl MpcProblem {
     /// The sparse staged QP of (14) (and the cone of (20) if `contraction` is set).
     pub fn to_sparse(&self) -> SparseQp {
         let n = self.horizon();
-        let nv = StageLayout::WIDTH * n;
+        let lay = StageLayout::of(self);
+        let (nx, nu) = (lay.nx, lay.nu);
+        let nv = lay.width() * n;
         let q_mat = self.weights.q_matrix();
         let r_mat = self.weights.r_matrix();
         let mut p = Triplets::new(nv, nv);
         let mut q = vec![0.0; nv];
         let mut constant = 0.0;
+        let [ix, iy] = self.model.position();
 
         // (13): linearised errors at stages 1..N and the progress reward.
         for (i, st) in self.stages.iter().enumerate() {
-            let idx = [StageLayout::xi(i, 0), StageLayout::xi(i, 1), StageLayout::theta(i)];
+            let idx = [lay.xi(i, ix), lay.xi(i, iy), lay.theta(i)];
             let h = st.j.transpose() * q_mat * st.j;
-            add_block(&mut p, &idx, &idx, &h);
+            add_block(&mut p, &idx, &idx, &Matrix::from_column_slice(3, 3, h.as_slice()));
             let g = st.j.transpose() * q_mat * st.c * 2.0;
             for r in 0..3 {
                 q[idx[r]] += g[r];
@@ -304,20 +326,21 @@ impl MpcProblem {
             constant += (st.c.transpose() * q_mat * st.c)[0];
         }
         // Δu, Δv penalties (errata E3): Δ_0 = w_0 − (u_{k−1}, v_{k−1}), Δ_i = w_i − w_{i−1}.
-        let prev = Vector3::new(self.u_prev[0], self.u_prev[1], self.v_prev);
+        let prev = Vector::from_fn(nu + 1, |r, _| if r < nu { self.u_prev[r] } else { self.v_prev });
+        let w_idx = |i: usize| -> Vec<usize> { (0..nu).map(|j| lay.u(i, j)).chain([lay.v(i)]).collect() };
         for i in 0..n {
-            let wi = [StageLayout::u(i, 0), StageLayout::u(i, 1), StageLayout::v(i)];
+            let wi = w_idx(i);
             add_block(&mut p, &wi, &wi, &r_mat);
             if i == 0 {
-                let g = r_mat * prev * -2.0;
-                for r in 0..3 {
+                let g = &r_mat * &prev * -2.0;
+                for r in 0..=nu {
                     q[wi[r]] += g[r];
                 }
-                constant += (prev.transpose() * r_mat * prev)[0];
+                constant += prev.dot(&(&r_mat * &prev));
             } else {
-                let wp = [StageLayout::u(i - 1, 0), StageLayout::u(i - 1, 1), StageLayout::v(i - 1)];
+                let wp = w_idx(i - 1);
                 add_block(&mut p, &wp, &wp, &r_mat);
-                add_block(&mut p, &wp, &wi, &(-r_mat));
+                add_block(&mut p, &wp, &wi, &(-&r_mat));
             }
         }
 
@@ -326,29 +349,29 @@ impl MpcProblem {
         let mut cones = Vec::new();
         let mut row = 0usize;
         // Dynamics (1) and (4): ξ_{i+1} − A ξ_i − B u_i = 0, θ_{i+1} − θ_i − v_i = 0.
-        let am = self.model.a;
-        let bm = self.model.b;
-        let axi0 = am * self.xi0;
+        let am = self.model.a();
+        let bm = self.model.b();
+        let axi0 = am * &self.xi0;
         for i in 0..n {
-            for r in 0..NX {
-                a.push(row + r, StageLayout::xi(i, r), 1.0);
-                for c in 0..NU {
-                    a.push(row + r, StageLayout::u(i, c), -bm[(r, c)]);
+            for r in 0..nx {
+                a.push(row + r, lay.xi(i, r), 1.0);
+                for c in 0..nu {
+                    a.push(row + r, lay.u(i, c), -bm[(r, c)]);
                 }
                 if i > 0 {
-                    for c in 0..NX {
-                        a.push(row + r, StageLayout::xi(i - 1, c), -am[(r, c)]);
+                    for c in 0..nx {
+                        a.push(row + r, lay.xi(i - 1, c), -am[(r, c)]);
                     }
                 }
                 b.push(if i == 0 { axi0[r] } else { 0.0 });
             }
-            a.push(row + NX, StageLayout::theta(i), 1.0);
-            a.push(row + NX, StageLayout::v(i), -1.0);
+            a.push(row + nx, lay.theta(i), 1.0);
+            a.push(row + nx, lay.v(i), -1.0);
             if i > 0 {
-                a.push(row + NX, StageLayout::theta(i - 1), -1.0);
+                a.push(row + nx, lay.theta(i - 1), -1.0);
             }
             b.push(if i == 0 { self.theta0 } else { 0.0 });
-            row += NX + 1;
+            row += nx + 1;
         }
         cones.push(super::Cone::Zero(row));
         // Bounds of (10).
@@ -360,29 +383,29 @@ impl MpcProblem {
             row += 1;
         };
         for i in 0..n {
-            for j in 0..NU {
-                bound(&mut a, &mut b, StageLayout::u(i, j), 1.0, lim.u_max);
-                bound(&mut a, &mut b, StageLayout::u(i, j), -1.0, lim.u_max);
+            for j in 0..nu {
+                bound(&mut a, &mut b, lay.u(i, j), 1.0, lim.u_max);
+                bound(&mut a, &mut b, lay.u(i, j), -1.0, lim.u_max);
             }
-            bound(&mut a, &mut b, StageLayout::v(i), 1.0, lim.v_max);
-            bound(&mut a, &mut b, StageLayout::v(i), -1.0, 0.0);
-            bound(&mut a, &mut b, StageLayout::theta(i), 1.0, 0.0);
-            bound(&mut a, &mut b, StageLayout::theta(i), -1.0, -lim.theta_s);
+            bound(&mut a, &mut b, lay.v(i), 1.0, lim.v_max);
+            bound(&mut a, &mut b, lay.v(i), -1.0, 0.0);
+            bound(&mut a, &mut b, lay.theta(i), 1.0, 0.0);
+            bound(&mut a, &mut b, lay.theta(i), -1.0, -lim.theta_s);
             if let Some((lo, hi)) = &lim.state_box {
-                for j in 0..NX {
+                for j in 0..nx {
                     if hi[j].is_finite() {
-                        bound(&mut a, &mut b, StageLayout::xi(i, j), 1.0, hi[j]);
+                        bound(&mut a, &mut b, lay.xi(i, j), 1.0, hi[j]);
                     }
                     if lo[j].is_finite() {
-                        bound(&mut a, &mut b, StageLayout::xi(i, j), -1.0, -lo[j]);
+                        bound(&mut a, &mut b, lay.xi(i, j), -1.0, -lo[j]);
                     }
                 }
             }
         }
         cones.push(super::Cone::Nonneg(row - start));
         if let Some(soc) = &self.contraction {
-            push_soc(&mut a, &mut b, &mut row, soc);
-            cones.push(super::Cone::Soc(NX + 1));
+            push_soc(&mut a, &mut b, &mut row, soc, &lay);
+            cones.push(super::Cone::Soc(nx + 1));
         }
         a.rows = row;
         SparseQp { p, q, constant, a, b, cones }
@@ -390,21 +413,22 @@ impl MpcProblem {
 }
 
 /// Rows of the cone `(rhs + p θ, L(ξ − ξ_d − g(θ − θ̂))) ∈ SOC` in the form `s = b − A x`.
-fn push_soc(a: &mut Triplets, b: &mut Vec<f64>, row: &mut usize, soc: &SocConstraint) {
+fn push_soc(a: &mut Triplets, b: &mut Vec<f64>, row: &mut usize, soc: &SocConstraint, lay: &StageLayout) {
     let i = soc.stage - 1;
+    let nx = lay.nx;
     // s_0 = rhs + p θ  (θ ≤ 0, so p|θ| = −pθ)
-    a.push(*row, StageLayout::theta(i), -soc.p);
+    a.push(*row, lay.theta(i), -soc.p);
     b.push(soc.rhs);
     *row += 1;
-    let offset = soc.xi_d - soc.grad_xi_d * soc.theta_hat;
-    let l_off = soc.chol_upper * offset;
-    let l_g = soc.chol_upper * soc.grad_xi_d;
-    for r in 0..NX {
+    let offset = &soc.xi_d - &soc.grad_xi_d * soc.theta_hat;
+    let l_off = &soc.chol_upper * offset;
+    let l_g = &soc.chol_upper * &soc.grad_xi_d;
+    for r in 0..nx {
         // s_r = L ξ − L g θ − L offset
-        for c in 0..NX {
-            a.push(*row, StageLayout::xi(i, c), -soc.chol_upper[(r, c)]);
+        for c in 0..nx {
+            a.push(*row, lay.xi(i, c), -soc.chol_upper[(r, c)]);
         }
-        a.push(*row, StageLayout::theta(i), l_g[r]);
+        a.push(*row, lay.theta(i), l_g[r]);
         b.push(-l_off[r]);
         *row += 1;
     }

@@ -1,4 +1,5 @@
-//! The XY-table plant: eq. (1) in the form of eq. (33), parameters of Table II.
+//! The XY table of §IV: eq. (1) in the form of eq. (33), parameters of Table II, as a
+//! [`Model`](super::Model).
 //!
 //! State ordering follows (33): `ξ = [x, y, ψx, ψ̇x, φ̇x, ψy, ψ̇y, φ̇y]` with x, y the load
 //! positions in mm (x = τ φx), ψ the motor angles in rad, ψ̇ and φ̇ the motor and load angular
@@ -9,21 +10,18 @@
 //! continuous model. Forward Euler at Ts = 1 ms makes the lightly damped coupling mode
 //! unstable (see `spec/errata.md`, E1b); ZOH keeps it stable.
 
-use crate::error::{require_positive, ConfigError};
-use nalgebra::{SMatrix, SVector};
+use super::{LinearEquilibrium, LinearModel, Matrix, Model, Vector};
+use crate::error::{require_positive, OutOfRange};
+use nalgebra::SMatrix;
 use serde::{Deserialize, Serialize};
 
-/// Number of plant states n of (1).
+/// Number of states n of (33).
 pub const NX: usize = 8;
-/// Number of plant inputs n_u of (1).
+/// Number of inputs n_u of (33).
 pub const NU: usize = 2;
-/// Plant state ξ of (1)/(33).
-pub type State = SVector<f64, NX>;
-/// Plant input u of (1)/(33), motor currents in A.
-pub type Input = SVector<f64, NU>;
-/// The state matrix A of (1).
+/// The state matrix A of (33), fixed size.
 pub type StateMatrix = SMatrix<f64, NX, NX>;
-/// The input matrix B of (1).
+/// The input matrix B of (33), fixed size.
 pub type InputMatrix = SMatrix<f64, NX, NU>;
 
 /// Index of x (mm) in ξ.
@@ -102,7 +100,7 @@ impl PlantParams {
     }
 
     /// Every parameter must be finite and > 0 (friction and damping may be 0).
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub fn validate(&self) -> Result<(), OutOfRange> {
         require_positive("plant.j_m", self.j_m)?;
         require_positive("plant.j_l", self.j_l)?;
         require_positive("plant.k_t", self.k_t)?;
@@ -178,12 +176,12 @@ impl PlantParams {
 
     /// The discrete input matrix of a disturbance torque on each load (N m, columns x, y): the
     /// continuous input is e_{φ̇}/J_l, discretised like (A, B).
-    pub fn disturbance_input(&self, method: Discretisation) -> InputMatrix {
+    pub fn disturbance_input(&self, method: Discretisation) -> Matrix {
         let (ac, _) = self.continuous();
         let mut bd = InputMatrix::zeros();
         bd[(AXIS_X[2], 0)] = 1.0 / self.j_l;
         bd[(AXIS_Y[2], 1)] = 1.0 / self.j_l;
-        match method {
+        let d = match method {
             Discretisation::Euler => bd * self.ts,
             Discretisation::Zoh => {
                 let mut m = SMatrix::<f64, { NX + NU }, { NX + NU }>::zeros();
@@ -191,22 +189,50 @@ impl PlantParams {
                 m.fixed_view_mut::<NX, NU>(0, NX).copy_from(&(bd * self.ts));
                 m.exp().fixed_view::<NX, NU>(0, NX).into_owned()
             }
-        }
+        };
+        Matrix::from_column_slice(NX, NU, d.as_slice())
     }
 
-    /// The discrete model (A, B) of (1) for the chosen discretisation.
+    /// The discrete model (1) for the chosen discretisation, x and y in rows 0 and 1.
     pub fn discrete(&self, method: Discretisation) -> LinearModel {
         let (a, b) = match method {
             Discretisation::Euler => self.euler_as_printed(),
             Discretisation::Zoh => self.zoh(),
         };
-        LinearModel { a, b }
+        let (a, b) = (Matrix::from_column_slice(NX, NX, a.as_slice()), Matrix::from_column_slice(NX, NU, b.as_slice()));
+        match LinearModel::new(a, b, [IX, IY]) {
+            Ok(m) => m,
+            // (33) is 8×8 by construction; a parameter set that makes it non-finite fails
+            // `validate` first, so this holds the shape and carries the NaN through.
+            Err(_) => LinearModel {
+                a: Matrix::from_element(NX, NX, f64::NAN),
+                b: Matrix::from_element(NX, NU, f64::NAN),
+                position: [IX, IY],
+            },
+        }
+    }
+
+    /// ξ_d = M (x_d, y_d) of Assumption 1 for the XY table: motor angle = load angle = position/τ,
+    /// all velocities 0 (an equilibrium of (1) with u = 0 for every θ).
+    pub fn equilibrium_map(&self) -> LinearEquilibrium {
+        let mut m = Matrix::zeros(NX, 2);
+        m[(IX, 0)] = 1.0;
+        m[(IY, 1)] = 1.0;
+        m[(AXIS_X[0], 0)] = 1.0 / self.tau;
+        m[(AXIS_Y[0], 1)] = 1.0 / self.tau;
+        LinearEquilibrium { map: m }
+    }
+
+    /// The controller's model: (1) discretised by `method` with ξ_d of
+    /// [`PlantParams::equilibrium_map`].
+    pub fn model(&self, method: Discretisation) -> Model {
+        Model { dynamics: self.discrete(method), equilibrium: std::sync::Arc::new(self.equilibrium_map()) }
     }
 
     /// The equilibrium of (1) at load position (x, y) with zero input: motor angle equals
-    /// load angle x/τ, all velocities zero. This is η_d of Assumption 1 (see `contraction`).
-    pub fn equilibrium(&self, x: f64, y: f64) -> State {
-        let mut s = State::zeros();
+    /// load angle x/τ, all velocities zero (η_d of Assumption 1).
+    pub fn equilibrium(&self, x: f64, y: f64) -> Vector {
+        let mut s = Vector::zeros(NX);
         s[IX] = x;
         s[IY] = y;
         s[AXIS_X[0]] = x / self.tau;
@@ -217,28 +243,6 @@ impl PlantParams {
     /// Rigid-body acceleration of the load per ampere, mm/s²: `K_t τ / (J_m + J_l)`.
     pub fn rigid_acceleration_per_amp(&self) -> f64 {
         self.k_t * self.tau / (self.j_m + self.j_l)
-    }
-}
-
-/// The discrete linear model (1): `ξ_{k+1} = A ξ_k + B u_k`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LinearModel {
-    /// State matrix A.
-    pub a: StateMatrix,
-    /// Input matrix B.
-    pub b: InputMatrix,
-}
-
-impl LinearModel {
-    /// One step of (1).
-    #[inline]
-    pub fn step(&self, xi: &State, u: &Input) -> State {
-        self.a * xi + self.b * u
-    }
-
-    /// Largest eigenvalue modulus of A (spectral radius).
-    pub fn spectral_radius(&self) -> f64 {
-        self.a.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max)
     }
 }
 

@@ -1,0 +1,622 @@
+//! Control Algorithm 1 (§III-B): the controller's settings, its state between steps, and one step.
+//!
+//! ```text
+//! 1) Set l = 0, m = 0 and calculate û*_0, v̂*_0 using Procedure 1
+//! 2) Linearise the prediction of ‖ξ̃_{(l+1)N}, θ_{(l+1)N}‖_V using (21) and û*_{lN}, v̂*_{lN}
+//! 3) Linearise the predictions of ε̂c and ε̂l using (11)-(12) and û*_{lN+m}, v̂*_{lN+m}
+//! 4) Solve the constrained optimisation (20) to obtain u*_{lN+m} and v*_{lN+m}
+//! 5) Apply the first element of u*_{lN+m} to the plant and update θ_k with the first of v*
+//! 6) Calculate û*_{lN+m+1}, v̂*_{lN+m+1} from u*_{lN+m}, v*_{lN+m}
+//! 7) If m = N − 1, set m = 0, increment l and return to Step 2. Otherwise increment m, Step 3.
+//! ```
+//!
+//! Step 1 is [`Controller::initialise`], steps 2-7 are one [`Controller::step`]. Step 4 follows §IV:
+//! the QP (14) is solved first and the QCQP (20) only when the QP's prediction violates the
+//! linearised contraction constraint. The closed loop around it (plant, disturbances, the step
+//! log) is [`crate::simulation`].
+//!
+//! ```
+//! use mpcc::{Controller, ControllerSettings, Discretisation, PlantParams};
+//! let path = mpcc::path::Line::new([0.0, 0.0], [20.0, 10.0])?;
+//! let model = PlantParams::table_ii().model(Discretisation::Zoh);
+//! let mut controller = Controller::new(&path, model.clone(), ControllerSettings::paper(10.0, 10.0, 0.22))?;
+//! let (mut xi, mut theta) = (model.at_rest(&path, path.theta_start()), path.theta_start());
+//! controller.initialise(&xi, theta); // Procedure 1
+//! for _ in 0..5 {
+//!     let out = controller.step(&xi, theta); // steps 2-7
+//!     assert!(out.status.is_usable() && out.v >= 0.0);
+//!     xi = model.dynamics().step(&xi, &out.u); // the plant: here the model itself
+//!     theta += out.v;
+//! }
+//! assert_eq!(controller.k(), 5);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+use crate::contraction::{block_index, v_norm_with, ContractionSettings};
+use crate::cost::{cost_7, Weights};
+use crate::error::{require_positive, OutOfRange, SetupError};
+use crate::ltv::{linearise_into, rollout};
+use crate::model::{Matrix, Model, Vector};
+use crate::path::Path;
+use crate::plan::Plan;
+use crate::qp::{BackendKind, Limits, MpcProblem, QpBackend, QpSolution, QpStatus, SocConstraint, SolverSettings};
+use crate::warm_start::{procedure_1, shift_zero_in_place, Procedure1Report, Procedure1Settings};
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Relative tolerance of the linearised (20) on the QP's prediction: `lhs ≤ rhs (1 + CONE_TOL)`
+/// counts as satisfied. The QCQP is solved to KKT residuals ≤ 1e-9 relative
+/// ([`crate::qp::clarabel_backend::ACCEPT_KKT`]), so its own solutions pass this test.
+pub const CONE_TOL: f64 = 1e-9;
+
+/// Settings of the controller: the paper's parameters of (7)-(10), (18)-(20) and the numerics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSettings {
+    /// Horizon N of (7) (§IV: 50).
+    pub horizon: usize,
+    /// Weights (8).
+    pub weights: Weights,
+    /// Input limit of 𝒰, |u_j| ≤ u_max for every input (§IV: 1 A).
+    pub u_max: f64,
+    /// v_max of (4), mm per sample.
+    pub v_max: f64,
+    /// Optional state box 𝒳 of (10): (lower, upper) per state; ±∞ for none.
+    #[serde(default)]
+    pub state_box: Option<(Vec<f64>, Vec<f64>)>,
+    /// Contraction constraint (20); `None` runs the plain LTV controller (14).
+    #[serde(default)]
+    pub contraction: Option<ContractionSettings>,
+    /// Procedure 1 tolerances.
+    #[serde(default)]
+    pub procedure1: Procedure1Settings,
+    /// QP backend.
+    #[serde(default)]
+    pub backend: BackendKind,
+    /// Interior-point settings.
+    #[serde(default)]
+    pub solver: SolverSettings,
+    /// Consecutive QP failures after which the run stops (fallback, spec/robustness.md).
+    #[serde(default = "default_max_failures")]
+    pub max_consecutive_failures: usize,
+}
+
+fn default_max_failures() -> usize {
+    10
+}
+
+impl ControllerSettings {
+    /// §IV's settings for a Table III weight pair (the XY table's two inputs), without the
+    /// contraction constraint.
+    pub fn paper(q_c: f64, q_theta: f64, v_max: f64) -> Self {
+        ControllerSettings {
+            horizon: 50,
+            weights: Weights::paper(q_c, q_theta),
+            u_max: 1.0,
+            v_max,
+            state_box: None,
+            contraction: None,
+            procedure1: Procedure1Settings::default(),
+            backend: BackendKind::Clarabel,
+            solver: SolverSettings::default(),
+            max_consecutive_failures: default_max_failures(),
+        }
+    }
+
+    /// Checks every field for a model of `nx` states and `nu` inputs; errors name the field, value
+    /// and allowed range.
+    pub fn validate(&self, nx: usize, nu: usize) -> Result<(), OutOfRange> {
+        if self.horizon == 0 {
+            return Err(OutOfRange::new("controller.horizon", 0, ">= 1"));
+        }
+        self.weights.validate(nu)?;
+        require_positive("controller.u_max", self.u_max)?;
+        require_positive("controller.v_max", self.v_max)?;
+        if let Some((lo, hi)) = &self.state_box {
+            if lo.len() != nx || hi.len() != nx {
+                return Err(OutOfRange::new(
+                    "controller.state_box",
+                    format!("{} and {} entries", lo.len(), hi.len()),
+                    format!("{nx} entries each (one per state)"),
+                ));
+            }
+            for i in 0..nx {
+                if lo[i].is_nan() || hi[i].is_nan() || lo[i] > hi[i] {
+                    return Err(OutOfRange::new(
+                        format!("controller.state_box[{i}]"),
+                        format!("[{}, {}]", lo[i], hi[i]),
+                        "lower <= upper, not NaN",
+                    ));
+                }
+            }
+        }
+        if let Some(c) = &self.contraction {
+            c.validate(nx)?;
+        }
+        self.procedure1.validate()?;
+        require_positive("controller.solver.tol", self.solver.tol)?;
+        require_positive("controller.solver.tol_gap_abs", self.solver.tol_gap_abs)?;
+        require_positive("controller.solver.tol_gap_rel", self.solver.tol_gap_rel)?;
+        if self.solver.max_iter == 0 {
+            return Err(OutOfRange::new("controller.solver.max_iter", 0, ">= 1"));
+        }
+        if self.max_consecutive_failures == 0 {
+            return Err(OutOfRange::new("controller.max_consecutive_failures", 0, ">= 1"));
+        }
+        Ok(())
+    }
+}
+
+/// What step 4 did about the contraction constraint (20), recorded for every step.
+///
+/// Whenever the QCQP is solved or found infeasible, its solution (or the QP's) is the one applied;
+/// the documented fallback for [`ContractionOutcome::QcqpFailed`] and
+/// [`ContractionOutcome::Infeasible`] is the QP (14)'s solution (spec/s3b-stability.md, "Solving
+/// the QCQP (20)").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContractionOutcome {
+    /// No contraction constraint configured.
+    Off,
+    /// The QP (14) itself failed, so its prediction could not be checked against (20): the
+    /// fallback plan was applied.
+    QpFailed,
+    /// The QP (14) already satisfied the linearised constraint.
+    SatisfiedByQp,
+    /// The QCQP (20) was solved and applied.
+    QcqpSolved,
+    /// The QCQP solver failed on a problem it did not show infeasible (a solver defect, counted and
+    /// reported): the QP's solution was applied.
+    QcqpFailed,
+    /// The QCQP (20) is infeasible, proven by a checked Farkas certificate (Assumption 3
+    /// violated): the QP's solution was applied.
+    Infeasible,
+}
+
+impl ContractionOutcome {
+    /// All outcomes, in the order of the summaries.
+    pub const ALL: [ContractionOutcome; 6] = [
+        ContractionOutcome::Off,
+        ContractionOutcome::QpFailed,
+        ContractionOutcome::SatisfiedByQp,
+        ContractionOutcome::QcqpSolved,
+        ContractionOutcome::QcqpFailed,
+        ContractionOutcome::Infeasible,
+    ];
+
+    /// The snake_case name used in logs and the trajectory CSV.
+    pub fn name(self) -> &'static str {
+        match self {
+            ContractionOutcome::Off => "off",
+            ContractionOutcome::QpFailed => "qp_failed",
+            ContractionOutcome::SatisfiedByQp => "satisfied_by_qp",
+            ContractionOutcome::QcqpSolved => "qcqp_solved",
+            ContractionOutcome::QcqpFailed => "qcqp_failed",
+            ContractionOutcome::Infeasible => "infeasible",
+        }
+    }
+
+    /// The outcome of a name (the inverse of [`ContractionOutcome::name`]).
+    pub fn from_name(s: &str) -> Option<Self> {
+        ContractionOutcome::ALL.into_iter().find(|o| o.name() == s)
+    }
+}
+
+impl std::fmt::Display for ContractionOutcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Where a non-finite value was met.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NonFinite {
+    /// The measured state handed to [`Controller::step`].
+    MeasuredState,
+    /// The stage data of (11)-(12).
+    Linearisation,
+    /// A solution the solver reported usable.
+    QpSolution,
+    /// The simulated plant's state after applying u_k.
+    PlantState,
+}
+
+impl std::fmt::Display for NonFinite {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            NonFinite::MeasuredState => "measured state",
+            NonFinite::Linearisation => "linearisation (11)-(12)",
+            NonFinite::QpSolution => "QP solution",
+            NonFinite::PlantState => "plant state after applying u_k",
+        })
+    }
+}
+
+/// The contraction data of the block a step belongs to (Algorithm 1 step 2).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BlockInfo {
+    /// l of (17).
+    pub l: usize,
+    /// ‖ξ̃_{lN}, θ_{lN}‖_V of (18) (errata E5).
+    pub v_norm: f64,
+    /// The right-hand side of (19)/(20) for the block's end (l+1)N.
+    pub bound: f64,
+    /// θ̂*_{(l+1)N,lN}, the expansion point of (21) (errata E8).
+    pub theta_hat_end: f64,
+}
+
+/// The outcome of one [`Controller::step`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepOutput {
+    /// Applied u_k.
+    pub u: Vector,
+    /// Applied v_k (mm per sample).
+    pub v: f64,
+    /// Status of the QP (or QCQP) whose solution was applied.
+    pub status: QpStatus,
+    /// Interior-point iterations of all solves in this step.
+    pub iterations: u32,
+    /// Whether the shifted previous plan was applied because the QP failed.
+    pub fallback: bool,
+    /// Contraction handling.
+    pub contraction: ContractionOutcome,
+    /// The block's contraction data (if the constraint is on).
+    pub block: Option<BlockInfo>,
+    /// Wall time of linearise + solve, s.
+    pub solve_time: f64,
+    /// Where a non-finite value was met in this step, if anywhere; the fallback was applied.
+    pub non_finite: Option<NonFinite>,
+}
+
+/// Control Algorithm 1 for a path and a model (1) with ξ_d.
+pub struct Controller<'a> {
+    path: &'a dyn Path,
+    model: Model,
+    settings: ControllerSettings,
+    backend: Box<dyn QpBackend>,
+    warm: Plan,
+    u_prev: Vector,
+    v_prev: f64,
+    k: usize,
+    block: Option<BlockInfo>,
+    consecutive_failures: usize,
+    /// L with P = LᵀL (empty without the constraint).
+    chol: Matrix,
+    // buffers reused by every step, so that a step allocates nothing once warm
+    problem: MpcProblem,
+    sol: QpSolution,
+    qcqp: QpSolution,
+    applied_solution: bool,
+    soc: Option<SocConstraint>,
+    work: [Vector; 2],
+    e: Vector,
+    out: StepOutput,
+}
+
+impl<'a> Controller<'a> {
+    /// A controller for `path` predicting with `model`; the settings are validated against the
+    /// model's sizes.
+    pub fn new(path: &'a dyn Path, model: Model, settings: ControllerSettings) -> Result<Self, SetupError> {
+        let (nx, nu) = (model.nx(), model.nu());
+        settings.validate(nx, nu)?;
+        let backend = settings.backend.create(&settings.solver);
+        let theta_s = path.theta_start();
+        let problem = MpcProblem {
+            model: model.dynamics().clone(),
+            xi0: Vector::zeros(nx),
+            theta0: theta_s,
+            u_prev: Vector::zeros(nu),
+            v_prev: 0.0,
+            stages: Vec::with_capacity(settings.horizon),
+            weights: settings.weights.clone(),
+            limits: Limits {
+                u_max: settings.u_max,
+                v_max: settings.v_max,
+                theta_s,
+                state_box: settings
+                    .state_box
+                    .as_ref()
+                    .map(|(l, h)| (Vector::from_column_slice(l), Vector::from_column_slice(h))),
+            },
+            contraction: None,
+        };
+        let chol = settings.contraction.as_ref().map_or(Matrix::zeros(0, 0), |c| c.chol_upper());
+        let soc = settings.contraction.as_ref().map(|c| SocConstraint {
+            stage: settings.horizon,
+            chol_upper: chol.clone(),
+            xi_d: Vector::zeros(nx),
+            grad_xi_d: Vector::zeros(nx),
+            theta_hat: 0.0,
+            p: c.p,
+            rhs: 0.0,
+        });
+        Ok(Controller {
+            path,
+            warm: Plan::zeros(settings.horizon, nu),
+            settings,
+            backend,
+            u_prev: Vector::zeros(nu),
+            v_prev: 0.0,
+            k: 0,
+            block: None,
+            consecutive_failures: 0,
+            chol,
+            problem,
+            sol: QpSolution::empty(),
+            qcqp: QpSolution::empty(),
+            applied_solution: false,
+            soc,
+            work: [Vector::zeros(nx), Vector::zeros(nx)],
+            e: Vector::zeros(nx),
+            out: StepOutput {
+                u: Vector::zeros(nu),
+                v: 0.0,
+                status: QpStatus::InvalidData,
+                iterations: 0,
+                fallback: false,
+                contraction: ContractionOutcome::Off,
+                block: None,
+                solve_time: 0.0,
+                non_finite: None,
+            },
+            model,
+        })
+    }
+
+    /// The same controller with `backend` solving its QPs (14) and QCQPs (20) instead of the one
+    /// `settings.backend` names (for a solver of one's own, or to test the fallbacks).
+    pub fn with_backend(mut self, backend: Box<dyn QpBackend>) -> Self {
+        self.backend = backend;
+        self
+    }
+
+    /// The solution whose first element the last [`Controller::step`] applied (None after a
+    /// fallback or before the first step).
+    pub fn last_solution(&self) -> Option<&QpSolution> {
+        self.applied_solution.then_some(&self.sol)
+    }
+
+    /// What the last [`Controller::step`] returned.
+    pub fn last_output(&self) -> &StepOutput {
+        &self.out
+    }
+
+    /// The linearised contraction constraint (20)-(21) in force at the last step (None without
+    /// the constraint or before the first step).
+    pub fn last_constraint(&self) -> Option<&SocConstraint> {
+        self.block.and(self.soc.as_ref())
+    }
+
+    /// The prediction model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The path.
+    pub fn path(&self) -> &'a dyn Path {
+        self.path
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &ControllerSettings {
+        &self.settings
+    }
+
+    /// The current warm start û*_k, v̂*_k.
+    pub fn warm_start(&self) -> &Plan {
+        &self.warm
+    }
+
+    /// The time index k of the next step.
+    pub fn k(&self) -> usize {
+        self.k
+    }
+
+    /// Consecutive QP failures so far.
+    pub fn consecutive_failures(&self) -> usize {
+        self.consecutive_failures
+    }
+
+    /// The problem (14) at (ξ, θ) linearised about `plan` (Algorithm 1 step 3).
+    pub fn problem(&self, xi: &Vector, theta: f64, plan: &Plan) -> MpcProblem {
+        let mut p = self.problem.clone();
+        let mut work = self.work.clone();
+        self.fill_problem(&mut p, xi, theta, plan, &mut work);
+        p
+    }
+
+    /// Fills `p` with (14) at (ξ, θ) linearised about `plan`, reusing its buffers.
+    fn fill_problem(&self, p: &mut MpcProblem, xi: &Vector, theta: f64, plan: &Plan, work: &mut [Vector; 2]) {
+        linearise_into(self.path, self.model.dynamics(), xi, theta, plan, &mut p.stages, work);
+        p.xi0.copy_from(xi);
+        p.theta0 = theta;
+        p.u_prev.copy_from(&self.u_prev);
+        p.v_prev = self.v_prev;
+        p.contraction = None;
+    }
+
+    /// Algorithm 1 step 1: Procedure 1 from the zero plan at (ξ_0, θ_0).
+    pub fn initialise(&mut self, xi0: &Vector, theta0: f64) -> Procedure1Report {
+        let settings = self.settings.procedure1;
+        let initial = Plan::zeros(self.settings.horizon, self.model.nu());
+        // Procedure 1 runs on the controller's own backend, so that the first step starts from
+        // its last iterate (the Riccati backend warm-starts; a cold first step took 14 iterations).
+        let mut backend = std::mem::replace(&mut self.backend, self.settings.backend.create(&self.settings.solver));
+        let (plan, report) = procedure_1(initial, &settings, |plan| {
+            let problem = self.problem(xi0, theta0, plan);
+            let sol = backend.solve(&problem);
+            let cost = self.true_cost(xi0, theta0, &sol.plan);
+            (sol, cost)
+        });
+        self.backend = backend;
+        self.warm = plan;
+        self.k = 0;
+        self.block = None;
+        report
+    }
+
+    /// J of (7) for `plan` from (ξ, θ).
+    pub fn true_cost(&self, xi: &Vector, theta: f64, plan: &Plan) -> f64 {
+        let (xs, ts) = rollout(self.model.dynamics(), xi, theta, plan);
+        let pos = self.model.dynamics().position();
+        cost_7(self.path, &self.settings.weights, pos, &xs, &ts, plan, &self.u_prev, self.v_prev)
+    }
+
+    /// Algorithm 1 step 2 for the current k at the measured (ξ, θ): a new block at k = lN
+    /// (linearised about the warm start û*_{lN}, v̂*_{lN}), else the current block. `e` is work
+    /// space for ξ̃ (length n).
+    fn block_at(&self, xi: &Vector, theta: f64, e: &mut Vector) -> Option<BlockInfo> {
+        let c = self.settings.contraction.as_ref()?;
+        let (l, _) = block_index(self.k, self.settings.horizon);
+        if let Some(b) = self.block.filter(|b| b.l == l) {
+            return Some(b);
+        }
+        // ξ̃_{lN} = ξ_{lN} − ξ_d(θ_{lN}) of (15)
+        self.model.equilibrium().eval(&self.path.point(theta), 0, e);
+        for (ei, x) in e.iter_mut().zip(xi.iter()) {
+            *ei = x - *ei;
+        }
+        let v_norm = v_norm_with(&self.chol, c.p, e, theta);
+        Some(BlockInfo {
+            l,
+            v_norm,
+            bound: c.bound(v_norm),
+            theta_hat_end: theta + self.warm.v.iter().sum::<f64>(),
+        })
+    }
+
+    /// Writes the block's linearised constraint (20)-(21) for the current k into `soc`.
+    fn fill_constraint(&self, b: &BlockInfo, soc: &mut SocConstraint) {
+        let (_, m) = block_index(self.k, self.settings.horizon);
+        let pt = self.path.point(b.theta_hat_end);
+        self.model.equilibrium().eval(&pt, 0, &mut soc.xi_d);
+        self.model.equilibrium().eval(&pt, 1, &mut soc.grad_xi_d);
+        soc.stage = self.settings.horizon - m;
+        soc.theta_hat = b.theta_hat_end;
+        soc.rhs = b.bound;
+    }
+
+    /// The linearised contraction constraint (20)-(21) that [`Controller::step`] imposes at the
+    /// current k when it measures (ξ, θ): at k = lN a new block is linearised from (ξ_{lN}, θ_{lN})
+    /// and the warm start, for 0 < m < N the block's constraint holds (binding stage N − m).
+    /// None without a contraction constraint.
+    pub fn contraction_constraint(&self, xi: &Vector, theta: f64) -> Option<SocConstraint> {
+        let mut e = Vector::zeros(self.model.nx());
+        let b = self.block_at(xi, theta, &mut e)?;
+        let mut soc = self.soc.clone()?;
+        self.fill_constraint(&b, &mut soc);
+        Some(soc)
+    }
+
+    /// One pass of Algorithm 1 steps 2-7 at the measured (ξ_k, θ_k). With the Riccati backend it
+    /// allocates nothing once warm (`tests/alloc.rs`); the QCQP (20) goes to Clarabel, which does.
+    pub fn step(&mut self, xi: &Vector, theta: f64) -> &StepOutput {
+        let t0 = Instant::now();
+        // step 2: once per block (k = lN), linearise the contraction about the warm start.
+        let mut e = std::mem::take(&mut self.e);
+        self.block = self.block_at(xi, theta, &mut e);
+        self.e = e;
+        if let (Some(b), Some(mut soc)) = (self.block, self.soc.take()) {
+            self.fill_constraint(&b, &mut soc);
+            self.soc = Some(soc);
+        }
+        // step 3: linearise (11)-(12) about the rollout of the warm start (the problem's buffers
+        // are taken out and put back, so nothing is allocated).
+        let mut p = std::mem::replace(&mut self.problem, empty_problem());
+        let mut work = std::mem::replace(&mut self.work, [Vector::zeros(0), Vector::zeros(0)]);
+        self.fill_problem(&mut p, xi, theta, &self.warm, &mut work);
+        self.work = work;
+        let mut non_finite = if !(xi.iter().all(|v| v.is_finite()) && theta.is_finite()) {
+            Some(NonFinite::MeasuredState)
+        } else if !p.stages.iter().all(|s| s.c.iter().chain(s.j.iter()).all(|v| v.is_finite())) {
+            Some(NonFinite::Linearisation)
+        } else {
+            None
+        };
+        // step 4: QP (14) first; QCQP (20) only if the QP's prediction violates the contraction.
+        self.backend.solve_into(&p, &mut self.sol);
+        let mut iterations = self.sol.iterations;
+        let mut contraction = ContractionOutcome::Off;
+        if let (Some(soc), Some(_)) = (&self.soc, self.block) {
+            let i = soc.stage - 1;
+            let s = &self.sol;
+            contraction = if !s.status.is_usable() {
+                ContractionOutcome::QpFailed
+            } else if soc.lhs(&s.xi[i], s.theta[i]) <= soc.rhs * (1.0 + CONE_TOL) {
+                ContractionOutcome::SatisfiedByQp
+            } else {
+                p.contraction = Some(soc.clone());
+                self.backend.solve_into(&p, &mut self.qcqp);
+                iterations += self.qcqp.iterations;
+                match self.qcqp.status {
+                    st if st.is_usable() => {
+                        std::mem::swap(&mut self.sol, &mut self.qcqp);
+                        ContractionOutcome::QcqpSolved
+                    }
+                    QpStatus::Infeasible => ContractionOutcome::Infeasible,
+                    _ => ContractionOutcome::QcqpFailed,
+                }
+            };
+        }
+        p.contraction = None;
+        self.problem = p;
+        let solve_time = t0.elapsed().as_secs_f64();
+        let sol = &self.sol;
+        let finite_solution =
+            sol.plan.u.iter().all(|u| u.iter().all(|x| x.is_finite())) && sol.plan.v.iter().all(|v| v.is_finite());
+        if non_finite.is_none() && sol.status.is_usable() && !finite_solution {
+            non_finite = Some(NonFinite::QpSolution);
+        }
+        let usable = sol.status.is_usable() && finite_solution;
+        let status = if sol.status.is_usable() && !usable { QpStatus::NumericalError } else { sol.status };
+        // Fallback: the shifted previous plan (still feasible for (10) on the nominal model).
+        let fallback = !usable;
+        if usable {
+            self.consecutive_failures = 0;
+            self.warm.copy_from(&sol.plan);
+        } else {
+            self.consecutive_failures += 1;
+        }
+        self.applied_solution = usable;
+        // step 5: apply the first elements, projected onto 𝒰 and [0, v_max] to remove
+        // solver-tolerance violations (≤ tol).
+        let umax = self.settings.u_max;
+        for (o, w) in self.out.u.iter_mut().zip(self.warm.u[0].iter()) {
+            *o = w.clamp(-umax, umax);
+        }
+        let v = self.warm.v[0].clamp(0.0, self.settings.v_max);
+        self.u_prev.copy_from(&self.out.u);
+        self.v_prev = v;
+        // step 6: shift and append zero inputs (§III-A-2), in place.
+        shift_zero_in_place(&mut self.warm);
+        // step 7: advance k = lN + m.
+        self.k += 1;
+        let out = &mut self.out;
+        out.v = v;
+        out.status = status;
+        out.iterations = iterations;
+        out.fallback = fallback;
+        out.contraction = contraction;
+        out.block = self.block;
+        out.solve_time = solve_time;
+        out.non_finite = non_finite;
+        &self.out
+    }
+}
+
+/// A placeholder problem with no data (no allocation), swapped in while a step fills the real one.
+fn empty_problem() -> MpcProblem {
+    MpcProblem {
+        model: crate::model::LinearModel::empty(),
+        xi0: Vector::zeros(0),
+        theta0: 0.0,
+        u_prev: Vector::zeros(0),
+        v_prev: 0.0,
+        stages: Vec::new(),
+        weights: Weights { q_c: 0.0, q_l: 0.0, q_theta: 0.0, r: Vec::new() },
+        limits: Limits { u_max: 0.0, v_max: 0.0, theta_s: 0.0, state_box: None },
+        contraction: None,
+    }
+}
+

@@ -1,0 +1,448 @@
+//! The general structure of the Riccati backend: any model (1) of n states and n_u inputs.
+//!
+//! The stage state is `x_i = [ξ_i (n), θ_i, u_{i−1} (n_u), v_{i−1}]` (n_s = n + n_u + 2) and the
+//! input `w_i = [Δu_i, Δv_i]` (n_w = n_u + 1), in their natural order, with
+//! `x_{i+1} = F (x_i + E w_i)`, `F = [A 0 B 0; 0 1 0 1; 0 0 I 0; 0 0 0 1]`. The recursion is the
+//! one of the XY structure with dense n_s×n_s blocks: `H = FᵀPF`, `M = 2R + H[W, W] = LLᵀ`,
+//! `Y = L⁻¹H[W, :]`, `P ← Q + barrier + H − YᵀY`, all in preallocated column-major arrays.
+
+use super::ipm::{Bound, Newton, Slack};
+use super::MpcProblem;
+
+/// The workspace of the dense structure.
+#[derive(Debug, Clone, Default)]
+pub(super) struct DenseStages {
+    n: usize,
+    nx: usize,
+    nu: usize,
+    ns: usize,
+    nw: usize,
+    /// F, column-major n_s×n_s.
+    f: Vec<f64>,
+    /// 2R, column-major n_w×n_w.
+    r2: Vec<f64>,
+    /// Positions of the inputs' targets in x (u_{i−1}, v_{i−1}): E w places w there.
+    w_at: Vec<usize>,
+    /// Positions of x, y, θ: the variables of the stage cost (13).
+    c3: [usize; 3],
+    x: Vec<f64>,  // x_0..x_N, n_s each
+    dx: Vec<f64>, // Δx_0..Δx_N
+    w: Vec<f64>,  // w_0..w_{N−1}, n_w each
+    dw: Vec<f64>,
+    l: Vec<f64>,  // per stage: the Cholesky factor of M, n_w×n_w column-major (lower)
+    y: Vec<f64>,  // per stage: Y = L⁻¹H[W, :], n_w×n_s column-major
+    t: Vec<f64>,  // per stage: L⁻¹ r_w
+    q3: Vec<[[f64; 3]; 3]>,
+    qg: Vec<f64>, // stage gradients q_i, n_s each, i = 0..N
+    // scratch
+    p: Vec<f64>,
+    pf: Vec<f64>,
+    h: Vec<f64>,
+    v1: Vec<f64>,
+    v2: Vec<f64>,
+    v3: Vec<f64>,
+}
+
+impl DenseStages {
+    /// Loads the problem's data, resizing for its sizes (true if it resized).
+    pub fn load(&mut self, problem: &MpcProblem) -> bool {
+        let (n, nx, nu) = (problem.horizon(), problem.model.nx(), problem.model.nu());
+        let (ns, nw) = (nx + nu + 2, nu + 1);
+        let resized = (self.n, self.nx, self.nu) != (n, nx, nu);
+        if resized {
+            *self = DenseStages {
+                n,
+                nx,
+                nu,
+                ns,
+                nw,
+                f: vec![0.0; ns * ns],
+                r2: vec![0.0; nw * nw],
+                w_at: (nx + 1..nx + 1 + nu).chain([ns - 1]).collect(),
+                c3: [0, 0, nx],
+                x: vec![0.0; (n + 1) * ns],
+                dx: vec![0.0; (n + 1) * ns],
+                w: vec![0.0; n * nw],
+                dw: vec![0.0; n * nw],
+                l: vec![0.0; n * nw * nw],
+                y: vec![0.0; n * nw * ns],
+                t: vec![0.0; n * nw],
+                q3: vec![[[0.0; 3]; 3]; n + 1],
+                qg: vec![0.0; (n + 1) * ns],
+                p: vec![0.0; ns * ns],
+                pf: vec![0.0; ns * ns],
+                h: vec![0.0; ns * ns],
+                v1: vec![0.0; ns],
+                v2: vec![0.0; ns],
+                v3: vec![0.0; ns],
+            };
+        }
+        let [ix, iy] = problem.model.position();
+        self.c3 = [ix, iy, nx];
+        // F
+        let (a, b) = (problem.model.a(), problem.model.b());
+        self.f.fill(0.0);
+        for c in 0..nx {
+            for r in 0..nx {
+                self.f[c * ns + r] = a[(r, c)];
+            }
+        }
+        for j in 0..nu {
+            for r in 0..nx {
+                self.f[(nx + 1 + j) * ns + r] = b[(r, j)];
+            }
+            self.f[(nx + 1 + j) * ns + nx + 1 + j] = 1.0;
+        }
+        self.f[nx * ns + nx] = 1.0;
+        self.f[(ns - 1) * ns + nx] = 1.0;
+        self.f[(ns - 1) * ns + ns - 1] = 1.0;
+        for a in 0..nw {
+            for b in 0..nw {
+                self.r2[b * nw + a] = 2.0 * problem.weights.r[a][b];
+            }
+        }
+        let qm = problem.weights.q_matrix();
+        for (i, st) in problem.stages.iter().enumerate() {
+            let h = st.j.transpose() * qm * st.j * 2.0;
+            let gq = st.j.transpose() * qm * st.c * 2.0;
+            let qg = &mut self.qg[(i + 1) * ns..(i + 2) * ns];
+            qg.fill(0.0);
+            for a in 0..3 {
+                qg[self.c3[a]] = gq[a];
+                for b in 0..3 {
+                    self.q3[i + 1][a][b] = h[(a, b)];
+                }
+            }
+            qg[nx] -= problem.weights.q_theta;
+        }
+        resized
+    }
+
+    /// x_0 = [ξ_k, θ_k, u_{k−1}, v_{k−1}].
+    pub fn initial_state(problem: &MpcProblem, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend(problem.xi0.iter());
+        out.push(problem.theta0);
+        out.extend(problem.u_prev.iter());
+        out.push(problem.v_prev);
+    }
+
+    /// x_0, and the rollout of the previous increments shifted by `shift` (or of w = 0).
+    pub fn rollout(&mut self, x0: &[f64], warm: bool, shift: usize) {
+        let (n, ns, nw) = (self.n, self.ns, self.nw);
+        self.x[..ns].copy_from_slice(x0);
+        for i in 0..n {
+            for r in 0..nw {
+                self.w[i * nw + r] = if warm && i + shift < n { self.w[(i + shift) * nw + r] } else { 0.0 };
+            }
+            let (head, tail) = self.x.split_at_mut((i + 1) * ns);
+            step(&self.f, ns, &self.w_at, &head[i * ns..], &self.w[i * nw..(i + 1) * nw], &mut tail[..ns]);
+        }
+    }
+
+    /// 1 + max |q_i|.
+    pub fn dual_scale(&self) -> f64 {
+        1.0 + self.qg[self.ns..].iter().fold(0.0, |m: f64, v| m.max(v.abs()))
+    }
+
+    /// Writes the solution into `out`.
+    pub fn write_solution(&self, problem: &MpcProblem, out: &mut super::super::QpSolution) {
+        let lay = super::super::StageLayout::of(problem);
+        let (nx, nu, ns) = (self.nx, self.nu, self.ns);
+        for i in 0..self.n {
+            let s = &self.x[(i + 1) * ns..(i + 2) * ns];
+            for j in 0..nu {
+                out.plan.u[i][j] = s[nx + 1 + j];
+            }
+            out.plan.v[i] = s[ns - 1];
+            for j in 0..nx {
+                out.xi[i][j] = s[j];
+            }
+            out.theta[i] = s[nx];
+            lay.write_stage(&mut out.x, i, &out.plan.u[i], s[ns - 1], &out.xi[i], s[nx]);
+        }
+    }
+
+    /// `out = Q_i x + q_i` (Q_i on (x, y, θ)).
+    fn stage_gradient(&self, i: usize, x: &[f64], out: &mut [f64]) {
+        let ns = self.ns;
+        out.copy_from_slice(&self.qg[i * ns..(i + 1) * ns]);
+        let q = &self.q3[i];
+        let c = self.c3;
+        for a in 0..3 {
+            out[c[a]] += q[a][0] * x[c[0]] + q[a][1] * x[c[1]] + q[a][2] * x[c[2]];
+        }
+    }
+
+    /// Adds Q_i and the barrier's diagonal of stage i to the n_s×n_s matrix `m`.
+    fn add_stage_hessian(&self, i: usize, m: &mut [f64], bounds: &[Bound], slacks: &[Slack]) {
+        let ns = self.ns;
+        let nb = bounds.len();
+        let c = self.c3;
+        for a in 0..3 {
+            for b in 0..3 {
+                m[c[b] * ns + c[a]] += self.q3[i][a][b];
+            }
+        }
+        for (bd, s) in bounds.iter().zip(&slacks[(i - 1) * nb..i * nb]) {
+            m[bd.j * ns + bd.j] += s.hessian();
+        }
+    }
+}
+
+/// `out = F (x + E w)`.
+fn step(f: &[f64], ns: usize, w_at: &[usize], x: &[f64], w: &[f64], out: &mut [f64]) {
+    out.fill(0.0);
+    for c in 0..ns {
+        let mut xc = x[c];
+        if let Some(k) = w_at.iter().position(|&p| p == c) {
+            xc += w[k];
+        }
+        if xc != 0.0 {
+            for r in 0..ns {
+                out[r] += f[c * ns + r] * xc;
+            }
+        }
+    }
+}
+
+/// `out = Fᵀ v`.
+fn apply_t(f: &[f64], ns: usize, v: &[f64], out: &mut [f64]) {
+    for c in 0..ns {
+        out[c] = (0..ns).map(|r| f[c * ns + r] * v[r]).sum();
+    }
+}
+
+impl Newton for DenseStages {
+    fn stages(&self) -> usize {
+        self.n
+    }
+
+    fn x(&self, i: usize) -> &[f64] {
+        &self.x[(i + 1) * self.ns..(i + 2) * self.ns]
+    }
+
+    fn dx(&self, i: usize) -> &[f64] {
+        &self.dx[(i + 1) * self.ns..(i + 2) * self.ns]
+    }
+
+    fn factor(&mut self, bounds: &[Bound], slacks: &[Slack]) -> bool {
+        let (n, ns, nw) = (self.n, self.ns, self.nw);
+        let mut p = std::mem::take(&mut self.p);
+        let mut pf = std::mem::take(&mut self.pf);
+        let mut h = std::mem::take(&mut self.h);
+        p.fill(0.0);
+        self.add_stage_hessian(n, &mut p, bounds, slacks);
+        let mut ok = true;
+        for i in (0..n).rev() {
+            // PF, then H = Fᵀ(PF)
+            for c in 0..ns {
+                for r in 0..ns {
+                    pf[c * ns + r] = (0..ns).map(|k| p[k * ns + r] * self.f[c * ns + k]).sum();
+                }
+            }
+            for c in 0..ns {
+                for r in 0..ns {
+                    h[c * ns + r] = (0..ns).map(|k| self.f[r * ns + k] * pf[c * ns + k]).sum();
+                }
+            }
+            // M = 2R + H[W, W] and its Cholesky factor L (lower, column-major)
+            let l = &mut self.l[i * nw * nw..(i + 1) * nw * nw];
+            for a in 0..nw {
+                for b in 0..nw {
+                    l[b * nw + a] = self.r2[b * nw + a] + h[self.w_at[b] * ns + self.w_at[a]];
+                }
+            }
+            if !cholesky(l, nw) {
+                ok = false;
+                break;
+            }
+            // Y = L⁻¹ H[W, :]
+            let y = &mut self.y[i * nw * ns..(i + 1) * nw * ns];
+            for j in 0..ns {
+                for a in 0..nw {
+                    let mut v = h[j * ns + self.w_at[a]];
+                    for b in 0..a {
+                        v -= l[b * nw + a] * y[j * nw + b];
+                    }
+                    y[j * nw + a] = v / l[a * nw + a];
+                }
+            }
+            if i == 0 {
+                break;
+            }
+            // P = H − YᵀY + Q_i + barrier, symmetrised
+            for c in 0..ns {
+                for r in 0..ns {
+                    let yy: f64 = (0..nw).map(|a| y[r * nw + a] * y[c * nw + a]).sum();
+                    p[c * ns + r] = h[c * ns + r] - yy;
+                }
+            }
+            for c in 0..ns {
+                for r in 0..c {
+                    let m = 0.5 * (p[c * ns + r] + p[r * ns + c]);
+                    p[c * ns + r] = m;
+                    p[r * ns + c] = m;
+                }
+            }
+            self.add_stage_hessian(i, &mut p, bounds, slacks);
+        }
+        self.p = p;
+        self.pf = pf;
+        self.h = h;
+        ok
+    }
+
+    fn solve(&mut self, bounds: &[Bound], slacks: &[Slack]) {
+        let (n, ns, nw) = (self.n, self.ns, self.nw);
+        let nb = bounds.len();
+        let mut pv = std::mem::take(&mut self.v1);
+        let mut qv = std::mem::take(&mut self.v2);
+        let mut ftp = std::mem::take(&mut self.v3);
+        for i in (0..=n).rev() {
+            if i > 0 {
+                self.stage_gradient(i, &self.x[i * ns..(i + 1) * ns], &mut qv);
+                for (bd, s) in bounds.iter().zip(&slacks[(i - 1) * nb..i * nb]) {
+                    qv[bd.j] += s.gradient(bd);
+                }
+            }
+            if i == n {
+                pv.copy_from_slice(&qv);
+                continue;
+            }
+            apply_t(&self.f, ns, &pv, &mut ftp);
+            let l = &self.l[i * nw * nw..(i + 1) * nw * nw];
+            let t = &mut self.t[i * nw..(i + 1) * nw];
+            // r_w = 2R w_i + (Fᵀp)[W], then t = L⁻¹ r_w
+            for a in 0..nw {
+                let mut v: f64 = (0..nw).map(|b| self.r2[b * nw + a] * self.w[i * nw + b]).sum();
+                v += ftp[self.w_at[a]];
+                for b in 0..a {
+                    v -= l[b * nw + a] * t[b];
+                }
+                t[a] = v / l[a * nw + a];
+            }
+            if i > 0 {
+                let y = &self.y[i * nw * ns..(i + 1) * nw * ns];
+                for r in 0..ns {
+                    let yt: f64 = (0..nw).map(|a| y[r * nw + a] * t[a]).sum();
+                    pv[r] = qv[r] + ftp[r] - yt;
+                }
+            }
+        }
+        // forward pass: Δw = −L⁻ᵀ (Y Δx + t), Δx_{i+1} = F(Δx_i + E Δw_i)
+        self.dx[..ns].fill(0.0);
+        for i in 0..n {
+            let l = &self.l[i * nw * nw..(i + 1) * nw * nw];
+            let y = &self.y[i * nw * ns..(i + 1) * nw * ns];
+            let dw = &mut self.dw[i * nw..(i + 1) * nw];
+            {
+                let dx = &self.dx[i * ns..(i + 1) * ns];
+                for a in 0..nw {
+                    dw[a] = (0..ns).map(|j| y[j * nw + a] * dx[j]).sum::<f64>() + self.t[i * nw + a];
+                }
+            }
+            for a in (0..nw).rev() {
+                let mut v = dw[a];
+                for b in a + 1..nw {
+                    v -= l[a * nw + b] * dw[b];
+                }
+                dw[a] = v / l[a * nw + a];
+            }
+            for v in dw.iter_mut() {
+                *v = -*v;
+            }
+            let (head, tail) = self.dx.split_at_mut((i + 1) * ns);
+            step(&self.f, ns, &self.w_at, &head[i * ns..], &self.dw[i * nw..(i + 1) * nw], &mut tail[..ns]);
+        }
+        self.v1 = pv;
+        self.v2 = qv;
+        self.v3 = ftp;
+    }
+
+    fn dual_residual(&mut self, bounds: &[Bound], slacks: &[Slack]) -> f64 {
+        let (n, ns, nw) = (self.n, self.ns, self.nw);
+        let nb = bounds.len();
+        let mut ft_lam = std::mem::take(&mut self.v1);
+        let mut lam = std::mem::take(&mut self.v2);
+        ft_lam.fill(0.0);
+        let mut worst: f64 = 0.0;
+        for i in (0..n).rev() {
+            self.stage_gradient(i + 1, &self.x[(i + 1) * ns..(i + 2) * ns], &mut lam);
+            for (bd, s) in bounds.iter().zip(&slacks[i * nb..(i + 1) * nb]) {
+                lam[bd.j] -= s.multiplier(bd);
+            }
+            for r in 0..ns {
+                lam[r] += ft_lam[r];
+            }
+            apply_t(&self.f, ns, &lam, &mut ft_lam);
+            for a in 0..nw {
+                let rw: f64 = (0..nw).map(|b| self.r2[b * nw + a] * self.w[i * nw + b]).sum();
+                worst = worst.max((rw + ft_lam[self.w_at[a]]).abs());
+            }
+        }
+        self.v1 = ft_lam;
+        self.v2 = lam;
+        worst
+    }
+
+    fn advance(&mut self, a: f64) {
+        for (w, dw) in self.w.iter_mut().zip(&self.dw) {
+            *w += a * dw;
+        }
+        let ns = self.ns;
+        for (x, dx) in self.x[ns..].iter_mut().zip(&self.dx[ns..]) {
+            *x += a * dx;
+        }
+    }
+}
+
+/// In-place Cholesky factor (lower triangle) of the symmetric `m` (column-major k×k); false unless
+/// every pivot is positive and finite.
+fn cholesky(m: &mut [f64], k: usize) -> bool {
+    for j in 0..k {
+        let mut d = m[j * k + j];
+        for p in 0..j {
+            d -= m[p * k + j] * m[p * k + j];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let d = d.sqrt();
+        m[j * k + j] = d;
+        for i in j + 1..k {
+            let mut v = m[j * k + i];
+            for p in 0..j {
+                v -= m[p * k + i] * m[p * k + j];
+            }
+            m[j * k + i] = v / d;
+        }
+    }
+    true
+}
+
+/// The bounds of (10) on one stage state, at their natural positions.
+pub(super) fn stage_bounds(problem: &MpcProblem, out: &mut Vec<Bound>) {
+    out.clear();
+    let (nx, nu) = (problem.model.nx(), problem.model.nu());
+    let ns = nx + nu + 2;
+    let l = &problem.limits;
+    for j in 0..nu {
+        out.push(Bound { j: nx + 1 + j, sigma: -1.0, b: -l.u_max });
+        out.push(Bound { j: nx + 1 + j, sigma: 1.0, b: -l.u_max });
+    }
+    out.push(Bound { j: ns - 1, sigma: -1.0, b: -l.v_max });
+    out.push(Bound { j: ns - 1, sigma: 1.0, b: 0.0 });
+    out.push(Bound { j: nx, sigma: -1.0, b: 0.0 });
+    out.push(Bound { j: nx, sigma: 1.0, b: l.theta_s });
+    if let Some((lo, hi)) = &l.state_box {
+        for j in 0..nx {
+            if hi[j].is_finite() {
+                out.push(Bound { j, sigma: -1.0, b: -hi[j] });
+            }
+            if lo[j].is_finite() {
+                out.push(Bound { j, sigma: 1.0, b: lo[j] });
+            }
+        }
+    }
+}

@@ -1,0 +1,206 @@
+//! The interior-point method shared by both Newton-system structures: bounds with their slacks and
+//! multipliers, the warm start, and the Mehrotra predictor-corrector loop. The structure-specific
+//! half (the stage states, the Riccati factorisation and solve, the dual residual) is the
+//! [`Newton`] trait.
+
+use super::super::{QpStatus, SolverSettings};
+
+/// μ must fall to `MU_FACTOR · tol`: 1e-1 keeps the first input within 5e-7 A of the condensed
+/// QP (at 1e1 it drifts to 7e-6 A for a 4 % gain in speed; spec/performance.md).
+pub(super) const MU_FACTOR: f64 = 1e-1;
+/// Warm start: slacks and multipliers are floored at `FLOOR`, and every multiplier is raised so
+/// that `s z ≥ MU_WARM`: without the second floor the shifted multipliers of inactive bounds
+/// (~1e-13) leave the start badly off-centre, and the steps where the active set changes took
+/// up to 18 iterations (spec/performance.md has the sweep that chose both values).
+const FLOOR: f64 = 1e-4;
+const MU_WARM: f64 = 3e-4;
+/// The fraction to the boundary is `1 − ETA_SLOPE·μ`, clamped to [0.99, 1 − 1e-6].
+const ETA_SLOPE: f64 = 1e2;
+
+/// One bound `σ x[j] ≥ b` on a stage state (j a position in the structure's stage vector), in the
+/// row order of [`crate::qp::MpcProblem::to_sparse`].
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Bound {
+    pub j: usize,
+    pub sigma: f64,
+    pub b: f64,
+}
+
+/// The interior-point quantities of one bound `σ x[j] − b = s ≥ 0` with multiplier z ≥ 0: the
+/// iterate, its Newton step and the residuals r_p (primal) and r_c (complementarity).
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Slack {
+    pub s: f64,
+    pub z: f64,
+    pub ds: f64,
+    pub dz: f64,
+    pub rp: f64,
+    pub rc: f64,
+}
+
+impl Slack {
+    /// The barrier's Hessian entry z/s on its state component.
+    #[inline(always)]
+    pub fn hessian(&self) -> f64 {
+        self.z / self.s
+    }
+
+    /// The bound's term in the right-hand side of the reduced Newton system (gradient of the
+    /// Lagrangian with r_p and r_c eliminated).
+    #[inline(always)]
+    pub fn gradient(&self, bd: &Bound) -> f64 {
+        bd.sigma * (-self.z + (self.z * self.rp + self.rc) / self.s)
+    }
+
+    /// The bound's contribution −σz to the costate (dual residual).
+    #[inline(always)]
+    pub fn multiplier(&self, bd: &Bound) -> f64 {
+        bd.sigma * self.z
+    }
+}
+
+/// The structure-dependent half of the method. Stage i (0-based) of the bounds is the state
+/// x_{i+1}; the iterates satisfy the dynamics exactly (they start from a rollout and every Newton
+/// step satisfies the same, linear, dynamics).
+pub(super) trait Newton {
+    /// N.
+    fn stages(&self) -> usize;
+    /// The state x_{i+1} seen by the bounds of stage i.
+    fn x(&self, i: usize) -> &[f64];
+    /// Its Newton step Δx_{i+1}.
+    fn dx(&self, i: usize) -> &[f64];
+    /// Factorises the barrier-augmented Newton system; false if a pivot fails.
+    fn factor(&mut self, bounds: &[Bound], slacks: &[Slack]) -> bool;
+    /// Solves it for the current r_p, r_c, filling Δx and Δw.
+    fn solve(&mut self, bounds: &[Bound], slacks: &[Slack]);
+    /// ‖∇_w L‖∞ at the current iterate, with the costates of its backward pass.
+    fn dual_residual(&mut self, bounds: &[Bound], slacks: &[Slack]) -> f64;
+    /// x += a Δx, w += a Δw.
+    fn advance(&mut self, a: f64);
+}
+
+/// Slacks of the rollout and multipliers for a start: on a warm start the previous multipliers
+/// shifted by `shift` stages, floored and raised to s z ≥ MU_WARM; on a cold one s = max(slack, 1),
+/// z = 1.
+pub(super) fn start<S: Newton + ?Sized>(sys: &S, bounds: &[Bound], slacks: &mut [Slack], warm: bool, shift: usize) {
+    let (n, nb) = (sys.stages(), bounds.len());
+    for i in 0..n {
+        let x = sys.x(i);
+        for (r, bd) in bounds.iter().enumerate() {
+            let k = i * nb + r;
+            let slack = bd.sigma * x[bd.j] - bd.b;
+            let z_next = slacks[(k + shift * nb).min(n * nb - nb + r)].z;
+            let b = &mut slacks[k];
+            b.s = if warm { slack.max(FLOOR) } else { slack.max(1.0) };
+            b.z = if warm { z_next.max(FLOOR).max(MU_WARM / b.s) } else { 1.0 };
+        }
+    }
+}
+
+/// Mehrotra predictor-corrector iterations from the current point; returns the status and the
+/// iteration count. `theta_scale` and `dual_scale` make the primal and dual tolerances relative.
+#[inline(always)]
+pub(super) fn iterate<S: Newton>(
+    sys: &mut S,
+    bounds: &[Bound],
+    slacks: &mut [Slack],
+    settings: &SolverSettings,
+    theta_scale: f64,
+    dual_scale: f64,
+) -> (QpStatus, u32) {
+    let n = sys.stages();
+    let nb = bounds.len();
+    let m = (n * nb) as f64;
+    let tol = settings.tol;
+    let mut status = QpStatus::MaxIterations;
+    let mut iterations = 0;
+    for it in 0..settings.max_iter {
+        iterations = it + 1;
+        // residuals
+        let mut rp_max: f64 = 0.0;
+        let mut gap = 0.0;
+        for (i, stage) in slacks.chunks_exact_mut(nb).enumerate() {
+            let x = sys.x(i);
+            for (bd, b) in bounds.iter().zip(stage) {
+                b.rp = bd.sigma * x[bd.j] - bd.b - b.s;
+                rp_max = rp_max.max(b.rp.abs());
+                gap += b.s * b.z;
+            }
+        }
+        let mu = gap / m;
+        if !(mu.is_finite() && rp_max.is_finite()) {
+            status = QpStatus::NumericalError;
+            break;
+        }
+        // the dual residual costs a backward pass: evaluate it only once the cheap tests pass
+        if rp_max <= tol * theta_scale && mu <= tol * MU_FACTOR {
+            let rd = sys.dual_residual(bounds, slacks);
+            if !rd.is_finite() {
+                status = QpStatus::NumericalError;
+                break;
+            }
+            if rd <= tol * dual_scale {
+                status = QpStatus::Solved;
+                iterations = it;
+                break;
+            }
+        }
+        // one factorisation per iteration serves predictor and corrector
+        if !sys.factor(bounds, slacks) {
+            status = QpStatus::NumericalError;
+            break;
+        }
+        // predictor (affine): r_c = s∘z
+        for b in slacks.iter_mut() {
+            b.rc = b.s * b.z;
+        }
+        newton_step(sys, bounds, slacks);
+        let a_aff = step_length(slacks, 1.0);
+        let gap_aff: f64 = slacks.iter().map(|b| (b.s + a_aff * b.ds) * (b.z + a_aff * b.dz)).sum();
+        let sigma = (gap_aff / gap).powi(3).clamp(0.0, 1.0);
+        // corrector: r_c = s∘z + Δs_aff∘Δz_aff − σμ
+        for b in slacks.iter_mut() {
+            b.rc = b.s * b.z + b.ds * b.dz - sigma * mu;
+        }
+        newton_step(sys, bounds, slacks);
+        // fraction to the boundary: 0.99 far from the optimum, closer to 1 as μ → 0, so that
+        // the last iterations are not held to a 100-fold reduction of μ each
+        let eta = (1.0 - ETA_SLOPE * mu).clamp(0.99, 1.0 - 1e-6);
+        let a = step_length(slacks, eta);
+        sys.advance(a);
+        for b in slacks.iter_mut() {
+            b.s += a * b.ds;
+            b.z += a * b.dz;
+        }
+    }
+    (status, iterations)
+}
+
+/// The structure's solve, then Δs, Δz of every bound from Δx.
+#[inline(always)]
+fn newton_step<S: Newton>(sys: &mut S, bounds: &[Bound], slacks: &mut [Slack]) {
+    sys.solve(bounds, slacks);
+    let nb = bounds.len();
+    for (i, stage) in slacks.chunks_exact_mut(nb).enumerate() {
+        let dx = sys.dx(i);
+        for (bd, b) in bounds.iter().zip(stage) {
+            b.ds = bd.sigma * dx[bd.j] + b.rp;
+            b.dz = -(b.z * b.ds + b.rc) / b.s;
+        }
+    }
+}
+
+/// Largest step in (0, 1] keeping s, z ≥ (1 − fraction)·current.
+#[inline(always)]
+fn step_length(slacks: &[Slack], fraction: f64) -> f64 {
+    let mut a: f64 = 1.0;
+    for b in slacks {
+        if b.ds < 0.0 {
+            a = a.min(-fraction * b.s / b.ds);
+        }
+        if b.dz < 0.0 {
+            a = a.min(-fraction * b.z / b.dz);
+        }
+    }
+    a
+}

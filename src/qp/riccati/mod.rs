@@ -1,0 +1,277 @@
+//! A structure-exploiting backend for (14): a primal-dual interior-point method (Mehrotra
+//! predictor-corrector) whose Newton systems are solved by a Riccati recursion over the horizon,
+//! in the manner of HPIPM. Chosen over a condensed dense solver because its cost grows linearly
+//! with N (spec/performance.md).
+//!
+//! The state of stage i is `x_i = [ξ_i, θ_i, u_{i−1}, v_{i−1}]` and the input is
+//! `w_i = [Δu_i, Δv_i]`, so the Δ-penalty of (7) is a plain input cost and every constraint of
+//! (10) is a bound on a state component, handled by diagonal barrier terms:
+//!
+//! ```text
+//! x_{i+1} = F (x_i + E w_i),   F = [A 0 B 0; 0 1 0 1; 0 0 I 0; 0 0 0 1],  E w = w placed at (u, v)
+//! ```
+//!
+//! Two structures solve the Newton systems, picked per problem: [`xy`] for the XY table of (33)
+//! (fixed-size kernels over its decoupled axes, the real-time path) and [`dense`] for any other
+//! model (dense stage blocks). Both share the interior-point method of [`ipm`]. The iterates satisfy
+//! the dynamics exactly; all work arrays are allocated once per horizon length and reused. The
+//! contraction QCQP (20) is delegated to Clarabel.
+//!
+//! ```
+//! use mpcc::qp::{QpBackend, RiccatiBackend, SolverSettings};
+//! use mpcc::reference::{reference_path, settings_for, ReproduceOptions, TABLE_III};
+//! use mpcc::{Controller, PlantParams, Discretisation};
+//! let path = reference_path();
+//! let settings = settings_for(&TABLE_III[0], &ReproduceOptions { contraction: false, ..Default::default() });
+//! let model = PlantParams::table_ii().model(Discretisation::Zoh);
+//! let controller = Controller::new(&path, model.clone(), settings.clone())?;
+//! let xi = model.at_rest(&path, path.theta_start());
+//! let problem = controller.problem(&xi, path.theta_start(), controller.warm_start());
+//! let solution = RiccatiBackend::new(SolverSettings::default()).solve(&problem);
+//! assert!(solution.status.is_usable());
+//! # Ok::<(), mpcc::error::SetupError>(())
+//! ```
+
+mod dense;
+mod ipm;
+mod xy;
+
+use super::clarabel_backend::ClarabelBackend;
+use super::{MpcProblem, QpBackend, QpSolution, QpStatus, SolverSettings, StageLayout};
+use crate::model::Vector;
+use dense::DenseStages;
+use ipm::{Bound, Slack};
+use nalgebra::DVector;
+use xy::{Simd, XyStages};
+
+/// Which structure solved the last problem (and so holds its warm start).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Structure {
+    Xy,
+    Dense,
+}
+
+/// The Riccati interior-point backend.
+#[derive(Debug, Clone)]
+pub struct RiccatiBackend {
+    settings: SolverSettings,
+    full_duals: bool,
+    /// The structure whose w and slacks hold the last usable or capped iterate (the warm start).
+    warm: Option<Structure>,
+    /// x_0 of the last solve: a problem with the same one is not shifted.
+    x0_last: Vec<f64>,
+    fallback: ClarabelBackend,
+    simd: Simd,
+    xy: XyStages,
+    dense: DenseStages,
+    bounds: Vec<Bound>, // per stage, the same list
+    slacks: Vec<Slack>, // per bound, stage-major
+    x0: Vec<f64>,
+}
+
+impl RiccatiBackend {
+    /// A backend with the given settings (the same tolerance meaning as Clarabel's).
+    pub fn new(settings: SolverSettings) -> Self {
+        RiccatiBackend {
+            settings,
+            full_duals: false,
+            warm: None,
+            x0_last: Vec::new(),
+            fallback: ClarabelBackend::new(settings),
+            simd: Simd::detect(),
+            xy: XyStages::default(),
+            dense: DenseStages::default(),
+            bounds: Vec::new(),
+            slacks: Vec::new(),
+            x0: Vec::new(),
+        }
+    }
+
+    /// Also return the staged QP's equality multipliers in [`QpSolution::z`] (by
+    /// [`complete_duals`], which builds the sparse QP: for checks, not for the real-time loop).
+    /// Without it `z` holds only the bound multipliers, stage-major.
+    pub fn with_full_duals(mut self) -> Self {
+        self.full_duals = true;
+        self
+    }
+
+    /// Always run the baseline build of the iterations, whatever the CPU has (to check that the
+    /// vector builds give bit-identical results).
+    pub fn with_baseline_simd(mut self) -> Self {
+        self.simd = Simd::Baseline;
+        self
+    }
+
+    /// Which build of the iterations runs on this CPU: "avx2" or "baseline".
+    pub fn simd(&self) -> &'static str {
+        match self.simd {
+            Simd::Baseline => "baseline",
+            Simd::Avx2 => "avx2",
+        }
+    }
+
+    /// Which structure solves `problem`: "xy" (the XY table's decoupled axes, fixed-size kernels),
+    /// "dense" (any other model) or "clarabel" (the contraction QCQP (20)).
+    pub fn structure_for(problem: &MpcProblem) -> &'static str {
+        if problem.contraction.is_some() {
+            "clarabel"
+        } else if XyStages::applies(problem) {
+            "xy"
+        } else {
+            "dense"
+        }
+    }
+}
+
+impl QpBackend for RiccatiBackend {
+    fn name(&self) -> &'static str {
+        "riccati"
+    }
+
+    fn solve(&mut self, problem: &MpcProblem) -> QpSolution {
+        let mut out = QpSolution::empty();
+        self.solve_into(problem, &mut out);
+        out
+    }
+
+    fn solve_into(&mut self, problem: &MpcProblem, out: &mut QpSolution) {
+        if problem.contraction.is_some() {
+            *out = self.fallback.solve(problem);
+            self.warm = None;
+            return;
+        }
+        let structure = if XyStages::applies(problem) { Structure::Xy } else { Structure::Dense };
+        let n = problem.horizon();
+        let mut bounds = std::mem::take(&mut self.bounds);
+        let mut x0 = std::mem::take(&mut self.x0);
+        let resized = match structure {
+            Structure::Xy => {
+                xy::stage_bounds(problem, &mut bounds);
+                x0.clear();
+                x0.extend_from_slice(&XyStages::initial_state(problem));
+                self.xy.load(problem)
+            }
+            Structure::Dense => {
+                dense::stage_bounds(problem, &mut bounds);
+                DenseStages::initial_state(problem, &mut x0);
+                self.dense.load(problem)
+            }
+        };
+        let nb = bounds.len();
+        if self.slacks.len() != n * nb {
+            self.slacks = vec![Slack::default(); n * nb];
+            self.warm = None;
+        }
+        let warm = self.warm == Some(structure) && !resized;
+        // Receding horizon: shift by one stage, unless this is the same time step again (the
+        // same initial state: Procedure 1's iterations, and the first step after it).
+        let shift = usize::from(self.x0_last != x0);
+        self.x0_last.clone_from(&x0);
+        let theta_scale = 1.0 + problem.limits.theta_s.abs();
+        let (status, iterations) = match structure {
+            Structure::Xy => {
+                let x0: [f64; 12] = std::array::from_fn(|i| x0[i]);
+                self.xy.rollout(&x0, warm, shift);
+                ipm::start(&self.xy, &bounds, &mut self.slacks, warm, shift);
+                let dual_scale = self.xy.dual_scale();
+                self.iterate_xy(&bounds, theta_scale, dual_scale)
+            }
+            Structure::Dense => {
+                self.dense.rollout(&x0, warm, shift);
+                ipm::start(&self.dense, &bounds, &mut self.slacks, warm, shift);
+                let dual_scale = self.dense.dual_scale();
+                ipm::iterate(&mut self.dense, &bounds, &mut self.slacks, &self.settings, theta_scale, dual_scale)
+            }
+        };
+        self.bounds = bounds;
+        self.x0 = x0;
+        // An iterate stopped by the iteration cap is still interior and satisfies the dynamics:
+        // the next problem starts from it (a cold start needs 10-17 iterations on average here,
+        // so discarding it would make one capped step the first of a run of them).
+        self.warm = (status.is_usable() || status == QpStatus::MaxIterations).then_some(structure);
+        size_solution(problem, out);
+        match structure {
+            Structure::Xy => self.xy.write_solution(problem, out),
+            Structure::Dense => self.dense.write_solution(problem, out),
+        }
+        out.z.clear();
+        out.z.extend(self.slacks[..n * nb].iter().map(|b| b.z));
+        if self.full_duals {
+            out.z = complete_duals(problem, &out.x, &out.z, nb);
+        }
+        out.objective = problem.objective_13(&out.plan, &out.xi, &out.theta);
+        out.status = status;
+        out.iterations = iterations;
+    }
+}
+
+impl RiccatiBackend {
+    /// The iterations of the XY structure, on the CPU's widest vector unit this backend has a
+    /// build of. The same operations in the same order either way, so the results are
+    /// bit-identical (tested); only the width of the vector instructions differs.
+    fn iterate_xy(&mut self, bounds: &[Bound], theta_scale: f64, dual_scale: f64) -> (QpStatus, u32) {
+        #[cfg(target_arch = "x86_64")]
+        if self.simd == Simd::Avx2 {
+            // SAFETY: `Simd::Avx2` is set only where the CPU was detected to have AVX2.
+            return unsafe { self.iterate_xy_avx2(bounds, theta_scale, dual_scale) };
+        }
+        ipm::iterate(&mut self.xy, bounds, &mut self.slacks, &self.settings, theta_scale, dual_scale)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn iterate_xy_avx2(&mut self, bounds: &[Bound], theta_scale: f64, dual_scale: f64) -> (QpStatus, u32) {
+        ipm::iterate(&mut self.xy, bounds, &mut self.slacks, &self.settings, theta_scale, dual_scale)
+    }
+}
+
+/// Sizes the plan, trajectories and staged vector of `out` for `problem` (no allocation when they
+/// already fit).
+fn size_solution(problem: &MpcProblem, out: &mut QpSolution) {
+    let (n, nx, nu) = (problem.horizon(), problem.model.nx(), problem.model.nu());
+    let fits = out.plan.u.len() == n
+        && out.plan.u.iter().all(|u| u.len() == nu)
+        && out.xi.len() == n
+        && out.xi.iter().all(|x| x.len() == nx);
+    if !fits {
+        out.plan.u = vec![Vector::zeros(nu); n];
+        out.xi = vec![Vector::zeros(nx); n];
+    }
+    out.plan.v.resize(n, 0.0);
+    out.theta.resize(n, 0.0);
+    out.x.resize(StageLayout::of(problem).width() * n, 0.0);
+}
+
+/// The multipliers of the staged QP (`to_sparse` row order) for a primal point and the bound
+/// multipliers: the dynamics rows' duals by back-substitution of stationarity in ξ and θ, so that
+/// [`super::kkt::kkt_residuals`] can check the solution against the staged QP independently.
+pub fn complete_duals(problem: &MpcProblem, x: &[f64], z_bounds: &[f64], nb: usize) -> Vec<f64> {
+    let n = problem.horizon();
+    let lay = StageLayout::of(problem);
+    let nx = lay.nx;
+    let qp = problem.to_sparse();
+    let px = qp.p.mul_symmetric_upper(x);
+    let neq = (nx + 1) * n;
+    let mut z = vec![0.0; qp.b.len()];
+    z[neq..neq + n * nb].copy_from_slice(&z_bounds[..n * nb]);
+    // Aᵀz restricted to the bound rows
+    let at_b = qp.a.mul_transpose(&z);
+    // stationarity in ξ_{i+1}: (Px+q) + ν_i − Aᵀν_{i+1} + (bounds) = 0; θ likewise with 1.
+    let a = problem.model.a();
+    let mut nu_next = DVector::<f64>::zeros(nx + 1);
+    for i in (0..n).rev() {
+        let mut nu = DVector::<f64>::zeros(nx + 1);
+        let at_nu = a.transpose() * nu_next.rows(0, nx);
+        for j in 0..nx {
+            let c = lay.xi(i, j);
+            nu[j] = -(px[c] + qp.q[c] + at_b[c]) + at_nu[j];
+        }
+        let c = lay.theta(i);
+        nu[nx] = -(px[c] + qp.q[c] + at_b[c]) + nu_next[nx];
+        for r in 0..=nx {
+            z[(nx + 1) * i + r] = nu[r];
+        }
+        nu_next = nu;
+    }
+    z
+}

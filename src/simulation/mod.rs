@@ -1,0 +1,541 @@
+//! The closed loop around a [`Controller`]: the simulated plant, disturbances, measurement noise,
+//! the step log and the metrics of §IV. [`ClosedLoop`] is the one driver every run uses (the
+//! commands, the tests, the bench): step it by hand with [`ClosedLoop::advance`], or run it to the
+//! end with [`ClosedLoop::run`].
+//!
+//! ```
+//! use mpcc::simulation::{ClosedLoop, Plant, RunOptions};
+//! use mpcc::{Controller, ControllerSettings, Discretisation, PlantParams};
+//! let path = mpcc::path::Line::new([0.0, 0.0], [5.0, 0.0])?;
+//! let model = PlantParams::table_ii().model(Discretisation::Zoh);
+//! let controller = Controller::new(&path, model.clone(), ControllerSettings::paper(10.0, 10.0, 0.22))?;
+//! let plant = Plant::nominal(&model);
+//! let start = model.at_rest(&path, path.theta_start());
+//! let mut run = ClosedLoop::new(controller, plant, RunOptions::default(), start, path.theta_start())?;
+//! while let Some(step) = run.advance() {
+//!     if let Some(out) = step.output {
+//!         assert!(out.u.amax() <= 1.0); // |i| ≤ 1 A
+//!     }
+//! }
+//! let result = run.finish();
+//! assert_eq!(result.status, mpcc::simulation::RunStatus::Completed);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+mod metrics;
+mod noise;
+
+pub use metrics::{summarise, BlockRecord, RunResult, RunStatus, StepRecord, Summary};
+
+use crate::contour::{contour_errors, project};
+use crate::controller::{ContractionOutcome, Controller, ControllerSettings, NonFinite, StepOutput};
+use crate::error::{require_finite, require_nonnegative, require_positive, OutOfRange, SetupError};
+use crate::model::xy_table::{Discretisation, PlantParams};
+use crate::model::{LinearModel, Matrix, Model, Vector};
+use crate::path::Path;
+use crate::qp::QpStatus;
+use crate::warm_start::Procedure1Report;
+use noise::Gaussian;
+use serde::{Deserialize, Serialize};
+
+/// The simulated plant: a linear model (1), possibly other than the controller's, and the input
+/// matrix of a disturbance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plant {
+    /// The plant's own (1).
+    pub dynamics: LinearModel,
+    /// Columns by which a disturbance enters the state (n × n_d), if any.
+    pub disturbance_input: Option<Matrix>,
+}
+
+impl Plant {
+    /// The nominal plant: the controller's model itself, no disturbance input.
+    pub fn nominal(model: &Model) -> Self {
+        Plant { dynamics: model.dynamics().clone(), disturbance_input: None }
+    }
+}
+
+/// A step disturbance on the plant from step `start` on: ξ_{k+1} += B_d d.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InputDisturbance {
+    /// First step at which it acts.
+    pub start: usize,
+    /// d (one entry per column of the plant's disturbance input).
+    pub value: Vec<f64>,
+}
+
+/// Zero-mean Gaussian noise on the measured positions.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeasurementNoise {
+    /// Standard deviation, mm.
+    pub std: f64,
+    /// Seed of the generator (xorshift64* with Box–Muller), so runs repeat exactly.
+    pub seed: u64,
+}
+
+/// How a closed loop runs and when it stops.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOptions {
+    /// δ: the path counts as traversed at the first k with θ_k ≥ −δ (mm).
+    pub end_tolerance: f64,
+    /// Step cap; reaching it ends the run with [`RunStatus::MaxSteps`].
+    pub max_steps: usize,
+    /// |θ_k − θ_r| above which the path counts as lost (mm).
+    pub lost_threshold: f64,
+    /// A disturbance (not known to the controller).
+    pub disturbance: Option<InputDisturbance>,
+    /// Measurement noise on x, y (the plant itself is not perturbed).
+    pub noise: Option<MeasurementNoise>,
+    /// The sample period, s (for t = k T_s in the log).
+    pub ts: f64,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            end_tolerance: 1e-3,
+            max_steps: 5000,
+            lost_threshold: 1.0,
+            disturbance: None,
+            noise: None,
+            ts: 1e-3,
+        }
+    }
+}
+
+impl RunOptions {
+    /// δ, the lost threshold and T_s positive, at least one step, noise σ ≥ 0, finite disturbance.
+    pub fn validate(&self) -> Result<(), OutOfRange> {
+        require_positive("simulation.end_tolerance", self.end_tolerance)?;
+        require_positive("simulation.lost_threshold", self.lost_threshold)?;
+        require_positive("simulation.ts", self.ts)?;
+        if self.max_steps == 0 {
+            return Err(OutOfRange::new("simulation.max_steps", 0, ">= 1"));
+        }
+        if let Some(d) = &self.disturbance {
+            for (i, t) in d.value.iter().enumerate() {
+                require_finite(&format!("simulation.disturbance[{i}]"), *t)?;
+            }
+        }
+        if let Some(n) = &self.noise {
+            require_nonnegative("simulation.noise.std", n.std)?;
+        }
+        Ok(())
+    }
+}
+
+/// A step disturbance torque on the XY table's loads from step `start` on.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Disturbance {
+    /// First step at which the torque acts.
+    pub start: usize,
+    /// Torque on the x and y loads, N m.
+    pub torque: [f64; 2],
+}
+
+/// A simulation of the XY table of §IV: the controller's model and the plant, each from Table II
+/// parameters and a discretisation, and how the run goes (spec/robustness.md).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationSettings {
+    /// The controller's model parameters (Table II).
+    pub model: PlantParams,
+    /// The controller's discretisation.
+    pub model_discretisation: Discretisation,
+    /// The simulated plant's parameters (equal to `model` unless studying mismatch).
+    pub plant: PlantParams,
+    /// The simulated plant's discretisation.
+    pub plant_discretisation: Discretisation,
+    /// δ: the path counts as traversed at the first k with θ_k ≥ −δ (mm).
+    pub end_tolerance: f64,
+    /// Step cap; reaching it ends the run with [`RunStatus::MaxSteps`].
+    pub max_steps: usize,
+    /// |θ_k − θ_r| above which the path counts as lost (mm).
+    pub lost_threshold: f64,
+    /// A step disturbance torque on the loads (not known to the controller).
+    #[serde(default)]
+    pub disturbance: Option<Disturbance>,
+    /// Gaussian measurement noise on the measured x, y (the plant itself is not perturbed).
+    #[serde(default)]
+    pub noise: Option<MeasurementNoise>,
+}
+
+impl SimulationSettings {
+    /// Nominal simulation: plant = model = Table II with the given discretisation.
+    pub fn nominal(method: Discretisation) -> Self {
+        SimulationSettings {
+            model: PlantParams::table_ii(),
+            model_discretisation: method,
+            plant: PlantParams::table_ii(),
+            plant_discretisation: method,
+            end_tolerance: 1e-3,
+            max_steps: 5000,
+            lost_threshold: 1.0,
+            disturbance: None,
+            noise: None,
+        }
+    }
+
+    /// Valid Table II parameters for both and valid run options.
+    pub fn validate(&self) -> Result<(), OutOfRange> {
+        self.model.validate()?;
+        self.plant.validate()?;
+        self.options().validate()
+    }
+
+    /// The controller's model.
+    pub fn controller_model(&self) -> Model {
+        self.model.model(self.model_discretisation)
+    }
+
+    /// The simulated plant, with the load torques as its disturbance input.
+    pub fn plant_model(&self) -> Plant {
+        Plant {
+            dynamics: self.plant.discrete(self.plant_discretisation),
+            disturbance_input: Some(self.plant.disturbance_input(self.plant_discretisation)),
+        }
+    }
+
+    /// The run options.
+    pub fn options(&self) -> RunOptions {
+        RunOptions {
+            end_tolerance: self.end_tolerance,
+            max_steps: self.max_steps,
+            lost_threshold: self.lost_threshold,
+            disturbance: self.disturbance.map(|d| InputDisturbance { start: d.start, value: d.torque.to_vec() }),
+            noise: self.noise,
+            ts: self.plant.ts,
+        }
+    }
+}
+
+/// One step of a [`ClosedLoop`], as [`ClosedLoop::advance`] reports it.
+pub struct Step<'s, 'a> {
+    /// k.
+    pub k: usize,
+    /// The plant's state ξ_k at the step (before the input).
+    pub xi: &'s Vector,
+    /// θ_k.
+    pub theta: f64,
+    /// The controller's step at k; None on the final row (the path traversed or the cap reached).
+    pub output: Option<&'s StepOutput>,
+    /// The step's row of the log (None when the log is off).
+    pub record: Option<&'s StepRecord>,
+    /// The controller after the step (for its last solution, constraint, warm start).
+    pub controller: &'s Controller<'a>,
+    /// Fraction of the path traversed after the step, in [0, 1].
+    pub progress: f64,
+}
+
+/// Control Algorithm 1 in closed loop with a plant: the driver of every run.
+pub struct ClosedLoop<'a> {
+    controller: Controller<'a>,
+    plant: Plant,
+    options: RunOptions,
+    rng: Option<(Gaussian, f64)>,
+    xi: Vector,
+    xi_k: Vector,
+    measured: Vector,
+    theta: f64,
+    theta_k: f64,
+    theta0: f64,
+    k: usize,
+    procedure1: Procedure1Report,
+    log: Vec<StepRecord>,
+    blocks: Vec<BlockRecord>,
+    recording: bool,
+    status: Option<RunStatus>,
+    last_output: bool,
+}
+
+impl<'a> ClosedLoop<'a> {
+    /// A closed loop from (ξ_0, θ_0): Algorithm 1 step 1 (Procedure 1) runs here.
+    pub fn new(
+        mut controller: Controller<'a>,
+        plant: Plant,
+        options: RunOptions,
+        xi0: Vector,
+        theta0: f64,
+    ) -> Result<Self, SetupError> {
+        options.validate()?;
+        let nx = controller.model().nx();
+        if plant.dynamics.nx() != nx || plant.dynamics.nu() != controller.model().nu() || xi0.len() != nx {
+            return Err(SetupError::Settings(OutOfRange::new(
+                "plant",
+                format!("{} states, {} inputs, ξ_0 of {}", plant.dynamics.nx(), plant.dynamics.nu(), xi0.len()),
+                format!("the controller model's {} states and {} inputs", nx, controller.model().nu()),
+            )));
+        }
+        if let (Some(d), Some(bd)) = (&options.disturbance, &plant.disturbance_input) {
+            if bd.nrows() != nx || bd.ncols() != d.value.len() {
+                return Err(SetupError::Settings(OutOfRange::new(
+                    "simulation.disturbance",
+                    format!("{} values for a {}×{} input", d.value.len(), bd.nrows(), bd.ncols()),
+                    "one value per column of the disturbance input",
+                )));
+            }
+        }
+        let procedure1 = controller.initialise(&xi0, theta0);
+        let rng = options.noise.map(|n| (Gaussian::new(n.seed), n.std));
+        Ok(ClosedLoop {
+            controller,
+            plant,
+            rng,
+            xi_k: xi0.clone(),
+            measured: xi0.clone(),
+            xi: xi0,
+            theta: theta0,
+            theta_k: theta0,
+            theta0,
+            k: 0,
+            procedure1,
+            log: Vec::with_capacity(options.max_steps.min(100_000) + 1),
+            blocks: Vec::new(),
+            options,
+            recording: true,
+            status: None,
+            last_output: false,
+        })
+    }
+
+    /// Turns the step log off (no per-step allocation or projection: for timing the controller);
+    /// [`ClosedLoop::finish`] then has an empty log and summary counts of zero.
+    pub fn without_log(mut self) -> Self {
+        self.recording = false;
+        self
+    }
+
+    /// The controller.
+    pub fn controller(&self) -> &Controller<'a> {
+        &self.controller
+    }
+
+    /// The plant's current state and θ.
+    pub fn state(&self) -> (&Vector, f64) {
+        (&self.xi, self.theta)
+    }
+
+    /// Procedure 1's history.
+    pub fn procedure1(&self) -> &Procedure1Report {
+        &self.procedure1
+    }
+
+    /// k of the next step.
+    pub fn k(&self) -> usize {
+        self.k
+    }
+
+    /// Whether the next [`ClosedLoop::advance`] runs the controller (the run has not ended, the
+    /// path is not traversed and the step cap not reached).
+    pub fn has_next_step(&self) -> bool {
+        self.status.is_none() && self.theta < -self.options.end_tolerance && self.k < self.options.max_steps
+    }
+
+    /// The status once the run has ended.
+    pub fn status(&self) -> Option<&RunStatus> {
+        self.status.as_ref()
+    }
+
+    fn record(&self, k: usize) -> Option<StepRecord> {
+        if !self.recording {
+            return None;
+        }
+        let path = self.controller.path();
+        let [ix, iy] = self.controller.model().dynamics().position();
+        let (x, y, theta) = (self.xi[ix], self.xi[iy], self.theta);
+        let e = contour_errors(path, x, y, theta);
+        let pr = project(path, x, y);
+        Some(StepRecord {
+            k,
+            t: k as f64 * self.options.ts,
+            xi: self.xi.iter().copied().collect(),
+            theta,
+            u: vec![0.0; self.controller.model().nu()],
+            v: 0.0,
+            ec_hat: e.ec,
+            el_hat: e.el,
+            ec_true: pr.ec,
+            theta_r: pr.theta_r,
+            position: [x, y],
+            status: QpStatus::Solved,
+            iterations: 0,
+            fallback: false,
+            contraction: ContractionOutcome::Off,
+            solve_time: 0.0,
+        })
+    }
+
+    /// One pass of the loop: at k, either the final row (the path traversed or the cap reached)
+    /// or a controller step, the input applied to the plant and the step logged. None once the
+    /// run has ended.
+    pub fn advance(&mut self) -> Option<Step<'_, 'a>> {
+        if self.status.is_some() {
+            return None;
+        }
+        let k = self.k;
+        let rec = self.record(k);
+        let done = if self.theta >= -self.options.end_tolerance {
+            Some(RunStatus::Completed)
+        } else if k == self.options.max_steps {
+            Some(RunStatus::MaxSteps)
+        } else {
+            None
+        };
+        if let Some(status) = done {
+            self.log.extend(rec);
+            self.status = Some(status);
+            self.last_output = false;
+            self.xi_k.copy_from(&self.xi);
+            self.theta_k = self.theta;
+            return Some(self.event(k));
+        }
+        // the controller sees the measured state: positions with noise, if configured
+        self.measured.copy_from(&self.xi);
+        if let Some((g, std)) = self.rng.as_mut() {
+            for &i in &self.controller.model().dynamics().position() {
+                self.measured[i] += *std * g.sample();
+            }
+        }
+        let n = self.controller.settings().horizon;
+        let out = self.controller.step(&self.measured, self.theta);
+        if let (Some(b), 0) = (out.block, k % n) {
+            self.blocks.push(BlockRecord {
+                l: b.l,
+                k,
+                theta: self.theta,
+                v_norm: b.v_norm,
+                bound: b.bound,
+                theta_hat_end: b.theta_hat_end,
+            });
+        }
+        if let Some(mut r) = rec {
+            r.u = out.u.iter().copied().collect();
+            r.v = out.v;
+            r.status = out.status;
+            r.iterations = out.iterations;
+            r.fallback = out.fallback;
+            r.contraction = out.contraction;
+            r.solve_time = out.solve_time;
+            self.log.push(r);
+        }
+        let non_finite = out.non_finite;
+        self.last_output = true;
+        self.xi_k.copy_from(&self.xi);
+        self.theta_k = self.theta;
+        if let Some(location) = non_finite {
+            self.status = Some(RunStatus::NonFinite { location, k });
+            return Some(self.event(k));
+        }
+        if self.controller.consecutive_failures() >= self.controller.settings().max_consecutive_failures {
+            self.status = Some(RunStatus::SolverFailures { k });
+            return Some(self.event(k));
+        }
+        // the plant: ξ_{k+1} = A ξ_k + B u_k (+ B_d d), θ_{k+1} = θ_k + v_k
+        let out = self.controller.last_output();
+        self.plant.dynamics.step_into(&self.xi_k, &out.u, &mut self.xi);
+        if let (Some(d), Some(bd)) = (self.options.disturbance.as_ref().filter(|d| k >= d.start), &self.plant.disturbance_input)
+        {
+            for (c, value) in d.value.iter().enumerate() {
+                for r in 0..bd.nrows() {
+                    self.xi[r] += bd[(r, c)] * value;
+                }
+            }
+        }
+        self.theta += out.v;
+        if !self.xi.iter().all(|v| v.is_finite()) || !self.theta.is_finite() {
+            self.status = Some(RunStatus::NonFinite { location: NonFinite::PlantState, k });
+        }
+        self.k += 1;
+        Some(self.event(k))
+    }
+
+    fn event(&self, k: usize) -> Step<'_, 'a> {
+        let progress = if self.status == Some(RunStatus::Completed) {
+            1.0 // θ ≥ −δ: the path is traversed, though θ may stop δ short of 0
+        } else {
+            ((self.theta - self.theta0) / (-self.theta0).max(1e-12)).clamp(0.0, 1.0)
+        };
+        Step {
+            k,
+            xi: &self.xi_k,
+            theta: self.theta_k,
+            output: None,
+            record: self.log.last().filter(|r| r.k == k),
+            controller: &self.controller,
+            progress,
+        }
+        .with_output(self.last_output)
+    }
+
+    /// Runs to the end and returns the result.
+    pub fn run(mut self) -> RunResult {
+        while self.advance().is_some() {}
+        self.finish()
+    }
+
+    /// Runs to the end, calling `observe` after every step (for progress bars: the run itself is
+    /// unchanged).
+    pub fn run_observed(mut self, observe: &mut dyn FnMut(&Step<'_, 'a>)) -> RunResult {
+        while let Some(step) = self.advance() {
+            observe(&step);
+        }
+        self.finish()
+    }
+
+    /// The result so far (the whole run once [`ClosedLoop::advance`] has returned None).
+    pub fn finish(self) -> RunResult {
+        let status = self.status.unwrap_or(RunStatus::MaxSteps);
+        let summary =
+            summarise(self.controller.path(), &self.log, self.options.ts, &status, self.options.lost_threshold);
+        RunResult { log: self.log, procedure1: self.procedure1, summary, status, blocks: self.blocks }
+    }
+}
+
+impl<'s, 'a> Step<'s, 'a> {
+    fn with_output(mut self, has: bool) -> Self {
+        if has {
+            self.output = Some(self.controller.last_output());
+        }
+        self
+    }
+}
+
+/// The initial condition of §IV's runs: at rest at the path start, θ_0 = θs.
+pub fn rest_at_start(path: &dyn Path, model: &Model) -> (Vector, f64) {
+    let theta0 = path.theta_start();
+    (model.at_rest(path, theta0), theta0)
+}
+
+/// Runs Control Algorithm 1 on the XY table of `sim` from rest at the path start until θ_k ≥ −δ,
+/// the step cap, or a stop.
+pub fn simulate(path: &dyn Path, sim: &SimulationSettings, settings: &ControllerSettings) -> Result<RunResult, SetupError> {
+    sim.validate()?;
+    let (xi0, theta0) = rest_at_start(path, &sim.plant.model(sim.plant_discretisation));
+    simulate_from(path, sim, settings, xi0, theta0)
+}
+
+/// [`simulate`] from a given initial state (ξ_0, θ_0).
+pub fn simulate_from(
+    path: &dyn Path,
+    sim: &SimulationSettings,
+    settings: &ControllerSettings,
+    xi0: Vector,
+    theta0: f64,
+) -> Result<RunResult, SetupError> {
+    Ok(closed_loop(path, sim, settings, xi0, theta0)?.run())
+}
+
+/// The [`ClosedLoop`] of the XY table simulation `sim` from (ξ_0, θ_0).
+pub fn closed_loop<'a>(
+    path: &'a dyn Path,
+    sim: &SimulationSettings,
+    settings: &ControllerSettings,
+    xi0: Vector,
+    theta0: f64,
+) -> Result<ClosedLoop<'a>, SetupError> {
+    sim.validate()?;
+    let controller = Controller::new(path, sim.controller_model(), settings.clone())?;
+    ClosedLoop::new(controller, sim.plant_model(), sim.options(), xi0, theta0)
+}
