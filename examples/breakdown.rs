@@ -1,8 +1,9 @@
 //! Where the LTV approximation loses the reference contour (spec/table3.md):
 //! `cargo run --release --example breakdown`.
-use mpcc::closed_loop::*;
-use mpcc::plant::Discretisation;
+use mpcc::controller::ControllerSettings;
+use mpcc::model::xy_table::Discretisation;
 use mpcc::reference::reference_path;
+use mpcc::simulation::*;
 
 fn main() {
     let path = reference_path();

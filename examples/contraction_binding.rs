@@ -2,11 +2,12 @@
 //! QCQP counts per block, (19) at every block end with the linearisation error of (21), the same
 //! run without (20), per-step times by outcome, and the figure spec/figures/contraction_binding.svg.
 //! Run: `cargo run --release --example contraction_binding`.
-use mpcc::closed_loop::{simulate, ContractionOutcome, RunResult};
 use mpcc::config::RunConfig;
 use mpcc::contraction::{linearisation_error_21, xi_tilde};
-use mpcc::plant::State;
+use mpcc::controller::ContractionOutcome;
+use mpcc::model::Vector;
 use mpcc::plot::{block_norms, block_series, BlockSeries};
+use mpcc::simulation::{simulate, RunResult};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -17,12 +18,14 @@ fn main() -> Result<(), String> {
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let cfg = RunConfig::read(&root.join("configs/contraction_binding.toml")).map_err(|e| e.to_string())?;
     let path = cfg.path.build().map_err(|e| e.to_string())?;
-    let c = cfg.controller.contraction.ok_or("no contraction")?;
+    let c = cfg.controller.contraction.clone().ok_or("no contraction")?;
+    let model = cfg.controller_model().map_err(|e| e.to_string())?;
     let n = cfg.controller.horizon;
-    let run = simulate(path.as_ref(), &cfg.simulation(), &cfg.controller).map_err(|e| e.to_string())?;
+    let sim = cfg.simulation().ok_or("an XY-table configuration")?;
+    let run = simulate(path.as_ref(), &sim, &cfg.controller).map_err(|e| e.to_string())?;
     let mut plain = cfg.controller.clone();
     plain.contraction = None;
-    let free: RunResult = simulate(path.as_ref(), &cfg.simulation(), &plain).map_err(|e| e.to_string())?;
+    let free: RunResult = simulate(path.as_ref(), &sim, &plain).map_err(|e| e.to_string())?;
     println!("with (20): {:?}, {} steps, {}", run.status, run.summary.steps, run.summary.qcqp_counts());
     println!(
         "traversal {:.3} s (without (20): {:.3} s), max contouring error {:.4} mm (without: {:.4} mm)",
@@ -35,11 +38,11 @@ fn main() -> Result<(), String> {
     println!("|---|---|---|---|---|---|---|---|");
     let v_at = |k: usize, log: &RunResult| {
         let r = &log.log[k];
-        c.v_norm(&xi_tilde(&cfg.plant, path.as_ref(), &State::from_column_slice(&r.xi), r.theta), r.theta)
+        c.v_norm(&xi_tilde(&model, path.as_ref(), &Vector::from_column_slice(&r.xi), r.theta), r.theta)
     };
     for w in run.blocks.windows(2) {
         let qcqp = run.log[w[0].k..w[1].k].iter().filter(|r| r.contraction == ContractionOutcome::QcqpSolved).count();
-        let lin = linearisation_error_21(&c, &cfg.plant, path.as_ref(), w[0].theta_hat_end, w[1].theta);
+        let lin = linearisation_error_21(&c, &model, path.as_ref(), w[0].theta_hat_end, w[1].theta);
         let free_excess = if w[1].k < free.log.len() {
             format!("{:.1}", v_at(w[1].k, &free) - c.bound(v_at(w[0].k, &free)))
         } else {
@@ -70,7 +73,7 @@ fn main() -> Result<(), String> {
         .map(|r| f64::from(r.iterations))
         .collect();
     println!("QCQP steps: median {:.0} interior-point iterations (QP + QCQP)", median(iterations));
-    let ts = cfg.plant.ts;
+    let ts = cfg.ts();
     let [v, bound] = block_series("with (20)", &run.blocks, ts, n);
     let without = BlockSeries {
         label: "without (20): ‖ξ̃_lN, θ_lN‖_V".into(),
@@ -82,7 +85,8 @@ fn main() -> Result<(), String> {
         &file,
         "configs/contraction_binding.toml: the contraction constraint (19)-(20) at work",
         &[v, bound, without],
-    )?;
+    )
+    .map_err(|e| e.to_string())?;
     println!("figure written to {}", file.display());
     Ok(())
 }

@@ -1,7 +1,7 @@
 //! Prints the derived numbers quoted in spec/ (run: cargo run --release --example numbers).
 use mpcc::contraction::ContractionSettings;
+use mpcc::model::xy_table::{Discretisation, PlantParams};
 use mpcc::path::{Path, QuinticSpline, SplineOptions};
-use mpcc::plant::{Discretisation, PlantParams};
 use mpcc::reference::*;
 use mpcc::stability::*;
 
@@ -26,7 +26,7 @@ fn main() {
         let p = QuinticSpline::through(&REFERENCE_WAYPOINTS, o).unwrap();
         println!("  fixed spacing {h} mm: speed error {:.2e}", max_speed_error(&p, 200_000));
     }
-    let g = g_assumption4(&plant, &path);
+    let g = g_assumption4(&plant.model(Discretisation::Zoh), &path);
     let c = ContractionSettings::paper();
     let t = theorem1(g, 50, REFERENCE_V_MAX, &c);
     println!("G = {g:.5} 1/mm; G v_max = {:.5}; G v_max^2 = {:.5}", g * REFERENCE_V_MAX, g * REFERENCE_V_MAX.powi(2));

@@ -10,10 +10,10 @@
 
 use crate::controller::ContractionOutcome;
 use crate::error::SetupError;
+use crate::model::xy_table::Discretisation;
 use crate::qp::{BackendKind, RiccatiBackend, SolverSettings};
 use crate::reference::{reference_path, run_row, settings_for, ReproduceOptions, PAPER_STEP_TIME, TABLE_III};
 use crate::simulation::{simulate, RunResult, SimulationSettings};
-use crate::model::xy_table::Discretisation;
 use serde::Serialize;
 
 /// The value at fraction `p` of `sorted` (nearest rank; NaN if empty).

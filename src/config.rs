@@ -165,7 +165,12 @@ impl RunConfig {
         let c: RunConfig =
             toml::from_str(text).map_err(|e| FormatError::new(file, e.to_string().trim().replace('\n', " ")))?;
         if c.model.is_some() && c.plant.is_some() {
-            return Err(crate::error::OutOfRange::new("plant", "given with [model]", "either [plant] (the XY table) or [model]").into());
+            return Err(crate::error::OutOfRange::new(
+                "plant",
+                "given with [model]",
+                "either [plant] (the XY table) or [model]",
+            )
+            .into());
         }
         c.table().validate()?;
         let m = c.controller_model()?;

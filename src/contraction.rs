@@ -41,7 +41,13 @@ pub fn xi_tilde(model: &Model, path: &dyn Path, xi: &Vector, theta: f64) -> Vect
 /// The linearisation error of (21) at θ in the V-norm, `‖ξ_d(θ) − ξᵃ_d(θ), 0‖_V` with ξᵃ_d expanded
 /// about θ̂: the left-hand side of Lemma 1 (22) for a nominal closed loop (model = plant), where the
 /// predicted and true ξ at (l+1)N agree and only ξ_d is approximated, (23).
-pub fn linearisation_error_21(c: &ContractionSettings, model: &Model, path: &dyn Path, theta_hat: f64, theta: f64) -> f64 {
+pub fn linearisation_error_21(
+    c: &ContractionSettings,
+    model: &Model,
+    path: &dyn Path,
+    theta_hat: f64,
+    theta: f64,
+) -> f64 {
     let lin = xi_d(model, path, theta_hat) + grad_xi_d(model, path, theta_hat) * (theta - theta_hat);
     c.v_norm(&(xi_d(model, path, theta) - lin), 0.0)
 }
@@ -94,7 +100,11 @@ impl ContractionSettings {
         match (&self.p_diag, &self.p_matrix) {
             (Some(d), None) => {
                 if d.len() != nx {
-                    return Err(OutOfRange::new("contraction.p_diag", format!("{} entries", d.len()), format!("{nx} entries (one per state)")));
+                    return Err(OutOfRange::new(
+                        "contraction.p_diag",
+                        format!("{} entries", d.len()),
+                        format!("{nx} entries (one per state)"),
+                    ));
                 }
                 for (i, v) in d.iter().enumerate() {
                     require_positive(&format!("contraction.p_diag[{i}]"), *v)?;
@@ -103,7 +113,11 @@ impl ContractionSettings {
             (None, Some(m)) => {
                 if m.len() != nx || m.iter().any(|r| r.len() != nx) {
                     let shape: Vec<usize> = m.iter().map(Vec::len).collect();
-                    return Err(OutOfRange::new("contraction.p_matrix", format!("rows of lengths {shape:?}"), format!("{nx} rows of {nx} (one per state)")));
+                    return Err(OutOfRange::new(
+                        "contraction.p_matrix",
+                        format!("rows of lengths {shape:?}"),
+                        format!("{nx} rows of {nx} (one per state)"),
+                    ));
                 }
                 for (i, row) in m.iter().enumerate() {
                     for (j, v) in row.iter().enumerate() {

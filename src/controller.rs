@@ -16,7 +16,7 @@
 //! log) is [`crate::simulation`].
 //!
 //! ```
-//! use mpcc::{Controller, ControllerSettings, Discretisation, PlantParams};
+//! use mpcc::{Controller, ControllerSettings, Discretisation, Path, PlantParams};
 //! let path = mpcc::path::Line::new([0.0, 0.0], [20.0, 10.0])?;
 //! let model = PlantParams::table_ii().model(Discretisation::Zoh);
 //! let mut controller = Controller::new(&path, model.clone(), ControllerSettings::paper(10.0, 10.0, 0.22))?;
@@ -478,12 +478,7 @@ impl<'a> Controller<'a> {
             *ei = x - *ei;
         }
         let v_norm = v_norm_with(&self.chol, c.p, e, theta);
-        Some(BlockInfo {
-            l,
-            v_norm,
-            bound: c.bound(v_norm),
-            theta_hat_end: theta + self.warm.v.iter().sum::<f64>(),
-        })
+        Some(BlockInfo { l, v_norm, bound: c.bound(v_norm), theta_hat_end: theta + self.warm.v.iter().sum::<f64>() })
     }
 
     /// Writes the block's linearised constraint (20)-(21) for the current k into `soc`.
@@ -619,4 +614,3 @@ fn empty_problem() -> MpcProblem {
         contraction: None,
     }
 }
-

@@ -3,7 +3,7 @@
 //!
 //! ```
 //! use mpcc::simulation::{ClosedLoop, Plant, RunOptions};
-//! use mpcc::{Controller, ControllerSettings, Discretisation, PlantParams};
+//! use mpcc::{Controller, ControllerSettings, Discretisation, Path, PlantParams};
 //! let path = mpcc::path::Line::new([0.0, 0.0], [20.0, 10.0])?;
 //! let model = PlantParams::table_ii().model(Discretisation::Zoh);
 //! let controller = Controller::new(&path, model.clone(), ControllerSettings::paper(10.0, 10.0, 0.22))?;
@@ -81,16 +81,15 @@ fn triplets(t: &Triplets) -> serde_json::Value {
 
 /// The JSON document of spec/config.md ("export-qp JSON"); `config` names the source.
 pub fn to_json(e: &QpExport, config: &str) -> serde_json::Value {
-    let cones: Vec<serde_json::Value> = e
-        .qp
-        .cones
-        .iter()
-        .map(|c| match c {
-            Cone::Zero(n) => serde_json::json!({"zero": n}),
-            Cone::Nonneg(n) => serde_json::json!({"nonneg": n}),
-            Cone::Soc(n) => serde_json::json!({"soc": n}),
-        })
-        .collect();
+    let cones: Vec<serde_json::Value> =
+        e.qp.cones
+            .iter()
+            .map(|c| match c {
+                Cone::Zero(n) => serde_json::json!({"zero": n}),
+                Cone::Nonneg(n) => serde_json::json!({"nonneg": n}),
+                Cone::Soc(n) => serde_json::json!({"soc": n}),
+            })
+            .collect();
     let (nx, nu) = (e.problem.model.nx(), e.problem.model.nu());
     serde_json::json!({
         "format": "mpcc qp 1: minimise 1/2 x'Px + q'x + constant s.t. Ax + s = b, s in cones (in row order); P upper triangle, triplets summed",

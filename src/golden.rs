@@ -85,7 +85,8 @@ impl Trajectory {
 
     /// Parses the CSV text; `file` names the source in errors (with line and column).
     pub fn from_csv(text: &str, file: &str) -> Result<Self, FormatError> {
-        let err = |line: usize, col: usize, msg: String| FormatError::new(file, format!("line {line}, column {col}: {msg}"));
+        let err =
+            |line: usize, col: usize, msg: String| FormatError::new(file, format!("line {line}, column {col}: {msg}"));
         let mut t = Trajectory::default();
         let mut saw_columns = false;
         let mut text_columns = 2;
@@ -155,8 +156,7 @@ impl Trajectory {
     /// Reads a golden CSV file.
     pub fn read(path: &std::path::Path) -> Result<Self, FormatError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| FormatError::new(name.clone(), e.to_string()))?;
+        let text = std::fs::read_to_string(path).map_err(|e| FormatError::new(name.clone(), e.to_string()))?;
         Self::from_csv(&text, &name)
     }
 

@@ -1,8 +1,8 @@
 //! SVG pictures of closed-loop runs (like the paper's Fig. 3) and of the weight sweep.
 
 use crate::error::FormatError;
-use crate::simulation::StepRecord;
 use crate::path::Path;
+use crate::simulation::StepRecord;
 use plotters::prelude::*;
 
 /// One labelled closed-loop trace.
@@ -50,7 +50,8 @@ pub fn contour(file: &std::path::Path, title: &str, path: &dyn Path, traces: &[T
     let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
     // zoom window: around the worst error of the first trace
     let worst = traces.first().and_then(|t| t.log.iter().max_by(|a, b| a.ec_true.abs().total_cmp(&b.ec_true.abs())));
-    let (zx, zy, zr) = worst.map_or((cx, cy, span / 10.0), |r| (r.position[0], r.position[1], (4.0 * r.ec_true.abs()).max(0.5)));
+    let (zx, zy, zr) =
+        worst.map_or((cx, cy, span / 10.0), |r| (r.position[0], r.position[1], (4.0 * r.ec_true.abs()).max(0.5)));
     for (area, (xc, yc, half), caption) in [
         (&left, (cx, cy, 0.5 * span), "contour (mm)".to_string()),
         (

@@ -14,10 +14,10 @@
 use crate::contraction::ContractionSettings;
 use crate::controller::ControllerSettings;
 use crate::error::OutOfRange;
+use crate::model::xy_table::Discretisation;
 use crate::qp::BackendKind;
 use crate::reference::{reference_path, robustness_cases, settings_for, ReproduceOptions, TABLE_III};
 use crate::simulation::{simulate, RunResult, RunStatus, SimulationSettings};
-use crate::model::xy_table::Discretisation;
 
 /// The grid of `mpcc sweep`: every (q_c, q_θ, v_max) on the reference contour.
 #[derive(Debug, Clone, PartialEq)]
@@ -150,7 +150,8 @@ pub fn robustness() -> Vec<RobustnessRow> {
     robustness_cases()
         .into_iter()
         .map(|(case, sim)| {
-            let runs = TABLE_III.iter().filter_map(|row| simulate(&path, &sim, &settings_for(row, &opts)).ok()).collect();
+            let runs =
+                TABLE_III.iter().filter_map(|row| simulate(&path, &sim, &settings_for(row, &opts)).ok()).collect();
             RobustnessRow { case, runs }
         })
         .collect()

@@ -2,10 +2,10 @@
 //! "allocation-free per step after setup"). A counting global allocator sees every allocation
 //! of this test binary; the test is the only one here, so no other thread allocates meanwhile.
 
-use mpcc::closed_loop::{rest_at_start, Controller, SimulationSettings};
-use mpcc::plant::Discretisation;
+use mpcc::model::xy_table::Discretisation;
 use mpcc::qp::BackendKind;
 use mpcc::reference::*;
+use mpcc::simulation::{closed_loop, rest_at_start, SimulationSettings};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -34,27 +34,22 @@ static GLOBAL: Counting = Counting;
 fn riccati_steps_do_not_allocate_once_warm() {
     let path = reference_path();
     let sim = SimulationSettings::nominal(Discretisation::Zoh);
-    // the full Control Algorithm 1, contraction constraint included (it never binds here)
+    // the full Control Algorithm 1, contraction constraint included (it never binds here), in the
+    // closed-loop driver with its step log off
     let s =
         settings_for(&TABLE_III[0], &ReproduceOptions { backend: BackendKind::Riccati, ..ReproduceOptions::default() });
-    let mut ctrl = Controller::new(&path, sim.model, Discretisation::Zoh, s).unwrap();
-    let plant = sim.plant.discrete(Discretisation::Zoh);
-    let (mut xi, mut th) = rest_at_start(&path, &sim.plant);
-    ctrl.initialise(&xi, th);
+    let (xi, th) = rest_at_start(&path, &sim.controller_model());
+    let mut run = closed_loop(&path, &sim, &s, xi, th).unwrap().without_log();
     // two warm-up steps size every buffer
     for _ in 0..2 {
-        let o = ctrl.step(&xi, th);
-        xi = plant.step(&xi, &o.u);
-        th += o.v;
+        run.advance();
     }
     let before = ALLOCATIONS.load(Ordering::Relaxed);
     assert!(before > 100, "the counter sees the setup's allocations: {before}");
     let mut qcqp = 0;
     for _ in 0..300 {
-        let o = ctrl.step(&xi, th);
-        qcqp += usize::from(o.contraction == mpcc::closed_loop::ContractionOutcome::QcqpSolved);
-        xi = plant.step(&xi, &o.u);
-        th += o.v;
+        let step = run.advance().unwrap();
+        qcqp += usize::from(step.output.unwrap().contraction == mpcc::ContractionOutcome::QcqpSolved);
     }
     let after = ALLOCATIONS.load(Ordering::Relaxed);
     assert_eq!(qcqp, 0, "the QCQP (Clarabel) ran, which allocates");

@@ -1,10 +1,12 @@
 //! Bad input and solver failures are outcomes with clear reports, never panics
 //! (spec/robustness.md).
 
-use mpcc::closed_loop::*;
+use mpcc::controller::*;
+use mpcc::model::xy_table::{Discretisation, PlantParams};
+use mpcc::model::Vector;
 use mpcc::path::{Line, Path};
-use mpcc::plant::{Discretisation, PlantParams, State};
 use mpcc::qp::{BackendKind, QpStatus};
+use mpcc::simulation::*;
 
 fn line() -> Line {
     Line::new([0.0, 0.0], [20.0, 0.0]).unwrap()
@@ -39,9 +41,9 @@ fn an_iteration_cap_of_one_ends_the_run_with_solver_failures() {
 fn an_infeasible_state_box_is_reported_as_infeasible() {
     // 𝒳 demands x ≥ 5 mm from the first predicted state on, but the stage starts at x = 0 at rest.
     let mut s = settings(BackendKind::Clarabel);
-    let mut lo = [f64::NEG_INFINITY; 8];
+    let mut lo = vec![f64::NEG_INFINITY; 8];
     lo[0] = 5.0;
-    s.state_box = Some((lo, [f64::INFINITY; 8]));
+    s.state_box = Some((lo, vec![f64::INFINITY; 8]));
     let sim = SimulationSettings::nominal(Discretisation::Zoh);
     let r = simulate(&line(), &sim, &s).unwrap();
     assert!(matches!(r.status, RunStatus::SolverFailures { .. }), "{:?}", r.status);
@@ -53,12 +55,13 @@ fn a_nan_in_the_state_stops_the_run_saying_where() {
     for backend in [BackendKind::Clarabel, BackendKind::Riccati] {
         let s = settings(backend);
         let sim = SimulationSettings::nominal(Discretisation::Zoh);
-        let mut xi = State::zeros();
+        let mut xi = Vector::zeros(8);
         xi[3] = f64::NAN;
         let r = simulate_from(&line(), &sim, &s, xi, line().theta_start()).unwrap();
         match &r.status {
             RunStatus::NonFinite { location, k } => {
-                assert_eq!(location, "measured state");
+                assert_eq!(*location, NonFinite::MeasuredState);
+                assert_eq!(location.to_string(), "measured state");
                 assert_eq!(*k, 0);
             }
             other => panic!("{backend:?}: {other:?}"),
@@ -76,14 +79,10 @@ fn a_nan_arising_in_the_plant_stops_the_run_there() {
     let mut sim = SimulationSettings::nominal(Discretisation::Zoh);
     sim.disturbance = Some(Disturbance { start: 5, torque: [f64::MAX, 0.0] });
     let r = simulate(&line(), &sim, &s).unwrap();
-    // f64::MAX times the disturbance input overflows to ∞ in the plant update at k = 5
-    match &r.status {
-        RunStatus::NonFinite { location, k } => {
-            assert!(location.contains("plant state") || location == "measured state", "{location}");
-            assert!(*k >= 5 && *k <= 6, "k = {k}");
-        }
-        other => panic!("{other:?}"),
-    }
+    // f64::MAX times the disturbance input overflows to ∞ in the plant update at k = 5, the first
+    // step it acts on
+    assert_eq!(r.status, RunStatus::NonFinite { location: NonFinite::PlantState, k: 5 });
+    assert_eq!(r.log.len(), 6);
 }
 
 #[test]
@@ -101,12 +100,14 @@ fn every_settings_rule_names_its_field() {
         (Box::new(|s| s.max_consecutive_failures = 0), "controller.max_consecutive_failures"),
         (Box::new(|s| s.procedure1.eps_u = 0.0), "procedure1.eps_u"),
         (Box::new(|s| s.procedure1.max_iter = 0), "procedure1.max_iter"),
-        (Box::new(|s| s.state_box = Some(([1.0; 8], [0.0; 8]))), "controller.state_box[0]"),
+        (Box::new(|s| s.state_box = Some((vec![1.0; 8], vec![0.0; 8]))), "controller.state_box[0]"),
+        (Box::new(|s| s.state_box = Some((vec![0.0; 7], vec![1.0; 8]))), "controller.state_box"),
+        (Box::new(|s| s.weights.r = vec![vec![1.0]]), "weights.r"),
     ];
     for (f, field) in cases {
         let mut s = base.clone();
         f(&mut s);
-        let e = s.validate().unwrap_err().to_string();
+        let e = s.validate(8, 2).unwrap_err().to_string();
         assert!(e.contains(field), "expected `{field}` in `{e}`");
         // and the driver refuses it instead of panicking
         assert!(simulate(&line(), &SimulationSettings::nominal(Discretisation::Zoh), &s).is_err());
@@ -215,7 +216,7 @@ mod random {
             let replaced = if key == "horizon" { format!("horizon = {}", value as i64) } else { format!("{key} = {value:?}").replace("NaN", "nan") };
             let text = text.replacen(names[field], &replaced, 1);
             match RunConfig::from_toml(&text, "mutated.toml") {
-                Ok(c) => prop_assert!(c.controller.validate().is_ok()),
+                Ok(c) => prop_assert!(c.controller.validate(8, 2).is_ok()),
                 Err(e) => {
                     let m = e.to_string();
                     prop_assert!(m.contains(key) || m.contains("mutated.toml"), "{m}");

@@ -2,15 +2,15 @@
 //! spec/golden-format.md). Re-bless the baselines with `MPCC_BLESS=1 cargo test --release
 //! --test spec_closed_loop` (CSV) and `INSTA_UPDATE=always` (snapshots).
 
-use mpcc::controller::*;
-use mpcc::simulation::*;
 use mpcc::config::RunConfig;
 use mpcc::contraction::linearisation_error_21;
+use mpcc::controller::*;
 use mpcc::golden::{compare, default_tolerance, Trajectory};
-use mpcc::path::Path;
 use mpcc::model::xy_table::Discretisation;
 use mpcc::model::Vector;
+use mpcc::path::Path;
 use mpcc::reference::*;
+use mpcc::simulation::*;
 use std::path::PathBuf;
 use std::sync::OnceLock;
 

@@ -1,19 +1,21 @@
 //! Spec tests for (7)-(14), the trajectory approximation and Procedure 1 (spec/s3a-ltv.md).
 
 use approx::assert_relative_eq;
-use mpcc::closed_loop::{Controller, SimulationSettings};
+use mpcc::controller::{Controller, ControllerSettings};
 use mpcc::cost::{cost_7, Weights};
 use mpcc::ltv::{linearise_at, linearise_at_as_printed, rollout};
+use mpcc::model::xy_table::Discretisation;
+use mpcc::model::Vector;
 use mpcc::path::Path;
-use mpcc::plant::{Discretisation, Input, State};
 use mpcc::qp::condensed::{condense, solve_condensed};
 use mpcc::qp::kkt::kkt_residuals;
 use mpcc::qp::{MpcProblem, Plan, StageLayout};
 use mpcc::reference::{reference_path, settings_for, ReproduceOptions, TABLE_III};
+use mpcc::simulation::SimulationSettings;
 use mpcc::warm_start::shift;
 
 /// A controller on the reference contour at rest at its start, and that state.
-fn start(row: usize) -> (mpcc::path::QuinticSpline, SimulationSettings, mpcc::closed_loop::ControllerSettings) {
+fn start(row: usize) -> (mpcc::path::QuinticSpline, SimulationSettings, ControllerSettings) {
     let opts = ReproduceOptions { contraction: false, ..ReproduceOptions::default() };
     (reference_path(), SimulationSettings::nominal(Discretisation::Zoh), settings_for(&TABLE_III[row], &opts))
 }
@@ -21,7 +23,7 @@ fn start(row: usize) -> (mpcc::path::QuinticSpline, SimulationSettings, mpcc::cl
 /// A plan that is feasible but not optimal: constant currents and speed.
 fn some_plan(n: usize) -> Plan {
     Plan {
-        u: (0..n).map(|i| Input::new(0.3 * (i as f64 * 0.2).sin(), -0.2 + 0.01 * i as f64)).collect(),
+        u: (0..n).map(|i| Vector::from_vec(vec![0.3 * (i as f64 * 0.2).sin(), -0.2 + 0.01 * i as f64])).collect(),
         v: (0..n).map(|i| 0.05 + 0.002 * i as f64).collect(),
     }
 }
@@ -29,7 +31,7 @@ fn some_plan(n: usize) -> Plan {
 /// The staged QP variables of a plan rolled out from the problem's initial state.
 fn staged_x(p: &MpcProblem, plan: &Plan) -> Vec<f64> {
     let (xs, ts) = rollout(&p.model, &p.xi0, p.theta0, plan);
-    StageLayout::pack(plan, &xs, &ts)
+    StageLayout::of(p).pack(plan, &xs, &ts)
 }
 
 fn condensed_x(plan: &Plan) -> Vec<f64> {
@@ -60,7 +62,7 @@ fn linearisation_11_12_is_exact_at_the_linearisation_point_and_first_order_near_
 fn cost_13_equals_cost_7_at_the_linearisation_point() {
     // J^a of (13) built about the rollout of a plan, evaluated at that same plan, is J of (7).
     let (path, sim, s) = start(0);
-    let ctrl = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
+    let ctrl = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
     let p0 = path.point(path.theta_start() + 3.0).pos;
     let xi0 = sim.model.equilibrium(p0.x + 0.05, p0.y - 0.02);
     let th0 = path.theta_start() + 3.0;
@@ -68,8 +70,8 @@ fn cost_13_equals_cost_7_at_the_linearisation_point() {
     let prob = ctrl.problem(&xi0, th0, &plan);
     let qp = prob.to_sparse();
     let ja = qp.objective(&staged_x(&prob, &plan));
-    let (xs, ts) = rollout(ctrl.model(), &xi0, th0, &plan);
-    let j = cost_7(&path, &s.weights, &xs, &ts, &plan, &Input::zeros(), 0.0);
+    let (xs, ts) = rollout(ctrl.model().dynamics(), &xi0, th0, &plan);
+    let j = cost_7(&path, &s.weights, [0, 1], &xs, &ts, &plan, &Vector::zeros(2), 0.0);
     // 1e-9 relative: the same sums in a different order.
     assert_relative_eq!(ja, j, max_relative = 1e-9);
 }
@@ -78,26 +80,25 @@ fn cost_13_equals_cost_7_at_the_linearisation_point() {
 fn staged_and_condensed_qps_are_the_same_function() {
     // The two constructions evaluated at the same (non-optimal) plan agree, with and without
     // Δu history, at several points along the path.
-    let (path, sim, s) = start(1);
-    let mut ctrl = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
-    let p0 = path.point(path.theta_start()).pos;
-    let mut xi = sim.model.equilibrium(p0.x, p0.y);
-    let mut th = path.theta_start();
-    ctrl.initialise(&xi, th);
-    let plant = sim.plant.discrete(Discretisation::Zoh);
-    for k in 0..120 {
-        if k % 40 == 0 {
+    let (path, mut sim, s) = start(1);
+    sim.max_steps = 120;
+    let (xi, th) = mpcc::simulation::rest_at_start(&path, &sim.controller_model());
+    let mut run = mpcc::simulation::closed_loop(&path, &sim, &s, xi, th).unwrap();
+    let mut checked = 0;
+    while run.has_next_step() {
+        if run.k() % 40 == 0 {
+            let ((xi, th), ctrl) = (run.state(), run.controller());
             let plan = some_plan(s.horizon);
-            let prob = ctrl.problem(&xi, th, ctrl.warm_start());
+            let prob = ctrl.problem(xi, th, ctrl.warm_start());
             let a = prob.to_sparse().objective(&staged_x(&prob, &plan));
             let b = condense(&prob).objective(&condensed_x(&plan));
             // 1e-10 relative: exact algebra in both, rounding only.
             assert_relative_eq!(a, b, max_relative = 1e-10);
+            checked += 1;
         }
-        let out = ctrl.step(&xi, th);
-        xi = plant.step(&xi, &out.u);
-        th += out.v;
+        run.advance();
     }
+    assert_eq!(checked, 3);
 }
 
 #[test]
@@ -106,8 +107,8 @@ fn the_qp_shifted_to_the_hold_rollout_is_the_same_problem() {
     // must give the same objective and the same constraint values at every point, and the hold
     // rollout itself must satisfy the dynamics rows.
     let (path, sim, s) = start(1);
-    let mut ctrl = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
-    let (xi, th) = mpcc::closed_loop::rest_at_start(&path, &sim.model);
+    let mut ctrl = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
+    let (xi, th) = mpcc::simulation::rest_at_start(&path, &sim.controller_model());
     ctrl.initialise(&xi, th);
     let prob = ctrl.problem(&xi, th, ctrl.warm_start());
     let qp = prob.to_sparse();
@@ -128,7 +129,7 @@ fn the_qp_shifted_to_the_hold_rollout_is_the_same_problem() {
 fn dynamics_rows_encode_1_and_4() {
     // A rolled-out plan satisfies every equality row; a perturbed state violates them.
     let (path, sim, s) = start(0);
-    let ctrl = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
+    let ctrl = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
     let xi0 = sim.model.equilibrium(0.0, 0.0);
     let plan = some_plan(s.horizon);
     let prob = ctrl.problem(&xi0, path.theta_start(), &plan);
@@ -136,22 +137,22 @@ fn dynamics_rows_encode_1_and_4() {
     let mut x = staged_x(&prob, &plan);
     let r = kkt_residuals(&qp, &x, &vec![0.0; qp.b.len()]);
     assert!(r.primal < 1e-12, "rollout violates (10): {}", r.primal);
-    x[StageLayout::xi(10, 3)] += 1.0;
+    x[StageLayout::of(&prob).xi(10, 3)] += 1.0;
     assert!(kkt_residuals(&qp, &x, &vec![0.0; qp.b.len()]).primal > 1e-6);
     // and v out of [0, v_max] violates the bounds
     let mut x = staged_x(&prob, &plan);
-    x[StageLayout::v(3)] = s.v_max * 1.5;
+    x[StageLayout::of(&prob).v(3)] = s.v_max * 1.5;
     assert!(kkt_residuals(&qp, &x, &vec![0.0; qp.b.len()]).primal > 1e-3);
 }
 
 #[test]
 fn shift_drops_the_first_input_and_appends_zero() {
     let p = some_plan(5);
-    let s = shift(&p, Input::zeros(), 0.0);
+    let s = shift(&p, &Vector::zeros(2), 0.0);
     assert_eq!(s.len(), 5);
     assert_eq!(&s.u[..4], &p.u[1..]);
     assert_eq!(&s.v[..4], &p.v[1..]);
-    assert_eq!(s.u[4], Input::zeros());
+    assert_eq!(s.u[4], Vector::zeros(2));
     assert_eq!(s.v[4], 0.0);
 }
 
@@ -159,7 +160,7 @@ fn shift_drops_the_first_input_and_appends_zero() {
 fn procedure_1_converges_and_its_fixed_point_reproduces_itself() {
     for row in 0..2 {
         let (path, sim, s) = start(row);
-        let mut ctrl = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
+        let mut ctrl = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
         let p0 = path.point(path.theta_start()).pos;
         let xi0 = sim.model.equilibrium(p0.x, p0.y);
         let th0 = path.theta_start();
@@ -199,20 +200,19 @@ fn kkt_residuals_and_condensed_agreement_on_a_closed_loop_run() {
 
 fn kkt_and_condensed(row: usize) {
     let (path, sim, s) = start(row);
-    let mut ctrl = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
-    let p0 = path.point(path.theta_start()).pos;
-    let mut xi: State = sim.model.equilibrium(p0.x, p0.y);
-    let mut th = path.theta_start();
-    ctrl.initialise(&xi, th);
-    let plant = sim.plant.discrete(Discretisation::Zoh);
+    let (xi, th) = mpcc::simulation::rest_at_start(&path, &sim.controller_model());
+    let mut run = mpcc::simulation::closed_loop(&path, &sim, &s, xi, th).unwrap();
     let mut du0 = Vec::new();
     let mut worst_kkt: f64 = 0.0;
     let mut k = 0;
-    while th < -1e-3 {
+    while run.has_next_step() {
         k += 1;
-        let prob = ctrl.problem(&xi, th, ctrl.warm_start());
-        let out = ctrl.step(&xi, th);
-        let sol = ctrl.last_solution().expect("QP solved");
+        let prob = {
+            let ((xi, th), ctrl) = (run.state(), run.controller());
+            ctrl.problem(xi, th, ctrl.warm_start())
+        };
+        let step = run.advance().unwrap();
+        let sol = step.controller.last_solution().expect("QP solved");
         let r = kkt_residuals(&prob.to_sparse(), &sol.x, &sol.z);
         worst_kkt = worst_kkt.max(r.max());
         assert!(r.max() <= 1e-6, "step {k}: {r:?}");
@@ -222,10 +222,8 @@ fn kkt_and_condensed(row: usize) {
             let rel = (c.objective - sol.objective).abs() / sol.objective.abs();
             // Objective agreement: 1e-6 relative, the issue's bound for the two formulations.
             assert!(rel <= 1e-6, "step {k}: objectives {} vs {}", sol.objective, c.objective);
-            du0.push((c.plan.u[0] - sol.plan.u[0]).norm());
+            du0.push((&c.plan.u[0] - &sol.plan.u[0]).norm());
         }
-        xi = plant.step(&xi, &out.u);
-        th += out.v;
     }
     du0.sort_by(f64::total_cmp);
     let median = du0[du0.len() / 2];
@@ -238,19 +236,19 @@ fn kkt_and_condensed(row: usize) {
 #[test]
 fn weights_are_validated() {
     let mut w = Weights::paper(10.0, 10.0);
-    assert!(w.validate().is_ok());
+    assert!(w.validate(2).is_ok());
     w.q_c = 0.0;
-    assert!(w.validate().unwrap_err().to_string().contains("weights.q_c"));
+    assert!(w.validate(2).unwrap_err().to_string().contains("weights.q_c"));
     let mut w = Weights::paper(10.0, 10.0);
     w.r[2][2] = -1.0;
-    let e = w.validate().unwrap_err().to_string();
+    let e = w.validate(2).unwrap_err().to_string();
     assert!(e.contains("weights.r") && e.contains("positive definite"), "{e}");
     let mut w = Weights::paper(10.0, 10.0);
     w.r[0][1] = 1.0;
-    assert!(w.validate().unwrap_err().to_string().contains("symmetric"));
+    assert!(w.validate(2).unwrap_err().to_string().contains("symmetric"));
     let mut w = Weights::paper(10.0, 10.0);
     w.q_theta = f64::INFINITY;
-    assert!(w.validate().unwrap_err().to_string().contains("weights.q_theta"));
+    assert!(w.validate(2).unwrap_err().to_string().contains("weights.q_theta"));
 }
 
 #[test]
@@ -262,7 +260,7 @@ fn procedure_1_fixed_point_is_a_kkt_point_of_the_nonlinear_problem_9_10() {
     let (path, sim, mut s) = start(0);
     s.procedure1.eps_u = 1e-9;
     s.procedure1.eps_v = 1e-10;
-    let mut ctrl = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
+    let mut ctrl = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
     let p0 = path.point(path.theta_start()).pos;
     let (xi0, th0) = (sim.model.equilibrium(p0.x, p0.y), path.theta_start());
     assert!(ctrl.initialise(&xi0, th0).converged);
@@ -273,11 +271,11 @@ fn procedure_1_fixed_point_is_a_kkt_point_of_the_nonlinear_problem_9_10() {
     let j_of = |w: &[f64]| {
         let n = w.len() / 3;
         let p = Plan {
-            u: (0..n).map(|i| Input::new(w[3 * i], w[3 * i + 1])).collect(),
+            u: (0..n).map(|i| Vector::from_vec(vec![w[3 * i], w[3 * i + 1]])).collect(),
             v: (0..n).map(|i| w[3 * i + 2]).collect(),
         };
         let (xs, ts) = rollout(&sim.model.discrete(Discretisation::Zoh), &xi0, th0, &p);
-        cost_7(&path, &s.weights, &xs, &ts, &p, &Input::zeros(), 0.0)
+        cost_7(&path, &s.weights, [0, 1], &xs, &ts, &p, &Vector::zeros(2), 0.0)
     };
     let h = 1e-6;
     let grad: Vec<f64> = (0..w.len())

@@ -1,7 +1,8 @@
 //! Spec tests for eq. (1), (33) and Table II (spec/s4-simulation.md).
 
 use approx::assert_relative_eq;
-use mpcc::plant::*;
+use mpcc::model::xy_table::*;
+use mpcc::model::Vector;
 
 #[test]
 fn table_ii_values() {
@@ -37,7 +38,7 @@ fn euler_eigenvalues_are_one_plus_ts_times_continuous_ones() {
     let (ac, _) = p.continuous();
     let mut cont: Vec<_> = ac.complex_eigenvalues().iter().map(|s| (1.0 + p.ts * s.re, p.ts * s.im)).collect();
     let mut disc: Vec<_> =
-        p.discrete(Discretisation::Euler).a.complex_eigenvalues().iter().map(|z| (z.re, z.im)).collect();
+        p.discrete(Discretisation::Euler).a().complex_eigenvalues().iter().map(|z| (z.re, z.im)).collect();
     let key = |a: &(f64, f64), b: &(f64, f64)| (a.0, a.1).partial_cmp(&(b.0, b.1)).unwrap();
     cont.sort_by(key);
     disc.sort_by(key);
@@ -62,7 +63,7 @@ fn printed_euler_model_is_unstable_while_zoh_is_stable() {
     // ZOH: z = exp(Ts s); the rigid-body integrator stays at 1, the coupling mode at e^{−ζωTs}.
     let zoh = p.discrete(Discretisation::Zoh);
     assert!(zoh.spectral_radius() <= 1.0 + 1e-9, "ZOH spectral radius {}", zoh.spectral_radius());
-    let flex = zoh.a.complex_eigenvalues().iter().map(|z| z.norm()).filter(|m| *m < 0.99).fold(0.0, f64::max);
+    let flex = zoh.a().complex_eigenvalues().iter().map(|z| z.norm()).filter(|m| *m < 0.99).fold(0.0, f64::max);
     // 2e-3 for the neglected friction, as above.
     assert!((flex - (-zeta * omega * p.ts).exp()).abs() < 2e-3, "ZOH coupling mode modulus {flex}");
 }
@@ -106,8 +107,8 @@ fn rigid_body_acceleration_is_10_6_m_per_s2_per_amp() {
     // 100 ms; x ≈ ½ a t² within friction losses.
     for method in [Discretisation::Zoh] {
         let m = p.discrete(method);
-        let mut xi = State::zeros();
-        let u = Input::new(1.0, 1.0);
+        let mut xi = Vector::zeros(8);
+        let u = Vector::from_vec(vec![1.0, 1.0]);
         for _ in 0..100 {
             xi = m.step(&xi, &u);
         }
@@ -127,14 +128,14 @@ fn equilibria_are_fixed_points_with_zero_input() {
     for method in [Discretisation::Euler, Discretisation::Zoh] {
         let m = p.discrete(method);
         let eq = p.equilibrium(12.5, -3.0);
-        let next = m.step(&eq, &Input::zeros());
+        let next = m.step(&eq, &Vector::zeros(2));
         // 1e-10 mm: ZOH entries come from a matrix exponential accurate to ~1e-13 relative.
-        assert!((next - eq).norm() < 1e-10, "{method}: {}", (next - eq).norm());
+        assert!((&next - &eq).norm() < 1e-10, "{method}: {}", (&next - &eq).norm());
         assert_relative_eq!(eq[AXIS_X[0]], 12.5 / p.tau, max_relative = 1e-15);
         // a state off the manifold (motor ahead of load) is not a fixed point
-        let mut off = eq;
+        let mut off = eq.clone();
         off[AXIS_X[0]] += 0.01;
-        assert!((m.step(&off, &Input::zeros()) - off).norm() > 1e-6);
+        assert!((m.step(&off, &Vector::zeros(2)) - &off).norm() > 1e-6);
     }
 }
 

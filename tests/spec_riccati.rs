@@ -1,13 +1,14 @@
 //! The structure-exploiting backend agrees with the reference formulations (spec/performance.md).
 
-use mpcc::closed_loop::{Controller, ControllerSettings, SimulationSettings};
+use mpcc::controller::{Controller, ControllerSettings};
 use mpcc::golden::{compare, default_tolerance, Trajectory};
+use mpcc::model::xy_table::Discretisation;
 use mpcc::path::Path;
-use mpcc::plant::Discretisation;
 use mpcc::qp::condensed::solve_condensed;
 use mpcc::qp::kkt::kkt_residuals;
 use mpcc::qp::{BackendKind, ClarabelBackend, QpBackend, RiccatiBackend};
 use mpcc::reference::*;
+use mpcc::simulation::{closed_loop, rest_at_start, SimulationSettings};
 
 /// The reference contour, the nominal ZOH simulation, and the Table III settings of `row` with
 /// the Riccati backend and without the contraction constraint.
@@ -32,7 +33,7 @@ fn riccati_matches_clarabel(
     assert!(kkt.max() <= 1e-9, "k {k}: {kkt:?}");
     let a = clarabel.solve(prob);
     assert_eq!(a.status, mpcc::qp::QpStatus::Solved, "k {k}");
-    let du = (a.plan.u[0] - r.plan.u[0]).norm();
+    let du = (&a.plan.u[0] - &r.plan.u[0]).norm();
     assert!(du <= 1e-5, "k {k}: |u0 clarabel - riccati| = {du:.2e} A");
     let dj = (a.objective - r.objective).abs() / r.objective.abs();
     assert!(dj <= 1e-6, "k {k}: J^a {} vs {} ({dj:.1e} relative)", a.objective, r.objective);
@@ -43,27 +44,26 @@ fn riccati_matches_clarabel(
 fn riccati_agrees_with_the_reference_qps_on_every_step_of_both_runs() {
     for row in &TABLE_III {
         let (path, sim, s) = riccati_setup(row);
-        let mut c = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
-        let plant = sim.plant.discrete(Discretisation::Zoh);
-        let p0 = path.point(path.theta_start()).pos;
-        let mut xi = sim.model.equilibrium(p0.x, p0.y);
-        let mut th = path.theta_start();
-        c.initialise(&xi, th);
+        let (xi, th) = rest_at_start(&path, &sim.controller_model());
+        let mut run = closed_loop(&path, &sim, &s, xi, th).unwrap();
         let mut clarabel = ClarabelBackend::new(s.solver);
         let mut riccati = RiccatiBackend::new(s.solver).with_full_duals();
         let mut k = 0;
-        while th < -1e-3 {
-            let prob = c.problem(&xi, th, c.warm_start());
+        while run.has_next_step() {
+            let prob = {
+                let ((xi, th), c) = (run.state(), run.controller());
+                c.problem(xi, th, c.warm_start())
+            };
+            assert_eq!(RiccatiBackend::structure_for(&prob), "xy");
             let r = riccati_matches_clarabel(&prob, &mut riccati, &mut clarabel, k);
             // And against the condensed QP (every 10th step; it costs more than the rest).
             if k % 10 == 0 {
                 let cs = solve_condensed(&prob, &s.solver);
-                assert!((cs.plan.u[0] - r.plan.u[0]).norm() <= 1e-5, "k {k}: {}", (cs.plan.u[0] - r.plan.u[0]).norm());
+                let du = (&cs.plan.u[0] - &r.plan.u[0]).norm();
+                assert!(du <= 1e-5, "k {k}: {du}");
                 assert!((cs.objective - r.objective).abs() <= 1e-6 * r.objective.abs(), "k {k}");
             }
-            let out = c.step(&xi, th);
-            xi = plant.step(&xi, &out.u);
-            th += out.v;
+            run.advance();
             k += 1;
         }
         assert!(k > 700);
@@ -92,32 +92,22 @@ fn riccati_iteration_cap_is_an_outcome_and_the_qcqp_is_delegated() {
     let mut s =
         settings_for(&TABLE_III[0], &ReproduceOptions { backend: BackendKind::Riccati, ..ReproduceOptions::default() });
     s.solver.max_iter = 2;
-    let c = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
+    let c = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
     let p0 = path.point(path.theta_start()).pos;
     let xi = sim.model.equilibrium(p0.x, p0.y);
-    let prob = c.problem(&xi, path.theta_start(), &mpcc::qp::Plan::zeros(50));
+    let prob = c.problem(&xi, path.theta_start(), &mpcc::qp::Plan::zeros(50, 2));
     let r = RiccatiBackend::new(s.solver).solve(&prob);
     // two iterations cannot reach 1e-10: an outcome, not a panic
     assert_eq!(r.status, mpcc::qp::QpStatus::MaxIterations);
     assert_eq!(r.iterations, 2);
     // With the contraction constraint set, the backend hands the problem to Clarabel.
-    let mut c2 = Controller::new(
-        &path,
-        sim.model,
-        Discretisation::Zoh,
-        settings_for(&TABLE_III[0], &ReproduceOptions::default()),
-    )
-    .unwrap();
+    let mut c2 =
+        Controller::new(&path, sim.controller_model(), settings_for(&TABLE_III[0], &ReproduceOptions::default()))
+            .unwrap();
     c2.initialise(&xi, path.theta_start());
     let mut prob = c2.problem(&xi, path.theta_start(), c2.warm_start());
-    let soc = mpcc::contraction::ContractionSettings::paper().linearise(
-        &mpcc::plant::PlantParams::table_ii(),
-        &path,
-        50,
-        0,
-        -150.0,
-        1e4,
-    );
+    let soc =
+        mpcc::contraction::ContractionSettings::paper().linearise(&sim.controller_model(), &path, 50, 0, -150.0, 1e4);
     prob.contraction = Some(soc);
     let solver = mpcc::qp::SolverSettings::default();
     let a = RiccatiBackend::new(solver).solve(&prob);
@@ -129,76 +119,81 @@ fn riccati_iteration_cap_is_an_outcome_and_the_qcqp_is_delegated() {
 fn the_vector_builds_of_the_riccati_iterations_give_bit_identical_solutions() {
     // Same operations in the same order (no fused multiply-add), so the AVX2 build must agree
     // to the last bit with the baseline one; on a CPU without AVX2 both runs are the baseline.
-    let (path, sim, s) = riccati_setup(&TABLE_III[1]);
-    let mut c = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
-    let plant = sim.plant.discrete(Discretisation::Zoh);
-    let (mut xi, mut th) = mpcc::closed_loop::rest_at_start(&path, &sim.model);
-    c.initialise(&xi, th);
+    let (path, mut sim, s) = riccati_setup(&TABLE_III[1]);
+    sim.max_steps = 300;
+    let (xi, th) = rest_at_start(&path, &sim.controller_model());
+    let mut run = closed_loop(&path, &sim, &s, xi, th).unwrap();
     let mut fast = RiccatiBackend::new(s.solver);
     let mut base = RiccatiBackend::new(s.solver).with_baseline_simd();
     eprintln!("riccati build on this CPU: {}", fast.simd());
-    for k in 0..300 {
-        let prob = c.problem(&xi, th, c.warm_start());
+    while run.has_next_step() {
+        let prob = {
+            let ((xi, th), c) = (run.state(), run.controller());
+            c.problem(xi, th, c.warm_start())
+        };
         let (a, b) = (fast.solve(&prob), base.solve(&prob));
-        assert_eq!((a.plan, a.iterations, a.status), (b.plan, b.iterations, b.status), "k {k}");
-        let out = c.step(&xi, th);
-        xi = plant.step(&xi, &out.u);
-        th += out.v;
+        assert_eq!((a.plan, a.iterations, a.status), (b.plan, b.iterations, b.status), "k {}", run.k());
+        run.advance();
     }
 }
 
 #[test]
-fn a_model_that_couples_the_axes_is_handed_to_clarabel() {
-    // The Riccati kernels assume F block diagonal per axis (as every model built from (33) is);
-    // a coupled A would make them wrong, so such a problem goes to the reference backend.
+fn a_model_that_couples_the_axes_is_solved_by_the_dense_structure() {
+    // The XY kernels assume F block diagonal per axis (as every model built from (33) is); a
+    // coupled A goes to the dense Riccati structure, which must reach the same optimum as Clarabel.
     let path = reference_path();
     let sim = SimulationSettings::nominal(Discretisation::Zoh);
     let s =
         settings_for(&TABLE_III[0], &ReproduceOptions { backend: BackendKind::Riccati, ..ReproduceOptions::default() });
-    let mut c = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
-    let (xi, th) = mpcc::closed_loop::rest_at_start(&path, &sim.model);
+    let mut c = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
+    let (xi, th) = rest_at_start(&path, &sim.controller_model());
     c.initialise(&xi, th);
-    let mut prob = c.problem(&xi, th, c.warm_start());
-    prob.model.a[(0, 1)] = 1e-3;
-    let a = RiccatiBackend::new(s.solver).solve(&prob);
-    let b = ClarabelBackend::new(s.solver).solve(&prob);
-    assert_eq!(a.plan, b.plan);
-    // and the uncoupled problem is solved by the Riccati iterations, to the same optimum
-    prob.model.a[(0, 1)] = 0.0;
-    let r = RiccatiBackend::new(s.solver).solve(&prob);
-    let cl = ClarabelBackend::new(s.solver).solve(&prob);
-    assert_ne!(r.plan, cl.plan);
-    // 1e-5 A, the issue's agreement bound: the two are optima of the same QP (measured within
-    // 6.5e-7 A on every step of both runs, spec/performance.md)
-    assert!((r.plan.u[0] - cl.plan.u[0]).norm() < 1e-5);
+    let prob = c.problem(&xi, th, c.warm_start());
+    let mut a = prob.model.a().clone();
+    a[(0, 1)] = 1e-3;
+    let coupled = mpcc::model::LinearModel::new(a, prob.model.b().clone(), [0, 1]).unwrap();
+    let mut cprob = prob.clone();
+    cprob.model = coupled;
+    assert_eq!(RiccatiBackend::structure_for(&cprob), "dense");
+    assert_eq!(RiccatiBackend::structure_for(&prob), "xy");
+    let mut clarabel = ClarabelBackend::new(s.solver);
+    for p in [&cprob, &prob] {
+        let r = riccati_matches_clarabel(p, &mut RiccatiBackend::new(s.solver).with_full_duals(), &mut clarabel, 0);
+        let cl = clarabel.solve(p);
+        // 1e-6 A, issue 13's bound for the general path (measured on every step of a closed loop
+        // in tests/spec_model.rs)
+        assert!((&r.plan.u[0] - &cl.plan.u[0]).norm() < 1e-6);
+    }
 }
 
 #[test]
 fn riccati_agrees_with_clarabel_when_a_state_box_is_active() {
     // The Table III runs never touch 𝒳; here the motor speeds ψ̇x, ψ̇y are held to ±200 rad/s
     // (full path speed needs ~276 rad/s), so the state bounds are active on straight runs.
-    let (path, sim, mut s) = riccati_setup(&TABLE_III[0]);
-    let (mut lo, mut hi) = ([f64::NEG_INFINITY; 8], [f64::INFINITY; 8]);
+    let (path, mut sim, mut s) = riccati_setup(&TABLE_III[0]);
+    let (mut lo, mut hi) = (vec![f64::NEG_INFINITY; 8], vec![f64::INFINITY; 8]);
     for j in [3, 6] {
         lo[j] = -200.0;
         hi[j] = 200.0;
     }
     s.state_box = Some((lo, hi));
-    let mut c = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
-    let plant = sim.plant.discrete(Discretisation::Zoh);
-    let (mut xi, mut th) = mpcc::closed_loop::rest_at_start(&path, &sim.model);
-    c.initialise(&xi, th);
+    sim.max_steps = 250;
+    let (xi, th) = rest_at_start(&path, &sim.controller_model());
+    let mut run = closed_loop(&path, &sim, &s, xi, th).unwrap();
     let mut clarabel = ClarabelBackend::new(s.solver);
     let mut riccati = RiccatiBackend::new(s.solver).with_full_duals();
     let mut active = 0;
-    for k in 0..250 {
-        let prob = c.problem(&xi, th, c.warm_start());
+    while run.has_next_step() {
+        let k = run.k();
+        let prob = {
+            let ((xi, th), c) = (run.state(), run.controller());
+            c.problem(xi, th, c.warm_start())
+        };
         let r = riccati_matches_clarabel(&prob, &mut riccati, &mut clarabel, k);
         // a bound counts as active within 1e-6 rad/s of its limit
         active += r.xi.iter().filter(|x| x[3].abs() > 200.0 - 1e-6 || x[6].abs() > 200.0 - 1e-6).count();
-        let out = c.step(&xi, th);
-        xi = plant.step(&xi, &out.u);
-        th += out.v;
+        run.advance();
+        let xi = run.state().0;
         assert!(xi[3].abs() <= 200.0 + 1e-3 && xi[6].abs() <= 200.0 + 1e-3, "k {k}: {xi}");
     }
     assert!(active > 100, "the box was active at only {active} predicted stages");
@@ -211,8 +206,8 @@ fn riccati_warm_starts_from_procedure_1_and_survives_an_iteration_cap() {
     // 11 iterations on the two settings).
     for row in &TABLE_III {
         let (path, sim, s) = riccati_setup(row);
-        let mut c = Controller::new(&path, sim.model, Discretisation::Zoh, s.clone()).unwrap();
-        let (xi, th) = mpcc::closed_loop::rest_at_start(&path, &sim.model);
+        let mut c = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
+        let (xi, th) = rest_at_start(&path, &sim.controller_model());
         let report = c.initialise(&xi, th);
         assert!(report.converged);
         let out = c.step(&xi, th);
@@ -232,7 +227,7 @@ fn riccati_warm_starts_from_procedure_1_and_survives_an_iteration_cap() {
         s.solver.max_iter = 10;
         let path = reference_path();
         let sim = SimulationSettings::nominal(Discretisation::Zoh);
-        let run = mpcc::closed_loop::simulate(&path, &sim, &s).unwrap();
+        let run = mpcc::simulation::simulate(&path, &sim, &s).unwrap();
         let sum = &run.summary;
         assert!(sum.traversal_time.is_some(), "({}, {}): {:?}", row.q_c, row.q_theta, run.status);
         assert!(sum.solver_failures > 0 && sum.solver_failures < 30, "{} capped steps", sum.solver_failures);

@@ -2,13 +2,13 @@
 //! (spec/s3b-stability.md).
 
 use approx::assert_relative_eq;
-use mpcc::controller::*;
-use mpcc::model::Vector;
-use mpcc::simulation::*;
 use mpcc::contraction::*;
-use mpcc::path::*;
+use mpcc::controller::*;
 use mpcc::model::xy_table::{Discretisation, PlantParams};
+use mpcc::model::Vector;
+use mpcc::path::*;
 use mpcc::reference::*;
+use mpcc::simulation::*;
 use mpcc::stability::*;
 use proptest::prelude::*;
 
@@ -260,7 +260,8 @@ fn check_lemma1(
     let p0 = path.point(path.theta_start()).pos;
     let xi = plant.equilibrium(p0.x + offset[0], p0.y + offset[1]);
     let options = RunOptions { max_steps: steps, ..RunOptions::default() };
-    let run = ClosedLoop::new(ctrl, Plant::nominal(&model), options, xi, path.theta_start()).map_err(|e| e.to_string())?;
+    let run =
+        ClosedLoop::new(ctrl, Plant::nominal(&model), options, xi, path.theta_start()).map_err(|e| e.to_string())?;
     let blocks = run.run().blocks;
     let mut checked = 0;
     for w in blocks.windows(2) {
@@ -346,7 +347,9 @@ fn p_of_18_may_be_any_symmetric_positive_definite_matrix() {
         g[(i + 1, i)] = s;
         q = g * q;
     }
-    let d = nalgebra::SMatrix::<f64, 8, 8>::from_diagonal(&nalgebra::SVector::<f64, 8>::from_fn(|i, _| 1e-3 * (i + 1) as f64));
+    let d = nalgebra::SMatrix::<f64, 8, 8>::from_diagonal(&nalgebra::SVector::<f64, 8>::from_fn(|i, _| {
+        1e-3 * (i + 1) as f64
+    }));
     let p = mpcc::model::Matrix::from_column_slice(8, 8, (q.transpose() * d * q).as_slice());
     let c = ContractionSettings::paper().with_p_matrix(&p);
     c.validate(8).unwrap();
@@ -385,7 +388,8 @@ fn half_circle_settings(alpha_tilde: f64) -> (Arc, SimulationSettings, Controlle
     let path = Arc::new([0.0, 50.0], 50.0, -std::f64::consts::FRAC_PI_2, std::f64::consts::PI).unwrap();
     let sim = SimulationSettings::nominal(Discretisation::Euler);
     let mut s = ControllerSettings::paper(10.0, 10.0, 0.5);
-    s.contraction = Some(ContractionSettings { p_diag: Some(vec![9.0; 8]), alpha_tilde, ..ContractionSettings::paper() });
+    s.contraction =
+        Some(ContractionSettings { p_diag: Some(vec![9.0; 8]), alpha_tilde, ..ContractionSettings::paper() });
     (path, sim, s)
 }
 
@@ -528,7 +532,10 @@ fn linearisation_21_is_about_the_warm_start_end_and_constant_over_a_block() {
         } else {
             // constant over the block: only the binding stage moves
             let f = first.clone().unwrap();
-            assert_eq!((soc.theta_hat, soc.rhs, &soc.xi_d, &soc.grad_xi_d), (f.theta_hat, f.rhs, &f.xi_d, &f.grad_xi_d));
+            assert_eq!(
+                (soc.theta_hat, soc.rhs, &soc.xi_d, &soc.grad_xi_d),
+                (f.theta_hat, f.rhs, &f.xi_d, &f.grad_xi_d)
+            );
         }
     }
     assert!(first.is_some_and(|f| f.stage == n), "the second block was reached");
@@ -633,7 +640,9 @@ fn no_feasible_qcqp_falls_back_to_the_qp_on_binding_settings() {
         q = g * q;
     }
     let full_p = q.transpose()
-        * nalgebra::SMatrix::<f64, 8, 8>::from_diagonal(&nalgebra::SVector::<f64, 8>::from_fn(|i, _| 1.0 + i as f64 * 8.0 / 7.0))
+        * nalgebra::SMatrix::<f64, 8, 8>::from_diagonal(&nalgebra::SVector::<f64, 8>::from_fn(|i, _| {
+            1.0 + i as f64 * 8.0 / 7.0
+        }))
         * q;
     let full_p = mpcc::model::Matrix::from_column_slice(8, 8, full_p.as_slice());
     let (half, half_sim, half_s) = half_circle_settings(4.138);
@@ -642,8 +651,12 @@ fn no_feasible_qcqp_falls_back_to_the_qp_on_binding_settings() {
         s.contraction = Some(c);
         s
     };
-    let binding =
-        ContractionSettings { p_diag: Some(vec![9.0; 8]), alpha: 0.5, alpha_tilde: 450.0, ..ContractionSettings::paper() };
+    let binding = ContractionSettings {
+        p_diag: Some(vec![9.0; 8]),
+        alpha: 0.5,
+        alpha_tilde: 450.0,
+        ..ContractionSettings::paper()
+    };
     let mut line_sim = half_sim.clone();
     line_sim.max_steps = 150;
     let zoh = SimulationSettings::nominal(Discretisation::Zoh);

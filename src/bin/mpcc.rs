@@ -340,7 +340,13 @@ fn reproduce(
         let t = run.summary.traversal_time.map_or("—".to_string(), |t| format!("{t:.3}"));
         println!(
             "{:>6} {:>6} | {:>12} {:>12.4} | {:>10} {:>10} | {:?}",
-            row.q_c, row.q_theta, row.max_contour_error, run.summary.max_contour_error, row.traversal_time, t, run.status
+            row.q_c,
+            row.q_theta,
+            row.max_contour_error,
+            run.summary.max_contour_error,
+            row.traversal_time,
+            t,
+            run.status
         );
     }
     let ratio_paper = TABLE_III[0].max_contour_error / TABLE_III[1].max_contour_error;
@@ -395,10 +401,9 @@ fn compare_cmd(a: PathBuf, b: PathBuf, tol: Option<f64>, row_tol: usize) -> Resu
 fn read_config(config: Option<&PathBuf>) -> Result<RunConfig, ConfigError> {
     match config {
         Some(p) => RunConfig::read(p),
-        None => RunConfig::from_toml(
-            include_str!("../../configs/table3_qc10_qt10.toml"),
-            "configs/table3_qc10_qt10.toml",
-        ),
+        None => {
+            RunConfig::from_toml(include_str!("../../configs/table3_qc10_qt10.toml"), "configs/table3_qc10_qt10.toml")
+        }
     }
 }
 
@@ -409,7 +414,8 @@ fn audit(config: Option<PathBuf>, json: bool) -> Result<bool, CliError> {
     })?;
     let path = cfg.path.build()?;
     let model = cfg.controller_model().map_err(ConfigError::from)?;
-    let report = mpcc::stability::audit(&model, path.as_ref(), cfg.controller.horizon, cfg.controller.v_max, &contraction);
+    let report =
+        mpcc::stability::audit(&model, path.as_ref(), cfg.controller.horizon, cfg.controller.v_max, &contraction);
     let (t, g, pass) = (&report.theorem1, report.assumption4.g, report.pass);
     if json {
         let mut v = serde_json::to_value(&report).map_err(|e| CliError::Run(e.to_string()))?;
@@ -623,7 +629,12 @@ fn sweep(grid: mpcc::study::SweepGrid, out: PathBuf, quiet: bool) -> Result<bool
         if let Some(tt) = s.traversal_time {
             let table3 = TABLE_III.iter().any(|row| row.q_c == p.q_c && row.q_theta == p.q_theta)
                 && (p.v_max - mpcc::reference::REFERENCE_V_MAX).abs() < 1e-12;
-            pareto.push((tt, s.max_contour_error.max(1e-6), format!(" ({}, {}, {})", p.q_c, p.q_theta, p.v_max), table3));
+            pareto.push((
+                tt,
+                s.max_contour_error.max(1e-6),
+                format!(" ({}, {}, {})", p.q_c, p.q_theta, p.v_max),
+                table3,
+            ));
         }
         let tshow = s.traversal_time.map_or("—".to_string(), |x| format!("{x:.3}"));
         let lost = s.path_lost_at.map_or(String::new(), |k| k.to_string());

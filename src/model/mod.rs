@@ -43,10 +43,17 @@ impl LinearModel {
     pub fn new(a: Matrix, b: Matrix, position: [usize; 2]) -> Result<Self, ModelError> {
         let n = a.nrows();
         if n < 2 || a.ncols() != n {
-            return Err(ModelError::Shape { matrix: "A", rows: a.nrows(), cols: a.ncols(), expected: "square, n ≥ 2" });
+            return Err(ModelError::Shape {
+                matrix: "A", rows: a.nrows(), cols: a.ncols(), expected: "square, n ≥ 2"
+            });
         }
         if b.nrows() != n || b.ncols() == 0 {
-            return Err(ModelError::Shape { matrix: "B", rows: b.nrows(), cols: b.ncols(), expected: "n rows, ≥ 1 column" });
+            return Err(ModelError::Shape {
+                matrix: "B",
+                rows: b.nrows(),
+                cols: b.ncols(),
+                expected: "n rows, ≥ 1 column",
+            });
         }
         for (name, m) in [("A", &a), ("B", &b)] {
             if let Some((i, v)) = m.iter().enumerate().find(|(_, v)| !v.is_finite()) {

@@ -22,7 +22,11 @@ impl Line {
         let d = Vector2::from(end) - s;
         let len = d.norm();
         if len <= 1e-9 {
-            return Err(PathError::Parameter(OutOfRange::new("path.end", format!("{end:?}"), "distinct from path.start")));
+            return Err(PathError::Parameter(OutOfRange::new(
+                "path.end",
+                format!("{end:?}"),
+                "distinct from path.start",
+            )));
         }
         Ok(Line { start: s, dir: d / len, len })
     }

@@ -124,10 +124,10 @@ impl MpcProblem {
                 cur - prev
             };
             let mut quad = 0.0;
-            for a in 0..=nu {
+            for (a, row) in r.iter().enumerate() {
                 let da = delta(a);
-                for b in 0..=nu {
-                    quad += da * r[a][b] * delta(b);
+                for (b, rab) in row.iter().enumerate() {
+                    quad += da * rab * delta(b);
                 }
             }
             j += (e.transpose() * qm * e)[0] - self.weights.q_theta * theta[i] + quad;

@@ -102,7 +102,10 @@ impl Summary {
     /// The QCQP counts in one phrase, as `simulate`, `reproduce` and `sweep` print them:
     /// `QCQP (20) solved S, failed F, infeasible I`.
     pub fn qcqp_counts(&self) -> String {
-        format!("QCQP (20) solved {}, failed {}, infeasible {}", self.qcqp_solves, self.qcqp_failures, self.qcqp_infeasible)
+        format!(
+            "QCQP (20) solved {}, failed {}, infeasible {}",
+            self.qcqp_solves, self.qcqp_failures, self.qcqp_infeasible
+        )
     }
 }
 

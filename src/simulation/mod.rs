@@ -5,7 +5,7 @@
 //!
 //! ```
 //! use mpcc::simulation::{ClosedLoop, Plant, RunOptions};
-//! use mpcc::{Controller, ControllerSettings, Discretisation, PlantParams};
+//! use mpcc::{Controller, ControllerSettings, Discretisation, Path, PlantParams};
 //! let path = mpcc::path::Line::new([0.0, 0.0], [5.0, 0.0])?;
 //! let model = PlantParams::table_ii().model(Discretisation::Zoh);
 //! let controller = Controller::new(&path, model.clone(), ControllerSettings::paper(10.0, 10.0, 0.22))?;
@@ -278,6 +278,7 @@ impl<'a> ClosedLoop<'a> {
             }
         }
         let procedure1 = controller.initialise(&xi0, theta0);
+        let horizon = controller.settings().horizon;
         let rng = options.noise.map(|n| (Gaussian::new(n.seed), n.std));
         Ok(ClosedLoop {
             controller,
@@ -292,7 +293,7 @@ impl<'a> ClosedLoop<'a> {
             k: 0,
             procedure1,
             log: Vec::with_capacity(options.max_steps.min(100_000) + 1),
-            blocks: Vec::new(),
+            blocks: Vec::with_capacity((options.max_steps / horizon).min(100_000) + 1),
             options,
             recording: true,
             status: None,
@@ -435,7 +436,8 @@ impl<'a> ClosedLoop<'a> {
         // the plant: ξ_{k+1} = A ξ_k + B u_k (+ B_d d), θ_{k+1} = θ_k + v_k
         let out = self.controller.last_output();
         self.plant.dynamics.step_into(&self.xi_k, &out.u, &mut self.xi);
-        if let (Some(d), Some(bd)) = (self.options.disturbance.as_ref().filter(|d| k >= d.start), &self.plant.disturbance_input)
+        if let (Some(d), Some(bd)) =
+            (self.options.disturbance.as_ref().filter(|d| k >= d.start), &self.plant.disturbance_input)
         {
             for (c, value) in d.value.iter().enumerate() {
                 for r in 0..bd.nrows() {
@@ -510,7 +512,11 @@ pub fn rest_at_start(path: &dyn Path, model: &Model) -> (Vector, f64) {
 
 /// Runs Control Algorithm 1 on the XY table of `sim` from rest at the path start until θ_k ≥ −δ,
 /// the step cap, or a stop.
-pub fn simulate(path: &dyn Path, sim: &SimulationSettings, settings: &ControllerSettings) -> Result<RunResult, SetupError> {
+pub fn simulate(
+    path: &dyn Path,
+    sim: &SimulationSettings,
+    settings: &ControllerSettings,
+) -> Result<RunResult, SetupError> {
     sim.validate()?;
     let (xi0, theta0) = rest_at_start(path, &sim.plant.model(sim.plant_discretisation));
     simulate_from(path, sim, settings, xi0, theta0)

@@ -6,6 +6,9 @@
 //! one of the XY structure with dense n_s×n_s blocks: `H = FᵀPF`, `M = 2R + H[W, W] = LLᵀ`,
 //! `Y = L⁻¹H[W, :]`, `P ← Q + barrier + H − YᵀY`, all in preallocated column-major arrays.
 
+// The kernels index flat column-major arrays on purpose (the indices are the maths).
+#![allow(clippy::needless_range_loop)]
+
 use super::ipm::{Bound, Newton, Slack};
 use super::MpcProblem;
 
@@ -29,9 +32,9 @@ pub(super) struct DenseStages {
     dx: Vec<f64>, // Δx_0..Δx_N
     w: Vec<f64>,  // w_0..w_{N−1}, n_w each
     dw: Vec<f64>,
-    l: Vec<f64>,  // per stage: the Cholesky factor of M, n_w×n_w column-major (lower)
-    y: Vec<f64>,  // per stage: Y = L⁻¹H[W, :], n_w×n_s column-major
-    t: Vec<f64>,  // per stage: L⁻¹ r_w
+    l: Vec<f64>, // per stage: the Cholesky factor of M, n_w×n_w column-major (lower)
+    y: Vec<f64>, // per stage: Y = L⁻¹H[W, :], n_w×n_s column-major
+    t: Vec<f64>, // per stage: L⁻¹ r_w
     q3: Vec<[[f64; 3]; 3]>,
     qg: Vec<f64>, // stage gradients q_i, n_s each, i = 0..N
     // scratch

@@ -20,7 +20,7 @@
 //! ```
 //! use mpcc::qp::{QpBackend, RiccatiBackend, SolverSettings};
 //! use mpcc::reference::{reference_path, settings_for, ReproduceOptions, TABLE_III};
-//! use mpcc::{Controller, PlantParams, Discretisation};
+//! use mpcc::{Controller, Discretisation, Path, PlantParams};
 //! let path = reference_path();
 //! let settings = settings_for(&TABLE_III[0], &ReproduceOptions { contraction: false, ..Default::default() });
 //! let model = PlantParams::table_ii().model(Discretisation::Zoh);

@@ -50,7 +50,6 @@ type M = [[f64; NS]; NS];
 type V3 = [f64; NW];
 type M3 = [[f64; 3]; 3];
 
-
 /// F of the permuted stage, `F = diag(F_x, F_y, [1 1; 0 1])` with `F_a = [A_a B_a; 0 1]`.
 #[derive(Debug, Clone, Copy, Default)]
 struct Dynamics {
