@@ -1,5 +1,29 @@
 //! TOML run configurations: plant, path, controller and simulation settings, with unknown fields
 //! rejected and every value validated.
+//!
+//! ```
+//! use mpcc::config::RunConfig;
+//! let text = r#"
+//! [path]
+//! kind = "line"
+//! start = [0.0, 0.0]
+//! end = [10.0, 5.0]
+//! [controller]
+//! horizon = 20
+//! u_max = 1.0
+//! v_max = 0.2
+//! [controller.weights]
+//! q_c = 10.0
+//! q_l = 1000.0
+//! q_theta = 10.0
+//! r = [[5.0, 0.0, 0.0], [0.0, 5.0, 0.0], [0.0, 0.0, 2000.0]]
+//! "#;
+//! let cfg = RunConfig::from_toml(text, "inline.toml")?;
+//! assert_eq!(cfg.controller.horizon, 20);
+//! let bad = text.replace("horizon = 20", "horizon = 0");
+//! assert!(RunConfig::from_toml(&bad, "inline.toml").unwrap_err().to_string().contains("controller.horizon"));
+//! # Ok::<(), mpcc::error::ConfigError>(())
+//! ```
 
 use crate::controller::{Controller, ControllerSettings};
 use crate::error::{ConfigError, FormatError, ModelError};

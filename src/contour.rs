@@ -5,6 +5,17 @@
 //! n = (−sin φ, cos φ), ε̂c = −n·(p − p_d) is **positive when the stage is to the right of the
 //! direction of travel**, and ε̂l = −t·(p − p_d) is **positive when the stage lags behind**
 //! the point (x_d(θ), y_d(θ)).
+//!
+//! ```
+//! use mpcc::contour::{contour_errors, project};
+//! use mpcc::path::{Line, Path};
+//! let line = Line::new([0.0, 0.0], [10.0, 0.0])?; // travel in +x
+//! let e = contour_errors(&line, 3.0, -0.5, -6.0); // half a mm to the right, 1 mm behind θ
+//! assert!((e.ec - 0.5).abs() < 1e-12 && (e.el - 1.0).abs() < 1e-12);
+//! let pr = project(&line, 3.0, -0.5); // θ_r of (3): the closest point
+//! assert!((pr.theta_r - (-7.0)).abs() < 1e-9 && (pr.ec - 0.5).abs() < 1e-12);
+//! # Ok::<(), mpcc::error::PathError>(())
+//! ```
 
 use crate::path::Path;
 

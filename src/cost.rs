@@ -1,4 +1,12 @@
 //! The cost function (7) with the weights of (8).
+//!
+//! ```
+//! use mpcc::cost::Weights;
+//! let w = Weights::paper(10.0, 10.0); // Table III's first row, q_l = 1e3, R = diag{5, 5, 2000}
+//! w.validate(2)?; // two inputs: R is 3×3
+//! assert!(w.validate(3).is_err()); // a plant with three inputs needs a 4×4 R
+//! # Ok::<(), mpcc::error::OutOfRange>(())
+//! ```
 
 use crate::contour::contour_errors;
 use crate::error::{require_positive, OutOfRange};

@@ -9,6 +9,14 @@
 //! | [`SetupError`] | building a controller or a simulation: any of the three above, or sizes that disagree |
 //! | [`FormatError`] | reading and writing files: trajectories, waypoints, configurations |
 //! | [`ConfigError`] | a run configuration: any of the above |
+//!
+//! ```
+//! use mpcc::ControllerSettings;
+//! let mut s = ControllerSettings::paper(10.0, 10.0, 0.22);
+//! s.v_max = -1.0;
+//! let e = s.validate(8, 2).unwrap_err();
+//! assert_eq!(e.to_string(), "invalid `controller.v_max` = -1: must be finite and > 0");
+//! ```
 
 use thiserror::Error;
 

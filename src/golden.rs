@@ -1,6 +1,16 @@
 //! The golden trajectory format (spec/golden-format.md): CSV with `#` header lines, lossless
 //! floats (Rust's shortest round-trip formatting), one row per time step; and the comparison of
 //! two such files.
+//!
+//! ```
+//! use mpcc::golden::{compare, default_tolerance, Trajectory};
+//! let file = concat!(env!("CARGO_MANIFEST_DIR"), "/golden/table3_qc10_qt10.csv");
+//! let gold = Trajectory::read(std::path::Path::new(file))?;
+//! let c = compare(&gold, &gold, default_tolerance);
+//! assert!(c.matches(0));
+//! assert_eq!(gold.column("theta").map(|t| t.len()), Some(gold.rows.len()));
+//! # Ok::<(), mpcc::error::FormatError>(())
+//! ```
 
 use crate::error::FormatError;
 use crate::simulation::StepRecord;

@@ -1,6 +1,17 @@
 //! The linear time-varying approximation of §III-A-1: the rollout ξ̂*, Θ̂* of the warm-start
 //! inputs from the current state, and the linearised errors (11)-(12) about it, which make the
 //! cost (13).
+//!
+//! ```
+//! use mpcc::ltv::linearise_at;
+//! use mpcc::path::{Line, Path};
+//! let line = Line::new([0.0, 0.0], [10.0, 0.0])?;
+//! let st = linearise_at(&line, 3.0, -0.5, -6.0);
+//! // exact at the linearisation point, and linear: ε̂c changes by −Δy
+//! assert!((st.errors(3.0, -0.5, -6.0)[0] - 0.5).abs() < 1e-12);
+//! assert!((st.errors(3.0, -1.5, -6.0)[0] - 1.5).abs() < 1e-12);
+//! # Ok::<(), mpcc::error::PathError>(())
+//! ```
 
 use crate::contour::contour_errors;
 use crate::model::{LinearModel, Vector};

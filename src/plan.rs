@@ -1,5 +1,13 @@
 //! Input sequences over the horizon: u_k … u_{k+N−1} of (1) and v_k … v_{k+N−1} of (4), the decision
 //! of (9)-(10) and (14), and the trajectory approximation û*, v̂* of §III-A-2.
+//!
+//! ```
+//! use mpcc::plan::Plan;
+//! let a = Plan::zeros(50, 2); // N = 50, two inputs
+//! let mut b = a.clone();
+//! b.v[3] = 0.1;
+//! assert_eq!(a.distance(&b), (0.0, 0.1)); // (‖Δu‖, ‖Δv‖) of Procedure 1 step 5
+//! ```
 
 use crate::model::Vector;
 

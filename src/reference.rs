@@ -1,5 +1,12 @@
 //! The Table III setup: the reference contour (the paper's Fig. 3 contour is not given in the
 //! text, see spec/table3.md), the two weight settings, and the paper's reported numbers.
+//!
+//! ```
+//! use mpcc::reference::{reference_path, TABLE_III};
+//! use mpcc::Path;
+//! assert_eq!(TABLE_III[0].max_contour_error, 0.932); // the paper's Table III, row 1
+//! assert!((reference_path().length() - 163.90).abs() < 0.01); // mm (spec/table3.md)
+//! ```
 
 use crate::controller::ControllerSettings;
 use crate::error::SetupError;

@@ -1,4 +1,13 @@
 //! Trajectory approximation (§III-A-2): the shifted previous plan, and Procedure 1 for k = 0.
+//!
+//! ```
+//! use mpcc::plan::Plan;
+//! use mpcc::warm_start::shift;
+//! let mut p = Plan::zeros(3, 2);
+//! p.v = vec![0.1, 0.2, 0.3];
+//! let s = shift(&p, &mpcc::Vector::zeros(2), 0.0); // drop the first, append û = 0, v̂ = 0
+//! assert_eq!(s.v, vec![0.2, 0.3, 0.0]);
+//! ```
 
 use crate::error::{require_positive, OutOfRange};
 use crate::model::Vector;

@@ -4,6 +4,15 @@
 //! θ, the tangent angle φ(θ) of (3) (continuous, unwrapped) and the signed curvature. Exact
 //! arc-length paths ([`Line`], [`Arc`]) serve exact tests; [`QuinticSpline`] is the
 //! approximately arc-length parameterised quintic spline of the paper's ref. \[9\].
+//!
+//! ```
+//! use mpcc::path::{Path, QuinticSpline, SplineOptions};
+//! let s = QuinticSpline::through(&[[0.0, 0.0], [10.0, 0.0], [20.0, 10.0]], SplineOptions::default())?;
+//! assert!(s.theta_start() < -20.0); // θ ∈ [θs, 0], −θs the length in mm
+//! let p = s.point(s.theta_start() / 2.0);
+//! assert!((p.d1.norm() - 1.0).abs() < 1e-6); // arc length: |dP/dθ| = 1
+//! # Ok::<(), mpcc::error::PathError>(())
+//! ```
 
 mod arc;
 pub mod bound;

@@ -4,6 +4,20 @@
 //! variables) in the conic form `min ½xᵀPx + qᵀx s.t. Ax + s = b, s ∈ 𝒦` that Clarabel takes;
 //! [`condensed`] builds the same problem a second way with the states eliminated; [`kkt`]
 //! checks any solution against the QP data, independent of the solver's own report.
+//!
+//! ```
+//! use mpcc::qp::{kkt::kkt_residuals, ClarabelBackend, QpBackend, SolverSettings};
+//! use mpcc::{Controller, ControllerSettings, Discretisation, Line, Path, PlantParams};
+//! let path = Line::new([0.0, 0.0], [20.0, 10.0])?;
+//! let model = PlantParams::table_ii().model(Discretisation::Zoh);
+//! let c = Controller::new(&path, model.clone(), ControllerSettings::paper(10.0, 10.0, 0.22))?;
+//! let xi = model.at_rest(&path, path.theta_start());
+//! let problem = c.problem(&xi, path.theta_start(), c.warm_start()); // (14) about the zero plan
+//! let sol = ClarabelBackend::new(SolverSettings::default()).solve(&problem);
+//! assert!(sol.status.is_usable());
+//! assert!(kkt_residuals(&problem.to_sparse(), &sol.x, &sol.z).max() <= 1e-9);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 pub mod clarabel_backend;
 pub mod condensed;

@@ -57,6 +57,11 @@ pub enum RunStatus {
         /// The step of the last failure.
         k: usize,
     },
+    /// The caller finished the run before it ended ([`super::ClosedLoop::finish`] mid-way).
+    Interrupted {
+        /// The next step that would have run.
+        k: usize,
+    },
     /// A non-finite value appeared.
     NonFinite {
         /// Where it arose.

@@ -24,192 +24,19 @@
 
 mod metrics;
 mod noise;
+mod settings;
 
 pub use metrics::{summarise, BlockRecord, RunResult, RunStatus, StepRecord, Summary};
+pub use settings::{Disturbance, InputDisturbance, MeasurementNoise, Plant, RunOptions, SimulationSettings};
 
 use crate::contour::{contour_errors, project};
 use crate::controller::{ContractionOutcome, Controller, ControllerSettings, NonFinite, StepOutput};
-use crate::error::{require_finite, require_nonnegative, require_positive, OutOfRange, SetupError};
-use crate::model::xy_table::{Discretisation, PlantParams};
-use crate::model::{LinearModel, Matrix, Model, Vector};
+use crate::error::{OutOfRange, SetupError};
+use crate::model::{Model, Vector};
 use crate::path::Path;
 use crate::qp::QpStatus;
 use crate::warm_start::Procedure1Report;
 use noise::Gaussian;
-use serde::{Deserialize, Serialize};
-
-/// The simulated plant: a linear model (1), possibly other than the controller's, and the input
-/// matrix of a disturbance.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Plant {
-    /// The plant's own (1).
-    pub dynamics: LinearModel,
-    /// Columns by which a disturbance enters the state (n × n_d), if any.
-    pub disturbance_input: Option<Matrix>,
-}
-
-impl Plant {
-    /// The nominal plant: the controller's model itself, no disturbance input.
-    pub fn nominal(model: &Model) -> Self {
-        Plant { dynamics: model.dynamics().clone(), disturbance_input: None }
-    }
-}
-
-/// A step disturbance on the plant from step `start` on: ξ_{k+1} += B_d d.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct InputDisturbance {
-    /// First step at which it acts.
-    pub start: usize,
-    /// d (one entry per column of the plant's disturbance input).
-    pub value: Vec<f64>,
-}
-
-/// Zero-mean Gaussian noise on the measured positions.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct MeasurementNoise {
-    /// Standard deviation, mm.
-    pub std: f64,
-    /// Seed of the generator (xorshift64* with Box–Muller), so runs repeat exactly.
-    pub seed: u64,
-}
-
-/// How a closed loop runs and when it stops.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RunOptions {
-    /// δ: the path counts as traversed at the first k with θ_k ≥ −δ (mm).
-    pub end_tolerance: f64,
-    /// Step cap; reaching it ends the run with [`RunStatus::MaxSteps`].
-    pub max_steps: usize,
-    /// |θ_k − θ_r| above which the path counts as lost (mm).
-    pub lost_threshold: f64,
-    /// A disturbance (not known to the controller).
-    pub disturbance: Option<InputDisturbance>,
-    /// Measurement noise on x, y (the plant itself is not perturbed).
-    pub noise: Option<MeasurementNoise>,
-    /// The sample period, s (for t = k T_s in the log).
-    pub ts: f64,
-}
-
-impl Default for RunOptions {
-    fn default() -> Self {
-        RunOptions {
-            end_tolerance: 1e-3,
-            max_steps: 5000,
-            lost_threshold: 1.0,
-            disturbance: None,
-            noise: None,
-            ts: 1e-3,
-        }
-    }
-}
-
-impl RunOptions {
-    /// δ, the lost threshold and T_s positive, at least one step, noise σ ≥ 0, finite disturbance.
-    pub fn validate(&self) -> Result<(), OutOfRange> {
-        require_positive("simulation.end_tolerance", self.end_tolerance)?;
-        require_positive("simulation.lost_threshold", self.lost_threshold)?;
-        require_positive("simulation.ts", self.ts)?;
-        if self.max_steps == 0 {
-            return Err(OutOfRange::new("simulation.max_steps", 0, ">= 1"));
-        }
-        if let Some(d) = &self.disturbance {
-            for (i, t) in d.value.iter().enumerate() {
-                require_finite(&format!("simulation.disturbance[{i}]"), *t)?;
-            }
-        }
-        if let Some(n) = &self.noise {
-            require_nonnegative("simulation.noise.std", n.std)?;
-        }
-        Ok(())
-    }
-}
-
-/// A step disturbance torque on the XY table's loads from step `start` on.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Disturbance {
-    /// First step at which the torque acts.
-    pub start: usize,
-    /// Torque on the x and y loads, N m.
-    pub torque: [f64; 2],
-}
-
-/// A simulation of the XY table of §IV: the controller's model and the plant, each from Table II
-/// parameters and a discretisation, and how the run goes (spec/robustness.md).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SimulationSettings {
-    /// The controller's model parameters (Table II).
-    pub model: PlantParams,
-    /// The controller's discretisation.
-    pub model_discretisation: Discretisation,
-    /// The simulated plant's parameters (equal to `model` unless studying mismatch).
-    pub plant: PlantParams,
-    /// The simulated plant's discretisation.
-    pub plant_discretisation: Discretisation,
-    /// δ: the path counts as traversed at the first k with θ_k ≥ −δ (mm).
-    pub end_tolerance: f64,
-    /// Step cap; reaching it ends the run with [`RunStatus::MaxSteps`].
-    pub max_steps: usize,
-    /// |θ_k − θ_r| above which the path counts as lost (mm).
-    pub lost_threshold: f64,
-    /// A step disturbance torque on the loads (not known to the controller).
-    #[serde(default)]
-    pub disturbance: Option<Disturbance>,
-    /// Gaussian measurement noise on the measured x, y (the plant itself is not perturbed).
-    #[serde(default)]
-    pub noise: Option<MeasurementNoise>,
-}
-
-impl SimulationSettings {
-    /// Nominal simulation: plant = model = Table II with the given discretisation.
-    pub fn nominal(method: Discretisation) -> Self {
-        SimulationSettings {
-            model: PlantParams::table_ii(),
-            model_discretisation: method,
-            plant: PlantParams::table_ii(),
-            plant_discretisation: method,
-            end_tolerance: 1e-3,
-            max_steps: 5000,
-            lost_threshold: 1.0,
-            disturbance: None,
-            noise: None,
-        }
-    }
-
-    /// Valid Table II parameters for both and valid run options.
-    pub fn validate(&self) -> Result<(), OutOfRange> {
-        self.model.validate()?;
-        self.plant.validate()?;
-        self.options().validate()
-    }
-
-    /// The controller's model.
-    pub fn controller_model(&self) -> Model {
-        self.model.model(self.model_discretisation)
-    }
-
-    /// The simulated plant, with the load torques as its disturbance input.
-    pub fn plant_model(&self) -> Plant {
-        Plant {
-            dynamics: self.plant.discrete(self.plant_discretisation),
-            disturbance_input: Some(self.plant.disturbance_input(self.plant_discretisation)),
-        }
-    }
-
-    /// The run options.
-    pub fn options(&self) -> RunOptions {
-        RunOptions {
-            end_tolerance: self.end_tolerance,
-            max_steps: self.max_steps,
-            lost_threshold: self.lost_threshold,
-            disturbance: self.disturbance.map(|d| InputDisturbance { start: d.start, value: d.torque.to_vec() }),
-            noise: self.noise,
-            ts: self.plant.ts,
-        }
-    }
-}
 
 /// One step of a [`ClosedLoop`], as [`ClosedLoop::advance`] reports it.
 pub struct Step<'s, 'a> {
@@ -486,9 +313,15 @@ impl<'a> ClosedLoop<'a> {
         self.finish()
     }
 
-    /// The result so far (the whole run once [`ClosedLoop::advance`] has returned None).
-    pub fn finish(self) -> RunResult {
-        let status = self.status.unwrap_or(RunStatus::MaxSteps);
+    /// The result: the whole run once [`ClosedLoop::advance`] has returned None or
+    /// [`ClosedLoop::has_next_step`] is false (the final row is recorded here if it was not yet),
+    /// else the run so far with [`RunStatus::Interrupted`].
+    pub fn finish(mut self) -> RunResult {
+        // the final row (path traversed or step cap) needs no controller step: record it
+        if self.status.is_none() && !self.has_next_step() {
+            self.advance();
+        }
+        let status = self.status.clone().unwrap_or(RunStatus::Interrupted { k: self.k });
         let summary =
             summarise(self.controller.path(), &self.log, self.options.ts, &status, self.options.lost_threshold);
         RunResult { log: self.log, procedure1: self.procedure1, summary, status, blocks: self.blocks }

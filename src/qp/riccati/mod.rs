@@ -42,7 +42,27 @@ use crate::model::Vector;
 use dense::DenseStages;
 use ipm::{Bound, Slack};
 use nalgebra::DVector;
-use xy::{Simd, XyStages};
+use xy::XyStages;
+
+/// The instruction sets the iterations are compiled for; chosen once, at construction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Simd {
+    /// The target's baseline (SSE2 on x86-64).
+    Baseline,
+    /// 256-bit vectors (x86-64 with AVX2, detected at run time).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    Avx2,
+}
+
+impl Simd {
+    fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return Simd::Avx2;
+        }
+        Simd::Baseline
+    }
+}
 
 /// Which structure solved the last problem (and so holds its warm start).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

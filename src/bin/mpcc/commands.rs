@@ -1,275 +1,19 @@
-//! The `mpcc` command line: parse, call the library, print. Exit codes: 0 success, 1 a negative
-//! verdict (audit FAIL, compare MISMATCH, a run that does not complete), 2 an error (bad input, an
-//! unreadable or unwritable file).
+//! One function per command: call the library, print, and say whether the verdict is positive.
 
-use clap::{Parser, Subcommand, ValueEnum};
+use crate::args::{Backend, Disc};
+use crate::output::{io_error, write, CliError, Progress};
 use mpcc::config::RunConfig;
-use mpcc::error::{ConfigError, FormatError, OutOfRange, SetupError};
+use mpcc::error::{ConfigError, OutOfRange};
 use mpcc::golden::{compare, default_tolerance, Trajectory};
 use mpcc::reference::{golden_header, ReproduceOptions, PAPER_STEP_TIME, TABLE_III};
-use mpcc::simulation::{RunStatus, Step};
-use mpcc::{BackendKind, Discretisation};
-use std::path::{Path, PathBuf};
-use std::process::ExitCode;
-
-#[derive(Parser)]
-#[command(
-    name = "mpcc",
-    version,
-    about = "Model Predictive Contouring Control (Lam, Manzie, Good, CDC 2010)",
-    after_help = "Exit codes: 0 success; 1 a negative verdict (audit FAIL, compare MISMATCH, a run that does not complete); 2 an error (bad input, unreadable or unwritable files)."
-)]
-struct Cli {
-    /// Print only the essential result lines.
-    #[arg(long, global = true)]
-    quiet: bool,
-    #[command(subcommand)]
-    command: Command,
-}
-
-/// `--backend`.
-#[derive(Clone, Copy, ValueEnum)]
-enum Backend {
-    /// Clarabel on the sparse staged QP (the reference).
-    Clarabel,
-    /// The Riccati interior-point method (real time).
-    Riccati,
-}
-
-impl From<Backend> for BackendKind {
-    fn from(b: Backend) -> Self {
-        match b {
-            Backend::Clarabel => BackendKind::Clarabel,
-            Backend::Riccati => BackendKind::Riccati,
-        }
-    }
-}
-
-/// `--discretisation`.
-#[derive(Clone, Copy, ValueEnum)]
-enum Disc {
-    /// Exact zero-order hold.
-    Zoh,
-    /// Forward Euler, (33) as printed (unstable, errata E1b).
-    Euler,
-}
-
-impl From<Disc> for Discretisation {
-    fn from(d: Disc) -> Self {
-        match d {
-            Disc::Zoh => Discretisation::Zoh,
-            Disc::Euler => Discretisation::Euler,
-        }
-    }
-}
-
-#[derive(Subcommand)]
-enum Command {
-    /// Reproduce Table III: both weight settings on the reference contour, side by side with the paper.
-    ///
-    /// Example: mpcc reproduce --out out
-    Reproduce {
-        /// Directory for the trajectories (golden CSV format).
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
-        /// Run the plain LTV QP (14) without the contraction constraint (20).
-        #[arg(long)]
-        no_contraction: bool,
-        /// Discretisation of model and plant.
-        #[arg(long, value_enum, default_value = "zoh")]
-        discretisation: Disc,
-        /// QP backend.
-        #[arg(long, value_enum, default_value = "clarabel")]
-        backend: Backend,
-        /// Write the trajectories into golden/ as the new baselines.
-        #[arg(long)]
-        bless: bool,
-    },
-    /// Find the v_max at which the (10, 10) run takes the paper's 0.759 s.
-    ///
-    /// Example: mpcc calibrate --lo 0.15 --hi 0.3
-    Calibrate {
-        /// Lower end of the bracket, mm per sample.
-        #[arg(long, default_value_t = 0.15)]
-        lo: f64,
-        /// Upper end of the bracket, mm per sample.
-        #[arg(long, default_value_t = 0.30)]
-        hi: f64,
-        /// Bisection steps.
-        #[arg(long, default_value_t = 8)]
-        iterations: usize,
-    },
-    /// Audit Theorem 1's conditions for a configuration (default: Table III's first row); exits 1 on FAIL.
-    ///
-    /// Example: mpcc audit --config configs/violating.toml --json
-    Audit {
-        /// TOML configuration (configs/*.toml); the reference (10, 10) setup if omitted.
-        #[arg(long)]
-        config: Option<PathBuf>,
-        /// Print the report as JSON.
-        #[arg(long)]
-        json: bool,
-    },
-    /// Time both backends on both Table III runs in this process, one core, and the Riccati
-    /// backend over horizons N ∈ {10, 25, 50, 100, 200}.
-    ///
-    /// Example: mpcc bench
-    Bench {
-        /// Skip the horizon sweep.
-        #[arg(long)]
-        no_horizons: bool,
-        /// Runs per measurement; each figure is the median over the runs, and the spread of
-        /// the per-run medians is printed (the machine's speed drifts between runs).
-        #[arg(long, default_value_t = 3)]
-        repeats: usize,
-    },
-    /// Run one closed loop from a TOML configuration and write its trajectory (golden format);
-    /// exits 1 if the run does not complete.
-    ///
-    /// Example: mpcc simulate --config configs/circle.toml --out out
-    Simulate {
-        /// TOML configuration (spec/config.md).
-        #[arg(long)]
-        config: PathBuf,
-        /// Directory for the trajectory.
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
-    },
-    /// Write the QP (14) of step K of a configuration's closed loop as JSON (spec/config.md).
-    ///
-    /// Example: mpcc export-qp --config configs/table3_qc10_qt10.toml --step 100 --out qp.json
-    ExportQp {
-        /// TOML configuration.
-        #[arg(long)]
-        config: PathBuf,
-        /// Time step k whose QP is written.
-        #[arg(long, default_value_t = 0)]
-        step: usize,
-        /// Output file.
-        #[arg(long, default_value = "qp.json")]
-        out: PathBuf,
-    },
-    /// The accuracy/productivity trade-off: a grid over (q_c, q_θ) on the reference contour with
-    /// §IV's contraction constraint, run on all cores; writes CSV (max contouring error vs
-    /// traversal time, QCQP counts).
-    ///
-    /// Example: mpcc sweep --q-c 1,10,100,1000 --q-theta 0.1,1,10 --out out
-    Sweep {
-        /// Contouring weights.
-        #[arg(long, value_delimiter = ',', default_value = "1,10,100,1000")]
-        q_c: Vec<f64>,
-        /// Progress weights.
-        #[arg(long, value_delimiter = ',', default_value = "0.1,1,10")]
-        q_theta: Vec<f64>,
-        /// v_max values, mm per sample.
-        #[arg(long, value_delimiter = ',', default_value = "0.22")]
-        v_max: Vec<f64>,
-        /// Directory for sweep.csv.
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
-        /// Run the plain LTV QP (14) without §IV's contraction constraint (20).
-        #[arg(long)]
-        no_contraction: bool,
-    },
-    /// Model mismatch and disturbances: both Table III settings under each case of
-    /// spec/robustness.md (Riccati backend), as a markdown table; exits 1 if any run does not
-    /// complete (the disturbance-torque case stalls short of the end by design, spec/robustness.md).
-    ///
-    /// Example: mpcc robustness
-    Robustness,
-    /// Compare two trajectories in the golden format; exits 1 on mismatch.
-    ///
-    /// Example: mpcc compare golden/table3_qc10_qt10.csv out/table3_qc10_qt10.csv
-    Compare {
-        /// Reference trajectory.
-        a: PathBuf,
-        /// Trajectory to check.
-        b: PathBuf,
-        /// One absolute tolerance for every column (default: per-column, spec/golden-format.md).
-        #[arg(long)]
-        tol: Option<f64>,
-        /// Allowed difference in row count.
-        #[arg(long, default_value_t = 0)]
-        row_tol: usize,
-    },
-}
-
-/// Everything that ends a command with exit code 2.
-#[derive(Debug, thiserror::Error)]
-enum CliError {
-    #[error(transparent)]
-    Config(#[from] ConfigError),
-    #[error(transparent)]
-    Setup(#[from] SetupError),
-    #[error(transparent)]
-    Format(#[from] FormatError),
-    #[error(transparent)]
-    Input(#[from] OutOfRange),
-    #[error(transparent)]
-    Step(#[from] mpcc::export::StepBeyondRun),
-    #[error("{0}")]
-    Run(String),
-}
-
-fn io_error(file: &Path) -> impl Fn(std::io::Error) -> CliError + '_ {
-    move |e| CliError::Format(FormatError::new(file.display().to_string(), e.to_string()))
-}
-
-fn write(file: &Path, text: &str) -> Result<(), CliError> {
-    std::fs::write(file, text).map_err(io_error(file))
-}
-
-/// Progress on stderr: a bar when stderr is a terminal, otherwise a plain line at each quarter.
-struct Progress {
-    bar: Option<indicatif::ProgressBar>,
-    label: String,
-    quarter: usize,
-    quiet: bool,
-}
-
-impl Progress {
-    fn new(multi: Option<&indicatif::MultiProgress>, label: &str, quiet: bool) -> Self {
-        use std::io::IsTerminal;
-        let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
-            let b = indicatif::ProgressBar::new(1000);
-            let style = indicatif::ProgressStyle::with_template("{prefix:>18} [{bar:40}] {percent:>3}% {msg}")
-                .map(|s| s.progress_chars("=> "))
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
-            b.set_style(style);
-            b.set_prefix(label.to_string());
-            match multi {
-                Some(m) => m.add(b),
-                None => b,
-            }
-        });
-        Progress { bar, label: label.to_string(), quarter: 0, quiet }
-    }
-
-    fn update(&mut self, step: &Step<'_, '_>) {
-        let (k, fraction) = (step.k, step.progress);
-        if let Some(b) = &self.bar {
-            b.set_position((fraction * 1000.0) as u64);
-            b.set_message(format!("k = {k}"));
-        } else if !self.quiet {
-            while fraction * 4.0 >= (self.quarter + 1) as f64 && self.quarter < 4 {
-                self.quarter += 1;
-                eprintln!("{}: {}% of the path at k = {k}", self.label, self.quarter * 25);
-            }
-        }
-    }
-
-    fn finish(&self) {
-        if let Some(b) = &self.bar {
-            b.finish();
-        }
-    }
-}
+use mpcc::simulation::RunStatus;
+use std::path::PathBuf;
 
 fn file_name(q_c: f64, q_theta: f64) -> String {
     format!("table3_qc{q_c}_qt{q_theta}.csv")
 }
 
-fn reproduce(
+pub(crate) fn reproduce(
     out: PathBuf,
     no_contraction: bool,
     disc: Disc,
@@ -379,7 +123,7 @@ fn reproduce(
     Ok(runs.iter().all(|r| r.status == RunStatus::Completed))
 }
 
-fn compare_cmd(a: PathBuf, b: PathBuf, tol: Option<f64>, row_tol: usize) -> Result<bool, CliError> {
+pub(crate) fn compare_cmd(a: PathBuf, b: PathBuf, tol: Option<f64>, row_tol: usize) -> Result<bool, CliError> {
     let ta = Trajectory::read(&a)?;
     let tb = Trajectory::read(&b)?;
     let c = compare(&ta, &tb, |col| tol.unwrap_or_else(|| default_tolerance(col)));
@@ -401,13 +145,14 @@ fn compare_cmd(a: PathBuf, b: PathBuf, tol: Option<f64>, row_tol: usize) -> Resu
 fn read_config(config: Option<&PathBuf>) -> Result<RunConfig, ConfigError> {
     match config {
         Some(p) => RunConfig::read(p),
-        None => {
-            RunConfig::from_toml(include_str!("../../configs/table3_qc10_qt10.toml"), "configs/table3_qc10_qt10.toml")
-        }
+        None => RunConfig::from_toml(
+            include_str!("../../../configs/table3_qc10_qt10.toml"),
+            "configs/table3_qc10_qt10.toml",
+        ),
     }
 }
 
-fn audit(config: Option<PathBuf>, json: bool) -> Result<bool, CliError> {
+pub(crate) fn audit(config: Option<PathBuf>, json: bool) -> Result<bool, CliError> {
     let cfg = read_config(config.as_ref())?;
     let contraction = cfg.controller.contraction.clone().ok_or_else(|| {
         OutOfRange::new("controller.contraction", "missing", "a [controller.contraction] section: nothing to audit")
@@ -483,7 +228,7 @@ fn audit(config: Option<PathBuf>, json: bool) -> Result<bool, CliError> {
     Ok(pass)
 }
 
-fn bench(no_horizons: bool, repeats: usize) -> Result<bool, CliError> {
+pub(crate) fn bench(no_horizons: bool, repeats: usize) -> Result<bool, CliError> {
     println!(
         "per-step time = linearise (11)-(12) + solve (14), wall clock, release build, one thread; median over {} runs each; Riccati iterations built for: {}",
         repeats.max(1),
@@ -541,7 +286,7 @@ fn bench(no_horizons: bool, repeats: usize) -> Result<bool, CliError> {
     Ok(true)
 }
 
-fn simulate_cmd(config: PathBuf, out: PathBuf, quiet: bool) -> Result<bool, CliError> {
+pub(crate) fn simulate_cmd(config: PathBuf, out: PathBuf, quiet: bool) -> Result<bool, CliError> {
     let cfg = RunConfig::read(&config)?;
     let path = cfg.path.build()?;
     std::fs::create_dir_all(&out).map_err(io_error(&out))?;
@@ -586,7 +331,7 @@ fn simulate_cmd(config: PathBuf, out: PathBuf, quiet: bool) -> Result<bool, CliE
     Ok(run.status == RunStatus::Completed)
 }
 
-fn export_qp(config: PathBuf, step: usize, out: PathBuf) -> Result<bool, CliError> {
+pub(crate) fn export_qp(config: PathBuf, step: usize, out: PathBuf) -> Result<bool, CliError> {
     let cfg = RunConfig::read(&config)?;
     let path = cfg.path.build()?;
     let export = mpcc::export::qp_at_step(cfg.closed_loop(path.as_ref())?, step)?;
@@ -602,7 +347,7 @@ fn export_qp(config: PathBuf, step: usize, out: PathBuf) -> Result<bool, CliErro
     Ok(true)
 }
 
-fn sweep(grid: mpcc::study::SweepGrid, out: PathBuf, quiet: bool) -> Result<bool, CliError> {
+pub(crate) fn sweep(grid: mpcc::study::SweepGrid, out: PathBuf, quiet: bool) -> Result<bool, CliError> {
     std::fs::create_dir_all(&out).map_err(io_error(&out))?;
     let total = grid.settings()?.len();
     let bar = {
@@ -652,45 +397,8 @@ fn sweep(grid: mpcc::study::SweepGrid, out: PathBuf, quiet: bool) -> Result<bool
     Ok(true)
 }
 
-fn robustness() -> Result<bool, CliError> {
+pub(crate) fn robustness() -> Result<bool, CliError> {
     let rows = mpcc::study::robustness();
     print!("{}", mpcc::study::robustness_markdown(&rows));
     Ok(rows.iter().all(|r| r.runs.len() == TABLE_III.len() && r.runs.iter().all(|x| x.status == RunStatus::Completed)))
-}
-
-fn main() -> ExitCode {
-    let cli = Cli::parse();
-    let result = match cli.command {
-        Command::Reproduce { out, no_contraction, discretisation, backend, bless } => {
-            reproduce(out, no_contraction, discretisation, backend, bless, cli.quiet)
-        }
-        Command::Calibrate { lo, hi, iterations } => {
-            mpcc::reference::calibrate_v_max(TABLE_III[0].traversal_time, lo, hi, iterations, Discretisation::Zoh)
-                .map(|(v, t)| {
-                    println!(
-                        "v_max = {v} mm/sample gives traversal time {t} s for (q_c, q_θ) = (10, 10) (target {})",
-                        TABLE_III[0].traversal_time
-                    );
-                    true
-                })
-                .map_err(CliError::from)
-        }
-        Command::Compare { a, b, tol, row_tol } => compare_cmd(a, b, tol, row_tol),
-        Command::Audit { config, json } => audit(config, json),
-        Command::Bench { no_horizons, repeats } => bench(no_horizons, repeats),
-        Command::Robustness => robustness(),
-        Command::Simulate { config, out } => simulate_cmd(config, out, cli.quiet),
-        Command::ExportQp { config, step, out } => export_qp(config, step, out),
-        Command::Sweep { q_c, q_theta, v_max, out, no_contraction } => {
-            sweep(mpcc::study::SweepGrid { q_c, q_theta, v_max, contraction: !no_contraction }, out, cli.quiet)
-        }
-    };
-    match result {
-        Ok(true) => ExitCode::SUCCESS,
-        Ok(false) => ExitCode::from(1),
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(2)
-        }
-    }
 }

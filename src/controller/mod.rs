@@ -32,242 +32,27 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-use crate::contraction::{block_index, v_norm_with, ContractionSettings};
+mod outcome;
+mod settings;
+
+pub use outcome::{BlockInfo, ContractionOutcome, NonFinite, StepOutput};
+pub use settings::ControllerSettings;
+
+use crate::contraction::{block_index, v_norm_with};
 use crate::cost::{cost_7, Weights};
-use crate::error::{require_positive, OutOfRange, SetupError};
+use crate::error::SetupError;
 use crate::ltv::{linearise_into, rollout};
 use crate::model::{Matrix, Model, Vector};
 use crate::path::Path;
 use crate::plan::Plan;
-use crate::qp::{BackendKind, Limits, MpcProblem, QpBackend, QpSolution, QpStatus, SocConstraint, SolverSettings};
-use crate::warm_start::{procedure_1, shift_zero_in_place, Procedure1Report, Procedure1Settings};
-use serde::{Deserialize, Serialize};
+use crate::qp::{Limits, MpcProblem, QpBackend, QpSolution, QpStatus, SocConstraint};
+use crate::warm_start::{procedure_1, shift_zero_in_place, Procedure1Report};
 use std::time::Instant;
 
 /// Relative tolerance of the linearised (20) on the QP's prediction: `lhs ≤ rhs (1 + CONE_TOL)`
 /// counts as satisfied. The QCQP is solved to KKT residuals ≤ 1e-9 relative
 /// ([`crate::qp::clarabel_backend::ACCEPT_KKT`]), so its own solutions pass this test.
 pub const CONE_TOL: f64 = 1e-9;
-
-/// Settings of the controller: the paper's parameters of (7)-(10), (18)-(20) and the numerics.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ControllerSettings {
-    /// Horizon N of (7) (§IV: 50).
-    pub horizon: usize,
-    /// Weights (8).
-    pub weights: Weights,
-    /// Input limit of 𝒰, |u_j| ≤ u_max for every input (§IV: 1 A).
-    pub u_max: f64,
-    /// v_max of (4), mm per sample.
-    pub v_max: f64,
-    /// Optional state box 𝒳 of (10): (lower, upper) per state; ±∞ for none.
-    #[serde(default)]
-    pub state_box: Option<(Vec<f64>, Vec<f64>)>,
-    /// Contraction constraint (20); `None` runs the plain LTV controller (14).
-    #[serde(default)]
-    pub contraction: Option<ContractionSettings>,
-    /// Procedure 1 tolerances.
-    #[serde(default)]
-    pub procedure1: Procedure1Settings,
-    /// QP backend.
-    #[serde(default)]
-    pub backend: BackendKind,
-    /// Interior-point settings.
-    #[serde(default)]
-    pub solver: SolverSettings,
-    /// Consecutive QP failures after which the run stops (fallback, spec/robustness.md).
-    #[serde(default = "default_max_failures")]
-    pub max_consecutive_failures: usize,
-}
-
-fn default_max_failures() -> usize {
-    10
-}
-
-impl ControllerSettings {
-    /// §IV's settings for a Table III weight pair (the XY table's two inputs), without the
-    /// contraction constraint.
-    pub fn paper(q_c: f64, q_theta: f64, v_max: f64) -> Self {
-        ControllerSettings {
-            horizon: 50,
-            weights: Weights::paper(q_c, q_theta),
-            u_max: 1.0,
-            v_max,
-            state_box: None,
-            contraction: None,
-            procedure1: Procedure1Settings::default(),
-            backend: BackendKind::Clarabel,
-            solver: SolverSettings::default(),
-            max_consecutive_failures: default_max_failures(),
-        }
-    }
-
-    /// Checks every field for a model of `nx` states and `nu` inputs; errors name the field, value
-    /// and allowed range.
-    pub fn validate(&self, nx: usize, nu: usize) -> Result<(), OutOfRange> {
-        if self.horizon == 0 {
-            return Err(OutOfRange::new("controller.horizon", 0, ">= 1"));
-        }
-        self.weights.validate(nu)?;
-        require_positive("controller.u_max", self.u_max)?;
-        require_positive("controller.v_max", self.v_max)?;
-        if let Some((lo, hi)) = &self.state_box {
-            if lo.len() != nx || hi.len() != nx {
-                return Err(OutOfRange::new(
-                    "controller.state_box",
-                    format!("{} and {} entries", lo.len(), hi.len()),
-                    format!("{nx} entries each (one per state)"),
-                ));
-            }
-            for i in 0..nx {
-                if lo[i].is_nan() || hi[i].is_nan() || lo[i] > hi[i] {
-                    return Err(OutOfRange::new(
-                        format!("controller.state_box[{i}]"),
-                        format!("[{}, {}]", lo[i], hi[i]),
-                        "lower <= upper, not NaN",
-                    ));
-                }
-            }
-        }
-        if let Some(c) = &self.contraction {
-            c.validate(nx)?;
-        }
-        self.procedure1.validate()?;
-        require_positive("controller.solver.tol", self.solver.tol)?;
-        require_positive("controller.solver.tol_gap_abs", self.solver.tol_gap_abs)?;
-        require_positive("controller.solver.tol_gap_rel", self.solver.tol_gap_rel)?;
-        if self.solver.max_iter == 0 {
-            return Err(OutOfRange::new("controller.solver.max_iter", 0, ">= 1"));
-        }
-        if self.max_consecutive_failures == 0 {
-            return Err(OutOfRange::new("controller.max_consecutive_failures", 0, ">= 1"));
-        }
-        Ok(())
-    }
-}
-
-/// What step 4 did about the contraction constraint (20), recorded for every step.
-///
-/// Whenever the QCQP is solved or found infeasible, its solution (or the QP's) is the one applied;
-/// the documented fallback for [`ContractionOutcome::QcqpFailed`] and
-/// [`ContractionOutcome::Infeasible`] is the QP (14)'s solution (spec/s3b-stability.md, "Solving
-/// the QCQP (20)").
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ContractionOutcome {
-    /// No contraction constraint configured.
-    Off,
-    /// The QP (14) itself failed, so its prediction could not be checked against (20): the
-    /// fallback plan was applied.
-    QpFailed,
-    /// The QP (14) already satisfied the linearised constraint.
-    SatisfiedByQp,
-    /// The QCQP (20) was solved and applied.
-    QcqpSolved,
-    /// The QCQP solver failed on a problem it did not show infeasible (a solver defect, counted and
-    /// reported): the QP's solution was applied.
-    QcqpFailed,
-    /// The QCQP (20) is infeasible, proven by a checked Farkas certificate (Assumption 3
-    /// violated): the QP's solution was applied.
-    Infeasible,
-}
-
-impl ContractionOutcome {
-    /// All outcomes, in the order of the summaries.
-    pub const ALL: [ContractionOutcome; 6] = [
-        ContractionOutcome::Off,
-        ContractionOutcome::QpFailed,
-        ContractionOutcome::SatisfiedByQp,
-        ContractionOutcome::QcqpSolved,
-        ContractionOutcome::QcqpFailed,
-        ContractionOutcome::Infeasible,
-    ];
-
-    /// The snake_case name used in logs and the trajectory CSV.
-    pub fn name(self) -> &'static str {
-        match self {
-            ContractionOutcome::Off => "off",
-            ContractionOutcome::QpFailed => "qp_failed",
-            ContractionOutcome::SatisfiedByQp => "satisfied_by_qp",
-            ContractionOutcome::QcqpSolved => "qcqp_solved",
-            ContractionOutcome::QcqpFailed => "qcqp_failed",
-            ContractionOutcome::Infeasible => "infeasible",
-        }
-    }
-
-    /// The outcome of a name (the inverse of [`ContractionOutcome::name`]).
-    pub fn from_name(s: &str) -> Option<Self> {
-        ContractionOutcome::ALL.into_iter().find(|o| o.name() == s)
-    }
-}
-
-impl std::fmt::Display for ContractionOutcome {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// Where a non-finite value was met.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum NonFinite {
-    /// The measured state handed to [`Controller::step`].
-    MeasuredState,
-    /// The stage data of (11)-(12).
-    Linearisation,
-    /// A solution the solver reported usable.
-    QpSolution,
-    /// The simulated plant's state after applying u_k.
-    PlantState,
-}
-
-impl std::fmt::Display for NonFinite {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            NonFinite::MeasuredState => "measured state",
-            NonFinite::Linearisation => "linearisation (11)-(12)",
-            NonFinite::QpSolution => "QP solution",
-            NonFinite::PlantState => "plant state after applying u_k",
-        })
-    }
-}
-
-/// The contraction data of the block a step belongs to (Algorithm 1 step 2).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct BlockInfo {
-    /// l of (17).
-    pub l: usize,
-    /// ‖ξ̃_{lN}, θ_{lN}‖_V of (18) (errata E5).
-    pub v_norm: f64,
-    /// The right-hand side of (19)/(20) for the block's end (l+1)N.
-    pub bound: f64,
-    /// θ̂*_{(l+1)N,lN}, the expansion point of (21) (errata E8).
-    pub theta_hat_end: f64,
-}
-
-/// The outcome of one [`Controller::step`].
-#[derive(Debug, Clone, PartialEq)]
-pub struct StepOutput {
-    /// Applied u_k.
-    pub u: Vector,
-    /// Applied v_k (mm per sample).
-    pub v: f64,
-    /// Status of the QP (or QCQP) whose solution was applied.
-    pub status: QpStatus,
-    /// Interior-point iterations of all solves in this step.
-    pub iterations: u32,
-    /// Whether the shifted previous plan was applied because the QP failed.
-    pub fallback: bool,
-    /// Contraction handling.
-    pub contraction: ContractionOutcome,
-    /// The block's contraction data (if the constraint is on).
-    pub block: Option<BlockInfo>,
-    /// Wall time of linearise + solve, s.
-    pub solve_time: f64,
-    /// Where a non-finite value was met in this step, if anywhere; the fallback was applied.
-    pub non_finite: Option<NonFinite>,
-}
 
 /// Control Algorithm 1 for a path and a model (1) with ξ_d.
 pub struct Controller<'a> {

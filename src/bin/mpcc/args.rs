@@ -1,0 +1,187 @@
+//! The command line's arguments (clap).
+
+use clap::{Parser, Subcommand, ValueEnum};
+use mpcc::{BackendKind, Discretisation};
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(
+    name = "mpcc",
+    version,
+    about = "Model Predictive Contouring Control (Lam, Manzie, Good, CDC 2010)",
+    after_help = "Exit codes: 0 success; 1 a negative verdict (audit FAIL, compare MISMATCH, a run that does not complete); 2 an error (bad input, unreadable or unwritable files)."
+)]
+pub(crate) struct Cli {
+    /// Print only the essential result lines.
+    #[arg(long, global = true)]
+    pub(crate) quiet: bool,
+    #[command(subcommand)]
+    pub(crate) command: Command,
+}
+
+/// `--backend`.
+#[derive(Clone, Copy, ValueEnum)]
+pub(crate) enum Backend {
+    /// Clarabel on the sparse staged QP (the reference).
+    Clarabel,
+    /// The Riccati interior-point method (real time).
+    Riccati,
+}
+
+impl From<Backend> for BackendKind {
+    fn from(b: Backend) -> Self {
+        match b {
+            Backend::Clarabel => BackendKind::Clarabel,
+            Backend::Riccati => BackendKind::Riccati,
+        }
+    }
+}
+
+/// `--discretisation`.
+#[derive(Clone, Copy, ValueEnum)]
+pub(crate) enum Disc {
+    /// Exact zero-order hold.
+    Zoh,
+    /// Forward Euler, (33) as printed (unstable, errata E1b).
+    Euler,
+}
+
+impl From<Disc> for Discretisation {
+    fn from(d: Disc) -> Self {
+        match d {
+            Disc::Zoh => Discretisation::Zoh,
+            Disc::Euler => Discretisation::Euler,
+        }
+    }
+}
+
+#[derive(Subcommand)]
+pub(crate) enum Command {
+    /// Reproduce Table III: both weight settings on the reference contour, side by side with the paper.
+    ///
+    /// Example: mpcc reproduce --out out
+    Reproduce {
+        /// Directory for the trajectories (golden CSV format).
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Run the plain LTV QP (14) without the contraction constraint (20).
+        #[arg(long)]
+        no_contraction: bool,
+        /// Discretisation of model and plant.
+        #[arg(long, value_enum, default_value = "zoh")]
+        discretisation: Disc,
+        /// QP backend.
+        #[arg(long, value_enum, default_value = "clarabel")]
+        backend: Backend,
+        /// Write the trajectories into golden/ as the new baselines.
+        #[arg(long)]
+        bless: bool,
+    },
+    /// Find the v_max at which the (10, 10) run takes the paper's 0.759 s.
+    ///
+    /// Example: mpcc calibrate --lo 0.15 --hi 0.3
+    Calibrate {
+        /// Lower end of the bracket, mm per sample.
+        #[arg(long, default_value_t = 0.15)]
+        lo: f64,
+        /// Upper end of the bracket, mm per sample.
+        #[arg(long, default_value_t = 0.30)]
+        hi: f64,
+        /// Bisection steps.
+        #[arg(long, default_value_t = 8)]
+        iterations: usize,
+    },
+    /// Audit Theorem 1's conditions for a configuration (default: Table III's first row); exits 1 on FAIL.
+    ///
+    /// Example: mpcc audit --config configs/violating.toml --json
+    Audit {
+        /// TOML configuration (configs/*.toml); the reference (10, 10) setup if omitted.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Print the report as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Time both backends on both Table III runs in this process, one core, and the Riccati
+    /// backend over horizons N ∈ {10, 25, 50, 100, 200}.
+    ///
+    /// Example: mpcc bench
+    Bench {
+        /// Skip the horizon sweep.
+        #[arg(long)]
+        no_horizons: bool,
+        /// Runs per measurement; each figure is the median over the runs, and the spread of
+        /// the per-run medians is printed (the machine's speed drifts between runs).
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
+    },
+    /// Run one closed loop from a TOML configuration and write its trajectory (golden format);
+    /// exits 1 if the run does not complete.
+    ///
+    /// Example: mpcc simulate --config configs/circle.toml --out out
+    Simulate {
+        /// TOML configuration (spec/config.md).
+        #[arg(long)]
+        config: PathBuf,
+        /// Directory for the trajectory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
+    /// Write the QP (14) of step K of a configuration's closed loop as JSON (spec/config.md).
+    ///
+    /// Example: mpcc export-qp --config configs/table3_qc10_qt10.toml --step 100 --out qp.json
+    ExportQp {
+        /// TOML configuration.
+        #[arg(long)]
+        config: PathBuf,
+        /// Time step k whose QP is written.
+        #[arg(long, default_value_t = 0)]
+        step: usize,
+        /// Output file.
+        #[arg(long, default_value = "qp.json")]
+        out: PathBuf,
+    },
+    /// The accuracy/productivity trade-off: a grid over (q_c, q_θ) on the reference contour with
+    /// §IV's contraction constraint, run on all cores; writes CSV (max contouring error vs
+    /// traversal time, QCQP counts).
+    ///
+    /// Example: mpcc sweep --q-c 1,10,100,1000 --q-theta 0.1,1,10 --out out
+    Sweep {
+        /// Contouring weights.
+        #[arg(long, value_delimiter = ',', default_value = "1,10,100,1000")]
+        q_c: Vec<f64>,
+        /// Progress weights.
+        #[arg(long, value_delimiter = ',', default_value = "0.1,1,10")]
+        q_theta: Vec<f64>,
+        /// v_max values, mm per sample.
+        #[arg(long, value_delimiter = ',', default_value = "0.22")]
+        v_max: Vec<f64>,
+        /// Directory for sweep.csv.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Run the plain LTV QP (14) without §IV's contraction constraint (20).
+        #[arg(long)]
+        no_contraction: bool,
+    },
+    /// Model mismatch and disturbances: both Table III settings under each case of
+    /// spec/robustness.md (Riccati backend), as a markdown table; exits 1 if any run does not
+    /// complete (the disturbance-torque case stalls short of the end by design, spec/robustness.md).
+    ///
+    /// Example: mpcc robustness
+    Robustness,
+    /// Compare two trajectories in the golden format; exits 1 on mismatch.
+    ///
+    /// Example: mpcc compare golden/table3_qc10_qt10.csv out/table3_qc10_qt10.csv
+    Compare {
+        /// Reference trajectory.
+        a: PathBuf,
+        /// Trajectory to check.
+        b: PathBuf,
+        /// One absolute tolerance for every column (default: per-column, spec/golden-format.md).
+        #[arg(long)]
+        tol: Option<f64>,
+        /// Allowed difference in row count.
+        #[arg(long, default_value_t = 0)]
+        row_tol: usize,
+    },
+}

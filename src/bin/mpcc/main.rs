@@ -1,0 +1,52 @@
+//! The `mpcc` command line: parse, call the library, print. Exit codes: 0 success, 1 a negative
+//! verdict (audit FAIL, compare MISMATCH, a run that does not complete), 2 an error (bad input, an
+//! unreadable or unwritable file).
+
+mod args;
+mod commands;
+mod output;
+
+use args::{Cli, Command};
+use clap::Parser;
+use commands::*;
+use mpcc::reference::TABLE_III;
+use mpcc::Discretisation;
+use output::CliError;
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Reproduce { out, no_contraction, discretisation, backend, bless } => {
+            reproduce(out, no_contraction, discretisation, backend, bless, cli.quiet)
+        }
+        Command::Calibrate { lo, hi, iterations } => {
+            mpcc::reference::calibrate_v_max(TABLE_III[0].traversal_time, lo, hi, iterations, Discretisation::Zoh)
+                .map(|(v, t)| {
+                    println!(
+                        "v_max = {v} mm/sample gives traversal time {t} s for (q_c, q_θ) = (10, 10) (target {})",
+                        TABLE_III[0].traversal_time
+                    );
+                    true
+                })
+                .map_err(CliError::from)
+        }
+        Command::Compare { a, b, tol, row_tol } => compare_cmd(a, b, tol, row_tol),
+        Command::Audit { config, json } => audit(config, json),
+        Command::Bench { no_horizons, repeats } => bench(no_horizons, repeats),
+        Command::Robustness => robustness(),
+        Command::Simulate { config, out } => simulate_cmd(config, out, cli.quiet),
+        Command::ExportQp { config, step, out } => export_qp(config, step, out),
+        Command::Sweep { q_c, q_theta, v_max, out, no_contraction } => {
+            sweep(mpcc::study::SweepGrid { q_c, q_theta, v_max, contraction: !no_contraction }, out, cli.quiet)
+        }
+    };
+    match result {
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(1),
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,76 @@
+//! Errors, files and progress of the command line.
+
+use mpcc::error::{ConfigError, FormatError, OutOfRange, SetupError};
+use mpcc::simulation::Step;
+use std::path::Path;
+
+/// Everything that ends a command with exit code 2.
+#[derive(Debug, thiserror::Error)]
+pub(crate) enum CliError {
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error(transparent)]
+    Setup(#[from] SetupError),
+    #[error(transparent)]
+    Format(#[from] FormatError),
+    #[error(transparent)]
+    Input(#[from] OutOfRange),
+    #[error(transparent)]
+    Step(#[from] mpcc::export::StepBeyondRun),
+    #[error("{0}")]
+    Run(String),
+}
+
+pub(crate) fn io_error(file: &Path) -> impl Fn(std::io::Error) -> CliError + '_ {
+    move |e| CliError::Format(FormatError::new(file.display().to_string(), e.to_string()))
+}
+
+pub(crate) fn write(file: &Path, text: &str) -> Result<(), CliError> {
+    std::fs::write(file, text).map_err(io_error(file))
+}
+
+/// Progress on stderr: a bar when stderr is a terminal, otherwise a plain line at each quarter.
+pub(crate) struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    label: String,
+    quarter: usize,
+    quiet: bool,
+}
+
+impl Progress {
+    pub(crate) fn new(multi: Option<&indicatif::MultiProgress>, label: &str, quiet: bool) -> Self {
+        use std::io::IsTerminal;
+        let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+            let b = indicatif::ProgressBar::new(1000);
+            let style = indicatif::ProgressStyle::with_template("{prefix:>18} [{bar:40}] {percent:>3}% {msg}")
+                .map(|s| s.progress_chars("=> "))
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+            b.set_style(style);
+            b.set_prefix(label.to_string());
+            match multi {
+                Some(m) => m.add(b),
+                None => b,
+            }
+        });
+        Progress { bar, label: label.to_string(), quarter: 0, quiet }
+    }
+
+    pub(crate) fn update(&mut self, step: &Step<'_, '_>) {
+        let (k, fraction) = (step.k, step.progress);
+        if let Some(b) = &self.bar {
+            b.set_position((fraction * 1000.0) as u64);
+            b.set_message(format!("k = {k}"));
+        } else if !self.quiet {
+            while fraction * 4.0 >= (self.quarter + 1) as f64 && self.quarter < 4 {
+                self.quarter += 1;
+                eprintln!("{}: {}% of the path at k = {k}", self.label, self.quarter * 25);
+            }
+        }
+    }
+
+    pub(crate) fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish();
+        }
+    }
+}

@@ -1,0 +1,107 @@
+//! The controller's settings: the paper's parameters of (7)-(10), (18)-(20) and the numerics,
+//! validated against the model's sizes.
+
+use crate::contraction::ContractionSettings;
+use crate::cost::Weights;
+use crate::error::{require_positive, OutOfRange};
+use crate::qp::{BackendKind, SolverSettings};
+use crate::warm_start::Procedure1Settings;
+use serde::{Deserialize, Serialize};
+
+/// Settings of the controller: the paper's parameters of (7)-(10), (18)-(20) and the numerics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSettings {
+    /// Horizon N of (7) (§IV: 50).
+    pub horizon: usize,
+    /// Weights (8).
+    pub weights: Weights,
+    /// Input limit of 𝒰, |u_j| ≤ u_max for every input (§IV: 1 A).
+    pub u_max: f64,
+    /// v_max of (4), mm per sample.
+    pub v_max: f64,
+    /// Optional state box 𝒳 of (10): (lower, upper) per state; ±∞ for none.
+    #[serde(default)]
+    pub state_box: Option<(Vec<f64>, Vec<f64>)>,
+    /// Contraction constraint (20); `None` runs the plain LTV controller (14).
+    #[serde(default)]
+    pub contraction: Option<ContractionSettings>,
+    /// Procedure 1 tolerances.
+    #[serde(default)]
+    pub procedure1: Procedure1Settings,
+    /// QP backend.
+    #[serde(default)]
+    pub backend: BackendKind,
+    /// Interior-point settings.
+    #[serde(default)]
+    pub solver: SolverSettings,
+    /// Consecutive QP failures after which the run stops (fallback, spec/robustness.md).
+    #[serde(default = "default_max_failures")]
+    pub max_consecutive_failures: usize,
+}
+
+fn default_max_failures() -> usize {
+    10
+}
+
+impl ControllerSettings {
+    /// §IV's settings for a Table III weight pair (the XY table's two inputs), without the
+    /// contraction constraint.
+    pub fn paper(q_c: f64, q_theta: f64, v_max: f64) -> Self {
+        ControllerSettings {
+            horizon: 50,
+            weights: Weights::paper(q_c, q_theta),
+            u_max: 1.0,
+            v_max,
+            state_box: None,
+            contraction: None,
+            procedure1: Procedure1Settings::default(),
+            backend: BackendKind::Clarabel,
+            solver: SolverSettings::default(),
+            max_consecutive_failures: default_max_failures(),
+        }
+    }
+
+    /// Checks every field for a model of `nx` states and `nu` inputs; errors name the field, value
+    /// and allowed range.
+    pub fn validate(&self, nx: usize, nu: usize) -> Result<(), OutOfRange> {
+        if self.horizon == 0 {
+            return Err(OutOfRange::new("controller.horizon", 0, ">= 1"));
+        }
+        self.weights.validate(nu)?;
+        require_positive("controller.u_max", self.u_max)?;
+        require_positive("controller.v_max", self.v_max)?;
+        if let Some((lo, hi)) = &self.state_box {
+            if lo.len() != nx || hi.len() != nx {
+                return Err(OutOfRange::new(
+                    "controller.state_box",
+                    format!("{} and {} entries", lo.len(), hi.len()),
+                    format!("{nx} entries each (one per state)"),
+                ));
+            }
+            for i in 0..nx {
+                if lo[i].is_nan() || hi[i].is_nan() || lo[i] > hi[i] {
+                    return Err(OutOfRange::new(
+                        format!("controller.state_box[{i}]"),
+                        format!("[{}, {}]", lo[i], hi[i]),
+                        "lower <= upper, not NaN",
+                    ));
+                }
+            }
+        }
+        if let Some(c) = &self.contraction {
+            c.validate(nx)?;
+        }
+        self.procedure1.validate()?;
+        require_positive("controller.solver.tol", self.solver.tol)?;
+        require_positive("controller.solver.tol_gap_abs", self.solver.tol_gap_abs)?;
+        require_positive("controller.solver.tol_gap_rel", self.solver.tol_gap_rel)?;
+        if self.solver.max_iter == 0 {
+            return Err(OutOfRange::new("controller.solver.max_iter", 0, ">= 1"));
+        }
+        if self.max_consecutive_failures == 0 {
+            return Err(OutOfRange::new("controller.max_consecutive_failures", 0, ">= 1"));
+        }
+        Ok(())
+    }
+}

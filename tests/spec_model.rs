@@ -1,0 +1,155 @@
+//! Any linear plant (1): a second model that is not (33) runs through the controller, both QP
+//! backends, the contraction constraint and the audit (spec/s2-problem.md, (1)).
+//!
+//! The plant: per axis, position x (mm), velocity ẋ (mm/s) and the motor current i (A) behind a
+//! current amplifier of time constant τ_e, with the current command as the input, and a weak
+//! cross-coupling of the axes (a gantry's yaw), so that the Riccati backend takes its dense path:
+//!
+//! ```text
+//! ẋ = v,   v̇ = a i − b v + c a i_other,   i̇ = (u − i)/τ_e
+//! ```
+
+use mpcc::model::{LinearEquilibrium, LinearModel, Matrix, Model, Vector};
+use mpcc::path::{Path, QuinticSpline, SplineOptions};
+use mpcc::qp::{kkt::kkt_residuals, ClarabelBackend, QpBackend, RiccatiBackend};
+use mpcc::simulation::{ClosedLoop, Plant, RunOptions, RunStatus};
+use mpcc::{BackendKind, ContractionOutcome, ContractionSettings, Controller, ControllerSettings};
+
+/// Acceleration per ampere (mm/s²/A), viscous damping (1/s), amplifier time constant (s),
+/// cross-coupling, sample period (s).
+const A: f64 = 8000.0;
+const B: f64 = 2.0;
+const TAU_E: f64 = 4e-3;
+const COUPLING: f64 = 0.05;
+const TS: f64 = 1e-3;
+
+/// The continuous model with ξ = [x, y, ẋ, ẏ, i_x, i_y], discretised by zero-order hold
+/// (`exp([Ac Bc; 0 0] Ts)`).
+fn three_state_model() -> LinearModel {
+    let mut ac = Matrix::zeros(6, 6);
+    let mut bc = Matrix::zeros(6, 2);
+    for axis in 0..2 {
+        let (p, v, i, other) = (axis, 2 + axis, 4 + axis, 4 + (1 - axis));
+        ac[(p, v)] = 1.0;
+        ac[(v, v)] = -B;
+        ac[(v, i)] = A;
+        ac[(v, other)] = COUPLING * A;
+        ac[(i, i)] = -1.0 / TAU_E;
+        bc[(i, axis)] = 1.0 / TAU_E;
+    }
+    let mut m = Matrix::zeros(8, 8);
+    m.view_mut((0, 0), (6, 6)).copy_from(&(ac * TS));
+    m.view_mut((0, 6), (6, 2)).copy_from(&(bc * TS));
+    let e = m.exp();
+    LinearModel::new(e.view((0, 0), (6, 6)).into_owned(), e.view((0, 6), (6, 2)).into_owned(), [0, 1]).unwrap()
+}
+
+fn model() -> Model {
+    let d = three_state_model();
+    // at rest on the path: x_d, y_d and zero speeds and currents, an equilibrium with u = 0
+    let eq = LinearEquilibrium::at_rest(&d);
+    Model::new(d, eq).unwrap()
+}
+
+fn path() -> QuinticSpline {
+    QuinticSpline::through(&[[0.0, 0.0], [15.0, 0.0], [25.0, 8.0], [25.0, 20.0]], SplineOptions::default()).unwrap()
+}
+
+fn settings(backend: BackendKind) -> ControllerSettings {
+    let mut s = ControllerSettings::paper(100.0, 1.0, 0.2);
+    s.horizon = 40;
+    s.backend = backend;
+    s
+}
+
+#[test]
+fn the_second_model_is_what_it_says() {
+    let m = three_state_model();
+    assert_eq!((m.nx(), m.nu()), (6, 2));
+    // stable (the amplifier pole e^{−Ts/τ_e} and the damping), with integrators for x, y at 1
+    let rho = m.spectral_radius();
+    assert!((rho - 1.0).abs() < 1e-12, "{rho}");
+    // a constant command of 1 A drives ẋ towards a/b (mm/s); one step from rest moves the current
+    let x1 = m.step(&Vector::zeros(6), &Vector::from_vec(vec![1.0, 0.0]));
+    assert!((x1[4] - (1.0 - (-TS / TAU_E).exp())).abs() < 1e-12, "{}", x1[4]);
+    // the coupling: an x command accelerates y
+    let x2 = m.step(&x1, &Vector::from_vec(vec![1.0, 0.0]));
+    assert!(x2[3] > 0.0 && x2[3] < x2[2] * 0.1);
+    assert!(model().equilibrium_residual(&path()) < 1e-12);
+}
+
+#[test]
+fn riccati_takes_its_dense_path_and_agrees_with_clarabel_on_every_step() {
+    let path = path();
+    let model = model();
+    let s = settings(BackendKind::Riccati);
+    let ctrl = Controller::new(&path, model.clone(), s.clone()).unwrap();
+    let start = model.at_rest(&path, path.theta_start());
+    let mut run = ClosedLoop::new(ctrl, Plant::nominal(&model), RunOptions::default(), start, path.theta_start()).unwrap();
+    let mut clarabel = ClarabelBackend::new(s.solver);
+    let mut riccati = RiccatiBackend::new(s.solver).with_full_duals();
+    let (mut worst_du, mut worst_kkt, mut steps) = (0.0f64, 0.0f64, 0);
+    while run.has_next_step() {
+        let prob = {
+            let ((xi, th), c) = (run.state(), run.controller());
+            c.problem(xi, th, c.warm_start())
+        };
+        assert_eq!(RiccatiBackend::structure_for(&prob), "dense");
+        let r = riccati.solve(&prob);
+        let c = clarabel.solve(&prob);
+        assert!(r.status.is_usable() && c.status.is_usable(), "k {}: {} / {}", run.k(), r.status, c.status);
+        worst_du = worst_du.max((&r.plan.u[0] - &c.plan.u[0]).norm());
+        worst_kkt = worst_kkt.max(kkt_residuals(&prob.to_sparse(), &r.x, &r.z).max());
+        run.advance();
+        steps += 1;
+    }
+    let result = run.finish();
+    eprintln!("second model: {steps} steps, |u0 riccati − clarabel| ≤ {worst_du:.1e} A, KKT ≤ {worst_kkt:.1e}");
+    assert_eq!(result.status, RunStatus::Completed);
+    // issue 13's 1e-6 A for the general path; KKT of the staged QP from its data, 1e-9 as for (33)
+    assert!(worst_du <= 1e-6, "{worst_du:e}");
+    assert!(worst_kkt <= 1e-9, "{worst_kkt:e}");
+    assert!(steps > 100);
+    // it follows the path: ε^c within a few micrometres at these weights
+    assert!(result.summary.max_contour_error < 0.05, "{:?}", result.summary);
+}
+
+#[test]
+fn the_contraction_constraint_and_the_audit_work_for_the_second_model() {
+    let path = path();
+    let model = model();
+    let mut s = settings(BackendKind::Riccati);
+    // P over its six states, large enough on the speeds that (20) binds when accelerating
+    let c = ContractionSettings {
+        p_diag: Some(vec![1.0, 1.0, 0.05, 0.05, 1.0, 1.0]),
+        p_matrix: None,
+        p: 10.0,
+        alpha: 0.5,
+        alpha_tilde: 30.0,
+    };
+    s.contraction = Some(c.clone());
+    let report = mpcc::audit(&model, &path, s.horizon, s.v_max, &c);
+    assert!(report.assumption1.pass && report.assumption4.pass, "{report:?}");
+    // G from the path alone (η_d = 0): ½ max |∇²p|, the spline's bound with M = [I; 0]
+    assert!((report.assumption4.g - 0.5 * path.second_derivative_bound(&nalgebra::Matrix2::identity())).abs() < 1e-12);
+    let ctrl = Controller::new(&path, model.clone(), s.clone()).unwrap();
+    let start = model.at_rest(&path, path.theta_start());
+    let result = ClosedLoop::new(ctrl, Plant::nominal(&model), RunOptions::default(), start, path.theta_start())
+        .unwrap()
+        .run();
+    let sum = &result.summary;
+    eprintln!("second model with (20): {:?}, {}", result.status, sum.qcqp_counts());
+    assert_eq!(result.status, RunStatus::Completed);
+    assert!(sum.qcqp_solves > 0 && sum.qcqp_failures == 0, "{}", sum.qcqp_counts());
+    assert!(result.log.iter().any(|r| r.contraction == ContractionOutcome::QcqpSolved));
+    // a P of the XY table's size is refused, naming the field
+    let mut wrong = s.clone();
+    wrong.contraction = Some(ContractionSettings::paper());
+    let e = Controller::new(&path, model.clone(), wrong).err().unwrap().to_string();
+    assert!(e.contains("contraction.p_diag") && e.contains("6 entries"), "{e}");
+    // and R must be (n_u + 1)²
+    let mut wrong = s;
+    wrong.weights.r = vec![vec![1.0; 2]; 2];
+    let e = Controller::new(&path, model, wrong).err().unwrap().to_string();
+    assert!(e.contains("weights.r") && e.contains("3 rows of 3"), "{e}");
+}
