@@ -37,7 +37,7 @@ pub struct Trajectory {
     pub rows: Vec<[f64; NCOL]>,
     /// The `status` column (QP status of each step).
     pub status: Vec<String>,
-    /// The `contraction` column ([`crate::closed_loop::ContractionOutcome`] of each step; format
+    /// The `contraction` column ([`crate::controller::ContractionOutcome`] of each step; format
     /// 2 on, empty for format 1 files).
     pub contraction: Vec<String>,
 }

@@ -52,8 +52,8 @@
 //! [`contraction`] (15)-(21) · [`stability`] Lemma 1, Theorem 1 · [`controller`] Control
 //! Algorithm 1 · [`simulation`] the closed loop and its metrics · [`reference`](mod@reference) the
 //! Table III setup · [`golden`] the trajectory format · [`study`] sweeps and robustness ·
-//! [`export`] the QP as JSON · [`bench`] timing statistics; with the `cli` feature also
-//! `config` (TOML) and `plot` (SVG). ARCHITECTURE.md describes the layout.
+//! [`export`] the QP as JSON · [`bench`](mod@bench) timing statistics; with the `cli` feature also
+//! `config` (TOML) and `plot` (SVG). spec/README.md, "Layout", describes the layout.
 #![deny(missing_docs)]
 // Library code reports bad input as `Err` and solver trouble as a status, never by panicking.
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]

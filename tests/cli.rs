@@ -233,3 +233,33 @@ fn audit_certifies_g_rejects_a_cusp_and_reads_a_full_p() {
     assert_eq!(code, 2);
     assert!(err.contains("contraction.p_matrix[1][0]") && err.contains("symmetric"), "{err}");
 }
+
+#[test]
+fn a_model_of_ones_own_runs_from_a_configuration() {
+    let dir = std::env::temp_dir().join(format!("mpcc-cli-own-{}", std::process::id()));
+    let (code, out, err) = mpcc(&["simulate", "--config", "configs/own_model.toml", "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("Completed"), "{out}");
+    let (code, out, _) = mpcc(&["audit", "--config", "configs/own_model.toml"]);
+    assert_eq!(code, 0, "{out}");
+    // [model] and [plant] together are refused
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/own_model.toml")).unwrap();
+    let both = dir.join("both.toml");
+    std::fs::write(&both, format!("[plant]\nk = 2.0\n{text}")).unwrap();
+    let (code, _, err) = mpcc(&["simulate", "--config", both.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("plant") && err.contains("[model]"), "{err}");
+    // a B with the wrong row count names the matrix
+    let bad = dir.join("bad.toml");
+    std::fs::write(
+        &bad,
+        text.replace(
+            "b = [[0.0, 0.0], [0.0, 0.0], [10.0, 0.0], [0.0, 10.0]]",
+            "b = [[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]]",
+        ),
+    )
+    .unwrap();
+    let (code, _, err) = mpcc(&["audit", "--config", bad.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("B is 3×2"), "{err}");
+}

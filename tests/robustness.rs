@@ -198,7 +198,9 @@ mod random {
                 RunStatus::Completed => prop_assert!(r.summary.traversal_time.is_some()),
                 RunStatus::MaxSteps => prop_assert_eq!(r.log.len(), sim.max_steps + 1),
                 RunStatus::SolverFailures { .. } => prop_assert!(r.summary.solver_failures >= s.max_consecutive_failures),
-                RunStatus::NonFinite { .. } => {}
+                // the run stops at the step where the value arose, and that step is the last row
+                RunStatus::NonFinite { k, .. } => prop_assert_eq!(r.log.last().map(|l| l.k), Some(*k)),
+                RunStatus::Interrupted { .. } => prop_assert!(false, "simulate runs to the end"),
             }
             prop_assert!(r.summary.max_contour_error.is_finite());
         }

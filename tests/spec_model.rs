@@ -85,7 +85,8 @@ fn riccati_takes_its_dense_path_and_agrees_with_clarabel_on_every_step() {
     let s = settings(BackendKind::Riccati);
     let ctrl = Controller::new(&path, model.clone(), s.clone()).unwrap();
     let start = model.at_rest(&path, path.theta_start());
-    let mut run = ClosedLoop::new(ctrl, Plant::nominal(&model), RunOptions::default(), start, path.theta_start()).unwrap();
+    let mut run =
+        ClosedLoop::new(ctrl, Plant::nominal(&model), RunOptions::default(), start, path.theta_start()).unwrap();
     let mut clarabel = ClarabelBackend::new(s.solver);
     let mut riccati = RiccatiBackend::new(s.solver).with_full_duals();
     let (mut worst_du, mut worst_kkt, mut steps) = (0.0f64, 0.0f64, 0);
@@ -134,9 +135,8 @@ fn the_contraction_constraint_and_the_audit_work_for_the_second_model() {
     assert!((report.assumption4.g - 0.5 * path.second_derivative_bound(&nalgebra::Matrix2::identity())).abs() < 1e-12);
     let ctrl = Controller::new(&path, model.clone(), s.clone()).unwrap();
     let start = model.at_rest(&path, path.theta_start());
-    let result = ClosedLoop::new(ctrl, Plant::nominal(&model), RunOptions::default(), start, path.theta_start())
-        .unwrap()
-        .run();
+    let result =
+        ClosedLoop::new(ctrl, Plant::nominal(&model), RunOptions::default(), start, path.theta_start()).unwrap().run();
     let sum = &result.summary;
     eprintln!("second model with (20): {:?}, {}", result.status, sum.qcqp_counts());
     assert_eq!(result.status, RunStatus::Completed);

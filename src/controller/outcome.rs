@@ -70,7 +70,7 @@ impl std::fmt::Display for ContractionOutcome {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum NonFinite {
-    /// The measured state handed to [`Controller::step`].
+    /// The measured state handed to [`Controller::step`](super::Controller::step).
     MeasuredState,
     /// The stage data of (11)-(12).
     Linearisation,
@@ -104,7 +104,7 @@ pub struct BlockInfo {
     pub theta_hat_end: f64,
 }
 
-/// The outcome of one [`Controller::step`].
+/// The outcome of one [`Controller::step`](super::Controller::step).
 #[derive(Debug, Clone, PartialEq)]
 pub struct StepOutput {
     /// Applied u_k.

@@ -1,5 +1,5 @@
 //! The linear model (1), `ξ_{k+1} = A ξ_k + B u_k`, of any state and input size, with the rows of ξ
-//! that hold the positions x, y, and the desired state ξ_d(θ) = [x_d, y_d, η_d](θ) of (15) with η_d
+//! that hold the positions x, y, and the desired state ξ_d(θ) = (x_d, y_d, η_d)(θ) of (15) with η_d
 //! of Assumption 1. The XY table of (33) is one such model ([`xy_table`]).
 //!
 //! ```
@@ -140,7 +140,7 @@ pub struct LinearEquilibrium {
 
 impl LinearEquilibrium {
     /// ξ_d = M p_d; M must be n×2, finite, with x_d and y_d themselves in the position rows of
-    /// `model` (M[position[j], j] = 1, M[position[j], 1 − j] = 0).
+    /// `model` (`M[position[j], j] = 1`, `M[position[j], 1 − j] = 0`).
     pub fn new(model: &LinearModel, map: Matrix) -> Result<Self, ModelError> {
         let n = model.nx();
         if map.nrows() != n || map.ncols() != 2 {

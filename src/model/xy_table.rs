@@ -1,5 +1,5 @@
 //! The XY table of §IV: eq. (1) in the form of eq. (33), parameters of Table II, as a
-//! [`Model`](super::Model).
+//! [`Model`].
 //!
 //! State ordering follows (33): `ξ = [x, y, ψx, ψ̇x, φ̇x, ψy, ψ̇y, φ̇y]` with x, y the load
 //! positions in mm (x = τ φx), ψ the motor angles in rad, ψ̇ and φ̇ the motor and load angular

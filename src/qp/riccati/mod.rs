@@ -11,9 +11,9 @@
 //! x_{i+1} = F (x_i + E w_i),   F = [A 0 B 0; 0 1 0 1; 0 0 I 0; 0 0 0 1],  E w = w placed at (u, v)
 //! ```
 //!
-//! Two structures solve the Newton systems, picked per problem: [`xy`] for the XY table of (33)
-//! (fixed-size kernels over its decoupled axes, the real-time path) and [`dense`] for any other
-//! model (dense stage blocks). Both share the interior-point method of [`ipm`]. The iterates satisfy
+//! Two structures solve the Newton systems, picked per problem: `xy` for the XY table of (33)
+//! (fixed-size kernels over its decoupled axes, the real-time path) and `dense` for any other
+//! model (dense stage blocks). Both share the interior-point method of `ipm`. The iterates satisfy
 //! the dynamics exactly; all work arrays are allocated once per horizon length and reused. The
 //! contraction QCQP (20) is delegated to Clarabel.
 //!
