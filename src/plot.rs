@@ -1,4 +1,16 @@
 //! SVG pictures of closed-loop runs (like the paper's Fig. 3) and of the weight sweep.
+//!
+//! ```
+//! use mpcc::plot::{run_pictures, Trace};
+//! use mpcc::reference::{reference_path, run_row, ReproduceOptions, TABLE_III};
+//! let opts = ReproduceOptions { backend: mpcc::BackendKind::Riccati, ..Default::default() };
+//! let run = run_row(&TABLE_III[0], &opts)?;
+//! let dir = std::env::temp_dir().join(format!("mpcc-plot-doc-{}", std::process::id()));
+//! std::fs::create_dir_all(&dir).unwrap();
+//! let files = run_pictures(&dir, "Table III, (10, 10)", &reference_path(), &[Trace { label: "(10, 10)".into(), log: &run.log }], 1e-3)?;
+//! assert_eq!(files.len(), 4); // contour, contouring error, path speed, currents
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use crate::error::FormatError;
 use crate::path::Path;

@@ -8,12 +8,12 @@
 //! let points = sweep(&grid, &|_, _| {})?;
 //! assert_eq!(points.len(), 1);
 //! assert!(points[0].result.summary.traversal_time.is_some());
-//! # Ok::<(), mpcc::error::OutOfRange>(())
+//! # Ok::<(), mpcc::error::SetupError>(())
 //! ```
 
 use crate::contraction::ContractionSettings;
 use crate::controller::ControllerSettings;
-use crate::error::OutOfRange;
+use crate::error::{OutOfRange, SetupError};
 use crate::model::xy_table::Discretisation;
 use crate::qp::BackendKind;
 use crate::reference::{reference_path, robustness_cases, settings_for, ReproduceOptions, TABLE_III};
@@ -77,7 +77,7 @@ impl SweepGrid {
 
 /// Runs every grid point on the reference contour (Riccati backend, all cores), calling
 /// `progress(done, total)` as points finish.
-pub fn sweep(grid: &SweepGrid, progress: &(dyn Fn(usize, usize) + Sync)) -> Result<Vec<SweepPoint>, OutOfRange> {
+pub fn sweep(grid: &SweepGrid, progress: &(dyn Fn(usize, usize) + Sync)) -> Result<Vec<SweepPoint>, SetupError> {
     let jobs = grid.settings()?;
     let path = reference_path();
     let sim = SimulationSettings::nominal(Discretisation::Zoh);
@@ -102,9 +102,7 @@ pub fn sweep(grid: &SweepGrid, progress: &(dyn Fn(usize, usize) + Sync)) -> Resu
     rows.sort_by_key(|r| r.0);
     let mut points = Vec::with_capacity(rows.len());
     for (_, q_c, q_theta, v_max, r) in rows {
-        // every setting was validated above and the path is fixed: a run cannot fail to start
-        let result = r.map_err(|e| OutOfRange::new("sweep", e, "a run that starts"))?;
-        points.push(SweepPoint { q_c, q_theta, v_max, result });
+        points.push(SweepPoint { q_c, q_theta, v_max, result: r? });
     }
     Ok(points)
 }

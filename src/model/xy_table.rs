@@ -9,6 +9,14 @@
 //! Euler), [`Discretisation::Zoh`] is the exact zero-order-hold discretisation of the same
 //! continuous model. Forward Euler at Ts = 1 ms makes the lightly damped coupling mode
 //! unstable (see `spec/errata.md`, E1b); ZOH keeps it stable.
+//!
+//! ```
+//! use mpcc::{Discretisation, PlantParams};
+//! let p = PlantParams::table_ii();
+//! // errata E1b: (33) as printed is unstable at T_s = 1 ms, zero-order hold is not
+//! assert!(p.discrete(Discretisation::Euler).spectral_radius() > 1.07);
+//! assert!(p.discrete(Discretisation::Zoh).spectral_radius() <= 1.0 + 1e-9);
+//! ```
 
 use super::{LinearEquilibrium, LinearModel, Matrix, Model, Vector};
 use crate::error::{require_positive, OutOfRange};

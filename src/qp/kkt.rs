@@ -11,6 +11,19 @@
 //! Each is reported relative to the data's scale (spec/s3a-ltv.md, "KKT scaling"):
 //! primal by `1 + max(‖Ax‖∞, ‖b‖∞)`, stationarity by `1 + max(‖Px‖∞, ‖q‖∞, ‖Aᵀz‖∞)`,
 //! dual feasibility by `1 + ‖z‖∞`, complementarity by `1 + |½xᵀPx + qᵀx|`.
+//!
+//! ```
+//! use mpcc::qp::kkt::kkt_residuals;
+//! use mpcc::qp::{Cone, SparseQp, Triplets};
+//! // min ½x² − x s.t. x ≤ 0.5, i.e. x + s = 0.5 with s ≥ 0: x* = 0.5, z* = 0.5
+//! let mut p = Triplets::new(1, 1);
+//! p.push(0, 0, 1.0);
+//! let mut a = Triplets::new(1, 1);
+//! a.push(0, 0, 1.0);
+//! let qp = SparseQp { p, q: vec![-1.0], constant: 0.0, a, b: vec![0.5], cones: vec![Cone::Nonneg(1)] };
+//! assert!(kkt_residuals(&qp, &[0.5], &[0.5]).max() < 1e-15);
+//! assert!(kkt_residuals(&qp, &[0.4], &[0.5]).stationarity > 0.01);
+//! ```
 
 use super::sparse::dot;
 use super::{Cone, SparseQp};
