@@ -76,15 +76,23 @@ pub enum PathConfig {
     },
 }
 
-/// Reads `x,y` waypoints from CSV text; errors name the file, line and column.
+/// Reads `x,y` waypoints from CSV text; errors name the file, line and column (counted on the
+/// line as written, 1-based, in characters). A UTF-8 byte-order mark is skipped.
 pub fn read_waypoints(text: &str, file: &str) -> Result<Vec<[f64; 2]>, FormatError> {
+    Ok(read_waypoints_with_lines(text, file)?.0)
+}
+
+/// [`read_waypoints`] with the line number of each waypoint.
+fn read_waypoints_with_lines(text: &str, file: &str) -> Result<(Vec<[f64; 2]>, Vec<usize>), FormatError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut pts = Vec::new();
+    let mut lines = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let l = line.trim();
         if l.is_empty() || l.starts_with('#') || (pts.is_empty() && l.replace(' ', "") == "x,y") {
             continue;
         }
-        let cells: Vec<&str> = l.split(',').collect();
+        let cells: Vec<&str> = line.split(',').collect();
         if cells.len() != 2 {
             return Err(FormatError::new(
                 file,
@@ -92,19 +100,35 @@ pub fn read_waypoints(text: &str, file: &str) -> Result<Vec<[f64; 2]>, FormatErr
             ));
         }
         let mut xy = [0.0; 2];
-        let mut col = 1;
+        let mut start = 0; // character offset of the cell in the line
         for (j, c) in cells.iter().enumerate() {
+            let lead = c.chars().take_while(|ch| ch.is_whitespace()).count();
+            let col = start + lead + 1;
             xy[j] = c.trim().parse::<f64>().map_err(|_| {
                 FormatError::new(file, format!("line {}, column {col}: `{}` is not a number", i + 1, c.trim()))
             })?;
-            col += c.len() + 1;
+            start += c.chars().count() + 1;
         }
         pts.push(xy);
+        lines.push(i + 1);
     }
     if pts.is_empty() {
         return Err(FormatError::new(file, "no waypoints: empty file"));
     }
-    Ok(pts)
+    Ok((pts, lines))
+}
+
+/// A path error about `path.waypoints[i]` (or `[i..=j]`) restated at the CSV file's line.
+fn at_line(e: crate::error::PathError, file: &str, lines: &[usize]) -> ConfigError {
+    let crate::error::PathError::Parameter(o) = &e;
+    let index = o
+        .field
+        .strip_prefix("path.waypoints[")
+        .and_then(|r| r.split(|c: char| !c.is_ascii_digit()).next().and_then(|d| d.parse::<usize>().ok()));
+    match index.and_then(|i| lines.get(i).map(|l| (i, l))) {
+        Some((i, line)) => FormatError::new(file, format!("line {line} (waypoint {i}): {e}")).into(),
+        None => e.into(),
+    }
 }
 
 impl PathConfig {
@@ -119,7 +143,8 @@ impl PathConfig {
             PathConfig::Spline { waypoints, options } => Box::new(QuinticSpline::through(waypoints, *options)?),
             PathConfig::SplineFile { file, options } => {
                 let text = std::fs::read_to_string(file).map_err(|e| FormatError::new(file.clone(), e.to_string()))?;
-                Box::new(QuinticSpline::through(&read_waypoints(&text, file)?, *options)?)
+                let (pts, lines) = read_waypoints_with_lines(&text, file)?;
+                Box::new(QuinticSpline::through(&pts, *options).map_err(|e| at_line(e, file, &lines))?)
             }
         })
     }
@@ -154,7 +179,8 @@ fn matrix(name: &'static str, rows: &[Vec<f64>]) -> Result<Matrix, ModelError> {
 impl ModelConfig {
     /// The model.
     pub fn model(&self) -> Result<Model, ModelError> {
-        crate::error::require_positive("model.ts", self.ts)?;
+        let (lo, hi) = crate::limits::SAMPLE_PERIOD;
+        crate::error::require_in("model.ts", self.ts, lo, hi)?;
         let dynamics = LinearModel::new(matrix("A", &self.a)?, matrix("B", &self.b)?, self.position)?;
         let eq = match &self.equilibrium {
             Some(m) => LinearEquilibrium::new(&dynamics, matrix("equilibrium", m)?)?,
@@ -162,6 +188,16 @@ impl ModelConfig {
         };
         Model::new(dynamics, eq)
     }
+}
+
+/// How a configured run goes (spec/config.md, `[simulation]`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSection {
+    /// Step cap (default: ten times path length / v_max, plus 1000; at most
+    /// [`crate::limits::MAX_STEPS`]).
+    #[serde(default)]
+    pub max_steps: Option<usize>,
 }
 
 /// A complete run configuration (spec/config.md).
@@ -181,6 +217,9 @@ pub struct RunConfig {
     pub path: PathConfig,
     /// The controller.
     pub controller: ControllerSettings,
+    /// The run.
+    #[serde(default)]
+    pub simulation: RunSection,
 }
 
 impl RunConfig {
@@ -188,7 +227,16 @@ impl RunConfig {
     pub fn from_toml(text: &str, file: &str) -> Result<Self, ConfigError> {
         let c: RunConfig =
             toml::from_str(text).map_err(|e| FormatError::new(file, e.to_string().trim().replace('\n', " ")))?;
-        if c.model.is_some() && c.plant.is_some() {
+        c.validate()?;
+        Ok(c)
+    }
+
+    /// Every rule of spec/robustness.md's input validation that the configuration alone decides:
+    /// the model (or Table II), the controller against the model's sizes, the step cap. The path is
+    /// checked when it is built ([`PathConfig::build`]), and the rules that need both when the
+    /// controller is made.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.model.is_some() && self.plant.is_some() {
             return Err(crate::error::OutOfRange::new(
                 "plant",
                 "given with [model]",
@@ -196,10 +244,18 @@ impl RunConfig {
             )
             .into());
         }
-        c.table().validate()?;
-        let m = c.controller_model()?;
-        c.controller.validate(m.nx(), m.nu())?;
-        Ok(c)
+        self.table().validate()?;
+        let m = self.controller_model()?;
+        self.controller.validate(m.nx(), m.nu())?;
+        if let Some(n) = self.simulation.max_steps.filter(|&n| n == 0 || n > crate::limits::MAX_STEPS) {
+            return Err(crate::error::OutOfRange::new(
+                "simulation.max_steps",
+                n,
+                format!("in [1, {}]", crate::limits::MAX_STEPS),
+            )
+            .into());
+        }
+        Ok(())
     }
 
     /// Reads and parses a TOML file; a `spline_file` path is taken relative to its folder.
@@ -236,6 +292,7 @@ impl RunConfig {
         self.model.is_none().then(|| SimulationSettings {
             model: self.table(),
             plant: self.table(),
+            max_steps: self.simulation.max_steps,
             ..SimulationSettings::nominal(self.discretisation)
         })
     }
@@ -247,7 +304,10 @@ impl RunConfig {
         let (xi0, theta0) = crate::simulation::rest_at_start(path, &model);
         let (plant, options) = match self.simulation() {
             Some(sim) => (sim.plant_model(), sim.options()),
-            None => (Plant::nominal(&model), RunOptions { ts: self.ts(), ..RunOptions::default() }),
+            None => (
+                Plant::nominal(&model),
+                RunOptions { ts: self.ts(), max_steps: self.simulation.max_steps, ..RunOptions::default() },
+            ),
         };
         let controller = Controller::new(path, model, self.controller.clone())?;
         Ok(ClosedLoop::new(controller, plant, options, xi0, theta0)?)

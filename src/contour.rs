@@ -48,6 +48,9 @@ pub fn contour_errors(path: &dyn Path, x: f64, y: f64, theta: f64) -> ContourErr
     ContourErrors { ec: s * dx - c * dy, el: -c * dx - s * dy, grad_ec: [s, -c, gc], grad_el: [-c, -s, gl] }
 }
 
+/// Most samples of the projection's grid: on the 1 km paths the limits allow, 0.05 mm apart.
+pub const PROJECTION_SAMPLES: usize = 20_000;
+
 /// The projection θ_r(x, y) of (3) and the true contouring error there.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Projection {
@@ -63,21 +66,15 @@ pub struct Projection {
 ///
 /// θ_r need not be unique (Fig. 1: a point equidistant from two parts of the path); this returns
 /// the smallest minimiser found among the local minima, i.e. the earliest point along the path
-/// when two are equally close to within 1e-12 mm. Method: dense sampling (at least 8 samples
-/// between breakpoints, at most `max(L/2000, 0.05 mm)` apart) to find every basin, then a
-/// safeguarded Newton refinement of the best few on d/dθ |p − p_d(θ)|² = 0, plus both ends.
+/// when two are equally close to within 1e-12 mm. Method: a uniform grid of at most
+/// [`PROJECTION_SAMPLES`] samples (no closer than 0.05 mm) finds every basin wider than its
+/// spacing, then a safeguarded Newton refinement of the best few on d/dθ |p − p_d(θ)|² = 0, plus
+/// both ends. The cost is independent of the number of spline pieces.
 pub fn project(path: &dyn Path, x: f64, y: f64) -> Projection {
     let ts = path.theta_start();
-    let bps = path.breakpoints();
-    let step_cap = (path.length() / 2000.0).max(0.05);
-    let mut grid = Vec::new();
-    for w in bps.windows(2) {
-        let span = w[1] - w[0];
-        let n = ((span / step_cap).ceil() as usize).max(8);
-        for j in 0..n {
-            grid.push(w[0] + span * j as f64 / n as f64);
-        }
-    }
+    let len = path.length();
+    let n = ((len / 0.05).ceil() as usize).clamp(8, PROJECTION_SAMPLES);
+    let mut grid: Vec<f64> = (0..n).map(|j| ts + len * j as f64 / n as f64).collect();
     grid.push(0.0);
     let dist2 = |th: f64| {
         let p = path.jet(th).0;

@@ -12,7 +12,8 @@
 //! # Ok::<(), mpcc::error::OutOfRange>(())
 //! ```
 
-use crate::error::{require_finite, require_positive, OutOfRange};
+use crate::error::{require_positive, OutOfRange};
+use crate::limits::MAX_WEIGHT;
 use crate::model::{Matrix, Model, Vector};
 use crate::path::Path;
 use crate::qp::SocConstraint;
@@ -107,7 +108,7 @@ impl ContractionSettings {
                     ));
                 }
                 for (i, v) in d.iter().enumerate() {
-                    require_positive(&format!("contraction.p_diag[{i}]"), *v)?;
+                    crate::error::require_positive_at_most(&format!("contraction.p_diag[{i}]"), *v, MAX_WEIGHT)?;
                 }
             }
             (None, Some(m)) => {
@@ -121,7 +122,12 @@ impl ContractionSettings {
                 }
                 for (i, row) in m.iter().enumerate() {
                     for (j, v) in row.iter().enumerate() {
-                        require_finite(&format!("contraction.p_matrix[{i}][{j}]"), *v)?;
+                        crate::error::require_in(
+                            &format!("contraction.p_matrix[{i}][{j}]"),
+                            *v,
+                            -MAX_WEIGHT,
+                            MAX_WEIGHT,
+                        )?;
                     }
                 }
                 let pm = self.p_matrix();
@@ -161,7 +167,7 @@ impl ContractionSettings {
                 ))
             }
         }
-        require_positive("contraction.p", self.p)?;
+        crate::error::require_positive_at_most("contraction.p", self.p, MAX_WEIGHT)?;
         if !(self.alpha.is_finite() && self.alpha > 0.0 && self.alpha < 1.0) {
             return Err(OutOfRange::new("contraction.alpha", self.alpha, "in (0, 1)"));
         }

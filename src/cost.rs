@@ -9,7 +9,8 @@
 //! ```
 
 use crate::contour::contour_errors;
-use crate::error::{require_positive, OutOfRange};
+use crate::error::{require_positive_at_most, OutOfRange};
+use crate::limits::MAX_WEIGHT;
 use crate::model::{Matrix, Vector};
 use crate::path::Path;
 use crate::plan::Plan;
@@ -50,9 +51,9 @@ impl Weights {
 
     /// (8): q_c, q_l, q_θ > 0 and R symmetric positive definite, (n_u + 1)×(n_u + 1).
     pub fn validate(&self, nu: usize) -> Result<(), OutOfRange> {
-        require_positive("weights.q_c", self.q_c)?;
-        require_positive("weights.q_l", self.q_l)?;
-        require_positive("weights.q_theta", self.q_theta)?;
+        require_positive_at_most("weights.q_c", self.q_c, MAX_WEIGHT)?;
+        require_positive_at_most("weights.q_l", self.q_l, MAX_WEIGHT)?;
+        require_positive_at_most("weights.q_theta", self.q_theta, MAX_WEIGHT)?;
         let m = nu + 1;
         if self.r.len() != m || self.r.iter().any(|row| row.len() != m) {
             let shape: Vec<usize> = self.r.iter().map(Vec::len).collect();
@@ -63,8 +64,12 @@ impl Weights {
             ));
         }
         let r = self.r_matrix();
-        if r.iter().any(|v| !v.is_finite()) {
-            return Err(OutOfRange::new("weights.r", format!("{:?}", self.r), "finite entries"));
+        if r.iter().any(|v| !(v.is_finite() && v.abs() <= MAX_WEIGHT)) {
+            return Err(OutOfRange::new(
+                "weights.r",
+                format!("{:?}", self.r),
+                format!("finite entries of at most {MAX_WEIGHT:e}"),
+            ));
         }
         if (&r - r.transpose()).abs().max() > 1e-12 * r.abs().max() {
             return Err(OutOfRange::new("weights.r", format!("{:?}", self.r), "symmetric"));

@@ -33,9 +33,58 @@ pub struct OutOfRange {
 }
 
 impl OutOfRange {
-    /// An error for `field` = `value`, which must be `allowed`.
+    /// An error for `field` = `value`, which must be `allowed`. Numbers are shown compactly
+    /// (1e300, not 301 digits) and long values are cut to 120 characters.
     pub fn new(field: impl Into<String>, value: impl ToString, allowed: impl Into<String>) -> Self {
-        OutOfRange { field: field.into(), value: value.to_string(), allowed: allowed.into() }
+        OutOfRange { field: cut(field.into()), value: cut(compact(value.to_string())), allowed: allowed.into() }
+    }
+}
+
+/// A number in the shorter of its decimal and exponent forms (both round-trip): `1e300`, not 301
+/// digits.
+pub fn show(v: f64) -> String {
+    compact(v.to_string())
+}
+
+/// A number in the shorter of its decimal and exponent forms (both round-trip).
+fn compact(text: String) -> String {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() => {
+            let e = format!("{v:e}");
+            if e.len() < text.len() {
+                e
+            } else {
+                text
+            }
+        }
+        _ => text,
+    }
+}
+
+/// At most 120 characters, with the length said when cut.
+fn cut(text: String) -> String {
+    if text.chars().count() <= 120 {
+        return text;
+    }
+    let head: String = text.chars().take(100).collect();
+    format!("{head}… ({} characters)", text.chars().count())
+}
+
+/// Checks that `value` is finite and in [lo, hi].
+pub fn require_in(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), OutOfRange> {
+    if value.is_finite() && value >= lo && value <= hi {
+        Ok(())
+    } else {
+        Err(OutOfRange::new(field, value, format!("finite and in [{lo:e}, {hi:e}]")))
+    }
+}
+
+/// Checks that `value` is finite and in (0, hi].
+pub fn require_positive_at_most(field: &str, value: f64, hi: f64) -> Result<(), OutOfRange> {
+    if value.is_finite() && value > 0.0 && value <= hi {
+        Ok(())
+    } else {
+        Err(OutOfRange::new(field, value, format!("finite and in (0, {hi:e}]")))
     }
 }
 
@@ -118,9 +167,9 @@ pub struct FormatError {
 }
 
 impl FormatError {
-    /// An error about `file`.
+    /// An error about `file` (both cut to 120 characters, e.g. a parser quoting a huge value).
     pub fn new(file: impl Into<String>, message: impl Into<String>) -> Self {
-        FormatError { file: file.into(), message: message.into() }
+        FormatError { file: cut(file.into()), message: cut(message.into()) }
     }
 }
 

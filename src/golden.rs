@@ -192,6 +192,19 @@ pub struct ColumnDiff {
     pub first_divergence: Option<usize>,
 }
 
+/// A row where the text columns (`status`, `contraction`) differ.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TextDiff {
+    /// Row index.
+    pub row: usize,
+    /// `status` or `contraction`.
+    pub column: &'static str,
+    /// The value in a.
+    pub a: String,
+    /// The value in b.
+    pub b: String,
+}
+
 /// Result of comparing two trajectories.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Comparison {
@@ -199,14 +212,18 @@ pub struct Comparison {
     pub columns: Vec<ColumnDiff>,
     /// Row counts (a, b).
     pub rows: (usize, usize),
-    /// The first row (any column) beyond tolerance, if any.
+    /// The first row (any numeric column) beyond tolerance, if any.
     pub first_divergence: Option<usize>,
+    /// Rows where `status` or `contraction` differ (format 1 files have no `contraction`: not
+    /// compared).
+    pub text: Vec<TextDiff>,
 }
 
 impl Comparison {
-    /// True when the row counts agree within `row_tol` and no column exceeds its tolerance.
+    /// True when the row counts agree within `row_tol`, no column exceeds its tolerance and the
+    /// status and contraction columns agree.
     pub fn matches(&self, row_tol: usize) -> bool {
-        self.rows.0.abs_diff(self.rows.1) <= row_tol && self.first_divergence.is_none()
+        self.rows.0.abs_diff(self.rows.1) <= row_tol && self.first_divergence.is_none() && self.text.is_empty()
     }
 }
 
@@ -223,7 +240,31 @@ pub fn default_tolerance(column: &str) -> f64 {
     }
 }
 
-/// Compares `a` and `b` column by column over their common rows with `tol(column)`.
+/// Checks a comparison tolerance: finite and ≥ 0 (a NaN tolerance would make every comparison
+/// false, i.e. a silent MATCH).
+pub fn check_tolerance(name: &str, tol: f64) -> Result<(), crate::error::OutOfRange> {
+    crate::error::require_nonnegative(name, tol)
+}
+
+/// |a − b| with NaN in both counted as equal and NaN in one as an infinite difference.
+fn difference(a: f64, b: f64) -> f64 {
+    match (a.is_nan(), b.is_nan()) {
+        (true, true) => 0.0,
+        (false, false) if a == b => 0.0, // equal infinities
+        (false, false) => {
+            let e = (a - b).abs();
+            if e.is_nan() {
+                f64::INFINITY
+            } else {
+                e
+            }
+        }
+        _ => f64::INFINITY,
+    }
+}
+
+/// Compares `a` and `b` column by column over their common rows with `tol(column)`, and their
+/// status and contraction columns row by row.
 pub fn compare(a: &Trajectory, b: &Trajectory, tol: impl Fn(&str) -> f64) -> Comparison {
     let n = a.rows.len().min(b.rows.len());
     let mut columns = Vec::new();
@@ -232,13 +273,12 @@ pub fn compare(a: &Trajectory, b: &Trajectory, tol: impl Fn(&str) -> f64) -> Com
         let t = tol(name);
         let mut d = ColumnDiff { column: name.to_string(), max_abs: 0.0, at_row: 0, tol: t, first_divergence: None };
         for i in 0..n {
-            let e = (a.rows[i][j] - b.rows[i][j]).abs();
-            let e = if e.is_nan() { f64::INFINITY } else { e };
+            let e = difference(a.rows[i][j], b.rows[i][j]);
             if e > d.max_abs {
                 d.max_abs = e;
                 d.at_row = i;
             }
-            if e > t && d.first_divergence.is_none() {
+            if !(e <= t) && d.first_divergence.is_none() {
                 d.first_divergence = Some(i);
             }
         }
@@ -247,5 +287,20 @@ pub fn compare(a: &Trajectory, b: &Trajectory, tol: impl Fn(&str) -> f64) -> Com
         }
         columns.push(d);
     }
-    Comparison { columns, rows: (a.rows.len(), b.rows.len()), first_divergence: first }
+    let mut text = Vec::new();
+    for i in 0..n {
+        if a.status.get(i) != b.status.get(i) {
+            text.push(TextDiff { row: i, column: "status", a: a.status[i].clone(), b: b.status[i].clone() });
+        }
+        let (ca, cb) = (a.contraction.get(i), b.contraction.get(i));
+        if ca.is_some_and(|c| !c.is_empty()) && cb.is_some_and(|c| !c.is_empty()) && ca != cb {
+            text.push(TextDiff {
+                row: i,
+                column: "contraction",
+                a: a.contraction[i].clone(),
+                b: b.contraction[i].clone(),
+            });
+        }
+    }
+    Comparison { columns, rows: (a.rows.len(), b.rows.len()), first_divergence: first, text }
 }

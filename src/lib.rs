@@ -68,6 +68,8 @@ pub mod cost;
 pub mod error;
 pub mod export;
 pub mod golden;
+pub mod io;
+pub mod limits;
 pub mod ltv;
 pub mod model;
 pub mod path;

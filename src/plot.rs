@@ -43,9 +43,8 @@ fn bounds(pts: impl Iterator<Item = (f64, f64)>) -> ((f64, f64), (f64, f64)) {
     ((x0, x1), (y0, y1))
 }
 
-/// The contour: desired path and the traces (left, equal axes), and a zoomed panel around the
-/// point of the largest contouring error of the first trace (right).
-pub fn contour(file: &std::path::Path, title: &str, path: &dyn Path, traces: &[Trace]) -> Result<(), FormatError> {
+/// Renders [`contour`] into `file`.
+fn contour_to(file: &std::path::Path, title: &str, path: &dyn Path, traces: &[Trace]) -> Result<(), FormatError> {
     let root = SVGBackend::new(file, (1200, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(err(file))?;
     let root = root.titled(title, ("sans-serif", 22)).map_err(err(file))?;
@@ -104,8 +103,8 @@ pub fn contour(file: &std::path::Path, title: &str, path: &dyn Path, traces: &[T
     root.present().map_err(err(file))
 }
 
-/// A quantity against time for each trace.
-pub fn time_series(
+/// Renders [`time_series`] into `file`.
+fn time_series_to(
     file: &std::path::Path,
     title: &str,
     y_desc: &str,
@@ -137,6 +136,23 @@ pub fn time_series(
     root.present().map_err(err(file))
 }
 
+/// The contour: desired path and the traces (left, equal axes), and a zoomed panel around the
+/// point of the largest contouring error of the first trace (right).
+pub fn contour(file: &std::path::Path, title: &str, path: &dyn Path, traces: &[Trace]) -> Result<(), FormatError> {
+    crate::io::with_temporary(file, |tmp| contour_to(tmp, title, path, traces))
+}
+
+/// One quantity of the traces against time.
+pub fn time_series(
+    file: &std::path::Path,
+    title: &str,
+    y_desc: &str,
+    traces: &[Trace],
+    value: impl Fn(&StepRecord) -> f64,
+) -> Result<(), FormatError> {
+    crate::io::with_temporary(file, |tmp| time_series_to(tmp, title, y_desc, traces, value))
+}
+
 /// The four pictures of a set of runs: contour, contouring error, path speed, motor currents.
 pub fn run_pictures(
     dir: &std::path::Path,
@@ -160,7 +176,12 @@ pub fn run_pictures(
         })
         .collect();
     // i_x for even entries, i_y for odd
-    let cur = files[3].clone();
+    crate::io::with_temporary(&files[3], |cur| currents_to(cur, traces, &both))?;
+    Ok(files)
+}
+
+fn currents_to(cur: &std::path::Path, traces: &[Trace], both: &[Trace]) -> Result<(), FormatError> {
+    let cur = cur.to_path_buf();
     let root = SVGBackend::new(&cur, (900, 420)).into_drawing_area();
     root.fill(&WHITE).map_err(err(&cur))?;
     let t1 = traces.iter().filter_map(|t| t.log.last()).map(|r| r.t).fold(0.0, f64::max);
@@ -182,13 +203,20 @@ pub fn run_pictures(
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c.stroke_width(2)));
     }
     chart.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).draw().map_err(err(&cur))?;
-    root.present().map_err(err(&cur))?;
-    Ok(files)
+    root.present().map_err(err(&cur))
 }
 
 /// The trade-off: max contouring error (log scale) against traversal time, one point per run,
-/// the Table III settings marked.
+/// the Table III settings marked; an error naming the file if there is no point to draw.
 pub fn pareto(file: &std::path::Path, points: &[(f64, f64, String, bool)]) -> Result<(), FormatError> {
+    if points.is_empty() {
+        return Err(FormatError::new(file.display().to_string(), "no run completed: nothing to draw"));
+    }
+    crate::io::with_temporary(file, |tmp| pareto_to(tmp, points))
+}
+
+/// Renders [`pareto`] into `file`.
+fn pareto_to(file: &std::path::Path, points: &[(f64, f64, String, bool)]) -> Result<(), FormatError> {
     let root = SVGBackend::new(file, (900, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(err(file))?;
     let ((t0, t1), (e0, e1)) = bounds(points.iter().map(|p| (p.0, p.1)));
@@ -249,6 +277,10 @@ pub fn block_series(label: &str, blocks: &[crate::simulation::BlockRecord], ts: 
 /// ‖ξ̃_{lN}, θ_{lN}‖_V at each block start against the bound of (19) carried over from the block
 /// before (the contraction constraint at work).
 pub fn block_norms(file: &std::path::Path, title: &str, series: &[BlockSeries]) -> Result<(), FormatError> {
+    crate::io::with_temporary(file, |tmp| block_norms_to(tmp, title, series))
+}
+
+fn block_norms_to(file: &std::path::Path, title: &str, series: &[BlockSeries]) -> Result<(), FormatError> {
     let root = SVGBackend::new(file, (900, 480)).into_drawing_area();
     root.fill(&WHITE).map_err(err(file))?;
     let ((t0, t1), (v0, v1)) = bounds(series.iter().flat_map(|s| s.points.iter().copied()));

@@ -212,7 +212,7 @@ pub fn robustness_cases() -> Vec<(String, SimulationSettings)> {
     cases.push(("controller on Euler (33), plant ZOH".to_string(), euler));
     let mut dist = nominal.clone();
     dist.disturbance = Some(Disturbance { start: 200, torque: [0.05, -0.05] });
-    dist.max_steps = 2000;
+    dist.max_steps = Some(2000);
     cases.push(("step torque ±0.05 N m on the loads from 0.2 s".to_string(), dist));
     for std in [1e-3, 1e-2] {
         let mut n = nominal.clone();

@@ -49,6 +49,7 @@ impl SweepGrid {
     /// The controller settings of every grid point, in the order v_max, q_c, q_θ; each validated
     /// before anything runs (an error names the command-line option).
     pub fn settings(&self) -> Result<Vec<(f64, f64, f64, ControllerSettings)>, OutOfRange> {
+        let length = crate::path::Path::length(&reference_path());
         let mut out = Vec::new();
         for &v in &self.v_max {
             for &c in &self.q_c {
@@ -58,7 +59,7 @@ impl SweepGrid {
                     if self.contraction {
                         s.contraction = Some(ContractionSettings::paper());
                     }
-                    s.validate(8, 2).map_err(|e| {
+                    s.validate(8, 2).and_then(|()| s.validate_for_path(length)).map_err(|e| {
                         let option = match e.field.as_str() {
                             "weights.q_c" => "--q-c",
                             "weights.q_theta" => "--q-theta",

@@ -70,8 +70,12 @@ impl Procedure1Settings {
     pub fn validate(&self) -> Result<(), OutOfRange> {
         require_positive("procedure1.eps_u", self.eps_u)?;
         require_positive("procedure1.eps_v", self.eps_v)?;
-        if self.max_iter == 0 {
-            return Err(OutOfRange::new("procedure1.max_iter", 0, ">= 1"));
+        if self.max_iter == 0 || self.max_iter > crate::limits::MAX_PROCEDURE1_ITER {
+            return Err(OutOfRange::new(
+                "procedure1.max_iter",
+                self.max_iter,
+                format!("in [1, {}]", crate::limits::MAX_PROCEDURE1_ITER),
+            ));
         }
         Ok(())
     }

@@ -1,16 +1,7 @@
 //! End-to-end tests of the `mpcc` binary: audit, compare, simulate, reproduce, bench and their error paths.
 
-use std::process::Command;
-
-fn mpcc(args: &[&str]) -> (i32, String, String) {
-    let out =
-        Command::new(env!("CARGO_BIN_EXE_mpcc")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into(),
-        String::from_utf8_lossy(&out.stderr).into(),
-    )
-}
+mod common;
+use common::mpcc;
 
 #[test]
 fn audit_passes_on_the_table_iii_configs() {

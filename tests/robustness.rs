@@ -116,7 +116,7 @@ fn every_settings_rule_names_its_field() {
     sim.end_tolerance = 0.0;
     assert!(sim.validate().unwrap_err().to_string().contains("simulation.end_tolerance"));
     let mut sim = SimulationSettings::nominal(Discretisation::Zoh);
-    sim.max_steps = 0;
+    sim.max_steps = Some(0);
     assert!(sim.validate().unwrap_err().to_string().contains("simulation.max_steps"));
     let mut sim = SimulationSettings::nominal(Discretisation::Zoh);
     sim.plant = PlantParams { k: -1.0, ..PlantParams::table_ii() };
@@ -191,12 +191,12 @@ mod random {
                 s.contraction = Some(mpcc::contraction::ContractionSettings::paper());
             }
             let mut sim = SimulationSettings::nominal(Discretisation::Zoh);
-            sim.max_steps = 800;
+            sim.max_steps = Some(800);
             let r = simulate(&path, &sim, &s).unwrap();
             prop_assert!(!r.log.is_empty());
             match &r.status {
                 RunStatus::Completed => prop_assert!(r.summary.traversal_time.is_some()),
-                RunStatus::MaxSteps => prop_assert_eq!(r.log.len(), sim.max_steps + 1),
+                RunStatus::MaxSteps => prop_assert_eq!(Some(r.log.len()), sim.max_steps.map(|n| n + 1)),
                 RunStatus::SolverFailures { .. } => prop_assert!(r.summary.solver_failures >= s.max_consecutive_failures),
                 // the run stops at the step where the value arose, and that step is the last row
                 RunStatus::NonFinite { k, .. } => prop_assert_eq!(r.log.last().map(|l| l.k), Some(*k)),

@@ -154,6 +154,7 @@ fn contraction_19_holds_at_every_block_end_of_the_table_iii_runs() {
             plant: None,
             discretisation: Discretisation::Zoh,
             model: None,
+            simulation: Default::default(),
             path: mpcc::config::PathConfig::Reference,
             controller: settings_for(row, &ReproduceOptions::default()),
         };

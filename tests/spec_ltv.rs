@@ -81,7 +81,7 @@ fn staged_and_condensed_qps_are_the_same_function() {
     // The two constructions evaluated at the same (non-optimal) plan agree, with and without
     // Δu history, at several points along the path.
     let (path, mut sim, s) = start(1);
-    sim.max_steps = 120;
+    sim.max_steps = Some(120);
     let (xi, th) = mpcc::simulation::rest_at_start(&path, &sim.controller_model());
     let mut run = mpcc::simulation::closed_loop(&path, &sim, &s, xi, th).unwrap();
     let mut checked = 0;

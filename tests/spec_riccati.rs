@@ -120,7 +120,7 @@ fn the_vector_builds_of_the_riccati_iterations_give_bit_identical_solutions() {
     // Same operations in the same order (no fused multiply-add), so the AVX2 build must agree
     // to the last bit with the baseline one; on a CPU without AVX2 both runs are the baseline.
     let (path, mut sim, s) = riccati_setup(&TABLE_III[1]);
-    sim.max_steps = 300;
+    sim.max_steps = Some(300);
     let (xi, th) = rest_at_start(&path, &sim.controller_model());
     let mut run = closed_loop(&path, &sim, &s, xi, th).unwrap();
     let mut fast = RiccatiBackend::new(s.solver);
@@ -177,7 +177,7 @@ fn riccati_agrees_with_clarabel_when_a_state_box_is_active() {
         hi[j] = 200.0;
     }
     s.state_box = Some((lo, hi));
-    sim.max_steps = 250;
+    sim.max_steps = Some(250);
     let (xi, th) = rest_at_start(&path, &sim.controller_model());
     let mut run = closed_loop(&path, &sim, &s, xi, th).unwrap();
     let mut clarabel = ClarabelBackend::new(s.solver);

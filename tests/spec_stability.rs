@@ -259,7 +259,7 @@ fn check_lemma1(
     let ctrl = Controller::new(path, model.clone(), s).map_err(|e| e.to_string())?;
     let p0 = path.point(path.theta_start()).pos;
     let xi = plant.equilibrium(p0.x + offset[0], p0.y + offset[1]);
-    let options = RunOptions { max_steps: steps, ..RunOptions::default() };
+    let options = RunOptions { max_steps: Some(steps), ..RunOptions::default() };
     let run =
         ClosedLoop::new(ctrl, Plant::nominal(&model), options, xi, path.theta_start()).map_err(|e| e.to_string())?;
     let blocks = run.run().blocks;
@@ -297,7 +297,7 @@ fn the_qcqp_20_is_solved_when_the_qp_violates_the_contraction() {
     // from rest, so the QCQP must act; each QCQP solution satisfies the linearised (20).
     let path = reference_path();
     let mut sim = SimulationSettings::nominal(Discretisation::Zoh);
-    sim.max_steps = 150;
+    sim.max_steps = Some(150);
     let mut s = settings_for(&TABLE_III[0], &ReproduceOptions::default());
     s.contraction = Some(ContractionSettings { alpha_tilde: 900.0, ..ContractionSettings::paper() });
     let (xi, th) = rest_at_start(&path, &sim.controller_model());
@@ -453,7 +453,7 @@ fn step_4_reports_a_failed_qp_a_failed_qcqp_and_an_infeasible_qcqp_and_applies_t
     assert_eq!(out.u, qp.plan.u[0]);
     // and the run counts every such step
     let mut short = sim.clone();
-    short.max_steps = 60;
+    short.max_steps = Some(60);
     let r = simulate(&path, &short, &s).unwrap();
     assert!(r.summary.qcqp_infeasible >= 1 && r.summary.qcqp_failures == 0, "{}", r.summary.qcqp_counts());
     assert_eq!(
@@ -498,7 +498,7 @@ fn linearisation_21_is_about_the_warm_start_end_and_constant_over_a_block() {
     let (path, mut sim, s) = half_circle_settings(4.138);
     let c = s.contraction.clone().unwrap();
     let n = s.horizon;
-    sim.max_steps = n + 3;
+    sim.max_steps = Some(n + 3);
     let model = sim.controller_model();
     let (xi0, th0) = rest_at_start(&path, &model);
     let mut run = closed_loop(&path, &sim, &s, xi0, th0).unwrap();
@@ -658,7 +658,7 @@ fn no_feasible_qcqp_falls_back_to_the_qp_on_binding_settings() {
         ..ContractionSettings::paper()
     };
     let mut line_sim = half_sim.clone();
-    line_sim.max_steps = 150;
+    line_sim.max_steps = Some(150);
     let zoh = SimulationSettings::nominal(Discretisation::Zoh);
     let cases: Vec<(&str, &dyn Path, SimulationSettings, ControllerSettings)> = vec![
         ("half circle, Euler, P = 9 I", &half, half_sim.clone(), half_s.clone()),

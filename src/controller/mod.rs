@@ -85,6 +85,7 @@ impl<'a> Controller<'a> {
     pub fn new(path: &'a dyn Path, model: Model, settings: ControllerSettings) -> Result<Self, SetupError> {
         let (nx, nu) = (model.nx(), model.nu());
         settings.validate(nx, nu)?;
+        settings.validate_for_path(path.length())?;
         let backend = settings.backend.create(&settings.solver);
         let theta_s = path.theta_start();
         let problem = MpcProblem {

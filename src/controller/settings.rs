@@ -3,7 +3,8 @@
 
 use crate::contraction::ContractionSettings;
 use crate::cost::Weights;
-use crate::error::{require_positive, OutOfRange};
+use crate::error::{require_in, require_positive, require_positive_at_most, OutOfRange};
+use crate::limits::{required_steps, MAX_HORIZON, MAX_INPUT, MAX_SOLVER_ITER, MAX_STEPS, SOLVER_TOL};
 use crate::qp::{BackendKind, SolverSettings};
 use crate::warm_start::Procedure1Settings;
 use serde::{Deserialize, Serialize};
@@ -65,11 +66,11 @@ impl ControllerSettings {
     /// Checks every field for a model of `nx` states and `nu` inputs; errors name the field, value
     /// and allowed range.
     pub fn validate(&self, nx: usize, nu: usize) -> Result<(), OutOfRange> {
-        if self.horizon == 0 {
-            return Err(OutOfRange::new("controller.horizon", 0, ">= 1"));
+        if self.horizon == 0 || self.horizon > MAX_HORIZON {
+            return Err(OutOfRange::new("controller.horizon", self.horizon, format!("in [1, {MAX_HORIZON}]")));
         }
         self.weights.validate(nu)?;
-        require_positive("controller.u_max", self.u_max)?;
+        require_positive_at_most("controller.u_max", self.u_max, MAX_INPUT)?;
         require_positive("controller.v_max", self.v_max)?;
         if let Some((lo, hi)) = &self.state_box {
             if lo.len() != nx || hi.len() != nx {
@@ -93,14 +94,51 @@ impl ControllerSettings {
             c.validate(nx)?;
         }
         self.procedure1.validate()?;
-        require_positive("controller.solver.tol", self.solver.tol)?;
-        require_positive("controller.solver.tol_gap_abs", self.solver.tol_gap_abs)?;
-        require_positive("controller.solver.tol_gap_rel", self.solver.tol_gap_rel)?;
-        if self.solver.max_iter == 0 {
-            return Err(OutOfRange::new("controller.solver.max_iter", 0, ">= 1"));
+        require_in("controller.solver.tol", self.solver.tol, SOLVER_TOL.0, SOLVER_TOL.1)?;
+        require_positive_at_most("controller.solver.tol_gap_abs", self.solver.tol_gap_abs, 1.0)?;
+        require_positive_at_most("controller.solver.tol_gap_rel", self.solver.tol_gap_rel, 1.0)?;
+        if self.solver.max_iter == 0 || self.solver.max_iter > MAX_SOLVER_ITER {
+            return Err(OutOfRange::new(
+                "controller.solver.max_iter",
+                self.solver.max_iter,
+                format!("in [1, {MAX_SOLVER_ITER}]"),
+            ));
+        }
+        if self.max_consecutive_failures == 0 || self.max_consecutive_failures > MAX_STEPS {
+            return Err(OutOfRange::new(
+                "controller.max_consecutive_failures",
+                self.max_consecutive_failures,
+                format!("in [1, {MAX_STEPS}]"),
+            ));
         }
         if self.max_consecutive_failures == 0 {
             return Err(OutOfRange::new("controller.max_consecutive_failures", 0, ">= 1"));
+        }
+        Ok(())
+    }
+
+    /// The limits that depend on the path's length: v_max at most the length (one step cannot
+    /// pass the whole path), and at least length / [`MAX_STEPS`] so that the path can be
+    /// traversed within the step limit.
+    pub fn validate_for_path(&self, length: f64) -> Result<(), OutOfRange> {
+        if self.v_max > length {
+            return Err(OutOfRange::new(
+                "controller.v_max",
+                self.v_max,
+                format!("at most the path length {} mm per sample", crate::error::show(length)),
+            ));
+        }
+        let needed = required_steps(length, self.v_max);
+        if needed > MAX_STEPS {
+            return Err(OutOfRange::new(
+                "controller.v_max",
+                self.v_max,
+                format!(
+                    "at least {:.3e} mm/sample: the {} mm path needs {needed:.3e} steps at this speed, more than the limit of {MAX_STEPS}",
+                    length / MAX_STEPS as f64,
+                    crate::error::show(length),
+                ),
+            ));
         }
         Ok(())
     }

@@ -107,17 +107,32 @@ impl PlantParams {
         }
     }
 
-    /// Every parameter must be finite and > 0 (friction and damping may be 0).
+    /// Every parameter must be finite and > 0 (friction and damping may be 0), T_s within
+    /// [`crate::limits::SAMPLE_PERIOD`], and both discretisations of (1) finite.
     pub fn validate(&self) -> Result<(), OutOfRange> {
         require_positive("plant.j_m", self.j_m)?;
         require_positive("plant.j_l", self.j_l)?;
         require_positive("plant.k_t", self.k_t)?;
         require_positive("plant.k", self.k)?;
         require_positive("plant.tau", self.tau)?;
-        require_positive("plant.ts", self.ts)?;
+        let (lo, hi) = crate::limits::SAMPLE_PERIOD;
+        crate::error::require_in("plant.ts", self.ts, lo, hi)?;
         crate::error::require_nonnegative("plant.b_m", self.b_m)?;
         crate::error::require_nonnegative("plant.b_l", self.b_l)?;
         crate::error::require_nonnegative("plant.c", self.c)?;
+        for method in [Discretisation::Zoh, Discretisation::Euler] {
+            let (a, b) = match method {
+                Discretisation::Euler => self.euler_as_printed(),
+                Discretisation::Zoh => self.zoh(),
+            };
+            if !a.iter().chain(b.iter()).all(|v| v.is_finite()) {
+                return Err(OutOfRange::new(
+                    "plant",
+                    format!("{self:?}"),
+                    format!("parameters whose {method} discretisation (1) is finite (stiffness over inertia times T_s² overflows)"),
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -178,7 +193,7 @@ impl PlantParams {
         let mut m = SMatrix::<f64, { NX + NU }, { NX + NU }>::zeros();
         m.fixed_view_mut::<NX, NX>(0, 0).copy_from(&(ac * self.ts));
         m.fixed_view_mut::<NX, NU>(0, NX).copy_from(&(bc * self.ts));
-        let e = m.exp();
+        let e = exp_bounded(&m);
         (e.fixed_view::<NX, NX>(0, 0).into_owned(), e.fixed_view::<NX, NU>(0, NX).into_owned())
     }
 
@@ -195,7 +210,7 @@ impl PlantParams {
                 let mut m = SMatrix::<f64, { NX + NU }, { NX + NU }>::zeros();
                 m.fixed_view_mut::<NX, NX>(0, 0).copy_from(&(ac * self.ts));
                 m.fixed_view_mut::<NX, NU>(0, NX).copy_from(&(bd * self.ts));
-                m.exp().fixed_view::<NX, NU>(0, NX).into_owned()
+                exp_bounded(&m).fixed_view::<NX, NU>(0, NX).into_owned()
             }
         };
         Matrix::from_column_slice(NX, NU, d.as_slice())
@@ -251,6 +266,18 @@ impl PlantParams {
     /// Rigid-body acceleration of the load per ampere, mm/s²: `K_t τ / (J_m + J_l)`.
     pub fn rigid_acceleration_per_amp(&self) -> f64 {
         self.k_t * self.tau / (self.j_m + self.j_l)
+    }
+}
+
+/// `exp(m)`, or NaN where it would overflow: nalgebra's scaling and squaring takes ~log₂‖m‖
+/// squarings, so a norm of 1e300 (Table II values of 1e-300, say) would run for ever, and any norm
+/// above ~700 overflows the result anyway. [`PlantParams::validate`] rejects such parameters.
+fn exp_bounded(m: &SMatrix<f64, { NX + NU }, { NX + NU }>) -> SMatrix<f64, { NX + NU }, { NX + NU }> {
+    let norm = m.abs().row_sum().max(); // the ∞-norm
+    if norm.is_finite() && norm <= 700.0 {
+        m.exp()
+    } else {
+        SMatrix::from_element(f64::NAN)
     }
 }
 

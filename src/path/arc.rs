@@ -1,5 +1,6 @@
 use super::{Path, PathPoint};
-use crate::error::{require_finite, require_positive, OutOfRange, PathError};
+use crate::error::{require_in, OutOfRange, PathError};
+use crate::limits::{MAX_COORDINATE, MIN_FEATURE};
 use nalgebra::{Matrix2, Vector2};
 
 /// A circular arc, exactly arc-length parameterised: centre, radius, start angle (rad, of
@@ -13,14 +14,19 @@ pub struct Arc {
 }
 
 impl Arc {
-    /// An arc; radius > 0, sweep ≠ 0 and |sweep| ≤ 2π.
+    /// An arc: centre within ±[`MAX_COORDINATE`], radius in [[`MIN_FEATURE`], [`MAX_COORDINATE`]] mm,
+    /// |start angle| ≤ 1e6 rad, 0 < |sweep| ≤ 2π with a length radius·|sweep| ≥ [`MIN_FEATURE`].
     pub fn new(centre: [f64; 2], radius: f64, start_angle: f64, sweep: f64) -> Result<Self, PathError> {
-        require_finite("path.centre[0]", centre[0])?;
-        require_finite("path.centre[1]", centre[1])?;
-        require_positive("path.radius", radius)?;
-        require_finite("path.start_angle", start_angle)?;
-        if !(sweep.is_finite() && sweep != 0.0 && sweep.abs() <= std::f64::consts::TAU) {
-            return Err(PathError::Parameter(OutOfRange::new("path.sweep", sweep, "non-zero with |sweep| <= 2π")));
+        require_in("path.centre[0]", centre[0], -MAX_COORDINATE, MAX_COORDINATE)?;
+        require_in("path.centre[1]", centre[1], -MAX_COORDINATE, MAX_COORDINATE)?;
+        require_in("path.radius", radius, MIN_FEATURE, MAX_COORDINATE)?;
+        require_in("path.start_angle", start_angle, -1e6, 1e6)?;
+        if !(sweep.is_finite() && sweep.abs() <= std::f64::consts::TAU && radius * sweep.abs() >= MIN_FEATURE) {
+            return Err(PathError::Parameter(OutOfRange::new(
+                "path.sweep",
+                sweep,
+                format!("with |sweep| <= 2π and a length radius·|sweep| >= {MIN_FEATURE:e} mm"),
+            )));
         }
         Ok(Arc { centre: Vector2::from(centre), radius, start_angle, sweep })
     }

@@ -1,5 +1,6 @@
 use super::{Path, PathPoint};
 use crate::error::{OutOfRange, PathError};
+use crate::limits::{MAX_COORDINATE, MIN_FEATURE};
 use nalgebra::{Matrix2, Vector2};
 
 /// A straight segment from `start` to `end`, exactly arc-length parameterised.
@@ -11,21 +12,26 @@ pub struct Line {
 }
 
 impl Line {
-    /// A segment; the two ends must be finite and distinct.
+    /// A segment; the ends must have finite coordinates within ±[`MAX_COORDINATE`] mm and be more
+    /// than [`MIN_FEATURE`] apart.
     pub fn new(start: [f64; 2], end: [f64; 2]) -> Result<Self, PathError> {
         for (name, p) in [("path.start", start), ("path.end", end)] {
-            if !(p[0].is_finite() && p[1].is_finite()) {
-                return Err(PathError::Parameter(OutOfRange::new(name, format!("{p:?}"), "finite coordinates")));
+            if !(p[0].is_finite() && p[1].is_finite() && p[0].abs() <= MAX_COORDINATE && p[1].abs() <= MAX_COORDINATE) {
+                return Err(PathError::Parameter(OutOfRange::new(
+                    name,
+                    format!("[{}, {}]", p[0], p[1]),
+                    format!("finite coordinates within ±{MAX_COORDINATE:e} mm"),
+                )));
             }
         }
         let s = Vector2::from(start);
         let d = Vector2::from(end) - s;
         let len = d.norm();
-        if len <= 1e-9 {
+        if len <= MIN_FEATURE {
             return Err(PathError::Parameter(OutOfRange::new(
                 "path.end",
-                format!("{end:?}"),
-                "distinct from path.start",
+                format!("[{}, {}]", end[0], end[1]),
+                format!("more than {MIN_FEATURE:e} mm from path.start"),
             )));
         }
         Ok(Line { start: s, dir: d / len, len })

@@ -15,7 +15,8 @@
 //! shrinks like h⁶ (measured in `tests/spec_path.rs`).
 
 use super::{unwrap_near, Path, PathPoint};
-use crate::error::{require_positive, OutOfRange, PathError};
+use crate::error::{require_in, OutOfRange, PathError};
+use crate::limits::{MAX_COORDINATE, MAX_KNOTS, MAX_WAYPOINTS, MIN_FEATURE, MIN_KNOT_SPACING, SPEED_TOLERANCE};
 use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
@@ -173,33 +174,39 @@ pub struct QuinticSpline {
 }
 
 impl QuinticSpline {
-    /// Fits the spline through `waypoints` (at least two, finite, no two consecutive equal).
+    /// Fits the spline through `waypoints`: 2 to [`MAX_WAYPOINTS`] of them, each coordinate finite
+    /// and within ±[`MAX_COORDINATE`] mm, no two consecutive within [`MIN_FEATURE`]; at most
+    /// [`MAX_KNOTS`] knots in all.
     pub fn through(waypoints: &[[f64; 2]], options: SplineOptions) -> Result<Self, PathError> {
-        require_positive("path.max_knot_spacing", options.max_knot_spacing)?;
-        if waypoints.len() < 2 {
+        require_in("path.options.max_knot_spacing", options.max_knot_spacing, MIN_KNOT_SPACING, MAX_COORDINATE)?;
+        require_in("path.options.speed_tolerance", options.speed_tolerance, SPEED_TOLERANCE.0, SPEED_TOLERANCE.1)?;
+        if waypoints.len() < 2 || waypoints.len() > MAX_WAYPOINTS {
             return Err(PathError::Parameter(OutOfRange::new(
                 "path.waypoints",
                 format!("{} points", waypoints.len()),
-                "at least 2 points",
+                format!("2 to {MAX_WAYPOINTS} points"),
             )));
         }
         for (i, w) in waypoints.iter().enumerate() {
-            if !(w[0].is_finite() && w[1].is_finite()) {
+            if !(w[0].is_finite() && w[1].is_finite() && w[0].abs() <= MAX_COORDINATE && w[1].abs() <= MAX_COORDINATE) {
                 return Err(PathError::Parameter(OutOfRange::new(
                     format!("path.waypoints[{i}]"),
-                    format!("{w:?}"),
-                    "finite coordinates",
+                    format!("[{}, {}]", w[0], w[1]),
+                    format!("finite coordinates within ±{MAX_COORDINATE:e} mm"),
                 )));
             }
         }
         for i in 1..waypoints.len() {
             let d = ((waypoints[i][0] - waypoints[i - 1][0]).powi(2) + (waypoints[i][1] - waypoints[i - 1][1]).powi(2))
                 .sqrt();
-            if d <= 1e-6 {
+            if d <= MIN_FEATURE {
                 return Err(PathError::Parameter(OutOfRange::new(
                     format!("path.waypoints[{i}]"),
-                    format!("{:?}", waypoints[i]),
-                    format!("more than 1e-6 mm from path.waypoints[{}] (no repeated consecutive waypoints)", i - 1),
+                    format!("[{}, {}]", waypoints[i][0], waypoints[i][1]),
+                    format!(
+                        "more than {MIN_FEATURE:e} mm from path.waypoints[{}] (no repeated consecutive waypoints)",
+                        i - 1
+                    ),
                 )));
             }
         }
@@ -228,12 +235,17 @@ impl QuinticSpline {
         // knot count of a piece doubles until the re-fitted speed is within the tolerance.
         let mut knots: Vec<(f64, Jet)> = Vec::new(); // (s, jet in s)
         let mut s_acc = 0.0;
+        let lengths: Vec<f64> = base.iter().map(|p| arc_length(p, p.t0, p.t0 + p.h)).collect();
+        let planned: f64 = lengths.iter().map(|l| (l / options.max_knot_spacing).ceil().max(1.0)).sum();
+        if !(planned <= MAX_KNOTS as f64) {
+            return Err(too_many_knots(planned, options.max_knot_spacing));
+        }
         for (pi, piece) in base.iter().enumerate() {
-            let len = arc_length(piece, piece.t0, piece.t0 + piece.h);
+            let len = lengths[pi];
             let mut m = ((len / options.max_knot_spacing).ceil() as usize).max(1);
             let mut local = resample(piece, len, m);
             for _ in 0..12 {
-                if speed_error(&local) <= options.speed_tolerance {
+                if speed_error(&local) <= options.speed_tolerance || knots.len() + 2 * m > MAX_KNOTS {
                     break;
                 }
                 m *= 2;
@@ -252,6 +264,9 @@ impl QuinticSpline {
                 )));
             }
             let first = if pi == 0 { 0 } else { 1 };
+            if knots.len() + local.len() > MAX_KNOTS {
+                return Err(too_many_knots((knots.len() + local.len()) as f64, options.max_knot_spacing));
+            }
             for (s, jet) in local.into_iter().skip(first) {
                 knots.push((s_acc + s, jet));
             }
@@ -288,6 +303,16 @@ impl QuinticSpline {
         let idx = self.pieces.partition_point(|p| p.t0 <= theta);
         idx.saturating_sub(1).min(self.pieces.len() - 1)
     }
+}
+
+fn too_many_knots(count: f64, spacing: f64) -> PathError {
+    PathError::Parameter(OutOfRange::new(
+        "path.options.max_knot_spacing",
+        spacing,
+        format!(
+            "large enough for at most {MAX_KNOTS} knots (the path needs {count:e}: a shorter path or a wider spacing)"
+        ),
+    ))
 }
 
 /// The arc-length knots (s from the piece start, jet in s) of `m` equal steps over `piece`.

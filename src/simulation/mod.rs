@@ -73,6 +73,7 @@ pub struct ClosedLoop<'a> {
     log: Vec<StepRecord>,
     blocks: Vec<BlockRecord>,
     recording: bool,
+    max_steps: usize,
     status: Option<RunStatus>,
     last_output: bool,
 }
@@ -104,6 +105,13 @@ impl<'a> ClosedLoop<'a> {
                 )));
             }
         }
+        // the step cap: as set, or derived from the path length and v_max (the controller has
+        // checked that the path can be traversed within MAX_STEPS)
+        let length = controller.path().length();
+        let v_max = controller.settings().v_max;
+        let mut options = options;
+        let max_steps = options.max_steps.unwrap_or_else(|| crate::limits::default_max_steps(length, v_max));
+        options.max_steps = Some(max_steps);
         let procedure1 = controller.initialise(&xi0, theta0);
         let horizon = controller.settings().horizon;
         let rng = options.noise.map(|n| (Gaussian::new(n.seed), n.std));
@@ -119,8 +127,9 @@ impl<'a> ClosedLoop<'a> {
             theta0,
             k: 0,
             procedure1,
-            log: Vec::with_capacity(options.max_steps.min(100_000) + 1),
-            blocks: Vec::with_capacity((options.max_steps / horizon).min(100_000) + 1),
+            log: Vec::with_capacity(max_steps.min(100_000) + 1),
+            blocks: Vec::with_capacity((max_steps / horizon).min(100_000) + 1),
+            max_steps,
             options,
             recording: true,
             status: None,
@@ -158,7 +167,12 @@ impl<'a> ClosedLoop<'a> {
     /// Whether the next [`ClosedLoop::advance`] runs the controller (the run has not ended, the
     /// path is not traversed and the step cap not reached).
     pub fn has_next_step(&self) -> bool {
-        self.status.is_none() && self.theta < -self.options.end_tolerance && self.k < self.options.max_steps
+        self.status.is_none() && self.theta < -self.options.end_tolerance && self.k < self.max_steps
+    }
+
+    /// The step cap of this run (as set, or derived from the path length and v_max).
+    pub fn max_steps(&self) -> usize {
+        self.max_steps
     }
 
     /// The status once the run has ended.
@@ -206,7 +220,7 @@ impl<'a> ClosedLoop<'a> {
         let rec = self.record(k);
         let done = if self.theta >= -self.options.end_tolerance {
             Some(RunStatus::Completed)
-        } else if k == self.options.max_steps {
+        } else if k == self.max_steps {
             Some(RunStatus::MaxSteps)
         } else {
             None

@@ -48,7 +48,8 @@ pub struct RunOptions {
     /// δ: the path counts as traversed at the first k with θ_k ≥ −δ (mm).
     pub end_tolerance: f64,
     /// Step cap; reaching it ends the run with [`RunStatus::MaxSteps`](super::RunStatus::MaxSteps).
-    pub max_steps: usize,
+    /// None: [`crate::limits::default_max_steps`] of the path length and v_max.
+    pub max_steps: Option<usize>,
     /// |θ_k − θ_r| above which the path counts as lost (mm).
     pub lost_threshold: f64,
     /// A disturbance (not known to the controller).
@@ -63,7 +64,7 @@ impl Default for RunOptions {
     fn default() -> Self {
         RunOptions {
             end_tolerance: 1e-3,
-            max_steps: 5000,
+            max_steps: None,
             lost_threshold: 1.0,
             disturbance: None,
             noise: None,
@@ -78,8 +79,8 @@ impl RunOptions {
         require_positive("simulation.end_tolerance", self.end_tolerance)?;
         require_positive("simulation.lost_threshold", self.lost_threshold)?;
         require_positive("simulation.ts", self.ts)?;
-        if self.max_steps == 0 {
-            return Err(OutOfRange::new("simulation.max_steps", 0, ">= 1"));
+        if let Some(n) = self.max_steps.filter(|&n| n == 0 || n > crate::limits::MAX_STEPS) {
+            return Err(OutOfRange::new("simulation.max_steps", n, format!("in [1, {}]", crate::limits::MAX_STEPS)));
         }
         if let Some(d) = &self.disturbance {
             for (i, t) in d.value.iter().enumerate() {
@@ -118,8 +119,9 @@ pub struct SimulationSettings {
     pub plant_discretisation: Discretisation,
     /// δ: the path counts as traversed at the first k with θ_k ≥ −δ (mm).
     pub end_tolerance: f64,
-    /// Step cap; reaching it ends the run with [`RunStatus::MaxSteps`](super::RunStatus::MaxSteps).
-    pub max_steps: usize,
+    /// Step cap; None derives it from the path length and v_max (see [`RunOptions::max_steps`]).
+    #[serde(default)]
+    pub max_steps: Option<usize>,
     /// |θ_k − θ_r| above which the path counts as lost (mm).
     pub lost_threshold: f64,
     /// A step disturbance torque on the loads (not known to the controller).
@@ -139,7 +141,7 @@ impl SimulationSettings {
             plant: PlantParams::table_ii(),
             plant_discretisation: method,
             end_tolerance: 1e-3,
-            max_steps: 5000,
+            max_steps: None,
             lost_threshold: 1.0,
             disturbance: None,
             noise: None,

@@ -1,7 +1,7 @@
 //! One function per command: call the library, print, and say whether the verdict is positive.
 
 use crate::args::{Backend, Disc};
-use crate::output::{io_error, write, CliError, Progress};
+use crate::output::{output_dir, write, CliError, Progress};
 use mpcc::config::RunConfig;
 use mpcc::error::{ConfigError, OutOfRange};
 use mpcc::golden::{compare, default_tolerance, Trajectory};
@@ -28,8 +28,8 @@ pub(crate) fn reproduce(
         ..ReproduceOptions::default()
     };
     let dir = if bless { PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("golden") } else { out.clone() };
-    std::fs::create_dir_all(&dir).map_err(io_error(&dir))?;
-    std::fs::create_dir_all(&out).map_err(io_error(&out))?;
+    output_dir(&dir)?;
+    output_dir(&out)?;
     let multi = indicatif::MultiProgress::new();
     let results: Vec<_> = std::thread::scope(|s| {
         let handles: Vec<_> = TABLE_III
@@ -123,21 +123,41 @@ pub(crate) fn reproduce(
     Ok(runs.iter().all(|r| r.status == RunStatus::Completed))
 }
 
-pub(crate) fn compare_cmd(a: PathBuf, b: PathBuf, tol: Option<f64>, row_tol: usize) -> Result<bool, CliError> {
+pub(crate) fn compare_cmd(
+    a: PathBuf,
+    b: PathBuf,
+    tol: Option<f64>,
+    row_tol: usize,
+    quiet: bool,
+) -> Result<bool, CliError> {
+    if let Some(t) = tol {
+        mpcc::golden::check_tolerance("--tol", t)?;
+    }
     let ta = Trajectory::read(&a)?;
     let tb = Trajectory::read(&b)?;
     let c = compare(&ta, &tb, |col| tol.unwrap_or_else(|| default_tolerance(col)));
-    println!("rows: {} vs {}", c.rows.0, c.rows.1);
-    println!("{:>8} {:>14} {:>8} {:>10} {:>10}", "column", "max |a-b|", "at row", "tol", "first >tol");
-    for d in &c.columns {
-        let f = d.first_divergence.map_or("-".to_string(), |i| i.to_string());
-        println!("{:>8} {:>14.3e} {:>8} {:>10.1e} {:>10}", d.column, d.max_abs, d.at_row, d.tol, f);
+    if !quiet {
+        println!("rows: {} vs {}", c.rows.0, c.rows.1);
+        println!("{:>8} {:>14} {:>8} {:>10} {:>10}", "column", "max |a-b|", "at row", "tol", "first >tol");
+        for d in &c.columns {
+            let f = d.first_divergence.map_or("-".to_string(), |i| i.to_string());
+            println!("{:>8} {:>14.3e} {:>8} {:>10.1e} {:>10}", d.column, d.max_abs, d.at_row, d.tol, f);
+        }
+        for t in c.text.iter().take(5) {
+            println!("row {}: {} `{}` vs `{}`", t.row, t.column, t.a, t.b);
+        }
+        if c.text.len() > 5 {
+            println!("… {} rows with status or contraction differences in all", c.text.len());
+        }
     }
     let ok = c.matches(row_tol);
-    match c.first_divergence {
-        Some(i) => println!("MISMATCH: first divergence beyond tolerance at row {i}"),
-        None if !ok => println!("MISMATCH: row counts differ by more than {row_tol}"),
-        None => println!("MATCH"),
+    match (c.first_divergence, c.text.first()) {
+        (Some(i), _) => println!("MISMATCH: first divergence beyond tolerance at row {i}"),
+        (None, Some(t)) => println!("MISMATCH: {} differs first at row {}", t.column, t.row),
+        (None, None) if !ok => {
+            println!("MISMATCH: row counts {} and {} differ by more than {row_tol}", c.rows.0, c.rows.1)
+        }
+        (None, None) => println!("MATCH"),
     }
     Ok(ok)
 }
@@ -152,7 +172,7 @@ fn read_config(config: Option<&PathBuf>) -> Result<RunConfig, ConfigError> {
     }
 }
 
-pub(crate) fn audit(config: Option<PathBuf>, json: bool) -> Result<bool, CliError> {
+pub(crate) fn audit(config: Option<PathBuf>, json: bool, quiet: bool) -> Result<bool, CliError> {
     let cfg = read_config(config.as_ref())?;
     let contraction = cfg.controller.contraction.clone().ok_or_else(|| {
         OutOfRange::new("controller.contraction", "missing", "a [controller.contraction] section: nothing to audit")
@@ -169,6 +189,10 @@ pub(crate) fn audit(config: Option<PathBuf>, json: bool) -> Result<bool, CliErro
         return Ok(pass);
     }
     let verdict = |p: bool| if p { "PASS" } else { "FAIL" };
+    if quiet {
+        println!("verdict: {}", verdict(pass));
+        return Ok(pass);
+    }
     println!(
         "audit of {} (N = {}, v_max = {} mm/sample, σmax(P) = {:e}, p = {}, α = {}, α̃ = {})",
         config.as_ref().map_or("configs/table3_qc10_qt10.toml (built in)".to_string(), |p| p.display().to_string()),
@@ -289,8 +313,10 @@ pub(crate) fn bench(no_horizons: bool, repeats: usize) -> Result<bool, CliError>
 pub(crate) fn simulate_cmd(config: PathBuf, out: PathBuf, quiet: bool) -> Result<bool, CliError> {
     let cfg = RunConfig::read(&config)?;
     let path = cfg.path.build()?;
-    std::fs::create_dir_all(&out).map_err(io_error(&out))?;
-    let run = cfg.closed_loop(path.as_ref())?.run();
+    output_dir(&out)?;
+    let mut progress = Progress::new(None, &config.display().to_string(), quiet);
+    let run = cfg.closed_loop(path.as_ref())?.run_observed(&mut |step| progress.update(step));
+    progress.finish();
     let header = cfg.golden_header(&config.display().to_string());
     let stem = config.file_stem().map_or("run".into(), |s| s.to_string_lossy().to_string());
     let file = out.join(format!("{stem}.csv"));
@@ -348,8 +374,8 @@ pub(crate) fn export_qp(config: PathBuf, step: usize, out: PathBuf) -> Result<bo
 }
 
 pub(crate) fn sweep(grid: mpcc::study::SweepGrid, out: PathBuf, quiet: bool) -> Result<bool, CliError> {
-    std::fs::create_dir_all(&out).map_err(io_error(&out))?;
     let total = grid.settings()?.len();
+    output_dir(&out)?;
     let bar = {
         use std::io::IsTerminal;
         (!quiet && std::io::stderr().is_terminal()).then(|| indicatif::ProgressBar::new(total as u64))
@@ -384,13 +410,21 @@ pub(crate) fn sweep(grid: mpcc::study::SweepGrid, out: PathBuf, quiet: bool) -> 
         let tshow = s.traversal_time.map_or("—".to_string(), |x| format!("{x:.3}"));
         let lost = s.path_lost_at.map_or(String::new(), |k| k.to_string());
         let qcqp = format!("{}/{}/{}", s.qcqp_solves, s.qcqp_failures, s.qcqp_infeasible);
+        let show = mpcc::error::show;
         println!(
             "{:>8} {:>8} {:>6} {tshow:>10} {:>12.4} {lost:>10} {qcqp:>16}",
-            p.q_c, p.q_theta, p.v_max, s.max_contour_error
+            show(p.q_c),
+            show(p.q_theta),
+            show(p.v_max),
+            s.max_contour_error
         );
     }
     let file = out.join("sweep.csv");
     write(&file, &mpcc::study::sweep_csv(&points))?;
+    if pareto.is_empty() {
+        println!("no run completed: {} written, no Pareto picture", file.display());
+        return Ok(false);
+    }
     let svg = out.join("pareto.svg");
     mpcc::plot::pareto(&svg, &pareto)?;
     println!("written to {} and {}", file.display(), svg.display());

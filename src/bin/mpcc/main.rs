@@ -14,13 +14,27 @@ use mpcc::Discretisation;
 use output::CliError;
 use std::process::ExitCode;
 
+/// `--lo` < `--hi`, both positive and finite, at most 60 bisection steps: checked before the
+/// runs, naming the option.
+fn calibrate_bracket(lo: f64, hi: f64, iterations: usize) -> Result<(), CliError> {
+    mpcc::error::require_positive("--lo", lo)?;
+    mpcc::error::require_positive("--hi", hi)?;
+    if hi <= lo {
+        return Err(mpcc::error::OutOfRange::new("--hi", hi, format!("greater than --lo = {lo}")).into());
+    }
+    if iterations > 60 {
+        return Err(mpcc::error::OutOfRange::new("--iterations", iterations, "at most 60").into());
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Reproduce { out, no_contraction, discretisation, backend, bless } => {
             reproduce(out, no_contraction, discretisation, backend, bless, cli.quiet)
         }
-        Command::Calibrate { lo, hi, iterations } => {
+        Command::Calibrate { lo, hi, iterations } => calibrate_bracket(lo, hi, iterations).and_then(|()| {
             mpcc::reference::calibrate_v_max(TABLE_III[0].traversal_time, lo, hi, iterations, Discretisation::Zoh)
                 .map(|(v, t)| {
                     println!(
@@ -30,9 +44,9 @@ fn main() -> ExitCode {
                     true
                 })
                 .map_err(CliError::from)
-        }
-        Command::Compare { a, b, tol, row_tol } => compare_cmd(a, b, tol, row_tol),
-        Command::Audit { config, json } => audit(config, json),
+        }),
+        Command::Compare { a, b, tol, row_tol } => compare_cmd(a, b, tol, row_tol, cli.quiet),
+        Command::Audit { config, json } => audit(config, json, cli.quiet),
         Command::Bench { no_horizons, repeats } => bench(no_horizons, repeats),
         Command::Robustness => robustness(),
         Command::Simulate { config, out } => simulate_cmd(config, out, cli.quiet),

@@ -21,12 +21,14 @@ pub(crate) enum CliError {
     Run(String),
 }
 
-pub(crate) fn io_error(file: &Path) -> impl Fn(std::io::Error) -> CliError + '_ {
-    move |e| CliError::Format(FormatError::new(file.display().to_string(), e.to_string()))
+/// Writes `text` to `file` atomically (a failure leaves any earlier file as it was).
+pub(crate) fn write(file: &Path, text: &str) -> Result<(), CliError> {
+    Ok(mpcc::io::write_atomic(file, text.as_bytes())?)
 }
 
-pub(crate) fn write(file: &Path, text: &str) -> Result<(), CliError> {
-    std::fs::write(file, text).map_err(io_error(file))
+/// Makes the output folder `dir`, or says why it cannot be one.
+pub(crate) fn output_dir(dir: &Path) -> Result<(), CliError> {
+    Ok(mpcc::io::output_dir(dir)?)
 }
 
 /// Progress on stderr: a bar when stderr is a terminal, otherwise a plain line at each quarter.

@@ -1,0 +1,246 @@
+//! Hostile input (issue 14): every reproduction of the report gives a clear error or a correct
+//! result, never a panic, a hang or a silently wrong answer (spec/robustness.md).
+
+mod common;
+use common::{mpcc, read, temp_dir};
+
+/// A configuration of the Table III kind with one line replaced (`from` must occur).
+fn config_with(dir: &std::path::Path, name: &str, from: &str, to: &str) -> String {
+    let text = read("configs/table3_qc10_qt10.toml");
+    assert!(text.contains(from), "{from}");
+    let f = dir.join(name);
+    std::fs::write(&f, text.replace(from, to)).unwrap();
+    f.display().to_string()
+}
+
+/// The error line of a command that must fail with exit code 2.
+fn error_of(args: &[&str]) -> String {
+    let (code, out, err) = mpcc(args);
+    assert_eq!(code, 2, "{args:?}: {out}{err}");
+    assert_eq!(err.trim().lines().filter(|l| l.starts_with("error:")).count(), 1, "{err}");
+    err
+}
+
+#[test]
+fn sweep_refuses_grid_values_before_running_and_names_the_option() {
+    // 1: v_max = 1e-9 (the path needs 1.6e11 steps) and 1e300 (more than the whole path per step)
+    // used to run every job and then never exit; now they are refused at once.
+    let d = temp_dir("hostile-sweep");
+    let out = d.join("out");
+    for v in ["1e-9", "1e300"] {
+        let e = error_of(&["sweep", "--q-c", "10", "--q-theta", "10", "--v-max", v, "--out", out.to_str().unwrap()]);
+        assert!(e.contains("--v-max") && e.contains(v), "{e}");
+    }
+    // 9: a bad weight is named by its option, and nothing ran, so no folder was made
+    let e = error_of(&["sweep", "--q-c=-1", "--out", out.to_str().unwrap()]);
+    assert!(e.contains("`--q-c` = -1"), "{e}");
+    assert!(!out.exists());
+    // 1: a sweep whose points all fail has no Pareto picture to draw: said, not hung
+    let e = mpcc::plot::pareto(&d.join("p.svg"), &[]).unwrap_err().to_string();
+    assert!(e.contains("no run completed"), "{e}");
+    assert!(!d.join("p.svg").exists());
+}
+
+#[test]
+fn compare_rejects_bad_tolerances_treats_nan_alike_and_reports_status_changes() {
+    let g = "golden/table3_qc10_qt10.csv";
+    // 2: --tol NaN reported MATCH for any difference; --tol=-1 was accepted
+    for t in ["NaN", "-1", "inf"] {
+        let e = error_of(&["compare", g, g, &format!("--tol={t}")]);
+        assert!(e.contains("--tol"), "{e}");
+    }
+    let d = temp_dir("hostile-compare");
+    let text = read(g);
+    let lines: Vec<&str> = text.lines().collect();
+    let first = lines.iter().position(|l| l.starts_with("k,")).unwrap() + 1;
+    // a NaN in the same place of both files is the same value
+    let mut with_nan: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+    let mut cells: Vec<String> = with_nan[first + 10].split(',').map(String::from).collect();
+    cells[4] = "NaN".into();
+    with_nan[first + 10] = cells.join(",");
+    let nan = d.join("nan.csv");
+    std::fs::write(&nan, with_nan.join("\n")).unwrap();
+    let (code, out, _) = mpcc(&["compare", nan.to_str().unwrap(), nan.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}");
+    // and against a number it is a mismatch
+    let (code, out, _) = mpcc(&["compare", g, nan.to_str().unwrap()]);
+    assert_eq!(code, 1, "{out}");
+    // 14: every status changed used to MATCH
+    let changed: Vec<String> = lines
+        .iter()
+        .enumerate()
+        .map(|(i, l)| if i >= first { l.replace(",solved,", ",numerical_error+fallback,") } else { l.to_string() })
+        .collect();
+    let st = d.join("status.csv");
+    std::fs::write(&st, changed.join("\n")).unwrap();
+    let (code, out, _) = mpcc(&["compare", g, st.to_str().unwrap()]);
+    assert_eq!(code, 1, "{out}");
+    assert!(
+        out.contains("MISMATCH: status differs first at row 0") && out.contains("numerical_error+fallback"),
+        "{out}"
+    );
+    // 13: --quiet prints the verdict only
+    let (code, out, _) = mpcc(&["--quiet", "compare", g, st.to_str().unwrap()]);
+    assert_eq!((code, out.lines().count()), (1, 1), "{out}");
+}
+
+#[test]
+fn extreme_but_finite_paths_and_sizes_are_refused_naming_the_field() {
+    let d = temp_dir("hostile-sizes");
+    let spline = |name: &str, waypoints: &str| {
+        config_with(&d, name, "kind = \"reference\"", &format!("kind = \"spline\"\nwaypoints = {waypoints}"))
+    };
+    // 3: these panicked in QuinticSpline::point or aborted allocating 112 GB
+    for (name, w) in [
+        ("far.toml", "[[0.0, 0.0], [1e300, 0.0]]"),
+        ("km.toml", "[[0.0, 0.0], [1e9, 0.0]]"),
+        ("mid.toml", "[[0.0, 0.0], [1e155, 0.0]]"),
+    ] {
+        let f = spline(name, w);
+        for args in [vec!["simulate", "--config", &f, "--out", d.to_str().unwrap()], vec!["audit", "--config", &f]] {
+            let e = error_of(&args);
+            assert!(e.contains("path.waypoints[1]") && e.contains("within ±1e6 mm"), "{args:?}: {e}");
+        }
+    }
+    // 3: a knot spacing of 1e-9 (636 GB), horizons of 1e14 (1.6 PB) and 1e5 (no end)
+    let f = spline("dense.toml", "[[0.0, 0.0], [10.0, 0.0]]\n[path.options]\nmax_knot_spacing = 1e-9");
+    let e = error_of(&["audit", "--config", &f]);
+    assert!(e.contains("path.options.max_knot_spacing") && e.contains("1e-9"), "{e}");
+    for h in ["100000000000000", "100000"] {
+        let f = config_with(&d, &format!("h{h}.toml"), "horizon = 50", &format!("horizon = {h}"));
+        let e = error_of(&["simulate", "--config", &f, "--out", d.to_str().unwrap()]);
+        assert!(e.contains("controller.horizon") && e.contains("[1, 1000]"), "{e}");
+    }
+    // 6: speed_tolerance −1 and NaN were accepted (and made the run 200× slower)
+    for t in ["-1.0", "nan"] {
+        let f = spline(
+            &format!("tol{t}.toml"),
+            &format!("[[0.0, 0.0], [10.0, 0.0]]\n[path.options]\nspeed_tolerance = {t}"),
+        );
+        let e = error_of(&["audit", "--config", &f]);
+        assert!(e.contains("path.options.speed_tolerance"), "{e}");
+    }
+    // 5: ts = 1e300 wrote 3936 nulls into the QP's JSON
+    let f = config_with(&d, "ts.toml", "[path]", "[plant]\nts = 1e300\n\n[path]");
+    let e = error_of(&["export-qp", "--config", &f, "--step", "1", "--out", d.join("q.json").to_str().unwrap()]);
+    assert!(e.contains("plant.ts") && e.contains("1e300"), "{e}");
+}
+
+#[test]
+fn export_qp_checks_the_step_against_the_closed_loop() {
+    let d = temp_dir("hostile-export");
+    let q = d.join("qp.json");
+    // 5: step 1000 of a run that completes at 243 exited 0
+    let e = error_of(&["export-qp", "--config", "configs/line.toml", "--step", "1000", "--out", q.to_str().unwrap()]);
+    assert!(e.contains("--step") && e.contains("1000") && e.contains("k = 242"), "{e}");
+    assert!(!q.exists());
+    // the last step that runs the controller is exported
+    let (code, out, err) =
+        mpcc(&["export-qp", "--config", "configs/line.toml", "--step", "242", "--out", q.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}{err}");
+}
+
+#[test]
+fn a_failed_write_leaves_the_earlier_file_intact() {
+    // 7: a full disk left half a CSV, and the earlier good file was lost
+    let d = temp_dir("hostile-write");
+    let f = d.join("trajectory.csv");
+    std::fs::write(&f, "the earlier, good file").unwrap();
+    let failing = mpcc::io::with_temporary(&f, |tmp| {
+        std::fs::write(tmp, "half a fi").unwrap();
+        Err(mpcc::FormatError::new(tmp.display().to_string(), "No space left on device (os error 28)"))
+    });
+    assert!(failing.is_err());
+    assert_eq!(std::fs::read_to_string(&f).unwrap(), "the earlier, good file");
+    assert_eq!(std::fs::read_dir(&d).unwrap().count(), 1, "the temporary file is gone");
+    // 12: --out naming an existing file is an error before anything runs
+    let e = error_of(&["simulate", "--config", "configs/line.toml", "--out", f.to_str().unwrap()]);
+    assert!(e.contains("exists and is not a directory"), "{e}");
+}
+
+#[test]
+fn calibrate_checks_its_bracket_first() {
+    // 10: --lo=-1 ran 4 s, then blamed `controller.v_max = -0.35`; a reversed bracket was accepted
+    let e = error_of(&["calibrate", "--lo=-1"]);
+    assert!(e.contains("`--lo` = -1"), "{e}");
+    let e = error_of(&["calibrate", "--lo", "0.3", "--hi", "0.2"]);
+    assert!(e.contains("`--hi` = 0.2") && e.contains("greater than --lo"), "{e}");
+}
+
+#[test]
+fn waypoint_csv_errors_point_at_the_file_line_and_column() {
+    let d = temp_dir("hostile-csv");
+    let cfg = |csv: &str| {
+        std::fs::write(d.join("w.csv"), csv).unwrap();
+        let f = d.join("c.toml");
+        let contraction = "\n[controller.contraction]\np_diag = [1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5]\np = 100.0\nalpha = 0.997\nalpha_tilde = 4.138\n";
+        let text = read("configs/user_waypoints.toml").replace("profile_waypoints.csv", "w.csv") + contraction;
+        std::fs::write(&f, text).unwrap();
+        f.display().to_string()
+    };
+    // 11: the column was counted on the trimmed line
+    let e = error_of(&["audit", "--config", &cfg("x,y\n0,0\n   10,  bad\n")]);
+    assert!(e.contains("line 3, column 9: `bad` is not a number"), "{e}");
+    // a UTF-8 byte-order mark is skipped, as TOML does
+    let (code, out, err) = mpcc(&["audit", "--config", &cfg("\u{feff}x,y\n0,0\n10,0\n20,5\n")]);
+    assert_eq!(code, 0, "{out}{err}");
+    // an error found after parsing names the CSV's line, not path.waypoints[1]
+    let e = error_of(&["audit", "--config", &cfg("x,y\n# start\n0,0\n0,0.0000001\n")]);
+    assert!(e.contains("w.csv") && e.contains("line 4 (waypoint 1)"), "{e}");
+}
+
+#[test]
+fn messages_are_compact_and_cut() {
+    let d = temp_dir("hostile-messages");
+    // 12: −1e300 printed as a 300-digit decimal
+    let f = config_with(&d, "big.toml", "q_c = 10.0", "q_c = -1e300");
+    let e = error_of(&["audit", "--config", &f]);
+    assert!(e.contains("`weights.q_c` = -1e300"), "{e}");
+    // 12: a 1 MB string in `kind` made a 3 MB error
+    let f = config_with(&d, "kind.toml", "kind = \"reference\"", &format!("kind = \"{}\"", "x".repeat(1 << 20)));
+    let e = error_of(&["audit", "--config", &f]);
+    assert!(e.len() < 1000, "{} bytes", e.len());
+    // 13: --quiet leaves the audit's verdict only
+    let (code, out, _) = mpcc(&["--quiet", "audit"]);
+    assert_eq!((code, out.trim()), (0, "verdict: PASS"));
+}
+
+#[test]
+fn the_step_limit_is_a_setting_derived_from_the_path_by_default() {
+    // 4: the 5000-step cap could not be set, so a path longer than ~5000 v_max always failed
+    let d = temp_dir("hostile-steps");
+    let f = config_with(&d, "cap.toml", "[path]", "[simulation]\nmax_steps = 100\n\n[path]");
+    let (code, out, _) = mpcc(&["simulate", "--config", &f, "--out", d.to_str().unwrap()]);
+    assert_eq!(code, 1, "{out}");
+    assert!(out.contains("MaxSteps") && out.contains("100 steps"), "{out}");
+    let f = config_with(&d, "zero.toml", "[path]", "[simulation]\nmax_steps = 0\n\n[path]");
+    let e = error_of(&["simulate", "--config", &f, "--out", d.to_str().unwrap()]);
+    assert!(e.contains("simulation.max_steps"), "{e}");
+    // the default: ten times the fewest steps plus 1000
+    assert_eq!(mpcc::limits::default_max_steps(1000.0, 0.2), 51_000);
+}
+
+#[test]
+fn table_ii_values_that_would_make_the_matrix_exponential_run_for_ever_are_refused() {
+    // found by tests/extreme.rs: J_m = 1e-300 gives ‖A_c T_s‖ ≈ 1e300, and nalgebra's scaling and
+    // squaring of it never returned
+    let p = mpcc::PlantParams { j_m: 1e-300, ..mpcc::PlantParams::table_ii() };
+    let e = p.validate().unwrap_err().to_string();
+    assert!(e.contains("plant") && e.contains("discretisation"), "{e}");
+    let (a, _) = p.zoh();
+    assert!(a.iter().all(|v| v.is_nan()));
+}
+
+#[test]
+fn a_completed_run_reports_all_of_its_progress() {
+    // 13: progress for (1000, 0.1) stopped at 75 %: θ stops δ short of 0 at the end
+    let path = mpcc::Line::new([0.0, 0.0], [5.0, 0.0]).unwrap();
+    let model = mpcc::PlantParams::table_ii().model(mpcc::Discretisation::Zoh);
+    let c = mpcc::Controller::new(&path, model.clone(), mpcc::ControllerSettings::paper(1000.0, 0.1, 0.22)).unwrap();
+    let start = model.at_rest(&path, mpcc::Path::theta_start(&path));
+    let run = mpcc::ClosedLoop::new(c, mpcc::Plant::nominal(&model), Default::default(), start, -5.0).unwrap();
+    let mut last = 0.0;
+    let r = run.run_observed(&mut |s| last = s.progress);
+    assert_eq!(r.status, mpcc::RunStatus::Completed);
+    assert_eq!(last, 1.0);
+}
