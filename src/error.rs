@@ -36,7 +36,11 @@ impl OutOfRange {
     /// An error for `field` = `value`, which must be `allowed`. Numbers are shown compactly
     /// (1e300, not 301 digits) and long values are cut to 120 characters.
     pub fn new(field: impl Into<String>, value: impl ToString, allowed: impl Into<String>) -> Self {
-        OutOfRange { field: cut(field.into()), value: cut(compact(value.to_string())), allowed: allowed.into() }
+        OutOfRange {
+            field: cut(field.into(), 120),
+            value: cut(compact(value.to_string()), 120),
+            allowed: allowed.into(),
+        }
     }
 }
 
@@ -61,13 +65,14 @@ fn compact(text: String) -> String {
     }
 }
 
-/// At most 120 characters, with the length said when cut.
-fn cut(text: String) -> String {
-    if text.chars().count() <= 120 {
+/// At most `limit` characters, with the length said when cut.
+fn cut(text: String, limit: usize) -> String {
+    let n = text.chars().count();
+    if n <= limit {
         return text;
     }
-    let head: String = text.chars().take(100).collect();
-    format!("{head}… ({} characters)", text.chars().count())
+    let head: String = text.chars().take(limit.saturating_sub(20)).collect();
+    format!("{head}… ({n} characters)")
 }
 
 /// Checks that `value` is finite and in [lo, hi].
@@ -167,9 +172,10 @@ pub struct FormatError {
 }
 
 impl FormatError {
-    /// An error about `file` (both cut to 120 characters, e.g. a parser quoting a huge value).
+    /// An error about `file` (the name cut to 300 characters, the message to 600: a parser may
+    /// quote a huge value).
     pub fn new(file: impl Into<String>, message: impl Into<String>) -> Self {
-        FormatError { file: cut(file.into()), message: cut(message.into()) }
+        FormatError { file: cut(file.into(), 300), message: cut(message.into(), 600) }
     }
 }
 

@@ -278,7 +278,8 @@ pub fn compare(a: &Trajectory, b: &Trajectory, tol: impl Fn(&str) -> f64) -> Com
                 d.max_abs = e;
                 d.at_row = i;
             }
-            if !(e <= t) && d.first_divergence.is_none() {
+            // a NaN tolerance is refused by check_tolerance; here NaN compares as a divergence
+            if (e > t || t.is_nan()) && d.first_divergence.is_none() {
                 d.first_divergence = Some(i);
             }
         }

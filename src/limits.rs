@@ -24,8 +24,8 @@ pub const MAX_WAYPOINTS: usize = 100_000;
 pub const MAX_KNOTS: usize = 1_000_000;
 /// Smallest `max_knot_spacing` (mm).
 pub const MIN_KNOT_SPACING: f64 = 1e-3;
-/// Range of the spline's `speed_tolerance` (|‖dP/dθ‖ − 1|).
-pub const SPEED_TOLERANCE: (f64, f64) = (1e-12, 1e-1);
+/// Range of the spline's `speed_tolerance` (|‖dP/dθ‖ − 1|; 1 turns the refinement off).
+pub const SPEED_TOLERANCE: (f64, f64) = (1e-12, 1.0);
 /// Largest weight of (8) or entry of R, P, p, α̃: beyond it the QP's data overflow in products.
 pub const MAX_WEIGHT: f64 = 1e12;
 /// Largest u_max and state-box bound magnitude.

@@ -163,7 +163,7 @@ fn spline_speed_error_shrinks_with_knot_spacing() {
 fn bad_waypoints_are_rejected_with_field_names() {
     let o = SplineOptions::default();
     let e = QuinticSpline::through(&[[0.0, 0.0]], o).unwrap_err().to_string();
-    assert!(e.contains("path.waypoints") && e.contains("at least 2"), "{e}");
+    assert!(e.contains("path.waypoints") && e.contains("2 to 100000 points"), "{e}");
     let e = QuinticSpline::through(&[[0.0, 0.0], [1.0, 0.0], [1.0, 0.0]], o).unwrap_err().to_string();
     assert!(e.contains("path.waypoints[2]") && e.contains("repeated"), "{e}");
     let e = QuinticSpline::through(&[[0.0, 0.0], [f64::NAN, 0.0]], o).unwrap_err().to_string();

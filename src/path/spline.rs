@@ -237,7 +237,7 @@ impl QuinticSpline {
         let mut s_acc = 0.0;
         let lengths: Vec<f64> = base.iter().map(|p| arc_length(p, p.t0, p.t0 + p.h)).collect();
         let planned: f64 = lengths.iter().map(|l| (l / options.max_knot_spacing).ceil().max(1.0)).sum();
-        if !(planned <= MAX_KNOTS as f64) {
+        if planned.is_nan() || planned > MAX_KNOTS as f64 {
             return Err(too_many_knots(planned, options.max_knot_spacing));
         }
         for (pi, piece) in base.iter().enumerate() {
