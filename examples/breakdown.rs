@@ -11,7 +11,7 @@ fn main() {
     println!("| v_max (mm/sample) | q_c | q_θ | traversal (s) | max ε^c (mm) | max ε̂c (mm) | max |θ−θ_r| (mm) | path lost at k |");
     println!("|---|---|---|---|---|---|---|---|");
     for (v_max, q_c, q_theta) in [
-        (0.22, 10.0, 10.0),
+        (mpcc::reference::REFERENCE_V_MAX, 10.0, 10.0),
         (0.4, 10.0, 10.0),
         (0.8, 10.0, 10.0),
         (0.4, 1.0, 10.0),

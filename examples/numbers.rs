@@ -1,7 +1,7 @@
 //! Prints the derived numbers quoted in spec/ (run: cargo run --release --example numbers).
 use mpcc::contraction::ContractionSettings;
 use mpcc::model::xy_table::{Discretisation, PlantParams};
-use mpcc::path::{Path, QuinticSpline, SplineOptions};
+use mpcc::path::{sample_segments, segment_fit, Path, QuinticSpline, Segment, SplineOptions};
 use mpcc::reference::*;
 use mpcc::stability::*;
 
@@ -21,10 +21,24 @@ fn main() {
     let path = reference_path();
     println!("reference contour: length {:.4} mm, {} knots", path.length(), path.knots().len());
     println!("reference speed error max |‖dP/dθ‖−1| (1e6 samples): {:.2e}", max_speed_error(&path, 1_000_000));
-    for h in [1.0, 0.5, 0.25] {
-        let o = SplineOptions { max_knot_spacing: h, speed_tolerance: 1.0 };
-        let p = QuinticSpline::through(&REFERENCE_WAYPOINTS, o).unwrap();
-        println!("  fixed spacing {h} mm: speed error {:.2e}", max_speed_error(&p, 200_000));
+    // how closely the spline follows the lines and arcs it samples (spec/table3.md)
+    for h in [1.0, 0.5, REFERENCE_SPACING] {
+        let w = sample_segments(&REFERENCE_CONTOUR, h).unwrap();
+        let p = QuinticSpline::through(&w, SplineOptions::default()).unwrap();
+        let fit = segment_fit(&p, &REFERENCE_CONTOUR, 400_000);
+        println!("  sample spacing {h} mm: {} waypoints, length {:.4} mm", w.len(), p.length());
+        for (s, f) in REFERENCE_CONTOUR.iter().zip(&fit) {
+            let kind = match s {
+                Segment::Line { start, end } => format!("line {start:?} -> {end:?}"),
+                Segment::Arc { centre, radius, .. } => format!("arc r = {radius} about {centre:?}"),
+            };
+            println!(
+                "    {kind:<36} length {:7.3}: max deviation {:6.3} um, min radius of curvature {:.3} mm",
+                s.length(),
+                f.max_distance * 1e3,
+                f.min_radius
+            );
+        }
     }
     let g = g_assumption4(&plant.model(Discretisation::Zoh), &path);
     let c = ContractionSettings::paper();

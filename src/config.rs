@@ -37,7 +37,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum PathConfig {
-    /// The Table III reference contour (`reference::REFERENCE_WAYPOINTS`).
+    /// The Table III reference contour (`reference::REFERENCE_CONTOUR`).
     Reference,
     /// A straight segment.
     Line {
@@ -65,7 +65,18 @@ pub enum PathConfig {
         #[serde(default)]
         options: SplineOptions,
     },
-    /// The same, with the waypoints read from a CSV file of `x,y` rows (mm; `#` comments and
+    /// A contour of lines and arcs, sampled every `spacing` mm or less and interpolated by the
+    /// spline ([`crate::path::sample_segments`]).
+    Segments {
+        /// The segments in order, each starting where the previous one ends.
+        segments: Vec<crate::path::Segment>,
+        /// Largest step between samples, mm.
+        spacing: f64,
+        /// Re-fit options.
+        #[serde(default)]
+        options: SplineOptions,
+    },
+    /// The same as `spline`, with the waypoints read from a CSV file of `x,y` rows (mm; `#` comments and
     /// one header line `x,y` allowed), relative to the configuration file's folder.
     SplineFile {
         /// The CSV file.
@@ -141,6 +152,9 @@ impl PathConfig {
                 Box::new(Arc::new(*centre, *radius, *start_angle, *sweep)?)
             }
             PathConfig::Spline { waypoints, options } => Box::new(QuinticSpline::through(waypoints, *options)?),
+            PathConfig::Segments { segments, spacing, options } => {
+                Box::new(QuinticSpline::through(&crate::path::sample_segments(segments, *spacing)?, *options)?)
+            }
             PathConfig::SplineFile { file, options } => {
                 let text = std::fs::read_to_string(file).map_err(|e| FormatError::new(file.clone(), e.to_string()))?;
                 let (pts, lines) = read_waypoints_with_lines(&text, file)?;

@@ -4,9 +4,9 @@
 //!
 //! ```
 //! use mpcc::limits::{required_steps, MAX_STEPS};
-//! // the reference contour (163.9 mm) at v_max = 0.22 mm/sample needs at least 745 steps
-//! assert_eq!(required_steps(163.9, 0.22), 745);
-//! assert!(required_steps(163.9, 1e-9) > MAX_STEPS); // rejected before anything runs
+//! // the reference contour (165.4 mm) at v_max = 0.225 mm/sample needs at least 736 steps
+//! assert_eq!(required_steps(165.4, 0.225), 736);
+//! assert!(required_steps(165.4, 1e-9) > MAX_STEPS); // rejected before anything runs
 //! ```
 
 /// Largest horizon N: work per step and memory grow linearly with N (the paper: 50).

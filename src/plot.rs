@@ -43,12 +43,65 @@ fn bounds(pts: impl Iterator<Item = (f64, f64)>) -> ((f64, f64), (f64, f64)) {
     ((x0, x1), (y0, y1))
 }
 
+/// Height of the legend row above every chart, px: legends sit outside the plotting area, so
+/// that they never cover data.
+const LEGEND_HEIGHT: u32 = 26;
+
+/// The legend as one row of (line sample, label) entries in `strip`.
+fn legend_row(
+    file: &std::path::Path,
+    strip: &DrawingArea<SVGBackend, plotters::coord::Shift>,
+    entries: &[(String, RGBColor)],
+) -> Result<(), FormatError> {
+    legend_row_marked(file, strip, &entries.iter().map(|(l, c)| (l.clone(), *c, false)).collect::<Vec<_>>())
+}
+
+/// [`legend_row`] with a cross instead of a line sample where the flag is set.
+fn legend_row_marked(
+    file: &std::path::Path,
+    strip: &DrawingArea<SVGBackend, plotters::coord::Shift>,
+    entries: &[(String, RGBColor, bool)],
+) -> Result<(), FormatError> {
+    let font: TextStyle = ("sans-serif", 13).into_font().into();
+    let (mut x, y) = (70, (LEGEND_HEIGHT / 2) as i32);
+    for (label, c, cross) in entries {
+        let (w, _) = strip.estimate_text_size(label, &font).map_err(err(file))?;
+        if *cross {
+            strip.draw(&Cross::new((x + 12, y), 5, c.stroke_width(1))).map_err(err(file))?;
+        } else {
+            strip.draw(&PathElement::new([(x, y), (x + 24, y)], c.stroke_width(2))).map_err(err(file))?;
+        }
+        strip.draw(&Text::new(label.clone(), (x + 30, y - 7), font.clone())).map_err(err(file))?;
+        x += 30 + w as i32 + 28;
+    }
+    Ok(())
+}
+
+/// Tick labels for an axis over [lo, hi]: as many decimals as the tick step needs (plotters puts
+/// about ten ticks on an axis), and never "-0.0".
+fn axis_format(lo: f64, hi: f64) -> impl Fn(&f64) -> String {
+    let step = ((hi - lo).abs() / 10.0).max(1e-300);
+    let decimals = (-step.log10().floor()).clamp(0.0, 12.0) as usize;
+    move |v: &f64| {
+        let s = format!("{v:.decimals$}");
+        if s.trim_start_matches('-').bytes().all(|b| b == b'0' || b == b'.') {
+            s.trim_start_matches('-').to_string()
+        } else {
+            s
+        }
+    }
+}
+
 /// Renders [`contour`] into `file`.
 fn contour_to(file: &std::path::Path, title: &str, path: &dyn Path, traces: &[Trace]) -> Result<(), FormatError> {
-    let root = SVGBackend::new(file, (1200, 560)).into_drawing_area();
+    let root = SVGBackend::new(file, (1200, 580)).into_drawing_area();
     root.fill(&WHITE).map_err(err(file))?;
     let root = root.titled(title, ("sans-serif", 22)).map_err(err(file))?;
-    let (left, right) = root.split_horizontally(640);
+    let (strip, body) = root.split_vertically(LEGEND_HEIGHT);
+    let mut entries = vec![("desired path".to_string(), BLACK)];
+    entries.extend(traces.iter().enumerate().map(|(i, t)| (t.label.clone(), COLOURS[i % COLOURS.len()])));
+    legend_row(file, &strip, &entries)?;
+    let (left, right) = body.split_horizontally(640);
     let n = 4000;
     let desired: Vec<(f64, f64)> = (0..=n)
         .map(|i| {
@@ -78,71 +131,90 @@ fn contour_to(file: &std::path::Path, title: &str, path: &dyn Path, traces: &[Tr
             .y_label_area_size(50)
             .build_cartesian_2d((xc - half)..(xc + half), (yc - half)..(yc + half))
             .map_err(err(file))?;
-        chart.configure_mesh().x_desc("x (mm)").y_desc("y (mm)").draw().map_err(err(file))?;
+        let (fx, fy) = (axis_format(xc - half, xc + half), axis_format(yc - half, yc + half));
         chart
-            .draw_series(LineSeries::new(desired.iter().copied(), BLACK.stroke_width(2)))
-            .map_err(err(file))?
-            .label("desired path")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+            .configure_mesh()
+            .x_desc("x (mm)")
+            .y_desc("y (mm)")
+            .x_label_formatter(&fx)
+            .y_label_formatter(&fy)
+            .draw()
+            .map_err(err(file))?;
+        chart.draw_series(LineSeries::new(desired.iter().copied(), BLACK.stroke_width(2))).map_err(err(file))?;
         for (i, t) in traces.iter().enumerate() {
             let c = COLOURS[i % COLOURS.len()];
             chart
                 .draw_series(LineSeries::new(t.log.iter().map(|r| (r.position[0], r.position[1])), c.stroke_width(1)))
-                .map_err(err(file))?
-                .label(t.label.clone())
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c.stroke_width(2)));
+                .map_err(err(file))?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperLeft)
-            .draw()
-            .map_err(err(file))?;
     }
     root.present().map_err(err(file))
 }
 
-/// Renders [`time_series`] into `file`.
-fn time_series_to(
-    file: &std::path::Path,
-    title: &str,
-    y_desc: &str,
-    traces: &[Trace],
-    value: impl Fn(&StepRecord) -> f64,
-) -> Result<(), FormatError> {
-    let root = SVGBackend::new(file, (900, 420)).into_drawing_area();
+/// One line of a [`Panel`].
+struct Series {
+    label: String,
+    colour: RGBColor,
+    points: Vec<(f64, f64)>,
+}
+
+/// One chart against time, with its own y-range fitted to its data and its own legend row.
+struct Panel {
+    caption: String,
+    series: Vec<Series>,
+}
+
+/// Panels stacked vertically on a common time axis.
+fn panels_to(file: &std::path::Path, title: &str, y_desc: &str, panels: &[Panel]) -> Result<(), FormatError> {
+    let height = 50 + 320 * panels.len().max(1) as u32;
+    let root = SVGBackend::new(file, (900, height)).into_drawing_area();
     root.fill(&WHITE).map_err(err(file))?;
-    let t1 = traces.iter().filter_map(|t| t.log.last()).map(|r| r.t).fold(0.0, f64::max);
-    let ((_, _), (v0, v1)) = bounds(traces.iter().flat_map(|t| t.log.iter().map(|r| (r.t, value(r)))));
-    let pad = 0.05 * (v1 - v0).max(1e-9);
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 20))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(70)
-        .build_cartesian_2d(0.0..t1.max(1e-3), (v0 - pad)..(v1 + pad))
-        .map_err(err(file))?;
-    chart.configure_mesh().x_desc("time (s)").y_desc(y_desc).draw().map_err(err(file))?;
-    for (i, t) in traces.iter().enumerate() {
-        let c = COLOURS[i % COLOURS.len()];
+    let root = root.titled(title, ("sans-serif", 20)).map_err(err(file))?;
+    let t1 = panels.iter().flat_map(|p| &p.series).flat_map(|s| s.points.last()).map(|p| p.0).fold(1e-3, f64::max);
+    let fx = axis_format(0.0, t1);
+    for (area, panel) in root.split_evenly((panels.len().max(1), 1)).iter().zip(panels) {
+        let (strip, body) = area.split_vertically(LEGEND_HEIGHT);
+        let entries: Vec<(String, RGBColor)> = panel.series.iter().map(|s| (s.label.clone(), s.colour)).collect();
+        legend_row(file, &strip, &entries)?;
+        let (_, (v0, v1)) = bounds(panel.series.iter().flat_map(|s| s.points.iter().copied()));
+        let (v0, v1) = if v0.is_finite() && v1.is_finite() {
+            let pad = 0.05 * (v1 - v0).max(1e-12 * v1.abs().max(1e-300));
+            (v0 - pad, v1 + pad)
+        } else {
+            (-1.0, 1.0) // nothing finite to draw: an empty chart, not an error
+        };
+        let mut chart = ChartBuilder::on(&body)
+            .caption(&panel.caption, ("sans-serif", 15))
+            .margin(10)
+            .x_label_area_size(36)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..t1, v0..v1)
+            .map_err(err(file))?;
+        let fy = axis_format(v0, v1);
         chart
-            .draw_series(LineSeries::new(t.log.iter().map(|r| (r.t, value(r))), c.stroke_width(1)))
-            .map_err(err(file))?
-            .label(t.label.clone())
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c.stroke_width(2)));
+            .configure_mesh()
+            .x_desc("time (s)")
+            .y_desc(y_desc)
+            .x_label_formatter(&fx)
+            .y_label_formatter(&fy)
+            .draw()
+            .map_err(err(file))?;
+        for s in &panel.series {
+            chart
+                .draw_series(LineSeries::new(s.points.iter().copied(), s.colour.stroke_width(1)))
+                .map_err(err(file))?;
+        }
     }
-    chart.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).draw().map_err(err(file))?;
     root.present().map_err(err(file))
 }
 
 /// The contour: desired path and the traces (left, equal axes), and a zoomed panel around the
-/// point of the largest contouring error of the first trace (right).
+/// point of the largest contouring error of the first trace (right); the legend above both.
 pub fn contour(file: &std::path::Path, title: &str, path: &dyn Path, traces: &[Trace]) -> Result<(), FormatError> {
     crate::io::with_temporary(file, |tmp| contour_to(tmp, title, path, traces))
 }
 
-/// One quantity of the traces against time.
+/// One quantity of the traces against time, all in one chart.
 pub fn time_series(
     file: &std::path::Path,
     title: &str,
@@ -150,10 +222,46 @@ pub fn time_series(
     traces: &[Trace],
     value: impl Fn(&StepRecord) -> f64,
 ) -> Result<(), FormatError> {
-    crate::io::with_temporary(file, |tmp| time_series_to(tmp, title, y_desc, traces, value))
+    let series = traces
+        .iter()
+        .enumerate()
+        .map(|(i, t)| Series {
+            label: t.label.clone(),
+            colour: COLOURS[i % COLOURS.len()],
+            points: t.log.iter().map(|r| (r.t, value(r))).collect(),
+        })
+        .collect();
+    let panel = Panel { caption: String::new(), series };
+    crate::io::with_temporary(file, |tmp| panels_to(tmp, title, y_desc, &[panel]))
 }
 
-/// The four pictures of a set of runs: contour, contouring error, path speed, motor currents.
+/// One quantity of the traces against time, one panel per trace with its own scale (so that a
+/// trace a hundred times smaller than another is not a flat line beside it).
+pub fn time_series_panels(
+    file: &std::path::Path,
+    title: &str,
+    y_desc: &str,
+    traces: &[Trace],
+    value: impl Fn(&StepRecord) -> f64,
+) -> Result<(), FormatError> {
+    let panels: Vec<Panel> = traces
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let points: Vec<(f64, f64)> = t.log.iter().map(|r| (r.t, value(r))).collect();
+            let peak = points.iter().map(|p| p.1.abs()).fold(0.0, f64::max);
+            let decimals = (2.0 - peak.log10().floor()).clamp(0.0, 15.0) as usize; // three digits
+            Panel {
+                caption: format!("{}: largest magnitude {peak:.decimals$}", t.label),
+                series: vec![Series { label: t.label.clone(), colour: COLOURS[i % COLOURS.len()], points }],
+            }
+        })
+        .collect();
+    crate::io::with_temporary(file, |tmp| panels_to(tmp, title, y_desc, &panels))
+}
+
+/// The four pictures of a set of runs: contour, contouring error (a panel per run), path speed,
+/// motor currents (a panel per run).
 pub fn run_pictures(
     dir: &std::path::Path,
     title: &str,
@@ -164,46 +272,25 @@ pub fn run_pictures(
     let files: Vec<std::path::PathBuf> =
         ["contour.svg", "contour_error.svg", "path_speed.svg", "currents.svg"].iter().map(|f| dir.join(f)).collect();
     contour(&files[0], title, path, traces)?;
-    time_series(&files[1], "true contouring error ε^c of (3)", "ε^c (mm)", traces, |r| r.ec_true)?;
+    time_series_panels(&files[1], "true contouring error ε^c of (3), signed as in (3)", "ε^c (mm)", traces, |r| {
+        r.ec_true
+    })?;
     time_series(&files[2], "path speed v/Ts", "speed (mm/s)", traces, |r| r.v / ts)?;
-    let both: Vec<Trace> = traces
+    let currents: Vec<Panel> = traces
         .iter()
-        .flat_map(|t| {
-            [
-                Trace { label: format!("{}: i_x", t.label), log: t.log },
-                Trace { label: format!("{}: i_y", t.label), log: t.log },
-            ]
+        .map(|t| Panel {
+            caption: t.label.clone(),
+            series: (0..2)
+                .map(|axis| Series {
+                    label: format!("i_{} (motor {})", ["x", "y"][axis], ["x", "y"][axis]),
+                    colour: COLOURS[axis],
+                    points: t.log.iter().map(|r| (r.t, r.u[axis])).collect(),
+                })
+                .collect(),
         })
         .collect();
-    // i_x for even entries, i_y for odd
-    crate::io::with_temporary(&files[3], |cur| currents_to(cur, traces, &both))?;
+    crate::io::with_temporary(&files[3], |tmp| panels_to(tmp, "motor currents", "current (A)", &currents))?;
     Ok(files)
-}
-
-fn currents_to(cur: &std::path::Path, traces: &[Trace], both: &[Trace]) -> Result<(), FormatError> {
-    let cur = cur.to_path_buf();
-    let root = SVGBackend::new(&cur, (900, 420)).into_drawing_area();
-    root.fill(&WHITE).map_err(err(&cur))?;
-    let t1 = traces.iter().filter_map(|t| t.log.last()).map(|r| r.t).fold(0.0, f64::max);
-    let mut chart = ChartBuilder::on(&root)
-        .caption("motor currents", ("sans-serif", 20))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..t1.max(1e-3), -1.1..1.1)
-        .map_err(err(&cur))?;
-    chart.configure_mesh().x_desc("time (s)").y_desc("current (A)").draw().map_err(err(&cur))?;
-    for (i, t) in both.iter().enumerate() {
-        let c = COLOURS[i % COLOURS.len()];
-        let axis = i % 2;
-        chart
-            .draw_series(LineSeries::new(t.log.iter().map(move |r| (r.t, r.u[axis])), c.stroke_width(1)))
-            .map_err(err(&cur))?
-            .label(t.label.clone())
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c.stroke_width(2)));
-    }
-    chart.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).draw().map_err(err(&cur))?;
-    root.present().map_err(err(&cur))
 }
 
 /// The trade-off: max contouring error (log scale) against traversal time, one point per run,
@@ -281,44 +368,44 @@ pub fn block_norms(file: &std::path::Path, title: &str, series: &[BlockSeries]) 
 }
 
 fn block_norms_to(file: &std::path::Path, title: &str, series: &[BlockSeries]) -> Result<(), FormatError> {
-    let root = SVGBackend::new(file, (900, 480)).into_drawing_area();
+    let root = SVGBackend::new(file, (900, 500)).into_drawing_area();
     root.fill(&WHITE).map_err(err(file))?;
     let ((t0, t1), (v0, v1)) = bounds(series.iter().flat_map(|s| s.points.iter().copied()));
     if !(t0.is_finite() && t1.is_finite() && v0.is_finite() && v1.is_finite()) {
         return Err(FormatError::new(file.display().to_string(), "no blocks to draw"));
     }
+    let root = root.titled(title, ("sans-serif", 18)).map_err(err(file))?;
+    let (strip, body) = root.split_vertically(LEGEND_HEIGHT);
+    let entries: Vec<(String, RGBColor, bool)> =
+        series.iter().enumerate().map(|(i, s)| (s.label.clone(), COLOURS[i % COLOURS.len()], s.bound)).collect();
+    legend_row_marked(file, &strip, &entries)?;
     let pad = 0.05 * (v1 - v0).max(1e-9);
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 18))
+    let (x0, x1, y0, y1) = (t0 - 0.02, t1 + 0.02, v0 - pad, v1 + pad);
+    let mut chart = ChartBuilder::on(&body)
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(80)
-        .build_cartesian_2d((t0 - 0.02)..(t1 + 0.02), (v0 - pad)..(v1 + pad))
+        .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(err(file))?;
-    chart.configure_mesh().x_desc("time of the block start lN (s)").y_desc("‖ξ̃, θ‖_V").draw().map_err(err(file))?;
+    let (fx, fy) = (axis_format(x0, x1), axis_format(y0, y1));
+    chart
+        .configure_mesh()
+        .x_desc("time of the block start lN (s)")
+        .y_desc("‖ξ̃, θ‖_V")
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
+        .draw()
+        .map_err(err(file))?;
     for (i, s) in series.iter().enumerate() {
         let c = COLOURS[i % COLOURS.len()];
         if s.bound {
             chart
                 .draw_series(s.points.iter().map(|&(t, v)| Cross::new((t, v), 5, c.stroke_width(1))))
-                .map_err(err(file))?
-                .label(s.label.clone())
-                .legend(move |(x, y)| Cross::new((x + 10, y), 5, c.stroke_width(1)));
+                .map_err(err(file))?;
         } else {
-            chart
-                .draw_series(LineSeries::new(s.points.iter().copied(), c.stroke_width(2)))
-                .map_err(err(file))?
-                .label(s.label.clone())
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c.stroke_width(2)));
+            chart.draw_series(LineSeries::new(s.points.iter().copied(), c.stroke_width(2))).map_err(err(file))?;
             chart.draw_series(s.points.iter().map(|&(t, v)| Circle::new((t, v), 3, c.filled()))).map_err(err(file))?;
         }
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(err(file))?;
     root.present().map_err(err(file))
 }

@@ -5,50 +5,51 @@
 //! use mpcc::reference::{reference_path, TABLE_III};
 //! use mpcc::Path;
 //! assert_eq!(TABLE_III[0].max_contour_error, 0.932); // the paper's Table III, row 1
-//! assert!((reference_path().length() - 163.90).abs() < 0.01); // mm (spec/table3.md)
+//! assert!((reference_path().length() - 165.41).abs() < 0.01); // mm (spec/table3.md)
 //! ```
 
 use crate::controller::ControllerSettings;
 use crate::error::SetupError;
-use crate::path::{QuinticSpline, SplineOptions};
+use crate::path::{sample_segments, QuinticSpline, Segment, SplineOptions};
 use crate::simulation::{RunResult, SimulationSettings, Step};
+use std::f64::consts::{FRAC_PI_2, PI};
 
-/// Waypoints of the reference contour, mm (spec/table3.md, "Reference contour"): a machining
-/// test profile with straight runs, two tight 90° corners, a hairpin and a gentle S.
-pub const REFERENCE_WAYPOINTS: [[f64; 2]; 29] = [
-    [0.0, 0.0],
-    [10.0, 0.0],
-    [20.0, 0.0],
-    [27.0, 0.0],
-    [29.0, 0.2],
-    [29.8, 1.0],
-    [30.0, 3.0],
-    [30.0, 10.0],
-    [30.0, 16.0],
-    [30.6, 18.8],
-    [32.0, 20.0],
-    [33.4, 18.8],
-    [34.0, 16.0],
-    [34.0, 6.0],
-    [35.0, 2.0],
-    [38.0, 0.0],
-    [41.0, 2.0],
-    [42.0, 6.0],
-    [42.0, 18.0],
-    [42.3, 19.7],
-    [44.0, 20.0],
-    [52.0, 20.0],
-    [58.0, 24.0],
-    [60.0, 30.0],
-    [58.0, 36.0],
-    [52.0, 40.0],
-    [40.0, 40.0],
-    [30.0, 40.0],
-    [20.0, 40.0],
+/// The reference contour (spec/table3.md, "Reference contour"), mm: a machining test profile of
+/// lines and arcs — a 29 mm straight run, a 90° corner of radius 1 mm, a 17 mm straight, a hairpin
+/// 4 mm wide, a U-turn of radius 4 mm, a second 1 mm corner, a straight, a wide 180° arc of
+/// radius 10 mm and a 32 mm straight run back.
+pub const REFERENCE_CONTOUR: [Segment; 11] = [
+    Segment::Line { start: [0.0, 0.0], end: [29.0, 0.0] },
+    Segment::Arc { centre: [29.0, 1.0], radius: 1.0, start_angle: -FRAC_PI_2, sweep: FRAC_PI_2 },
+    Segment::Line { start: [30.0, 1.0], end: [30.0, 18.0] },
+    Segment::Arc { centre: [32.0, 18.0], radius: 2.0, start_angle: PI, sweep: -PI },
+    Segment::Line { start: [34.0, 18.0], end: [34.0, 6.0] },
+    Segment::Arc { centre: [38.0, 6.0], radius: 4.0, start_angle: PI, sweep: PI },
+    Segment::Line { start: [42.0, 6.0], end: [42.0, 19.0] },
+    Segment::Arc { centre: [43.0, 19.0], radius: 1.0, start_angle: PI, sweep: -FRAC_PI_2 },
+    Segment::Line { start: [43.0, 20.0], end: [52.0, 20.0] },
+    Segment::Arc { centre: [52.0, 30.0], radius: 10.0, start_angle: -FRAC_PI_2, sweep: PI },
+    Segment::Line { start: [52.0, 40.0], end: [20.0, 40.0] },
 ];
 
+/// Largest step between the samples of [`REFERENCE_CONTOUR`] that the spline interpolates, mm:
+/// the straights then deviate from their lines by ≤ 1.5 µm, a third of the (1000, 0.1) run's
+/// contouring error (spec/table3.md).
+pub const REFERENCE_SPACING: f64 = 0.25;
+
+/// The waypoints of the reference spline: [`REFERENCE_CONTOUR`] sampled at [`REFERENCE_SPACING`]
+/// (also `golden/vectors/reference_waypoints.csv`, for implementations without sin/cos
+/// agreeing to the last bit).
+pub fn reference_waypoints() -> Vec<[f64; 2]> {
+    match sample_segments(&REFERENCE_CONTOUR, REFERENCE_SPACING) {
+        Ok(w) => w,
+        // The segments are constants; tests/spec_path.rs builds them.
+        Err(e) => unreachable!("reference segments are valid: {e}"),
+    }
+}
+
 /// v_max of (4) for the reference runs, mm per sample (calibrated, spec/table3.md).
-pub const REFERENCE_V_MAX: f64 = 0.22;
+pub const REFERENCE_V_MAX: f64 = 0.225;
 
 /// One row of Table III.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -74,7 +75,7 @@ pub const PAPER_STEP_TIME: f64 = 0.19;
 
 /// The reference contour as an arc-length quintic spline.
 pub fn reference_path() -> QuinticSpline {
-    match QuinticSpline::through(&REFERENCE_WAYPOINTS, SplineOptions::default()) {
+    match QuinticSpline::through(&reference_waypoints(), SplineOptions::default()) {
         Ok(p) => p,
         // The waypoints are constants; every closed-loop test builds this path.
         Err(e) => unreachable!("reference waypoints are valid: {e}"),

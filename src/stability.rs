@@ -191,9 +191,10 @@ pub struct AuditReport {
 /// use mpcc::{stability, ContractionSettings, Discretisation, PlantParams};
 /// let path = mpcc::reference::reference_path();
 /// let model = PlantParams::table_ii().model(Discretisation::Zoh);
-/// let report = stability::audit(&model, &path, 50, 0.22, &ContractionSettings::paper());
+/// let v_max = mpcc::reference::REFERENCE_V_MAX;
+/// let report = stability::audit(&model, &path, 50, v_max, &ContractionSettings::paper());
 /// assert!(report.pass); // §IV's parameters satisfy Theorem 1 on the reference contour
-/// assert!((report.assumption4.g - 1.1665).abs() < 1e-4);
+/// assert!((report.assumption4.g - 0.9215).abs() < 1e-4); // spec/s3b-stability.md
 /// ```
 pub fn audit(
     model: &Model,

@@ -254,3 +254,94 @@ fn a_model_of_ones_own_runs_from_a_configuration() {
     assert_eq!(code, 2);
     assert!(err.contains("B is 3×2"), "{err}");
 }
+
+/// The text elements of an SVG written by plotters: (x, y, font size, anchor, content).
+fn svg_texts(svg: &str) -> Vec<(f64, f64, f64, String, String)> {
+    let attr = |tag: &str, name: &str| -> Option<String> {
+        let i = tag.find(&format!(" {name}=\""))? + name.len() + 3;
+        Some(tag[i..].split('"').next()?.to_string())
+    };
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|chunk| {
+            let (tag, rest) = chunk.split_once('>')?;
+            let content = rest.split("</text>").next()?.trim().to_string();
+            Some((
+                attr(tag, "x")?.parse().ok()?,
+                attr(tag, "y")?.parse().ok()?,
+                attr(tag, "font-size")?.parse().ok()?,
+                attr(tag, "text-anchor").unwrap_or_default(),
+                content,
+            ))
+        })
+        .collect()
+}
+
+/// The points of every polyline with more than two points (the data; axes and legend samples
+/// have two).
+fn svg_data_points(svg: &str) -> Vec<(f64, f64)> {
+    svg.split("<polyline")
+        .skip(1)
+        .filter_map(|c| c.split(" points=\"").nth(1)?.split('"').next().map(str::to_string))
+        .map(|pts| {
+            pts.split_whitespace()
+                .filter_map(|p| p.split_once(',').and_then(|(x, y)| Some((x.parse().ok()?, y.parse().ok()?))))
+                .collect::<Vec<(f64, f64)>>()
+        })
+        .filter(|v| v.len() > 2)
+        .flatten()
+        .collect()
+}
+
+/// What issue 15 asked of the figures: no "-0" tick label, and no legend entry over data (a
+/// legend label's box, its font size high and 0.7 font sizes per character wide — generous for
+/// sans-serif — contains no point of a data line).
+fn check_figure(file: &std::path::Path, legend: &[&str]) {
+    let svg = std::fs::read_to_string(file).unwrap();
+    let texts = svg_texts(&svg);
+    for (_, _, _, _, t) in &texts {
+        let negative_zero = t.starts_with('-') && t[1..].chars().all(|c| c == '0' || c == '.');
+        assert!(!negative_zero, "{}: tick label {t:?}", file.display());
+    }
+    let data = svg_data_points(&svg);
+    assert!(data.len() > 100, "{}: no data lines found", file.display());
+    let mut found = 0;
+    for (x, y, size, anchor, t) in texts.iter().filter(|t| legend.contains(&t.4.as_str())) {
+        assert_eq!(anchor, "start", "{t}");
+        let (x1, y1) = (x + 0.7 * size * t.chars().count() as f64, y + size);
+        let covered = data.iter().filter(|(px, py)| px >= x && *px <= x1 && py >= y && *py <= y1).count();
+        assert_eq!(covered, 0, "{}: legend {t:?} covers {covered} data points", file.display());
+        found += 1;
+    }
+    assert!(found >= legend.len(), "{}: legend entries {legend:?} not all found", file.display());
+}
+
+#[test]
+fn figures_keep_legends_off_the_data_and_show_each_setting_on_its_own_scale() {
+    let dir = std::env::temp_dir().join(format!("mpcc-cli-figures-{}", std::process::id()));
+    let (code, out, err) = mpcc(&["reproduce", "--backend", "riccati", "--quiet", "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}{err}");
+    let settings = ["q_c = 10, q_θ = 10", "q_c = 1000, q_θ = 0.1"];
+    check_figure(&dir.join("contour.svg"), &["desired path", settings[0], settings[1]]);
+    check_figure(&dir.join("contour_error.svg"), &settings);
+    check_figure(&dir.join("path_speed.svg"), &settings);
+    check_figure(&dir.join("currents.svg"), &["i_x (motor x)", "i_y (motor y)"]);
+    // one panel per setting: each has its own y axis label, so two
+    let svg = std::fs::read_to_string(dir.join("contour_error.svg")).unwrap();
+    assert_eq!(svg.matches(">\nε^c (mm)\n<").count() + svg.matches(">ε^c (mm)<").count(), 2, "panels");
+}
+
+#[test]
+fn contours_of_lines_and_arcs_run_and_a_gap_names_the_segment() {
+    let dir = std::env::temp_dir().join(format!("mpcc-cli-segments-{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    let (code, out, err) = mpcc(&["simulate", "--config", "configs/segments.toml", "--out", d]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("Completed"), "{out}");
+    let cfg = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/segments.toml")).unwrap();
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("gap.toml"), cfg.replace("start = [22.0, 2.0]", "start = [22.0, 2.5]")).unwrap();
+    let (code, _, err) = mpcc(&["simulate", "--config", dir.join("gap.toml").to_str().unwrap(), "--out", d]);
+    assert_eq!(code, 2);
+    assert!(err.contains("path.segments[2]") && err.contains("the end of segment 1"), "{err}");
+}

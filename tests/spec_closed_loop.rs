@@ -80,6 +80,17 @@ fn table_iii_is_reproduced_qualitatively_and_calibrated() {
     assert!((a.max_contour_error - a.max_contour_error_hat).abs() < 0.01 * a.max_contour_error);
 }
 
+#[test]
+fn the_table_iii_configurations_are_the_reference_settings() {
+    // `mpcc simulate --config configs/table3_*.toml` must run what `reproduce` runs
+    for (row, file) in TABLE_III.iter().zip(["table3_qc10_qt10.toml", "table3_qc1000_qt0.1.toml"]) {
+        let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("configs").join(file);
+        let cfg = RunConfig::read(&file).unwrap();
+        assert_eq!(cfg.controller, settings_for(row, &ReproduceOptions::default()), "{}", file.display());
+        assert!(matches!(cfg.path, mpcc::config::PathConfig::Reference));
+    }
+}
+
 /// The binding reference run (configs/contraction_binding.toml), computed once.
 fn binding_run() -> &'static (RunConfig, RunResult) {
     static RUN: OnceLock<(RunConfig, RunResult)> = OnceLock::new();

@@ -40,8 +40,9 @@ fn condensed_x(plan: &Plan) -> Vec<f64> {
 
 #[test]
 fn linearisation_11_12_is_exact_at_the_linearisation_point_and_first_order_near_it() {
+    // on the wide arc of the reference contour (centre (52, 30), radius 10), near (62, 30)
     let path = reference_path();
-    let (x, y, th) = (25.0, 0.4, path.theta_start() + 26.0);
+    let (x, y, th) = (61.6, 30.3, -47.7);
     let st = linearise_at(&path, x, y, th);
     let e = mpcc::contour::contour_errors(&path, x, y, th);
     let at = st.errors(x, y, th);
@@ -158,9 +159,16 @@ fn shift_drops_the_first_input_and_appends_zero() {
 
 #[test]
 fn procedure_1_converges_and_its_fixed_point_reproduces_itself() {
-    for row in 0..2 {
-        let (path, sim, s) = start(row);
-        let mut ctrl = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
+    // The reference contour starts with a 29 mm straight, longer than a horizon (50 × 0.225 mm),
+    // where (5)-(6) are linear in (x, y, θ) and the first linearisation is already exact; a
+    // start on an arc of radius 10 mm shows the iteration at work on a curved path.
+    let arc = mpcc::path::Arc::new([0.0, 10.0], 10.0, -std::f64::consts::FRAC_PI_2, std::f64::consts::PI).unwrap();
+    let cases: [(Box<dyn Path>, usize, bool); 3] =
+        [(Box::new(reference_path()), 0, true), (Box::new(reference_path()), 1, true), (Box::new(arc), 0, false)];
+    for (path, row, straight) in cases {
+        let (_, sim, s) = start(row);
+        let path: &dyn Path = path.as_ref();
+        let mut ctrl = Controller::new(path, sim.controller_model(), s.clone()).unwrap();
         let p0 = path.point(path.theta_start()).pos;
         let xi0 = sim.model.equilibrium(p0.x, p0.y);
         let th0 = path.theta_start();
@@ -168,21 +176,26 @@ fn procedure_1_converges_and_its_fixed_point_reproduces_itself() {
         assert!(report.converged, "row {row}: {:?}", report.iterations);
         let it = &report.iterations;
         assert!(it.len() >= 2 && it.len() <= 10, "row {row}: {} iterations", it.len());
-        // Newton-like: each step shrinks by at least 10× until the tolerance is met.
-        for w in it.windows(2) {
-            assert!(w[1].du < 0.1 * w[0].du || w[1].du <= s.procedure1.eps_u, "row {row}: {:?}", it);
+        // A contraction once in the basin: from the second step on, each shrinks by 5× or more
+        // (measured 13× on the arc; the first step from the zero plan only by 1.2×).
+        for w in it.windows(2).skip(1) {
+            assert!(w[1].du < 0.2 * w[0].du || w[1].du <= s.procedure1.eps_u, "row {row}: {:?}", it);
         }
         // J^a converges to J of (7) as the linearisation point converges.
         let last = it[it.len() - 1];
         assert_relative_eq!(last.cost_ltv, last.cost_true, max_relative = 1e-8);
-        // ... while the first linearisation (about the zero plan) is visibly inexact.
         let gap = |i: &mpcc::warm_start::Procedure1Iteration| (i.cost_ltv - i.cost_true).abs();
-        assert!(gap(&it[0]) > 100.0 * gap(&last), "row {row}: {:?} vs {:?}", it[0], last);
+        if straight {
+            // exact up to the spline's 1.5 µm deviation from its line (spec/table3.md)
+            assert!(gap(&it[0]) <= 1e-9 * it[0].cost_true.abs(), "row {row}: {:?}", it[0]);
+        } else {
+            // the first linearisation (about the zero plan) is visibly inexact on the arc
+            assert!(gap(&it[0]) > 100.0 * gap(&last) && gap(&it[0]) > 1e-3, "row {row}: {:?} vs {last:?}", it[0]);
+        }
         // The fixed point: linearising about it and solving returns it.
         let plan = ctrl.warm_start().clone();
         let prob = ctrl.problem(&xi0, th0, &plan);
-        let sol = mpcc::qp::ClarabelBackend::new(s.solver);
-        let mut b = sol;
+        let mut b = mpcc::qp::ClarabelBackend::new(s.solver);
         let again = mpcc::qp::QpBackend::solve(&mut b, &prob);
         let (du, dv) = again.plan.distance(&plan);
         assert!(du <= 10.0 * s.procedure1.eps_u && dv <= 10.0 * s.procedure1.eps_v, "row {row}: moved {du} {dv}");

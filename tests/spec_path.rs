@@ -174,3 +174,67 @@ fn bad_waypoints_are_rejected_with_field_names() {
         .to_string()
         .contains("max_knot_spacing"));
 }
+
+#[test]
+fn segment_distance_is_exact_on_both_sides_and_beyond_the_ends() {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    let line = Segment::Line { start: [0.0, 0.0], end: [4.0, 0.0] };
+    assert_eq!(line.distance([2.0, 0.5]), 0.5);
+    assert_eq!(line.distance([2.0, -0.5]), 0.5);
+    assert_eq!(line.distance([7.0, 4.0]), 5.0); // beyond the end: to (4, 0)
+    assert_eq!(line.length(), 4.0);
+    // quarter circle of radius 2 from angle π clockwise (sweep −π/2): (−2, 0) to (0, 2)
+    let arc = Segment::Arc { centre: [0.0, 0.0], radius: 2.0, start_angle: PI, sweep: -FRAC_PI_2 };
+    assert_relative_eq!(arc.distance([-3.0, 3.0]), 18f64.sqrt() - 2.0, epsilon = 1e-15);
+    assert_relative_eq!(arc.distance([-0.5, 0.5]), 2.0 - 0.5f64.sqrt(), epsilon = 1e-15);
+    // the point at angle −π/4 lies outside the swept angles: distance to the nearer end (−2, 0)
+    let q = [3.0 * (-PI / 4.0).cos(), 3.0 * (-PI / 4.0).sin()];
+    assert_relative_eq!(arc.distance(q), (q[0] + 2.0).hypot(q[1]).min(q[0].hypot(q[1] - 2.0)), epsilon = 1e-15);
+    assert!(arc.distance(q) > 1.0);
+    assert_relative_eq!(arc.at(1.0)[1], 2.0, epsilon = 1e-15);
+    assert_relative_eq!(arc.length(), PI, epsilon = 1e-15);
+}
+
+#[test]
+fn contours_of_segments_must_join_and_name_the_bad_segment() {
+    let a = Segment::Line { start: [0.0, 0.0], end: [1.0, 0.0] };
+    let gap = Segment::Line { start: [1.0, 1e-3], end: [2.0, 0.0] };
+    let e = sample_segments(&[a, gap], 0.1).unwrap_err().to_string();
+    assert!(e.contains("path.segments[1]") && e.contains("the end of segment 0"), "{e}");
+    let bad = Segment::Arc { centre: [0.0, 0.0], radius: -1.0, start_angle: 0.0, sweep: 1.0 };
+    let e = sample_segments(&[a, bad], 0.1).unwrap_err().to_string();
+    assert!(e.contains("path.segments[1].radius"), "{e}");
+    let e = sample_segments(&[a], 0.0).unwrap_err().to_string();
+    assert!(e.contains("path.spacing"), "{e}");
+    assert!(sample_segments(&[], 0.1).unwrap_err().to_string().contains("path.segments"));
+    // ⌈1 / 0.3⌉ = 4 equal steps, the joint once
+    let b = Segment::Line { start: [1.0, 0.0], end: [1.0, 1.0] };
+    let w = sample_segments(&[a, b], 0.3).unwrap();
+    assert_eq!(w.len(), 9);
+    assert_eq!(w[4], [1.0, 0.0]);
+    assert_eq!(w[2], [0.5, 0.0]);
+}
+
+/// The reference contour's spline follows its lines and arcs (spec/table3.md, "Reference
+/// contour"): the design requirement is that straights be straight at the scale of the accurate
+/// setting's contouring error (4 µm), so every segment within 2 µm (measured: 1.46 µm on the
+/// 1 mm corners' neighbours). The 29 waypoints used before deviated by up to 563 µm.
+#[test]
+fn reference_spline_follows_its_segments_within_two_microns() {
+    use mpcc::reference::{reference_path, REFERENCE_CONTOUR};
+    let fit = segment_fit(&reference_path(), &REFERENCE_CONTOUR, 200_000);
+    for (s, f) in REFERENCE_CONTOUR.iter().zip(&fit) {
+        assert!(f.max_distance < 2e-3, "{s:?}: {f:?}");
+        if let Segment::Arc { radius, .. } = s {
+            // C² cannot follow the curvature jump at a line-arc joint: the spline overshoots it by
+            // ≈ 14 % (Gibbs-like, measured 13-15 % at every spacing from 1 to 0.1 mm)
+            assert!(f.min_radius > 0.85 * radius && f.min_radius < *radius, "{s:?}: {f:?}");
+        }
+    }
+    // the deviation is the joints' smoothing and shrinks like h²: halving the spacing quarters it
+    let coarse =
+        QuinticSpline::through(&sample_segments(&REFERENCE_CONTOUR, 0.5).unwrap(), SplineOptions::default()).unwrap();
+    let worst = |f: &[SegmentFit]| f.iter().map(|f| f.max_distance).fold(0.0, f64::max);
+    let ratio = worst(&segment_fit(&coarse, &REFERENCE_CONTOUR, 200_000)) / worst(&fit);
+    assert!(ratio > 3.5 && ratio < 4.5, "h² ratio {ratio}");
+}

@@ -231,9 +231,9 @@ fn riccati_warm_starts_from_procedure_1_and_survives_an_iteration_cap() {
         let sum = &run.summary;
         assert!(sum.traversal_time.is_some(), "({}, {}): {:?}", row.q_c, row.q_theta, run.status);
         assert!(sum.solver_failures > 0 && sum.solver_failures < 30, "{} capped steps", sum.solver_failures);
-        // within 1 % of the uncapped Table III figures (0.9113 / 0.0044 mm): the fallback steps
-        // apply the previous plan, which is close to optimal
-        let reference = if row.q_c == 10.0 { 0.9113 } else { 0.0044 };
+        // within 1 % of the uncapped run: the fallback steps apply the previous plan, which is
+        // close to optimal
+        let reference = mpcc::reference::run_row(row, &opts).unwrap().summary.max_contour_error;
         assert!((sum.max_contour_error - reference).abs() <= 0.01 * reference + 1e-4, "{}", sum.max_contour_error);
     }
 }

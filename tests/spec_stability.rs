@@ -129,7 +129,7 @@ fn g_of_assumption_4_is_a_tight_upper_bound_on_splines_by_an_independent_computa
     let plant = PlantParams::table_ii();
     let eta = (1.0 + 1.0 / plant.tau.powi(2)).sqrt();
     for w in [
-        REFERENCE_WAYPOINTS.to_vec(),
+        reference_waypoints(),
         vec![[0.0, 0.0], [8.0, 5.0], [14.0, -5.0], [22.0, 2.5]],
         vec![[0.0, 0.0], [1.0, 3.0], [-2.0, 1.0], [0.5, -1.0]],
     ] {
@@ -185,8 +185,8 @@ fn theorem_1_holds_for_the_paper_parameters_on_the_reference_contour() {
     assert!(t.stable && t.condition1.pass && t.condition2.pass && t.remark3.pass, "{t:?}");
     // λ1 = √σ G N v / p and λ2 = √σ G N² v², recomputed by hand.
     let s = 1e-5f64.sqrt();
-    assert_relative_eq!(t.lemma1.lambda1, s * g * 50.0 * 0.22 / 100.0, max_relative = 1e-14);
-    assert_relative_eq!(t.lemma1.lambda2, s * g * 2500.0 * 0.22 * 0.22, max_relative = 1e-14);
+    assert_relative_eq!(t.lemma1.lambda1, s * g * 50.0 * REFERENCE_V_MAX / 100.0, max_relative = 1e-14);
+    assert_relative_eq!(t.lemma1.lambda2, s * g * 2500.0 * REFERENCE_V_MAX.powi(2), max_relative = 1e-14);
     assert_relative_eq!(t.condition1.margin, 1.0 - 0.997 - t.lemma1.lambda1, max_relative = 1e-12);
     // What α = 0.997, α̃ = 4.138 imply (spec/s3b-stability.md): G v_max < 1.897, G v_max² < 0.5234.
     let (gv, gv2) = implied_path_limits(50, &c);

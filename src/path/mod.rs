@@ -17,10 +17,12 @@
 mod arc;
 pub mod bound;
 mod line;
+mod segments;
 mod spline;
 
 pub use arc::Arc;
 pub use line::Line;
+pub use segments::{sample_segments, segment_fit, Segment, SegmentFit, JOIN_TOLERANCE};
 pub use spline::{QuinticSpline, SplineOptions};
 
 use nalgebra::{Matrix2, Vector2};
