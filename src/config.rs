@@ -143,6 +143,22 @@ fn at_line(e: crate::error::PathError, file: &str, lines: &[usize]) -> ConfigErr
 }
 
 impl PathConfig {
+    /// A one-line description for trajectory headers.
+    pub fn describe(&self) -> String {
+        match self {
+            PathConfig::Reference => crate::reference::REFERENCE_PATH_NAME.to_string(),
+            PathConfig::Line { start, end } => format!("line {start:?} to {end:?}"),
+            PathConfig::Arc { centre, radius, start_angle, sweep } => {
+                format!("arc about {centre:?}, radius {radius:?}, from {start_angle:?} rad, sweep {sweep:?} rad")
+            }
+            PathConfig::Spline { waypoints, .. } => format!("spline through {} waypoints", waypoints.len()),
+            PathConfig::Segments { segments, spacing, .. } => {
+                format!("spline through {} segments sampled every {spacing:?} mm", segments.len())
+            }
+            PathConfig::SplineFile { file, .. } => format!("spline through the waypoints of {file}"),
+        }
+    }
+
     /// Builds the path.
     pub fn build(&self) -> Result<Box<dyn Path>, ConfigError> {
         Ok(match self {
@@ -330,11 +346,10 @@ impl RunConfig {
     /// The header of the trajectory file `mpcc simulate` writes for this configuration, read from
     /// the file `name` (spec/golden-format.md).
     pub fn golden_header(&self, name: &str) -> std::collections::BTreeMap<String, String> {
-        let mut header = std::collections::BTreeMap::new();
-        header.insert("crate".to_string(), format!("mpcc {}", env!("CARGO_PKG_VERSION")));
-        header.insert("config".to_string(), name.to_string());
-        header.insert("discretisation".to_string(), self.discretisation.to_string());
-        header.insert("controller".to_string(), serde_json::to_string(&self.controller).unwrap_or_default());
-        header
+        let discretisation = match self.model {
+            Some(_) => "own model ([model])".to_string(),
+            None => self.discretisation.to_string(),
+        };
+        crate::golden::header(name, &self.path.describe(), &discretisation, self.ts(), &self.controller)
     }
 }

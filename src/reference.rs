@@ -139,18 +139,14 @@ pub fn run_row_observed(
     Ok(run.run_observed(observe))
 }
 
+/// The `path` header entry of the reference runs.
+pub const REFERENCE_PATH_NAME: &str = "reference contour (src/reference.rs, spec/table3.md)";
+
 /// The header of a golden file for one row (spec/golden-format.md).
 pub fn golden_header(row: &TableIIIRow, opts: &ReproduceOptions) -> std::collections::BTreeMap<String, String> {
-    let s = settings_for(row, opts);
-    let mut h = std::collections::BTreeMap::new();
-    h.insert("crate".into(), format!("mpcc {}", env!("CARGO_PKG_VERSION")));
-    h.insert("path".into(), "reference contour (src/reference.rs, spec/table3.md)".into());
-    h.insert("discretisation".into(), opts.discretisation.to_string());
-    h.insert("backend".into(), format!("{:?}", opts.backend).to_lowercase());
-    h.insert("q_c".into(), format!("{:?}", row.q_c));
-    h.insert("q_theta".into(), format!("{:?}", row.q_theta));
-    h.insert("controller".into(), serde_json::to_string(&s).unwrap_or_default());
-    h
+    let ts = crate::model::xy_table::PlantParams::table_ii().ts;
+    let discretisation = opts.discretisation.to_string();
+    crate::golden::header("mpcc reproduce", REFERENCE_PATH_NAME, &discretisation, ts, &settings_for(row, opts))
 }
 
 /// Finds the v_max at which the (q_c, q_θ) = (10, 10) run's traversal time is closest to

@@ -77,7 +77,7 @@ fn compare_matches_a_file_with_itself_and_finds_a_divergence() {
     std::fs::write(&p, lines.join("\n")).unwrap();
     let (code, out, _) = mpcc(&["compare", g, p.to_str().unwrap()]);
     assert_eq!(code, 1, "{out}");
-    assert!(out.contains("first divergence beyond tolerance at row 100"), "{out}");
+    assert!(out.contains("first divergence beyond tolerance at k = 100"), "{out}");
 }
 
 #[test]
@@ -89,7 +89,8 @@ fn simulate_export_qp_and_sweep_write_their_files() {
     assert!(out.contains("Completed") && out.contains("QCQP (20) solved 0, failed 0, infeasible 0"), "{out}");
     let t = mpcc::golden::Trajectory::read(&dir.join("circle.csv")).unwrap();
     assert!(t.rows.len() > 100);
-    assert!(t.contraction.iter().all(|c| c == "off"));
+    let (last, steps) = t.contraction.split_last().unwrap();
+    assert!(steps.iter().all(|c| c == "off") && last == "none", "{:?}", &t.contraction[t.contraction.len() - 3..]);
     let qp = dir.join("qp.json");
     let (code, out, err) =
         mpcc(&["export-qp", "--config", "configs/line.toml", "--step", "3", "--out", qp.to_str().unwrap()]);
@@ -344,4 +345,58 @@ fn contours_of_lines_and_arcs_run_and_a_gap_names_the_segment() {
     let (code, _, err) = mpcc(&["simulate", "--config", dir.join("gap.toml").to_str().unwrap(), "--out", d]);
     assert_eq!(code, 2);
     assert!(err.contains("path.segments[2]") && err.contains("the end of segment 1"), "{err}");
+}
+
+#[test]
+fn compare_reports_metrics_side_by_side_judges_by_them_and_speaks_json() {
+    let dir = std::env::temp_dir().join(format!("mpcc-cli-metrics-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let g = "golden/table3_qc10_qt10.csv";
+    // 0.01 A more current everywhere: the trajectories mismatch, the summary metrics agree
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/golden/table3_qc10_qt10.csv")).unwrap();
+    let mut past_columns = false;
+    let drift: Vec<String> = text
+        .lines()
+        .map(|l| {
+            if l.starts_with("k,") {
+                past_columns = true;
+                return l.to_string();
+            }
+            if !past_columns || l.starts_with('#') {
+                return l.to_string();
+            }
+            let mut c: Vec<String> = l.split(',').map(String::from).collect();
+            c[11] = format!("{:?}", c[11].parse::<f64>().unwrap() + 0.01);
+            c.join(",")
+        })
+        .collect();
+    let p = dir.join("drift.csv");
+    std::fs::write(&p, drift.join("\n")).unwrap();
+    let b = p.to_str().unwrap();
+    let (code, out, _) = mpcc(&["compare", g, b]);
+    assert_eq!(code, 1, "{out}");
+    assert!(out.contains("traversal_time_s") && out.contains("max_contour_error_mm") && out.contains("qcqp_solves"));
+    assert!(out.contains("first divergence beyond tolerance at k = 0"), "{out}");
+    let (code, out, _) = mpcc(&["compare", g, b, "--metrics"]);
+    assert_eq!(code, 0, "{out}");
+    assert!(out.trim_end().ends_with("MATCH (summary metrics)"), "{out}");
+    // a tighter rule than the data allow fails, naming the metric
+    let (code, out, _) = mpcc(&["compare", g, b, "--metrics", "--traversal-samples", "0", "--contour-error-rel", "0"]);
+    assert_eq!(code, 0, "identical metrics pass even at zero tolerance: {out}");
+    let (code, _, err) = mpcc(&["compare", g, b, "--metrics", "--contour-error-rel=-1"]);
+    assert!(code == 2 && err.contains("--contour-error-rel"), "{err}");
+    let (code, out, _) = mpcc(&["compare", g, b, "--json"]);
+    assert_eq!(code, 1);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!((v["pass"].as_bool(), v["mode"].as_str()), (Some(false), Some("trajectory")));
+    assert_eq!(v["comparison"]["first_divergence"], 0);
+    assert_eq!(v["metrics"][1]["metric"], "max_contour_error_mm");
+    assert_eq!(v["metrics"][1]["pass"], true);
+    let u = v["comparison"]["columns"].as_array().unwrap().iter().find(|c| c["column"] == "u_x").unwrap().clone();
+    assert!((u["max_abs"].as_f64().unwrap() - 0.01).abs() < 1e-12, "{u}");
+    let (code, out, _) = mpcc(&["compare", g, "golden/table3_qc1000_qt0.1.csv", "--metrics", "--json"]);
+    assert_eq!(code, 1);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["pass"], false);
+    assert!(v["verdict"].as_str().unwrap().contains("max_contour_error_mm"), "{}", v["verdict"]);
 }

@@ -76,7 +76,7 @@ fn compare_rejects_bad_tolerances_treats_nan_alike_and_reports_status_changes() 
     let (code, out, _) = mpcc(&["compare", g, st.to_str().unwrap()]);
     assert_eq!(code, 1, "{out}");
     assert!(
-        out.contains("MISMATCH: status differs first at row 0") && out.contains("numerical_error+fallback"),
+        out.contains("MISMATCH: status differs first at k = 0") && out.contains("numerical_error+fallback"),
         "{out}"
     );
     // 13: --quiet prints the verdict only

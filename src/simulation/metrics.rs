@@ -32,7 +32,10 @@ pub struct StepRecord {
     pub theta_r: f64,
     /// x_k, y_k (the model's position rows of ξ_k), mm.
     pub position: [f64; 2],
-    /// QP status of the solve at k ("end" rows: solved with 0 iterations).
+    /// Whether the controller stepped at k: false on the final row (θ_K ≥ −δ or the step cap),
+    /// where no QP is solved, the inputs are 0 and `status` means nothing.
+    pub stepped: bool,
+    /// QP status of the solve at k.
     pub status: QpStatus,
     /// Interior-point iterations at k.
     pub iterations: u32,

@@ -201,6 +201,7 @@ impl<'a> ClosedLoop<'a> {
             ec_true: pr.ec,
             theta_r: pr.theta_r,
             position: [x, y],
+            stepped: false,
             status: QpStatus::Solved,
             iterations: 0,
             fallback: false,
@@ -255,6 +256,7 @@ impl<'a> ClosedLoop<'a> {
         if let Some(mut r) = rec {
             r.u = out.u.iter().copied().collect();
             r.v = out.v;
+            r.stepped = true;
             r.status = out.status;
             r.iterations = out.iterations;
             r.fallback = out.fallback;

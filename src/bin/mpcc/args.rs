@@ -169,9 +169,10 @@ pub(crate) enum Command {
     ///
     /// Example: mpcc robustness
     Robustness,
-    /// Compare two trajectories in the golden format; exits 1 on mismatch.
+    /// Compare two trajectories in the golden format on the rows of equal k, and their summary
+    /// metrics side by side; exits 1 on mismatch.
     ///
-    /// Example: mpcc compare golden/table3_qc10_qt10.csv out/table3_qc10_qt10.csv
+    /// Example: mpcc compare golden/table3_qc10_qt10.csv out/table3_qc10_qt10.csv --metrics
     Compare {
         /// Reference trajectory.
         a: PathBuf,
@@ -180,8 +181,22 @@ pub(crate) enum Command {
         /// One absolute tolerance for every column (default: per-column, spec/golden-format.md).
         #[arg(long)]
         tol: Option<f64>,
-        /// Allowed difference in row count.
+        /// Allowed difference in the first and in the last k.
         #[arg(long, default_value_t = 0)]
         row_tol: usize,
+        /// Judge by the summary metrics instead of the trajectories (for implementations whose
+        /// trajectories legitimately drift apart): traversal time within --traversal-samples
+        /// samples, max |ε^c| within --contour-error-rel, final θ within δ, steps within 1.
+        #[arg(long)]
+        metrics: bool,
+        /// Metric rule: largest traversal-time difference, in samples.
+        #[arg(long, default_value_t = 1.0)]
+        traversal_samples: f64,
+        /// Metric rule: largest relative difference of max |ε^c|.
+        #[arg(long, default_value_t = 0.01)]
+        contour_error_rel: f64,
+        /// Print the whole report as JSON.
+        #[arg(long)]
+        json: bool,
     },
 }

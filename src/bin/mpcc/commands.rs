@@ -4,7 +4,7 @@ use crate::args::{Backend, Disc};
 use crate::output::{output_dir, write, CliError, Progress};
 use mpcc::config::RunConfig;
 use mpcc::error::{ConfigError, OutOfRange};
-use mpcc::golden::{compare, default_tolerance, Trajectory};
+use mpcc::golden::Trajectory;
 use mpcc::reference::{golden_header, ReproduceOptions, PAPER_STEP_TIME, TABLE_III};
 use mpcc::simulation::RunStatus;
 use std::path::PathBuf;
@@ -121,45 +121,6 @@ pub(crate) fn reproduce(
         );
     }
     Ok(runs.iter().all(|r| r.status == RunStatus::Completed))
-}
-
-pub(crate) fn compare_cmd(
-    a: PathBuf,
-    b: PathBuf,
-    tol: Option<f64>,
-    row_tol: usize,
-    quiet: bool,
-) -> Result<bool, CliError> {
-    if let Some(t) = tol {
-        mpcc::golden::check_tolerance("--tol", t)?;
-    }
-    let ta = Trajectory::read(&a)?;
-    let tb = Trajectory::read(&b)?;
-    let c = compare(&ta, &tb, |col| tol.unwrap_or_else(|| default_tolerance(col)));
-    if !quiet {
-        println!("rows: {} vs {}", c.rows.0, c.rows.1);
-        println!("{:>8} {:>14} {:>8} {:>10} {:>10}", "column", "max |a-b|", "at row", "tol", "first >tol");
-        for d in &c.columns {
-            let f = d.first_divergence.map_or("-".to_string(), |i| i.to_string());
-            println!("{:>8} {:>14.3e} {:>8} {:>10.1e} {:>10}", d.column, d.max_abs, d.at_row, d.tol, f);
-        }
-        for t in c.text.iter().take(5) {
-            println!("row {}: {} `{}` vs `{}`", t.row, t.column, t.a, t.b);
-        }
-        if c.text.len() > 5 {
-            println!("… {} rows with status or contraction differences in all", c.text.len());
-        }
-    }
-    let ok = c.matches(row_tol);
-    match (c.first_divergence, c.text.first()) {
-        (Some(i), _) => println!("MISMATCH: first divergence beyond tolerance at row {i}"),
-        (None, Some(t)) => println!("MISMATCH: {} differs first at row {}", t.column, t.row),
-        (None, None) if !ok => {
-            println!("MISMATCH: row counts {} and {} differ by more than {row_tol}", c.rows.0, c.rows.1)
-        }
-        (None, None) => println!("MATCH"),
-    }
-    Ok(ok)
 }
 
 fn read_config(config: Option<&PathBuf>) -> Result<RunConfig, ConfigError> {

@@ -4,11 +4,13 @@
 
 mod args;
 mod commands;
+mod compare;
 mod output;
 
 use args::{Cli, Command};
 use clap::Parser;
 use commands::*;
+use compare::{compare_cmd, CompareArgs};
 use mpcc::reference::TABLE_III;
 use mpcc::Discretisation;
 use output::CliError;
@@ -45,7 +47,10 @@ fn main() -> ExitCode {
                 })
                 .map_err(CliError::from)
         }),
-        Command::Compare { a, b, tol, row_tol } => compare_cmd(a, b, tol, row_tol, cli.quiet),
+        Command::Compare { a, b, tol, row_tol, metrics, traversal_samples, contour_error_rel, json } => {
+            let rules = mpcc::golden::MetricRules { traversal_samples, contour_error_rel, ..Default::default() };
+            compare_cmd(CompareArgs { a, b, tol, row_tol, metrics: metrics.then_some(rules), json, quiet: cli.quiet })
+        }
         Command::Audit { config, json } => audit(config, json, cli.quiet),
         Command::Bench { no_horizons, repeats } => bench(no_horizons, repeats),
         Command::Robustness => robustness(),

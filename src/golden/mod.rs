@@ -1,0 +1,177 @@
+//! The golden trajectory format (spec/golden-format.md): CSV with `#` header lines, lossless
+//! floats (Rust's shortest round-trip formatting), one row per time step keyed by `k`; and the
+//! comparison of two such files ([`compare`], [`compare_metrics`]).
+//!
+//! ```
+//! use mpcc::golden::{compare, default_tolerance, Trajectory};
+//! let file = concat!(env!("CARGO_MANIFEST_DIR"), "/golden/table3_qc10_qt10.csv");
+//! let gold = Trajectory::read(std::path::Path::new(file))?;
+//! let c = compare(&gold, &gold, default_tolerance);
+//! assert!(c.matches(0));
+//! assert_eq!(gold.column("theta").map(|t| t.len()), Some(gold.rows.len()));
+//! # Ok::<(), mpcc::error::FormatError>(())
+//! ```
+
+mod compare;
+mod csv;
+
+pub use compare::{
+    compare, compare_metrics, default_tolerance, ColumnDiff, Comparison, MetricDiff, MetricRules, Metrics, TextDiff,
+};
+
+use crate::simulation::StepRecord;
+use std::collections::BTreeMap;
+
+/// Format version written in the first line; versions 1 and 2 are read too.
+pub const FORMAT_VERSION: u32 = 3;
+
+/// The numeric columns, in the order mpcc writes them.
+pub const COLUMNS: [&str; NCOL] = [
+    "k", "t", "x", "y", "psi_x", "dpsi_x", "dphi_x", "psi_y", "dpsi_y", "dphi_y", "theta", "u_x", "u_y", "v", "ec_hat",
+    "el_hat", "ec_true", "theta_r",
+];
+
+/// Number of numeric columns.
+pub const NCOL: usize = 18;
+
+/// The columns every file must have (spec/golden-format.md, "Columns").
+pub const REQUIRED: [&str; 9] = ["k", "t", "x", "y", "theta", "u_x", "u_y", "v", "ec_true"];
+
+/// The text columns (optional): the QP status and the contraction outcome of each step.
+pub const TEXT_COLUMNS: [&str; 2] = ["status", "contraction"];
+
+/// The `status` values: a [`crate::qp::QpStatus`], optionally with `+fallback` when the fallback
+/// plan was applied, or `none` on the final row, where no QP is solved.
+pub const STATUSES: [&str; 7] =
+    ["solved", "almost_solved", "max_iterations", "infeasible", "numerical_error", "invalid_data", "none"];
+
+/// The `contraction` values: a [`crate::controller::ContractionOutcome`] name, or `none` on the
+/// final row.
+pub const CONTRACTION_VALUES: [&str; 7] =
+    ["off", "qp_failed", "satisfied_by_qp", "qcqp_solved", "qcqp_failed", "infeasible", "none"];
+
+/// The value of `status` and `contraction` on the final row.
+pub const FINAL_ROW: &str = "none";
+
+/// A trajectory read from or written to the golden format.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Trajectory {
+    /// Header entries (`# key: value`).
+    pub header: BTreeMap<String, String>,
+    /// Rows of [`COLUMNS`] values; NaN in the columns the file does not have.
+    pub rows: Vec<[f64; NCOL]>,
+    /// Which of [`COLUMNS`] the file has.
+    pub present: [bool; NCOL],
+    /// The `status` column (empty when the file has none).
+    pub status: Vec<String>,
+    /// The `contraction` column (empty when the file has none).
+    pub contraction: Vec<String>,
+    /// Columns of the file that are not part of the format, ignored.
+    pub ignored: Vec<String>,
+}
+
+/// Whether a `status` value is in the vocabulary ([`STATUSES`], with `+fallback` allowed).
+pub fn valid_status(s: &str) -> bool {
+    let base = s.strip_suffix("+fallback").unwrap_or(s);
+    STATUSES.contains(&base) && !(base == FINAL_ROW && s != base)
+}
+
+impl Trajectory {
+    /// Builds a trajectory from a step log with the given header entries. The state columns are
+    /// those of the XY table's ξ of (33); a model with other states fills the first of them (NaN
+    /// where it has fewer).
+    pub fn from_log(log: &[StepRecord], header: BTreeMap<String, String>) -> Self {
+        let mut t = Trajectory { header, present: [true; NCOL], ..Default::default() };
+        for r in log {
+            let mut row = [0.0; NCOL];
+            row[0] = r.k as f64;
+            row[1] = r.t;
+            for (j, cell) in row[2..10].iter_mut().enumerate() {
+                *cell = r.xi.get(j).copied().unwrap_or(f64::NAN);
+            }
+            row[10] = r.theta;
+            row[11] = r.u.first().copied().unwrap_or(f64::NAN);
+            row[12] = r.u.get(1).copied().unwrap_or(f64::NAN);
+            row[13] = r.v;
+            row[14] = r.ec_hat;
+            row[15] = r.el_hat;
+            row[16] = r.ec_true;
+            row[17] = r.theta_r;
+            t.rows.push(row);
+            if r.stepped {
+                let fallback = if r.fallback { "+fallback" } else { "" };
+                t.status.push(format!("{}{fallback}", r.status));
+                t.contraction.push(r.contraction.name().to_string());
+            } else {
+                t.status.push(FINAL_ROW.to_string());
+                t.contraction.push(FINAL_ROW.to_string());
+            }
+        }
+        t
+    }
+
+    /// Reads a golden CSV file.
+    pub fn read(path: &std::path::Path) -> Result<Self, crate::error::FormatError> {
+        let name = path.display().to_string();
+        let text =
+            std::fs::read_to_string(path).map_err(|e| crate::error::FormatError::new(name.clone(), e.to_string()))?;
+        Self::from_csv(&text, &name)
+    }
+
+    /// The values of one column (NaN where the file does not have it).
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let j = COLUMNS.iter().position(|c| *c == name)?;
+        Some(self.rows.iter().map(|r| r[j]).collect())
+    }
+
+    /// Whether the file has the column `name` (numeric or text).
+    pub fn has(&self, name: &str) -> bool {
+        match name {
+            "status" => !self.status.is_empty(),
+            "contraction" => !self.contraction.is_empty(),
+            _ => COLUMNS.iter().position(|c| *c == name).is_some_and(|j| self.present[j]),
+        }
+    }
+
+    /// The range of k, (first, last).
+    pub fn k_range(&self) -> (i64, i64) {
+        let k = |r: Option<&[f64; NCOL]>| r.map_or(0, |r| r[0] as i64);
+        (k(self.rows.first()), k(self.rows.last()))
+    }
+}
+
+/// The header every mpcc command writes (spec/golden-format.md, "Header"): `crate`, `source`
+/// (the command or configuration file), `path`, `discretisation`, `ts`, `backend`, `horizon`,
+/// `q_c`, `q_theta`, `v_max` and `controller` (all settings as one-line JSON).
+pub fn header(
+    source: &str,
+    path: &str,
+    discretisation: &str,
+    ts: f64,
+    settings: &crate::controller::ControllerSettings,
+) -> BTreeMap<String, String> {
+    let mut h = BTreeMap::new();
+    let mut put = |k: &str, v: String| h.insert(k.to_string(), v);
+    put("crate", format!("mpcc {}", env!("CARGO_PKG_VERSION")));
+    put("source", source.to_string());
+    put("path", path.to_string());
+    put("discretisation", discretisation.to_string());
+    put("ts", format!("{ts:?}"));
+    put("backend", format!("{:?}", settings.backend).to_lowercase());
+    put("horizon", settings.horizon.to_string());
+    put("q_c", format!("{:?}", settings.weights.q_c));
+    put("q_theta", format!("{:?}", settings.weights.q_theta));
+    put("v_max", format!("{:?}", settings.v_max));
+    put("controller", serde_json::to_string(settings).unwrap_or_default());
+    h
+}
+
+/// The header keys [`header`] writes (the file lists them in alphabetical order).
+pub const HEADER_KEYS: [&str; 11] =
+    ["crate", "source", "path", "discretisation", "ts", "backend", "horizon", "q_c", "q_theta", "v_max", "controller"];
+
+/// Checks a comparison tolerance: finite and ≥ 0 (a NaN tolerance would make every comparison
+/// false, i.e. a silent MATCH).
+pub fn check_tolerance(name: &str, tol: f64) -> Result<(), crate::error::OutOfRange> {
+    crate::error::require_nonnegative(name, tol)
+}

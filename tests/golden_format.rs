@@ -1,0 +1,190 @@
+//! The golden trajectory format as spec/golden-format.md states it: the worked example on that
+//! page, rows keyed by k, required and optional columns, the vocabularies, and the comparison of
+//! summary metrics.
+
+use mpcc::config::RunConfig;
+use mpcc::golden::{compare, compare_metrics, default_tolerance, MetricRules, Trajectory, COLUMNS};
+use std::path::PathBuf;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The ```csv blocks of spec/golden-format.md.
+fn spec_examples() -> Vec<String> {
+    let text = std::fs::read_to_string(root().join("spec/golden-format.md")).unwrap();
+    text.split("```csv\n").skip(1).map(|b| b.split("```").next().unwrap().to_string()).collect()
+}
+
+fn gold() -> (String, Trajectory) {
+    let text = std::fs::read_to_string(root().join("golden/table3_qc10_qt10.csv")).unwrap();
+    let t = Trajectory::from_csv(&text, "gold").unwrap();
+    (text, t)
+}
+
+/// The golden text with `f(column index, cells)` applied to every data row.
+fn edit(text: &str, f: impl Fn(&mut Vec<String>)) -> String {
+    let mut seen_columns = false;
+    text.lines()
+        .map(|l| {
+            if l.starts_with('#') || !seen_columns {
+                seen_columns |= !l.starts_with('#');
+                return l.to_string();
+            }
+            let mut cells: Vec<String> = l.split(',').map(String::from).collect();
+            f(&mut cells);
+            cells.join(",")
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+fn col(name: &str) -> usize {
+    COLUMNS.iter().position(|c| *c == name).unwrap()
+}
+
+#[test]
+fn the_worked_example_is_what_simulate_writes_and_compares_as_stated() {
+    let blocks = spec_examples();
+    assert_eq!(blocks.len(), 2, "spec/golden-format.md has two csv examples");
+    let full = Trajectory::from_csv(&blocks[0], "spec example 1").unwrap();
+    let minimal = Trajectory::from_csv(&blocks[1], "spec example 2").unwrap();
+    assert_eq!(full.rows.len(), 5);
+    // the first block is what `mpcc simulate --config configs/golden_example.toml` writes today
+    let file = root().join("configs/golden_example.toml");
+    let cfg = RunConfig::read(&file).unwrap();
+    let path = cfg.path.build().unwrap();
+    let run = cfg.closed_loop(path.as_ref()).unwrap().run();
+    let ours = Trajectory::from_log(&run.log, cfg.golden_header("configs/golden_example.toml"));
+    let exact = compare(&full, &ours, |_| 0.0);
+    assert!(exact.matches(0), "{exact:?}");
+    assert_eq!(ours.to_csv().trim(), blocks[0].trim(), "the spec's example is out of date");
+    // the final row: inputs 0, status none
+    assert_eq!((full.status[4].as_str(), full.contraction[4].as_str()), ("none", "none"));
+    assert_eq!(full.rows[4][col("u_x")], 0.0);
+    // the minimal third-party form matches it under the default tolerances, as stated
+    let c = compare(&full, &minimal, default_tolerance);
+    assert!(c.matches(0), "{c:?}");
+    assert_eq!(c.only_in.0.len(), 10, "{:?}", c.only_in);
+    let theta = c.columns.iter().find(|d| d.column == "theta").unwrap();
+    assert!(theta.max_abs > 1e-8 && theta.max_abs < 1e-7, "stated: 5e-8 mm, {}", theta.max_abs);
+    // and --metrics says MISMATCH: the run stops at the step cap
+    let m = compare_metrics(&full, &minimal, &MetricRules::default());
+    assert_eq!(m[0].pass, Some(false));
+}
+
+#[test]
+fn rows_are_matched_by_k_and_a_range_difference_is_reported() {
+    let (text, g) = gold();
+    // a log that starts at k = 1 (the row k = 0 dropped)
+    let mut lines: Vec<&str> = text.lines().collect();
+    let first = lines.iter().position(|l| l.starts_with("k,")).unwrap() + 1;
+    lines.remove(first);
+    let late = Trajectory::from_csv(&lines.join("\n"), "late").unwrap();
+    let c = compare(&g, &late, default_tolerance);
+    assert_eq!(c.first_divergence, None, "aligned by k, the common rows agree");
+    assert_eq!(c.common_rows, g.rows.len() - 1);
+    assert!(!c.matches(0) && c.matches(1));
+    assert!(c.rows_message().contains("b has k = 1..759 (759 rows)"), "{}", c.rows_message());
+    // aligning by index instead would have shifted every row by one sample
+    let shifted = edit(&text, |cells| {
+        let k: i64 = cells[0].parse().unwrap();
+        cells[0] = (k + 1).to_string();
+    });
+    let c = compare(&g, &Trajectory::from_csv(&shifted, "shifted").unwrap(), default_tolerance);
+    assert_eq!(c.first_divergence, Some(1), "{:?}", c.first_divergence);
+}
+
+#[test]
+fn t_is_compared_with_a_tolerance_and_ec_true_with_its_sign() {
+    let (text, g) = gold();
+    // t accumulated by t += Ts: 1e-16-level differences, within the 1e-9 s tolerance
+    let acc = std::cell::Cell::new(0.0f64);
+    let accumulated = edit(&text, |cells| {
+        cells[1] = format!("{:?}", acc.get());
+        acc.set(acc.get() + 0.001);
+    });
+    let c = compare(&g, &Trajectory::from_csv(&accumulated, "acc").unwrap(), default_tolerance);
+    let t = c.columns.iter().find(|d| d.column == "t").unwrap();
+    assert!(t.max_abs > 0.0 && c.matches(0), "{t:?}");
+    // an unsigned distance in ec_true is a mismatch where the stage is on the left of the path
+    let unsigned = edit(&text, |cells| {
+        let e: f64 = cells[col("ec_true")].parse().unwrap();
+        cells[col("ec_true")] = format!("{:?}", e.abs());
+    });
+    let c = compare(&g, &Trajectory::from_csv(&unsigned, "abs").unwrap(), default_tolerance);
+    let e = c.columns.iter().find(|d| d.column == "ec_true").unwrap();
+    let worst_left = g.column("ec_true").unwrap().iter().copied().fold(0.0, f64::min);
+    assert!(e.first_divergence.is_some() && (e.max_abs - 2.0 * worst_left.abs()).abs() < 1e-12, "{e:?}");
+}
+
+#[test]
+fn only_the_required_columns_are_needed_and_bad_files_are_refused_at_the_line() {
+    let ok = "# mpcc golden trajectory, format 3\nv,u_y,u_x,theta,y,x,t,k,ec_true,extra\n\
+              0.1,0,0.5,-1,0,0,0,0,0,7\n0,0,0,-0.9,0,0.01,0.001,1,0.002,7\n";
+    let t = Trajectory::from_csv(ok, "ok").unwrap();
+    assert_eq!(t.ignored, vec!["extra".to_string()]);
+    assert!(t.has("ec_true") && !t.has("theta_r") && !t.has("status"));
+    assert_eq!(t.rows[1][col("x")], 0.01);
+    assert!(t.rows[1][col("psi_x")].is_nan());
+    let err = |text: &str| Trajectory::from_csv(text, "f.csv").unwrap_err().to_string();
+    let head = "# mpcc golden trajectory, format 3\n";
+    let e = err(&format!("{head}k,t,x,y,theta,u_x,u_y,v\n0,0,0,0,-1,0,0,0\n"));
+    assert!(e.contains("f.csv") && e.contains("line 2") && e.contains("ec_true"), "{e}");
+    let e = err(&format!("{head}k,t,x,y,theta,u_x,u_y,v,ec_true,x\n"));
+    assert!(e.contains("`x` appears twice"), "{e}");
+    let cols = "k,t,x,y,theta,u_x,u_y,v,ec_true,status\n";
+    let e = err(&format!("{head}{cols}0,0,0,0,-1,0,0,0,0,OSQP_SOLVED\n"));
+    assert!(e.contains("line 3, column") && e.contains("OSQP_SOLVED") && e.contains("almost_solved"), "{e}");
+    let e = err(&format!("{head}{cols}1,0,0,0,-1,0,0,0,0,solved\n1,0,0,0,-1,0,0,0,0,solved\n"));
+    assert!(e.contains("line 4") && e.contains("strictly increasing"), "{e}");
+    let e = err(&format!("{head}{cols}0.5,0,0,0,-1,0,0,0,0,solved\n"));
+    assert!(e.contains("not a non-negative integer"), "{e}");
+    let e = err(&format!("{head}{cols}0,0,,0,-1,0,0,0,0,solved\n"));
+    assert!(e.contains("empty cell in the required column `x`"), "{e}");
+    let e = err(&format!("{head}{cols}0,0,0,0,-1,0,0,0,0,none+fallback\n"));
+    assert!(e.contains("none+fallback"), "{e}");
+    assert!(err("k,t\n").contains("first line"));
+    // the mpcc-written golden round-trips exactly
+    let (_, g) = gold();
+    assert_eq!(Trajectory::from_csv(&g.to_csv(), "again").unwrap(), g);
+}
+
+#[test]
+fn metrics_pass_where_trajectories_drift_and_fail_on_a_wrong_metric() {
+    let (text, g) = gold();
+    let rules = MetricRules::default();
+    let verdict = |t: &str| {
+        let b = Trajectory::from_csv(t, "b").unwrap();
+        let m = compare_metrics(&g, &b, &rules);
+        let failed: Vec<&str> = m.iter().filter(|d| d.pass == Some(false)).map(|d| d.metric).collect();
+        (compare(&g, &b, default_tolerance).matches(0), failed)
+    };
+    // currents 0.01 A off everywhere: the trajectory check fails, the metrics hold
+    let drift = edit(&text, |cells| {
+        let u: f64 = cells[col("u_x")].parse().unwrap();
+        cells[col("u_x")] = format!("{:?}", u + 0.01);
+    });
+    assert_eq!(verdict(&drift), (false, vec![]));
+    // max |ε^c| 5 % high: only that metric fails
+    let worse = edit(&text, |cells| {
+        let e: f64 = cells[col("ec_true")].parse().unwrap();
+        cells[col("ec_true")] = format!("{:?}", 1.05 * e);
+    });
+    assert_eq!(verdict(&worse).1, vec!["max_contour_error_mm"]);
+    // two samples slower (t stretched by 761/759): traversal fails, 1 sample is allowed
+    for (scale, fails) in [(761.0 / 759.0, true), (760.0 / 759.0, false)] {
+        let slow = edit(&text, |cells| {
+            let t: f64 = cells[1].parse().unwrap();
+            cells[1] = format!("{:?}", t * scale);
+        });
+        assert_eq!(verdict(&slow).1.contains(&"traversal_time_s"), fails, "scale {scale}");
+    }
+    // an incomplete run has no traversal time
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines.truncate(lines.len() - 3);
+    assert!(verdict(&lines.join("\n")).1.contains(&"traversal_time_s"));
+    let m = compare_metrics(&g, &g, &rules);
+    assert!(m.iter().all(|d| d.pass != Some(false)) && m.len() == 6, "{m:?}");
+    assert_eq!(m[0].a, Some(0.759));
+}
