@@ -61,6 +61,7 @@
 pub mod bench;
 #[cfg(feature = "cli")]
 pub mod config;
+pub mod conformance;
 pub mod contour;
 pub mod contraction;
 pub mod controller;

@@ -169,6 +169,14 @@ pub(crate) enum Command {
     ///
     /// Example: mpcc robustness
     Robustness,
+    /// Per-equation conformance vectors (spec/conformance.md): write them, write mpcc's own
+    /// answers as a template, or check another implementation's answers.
+    ///
+    /// Example: mpcc conformance check my_answers/
+    Conformance {
+        #[command(subcommand)]
+        action: ConformanceAction,
+    },
     /// Compare two trajectories in the golden format on the rows of equal k, and their summary
     /// metrics side by side; exits 1 on mismatch.
     ///
@@ -196,6 +204,35 @@ pub(crate) enum Command {
         #[arg(long, default_value_t = 0.01)]
         contour_error_rel: f64,
         /// Print the whole report as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// `mpcc conformance`.
+#[derive(Subcommand)]
+pub(crate) enum ConformanceAction {
+    /// Compute the vectors and write them as DIR/<name>.json (golden/vectors is this for the
+    /// current code), with DIR/reference_waypoints.csv.
+    Write {
+        /// Output folder.
+        #[arg(default_value = "golden/vectors")]
+        dir: PathBuf,
+    },
+    /// Write mpcc's own answers as DIR/<name>.json: the template of an answer file.
+    Answers {
+        /// Output folder.
+        dir: PathBuf,
+    },
+    /// Check the answers DIR/<name>.json of another implementation: pass or fail per vector with
+    /// the size of the miss; exits 1 if any answered vector fails or none is answered.
+    Check {
+        /// Folder of answer files.
+        dir: PathBuf,
+        /// Read the vectors from this folder (default: compute them, as golden/vectors holds).
+        #[arg(long)]
+        vectors: Option<PathBuf>,
+        /// Print the verdicts as JSON.
         #[arg(long)]
         json: bool,
     },

@@ -5,6 +5,7 @@
 mod args;
 mod commands;
 mod compare;
+mod conformance;
 mod output;
 
 use args::{Cli, Command};
@@ -51,6 +52,7 @@ fn main() -> ExitCode {
             let rules = mpcc::golden::MetricRules { traversal_samples, contour_error_rel, ..Default::default() };
             compare_cmd(CompareArgs { a, b, tol, row_tol, metrics: metrics.then_some(rules), json, quiet: cli.quiet })
         }
+        Command::Conformance { action } => conformance::run(action, cli.quiet),
         Command::Audit { config, json } => audit(config, json, cli.quiet),
         Command::Bench { no_horizons, repeats } => bench(no_horizons, repeats),
         Command::Robustness => robustness(),

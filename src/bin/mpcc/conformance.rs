@@ -1,0 +1,72 @@
+//! `mpcc conformance`: the per-equation vectors of spec/conformance.md.
+
+use crate::args::ConformanceAction;
+use crate::output::CliError;
+use mpcc::conformance::{check_dir, read, vectors, write, write_answers, TestVector};
+
+fn the_vectors(from: Option<&std::path::PathBuf>) -> Result<Vec<TestVector>, CliError> {
+    Ok(match from {
+        Some(dir) => read(dir)?,
+        None => vectors()?,
+    })
+}
+
+pub(crate) fn run(action: ConformanceAction, quiet: bool) -> Result<bool, CliError> {
+    match action {
+        ConformanceAction::Write { dir } => {
+            let v = vectors()?;
+            write(&dir, &v)?;
+            println!("{} vectors written to {}", v.len(), dir.display());
+            Ok(true)
+        }
+        ConformanceAction::Answers { dir } => {
+            let v = vectors()?;
+            write_answers(&dir, &v)?;
+            println!("mpcc's answers to {} vectors written to {}", v.len(), dir.display());
+            Ok(true)
+        }
+        ConformanceAction::Check { dir, vectors: from, json } => {
+            let v = the_vectors(from.as_ref())?;
+            let (results, unanswered) = check_dir(&v, &dir)?;
+            let failed = results.iter().filter(|r| !r.pass).count();
+            let ok = failed == 0 && !results.is_empty();
+            if json {
+                let report = serde_json::json!({
+                    "pass": ok, "answered": results.len(), "failed": failed,
+                    "unanswered": unanswered, "vectors": results,
+                });
+                println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
+                return Ok(ok);
+            }
+            for r in &results {
+                if quiet && r.pass {
+                    continue;
+                }
+                println!("{} {} ({})", if r.pass { "pass" } else { "FAIL" }, r.name, r.equation);
+                for o in r.outputs.iter().filter(|o| !quiet || !o.pass) {
+                    let verdict = if o.pass { "ok  " } else { "MISS" };
+                    let what = match &o.note {
+                        Some(n) => format!("{}{}: {n}", o.output, o.at),
+                        None => format!(
+                            "{}{}: |answer - expected| = {:.3e}, allowed {:.3e}",
+                            o.output, o.at, o.worst_miss, o.allowed
+                        ),
+                    };
+                    println!("    {verdict} {what}");
+                }
+            }
+            if !unanswered.is_empty() && !quiet {
+                println!("not answered ({}): {}", unanswered.len(), unanswered.join(", "));
+            }
+            println!(
+                "{}: {} answered, {} passed, {} failed, {} not answered",
+                if ok { "PASS" } else { "FAIL" },
+                results.len(),
+                results.len() - failed,
+                failed,
+                unanswered.len()
+            );
+            Ok(ok)
+        }
+    }
+}
