@@ -298,7 +298,7 @@ pub(crate) fn simulate_cmd(config: PathBuf, out: PathBuf, quiet: bool) -> Result
     }
     let s = &run.summary;
     println!(
-        "{}: {:?}; traversal {} s, max contouring error {:.4} mm, {} steps, {} QP failures, {}, path lost at {:?}",
+        "{}: {:?}; traversal {} s, max contouring error {:.4} mm, {} steps, {} QP failures, {}, {}",
         config.display(),
         run.status,
         s.traversal_time.map_or("—".into(), |t| format!("{t:.3}")),
@@ -306,7 +306,7 @@ pub(crate) fn simulate_cmd(config: PathBuf, out: PathBuf, quiet: bool) -> Result
         s.steps,
         s.solver_failures,
         s.qcqp_counts(),
-        s.path_lost_at
+        s.path_lost_at.map_or("path kept".into(), |k| format!("path lost at step {k}"))
     );
     if !quiet {
         println!(
