@@ -8,8 +8,9 @@
 //! assert_eq!(median_and_range(&[4.0, 1.0, 3.0]), (3.0, (1.0, 4.0)));
 //! ```
 
+use crate::config::RunConfig;
 use crate::controller::ContractionOutcome;
-use crate::error::SetupError;
+use crate::error::{ConfigError, SetupError};
 use crate::model::xy_table::Discretisation;
 use crate::qp::{BackendKind, RiccatiBackend, SolverSettings};
 use crate::reference::{reference_path, run_row, settings_for, ReproduceOptions, PAPER_STEP_TIME, TABLE_III};
@@ -60,24 +61,32 @@ pub struct BenchRow {
     pub mean_iterations: f64,
     /// Steps that solved the QCQP (20).
     pub qcqp_steps: usize,
+    /// Of those, the steps whose QCQP Clarabel solved (with the Riccati backend: its fallbacks).
+    pub qcqp_by_clarabel: usize,
     /// Their median time, ms (NaN if none).
     pub qcqp_median_ms: f64,
     /// Wall time of one whole run, s.
     pub run_s: f64,
     /// The paper's 0.19 s over the median.
     pub vs_paper: f64,
+    /// This row's median over the Riccati backend's on the same setting, measured in the same
+    /// invocation (1 for the Riccati rows).
+    pub ratio_to_riccati: f64,
+    /// The build of the Riccati iterations: "avx2" or "baseline".
+    pub build: String,
 }
 
 /// Measures `repeats` runs of `run` (medians over the runs of each statistic).
-pub fn measure(
+pub fn measure<E>(
     backend: &str,
     setting: &str,
     repeats: usize,
-    mut run: impl FnMut() -> Result<RunResult, SetupError>,
-) -> Result<BenchRow, SetupError> {
+    mut run: impl FnMut() -> Result<RunResult, E>,
+) -> Result<BenchRow, E> {
     let mut stats: Vec<[f64; 7]> = Vec::new();
     let mut steps = 0;
     let mut qcqp_steps = 0;
+    let mut qcqp_by_clarabel = 0;
     for _ in 0..repeats.max(1) {
         let t0 = std::time::Instant::now();
         let r = run()?;
@@ -93,6 +102,7 @@ pub fn measure(
             .collect();
         q.sort_by(f64::total_cmp);
         qcqp_steps = q.len();
+        qcqp_by_clarabel = r.summary.qcqp_by_clarabel;
         stats.push([
             percentile(&t, 0.5),
             percentile(&t, 0.99),
@@ -115,10 +125,24 @@ pub fn measure(
         max_ms: med(2).0 * 1e3,
         mean_iterations: med(4).0,
         qcqp_steps,
+        qcqp_by_clarabel,
         qcqp_median_ms: med(5).0 * 1e3,
         run_s: med(3).0,
         vs_paper: PAPER_STEP_TIME / median,
+        ratio_to_riccati: f64::NAN,
+        build: riccati_build().to_string(),
     })
+}
+
+/// Fills [`BenchRow::ratio_to_riccati`] from the Riccati row of each setting.
+fn set_ratios(rows: &mut [BenchRow]) {
+    let riccati: Vec<(String, f64)> =
+        rows.iter().filter(|r| r.backend == "riccati").map(|r| (r.setting.clone(), r.median_ms)).collect();
+    for r in rows.iter_mut() {
+        if let Some((_, m)) = riccati.iter().find(|(s, _)| *s == r.setting) {
+            r.ratio_to_riccati = r.median_ms / m;
+        }
+    }
 }
 
 /// Both backends on both Table III runs (§IV's settings, contraction on), in one process.
@@ -131,6 +155,22 @@ pub fn table_iii(repeats: usize) -> Result<Vec<BenchRow>, SetupError> {
             rows.push(measure(&name, &format!("({}, {})", row.q_c, row.q_theta), repeats, || run_row(row, &opts))?);
         }
     }
+    set_ratios(&mut rows);
+    Ok(rows)
+}
+
+/// Both backends on the nominal closed loop of a configuration (the binding reference run,
+/// configs/contraction_binding.toml, in `mpcc bench`), named `setting`.
+pub fn configured(cfg: &RunConfig, setting: &str, repeats: usize) -> Result<Vec<BenchRow>, ConfigError> {
+    let path = cfg.path.build()?;
+    let mut rows = Vec::new();
+    for backend in [BackendKind::Clarabel, BackendKind::Riccati] {
+        let mut c = cfg.clone();
+        c.controller.backend = backend;
+        let name = format!("{backend:?}").to_lowercase();
+        rows.push(measure(&name, setting, repeats, || Ok::<_, ConfigError>(c.closed_loop(path.as_ref())?.run()))?);
+    }
+    set_ratios(&mut rows);
     Ok(rows)
 }
 

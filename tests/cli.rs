@@ -157,11 +157,11 @@ fn waypoints_from_a_csv_file_and_their_errors() {
 }
 
 #[test]
-fn bench_prints_both_backends_on_both_settings_and_their_ratio() {
+fn bench_prints_both_backends_on_every_run_and_their_ratio_as_a_table_and_as_json() {
     // The structure of the report only: timings belong in the benchmark itself, not in a test.
     let (code, out, err) = mpcc(&["bench", "--repeats", "1", "--no-horizons", "--quiet"]);
     assert_eq!(code, 0, "{out}{err}");
-    for setting in ["(10, 10)", "(1000, 0.1)"] {
+    for setting in ["(10, 10)", "(1000, 0.1)", "binding"] {
         for backend in ["clarabel", "riccati"] {
             assert!(
                 out.lines().any(|l| l.contains(setting) && l.contains(backend) && l.contains('x')),
@@ -169,8 +169,29 @@ fn bench_prints_both_backends_on_both_settings_and_their_ratio() {
             );
         }
     }
-    assert!(out.contains("Clarabel/Riccati median ratio") && out.contains("Riccati iterations built for"), "{out}");
+    assert!(out.contains("ratio: median over the Riccati") && out.contains("Riccati iterations built for"), "{out}");
     assert!(!out.contains("horizon sweep"));
+    let (code, out, err) = mpcc(&["bench", "--repeats", "1", "--no-horizons", "--json"]);
+    assert_eq!(code, 0, "{out}{err}");
+    let doc: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
+    let rows = doc["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 6);
+    let build = doc["build"].as_str().unwrap();
+    assert!(["avx2", "baseline"].contains(&build));
+    for r in rows {
+        for field in ["median_ms", "p99_ms", "max_ms", "mean_iterations", "ratio_to_riccati"] {
+            assert!(r[field].as_f64().is_some_and(|v| v > 0.0), "{field} in {r}");
+        }
+        assert_eq!(r["build"].as_str(), Some(build));
+        let (median, p99, max) = (r["median_ms"].as_f64(), r["p99_ms"].as_f64(), r["max_ms"].as_f64());
+        assert!(median <= p99 && p99 <= max, "{r}");
+        let qcqp = r["qcqp_steps"].as_u64().unwrap();
+        // the binding run solves the QCQP (20) on ~100 steps; the Table III runs never need it
+        assert_eq!(qcqp > 0, r["setting"] == "binding", "{r}");
+        if r["backend"] == "riccati" {
+            assert_eq!(r["ratio_to_riccati"].as_f64(), Some(1.0));
+        }
+    }
 }
 
 #[test]

@@ -86,7 +86,7 @@ fn riccati_closed_loops_match_the_golden_baselines() {
 }
 
 #[test]
-fn riccati_iteration_cap_is_an_outcome_and_the_qcqp_is_delegated() {
+fn riccati_iteration_cap_is_an_outcome() {
     let path = reference_path();
     let sim = SimulationSettings::nominal(Discretisation::Zoh);
     let mut s =
@@ -100,19 +100,6 @@ fn riccati_iteration_cap_is_an_outcome_and_the_qcqp_is_delegated() {
     // two iterations cannot reach 1e-10: an outcome, not a panic
     assert_eq!(r.status, mpcc::qp::QpStatus::MaxIterations);
     assert_eq!(r.iterations, 2);
-    // With the contraction constraint set, the backend hands the problem to Clarabel.
-    let mut c2 =
-        Controller::new(&path, sim.controller_model(), settings_for(&TABLE_III[0], &ReproduceOptions::default()))
-            .unwrap();
-    c2.initialise(&xi, path.theta_start());
-    let mut prob = c2.problem(&xi, path.theta_start(), c2.warm_start());
-    let soc =
-        mpcc::contraction::ContractionSettings::paper().linearise(&sim.controller_model(), &path, 50, 0, -150.0, 1e4);
-    prob.contraction = Some(soc);
-    let solver = mpcc::qp::SolverSettings::default();
-    let a = RiccatiBackend::new(solver).solve(&prob);
-    let b = ClarabelBackend::new(solver).solve(&prob);
-    assert_eq!(a.plan, b.plan);
 }
 
 #[test]

@@ -142,6 +142,7 @@ impl<'a> Controller<'a> {
                 iterations: 0,
                 fallback: false,
                 contraction: ContractionOutcome::Off,
+                qcqp_solver: None,
                 block: None,
                 solve_time: 0.0,
                 non_finite: None,
@@ -291,7 +292,8 @@ impl<'a> Controller<'a> {
     }
 
     /// One pass of Algorithm 1 steps 2-7 at the measured (ξ_k, θ_k). With the Riccati backend it
-    /// allocates nothing once warm (`tests/alloc.rs`); the QCQP (20) goes to Clarabel, which does.
+    /// allocates nothing once warm (`tests/alloc.rs`), the QCQP (20) included unless it falls
+    /// back to Clarabel.
     pub fn step(&mut self, xi: &Vector, theta: f64) -> &StepOutput {
         let t0 = Instant::now();
         // step 2: once per block (k = lN), linearise the contraction about the warm start.
@@ -319,6 +321,7 @@ impl<'a> Controller<'a> {
         self.backend.solve_into(&p, &mut self.sol);
         let mut iterations = self.sol.iterations;
         let mut contraction = ContractionOutcome::Off;
+        let mut qcqp_solver = None;
         if let (Some(soc), Some(_)) = (&self.soc, self.block) {
             let i = soc.stage - 1;
             let s = &self.sol;
@@ -327,9 +330,12 @@ impl<'a> Controller<'a> {
             } else if soc.lhs(&s.xi[i], s.theta[i]) <= soc.rhs * (1.0 + CONE_TOL) {
                 ContractionOutcome::SatisfiedByQp
             } else {
-                p.contraction = Some(soc.clone());
+                // the constraint is moved into the problem and back (a clone would allocate)
+                p.contraction = self.soc.take();
                 self.backend.solve_into(&p, &mut self.qcqp);
+                self.soc = p.contraction.take();
                 iterations += self.qcqp.iterations;
+                qcqp_solver = Some(self.qcqp.solver);
                 match self.qcqp.status {
                     st if st.is_usable() => {
                         std::mem::swap(&mut self.sol, &mut self.qcqp);
@@ -379,6 +385,7 @@ impl<'a> Controller<'a> {
         out.iterations = iterations;
         out.fallback = fallback;
         out.contraction = contraction;
+        out.qcqp_solver = qcqp_solver;
         out.block = self.block;
         out.solve_time = solve_time;
         out.non_finite = non_finite;

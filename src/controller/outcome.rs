@@ -119,6 +119,9 @@ pub struct StepOutput {
     pub fallback: bool,
     /// Contraction handling.
     pub contraction: ContractionOutcome,
+    /// The solver of the QCQP (20), if one was solved (the Riccati backend's fallback is
+    /// Clarabel).
+    pub qcqp_solver: Option<crate::qp::BackendKind>,
     /// The block's contraction data (if the constraint is on).
     pub block: Option<BlockInfo>,
     /// Wall time of linearise + solve, s.

@@ -256,6 +256,7 @@ impl QpBackend for ClarabelBackend {
             iterations: r.iterations,
             x: r.x,
             z: r.z,
+            solver: super::BackendKind::Clarabel,
         }
     }
 }

@@ -209,6 +209,9 @@ pub struct QpSolution {
     pub x: Vec<f64>,
     /// Dual variables in the [`SparseQp`] layout.
     pub z: Vec<f64>,
+    /// The solver that produced it (the Riccati backend hands a QCQP (20) it cannot solve to
+    /// Clarabel).
+    pub solver: BackendKind,
 }
 
 /// A QP solver for [`MpcProblem`].
@@ -237,6 +240,7 @@ impl QpSolution {
             iterations: 0,
             x: Vec::new(),
             z: Vec::new(),
+            solver: BackendKind::Clarabel,
         }
     }
 }

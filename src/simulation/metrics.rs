@@ -2,7 +2,7 @@
 
 use crate::controller::{ContractionOutcome, NonFinite};
 use crate::path::Path;
-use crate::qp::QpStatus;
+use crate::qp::{BackendKind, QpStatus};
 use crate::warm_start::Procedure1Report;
 use serde::{Deserialize, Serialize};
 
@@ -43,6 +43,10 @@ pub struct StepRecord {
     pub fallback: bool,
     /// Contraction handling at k.
     pub contraction: ContractionOutcome,
+    /// Which solver solved the QCQP (20) at k, if one was solved: the Riccati backend hands the
+    /// QCQPs it cannot solve to Clarabel.
+    #[serde(default)]
+    pub qcqp_solver: Option<BackendKind>,
     /// Wall time of linearise + solve at k, s (0 on the final row).
     pub solve_time: f64,
 }
@@ -95,6 +99,10 @@ pub struct Summary {
     pub qcqp_failures: usize,
     /// Steps where the QCQP was proven infeasible (Assumption 3 violated; QP solution applied).
     pub qcqp_infeasible: usize,
+    /// Steps whose QCQP Clarabel solved: all of them with the Clarabel backend, the Riccati
+    /// backend's fallbacks with it.
+    #[serde(default)]
+    pub qcqp_by_clarabel: usize,
     /// max_k |θ_k − θ_r(x_k, y_k)|, mm: how far the path parameter strayed from the projection.
     pub max_theta_mismatch: f64,
     /// First k at which |θ_k − θ_r| exceeded the lost threshold: the LTV approximation lost the
@@ -174,6 +182,7 @@ pub fn summarise(path: &dyn Path, log: &[StepRecord], ts: f64, status: &RunStatu
         qcqp_solves: count(ContractionOutcome::QcqpSolved),
         qcqp_failures: count(ContractionOutcome::QcqpFailed),
         qcqp_infeasible: count(ContractionOutcome::Infeasible),
+        qcqp_by_clarabel: log.iter().filter(|r| r.qcqp_solver == Some(BackendKind::Clarabel)).count(),
         max_theta_mismatch: log.iter().fold(0.0, |m, r| m.max((r.theta - r.theta_r).abs())),
         path_lost_at: log.iter().find(|r| (r.theta - r.theta_r).abs() > lost_threshold).map(|r| r.k),
         median_solve_time: times.get(times.len() / 2).copied().unwrap_or(0.0),

@@ -206,6 +206,7 @@ impl<'a> ClosedLoop<'a> {
             iterations: 0,
             fallback: false,
             contraction: ContractionOutcome::Off,
+            qcqp_solver: None,
             solve_time: 0.0,
         })
     }
@@ -261,6 +262,7 @@ impl<'a> ClosedLoop<'a> {
             r.iterations = out.iterations;
             r.fallback = out.fallback;
             r.contraction = out.contraction;
+            r.qcqp_solver = out.qcqp_solver;
             r.solve_time = out.solve_time;
             self.log.push(r);
         }

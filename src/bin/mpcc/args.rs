@@ -114,6 +114,10 @@ pub(crate) enum Command {
         /// the per-run medians is printed (the machine's speed drifts between runs).
         #[arg(long, default_value_t = 3)]
         repeats: usize,
+        /// Print the figures as JSON (objects with backend, setting, median_ms, p99_ms, max_ms,
+        /// mean_iterations, qcqp_steps, qcqp_median_ms, ratio_to_riccati, build) instead of the table.
+        #[arg(long)]
+        json: bool,
     },
     /// Run one closed loop from a TOML configuration and write its trajectory (golden format);
     /// exits 1 if the run does not complete.

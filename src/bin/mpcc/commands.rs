@@ -213,20 +213,43 @@ pub(crate) fn audit(config: Option<PathBuf>, json: bool, quiet: bool) -> Result<
     Ok(pass)
 }
 
-pub(crate) fn bench(no_horizons: bool, repeats: usize) -> Result<bool, CliError> {
+/// The binding reference run, built into the binary so that `mpcc bench` runs from any directory.
+const BINDING_CONFIG: &str = include_str!("../../../configs/contraction_binding.toml");
+
+pub(crate) fn bench(no_horizons: bool, repeats: usize, json: bool) -> Result<bool, CliError> {
+    let build = mpcc::bench::riccati_build();
+    let mut rows = mpcc::bench::table_iii(repeats)?;
+    let cfg = RunConfig::from_toml(BINDING_CONFIG, "configs/contraction_binding.toml")?;
+    rows.extend(mpcc::bench::configured(&cfg, "binding", repeats)?);
+    let horizons = if no_horizons { Vec::new() } else { mpcc::bench::horizons(repeats)? };
+    if json {
+        let doc = serde_json::json!({ "build": build, "repeats": repeats.max(1), "rows": rows, "horizons": horizons });
+        println!("{}", serde_json::to_string_pretty(&doc).map_err(|e| CliError::Run(e.to_string()))?);
+        return Ok(true);
+    }
     println!(
-        "per-step time = linearise (11)-(12) + solve (14), wall clock, release build, one thread; median over {} runs each; Riccati iterations built for: {}",
+        "per-step time = linearise (11)-(12) + solve (14) and, where needed, (20), wall clock, release build, one thread; median over {} runs each; Riccati iterations built for: {build}",
         repeats.max(1),
-        mpcc::bench::riccati_build()
     );
     println!(
-        "{:>12} {:>10} {:>8} {:>10} {:>16} {:>10} {:>10} {:>12} {:>8}",
-        "setting", "backend", "steps", "median ms", "run medians ms", "p99 ms", "max ms", "paper/median", "run s"
+        "{:>12} {:>9} {:>6} {:>9} {:>14} {:>8} {:>8} {:>7} {:>6} {:>9} {:>9} {:>8} {:>7}",
+        "setting",
+        "backend",
+        "steps",
+        "median ms",
+        "run medians ms",
+        "p99 ms",
+        "max ms",
+        "max/med",
+        "its",
+        "QCQP n",
+        "QCQP ms",
+        "ratio",
+        "run s"
     );
-    let rows = mpcc::bench::table_iii(repeats)?;
     for r in &rows {
         println!(
-            "{:>12} {:>10} {:>8} {:>10.3} {:>16} {:>10.3} {:>10.3} {:>11.0}x {:>8.2}",
+            "{:>12} {:>9} {:>6} {:>9.3} {:>14} {:>8.3} {:>8.3} {:>7.2} {:>6.2} {:>9} {:>9.3} {:>7.1}x {:>7.2}",
             r.setting,
             r.backend,
             r.steps,
@@ -234,16 +257,20 @@ pub(crate) fn bench(no_horizons: bool, repeats: usize) -> Result<bool, CliError>
             format!("{:.3}-{:.3}", r.run_medians_ms.0, r.run_medians_ms.1),
             r.p99_ms,
             r.max_ms,
-            r.vs_paper,
+            r.max_ms / r.median_ms,
+            r.mean_iterations,
+            if r.qcqp_by_clarabel > 0 && r.backend == "riccati" {
+                format!("{} ({} C)", r.qcqp_steps, r.qcqp_by_clarabel)
+            } else {
+                r.qcqp_steps.to_string()
+            },
+            r.qcqp_median_ms,
+            r.ratio_to_riccati,
             r.run_s
         );
     }
-    for pair in rows.chunks(2) {
-        if let [c, r] = pair {
-            println!("{}: Clarabel/Riccati median ratio {:.1}x", c.setting, c.median_ms / r.median_ms);
-        }
-    }
-    let both: f64 = rows.iter().filter(|r| r.backend == "riccati").map(|r| r.run_s).sum();
+    println!("ratio: median over the Riccati backend's on the same setting; (n C): QCQPs handed to Clarabel");
+    let both: f64 = rows.iter().filter(|r| r.backend == "riccati" && r.setting != "binding").map(|r| r.run_s).sum();
     println!(
         "both Table III closed loops with the Riccati backend: {both:.2} s wall (including logging and projection)"
     );
@@ -256,7 +283,7 @@ pub(crate) fn bench(no_horizons: bool, repeats: usize) -> Result<bool, CliError>
             "{:>6} {:>10} {:>16} {:>10} {:>14} {:>16}",
             "N", "median ms", "run medians ms", "max ms", "t(N)/t(50)", "IPM its mean/max"
         );
-        for h in mpcc::bench::horizons(repeats)? {
+        for h in &horizons {
             println!(
                 "{:>6} {:>10.3} {:>16} {:>10.3} {:>14.2} {:>16}",
                 h.horizon,

@@ -54,7 +54,7 @@ fn main() -> ExitCode {
         }
         Command::Conformance { action } => conformance::run(action, cli.quiet),
         Command::Audit { config, json } => audit(config, json, cli.quiet),
-        Command::Bench { no_horizons, repeats } => bench(no_horizons, repeats),
+        Command::Bench { no_horizons, repeats, json } => bench(no_horizons, repeats, json),
         Command::Robustness => robustness(),
         Command::Simulate { config, out } => simulate_cmd(config, out, cli.quiet),
         Command::ExportQp { config, step, out } => export_qp(config, step, out),

@@ -9,6 +9,7 @@
 // The kernels index flat column-major arrays on purpose (the indices are the maths).
 #![allow(clippy::needless_range_loop)]
 
+use super::cone::SocSlack;
 use super::ipm::{Bound, Newton, Slack};
 use super::MpcProblem;
 
@@ -177,8 +178,9 @@ impl DenseStages {
         }
     }
 
-    /// Adds Q_i and the barrier's diagonal of stage i to the n_s×n_s matrix `m`.
-    fn add_stage_hessian(&self, i: usize, m: &mut [f64], bounds: &[Bound], slacks: &[Slack]) {
+    /// Adds Q_i, the barrier's diagonal of stage i and the cone's block, if it is on stage i, to
+    /// the n_s×n_s matrix `m`.
+    fn add_stage_hessian(&self, i: usize, m: &mut [f64], bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>) {
         let ns = self.ns;
         let nb = bounds.len();
         let c = self.c3;
@@ -190,6 +192,28 @@ impl DenseStages {
         for (bd, s) in bounds.iter().zip(&slacks[(i - 1) * nb..i * nb]) {
             m[bd.j * ns + bd.j] += s.hessian();
         }
+        if let Some(c) = cone.filter(|c| c.stage + 1 == i) {
+            for (v, h) in m.iter_mut().zip(&c.hessian) {
+                *v += h;
+            }
+        }
+    }
+
+    /// The increments w_i ([Δu, Δv]).
+    pub fn increments(&self) -> impl Iterator<Item = &[f64]> {
+        self.w.chunks_exact(self.nw)
+    }
+
+    /// Sets the increments (the rollout makes the states from them).
+    pub fn set_increments<'a>(&mut self, w: impl Iterator<Item = &'a [f64]>) {
+        for (mine, w) in self.w.chunks_exact_mut(self.nw).zip(w) {
+            mine.copy_from_slice(w);
+        }
+    }
+
+    /// n_s.
+    pub fn stage_width(&self) -> usize {
+        self.ns
     }
 }
 
@@ -229,13 +253,13 @@ impl Newton for DenseStages {
         &self.dx[(i + 1) * self.ns..(i + 2) * self.ns]
     }
 
-    fn factor(&mut self, bounds: &[Bound], slacks: &[Slack]) -> bool {
+    fn factor(&mut self, bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>) -> bool {
         let (n, ns, nw) = (self.n, self.ns, self.nw);
         let mut p = std::mem::take(&mut self.p);
         let mut pf = std::mem::take(&mut self.pf);
         let mut h = std::mem::take(&mut self.h);
         p.fill(0.0);
-        self.add_stage_hessian(n, &mut p, bounds, slacks);
+        self.add_stage_hessian(n, &mut p, bounds, slacks, cone);
         let mut ok = true;
         for i in (0..n).rev() {
             // PF, then H = Fᵀ(PF)
@@ -288,7 +312,7 @@ impl Newton for DenseStages {
                     p[r * ns + c] = m;
                 }
             }
-            self.add_stage_hessian(i, &mut p, bounds, slacks);
+            self.add_stage_hessian(i, &mut p, bounds, slacks, cone);
         }
         self.p = p;
         self.pf = pf;
@@ -296,7 +320,7 @@ impl Newton for DenseStages {
         ok
     }
 
-    fn solve(&mut self, bounds: &[Bound], slacks: &[Slack]) {
+    fn solve(&mut self, bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>) {
         let (n, ns, nw) = (self.n, self.ns, self.nw);
         let nb = bounds.len();
         let mut pv = std::mem::take(&mut self.v1);
@@ -307,6 +331,11 @@ impl Newton for DenseStages {
                 self.stage_gradient(i, &self.x[i * ns..(i + 1) * ns], &mut qv);
                 for (bd, s) in bounds.iter().zip(&slacks[(i - 1) * nb..i * nb]) {
                     qv[bd.j] += s.gradient(bd);
+                }
+                if let Some(c) = cone.filter(|c| c.stage + 1 == i) {
+                    for (q, g) in qv.iter_mut().zip(&c.gradient) {
+                        *q += g;
+                    }
                 }
             }
             if i == n {
@@ -363,7 +392,7 @@ impl Newton for DenseStages {
         self.v3 = ftp;
     }
 
-    fn dual_residual(&mut self, bounds: &[Bound], slacks: &[Slack]) -> f64 {
+    fn dual_residual(&mut self, bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>) -> f64 {
         let (n, ns, nw) = (self.n, self.ns, self.nw);
         let nb = bounds.len();
         let mut ft_lam = std::mem::take(&mut self.v1);
@@ -374,6 +403,11 @@ impl Newton for DenseStages {
             self.stage_gradient(i + 1, &self.x[(i + 1) * ns..(i + 2) * ns], &mut lam);
             for (bd, s) in bounds.iter().zip(&slacks[i * nb..(i + 1) * nb]) {
                 lam[bd.j] -= s.multiplier(bd);
+            }
+            if let Some(c) = cone.filter(|c| c.stage == i) {
+                for (l, m) in lam.iter_mut().zip(&c.multiplier) {
+                    *l -= m;
+                }
             }
             for r in 0..ns {
                 lam[r] += ft_lam[r];

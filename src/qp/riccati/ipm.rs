@@ -4,6 +4,7 @@
 //! [`Newton`] trait.
 
 use super::super::{QpStatus, SolverSettings};
+use super::cone::SocSlack;
 
 /// μ must fall to `MU_FACTOR · tol`: 1e-1 keeps the first input within 5e-7 A of the condensed
 /// QP (at 1e1 it drifts to 7e-6 A for a 4 % gain in speed; spec/performance.md).
@@ -16,6 +17,10 @@ const FLOOR: f64 = 1e-4;
 const MU_WARM: f64 = 3e-4;
 /// The fraction to the boundary is `1 − ETA_SLOPE·μ`, clamped to [0.99, 1 − 1e-6].
 const ETA_SLOPE: f64 = 1e2;
+/// The cone's fraction to the boundary is at most this: its distance to the boundary,
+/// s₀ − ‖s₁‖, is a difference of O(1) numbers, and a step to within 1e-6 of it leaves a
+/// distance that rounding cannot resolve (the iterate then leaves the cone).
+const CONE_ETA: f64 = 0.99;
 
 /// One bound `σ x[j] ≥ b` on a stage state (j a position in the structure's stage vector), in the
 /// row order of [`crate::qp::MpcProblem::to_sparse`].
@@ -69,12 +74,14 @@ pub(super) trait Newton {
     fn x(&self, i: usize) -> &[f64];
     /// Its Newton step Δx_{i+1}.
     fn dx(&self, i: usize) -> &[f64];
-    /// Factorises the barrier-augmented Newton system; false if a pivot fails.
-    fn factor(&mut self, bounds: &[Bound], slacks: &[Slack]) -> bool;
-    /// Solves it for the current r_p, r_c, filling Δx and Δw.
-    fn solve(&mut self, bounds: &[Bound], slacks: &[Slack]);
-    /// ‖∇_w L‖∞ at the current iterate, with the costates of its backward pass.
-    fn dual_residual(&mut self, bounds: &[Bound], slacks: &[Slack]) -> f64;
+    /// Factorises the barrier-augmented Newton system (with the cone's Hessian term
+    /// [`SocSlack::hessian`] at its stage, if any); false if a pivot fails.
+    fn factor(&mut self, bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>) -> bool;
+    /// Solves it for the current r_p, r_c (and the cone's [`SocSlack::gradient`]), filling Δx and Δw.
+    fn solve(&mut self, bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>);
+    /// ‖∇_w L‖∞ at the current iterate, with the costates of its backward pass (and the cone's
+    /// [`SocSlack::multiplier`]).
+    fn dual_residual(&mut self, bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>) -> f64;
     /// x += a Δx, w += a Δw.
     fn advance(&mut self, a: f64);
 }
@@ -99,18 +106,21 @@ pub(super) fn start<S: Newton + ?Sized>(sys: &S, bounds: &[Bound], slacks: &mut 
 
 /// Mehrotra predictor-corrector iterations from the current point; returns the status and the
 /// iteration count. `theta_scale` and `dual_scale` make the primal and dual tolerances relative.
+/// With a `cone` (the contraction constraint (20)), its NT-scaled terms join the bounds' (the
+/// cone has degree 1 in μ).
 #[inline(always)]
 pub(super) fn iterate<S: Newton>(
     sys: &mut S,
     bounds: &[Bound],
     slacks: &mut [Slack],
+    mut cone: Option<&mut SocSlack>,
     settings: &SolverSettings,
     theta_scale: f64,
     dual_scale: f64,
 ) -> (QpStatus, u32) {
     let n = sys.stages();
     let nb = bounds.len();
-    let m = (n * nb) as f64;
+    let m = (n * nb) as f64 + f64::from(u8::from(cone.is_some()));
     let tol = settings.tol;
     let mut status = QpStatus::MaxIterations;
     let mut iterations = 0;
@@ -127,14 +137,26 @@ pub(super) fn iterate<S: Newton>(
                 gap += b.s * b.z;
             }
         }
+        // the cone's own gap, held to the tolerance of μ by itself: within the average it could
+        // keep (20) slack by ~1e-9, which moved the first input by up to 1.9e-6 A
+        let mut cone_gap = 0.0;
+        if let Some(c) = cone.as_deref_mut() {
+            let (r, g) = c.residual(sys.x(c.stage));
+            rp_max = rp_max.max(r);
+            gap += g;
+            cone_gap = g;
+        }
         let mu = gap / m;
         if !(mu.is_finite() && rp_max.is_finite()) {
             status = QpStatus::NumericalError;
             break;
         }
         // the dual residual costs a backward pass: evaluate it only once the cheap tests pass
-        if rp_max <= tol * theta_scale && mu <= tol * MU_FACTOR {
-            let rd = sys.dual_residual(bounds, slacks);
+        if rp_max <= tol * theta_scale && mu <= tol * MU_FACTOR && cone_gap <= tol {
+            if let Some(c) = cone.as_deref_mut() {
+                c.set_multiplier();
+            }
+            let rd = sys.dual_residual(bounds, slacks, cone.as_deref());
             if !rd.is_finite() {
                 status = QpStatus::NumericalError;
                 break;
@@ -146,7 +168,13 @@ pub(super) fn iterate<S: Newton>(
             }
         }
         // one factorisation per iteration serves predictor and corrector
-        if !sys.factor(bounds, slacks) {
+        if let Some(c) = cone.as_deref_mut() {
+            if !c.scale_and_hessian() {
+                status = QpStatus::NumericalError;
+                break;
+            }
+        }
+        if !sys.factor(bounds, slacks, cone.as_deref()) {
             status = QpStatus::NumericalError;
             break;
         }
@@ -154,32 +182,53 @@ pub(super) fn iterate<S: Newton>(
         for b in slacks.iter_mut() {
             b.rc = b.s * b.z;
         }
-        newton_step(sys, bounds, slacks);
-        let a_aff = step_length(slacks, 1.0);
-        let gap_aff: f64 = slacks.iter().map(|b| (b.s + a_aff * b.ds) * (b.z + a_aff * b.dz)).sum();
+        if let Some(c) = cone.as_deref_mut() {
+            c.predictor_rc();
+        }
+        newton_step(sys, bounds, slacks, cone.as_deref_mut());
+        let a_aff = step_length(slacks, 1.0).min(cone.as_deref().map_or(1.0, |c| c.step_length(1.0)));
+        let mut gap_aff: f64 = slacks.iter().map(|b| (b.s + a_aff * b.ds) * (b.z + a_aff * b.dz)).sum();
+        gap_aff += cone.as_deref().map_or(0.0, |c| c.gap_at(a_aff));
         let sigma = (gap_aff / gap).powi(3).clamp(0.0, 1.0);
         // corrector: r_c = s∘z + Δs_aff∘Δz_aff − σμ
         for b in slacks.iter_mut() {
             b.rc = b.s * b.z + b.ds * b.dz - sigma * mu;
         }
-        newton_step(sys, bounds, slacks);
+        if let Some(c) = cone.as_deref_mut() {
+            c.corrector_rc(sigma * mu);
+        }
+        newton_step(sys, bounds, slacks, cone.as_deref_mut());
         // fraction to the boundary: 0.99 far from the optimum, closer to 1 as μ → 0, so that
         // the last iterations are not held to a 100-fold reduction of μ each
         let eta = (1.0 - ETA_SLOPE * mu).clamp(0.99, 1.0 - 1e-6);
-        let a = step_length(slacks, eta);
+        let mut a = step_length(slacks, eta).min(cone.as_deref().map_or(1.0, |c| c.step_length(eta.min(CONE_ETA))));
+        if let Some(c) = cone.as_deref() {
+            // rounding can still put the cone's iterate on its boundary: shorten the step
+            let mut tries = 0;
+            while !c.interior_after(a) && tries < 30 {
+                a *= 0.5;
+                tries += 1;
+            }
+        }
         sys.advance(a);
         for b in slacks.iter_mut() {
             b.s += a * b.ds;
             b.z += a * b.dz;
         }
+        if let Some(c) = cone.as_deref_mut() {
+            c.advance(a);
+        }
     }
     (status, iterations)
 }
 
-/// The structure's solve, then Δs, Δz of every bound from Δx.
+/// The structure's solve, then Δs, Δz of every bound (and of the cone) from Δx.
 #[inline(always)]
-fn newton_step<S: Newton>(sys: &mut S, bounds: &[Bound], slacks: &mut [Slack]) {
-    sys.solve(bounds, slacks);
+fn newton_step<S: Newton>(sys: &mut S, bounds: &[Bound], slacks: &mut [Slack], mut cone: Option<&mut SocSlack>) {
+    if let Some(c) = cone.as_deref_mut() {
+        c.set_gradient();
+    }
+    sys.solve(bounds, slacks, cone.as_deref());
     let nb = bounds.len();
     for (i, stage) in slacks.chunks_exact_mut(nb).enumerate() {
         let dx = sys.dx(i);
@@ -187,6 +236,10 @@ fn newton_step<S: Newton>(sys: &mut S, bounds: &[Bound], slacks: &mut [Slack]) {
             b.ds = bd.sigma * dx[bd.j] + b.rp;
             b.dz = -(b.z * b.ds + b.rc) / b.s;
         }
+    }
+    if let Some(c) = cone {
+        let stage = c.stage;
+        c.step(sys.dx(stage));
     }
 }
 

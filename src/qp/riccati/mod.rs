@@ -32,13 +32,15 @@
 //! # Ok::<(), mpcc::error::SetupError>(())
 //! ```
 
+mod cone;
 mod dense;
 mod ipm;
 mod xy;
 
 use super::clarabel_backend::ClarabelBackend;
-use super::{MpcProblem, QpBackend, QpSolution, QpStatus, SolverSettings, StageLayout};
+use super::{BackendKind, MpcProblem, QpBackend, QpSolution, QpStatus, SolverSettings, StageLayout};
 use crate::model::Vector;
+use cone::SocSlack;
 use dense::DenseStages;
 use ipm::{Bound, Slack};
 use nalgebra::DVector;
@@ -87,6 +89,15 @@ pub struct RiccatiBackend {
     bounds: Vec<Bound>, // per stage, the same list
     slacks: Vec<Slack>, // per bound, stage-major
     x0: Vec<f64>,
+    cone: SocSlack,
+    /// The QP's increments and slacks, kept while the QCQP (20) runs: restored if it fails, so
+    /// that the next step still starts from them.
+    saved_w: Vec<f64>,
+    saved_slacks: Vec<Slack>,
+    /// QCQPs (20) this backend could not solve and handed to Clarabel.
+    qcqp_fallbacks: u64,
+    /// Whether the cone's multiplier is from a solved QCQP of the previous step.
+    cone_warm: bool,
 }
 
 impl RiccatiBackend {
@@ -104,7 +115,18 @@ impl RiccatiBackend {
             bounds: Vec::new(),
             slacks: Vec::new(),
             x0: Vec::new(),
+            cone: SocSlack::default(),
+            saved_w: Vec::new(),
+            saved_slacks: Vec::new(),
+            qcqp_fallbacks: 0,
+            cone_warm: false,
         }
+    }
+
+    /// QCQPs (20) that the interior-point method did not solve and that went to Clarabel (the
+    /// documented fallback), since construction.
+    pub fn qcqp_fallbacks(&self) -> u64 {
+        self.qcqp_fallbacks
     }
 
     /// Also return the staged QP's equality multipliers in [`QpSolution::z`] (by
@@ -130,12 +152,10 @@ impl RiccatiBackend {
         }
     }
 
-    /// Which structure solves `problem`: "xy" (the XY table's decoupled axes, fixed-size kernels),
-    /// "dense" (any other model) or "clarabel" (the contraction QCQP (20)).
+    /// Which structure solves `problem`, with or without the cone (20): "xy" (the XY table's
+    /// decoupled axes, fixed-size kernels) or "dense" (any other model).
     pub fn structure_for(problem: &MpcProblem) -> &'static str {
-        if problem.contraction.is_some() {
-            "clarabel"
-        } else if XyStages::applies(problem) {
+        if XyStages::applies(problem) {
             "xy"
         } else {
             "dense"
@@ -155,11 +175,6 @@ impl QpBackend for RiccatiBackend {
     }
 
     fn solve_into(&mut self, problem: &MpcProblem, out: &mut QpSolution) {
-        if problem.contraction.is_some() {
-            *out = self.fallback.solve(problem);
-            self.warm = None;
-            return;
-        }
         let structure = if XyStages::applies(problem) { Structure::Xy } else { Structure::Dense };
         let n = problem.horizon();
         let mut bounds = std::mem::take(&mut self.bounds);
@@ -184,27 +199,68 @@ impl QpBackend for RiccatiBackend {
         }
         let warm = self.warm == Some(structure) && !resized;
         // Receding horizon: shift by one stage, unless this is the same time step again (the
-        // same initial state: Procedure 1's iterations, and the first step after it).
+        // same initial state: Procedure 1's iterations, the first step after it, and the QCQP
+        // (20) after its QP).
         let shift = usize::from(self.x0_last != x0);
         self.x0_last.clone_from(&x0);
         let theta_scale = 1.0 + problem.limits.theta_s.abs();
+        // (20): the cone on its stage, started from this step's QP iterate (the QP-first strategy)
+        let mut cone = std::mem::take(&mut self.cone);
+        if let Some(soc) = &problem.contraction {
+            match structure {
+                Structure::Xy => cone.load(soc, 12, XyStages::position),
+                Structure::Dense => cone.load(soc, self.dense.stage_width(), |j| j),
+            }
+            self.saved_w.clear();
+            match structure {
+                Structure::Xy => self.saved_w.extend(self.xy.increments().flatten()),
+                Structure::Dense => self.saved_w.extend(self.dense.increments().flatten()),
+            }
+            self.saved_slacks.clone_from(&self.slacks);
+        }
+        let with_cone = problem.contraction.is_some();
         let (status, iterations) = match structure {
             Structure::Xy => {
                 let x0: [f64; 12] = std::array::from_fn(|i| x0[i]);
                 self.xy.rollout(&x0, warm, shift);
                 ipm::start(&self.xy, &bounds, &mut self.slacks, warm, shift);
+                if with_cone {
+                    cone.start(ipm::Newton::x(&self.xy, cone.stage), self.cone_warm);
+                }
                 let dual_scale = self.xy.dual_scale();
-                self.iterate_xy(&bounds, theta_scale, dual_scale)
+                self.iterate_xy(&bounds, with_cone.then_some(&mut cone), theta_scale, dual_scale)
             }
             Structure::Dense => {
                 self.dense.rollout(&x0, warm, shift);
                 ipm::start(&self.dense, &bounds, &mut self.slacks, warm, shift);
+                if with_cone {
+                    cone.start(ipm::Newton::x(&self.dense, cone.stage), self.cone_warm);
+                }
                 let dual_scale = self.dense.dual_scale();
-                ipm::iterate(&mut self.dense, &bounds, &mut self.slacks, &self.settings, theta_scale, dual_scale)
+                let c = with_cone.then_some(&mut cone);
+                ipm::iterate(&mut self.dense, &bounds, &mut self.slacks, c, &self.settings, theta_scale, dual_scale)
             }
         };
         self.bounds = bounds;
         self.x0 = x0;
+        if with_cone && !status.is_usable() {
+            // The documented fallback: Clarabel, which also proves infeasibility. The QP's
+            // iterate is restored for the next step's warm start.
+            let nw = self.saved_w.len() / n.max(1);
+            match structure {
+                Structure::Xy => self.xy.set_increments(self.saved_w.chunks_exact(nw)),
+                Structure::Dense => self.dense.set_increments(self.saved_w.chunks_exact(nw)),
+            }
+            self.slacks.clone_from(&self.saved_slacks);
+            self.cone = cone;
+            self.cone_warm = false;
+            self.qcqp_fallbacks += 1;
+            let its = iterations;
+            *out = self.fallback.solve(problem);
+            out.iterations += its;
+            out.solver = BackendKind::Clarabel;
+            return;
+        }
         // An iterate stopped by the iteration cap is still interior and satisfies the dynamics:
         // the next problem starts from it (a cold start needs 10-17 iterations on average here,
         // so discarding it would make one capped step the first of a run of them).
@@ -216,12 +272,19 @@ impl QpBackend for RiccatiBackend {
         }
         out.z.clear();
         out.z.extend(self.slacks[..n * nb].iter().map(|b| b.z));
+        if with_cone {
+            out.z.extend(cone.unscaled_multipliers());
+        }
+        // the last solved QCQP's multiplier stays the start of the next (the QPs between leave it)
+        self.cone_warm |= with_cone;
+        self.cone = cone;
         if self.full_duals {
             out.z = complete_duals(problem, &out.x, &out.z, nb);
         }
         out.objective = problem.objective_13(&out.plan, &out.xi, &out.theta);
         out.status = status;
         out.iterations = iterations;
+        out.solver = BackendKind::Riccati;
     }
 }
 
@@ -229,19 +292,31 @@ impl RiccatiBackend {
     /// The iterations of the XY structure, on the CPU's widest vector unit this backend has a
     /// build of. The same operations in the same order either way, so the results are
     /// bit-identical (tested); only the width of the vector instructions differs.
-    fn iterate_xy(&mut self, bounds: &[Bound], theta_scale: f64, dual_scale: f64) -> (QpStatus, u32) {
+    fn iterate_xy(
+        &mut self,
+        bounds: &[Bound],
+        cone: Option<&mut SocSlack>,
+        theta_scale: f64,
+        dual_scale: f64,
+    ) -> (QpStatus, u32) {
         #[cfg(target_arch = "x86_64")]
         if self.simd == Simd::Avx2 {
             // SAFETY: `Simd::Avx2` is set only where the CPU was detected to have AVX2.
-            return unsafe { self.iterate_xy_avx2(bounds, theta_scale, dual_scale) };
+            return unsafe { self.iterate_xy_avx2(bounds, cone, theta_scale, dual_scale) };
         }
-        ipm::iterate(&mut self.xy, bounds, &mut self.slacks, &self.settings, theta_scale, dual_scale)
+        ipm::iterate(&mut self.xy, bounds, &mut self.slacks, cone, &self.settings, theta_scale, dual_scale)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn iterate_xy_avx2(&mut self, bounds: &[Bound], theta_scale: f64, dual_scale: f64) -> (QpStatus, u32) {
-        ipm::iterate(&mut self.xy, bounds, &mut self.slacks, &self.settings, theta_scale, dual_scale)
+    fn iterate_xy_avx2(
+        &mut self,
+        bounds: &[Bound],
+        cone: Option<&mut SocSlack>,
+        theta_scale: f64,
+        dual_scale: f64,
+    ) -> (QpStatus, u32) {
+        ipm::iterate(&mut self.xy, bounds, &mut self.slacks, cone, &self.settings, theta_scale, dual_scale)
     }
 }
 
@@ -273,7 +348,10 @@ pub fn complete_duals(problem: &MpcProblem, x: &[f64], z_bounds: &[f64], nb: usi
     let px = qp.p.mul_symmetric_upper(x);
     let neq = (nx + 1) * n;
     let mut z = vec![0.0; qp.b.len()];
-    z[neq..neq + n * nb].copy_from_slice(&z_bounds[..n * nb]);
+    // the bounds' multipliers, then the cone's (20) if it is there
+    let given = z_bounds.len().min(qp.b.len() - neq);
+    z[neq..neq + given].copy_from_slice(&z_bounds[..given]);
+    debug_assert!(given >= n * nb);
     // Aᵀz restricted to the bound rows
     let at_b = qp.a.mul_transpose(&z);
     // stationarity in ξ_{i+1}: (Px+q) + ν_i − Aᵀν_{i+1} + (bounds) = 0; θ likewise with 1.

@@ -12,6 +12,7 @@
 
 mod kernels;
 
+use super::cone::SocSlack;
 use super::ipm::{Bound, Newton, Slack};
 use crate::model::xy_table::{NU, NX};
 use crate::qp::MpcProblem;
@@ -139,9 +140,10 @@ impl XyStages {
         g
     }
 
-    /// Adds Q_i and the barrier's diagonal z/s of stage i to `m`.
+    /// Adds Q_i, the barrier's diagonal z/s of stage i and the cone's block, if it is on stage i,
+    /// to `m`.
     #[inline(always)]
-    fn add_stage_hessian(&self, i: usize, m: &mut M, bounds: &[Bound], slacks: &[Slack]) {
+    fn add_stage_hessian(&self, i: usize, m: &mut M, bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>) {
         let nb = bounds.len();
         for a in 0..3 {
             for b in 0..3 {
@@ -150,6 +152,30 @@ impl XyStages {
         }
         for (bd, b) in bounds.iter().zip(&slacks[(i - 1) * nb..i * nb]) {
             m[bd.j][bd.j] += b.hessian();
+        }
+        if let Some(c) = cone.filter(|c| c.stage + 1 == i) {
+            for (col, h) in m.iter_mut().zip(c.hessian.chunks_exact(NS)) {
+                for (v, h) in col.iter_mut().zip(h) {
+                    *v += h;
+                }
+            }
+        }
+    }
+
+    /// The stage vector's position of natural component j (the permutation of the cone's rows).
+    pub fn position(j: usize) -> usize {
+        INV[j]
+    }
+
+    /// The increments w_i (natural order [Δu, Δv], as in the dense structure).
+    pub fn increments(&self) -> impl Iterator<Item = &[f64]> {
+        self.w.iter().map(|w| w.as_slice())
+    }
+
+    /// Sets the increments (the rollout makes the states from them).
+    pub fn set_increments<'a>(&mut self, w: impl Iterator<Item = &'a [f64]>) {
+        for (mine, w) in self.w.iter_mut().zip(w) {
+            mine.copy_from_slice(w);
         }
     }
 }
@@ -198,10 +224,10 @@ impl Newton for XyStages {
     /// The matrix part of the Riccati recursion for the barrier-augmented Hessians (the
     /// [`StageFactor`]s).
     #[inline(always)]
-    fn factor(&mut self, bounds: &[Bound], slacks: &[Slack]) -> bool {
+    fn factor(&mut self, bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>) -> bool {
         let n = self.n;
         let mut p: M = [[0.0; NS]; NS];
-        self.add_stage_hessian(n, &mut p, bounds, slacks);
+        self.add_stage_hessian(n, &mut p, bounds, slacks, cone);
         let mut h: M = [[0.0; NS]; NS];
         for i in (0..n).rev() {
             self.dynamics.congruence(&p, &mut h);
@@ -238,14 +264,14 @@ impl Newton for XyStages {
             for c in PTH..NS {
                 downdate::<PTH>(&mut p[c], &h[c], &y, c);
             }
-            self.add_stage_hessian(i, &mut p, bounds, slacks);
+            self.add_stage_hessian(i, &mut p, bounds, slacks, cone);
         }
         true
     }
 
     /// The vector part of the Riccati recursion and the forward pass for the current r_p, r_c.
     #[inline(always)]
-    fn solve(&mut self, bounds: &[Bound], slacks: &[Slack]) {
+    fn solve(&mut self, bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>) {
         let n = self.n;
         let nb = bounds.len();
         let mut pv = [0.0; NS];
@@ -254,6 +280,11 @@ impl Newton for XyStages {
             if i > 0 {
                 for (bd, b) in bounds.iter().zip(&slacks[(i - 1) * nb..i * nb]) {
                     qv[bd.j] += b.gradient(bd);
+                }
+                if let Some(c) = cone.filter(|c| c.stage + 1 == i) {
+                    for (q, g) in qv.iter_mut().zip(&c.gradient) {
+                        *q += g;
+                    }
                 }
             }
             if i == n {
@@ -290,7 +321,7 @@ impl Newton for XyStages {
 
     /// ‖∇_w L‖∞ with the costates of the current iterate (x_0 fixed, dynamics satisfied).
     #[inline(always)]
-    fn dual_residual(&mut self, bounds: &[Bound], slacks: &[Slack]) -> f64 {
+    fn dual_residual(&mut self, bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>) -> f64 {
         let nb = bounds.len();
         let mut ft_lam = [0.0; NS]; // Fᵀ λ_{i+2}
         let mut worst: f64 = 0.0;
@@ -299,6 +330,11 @@ impl Newton for XyStages {
             let mut lam = self.stage_gradient(i + 1, &self.x[i + 1]);
             for (bd, b) in bounds.iter().zip(&slacks[i * nb..(i + 1) * nb]) {
                 lam[bd.j] -= b.multiplier(bd);
+            }
+            if let Some(c) = cone.filter(|c| c.stage == i) {
+                for (l, m) in lam.iter_mut().zip(&c.multiplier) {
+                    *l -= m;
+                }
             }
             for r in 0..NS {
                 lam[r] += ft_lam[r];

@@ -1,0 +1,129 @@
+//! The contraction QCQP (20) in the Riccati backend: the second-order cone on one stage, with
+//! Nesterov-Todd scaling, agrees with Clarabel (spec/performance.md, "The QCQP (20) in the Riccati
+//! backend").
+
+use mpcc::config::RunConfig;
+use mpcc::controller::{ContractionOutcome, Controller};
+use mpcc::qp::kkt::kkt_residuals;
+use mpcc::qp::{BackendKind, ClarabelBackend, MpcProblem, QpBackend, QpSolution, QpStatus, RiccatiBackend};
+use mpcc::simulation::{rest_at_start, ClosedLoop, Plant, RunOptions};
+use std::sync::{Arc, Mutex};
+
+/// One QCQP of the run: the Riccati solution's solver and status, |u₀ − u₀(Clarabel)|, its KKT
+/// residual on the staged QCQP, and (20)'s lhs − rhs.
+#[derive(Debug, Clone)]
+struct Qcqp {
+    solver: BackendKind,
+    status: QpStatus,
+    du: f64,
+    kkt: f64,
+    excess: f64,
+}
+
+/// The Riccati backend, with every QCQP also solved by Clarabel and compared.
+struct Twin {
+    riccati: RiccatiBackend,
+    clarabel: ClarabelBackend,
+    seen: Arc<Mutex<Vec<Qcqp>>>,
+}
+
+impl QpBackend for Twin {
+    fn name(&self) -> &'static str {
+        "twin"
+    }
+    fn solve(&mut self, p: &MpcProblem) -> QpSolution {
+        let a = self.riccati.solve(p);
+        if let Some(soc) = &p.contraction {
+            let b = self.clarabel.solve(p);
+            assert_eq!(b.status, QpStatus::Solved);
+            let i = soc.stage - 1;
+            self.seen.lock().unwrap().push(Qcqp {
+                solver: a.solver,
+                status: a.status,
+                du: (&a.plan.u[0] - &b.plan.u[0]).norm(),
+                kkt: kkt_residuals(&p.to_sparse(), &a.x, &a.z).max(),
+                excess: soc.lhs(&a.xi[i], a.theta[i]) - soc.rhs,
+            });
+        }
+        a
+    }
+}
+
+/// The binding reference run (configs/contraction_binding.toml) on the Riccati backend, with its
+/// QCQPs compared; and the run.
+fn binding_run_compared() -> (Vec<Qcqp>, mpcc::simulation::RunResult) {
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/contraction_binding.toml");
+    let cfg = RunConfig::read(&file).unwrap();
+    let path = cfg.path.build().unwrap();
+    let model = cfg.controller_model().unwrap();
+    let (xi0, th0) = rest_at_start(path.as_ref(), &model);
+    let seen = Arc::new(Mutex::new(Vec::new()));
+    let s = cfg.controller.solver;
+    let twin = Twin {
+        riccati: RiccatiBackend::new(s).with_full_duals(),
+        clarabel: ClarabelBackend::new(s),
+        seen: seen.clone(),
+    };
+    let c = Controller::new(path.as_ref(), model.clone(), cfg.controller.clone()).unwrap().with_backend(Box::new(twin));
+    let opts = RunOptions { ts: cfg.ts(), ..RunOptions::default() };
+    let run = ClosedLoop::new(c, Plant::nominal(&model), opts, xi0, th0).unwrap().run();
+    let seen = seen.lock().unwrap().clone();
+    (seen, run)
+}
+
+#[test]
+fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
+    let (seen, run) = binding_run_compared();
+    assert_eq!(seen.len(), run.summary.qcqp_solves);
+    assert!(seen.len() >= 100, "{} QCQPs", seen.len());
+    let own: Vec<&Qcqp> = seen.iter().filter(|q| q.solver == BackendKind::Riccati).collect();
+    for (k, q) in seen.iter().enumerate() {
+        assert!(q.status.is_usable(), "QCQP {k}: {q:?}");
+        // the issue's bound on the first input; measured max 9.6e-7 A (both solutions are optimal
+        // to KKT ≤ 1e-13: the first input of (20) is this weakly determined)
+        assert!(q.du <= 1e-6, "QCQP {k}: {q:?}");
+        // the acceptance residual of the Clarabel backend (ACCEPT_KKT), on the staged QCQP
+        // rebuilt from the problem's data, with the cone's multipliers
+        assert!(q.kkt <= 1e-9, "QCQP {k}: {q:?}");
+        // (20) holds to its scaled tolerance: rhs ~ 1e4, tol 1e-10 relative to the scaled rows
+        assert!(q.excess <= 1e-8, "QCQP {k}: {q:?}");
+    }
+    // The fallback (Clarabel) is the exception: measured 13 of 100 (the Cholesky pivot fails
+    // where the cone's NT Hessian reaches 1e17 near the optimum; spec/performance.md).
+    assert!(own.len() * 100 >= 85 * seen.len(), "{} of {} by the Riccati backend", own.len(), seen.len());
+    assert_eq!(run.summary.qcqp_by_clarabel, seen.len() - own.len());
+    // measured max 3e-12
+    assert!(own.iter().all(|q| q.kkt <= 1e-11), "{:?}", own.iter().map(|q| q.kkt).fold(0.0, f64::max));
+}
+
+#[test]
+fn a_riccati_qcqp_solve_is_tighter_than_the_qp_and_satisfies_the_cone() {
+    // One binding QCQP, from rest at the start of the binding run: the QP violates (20), the
+    // QCQP's solution satisfies it, costs more than the QP's (it is the QP with one more
+    // constraint) and matches Clarabel's objective.
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/contraction_binding.toml");
+    let cfg = RunConfig::read(&file).unwrap();
+    let path = cfg.path.build().unwrap();
+    let model = cfg.controller_model().unwrap();
+    let (xi, th) = rest_at_start(path.as_ref(), &model);
+    let settings = mpcc::controller::ControllerSettings { backend: BackendKind::Riccati, ..cfg.controller.clone() };
+    let mut c = Controller::new(path.as_ref(), model, settings).unwrap();
+    c.initialise(&xi, th);
+    let mut p = c.problem(&xi, th, c.warm_start());
+    let soc = c.contraction_constraint(&xi, th).unwrap();
+    let mut riccati = RiccatiBackend::new(cfg.controller.solver);
+    let qp = riccati.solve(&p);
+    let i = soc.stage - 1;
+    assert!(soc.lhs(&qp.xi[i], qp.theta[i]) > soc.rhs * (1.0 + 1e-6), "the QP already satisfies (20)");
+    p.contraction = Some(soc.clone());
+    let r = riccati.solve(&p);
+    let cl = ClarabelBackend::new(cfg.controller.solver).solve(&p);
+    assert_eq!((r.status, r.solver), (QpStatus::Solved, BackendKind::Riccati));
+    assert!(soc.lhs(&r.xi[i], r.theta[i]) <= soc.rhs * (1.0 + 1e-12));
+    assert!(r.objective > qp.objective);
+    // J^a to 1e-9 relative: both are optimal to KKT ≤ 1e-13 (measured 2e-12)
+    assert!((r.objective - cl.objective).abs() <= 1e-9 * cl.objective.abs(), "{} vs {}", r.objective, cl.objective);
+    // the step then applies the QCQP's solution
+    let out = c.step(&xi, th);
+    assert_eq!((out.contraction, out.qcqp_solver), (ContractionOutcome::QcqpSolved, Some(BackendKind::Riccati)));
+}
