@@ -8,9 +8,12 @@
 //! assert_eq!(median_and_range(&[4.0, 1.0, 3.0]), (3.0, (1.0, 4.0)));
 //! ```
 
+#[cfg(feature = "cli")]
 use crate::config::RunConfig;
 use crate::controller::ContractionOutcome;
-use crate::error::{ConfigError, SetupError};
+#[cfg(feature = "cli")]
+use crate::error::ConfigError;
+use crate::error::SetupError;
 use crate::model::xy_table::Discretisation;
 use crate::qp::{BackendKind, RiccatiBackend, SolverSettings};
 use crate::reference::{reference_path, run_row, settings_for, ReproduceOptions, PAPER_STEP_TIME, TABLE_III};
@@ -159,6 +162,7 @@ pub fn table_iii(repeats: usize) -> Result<Vec<BenchRow>, SetupError> {
     Ok(rows)
 }
 
+#[cfg(feature = "cli")]
 /// Both backends on the nominal closed loop of a configuration (the binding reference run,
 /// configs/contraction_binding.toml, in `mpcc bench`), named `setting`.
 pub fn configured(cfg: &RunConfig, setting: &str, repeats: usize) -> Result<Vec<BenchRow>, ConfigError> {

@@ -69,6 +69,7 @@ fn riccati_steps_do_not_allocate_once_warm() {
     assert_eq!(after - before, 0, "{} allocations in 300 steps", after - before);
 }
 
+#[cfg(feature = "cli")] // the binding run is a configuration file
 #[test]
 fn riccati_qcqp_steps_do_not_allocate_unless_they_fall_back_to_clarabel() {
     // The binding reference run: the QCQP (20) on ~100 steps, solved by the Riccati backend's

@@ -32,6 +32,7 @@ fn golden_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("golden")
 }
 
+/// Spec map: (4): the step applies the first v and advances θ by it.
 #[test]
 fn step_applies_the_first_element_and_shifts_the_plan() {
     let path = reference_path();
@@ -58,6 +59,7 @@ fn step_applies_the_first_element_and_shifts_the_plan() {
     assert!(!out.fallback);
 }
 
+/// Spec map: Control Algorithm 1 and Table III: both closed loops reproduce the table.
 #[test]
 fn table_iii_is_reproduced_qualitatively_and_calibrated() {
     let r = runs();
@@ -119,6 +121,7 @@ fn worst_excess_19(cfg: &RunConfig, run: &RunResult) -> f64 {
     worst
 }
 
+/// Spec map: Theorem 1: (19) holds at every block end where the constraint binds.
 #[test]
 fn contraction_19_holds_at_every_block_end_where_it_binds() {
     let (cfg, run) = binding_run();
@@ -157,6 +160,7 @@ fn contraction_19_holds_at_every_block_end_where_it_binds() {
     assert!(excess > allowance, "without (20): V exceeds (19) by {excess}, Lemma 1 allows {allowance}");
 }
 
+/// Spec map: (30): the contraction holds at every block end of the Table III runs.
 #[test]
 fn contraction_19_holds_at_every_block_end_of_the_table_iii_runs() {
     // There the constraint never binds; (19) still holds at every block end up to (21)'s error.
@@ -190,6 +194,7 @@ fn golden_runs() -> Vec<(String, Trajectory, &'static RunResult)> {
     out
 }
 
+/// Spec map: Table III: the closed loops match their golden trajectories.
 #[test]
 fn golden_trajectories_match() {
     for (stem, ours, _) in golden_runs() {
@@ -213,6 +218,7 @@ fn golden_trajectories_match() {
     }
 }
 
+/// Spec map: Table III: the summaries and decimated contours match their snapshots.
 #[test]
 fn golden_summaries_and_decimated_contours_snapshot() {
     for (stem, _, run) in golden_runs() {

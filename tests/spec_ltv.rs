@@ -126,6 +126,7 @@ fn the_qp_shifted_to_the_hold_rollout_is_the_same_problem() {
     }
 }
 
+/// Spec map: (4): the dynamics rows of the QP encode (1) and the path dynamics (4).
 #[test]
 fn dynamics_rows_encode_1_and_4() {
     // A rolled-out plan satisfies every equality row; a perturbed state violates them.
@@ -157,6 +158,7 @@ fn shift_drops_the_first_input_and_appends_zero() {
     assert_eq!(s.v[4], 0.0);
 }
 
+/// Spec map: (9): Procedure 1 iterates the linearisation about its own plan to a fixed point.
 #[test]
 fn procedure_1_converges_and_its_fixed_point_reproduces_itself() {
     // The reference contour starts with a 29 mm straight, longer than a horizon (50 × 0.225 mm),
@@ -202,6 +204,7 @@ fn procedure_1_converges_and_its_fixed_point_reproduces_itself() {
     }
 }
 
+/// Spec map: (14): its solutions satisfy the KKT conditions of the QP on every step of a closed loop.
 #[test]
 fn kkt_residuals_and_condensed_agreement_on_a_closed_loop_run() {
     // Every step of both Table III runs — spec/s3a-ltv.md "KKT scaling" defines the relative

@@ -106,6 +106,7 @@ proptest! {
         }
     }
 
+    /// Spec map: Assumption 4: the path is C² (at the spline knots).
     #[test]
     fn spline_is_c2_at_its_knots(w in waypoints()) {
         let s = QuinticSpline::through(&w, SplineOptions::default()).unwrap();

@@ -70,6 +70,7 @@ fn riccati_agrees_with_the_reference_qps_on_every_step_of_both_runs() {
     }
 }
 
+/// Spec map: (14), solved by the Riccati backend, reproduces the golden closed loops.
 #[test]
 fn riccati_closed_loops_match_the_golden_baselines() {
     for row in &TABLE_III {

@@ -195,6 +195,7 @@ fn theorem_1_holds_for_the_paper_parameters_on_the_reference_contour() {
     assert!((gv - 1.897).abs() < 1e-3 && (gv2 - 0.5234).abs() < 1e-4);
 }
 
+/// Spec map: Remark 3 and Remark 5: each condition of Theorem 1 can fail on its own.
 #[test]
 fn each_condition_of_theorem_1_can_fail() {
     let g = 1.0;
@@ -279,6 +280,7 @@ fn check_lemma1(
 proptest! {
     #![proptest_config(ProptestConfig { cases: 6, .. ProptestConfig::default() })]
 
+    /// Spec map: Lemma 1, (21) and (23): the bound holds for the linearisation error on random runs.
     #[test]
     fn lemma_1_bounds_the_linearisation_error_on_random_runs(
         bend in -6.0f64..6.0, q_c in 1.0f64..1000.0, q_theta in 0.1f64..10.0, v_max in 0.05f64..0.3,
@@ -617,6 +619,7 @@ proptest! {
     }
 }
 
+/// Spec map: (20): where no QCQP is feasible, the step applies the QP.
 #[test]
 fn no_feasible_qcqp_falls_back_to_the_qp_on_binding_settings() {
     // Every QCQP that is not solved must be proven infeasible (a checked Farkas certificate); a

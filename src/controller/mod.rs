@@ -45,7 +45,7 @@ use crate::ltv::{linearise_into, rollout};
 use crate::model::{Matrix, Model, Vector};
 use crate::path::Path;
 use crate::plan::Plan;
-use crate::qp::{Limits, MpcProblem, QpBackend, QpSolution, QpStatus, SocConstraint};
+use crate::qp::{BackendKind, Limits, MpcProblem, QpBackend, QpSolution, QpStatus, SocConstraint};
 use crate::warm_start::{procedure_1, shift_zero_in_place, Procedure1Report};
 use std::time::Instant;
 
@@ -143,6 +143,7 @@ impl<'a> Controller<'a> {
                 fallback: false,
                 contraction: ContractionOutcome::Off,
                 qcqp_solver: None,
+                qp_solver: BackendKind::Clarabel,
                 block: None,
                 solve_time: 0.0,
                 non_finite: None,
@@ -320,6 +321,7 @@ impl<'a> Controller<'a> {
         // step 4: QP (14) first; QCQP (20) only if the QP's prediction violates the contraction.
         self.backend.solve_into(&p, &mut self.sol);
         let mut iterations = self.sol.iterations;
+        let qp_solver = self.sol.solver;
         let mut contraction = ContractionOutcome::Off;
         let mut qcqp_solver = None;
         if let (Some(soc), Some(_)) = (&self.soc, self.block) {
@@ -386,6 +388,7 @@ impl<'a> Controller<'a> {
         out.fallback = fallback;
         out.contraction = contraction;
         out.qcqp_solver = qcqp_solver;
+        out.qp_solver = qp_solver;
         out.block = self.block;
         out.solve_time = solve_time;
         out.non_finite = non_finite;

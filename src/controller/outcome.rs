@@ -122,6 +122,9 @@ pub struct StepOutput {
     /// The solver of the QCQP (20), if one was solved (the Riccati backend's fallback is
     /// Clarabel).
     pub qcqp_solver: Option<crate::qp::BackendKind>,
+    /// The solver of the QP (14): the Riccati backend hands a QP that ends in a numerical error
+    /// to Clarabel.
+    pub qp_solver: crate::qp::BackendKind,
     /// The block's contraction data (if the constraint is on).
     pub block: Option<BlockInfo>,
     /// Wall time of linearise + solve, s.

@@ -47,6 +47,10 @@ pub struct StepRecord {
     /// QCQPs it cannot solve to Clarabel.
     #[serde(default)]
     pub qcqp_solver: Option<BackendKind>,
+    /// Which solver solved the QP (14) at k (None on the final row): the Riccati backend hands a
+    /// QP that ends in a numerical error to Clarabel.
+    #[serde(default)]
+    pub qp_solver: Option<BackendKind>,
     /// Wall time of linearise + solve at k, s (0 on the final row).
     pub solve_time: f64,
 }
@@ -103,6 +107,10 @@ pub struct Summary {
     /// backend's fallbacks with it.
     #[serde(default)]
     pub qcqp_by_clarabel: usize,
+    /// Steps whose QP (14) Clarabel solved: all with the Clarabel backend, the Riccati backend's
+    /// fallbacks with it.
+    #[serde(default)]
+    pub qp_by_clarabel: usize,
     /// max_k |θ_k − θ_r(x_k, y_k)|, mm: how far the path parameter strayed from the projection.
     pub max_theta_mismatch: f64,
     /// First k at which |θ_k − θ_r| exceeded the lost threshold: the LTV approximation lost the
@@ -183,6 +191,7 @@ pub fn summarise(path: &dyn Path, log: &[StepRecord], ts: f64, status: &RunStatu
         qcqp_failures: count(ContractionOutcome::QcqpFailed),
         qcqp_infeasible: count(ContractionOutcome::Infeasible),
         qcqp_by_clarabel: log.iter().filter(|r| r.qcqp_solver == Some(BackendKind::Clarabel)).count(),
+        qp_by_clarabel: log.iter().filter(|r| r.qp_solver == Some(BackendKind::Clarabel)).count(),
         max_theta_mismatch: log.iter().fold(0.0, |m, r| m.max((r.theta - r.theta_r).abs())),
         path_lost_at: log.iter().find(|r| (r.theta - r.theta_r).abs() > lost_threshold).map(|r| r.k),
         median_solve_time: times.get(times.len() / 2).copied().unwrap_or(0.0),

@@ -207,6 +207,7 @@ impl<'a> ClosedLoop<'a> {
             fallback: false,
             contraction: ContractionOutcome::Off,
             qcqp_solver: None,
+            qp_solver: None,
             solve_time: 0.0,
         })
     }
@@ -263,6 +264,7 @@ impl<'a> ClosedLoop<'a> {
             r.fallback = out.fallback;
             r.contraction = out.contraction;
             r.qcqp_solver = out.qcqp_solver;
+            r.qp_solver = Some(out.qp_solver);
             r.solve_time = out.solve_time;
             self.log.push(r);
         }

@@ -96,6 +96,8 @@ pub struct RiccatiBackend {
     saved_slacks: Vec<Slack>,
     /// QCQPs (20) this backend could not solve and handed to Clarabel.
     qcqp_fallbacks: u64,
+    /// QPs (14) that ended in a numerical error here and went to Clarabel.
+    qp_fallbacks: u64,
     /// Whether the cone's multiplier is from a solved QCQP of the previous step.
     cone_warm: bool,
 }
@@ -119,6 +121,7 @@ impl RiccatiBackend {
             saved_w: Vec::new(),
             saved_slacks: Vec::new(),
             qcqp_fallbacks: 0,
+            qp_fallbacks: 0,
             cone_warm: false,
         }
     }
@@ -127,6 +130,11 @@ impl RiccatiBackend {
     /// documented fallback), since construction.
     pub fn qcqp_fallbacks(&self) -> u64 {
         self.qcqp_fallbacks
+    }
+
+    /// QPs (14) that ended in a numerical error and went to Clarabel, since construction.
+    pub fn qp_fallbacks(&self) -> u64 {
+        self.qp_fallbacks
     }
 
     /// Also return the staged QP's equality multipliers in [`QpSolution::z`] (by
@@ -255,10 +263,17 @@ impl QpBackend for RiccatiBackend {
             self.cone = cone;
             self.cone_warm = false;
             self.qcqp_fallbacks += 1;
-            let its = iterations;
-            *out = self.fallback.solve(problem);
-            out.iterations += its;
-            out.solver = BackendKind::Clarabel;
+            self.clarabel_into(problem, out, iterations);
+            return;
+        }
+        if !with_cone && status == QpStatus::NumericalError {
+            // A QP the iterations lost their grip on (a failed pivot or a non-finite residual;
+            // issue 16's half circle at v_max = 1): Clarabel, the same fallback. An iteration
+            // cap is not handed over: it is the caller's real-time bound.
+            self.cone = cone;
+            self.warm = None;
+            self.qp_fallbacks += 1;
+            self.clarabel_into(problem, out, iterations);
             return;
         }
         // An iterate stopped by the iteration cap is still interior and satisfies the dynamics:
@@ -289,6 +304,13 @@ impl QpBackend for RiccatiBackend {
 }
 
 impl RiccatiBackend {
+    /// The documented fallback: Clarabel's solution, with the iterations spent here added.
+    fn clarabel_into(&mut self, problem: &MpcProblem, out: &mut QpSolution, iterations: u32) {
+        *out = self.fallback.solve(problem);
+        out.iterations += iterations;
+        out.solver = BackendKind::Clarabel;
+    }
+
     /// The iterations of the XY structure, on the CPU's widest vector unit this backend has a
     /// build of. The same operations in the same order either way, so the results are
     /// bit-identical (tested); only the width of the vector instructions differs.
