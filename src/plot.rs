@@ -214,6 +214,15 @@ pub fn contour(file: &std::path::Path, title: &str, path: &dyn Path, traces: &[T
     crate::io::with_temporary(file, |tmp| contour_to(tmp, title, path, traces))
 }
 
+/// Trace `i`'s `value` against time, in its colour.
+fn trace_series(i: usize, t: &Trace, value: impl Fn(&StepRecord) -> f64) -> Series {
+    Series {
+        label: t.label.clone(),
+        colour: COLOURS[i % COLOURS.len()],
+        points: t.log.iter().map(|r| (r.t, value(r))).collect(),
+    }
+}
+
 /// One quantity of the traces against time, all in one chart.
 pub fn time_series(
     file: &std::path::Path,
@@ -222,15 +231,7 @@ pub fn time_series(
     traces: &[Trace],
     value: impl Fn(&StepRecord) -> f64,
 ) -> Result<(), FormatError> {
-    let series = traces
-        .iter()
-        .enumerate()
-        .map(|(i, t)| Series {
-            label: t.label.clone(),
-            colour: COLOURS[i % COLOURS.len()],
-            points: t.log.iter().map(|r| (r.t, value(r))).collect(),
-        })
-        .collect();
+    let series = traces.iter().enumerate().map(|(i, t)| trace_series(i, t, &value)).collect();
     let panel = Panel { caption: String::new(), series };
     crate::io::with_temporary(file, |tmp| panels_to(tmp, title, y_desc, &[panel]))
 }
@@ -248,13 +249,10 @@ pub fn time_series_panels(
         .iter()
         .enumerate()
         .map(|(i, t)| {
-            let points: Vec<(f64, f64)> = t.log.iter().map(|r| (r.t, value(r))).collect();
-            let peak = points.iter().map(|p| p.1.abs()).fold(0.0, f64::max);
+            let series = trace_series(i, t, &value);
+            let peak = series.points.iter().map(|p| p.1.abs()).fold(0.0, f64::max);
             let decimals = (2.0 - peak.log10().floor()).clamp(0.0, 15.0) as usize; // three digits
-            Panel {
-                caption: format!("{}: largest magnitude {peak:.decimals$}", t.label),
-                series: vec![Series { label: t.label.clone(), colour: COLOURS[i % COLOURS.len()], points }],
-            }
+            Panel { caption: format!("{}: largest magnitude {peak:.decimals$}", t.label), series: vec![series] }
         })
         .collect();
     crate::io::with_temporary(file, |tmp| panels_to(tmp, title, y_desc, &panels))

@@ -132,8 +132,10 @@ fn the_riccati_backend_solves_every_qp_that_clarabel_solves_on_the_corpus() {
             }
         }
         steps += seen.len();
+        let handed: Vec<usize> =
+            run.log.iter().filter(|r| r.qp_solver == Some(BackendKind::Clarabel)).map(|r| r.k).collect();
         eprintln!(
-            "{}: {} solves, {:?}, path lost at {:?}, QP fallbacks {}",
+            "{}: {} solves, {:?}, path lost at {:?}, QP fallbacks {} at k = {handed:?}",
             case.name,
             seen.len(),
             run.status,

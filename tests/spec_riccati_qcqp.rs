@@ -14,6 +14,7 @@ use std::sync::{Arc, Mutex};
 #[derive(Debug, Clone)]
 struct Qcqp {
     solver: BackendKind,
+    iterations: u32,
     status: QpStatus,
     du: f64,
     kkt: f64,
@@ -39,6 +40,7 @@ impl QpBackend for Twin {
             let i = soc.stage - 1;
             self.seen.lock().unwrap().push(Qcqp {
                 solver: a.solver,
+                iterations: a.iterations,
                 status: a.status,
                 du: (&a.plan.u[0] - &b.plan.u[0]).norm(),
                 kkt: kkt_residuals(&p.to_sparse(), &a.x, &a.z).max(),
@@ -93,6 +95,17 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
     assert!(own.len() * 100 >= 85 * seen.len(), "{} of {} by the Riccati backend", own.len(), seen.len());
     assert_eq!(run.summary.qcqp_by_clarabel, seen.len() - own.len());
     // measured max 3e-12
+    let mut its: Vec<u32> = own.iter().map(|q| q.iterations).collect();
+    its.sort_unstable();
+    eprintln!(
+        "{} QCQPs, {} by the Riccati backend (iterations median {}, max {}), worst |Δu0| {:.2e} A, worst own KKT {:.1e}",
+        seen.len(),
+        own.len(),
+        its[its.len() / 2],
+        its[its.len() - 1],
+        seen.iter().map(|q| q.du).fold(0.0, f64::max),
+        own.iter().map(|q| q.kkt).fold(0.0, f64::max)
+    );
     assert!(own.iter().all(|q| q.kkt <= 1e-11), "{:?}", own.iter().map(|q| q.kkt).fold(0.0, f64::max));
 }
 

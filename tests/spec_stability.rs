@@ -336,12 +336,12 @@ fn remark_4_without_linearisation_error_any_alpha_in_0_1_works() {
     }
 }
 
-#[test]
-fn p_of_18_may_be_any_symmetric_positive_definite_matrix() {
-    // P = Qᵀ D Q with a rotation Q mixing every pair of states and D = diag(1..8)·1e-3.
+/// `Qᵀ D Q`, 8×8: Q the product of the Givens rotations of states (i, i+1) by `angle(i)` (so it
+/// mixes every pair of states), D = diag(`eigenvalue(i)`).
+fn rotated_spd(angle: impl Fn(usize) -> f64, eigenvalue: impl Fn(usize) -> f64) -> mpcc::model::Matrix {
     let mut q = nalgebra::SMatrix::<f64, 8, 8>::identity();
     for i in 0..7 {
-        let (s, c) = (0.3 * (i + 1) as f64).sin_cos();
+        let (s, c) = angle(i).sin_cos();
         let mut g = nalgebra::SMatrix::<f64, 8, 8>::identity();
         g[(i, i)] = c;
         g[(i + 1, i + 1)] = c;
@@ -349,10 +349,14 @@ fn p_of_18_may_be_any_symmetric_positive_definite_matrix() {
         g[(i + 1, i)] = s;
         q = g * q;
     }
-    let d = nalgebra::SMatrix::<f64, 8, 8>::from_diagonal(&nalgebra::SVector::<f64, 8>::from_fn(|i, _| {
-        1e-3 * (i + 1) as f64
-    }));
-    let p = mpcc::model::Matrix::from_column_slice(8, 8, (q.transpose() * d * q).as_slice());
+    let d = nalgebra::SMatrix::<f64, 8, 8>::from_diagonal(&nalgebra::SVector::<f64, 8>::from_fn(|i, _| eigenvalue(i)));
+    mpcc::model::Matrix::from_column_slice(8, 8, (q.transpose() * d * q).as_slice())
+}
+
+#[test]
+fn p_of_18_may_be_any_symmetric_positive_definite_matrix() {
+    // P = Qᵀ D Q with a rotation Q mixing every pair of states and D = diag(1..8)·1e-3.
+    let p = rotated_spd(|i| 0.3 * (i + 1) as f64, |i| 1e-3 * (i + 1) as f64);
     let c = ContractionSettings::paper().with_p_matrix(&p);
     c.validate(8).unwrap();
     // σmax is the largest eigenvalue (8e-3), not the largest entry or diagonal element
@@ -632,22 +636,7 @@ fn no_feasible_qcqp_falls_back_to_the_qp_on_binding_settings() {
     let circle = QuinticSpline::through(&circle, SplineOptions::default()).unwrap();
     let reference = reference_path();
     // a full P: eigenvalues 1..9 in a basis that mixes every pair of states
-    let mut q = nalgebra::SMatrix::<f64, 8, 8>::identity();
-    for i in 0..7 {
-        let (s, c) = (0.4 + 0.2 * i as f64).sin_cos();
-        let mut g = nalgebra::SMatrix::<f64, 8, 8>::identity();
-        g[(i, i)] = c;
-        g[(i + 1, i + 1)] = c;
-        g[(i, i + 1)] = -s;
-        g[(i + 1, i)] = s;
-        q = g * q;
-    }
-    let full_p = q.transpose()
-        * nalgebra::SMatrix::<f64, 8, 8>::from_diagonal(&nalgebra::SVector::<f64, 8>::from_fn(|i, _| {
-            1.0 + i as f64 * 8.0 / 7.0
-        }))
-        * q;
-    let full_p = mpcc::model::Matrix::from_column_slice(8, 8, full_p.as_slice());
+    let full_p = rotated_spd(|i| 0.4 + 0.2 * i as f64, |i| 1.0 + i as f64 * 8.0 / 7.0);
     let (half, half_sim, half_s) = half_circle_settings(4.138);
     let with = |q_c: f64, q_theta: f64, v: f64, c: ContractionSettings| {
         let mut s = ControllerSettings::paper(q_c, q_theta, v);

@@ -22,6 +22,8 @@ pub(super) struct SocSlack {
     /// G, m×n_s row-major, and h.
     g: Vec<f64>,
     h: Vec<f64>,
+    /// The stage components G touches (ξ and θ): the only nonzero rows and columns of `GᵀW⁻²G`.
+    cols: Vec<usize>,
     /// 1/p: the rows are scaled by it (θ's coefficient 1, as in the Clarabel backend).
     scale: f64,
     pub s: Vec<f64>,
@@ -58,6 +60,7 @@ impl SocSlack {
                 ns,
                 g: vec![0.0; m * ns],
                 h: vec![0.0; m],
+                cols: Vec::with_capacity(m),
                 s: vec![0.0; m],
                 z: vec![0.0; m],
                 ds: vec![0.0; m],
@@ -82,6 +85,8 @@ impl SocSlack {
         self.scale = scale;
         self.g.fill(0.0);
         // s₀ = rhs + p θ (θ ≤ 0), s₁ = L (ξ − ξ_d − g (θ − θ̂)), all times 1/p
+        self.cols.clear();
+        self.cols.extend((0..=n).map(&position));
         self.g[position(n)] = soc.p * scale;
         self.h[0] = soc.rhs * scale;
         let l = &soc.chol_upper;
@@ -171,18 +176,15 @@ impl SocSlack {
             }
             self.lambda[a] = (0..m).map(|k| self.w[a * m + k] * self.z[k]).sum();
         }
-        // Gᵀ W⁻² G, column-major n_s×n_s (symmetric); only the columns G touches are nonzero
+        // Gᵀ W⁻² G, column-major n_s×n_s (symmetric), on the components G touches (zero elsewhere)
         let ns = self.ns;
         self.hessian.fill(0.0);
-        for j in 0..ns {
-            if (0..m).all(|r| self.g[r * ns + j] == 0.0) {
-                continue;
-            }
+        for &j in &self.cols {
             // v2 = W⁻² G[:, j]
             for a in 0..m {
                 self.v2[a] = (0..m).map(|b| self.winv2[a * m + b] * self.g[b * ns + j]).sum();
             }
-            for i in 0..ns {
+            for &i in &self.cols {
                 self.hessian[j * ns + i] = (0..m).map(|a| self.g[a * ns + i] * self.v2[a]).sum();
             }
         }
@@ -345,7 +347,7 @@ mod tests {
 
     fn slack_at(s: &[f64], z: &[f64]) -> SocSlack {
         let m = s.len();
-        let mut c = SocSlack { m, ns: m, g: vec![0.0; m * m], ..SocSlack::default() };
+        let mut c = SocSlack { m, ns: m, g: vec![0.0; m * m], cols: (0..m).collect(), ..SocSlack::default() };
         for r in 0..m {
             c.g[r * m + r] = 1.0;
         }

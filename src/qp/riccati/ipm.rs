@@ -137,8 +137,8 @@ pub(super) fn iterate<S: Newton>(
                 gap += b.s * b.z;
             }
         }
-        // the cone's own gap, held to the tolerance of μ by itself: within the average it could
-        // keep (20) slack by ~1e-9, which moved the first input by up to 1.9e-6 A
+        // the cone's own gap sᵀz is held to tol by itself: within the average μ it could keep
+        // (20) slack by ~1e-9, which moved the first input by up to 1.9e-6 A
         let mut cone_gap = 0.0;
         if let Some(c) = cone.as_deref_mut() {
             let (r, g) = c.residual(sys.x(c.stage));
