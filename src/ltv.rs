@@ -43,18 +43,16 @@ pub fn rollout(model: &LinearModel, xi0: &Vector, theta0: f64, plan: &Plan) -> (
     (xi, th)
 }
 
+/// ∇[ε̂c; ε̂l] with respect to (x, y, θ), from the gradients of (5)-(6).
+fn jacobian(e: &crate::contour::ContourErrors) -> Matrix2x3<f64> {
+    Matrix2x3::new(e.grad_ec[0], e.grad_ec[1], e.grad_ec[2], e.grad_el[0], e.grad_el[1], e.grad_el[2])
+}
+
 /// (11)-(12) at one linearisation point ŵ = (x̂, ŷ, θ̂):
 /// `ε̂ᵃ(w) = ε̂(ŵ) + ∇ε̂(ŵ)(w − ŵ)` (errata E2: the printed form omits `− ŵ`).
 pub fn linearise_at(path: &dyn Path, x: f64, y: f64, theta: f64) -> StageCost {
     let e = contour_errors(path, x, y, theta);
-    let j = Matrix2x3::new(
-        e.grad_ec[0],
-        e.grad_ec[1],
-        e.grad_ec[2], //
-        e.grad_el[0],
-        e.grad_el[1],
-        e.grad_el[2],
-    );
+    let j = jacobian(&e);
     let w_hat = Vector3::new(x, y, theta);
     StageCost { c: Vector2::new(e.ec, e.el) - j * w_hat, j }
 }
@@ -62,14 +60,7 @@ pub fn linearise_at(path: &dyn Path, x: f64, y: f64, theta: f64) -> StageCost {
 /// (11)-(12) as printed: `ε̂(ŵ) + ∇ε̂(ŵ) w`, kept for comparison (errata E2).
 pub fn linearise_at_as_printed(path: &dyn Path, x: f64, y: f64, theta: f64) -> StageCost {
     let e = contour_errors(path, x, y, theta);
-    let j = Matrix2x3::new(
-        e.grad_ec[0],
-        e.grad_ec[1],
-        e.grad_ec[2], //
-        e.grad_el[0],
-        e.grad_el[1],
-        e.grad_el[2],
-    );
+    let j = jacobian(&e);
     StageCost { c: Vector2::new(e.ec, e.el), j }
 }
 
