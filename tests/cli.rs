@@ -114,8 +114,28 @@ fn reproduce_prints_the_side_by_side_table_and_writes_pictures() {
     let dir = std::env::temp_dir().join(format!("mpcc-cli-repro-{}", std::process::id()));
     let (code, out, err) = mpcc(&["reproduce", "--backend", "riccati", "--out", dir.to_str().unwrap()]);
     assert_eq!(code, 0, "{out}{err}");
-    assert!(out.contains("0.932") && out.contains("0.759") && out.contains("0.0074") && out.contains("0.832"), "{out}");
-    assert!(out.contains("Completed") && out.contains("QCQP (20) solved 0, failed 0, infeasible 0"), "{out}");
+    assert!(out.contains("QCQP (20) solved 0, failed 0, infeasible 0"), "{out}");
+    // mpcc's columns of the table are the trajectories it wrote: max |ε^c| over the ec_true column
+    // and T = t of the last row, recomputed here from the CSV text (printed with 4 decimals in mm
+    // and 3 in s: half a unit of the last printed digit); the paper's columns are Table III's.
+    for (q, paper_e, paper_t, file) in
+        [("10     10", 0.932, 0.759, "table3_qc10_qt10.csv"), ("1000    0.1", 0.0074, 0.832, "table3_qc1000_qt0.1.csv")]
+    {
+        let row = out.lines().find(|l| l.trim_start().starts_with(q)).unwrap_or_else(|| panic!("no row {q}: {out}"));
+        let cells: Vec<&str> = row.split(['|', ' ']).filter(|c| !c.is_empty()).collect();
+        let num = |i: usize| cells[i].parse::<f64>().unwrap_or_else(|_| panic!("cell {i} of {row}"));
+        assert_eq!((num(2), num(4), cells[6]), (paper_e, paper_t, "Completed"), "{row}");
+        let csv = std::fs::read_to_string(dir.join(file)).unwrap();
+        let mut data = csv.lines().filter(|l| !l.starts_with('#'));
+        let header: Vec<&str> = data.next().unwrap().split(',').collect();
+        let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+        let (ec, t) = (col("ec_true"), col("t"));
+        let rows: Vec<Vec<f64>> =
+            data.map(|l| l.split(',').take(t.max(ec) + 1).map(|c| c.parse().unwrap()).collect()).collect();
+        let max_ec = rows.iter().fold(0.0f64, |m, r| m.max(r[ec].abs()));
+        assert!((num(3) - max_ec).abs() <= 0.5e-4, "{row}: max |ec_true| of {file} is {max_ec}");
+        assert!((num(5) - rows.last().unwrap()[t]).abs() <= 0.5e-3, "{row}: last t of {file}");
+    }
     for f in [
         "table3_qc10_qt10.csv",
         "table3_qc1000_qt0.1.csv",

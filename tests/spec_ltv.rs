@@ -327,3 +327,28 @@ fn procedure_1_fixed_point_is_a_kkt_point_of_the_nonlinear_problem_9_10() {
     })) / (2.0 * h);
     assert!((g10 + atz[3 * 10]).abs() > 1e3 * 1e-6 * scale, "{g10} vs {}", atz[3 * 10]);
 }
+
+/// Spec map: (13): R of the cost is validated: shape, size, symmetry and positive definiteness.
+#[test]
+fn weights_r_of_13_must_be_a_symmetric_positive_definite_n_u_plus_1_matrix() {
+    let err = |r: Vec<Vec<f64>>| Weights { r, ..Weights::paper(10.0, 10.0) }.validate(2).err().map(|e| e.to_string());
+    let diag = |d: [f64; 3]| (0..3).map(|i| (0..3).map(|j| if i == j { d[i] } else { 0.0 }).collect()).collect();
+    assert_eq!(err(Weights::paper(10.0, 10.0).r), None);
+    // every entry finite and at most MAX_WEIGHT = 1e12 (src/limits.rs), the diagonal included
+    for big in [2e12, f64::INFINITY, f64::NAN] {
+        let e = err(diag([5.0, big, 2000.0])).unwrap();
+        assert!(e.contains("weights.r") && e.contains("at most 1e12"), "{e}");
+    }
+    assert_eq!(err(diag([5.0, 1e12, 2000.0])), None);
+    // symmetric to 1e-12 of the largest entry: an asymmetry of 1e-10 on |R| = 2000 (5e-14 of it,
+    // decimal rounding in a config) passes, one of 1e-8 (5e-12) does not
+    let skew = |d: f64| vec![vec![5.0, 1.0 + d, 0.0], vec![1.0, 5.0, 0.0], vec![0.0, 0.0, 2000.0]];
+    assert_eq!(err(skew(1e-10)), None);
+    assert!(err(skew(1e-8)).unwrap().contains("symmetric"));
+    // positive definite: the zero matrix is symmetric and is rejected for definiteness
+    assert!(err(diag([0.0; 3])).unwrap().contains("positive definite"));
+    assert!(err(diag([5.0, -5.0, 2000.0])).unwrap().contains("positive definite"));
+    // (n_u + 1) × (n_u + 1)
+    let e = err(vec![vec![1.0; 3]; 2]).unwrap();
+    assert!(e.contains("3 rows of 3") && e.contains("[3, 3]"), "{e}");
+}

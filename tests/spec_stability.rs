@@ -221,6 +221,48 @@ fn each_condition_of_theorem_1_can_fail() {
     assert!(!theorem1(g, 50, 0.22, &c5).condition1.pass);
 }
 
+/// Spec map: Theorem 1: its conditions are strict inequalities, checked at their boundaries.
+#[test]
+fn theorem_1_conditions_are_strict_and_lemma_1_is_exact_on_dyadic_numbers() {
+    // P = I, G = 2, N = 3, v_max = 0.5, p = 6: √σ G N v = 3, so λ1 = 3/6 = 0.5 and
+    // λ2 = 2·9·0.25 = 4.5, every operation exact in binary floating point (hand-derived).
+    let c = |alpha: f64, alpha_tilde: f64, p: f64| ContractionSettings {
+        p_diag: Some(vec![1.0; 8]),
+        p,
+        alpha,
+        alpha_tilde,
+        ..ContractionSettings::paper()
+    };
+    let l = lemma1(2.0, 3, 0.5, &c(0.25, 5.0, 6.0));
+    assert_eq!((l.g, l.lambda1, l.lambda2), (2.0, 0.5, 4.5));
+    // (22): min{λ1 V, λ2} on either side of V = λ2/λ1 = 9
+    assert_eq!((l.bound(2.0), l.bound(8.0), l.bound(9.0), l.bound(100.0)), (1.0, 4.0, 4.5, 4.5));
+    // (24), (25): N v min{N v, |θ|} = 1.5 min{1.5, |θ|}, times √σ G = 2 for (25)
+    assert_eq!((theta_deviation_bound_24(3, 0.5, -1.0), theta_deviation_bound_24(3, 0.5, -4.0)), (1.5, 2.25));
+    assert_eq!(l.bound_25(&c(0.25, 5.0, 6.0), 3, 0.5, -1.0), 3.0);
+    // condition 1 / (32) at equality α + λ1 = 1 fails; a hair inside passes
+    let t = theorem1(2.0, 3, 0.5, &c(0.5, 5.0, 6.0));
+    assert_eq!((t.condition1.value, t.condition1.margin, t.condition1.pass, t.stable), (1.0, 0.0, false, false));
+    assert_eq!((t.alpha_max, t.alpha_tilde_min), (0.5, 4.5));
+    // p_min for α = 0.5 is exactly the p = 6 that puts condition 1 on its boundary: 3 / (1 − α)
+    assert_eq!(t.p_min_for_alpha, 6.0);
+    assert_eq!(theorem1(2.0, 3, 0.5, &c(0.75, 5.0, 6.0)).p_min_for_alpha, 12.0);
+    let inside = theorem1(2.0, 3, 0.5, &c(0.5 - 2f64.powi(-30), 5.0, 6.0));
+    assert!(inside.condition1.pass && inside.stable && inside.condition1.margin > 0.0);
+    // condition 2 / (28) at equality α̃ = λ2 fails; a hair above passes
+    let t = theorem1(2.0, 3, 0.5, &c(0.25, 4.5, 6.0));
+    assert_eq!((t.condition2.margin, t.condition2.pass, t.stable), (0.0, false, false));
+    assert!(theorem1(2.0, 3, 0.5, &c(0.25, 4.5 + 2f64.powi(-30), 6.0)).condition2.pass);
+    // Remark 3 at equality λ1 = 1 (p = 3) fails
+    let t = theorem1(2.0, 3, 0.5, &c(0.25, 5.0, 3.0));
+    assert_eq!((t.remark3.value, t.remark3.pass, t.alpha_max), (1.0, false, 0.0));
+    // α = 0 satisfies both inequalities yet is outside Theorem 1's α ∈ (0, 1)
+    let t = theorem1(2.0, 3, 0.5, &c(0.0, 5.0, 6.0));
+    assert!(t.condition1.pass && t.condition2.pass && !t.stable);
+    // and an unbounded G (Assumption 4 fails) is never stable
+    assert!(!theorem1(f64::INFINITY, 3, 0.5, &c(0.25, 5.0, 6.0)).stable);
+}
+
 #[test]
 fn contraction_settings_are_validated() {
     let base = ContractionSettings::paper();
@@ -325,14 +367,39 @@ fn the_qcqp_20_is_solved_when_the_qp_violates_the_contraction() {
     eprintln!("QCQP solved on {qcqp} of 150 steps");
 }
 
+/// Spec map: Remark 4: with no linearisation error, any α in (0, 1) gives the contraction (19).
 #[test]
 fn remark_4_without_linearisation_error_any_alpha_in_0_1_works() {
-    // G = 0 (a straight line): λ1 = λ2 = 0, so Theorem 1 reduces to α ∈ (0, 1), α̃ > 0.
-    for (alpha, alpha_tilde) in [(0.5, 1e-6), (0.999_999, 1e-3), (1e-6, 100.0)] {
+    // G = 0 (a straight line): λ1 = λ2 = 0, so Theorem 1 reduces to α ∈ (0, 1), α̃ > 0 ...
+    let plant = PlantParams::table_ii();
+    let model = plant.model(Discretisation::Zoh);
+    let line = Line::new([1.0, -2.0], [17.0, 10.0]).unwrap();
+    let arc = Arc::new([1.0, -2.0], 8.0, 0.2, 2.2).unwrap();
+    assert_eq!(g_assumption4(&model, &line), 0.0);
+    for (alpha, alpha_tilde) in [(0.5, 1e-6), (0.999_999, 1e-3), (1e-6, 10.0)] {
         let c = ContractionSettings { alpha, alpha_tilde, ..ContractionSettings::paper() };
-        let t = theorem1(0.0, 50, 10.0, &c);
-        assert!(t.stable, "α = {alpha}, α̃ = {alpha_tilde}");
-        assert_eq!(t.lemma1.lambda1, 0.0);
+        assert!(theorem1(0.0, 50, 10.0, &c).stable, "α = {alpha}, α̃ = {alpha_tilde}");
+        assert!(!theorem1(g_assumption4(&model, &arc), 50, 10.0, &c).stable, "an arc needs more");
+    }
+    // ... because (21) is then exact, so the constraint (20) the QCQP enforces is (19) itself: its
+    // left side at any (ξ, θ) is ‖ξ − ξ_d(θ), θ‖_V, whatever θ̂. On an arc it is not.
+    let c = ContractionSettings { p_diag: Some(vec![1.0; 8]), ..ContractionSettings::paper() };
+    let xi = plant.equilibrium(4.0, 3.0) + Vector::from_fn(8, |i, _| 0.1 * i as f64);
+    for (path, straight) in [(&line as &dyn Path, true), (&arc, false)] {
+        let ts = path.theta_start();
+        let soc = c.linearise(&model, path, 50, 0, 0.6 * ts, 1.0);
+        assert_eq!(soc.stage, 50);
+        for theta in [ts, 0.3 * ts, 0.0] {
+            let exact = c.v_norm(&xi_tilde(&model, path, &xi, theta), theta);
+            let gap = (soc.lhs(&xi, theta) - exact).abs();
+            if straight {
+                // 1e-12 of V: ξ_d is linear in θ, and the two sides differ by rounding only
+                assert!(gap <= 1e-12 * exact, "line, θ = {theta}: {gap:e}");
+            } else if theta != 0.6 * ts {
+                // the arc's error of (21), 0.1-4 mm here, far above rounding
+                assert!(gap > 1e-3, "arc, θ = {theta}: {gap:e}");
+            }
+        }
     }
 }
 
