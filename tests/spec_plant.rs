@@ -27,45 +27,99 @@ fn coupling_mode(p: &PlantParams) -> (f64, f64) {
 #[test]
 fn coupling_mode_is_lightly_damped_at_515_rad_per_s() {
     let (omega, zeta) = coupling_mode(&PlantParams::table_ii());
-    // Closed form above evaluated by hand: ω = 515.6 rad/s, ζ = 0.1013.
-    assert_relative_eq!(omega, 515.6, max_relative = 1e-3);
-    assert_relative_eq!(zeta, 0.1013, max_relative = 2e-3);
+    // Closed form above evaluated by hand to 4 digits: ω = 515.6 rad/s, ζ = 0.1013 (half a unit
+    // of the 4th digit: 1e-4 and 5e-4 relative).
+    assert_relative_eq!(omega, 515.6, max_relative = 1e-4);
+    assert_relative_eq!(zeta, 0.1013, max_relative = 5e-4);
 }
 
+/// The roots of one axis's characteristic polynomial, from the physics of (33) with friction
+/// (spec/s4-simulation.md, "Spectrum"), by an independent route. The load and motor equations give
+/// (J_l s² + (c + b_l) s + k)(J_m s² + (c + b_m) s + k) − (c s + k)² = 0, which is s times the cubic
+/// J_l J_m s³ + (J_l (c + b_m) + J_m (c + b_l)) s² + (k (J_l + J_m) + (c + b_l)(c + b_m) − c²) s
+/// + k (b_l + b_m); its roots by the Durand-Kerner iteration, in complex arithmetic on (re, im).
+fn axis_roots(p: &PlantParams) -> [(f64, f64); 3] {
+    let lead = p.j_l * p.j_m;
+    let c2 = (p.j_l * (p.c + p.b_m) + p.j_m * (p.c + p.b_l)) / lead;
+    let c1 = (p.k * (p.j_l + p.j_m) + (p.c + p.b_l) * (p.c + p.b_m) - p.c * p.c) / lead;
+    let c0 = p.k * (p.b_l + p.b_m) / lead;
+    let mul = |a: (f64, f64), b: (f64, f64)| (a.0 * b.0 - a.1 * b.1, a.0 * b.1 + a.1 * b.0);
+    let sub = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0, a.1 - b.1);
+    let div = |a: (f64, f64), b: (f64, f64)| {
+        let d = b.0 * b.0 + b.1 * b.1;
+        ((a.0 * b.0 + a.1 * b.1) / d, (a.1 * b.0 - a.0 * b.1) / d)
+    };
+    let poly = |z: (f64, f64)| {
+        let z2 = mul(z, z);
+        let z3 = mul(z2, z);
+        (z3.0 + c2 * z2.0 + c1 * z.0 + c0, z3.1 + c2 * z2.1 + c1 * z.1)
+    };
+    // starting points on a circle of the roots' scale (√c1 ≈ ω), off the real axis
+    let r = c1.sqrt();
+    let mut z = [(0.4 * r, 0.9 * r), (-0.65 * r, 0.72 * r), (-0.3 * r, -0.8 * r)];
+    for _ in 0..200 {
+        for i in 0..3 {
+            let mut den = (1.0, 0.0);
+            for j in (0..3).filter(|j| *j != i) {
+                den = mul(den, sub(z[i], z[j]));
+            }
+            z[i] = sub(z[i], div(poly(z[i]), den));
+        }
+    }
+    z
+}
+
+/// (33)'s spectrum: per axis, the rigid-body 0 of the load angle and the cubic's three roots.
 #[test]
-fn euler_eigenvalues_are_one_plus_ts_times_continuous_ones() {
+fn euler_and_zoh_spectra_are_those_of_the_two_inertia_physics_of_33() {
     let p = PlantParams::table_ii();
-    let (ac, _) = p.continuous();
-    let mut cont: Vec<_> = ac.complex_eigenvalues().iter().map(|s| (1.0 + p.ts * s.re, p.ts * s.im)).collect();
-    let mut disc: Vec<_> =
-        p.discrete(Discretisation::Euler).a().complex_eigenvalues().iter().map(|z| (z.re, z.im)).collect();
-    let key = |a: &(f64, f64), b: &(f64, f64)| (a.0, a.1).partial_cmp(&(b.0, b.1)).unwrap();
-    cont.sort_by(key);
-    disc.sort_by(key);
-    for (c, d) in cont.iter().zip(&disc) {
-        // 1e-9: eigenvalues of I + Ts·Ac vs 1 + Ts·eig(Ac), both from the same Schur iteration.
-        assert!((c.0 - d.0).abs() < 1e-9 && (c.1 - d.1).abs() < 1e-9, "{c:?} vs {d:?}");
+    let roots = axis_roots(&p);
+    let pair = roots.iter().copied().find(|z| z.1 > 0.0).unwrap();
+    let real = roots.iter().copied().find(|z| z.1.abs() < 1e-9 * pair.1).unwrap();
+    // the pair is the lightly damped coupling mode, ≈ −54.2 ± 512.7 j rad/s (−ζω = −52.2 without
+    // friction, coupling_mode), the real root the
+    // friction decay −(b_l + b_m)/(J_l + J_m) to first order
+    assert!((pair.1 - 512.7).abs() < 0.1 && (pair.0 + 54.2).abs() < 0.1, "{pair:?}");
+    assert_relative_eq!(real.0, -(p.b_l + p.b_m) / (p.j_l + p.j_m), max_relative = 1e-3);
+    let near = |spectrum: &[(f64, f64)], want: (f64, f64)| {
+        spectrum.iter().map(|z| ((z.0 - want.0).powi(2) + (z.1 - want.1).powi(2)).sqrt()).fold(f64::INFINITY, f64::min)
+    };
+    for d in [Discretisation::Euler, Discretisation::Zoh] {
+        let spectrum: Vec<(f64, f64)> = p.discrete(d).a().complex_eigenvalues().iter().map(|z| (z.re, z.im)).collect();
+        assert_eq!(spectrum.len(), 8);
+        // z = 1 + Ts s (Euler) or e^{Ts s} (ZOH), each twice (two identical axes), the conjugate too
+        let map = |s: (f64, f64)| match d {
+            Discretisation::Euler => (1.0 + p.ts * s.0, p.ts * s.1),
+            Discretisation::Zoh => {
+                let m = (p.ts * s.0).exp();
+                (m * (p.ts * s.1).cos(), m * (p.ts * s.1).sin())
+            }
+        };
+        for s in [(0.0, 0.0), real, pair, (pair.0, -pair.1)] {
+            // 5e-13: 8× the largest gap measured (6.4e-14, the coupling pair under Euler), rounding
+            // of two eigenvalue computations of |z| ≈ 1
+            let gap = near(&spectrum, map(s));
+            assert!(gap < 5e-13, "{d:?}: no eigenvalue at {:?} (nearest {gap:e})", map(s));
+        }
     }
 }
 
 #[test]
 fn printed_euler_model_is_unstable_while_zoh_is_stable() {
-    // errata E1b: forward Euler maps s = −ζω ± jω√(1−ζ²) to |1 + Ts s| > 1.
+    // errata E1b: forward Euler maps the coupling mode s to |1 + Ts s| > 1, ZOH to e^{Ts Re s} < 1.
     let p = PlantParams::table_ii();
-    let (omega, zeta) = coupling_mode(&p);
-    let re = 1.0 - p.ts * zeta * omega;
-    let im = p.ts * omega * (1.0 - zeta * zeta).sqrt();
-    let predicted = (re * re + im * im).sqrt(); // ≈ 1.0777, friction neglected
+    let s = axis_roots(&p).into_iter().find(|z| z.1 > 0.0).unwrap();
+    let predicted = ((1.0 + p.ts * s.0).powi(2) + (p.ts * s.1).powi(2)).sqrt();
     let rho_euler = p.discrete(Discretisation::Euler).spectral_radius();
-    // 2e-3: the closed form neglects b_m, b_l, which add ~ Ts (b_m/J_m + b_l/J_l)/4 ≈ 2e-3 damping.
-    assert!((rho_euler - predicted).abs() < 2e-3, "Euler spectral radius {rho_euler}, closed form {predicted}");
+    // 5e-13: the gap of the eigenvalue itself (the test above)
+    assert!((rho_euler - predicted).abs() < 5e-13, "Euler spectral radius {rho_euler}, physics {predicted}");
     assert!(rho_euler > 1.07, "the printed Euler model must be unstable: {rho_euler}");
-    // ZOH: z = exp(Ts s); the rigid-body integrator stays at 1, the coupling mode at e^{−ζωTs}.
+    // (without friction, coupling_mode, the closed form would be 1.0777: 1.9e-3 too high)
+    // ZOH: the rigid-body integrator stays at 1, the coupling mode at e^{Ts Re s}
     let zoh = p.discrete(Discretisation::Zoh);
     assert!(zoh.spectral_radius() <= 1.0 + 1e-9, "ZOH spectral radius {}", zoh.spectral_radius());
     let flex = zoh.a().complex_eigenvalues().iter().map(|z| z.norm()).filter(|m| *m < 0.99).fold(0.0, f64::max);
-    // 2e-3 for the neglected friction, as above.
-    assert!((flex - (-zeta * omega * p.ts).exp()).abs() < 2e-3, "ZOH coupling mode modulus {flex}");
+    assert!((flex - (p.ts * s.0).exp()).abs() < 5e-13, "ZOH coupling mode modulus {flex}");
 }
 
 #[test]
