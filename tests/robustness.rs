@@ -198,8 +198,9 @@ mod random {
                 RunStatus::Completed => prop_assert!(r.summary.traversal_time.is_some()),
                 RunStatus::MaxSteps => prop_assert_eq!(Some(r.log.len()), sim.max_steps.map(|n| n + 1)),
                 RunStatus::SolverFailures { .. } => prop_assert!(r.summary.solver_failures >= s.max_consecutive_failures),
-                // the run stops at the step where the value arose, and that step is the last row
-                RunStatus::NonFinite { k, .. } => prop_assert_eq!(r.log.last().map(|l| l.k), Some(*k)),
+                // every input here is finite and in range: a NaN or ∞ would be a defect, not an outcome
+                // (the NonFinite statuses are checked on injected values above)
+                RunStatus::NonFinite { location, k } => prop_assert!(false, "non-finite {location} at k = {k}"),
                 RunStatus::Interrupted { .. } => prop_assert!(false, "simulate runs to the end"),
             }
             prop_assert!(r.summary.max_contour_error.is_finite());
@@ -209,19 +210,59 @@ mod random {
         fn the_config_parser_never_panics_on_arbitrary_text(text in "\\PC{0,200}") {
             let _ = RunConfig::from_toml(&text, "random.toml");
         }
+    }
+}
 
-        #[test]
-        fn a_mutated_number_is_accepted_or_named(value in prop_oneof![Just(f64::NAN), Just(-1.0), Just(0.0), Just(1e300), -1e3f64..1e3], field in 0usize..6) {
-            let names = ["horizon = 50", "u_max = 1.0", "v_max = 0.22", "q_c = 10.0", "p = 100.0", "alpha = 0.997"];
-            let key = names[field].split(" = ").next().unwrap();
-            let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/table3_qc10_qt10.toml")).unwrap();
-            let replaced = if key == "horizon" { format!("horizon = {}", value as i64) } else { format!("{key} = {value:?}").replace("NaN", "nan") };
-            let text = text.replacen(names[field], &replaced, 1);
-            match RunConfig::from_toml(&text, "mutated.toml") {
-                Ok(c) => prop_assert!(c.controller.validate(8, 2).is_ok()),
+/// Every number of six fields of a config, replaced by each of NaN, out-of-range and in-range
+/// values: accepted exactly when inside its range, refused naming the field, the value and the range.
+#[test]
+fn a_mutated_number_is_accepted_or_named() {
+    for value in [f64::NAN, -1.0, 0.0, 1e-300, 0.5, 5.5, 999.0, 1e300] {
+        for field in 0..6 {
+            // (line in the config, field, its allowed range as spec/config.md states it)
+            let rows: [(&str, &str, fn(f64) -> bool, &str); 6] = [
+                ("horizon = 50", "controller.horizon", |h| (1.0..=1000.0).contains(&h), "must be in [1, 1000]"),
+                ("u_max = 1.0", "controller.u_max", |u| u > 0.0 && u <= 1e9, "must be finite and in (0, 1e9]"),
+                ("v_max = 0.225", "controller.v_max", |v| v > 0.0 && v.is_finite(), "must be finite and > 0"),
+                ("q_c = 10.0", "weights.q_c", |q| q > 0.0 && q <= 1e12, "must be finite and in (0, 1e12]"),
+                ("p = 100.0", "contraction.p", |p| p > 0.0 && p <= 1e12, "must be finite and in (0, 1e12]"),
+                ("alpha = 0.997", "contraction.alpha", |a| a > 0.0 && a < 1.0, "must be in (0, 1)"),
+            ];
+            let (line, name, allowed, range) = rows[field];
+            let key = line.split(" = ").next().unwrap();
+            let text =
+                std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/table3_qc10_qt10.toml")).unwrap();
+            assert!(text.lines().any(|l| l == line), "the config no longer has `{line}`");
+            let (replaced, v) = if key == "horizon" {
+                (format!("horizon = {}", value as i64), value as i64 as f64)
+            } else {
+                (format!("{key} = {value:?}").replace("NaN", "nan"), value)
+            };
+            let text = text.replacen(line, &replaced, 1);
+            match mpcc::config::RunConfig::from_toml(&text, "mutated.toml") {
+                Ok(c) => {
+                    assert!(allowed(v), "{replaced} accepted");
+                    assert!(c.controller.validate(8, 2).is_ok());
+                }
                 Err(e) => {
                     let m = e.to_string();
-                    prop_assert!(m.contains(key) || m.contains("mutated.toml"), "{m}");
+                    assert!(!allowed(v), "{replaced} refused: {m}");
+                    if key == "horizon" && v < 0.0 {
+                        // not a usize: the TOML parser's error, at the line of the file
+                        assert!(m.contains("mutated.toml") && m.contains("line 8") && m.contains(&replaced), "{m}");
+                    } else {
+                        // the field, the value as written and the allowed range
+                        // in the shorter of its decimal and exponent forms (src/error.rs::show)
+                        let (d, e) = (format!("{v}"), format!("{v:e}"));
+                        let shown = if key == "horizon" {
+                            replaced["horizon = ".len()..].to_string()
+                        } else if v.is_finite() && e.len() < d.len() {
+                            e
+                        } else {
+                            d
+                        };
+                        assert!(m.contains(&format!("`{name}` = {shown}")) && m.contains(range), "{m}");
+                    }
                 }
             }
         }
