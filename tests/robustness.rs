@@ -213,6 +213,9 @@ mod random {
     }
 }
 
+/// A config line, the field it sets, the field's allowed range (as a test and as the message says it).
+type Field = (&'static str, &'static str, fn(f64) -> bool, &'static str);
+
 /// Every number of six fields of a config, replaced by each of NaN, out-of-range and in-range
 /// values: accepted exactly when inside its range, refused naming the field, the value and the range.
 #[test]
@@ -220,7 +223,7 @@ fn a_mutated_number_is_accepted_or_named() {
     for value in [f64::NAN, -1.0, 0.0, 1e-300, 0.5, 5.5, 999.0, 1e300] {
         for field in 0..6 {
             // (line in the config, field, its allowed range as spec/config.md states it)
-            let rows: [(&str, &str, fn(f64) -> bool, &str); 6] = [
+            let rows: [Field; 6] = [
                 ("horizon = 50", "controller.horizon", |h| (1.0..=1000.0).contains(&h), "must be in [1, 1000]"),
                 ("u_max = 1.0", "controller.u_max", |u| u > 0.0 && u <= 1e9, "must be finite and in (0, 1e9]"),
                 ("v_max = 0.225", "controller.v_max", |v| v > 0.0 && v.is_finite(), "must be finite and > 0"),

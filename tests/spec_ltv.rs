@@ -352,3 +352,31 @@ fn weights_r_of_13_must_be_a_symmetric_positive_definite_n_u_plus_1_matrix() {
     let e = err(vec![vec![1.0; 3]; 2]).unwrap();
     assert!(e.contains("3 rows of 3") && e.contains("[3, 3]"), "{e}");
 }
+
+#[test]
+fn linearisations_11_12_use_the_rollout_at_k_plus_1_to_k_plus_n() {
+    // errata E8: stage i of (13) is linearised about the rollout's state at k + i (i = 1..N), the
+    // state after the warm start's i-th input, not about ξ̂*_{k+i−1}.
+    let path = reference_path();
+    let plant = mpcc::model::xy_table::PlantParams::table_ii();
+    let model = plant.discrete(Discretisation::Zoh);
+    let plan = mpcc::qp::Plan { u: vec![Vector::from_vec(vec![0.5, -0.3]); 20], v: vec![0.2; 20] };
+    let p0 = path.point(path.theta_start()).pos;
+    let (xi0, th0) = (plant.equilibrium(p0.x, p0.y), path.theta_start());
+    let stages = mpcc::ltv::linearise(&path, &model, &xi0, th0, &plan);
+    let (xs, ts) = mpcc::ltv::rollout(&model, &xi0, th0, &plan);
+    assert_eq!((stages.len(), xs.len(), ts.len()), (20, 20, 20));
+    // the rollout is (1) stepped by hand: ξ_{k+1} = A ξ_k + B u_k, θ_{k+1} = θ_k + v_k; 1e-12 mm:
+    // the same products summed in another order
+    let (mut x, mut th) = (xi0.clone(), th0);
+    for i in 0..20 {
+        x = model.a() * &x + model.b() * &plan.u[i];
+        th += plan.v[i];
+        assert!((&x - &xs[i]).norm() <= 1e-12 * (1.0 + x.norm()) && (th - ts[i]).abs() <= 1e-12, "stage {i}");
+    }
+    for i in 0..20 {
+        assert_eq!(stages[i], mpcc::ltv::linearise_at(&path, xs[i][0], xs[i][1], ts[i]));
+    }
+    let shifted = mpcc::ltv::linearise_at(&path, xs[4][0], xs[4][1], ts[4]);
+    assert_ne!(stages[5], shifted);
+}

@@ -615,25 +615,6 @@ fn linearisation_21_is_about_the_warm_start_end_and_constant_over_a_block() {
 }
 
 #[test]
-fn linearisations_11_12_use_the_rollout_at_k_plus_1_to_k_plus_n() {
-    // errata E8: stage i of (13) is linearised about the rollout's state at k + i (i = 1..N), the
-    // state after the warm start's i-th input, not about ξ̂*_{k+i−1}.
-    let path = reference_path();
-    let plant = PlantParams::table_ii();
-    let model = plant.discrete(Discretisation::Zoh);
-    let plan = mpcc::qp::Plan { u: vec![Vector::from_vec(vec![0.5, -0.3]); 20], v: vec![0.2; 20] };
-    let p0 = path.point(path.theta_start()).pos;
-    let (xi0, th0) = (plant.equilibrium(p0.x, p0.y), path.theta_start());
-    let stages = mpcc::ltv::linearise(&path, &model, &xi0, th0, &plan);
-    let (xs, ts) = mpcc::ltv::rollout(&model, &xi0, th0, &plan);
-    for i in 0..20 {
-        assert_eq!(stages[i], mpcc::ltv::linearise_at(&path, xs[i][0], xs[i][1], ts[i]));
-    }
-    let shifted = mpcc::ltv::linearise_at(&path, xs[4][0], xs[4][1], ts[4]);
-    assert_ne!(stages[5], shifted);
-}
-
-#[test]
 fn lemma_1_is_nearly_attained_when_the_plan_predicted_no_progress_on_an_arc() {
     // θ̂ = θ_{lN} (v̂ = 0) and θ_{(l+1)N} = θ_{lN} + N v_max on an arc of radius r: the error of
     // (21) is √σ √(1 + 1/τ²) r |e^{iΔ/r} − 1 − iΔ/r| with Δ = N v_max, which tends to
