@@ -194,6 +194,60 @@ fn golden_runs() -> Vec<(String, Trajectory, &'static RunResult)> {
     out
 }
 
+/// The tolerance of mpcc's closed loops against their own golden files, per column: 10x the
+/// largest drift that a 1e-15, 1e-13 or 1e-11 mm change of x_0 (rounding, as another compiler or
+/// libm would make) caused over any of the three golden runs (spec/golden-format.md, "mpcc's own
+/// regression"; `a_rounding_level_perturbation_stays_inside_the_regression_tolerance` re-measures
+/// 1e-15 mm): positions, angles, θ and errors 5.1e-8 mm, angular velocities
+/// 2.8e-5 rad/s, currents 6.6e-7 A, v 1.8e-8 mm/sample; k and t exactly.
+fn regression_tolerance(column: &str) -> f64 {
+    match column {
+        "k" | "t" => 0.0,
+        "dpsi_x" | "dphi_x" | "dpsi_y" | "dphi_y" => 3e-4,
+        "u_x" | "u_y" => 7e-6,
+        "v" => 2e-7,
+        _ => 5e-7,
+    }
+}
+
+/// Spec map: Table III: a rounding-level change of the initial state moves the golden runs by
+/// less than the regression tolerance.
+#[test]
+fn a_rounding_level_perturbation_stays_inside_the_regression_tolerance() {
+    let (cfg, _) = binding_run();
+    let path = cfg.path.build().unwrap();
+    let mut worst: std::collections::BTreeMap<String, f64> = Default::default();
+    let mut record = |gold: &Trajectory, log: &[StepRecord]| {
+        let c = compare(gold, &Trajectory::from_log(log, gold.header.clone()), |_| 0.0);
+        for d in c.columns {
+            let w = worst.entry(d.column.clone()).or_insert(0.0);
+            *w = w.max(d.max_abs);
+        }
+    };
+    for eps in [1e-15] {
+        for (row, (stem, gold, _)) in TABLE_III.iter().zip(golden_runs()) {
+            let s = settings_for(row, &ReproduceOptions::default());
+            let sim = SimulationSettings::nominal(Discretisation::Zoh);
+            let (mut xi, th) = rest_at_start(&reference_path(), &sim.controller_model());
+            xi[0] += eps;
+            let r = simulate_from(&reference_path(), &sim, &s, xi, th).unwrap();
+            assert_eq!(r.log.len(), gold.rows.len(), "{stem}");
+            record(&gold, &r.log);
+        }
+        let (mut xi, th) = rest_at_start(path.as_ref(), &cfg.controller_model().unwrap());
+        xi[0] += eps;
+        let r = simulate_from(path.as_ref(), &cfg.simulation().unwrap(), &cfg.controller, xi, th).unwrap();
+        let gold = golden_runs().pop().unwrap().1;
+        record(&gold, &r.log);
+    }
+    for (column, drift) in &worst {
+        eprintln!("{column}: {drift:.2e} (tolerance {:.1e})", regression_tolerance(column));
+        assert!(*drift <= regression_tolerance(column), "{column}: drift {drift:e}");
+    }
+    // the perturbation does move the runs: the tolerances are not checking bit-identity by accident
+    assert!(worst["x"] > 0.0 && worst["u_x"] > 0.0);
+}
+
 /// Spec map: Table III: the closed loops match their golden trajectories.
 #[test]
 fn golden_trajectories_match() {
@@ -206,8 +260,11 @@ fn golden_trajectories_match() {
         // Round trip of the format is lossless.
         let back = Trajectory::from_csv(&ours.to_csv(), "mem").unwrap();
         assert_eq!((&back.rows, &back.status, &back.contraction), (&ours.rows, &ours.status, &ours.contraction));
-        // Per-column tolerances of spec/golden-format.md; same row count; the same outcomes.
-        let c = compare(&gold, &ours, default_tolerance);
+        // mpcc against its own baseline: 10x the drift of a rounding-level perturbation (below),
+        // far inside the format's tolerances for other implementations (spec/golden-format.md,
+        // which must pass too); same row count; the same outcomes.
+        assert!(compare(&gold, &ours, default_tolerance).matches(0));
+        let c = compare(&gold, &ours, regression_tolerance);
         assert!(
             c.matches(0),
             "{}: {:?}",
