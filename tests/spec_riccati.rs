@@ -19,8 +19,8 @@ fn riccati_setup(row: &TableIIIRow) -> (mpcc::path::QuinticSpline, SimulationSet
 
 /// Solves `prob` with both backends and checks the Riccati solution: KKT of the staged QP from
 /// its data (spec/s3a-ltv.md scaling), and against the reference backend (Clarabel on the staged
-/// QP) the 1e-5 A on the first input and 1e-6 relative on J^a (measured on the Table III
-/// runs: 6.5e-7 A, 2e-9).
+/// QP) the 1e-5 A on the first input and 2e-8 relative on J^a (10x the 2e-9 measured on
+/// the Table III runs; u₀ differed by up to 6.5e-7 A).
 fn riccati_matches_clarabel(
     prob: &mpcc::qp::MpcProblem,
     riccati: &mut RiccatiBackend,
@@ -36,7 +36,7 @@ fn riccati_matches_clarabel(
     let du = (&a.plan.u[0] - &r.plan.u[0]).norm();
     assert!(du <= 1e-5, "k {k}: |u0 clarabel - riccati| = {du:.2e} A");
     let dj = (a.objective - r.objective).abs() / r.objective.abs();
-    assert!(dj <= 1e-6, "k {k}: J^a {} vs {} ({dj:.1e} relative)", a.objective, r.objective);
+    assert!(dj <= 2e-8, "k {k}: J^a {} vs {} ({dj:.1e} relative)", a.objective, r.objective);
     r
 }
 
@@ -199,11 +199,16 @@ fn riccati_warm_starts_from_procedure_1_and_survives_an_iteration_cap() {
         let report = c.initialise(&xi, th);
         assert!(report.converged);
         let out = c.step(&xi, th);
+        // the same first step from a cold start (no Procedure 1: zero plan, default iterate)
+        let mut cold = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
+        let cold = cold.step(&xi, th);
+        eprintln!("first step: warm {} / cold {} iterations", out.iterations, cold.iterations);
         assert!(
-            out.status.is_usable() && out.iterations <= 6,
-            "first step: {} in {} iterations",
+            out.status.is_usable() && cold.status.is_usable() && 2 * out.iterations <= cold.iterations,
+            "first step: {} in {} iterations, cold {}",
             out.status,
-            out.iterations
+            out.iterations,
+            cold.iterations
         );
     }
     // A real-time cap below the hardest steps' 12 iterations: the capped steps are QP failures
@@ -218,10 +223,15 @@ fn riccati_warm_starts_from_procedure_1_and_survives_an_iteration_cap() {
         let run = mpcc::simulation::simulate(&path, &sim, &s).unwrap();
         let sum = &run.summary;
         assert!(sum.traversal_time.is_some(), "({}, {}): {:?}", row.q_c, row.q_theta, run.status);
-        assert!(sum.solver_failures > 0 && sum.solver_failures < 30, "{} capped steps", sum.solver_failures);
+        // the cap bites (on steps near, not exactly at, the uncapped run's hard steps: the capped
+        // iterates move the later warm starts) and stays the exception the fallback is for, by
+        // requirement at most 1 step in 20
+        let uncapped = mpcc::reference::run_row(row, &opts).unwrap();
+        let f = sum.solver_failures;
+        assert!(f > 0 && 20 * f <= run.log.len(), "{f} capped steps of {}", run.log.len());
         // within 1 % of the uncapped run: the fallback steps apply the previous plan, which is
         // close to optimal
-        let reference = mpcc::reference::run_row(row, &opts).unwrap().summary.max_contour_error;
+        let reference = uncapped.summary.max_contour_error;
         assert!((sum.max_contour_error - reference).abs() <= 0.01 * reference + 1e-4, "{}", sum.max_contour_error);
     }
 }
