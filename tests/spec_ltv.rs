@@ -328,7 +328,7 @@ fn procedure_1_fixed_point_is_a_kkt_point_of_the_nonlinear_problem_9_10() {
     assert!((g10 + atz[3 * 10]).abs() > 1e3 * 1e-6 * scale, "{g10} vs {}", atz[3 * 10]);
 }
 
-/// Spec map: (13): R of the cost is validated: shape, size, symmetry and positive definiteness.
+/// Spec map: (8): R is validated: shape, size, symmetry and positive definiteness.
 #[test]
 fn weights_r_of_13_must_be_a_symmetric_positive_definite_n_u_plus_1_matrix() {
     let err = |r: Vec<Vec<f64>>| Weights { r, ..Weights::paper(10.0, 10.0) }.validate(2).err().map(|e| e.to_string());
@@ -379,4 +379,79 @@ fn linearisations_11_12_use_the_rollout_at_k_plus_1_to_k_plus_n() {
     }
     let shifted = mpcc::ltv::linearise_at(&path, xs[4][0], xs[4][1], ts[4]);
     assert_ne!(stages[5], shifted);
+}
+
+/// J of (7)/(9) of a plan, rolled out through (10) from the problem's initial state.
+fn true_cost(path: &dyn Path, p: &MpcProblem, plan: &Plan) -> f64 {
+    let (xs, ts) = rollout(&p.model, &p.xi0, p.theta0, plan);
+    cost_7(path, &p.weights, p.model.position(), &xs, &ts, plan, &p.u_prev, p.v_prev)
+}
+
+/// The largest first-order decrease of J that a feasible coordinate move offers, per unit move:
+/// max over every input u_i^c, v_i of the directional derivative −∂J/∂(±w) in each direction that
+/// keeps w inside 𝒰 or [0, v_max] and θ ≤ 0, by central differences (one-sided at a bound). Zero
+/// at a stationary point of (9)-(10) where only input bounds are active.
+fn largest_feasible_descent(path: &dyn Path, p: &MpcProblem, plan: &Plan, h: f64) -> f64 {
+    let j0 = true_cost(path, p, plan);
+    let mut worst = 0.0f64;
+    let n = plan.v.len();
+    for i in 0..n {
+        for c in 0..=p.u_prev.len() {
+            let get = |q: &Plan| if c < p.u_prev.len() { q.u[i][c] } else { q.v[i] };
+            let (lo, hi) = if c < p.u_prev.len() { (-p.limits.u_max, p.limits.u_max) } else { (0.0, p.limits.v_max) };
+            let moved = |d: f64| {
+                let mut q = plan.clone();
+                if c < p.u_prev.len() {
+                    q.u[i][c] += d;
+                } else {
+                    q.v[i] += d;
+                }
+                q
+            };
+            let w = get(plan);
+            let (up, down) = (w + h <= hi, w - h >= lo);
+            let theta_end = p.theta0 + plan.v.iter().sum::<f64>();
+            let up = up && (c < p.u_prev.len() || theta_end + h <= 0.0);
+            let (jp, jm) = (true_cost(path, p, &moved(h)), true_cost(path, p, &moved(-h)));
+            let slope = match (up, down) {
+                (true, true) => (jp - jm) / (2.0 * h),
+                (true, false) => (jp - j0) / h,
+                (false, true) => (j0 - jm) / h,
+                (false, false) => continue,
+            };
+            // a descent direction: increasing w lowers J (if it may increase), or decreasing does
+            if up {
+                worst = worst.max(-slope);
+            }
+            if down {
+                worst = worst.max(slope);
+            }
+        }
+    }
+    worst
+}
+
+/// Spec map: (9): Procedure 1's fixed point is a stationary point of the nonlinear problem (9)-(10).
+#[test]
+fn procedure_1_fixed_point_is_a_stationary_point_of_the_nonlinear_problem_9_10() {
+    // On an arc, where (5)-(6) are nonlinear: from the zero plan J decreases at up to `before` per
+    // unit input; at the fixed point no feasible coordinate move decreases J to first order.
+    let arc = mpcc::path::Arc::new([0.0, 10.0], 10.0, -std::f64::consts::FRAC_PI_2, std::f64::consts::PI).unwrap();
+    let (_, sim, s) = start(0);
+    let mut ctrl = Controller::new(&arc, sim.controller_model(), s.clone()).unwrap();
+    let xi0 = sim.model.equilibrium(0.0, 0.0);
+    let th0 = arc.theta_start();
+    assert!(ctrl.initialise(&xi0, th0).converged);
+    let plan = ctrl.warm_start().clone();
+    let prob = ctrl.problem(&xi0, th0, &plan);
+    let zero = Plan { u: vec![Vector::zeros(2); plan.v.len()], v: vec![0.0; plan.v.len()] };
+    let h = 1e-6;
+    let before = largest_feasible_descent(&arc, &prob, &zero, h);
+    let after = largest_feasible_descent(&arc, &prob, &plan, h);
+    let j = true_cost(&arc, &prob, &plan);
+    eprintln!("largest feasible descent: zero plan {before:.3e}, fixed point {after:.3e}; J = {j}");
+    assert!(before > 1.0, "the zero plan is not stationary: {before}");
+    // the floor of a difference quotient is the rounding of J over h, ε|J|/h (3.1e-6 here; 7.3e-6
+    // measured): 10x that
+    assert!(after <= 10.0 * f64::EPSILON * j.abs() / h, "fixed point: {after:e} vs {before:e}");
 }
