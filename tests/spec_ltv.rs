@@ -455,3 +455,24 @@ fn procedure_1_fixed_point_is_a_stationary_point_of_the_nonlinear_problem_9_10()
     // measured): 10x that
     assert!(after <= 10.0 * f64::EPSILON * j.abs() / h, "fixed point: {after:e} vs {before:e}");
 }
+
+/// Spec map: Procedure 1: its settings are validated, naming the field, the value and the range.
+#[test]
+fn procedure_1_settings_are_validated_at_their_limits() {
+    use mpcc::warm_start::Procedure1Settings;
+    let err = |p: Procedure1Settings| p.validate().err().map(|e| e.to_string());
+    let base = Procedure1Settings::default();
+    assert_eq!(err(base.clone()), None);
+    // max_iter in [1, MAX_PROCEDURE1_ITER = 1000] (src/limits.rs): both ends in, both neighbours out
+    for (n, ok) in [(0, false), (1, true), (1000, true), (1001, false)] {
+        let e = err(Procedure1Settings { max_iter: n, ..base.clone() });
+        assert_eq!(e.is_none(), ok, "max_iter = {n}: {e:?}");
+        if let Some(e) = e {
+            assert!(e.contains("procedure1.max_iter") && e.contains(&format!("{n}")) && e.contains("[1, 1000]"), "{e}");
+        }
+    }
+    for bad in [0.0, -1e-5, f64::NAN] {
+        assert!(err(Procedure1Settings { eps_u: bad, ..base.clone() }).unwrap().contains("procedure1.eps_u"));
+        assert!(err(Procedure1Settings { eps_v: bad, ..base.clone() }).unwrap().contains("procedure1.eps_v"));
+    }
+}
