@@ -476,3 +476,57 @@ fn procedure_1_settings_are_validated_at_their_limits() {
         assert!(err(Procedure1Settings { eps_v: bad, ..base.clone() }).unwrap().contains("procedure1.eps_v"));
     }
 }
+
+/// Spec map: Procedure 1: step 5 stops only when both the inputs and the speeds have settled, and a
+/// failed solve stops it with the last usable plan.
+#[test]
+fn procedure_1_step_5_needs_both_tolerances_and_stops_on_a_failed_solve() {
+    use mpcc::qp::{QpSolution, QpStatus};
+    use mpcc::warm_start::{procedure_1, Procedure1Settings};
+    let settings = Procedure1Settings { eps_u: 1e-3, eps_v: 1e-3, max_iter: 20 };
+    // a scripted solver: iterate j returns u = 1 (settled from j = 1 on) and v = 2^-j, which
+    // moves by 2^-j: above ε_v = 1e-3 until j = 10
+    let scripted = |fail_at: Option<usize>| {
+        let mut j = 0usize;
+        move |_: &Plan| {
+            j += 1;
+            let mut sol = QpSolution::empty();
+            sol.plan = Plan { u: vec![Vector::from_vec(vec![1.0, 0.0])], v: vec![0.5f64.powi(j as i32)] };
+            sol.objective = j as f64;
+            sol.status = if Some(j) == fail_at { QpStatus::NumericalError } else { QpStatus::Solved };
+            (sol, -(j as f64))
+        }
+    };
+    let zero = Plan { u: vec![Vector::zeros(2)], v: vec![0.0] };
+    let (plan, report) = procedure_1(zero.clone(), &settings, scripted(None));
+    // iteration j moves v by 2^-j (j ≥ 2): the first j with 2^-j ≤ 1e-3 is 10
+    assert!(report.converged);
+    assert_eq!(report.iterations.len(), 10);
+    assert_eq!(plan.v[0], 0.5f64.powi(10));
+    assert!(report.iterations[1].du == 0.0 && report.iterations[1].dv > settings.eps_v);
+    assert_eq!((report.iterations[9].cost_ltv, report.iterations[9].cost_true), (10.0, -10.0));
+    // the cap: 5 iterations, not converged, the last plan kept
+    let capped = Procedure1Settings { max_iter: 5, ..settings.clone() };
+    let (plan, report) = procedure_1(zero.clone(), &capped, scripted(None));
+    assert!(!report.converged && report.iterations.len() == 5 && plan.v[0] == 0.5f64.powi(5));
+    // a failed solve at j = 3 stops with the plan of j = 2, and records the failure
+    let (plan, report) = procedure_1(zero, &settings, scripted(Some(3)));
+    assert!(!report.converged && report.iterations.len() == 3 && plan.v[0] == 0.25);
+    assert_eq!(report.iterations[2].status, QpStatus::NumericalError);
+}
+
+/// Spec map: Control Algorithm 1: the warm start shifts the plan by one step and appends zeros.
+#[test]
+fn the_warm_start_shift_rotates_the_plan_and_appends_zero_inputs() {
+    let mut plan = some_plan(5);
+    let before = plan.clone();
+    mpcc::warm_start::shift_zero_in_place(&mut plan);
+    for i in 0..4 {
+        assert_eq!((&plan.u[i], plan.v[i]), (&before.u[i + 1], before.v[i + 1]));
+    }
+    assert_eq!((&plan.u[4], plan.v[4]), (&Vector::zeros(2), 0.0));
+    assert_eq!(plan, shift(&before, &Vector::zeros(2), 0.0));
+    let mut empty = Plan::default();
+    mpcc::warm_start::shift_zero_in_place(&mut empty);
+    assert!(empty.is_empty());
+}
