@@ -462,18 +462,18 @@ fn procedure_1_settings_are_validated_at_their_limits() {
     use mpcc::warm_start::Procedure1Settings;
     let err = |p: Procedure1Settings| p.validate().err().map(|e| e.to_string());
     let base = Procedure1Settings::default();
-    assert_eq!(err(base.clone()), None);
+    assert_eq!(err(base), None);
     // max_iter in [1, MAX_PROCEDURE1_ITER = 1000] (src/limits.rs): both ends in, both neighbours out
     for (n, ok) in [(0, false), (1, true), (1000, true), (1001, false)] {
-        let e = err(Procedure1Settings { max_iter: n, ..base.clone() });
+        let e = err(Procedure1Settings { max_iter: n, ..base });
         assert_eq!(e.is_none(), ok, "max_iter = {n}: {e:?}");
         if let Some(e) = e {
             assert!(e.contains("procedure1.max_iter") && e.contains(&format!("{n}")) && e.contains("[1, 1000]"), "{e}");
         }
     }
     for bad in [0.0, -1e-5, f64::NAN] {
-        assert!(err(Procedure1Settings { eps_u: bad, ..base.clone() }).unwrap().contains("procedure1.eps_u"));
-        assert!(err(Procedure1Settings { eps_v: bad, ..base.clone() }).unwrap().contains("procedure1.eps_v"));
+        assert!(err(Procedure1Settings { eps_u: bad, ..base }).unwrap().contains("procedure1.eps_u"));
+        assert!(err(Procedure1Settings { eps_v: bad, ..base }).unwrap().contains("procedure1.eps_v"));
     }
 }
 
@@ -506,7 +506,7 @@ fn procedure_1_step_5_needs_both_tolerances_and_stops_on_a_failed_solve() {
     assert!(report.iterations[1].du == 0.0 && report.iterations[1].dv > settings.eps_v);
     assert_eq!((report.iterations[9].cost_ltv, report.iterations[9].cost_true), (10.0, -10.0));
     // the cap: 5 iterations, not converged, the last plan kept
-    let capped = Procedure1Settings { max_iter: 5, ..settings.clone() };
+    let capped = Procedure1Settings { max_iter: 5, ..settings };
     let (plan, report) = procedure_1(zero.clone(), &capped, scripted(None));
     assert!(!report.converged && report.iterations.len() == 5 && plan.v[0] == 0.5f64.powi(5));
     // a failed solve at j = 3 stops with the plan of j = 2, and records the failure
