@@ -66,7 +66,7 @@ pub struct Projection {
 ///
 /// θ_r need not be unique (Fig. 1: a point equidistant from two parts of the path); this returns
 /// the smallest minimiser found among the local minima, i.e. the earliest point along the path
-/// when two are equally close to within 1e-12 mm. Method: a uniform grid of at most
+/// when two are equally close to within 1e-12 mm (squared distances within 1e-12 (d₁ + d₂)). Method: a uniform grid of at most
 /// [`PROJECTION_SAMPLES`] samples (no closer than 0.05 mm) finds every basin wider than its
 /// spacing, then a safeguarded Newton refinement of the best few on d/dθ |p − p_d(θ)|² = 0, plus
 /// both ends. The cost is independent of the number of spline pieces.
@@ -93,7 +93,10 @@ pub fn project(path: &dyn Path, x: f64, y: f64) -> Projection {
         let hi = grid[(i + 1).min(grid.len() - 1)];
         let th = refine(path, x, y, grid[i], lo, hi);
         let dd = dist2(th);
-        if dd < best.1 - 1e-24 || (dd <= best.1 + 1e-24 && th < best.0) {
+        // a tie is distances within 1e-12 mm: |d² − b²| ≤ 1e-12 (d + b), relative to the
+        // squared distance (an absolute 1e-24 mm² is below the rounding of any d² ≳ 1e-8 mm²)
+        let tie = 1e-12 * (dd.sqrt() + best.1.sqrt());
+        if best.1.is_infinite() || dd < best.1 - tie || (dd <= best.1 + tie && th < best.0) {
             best = (th, dd);
         }
     }

@@ -122,3 +122,50 @@ fn projection_picks_the_earliest_of_equidistant_points() {
     assert_eq!(pr.theta_r, 0.0);
     assert_relative_eq!(pr.distance, (5.0f64).sqrt(), epsilon = 1e-12);
 }
+
+/// A "∩" of three straight legs, 10 mm each, traversed up x = a, across y = 10, down x = b
+/// (a, b = 0, 10 or reversed): the points between the legs are equidistant from both.
+#[derive(Debug)]
+struct ThreeLegs {
+    up: f64,
+    down: f64,
+}
+
+impl Path for ThreeLegs {
+    fn theta_start(&self) -> f64 {
+        -30.0
+    }
+    fn point(&self, theta: f64) -> PathPoint {
+        let th = theta.clamp(-30.0, 0.0);
+        let s = th + 30.0;
+        let dir = (self.down - self.up).signum();
+        let (pos, d1) = if s <= 10.0 {
+            ([self.up, s], [0.0, 1.0])
+        } else if s <= 20.0 {
+            ([self.up + dir * (s - 10.0), 10.0], [dir, 0.0])
+        } else {
+            ([self.down, 30.0 - s], [0.0, -1.0])
+        };
+        let v = |a: [f64; 2]| nalgebra::Vector2::new(a[0], a[1]);
+        PathPoint::new(th, v(pos), v(d1), nalgebra::Vector2::zeros(), d1[1].atan2(d1[0]))
+    }
+}
+
+/// Spec map: (3): θ_r is the global minimiser, and of two equidistant points the earliest.
+#[test]
+fn projection_finds_the_global_minimum_and_breaks_ties_towards_the_earliest_point() {
+    for (up, down) in [(0.0, 10.0), (10.0, 0.0)] {
+        let path = ThreeLegs { up, down };
+        for y in [1.3, 2.0, 3.77, 4.9] {
+            // (5, y), y < 5, is 5 mm from both legs (at θ = y − 30 on the first, at −y on the last)
+            // and farther from the top
+            let pr = project(&path, 5.0, y);
+            assert_eq!(pr.distance, 5.0, "legs at {up}, {down}: y = {y}");
+            assert!((pr.theta_r - (y - 30.0)).abs() <= 1e-12, "legs at {up}, {down}, y = {y}: θ_r = {}", pr.theta_r);
+            // nearer the last leg by 1e-6 mm: the last leg wins, whatever the order of the grid
+            let x = 5.0 + 1e-6 * (down - up).signum();
+            let pr = project(&path, x, y);
+            assert!((pr.theta_r + y).abs() <= 1e-12 && (pr.distance - (5.0 - 1e-6)).abs() <= 1e-12, "{pr:?}");
+        }
+    }
+}
