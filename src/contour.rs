@@ -136,6 +136,11 @@ fn refine(path: &dyn Path, x: f64, y: f64, mut th: f64, mut lo: f64, mut hi: f64
             break;
         }
         let newton = if h > 0.0 { th - gv / h } else { f64::NAN };
+        // converged: the Newton step is at the rounding of θ (a bisection step from here would
+        // walk away from the minimiser and back, ~40 evaluations for nothing)
+        if (newton - th).abs() <= 4.0 * f64::EPSILON * (1.0 + th.abs()) {
+            return th;
+        }
         let next = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
         if next == th {
             return th;

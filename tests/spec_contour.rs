@@ -169,3 +169,55 @@ fn projection_finds_the_global_minimum_and_breaks_ties_towards_the_earliest_poin
         }
     }
 }
+
+/// A path that counts its evaluations.
+#[derive(Debug)]
+struct Counted<P: Path> {
+    inner: P,
+    jets: std::sync::atomic::AtomicUsize,
+}
+
+impl<P: Path> Path for Counted<P> {
+    fn theta_start(&self) -> f64 {
+        self.inner.theta_start()
+    }
+    fn point(&self, theta: f64) -> PathPoint {
+        self.inner.point(theta)
+    }
+    fn jet(&self, theta: f64) -> (nalgebra::Vector2<f64>, nalgebra::Vector2<f64>, nalgebra::Vector2<f64>) {
+        self.jets.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        self.inner.jet(theta)
+    }
+    fn length(&self) -> f64 {
+        self.inner.length()
+    }
+}
+
+/// Spec map: (3): the refinement of θ_r is Newton's method (quadratic), not only its bisection
+/// safeguard, and it stops once converged.
+#[test]
+fn projection_refines_theta_r_by_newton_steps() {
+    let path = Counted { inner: test_path(3), jets: Default::default() };
+    let count = |p: &Counted<QuinticSpline>| p.jets.swap(0, std::sync::atomic::Ordering::Relaxed);
+    let grid = ((path.length() / 0.05).ceil() as usize).clamp(8, PROJECTION_SAMPLES) + 1;
+    let mut worst = 0;
+    for i in 1..40 {
+        let th = path.theta_start() * (1.0 - i as f64 / 40.0) + 0.0123;
+        let p = path.inner.point(th);
+        let n = nalgebra::Vector2::new(-p.tangent().y, p.tangent().x);
+        let q = p.pos + 0.7 * n;
+        count(&path);
+        let pr = project(&path, q.x, q.y);
+        // grid, then per candidate (at most 4): both bracket ends, the steps, one distance
+        let refine = count(&path) - grid;
+        worst = worst.max(refine);
+        // 0.7 mm off a point of curvature radius > 0.7 mm: that point is the projection
+        assert!((pr.theta_r - th).abs() <= 1e-9, "θ = {th}: θ_r = {}", pr.theta_r);
+        // the basin's 2 bracket ends, ≤ 6 Newton steps (quadratic from the 0.05 mm grid: 5e-2,
+        // 3e-3, 6e-6, 4e-11, rounding) and its distance, and 3 for a path end that is a local
+        // minimum of the grid too: 12. Bisection alone needs ~38 steps (0.1 mm to 1e-14
+        // relative) for the basin.
+        assert!(refine <= 12, "θ = {th}: {refine} evaluations to refine");
+    }
+    eprintln!("at most {worst} evaluations to refine (measured 7)");
+}
