@@ -188,3 +188,108 @@ fn metrics_pass_where_trajectories_drift_and_fail_on_a_wrong_metric() {
     assert!(m.iter().all(|d| d.pass != Some(false)) && m.len() == 6, "{m:?}");
     assert_eq!(m[0].a, Some(0.759));
 }
+
+/// Spec map: golden format: the compare tolerances in code are the ones the spec's column table
+/// states, read from spec/golden-format.md.
+#[test]
+fn default_tolerances_are_the_spec_tables() {
+    let text = std::fs::read_to_string(root().join("spec/golden-format.md")).unwrap();
+    let table = text.split("## Columns").nth(1).unwrap().split("\n\n").nth(1).unwrap();
+    let mut checked = 0;
+    for line in table.lines().skip(2) {
+        let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+        let (names, tol) = (cells[1], cells[6]);
+        let value = match tol.split_whitespace().next().unwrap() {
+            "exact" => 0.0,
+            v => v.parse::<f64>().unwrap_or_else(|_| panic!("tolerance `{tol}` of {names}")),
+        };
+        for name in names.split(", ").filter(|n| COLUMNS.contains(n)) {
+            assert_eq!(default_tolerance(name), value, "{name}: the spec says {tol}");
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, COLUMNS.len(), "every numeric column has its row in the table");
+}
+
+/// Spec map: golden format: a difference equal to the tolerance matches, NaN equals NaN only, and
+/// a bad tolerance is refused.
+#[test]
+fn a_difference_at_the_tolerance_matches_and_nan_is_equal_only_to_nan() {
+    let (text, a) = gold();
+    let tol_x = default_tolerance("x");
+    // every x moved by exactly its tolerance (a dyadic 2^-10 mm, exactly representable, so that
+    // |a − b| is the tolerance itself on every row): a match; one ulp more: a divergence at k = 0
+    let shift = 2f64.powi(-10);
+    assert!(shift < tol_x);
+    let with = |d: f64| edit(&text, move |c| c[col("x")] = format!("{:?}", c[col("x")].parse::<f64>().unwrap() + d));
+    let b = Trajectory::from_csv(&with(shift), "b").unwrap();
+    let exact = |_: &str| shift;
+    let c = compare(&a, &b, |n| if n == "x" { exact(n) } else { 0.0 });
+    let x = c.columns.iter().find(|d| d.column == "x").unwrap();
+    assert!(x.max_abs <= shift && x.first_divergence.is_none() && c.matches(0), "{x:?}");
+    let below = compare(&a, &b, |n| if n == "x" { shift * (1.0 - f64::EPSILON) } else { 0.0 });
+    assert!(!below.matches(0) && below.first_divergence == Some(0));
+    // NaN against NaN is equal, NaN against a number diverges, +∞ equals +∞
+    let nan = |v: &str| edit(&text, move |c| c[col("ec_hat")] = v.to_string());
+    let (n1, n2, inf, num) = (nan("NaN"), nan("NaN"), nan("inf"), nan("0.5"));
+    let t = |s: &str| Trajectory::from_csv(s, "t").unwrap();
+    let zero = |_: &str| 0.0;
+    assert!(compare(&t(&n1), &t(&n2), zero).matches(0));
+    assert!(compare(&t(&inf), &t(&inf), zero).matches(0));
+    let d = compare(&t(&n1), &t(&num), default_tolerance);
+    assert!(!d.matches(0) && d.columns.iter().any(|c| c.column == "ec_hat" && c.max_abs == f64::INFINITY));
+    assert!(!compare(&t(&inf), &t(&num), default_tolerance).matches(0));
+    // a tolerance must be finite and ≥ 0: NaN would make every comparison false, a silent MATCH
+    for bad in [f64::NAN, -1e-3, f64::INFINITY] {
+        let e = mpcc::golden::check_tolerance("--tol", bad).unwrap_err().to_string();
+        assert!(e.contains("--tol"), "{e}");
+    }
+    assert!(mpcc::golden::check_tolerance("--tol", 0.0).is_ok());
+}
+
+/// Spec map: golden format: the summary metrics of a file, recomputed from its rows here.
+#[test]
+fn summary_metrics_are_computed_from_the_rows_as_stated() {
+    let (text, g) = gold();
+    let m = mpcc::golden::Metrics::of(&g, 1e-3);
+    let rows: Vec<Vec<String>> = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    let num = |r: &Vec<String>, c: &str| r[col(c)].parse::<f64>().unwrap();
+    let last = rows.last().unwrap();
+    assert_eq!(m.steps, num(last, "k") as i64);
+    assert_eq!(m.final_theta, num(last, "theta"));
+    assert!(num(last, "theta") >= -1e-3);
+    assert_eq!(m.traversal_time, Some(num(last, "t")));
+    assert_eq!(m.max_contour_error, rows.iter().map(|r| num(r, "ec_true").abs()).fold(0.0, f64::max));
+    assert_eq!(m.sample_period, (num(last, "t") - num(&rows[0], "t")) / num(last, "k"));
+    let status = COLUMNS.len();
+    assert_eq!(m.fallbacks, Some(rows.iter().filter(|r| r[status].ends_with("+fallback")).count()));
+    assert_eq!(m.qcqp_solves, Some(rows.iter().filter(|r| r[status + 1] == "qcqp_solved").count()));
+    // a run that stops short of the end has no traversal time
+    let short =
+        Trajectory::from_csv(&text.lines().take(text.lines().count() - 100).collect::<Vec<_>>().join("\n"), "s")
+            .unwrap();
+    assert_eq!(mpcc::golden::Metrics::of(&short, 1e-3).traversal_time, None);
+    // the rules: traversal within one sample (+1e-9 s), max |ε^c| within 1 % of a's, θ within δ
+    let rules = MetricRules::default();
+    let moved = |f: &dyn Fn(&mut Vec<String>)| Trajectory::from_csv(&edit(&text, f), "b").unwrap();
+    let pass = |b: &Trajectory, metric: &str| {
+        compare_metrics(&g, b, &rules).into_iter().find(|d| d.metric == metric).unwrap().pass.unwrap()
+    };
+    let ec = m.max_contour_error;
+    let scale = |factor: f64| {
+        moved(&move |c: &mut Vec<String>| {
+            c[col("ec_true")] = format!("{:?}", c[col("ec_true")].parse::<f64>().unwrap() * factor)
+        })
+    };
+    assert!(pass(&scale(1.0 + 0.0099), "max_contour_error_mm"), "0.99 % of {ec}");
+    assert!(!pass(&scale(1.0 + 0.0101), "max_contour_error_mm"), "1.01 % of {ec}");
+    let late = |dt: f64| {
+        moved(&move |c: &mut Vec<String>| c[col("t")] = format!("{:?}", c[col("t")].parse::<f64>().unwrap() + dt))
+    };
+    assert!(pass(&late(0.9e-3), "traversal_time_s") && !pass(&late(1.1e-3), "traversal_time_s"));
+}
