@@ -251,6 +251,13 @@ fn a_difference_at_the_tolerance_matches_and_nan_is_equal_only_to_nan() {
 #[test]
 fn summary_metrics_are_computed_from_the_rows_as_stated() {
     let (text, g) = gold();
+    // reading the file is parsing its text
+    let read = Trajectory::read(&root().join("golden/table3_qc10_qt10.csv")).unwrap();
+    assert_eq!((&read.rows, &read.status, &read.header), (&g.rows, &g.status, &g.header));
+    assert!(Trajectory::read(&root().join("golden/no_such_file.csv"))
+        .unwrap_err()
+        .to_string()
+        .contains("no_such_file.csv"));
     let m = mpcc::golden::Metrics::of(&g, 1e-3);
     let rows: Vec<Vec<String>> = text
         .lines()
