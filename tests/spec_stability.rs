@@ -738,3 +738,33 @@ fn no_feasible_qcqp_falls_back_to_the_qp_on_binding_settings() {
     // the line loses Assumption 3 at block 2 (the Euler model's unstable coupling mode), proven
     assert!(results[1].summary.qcqp_infeasible > 0);
 }
+
+/// Spec map: Assumption 1: the audit's equilibrium check at its threshold 1e-9 (1 + ‖ξ_d(0)‖),
+/// and a failed Assumption 1 fails the audit even where Theorem 1 holds.
+#[test]
+fn the_audit_checks_assumption_1_at_its_threshold() {
+    use mpcc::model::{LinearEquilibrium, LinearModel, Matrix, Model};
+    // two integrators x_{k+1} = (1 + a) x_k + u, y_{k+1} = y_k + u on a line ending at (10, 0):
+    // ‖A ξ_d(0) − ξ_d(0)‖ = 10 a, against 1e-9 (1 + 10) = 1.1e-8
+    let line = Line::new([-5.0, 0.0], [10.0, 0.0]).unwrap();
+    let c = ContractionSettings { p_diag: Some(vec![1e-5; 2]), ..ContractionSettings::paper() };
+    let audit_with = |a: f64| {
+        let lm = LinearModel::new(
+            Matrix::from_diagonal(&Vector::from_vec(vec![1.0 + a, 1.0])),
+            Matrix::identity(2, 2),
+            [0, 1],
+        )
+        .unwrap();
+        let model = Model::new(lm.clone(), LinearEquilibrium::at_rest(&lm)).unwrap();
+        audit(&model, &line, 50, 0.2, &c)
+    };
+    for (a, pass) in [(0.0, true), (1.05e-9, true), (1.15e-9, false), (-1.15e-9, false), (1e-3, false)] {
+        let r = audit_with(a);
+        // residual 10 a, up to the rounding of (1 + a) · 10 (2e-15)
+        assert!((r.assumption1.equilibrium_residual - 10.0 * a.abs()).abs() <= 4e-15, "{a}: {r:?}");
+        assert_eq!(r.assumption1.pass, pass, "a = {a}: {:?}", r.assumption1);
+        // G = 0 on a line: Theorem 1 holds either way, the verdict follows Assumption 1
+        assert!(r.theorem1.stable && r.assumption4.pass);
+        assert_eq!(r.pass, pass, "a = {a}");
+    }
+}
