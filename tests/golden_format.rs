@@ -145,6 +145,18 @@ fn only_the_required_columns_are_needed_and_bad_files_are_refused_at_the_line() 
     let e = err(&format!("{head}{cols}0,0,0,0,-1,0,0,0,0,none+fallback\n"));
     assert!(e.contains("none+fallback"), "{e}");
     assert!(err("k,t\n").contains("first line"));
+    // the column is the 1-based character position of the cell: `OSQP_SOLVED` starts at 20
+    let e = err(&format!("{head}{cols}0,0,0,0,-1,0,0,0,0,OSQP_SOLVED\n"));
+    assert!(e.contains("line 3, column 20:"), "{e}");
+    // the contraction vocabulary is checked too, and an empty optional cell is a missing value
+    let with_contraction = "k,t,x,y,theta,u_x,u_y,v,ec_true,theta_r,contraction\n";
+    let e = err(&format!("{head}{with_contraction}0,0,0,0,-1,0,0,0,0,-1,binding\n"));
+    assert!(
+        e.contains("line 3, column 23:") && e.contains("contraction `binding`") && e.contains("qcqp_solved"),
+        "{e}"
+    );
+    let t = Trajectory::from_csv(&format!("{head}{with_contraction}0,0,0,0,-1,0,0,0,0,,qcqp_solved\n"), "f").unwrap();
+    assert!(t.rows[0][col("theta_r")].is_nan() && t.contraction == ["qcqp_solved"]);
     // the mpcc-written golden round-trips exactly
     let (_, g) = gold();
     assert_eq!(Trajectory::from_csv(&g.to_csv(), "again").unwrap(), g);
