@@ -83,6 +83,15 @@ fn g_of_assumption_4_is_exact_for_lines_and_arcs() {
     let exact = 0.5 / r * (1.0 + 1.0 / plant.tau.powi(2)).sqrt();
     // 1e-14: the same few operations in another order.
     assert_relative_eq!(g_assumption4(&plant.model(Discretisation::Zoh), &arc), exact, max_relative = 1e-14);
+    // G bounds ½‖∇²ξ_d‖, which on an arc is that constant at every θ (and 0 on a line); 1e-12:
+    // the second derivative of the arc-length parameterisation, evaluated through sin/cos
+    let model = plant.model(Discretisation::Zoh);
+    for f in [0.0, 0.3, 0.77, 1.0] {
+        let th = arc.theta_start() * (1.0 - f);
+        assert_eq!(hess_xi_d(&model, &arc, th).len(), 8);
+        assert_relative_eq!(0.5 * hess_xi_d(&model, &arc, th).norm(), exact, max_relative = 1e-12);
+        assert_eq!(hess_xi_d(&model, &line, line.theta_start() * (1.0 - f)).norm(), 0.0);
+    }
 }
 
 /// max over [0, 1] of |c(t)|² for a vector cubic c given by its values at t = 0, 1/3, 2/3, 1, by an
