@@ -221,3 +221,59 @@ fn projection_refines_theta_r_by_newton_steps() {
     }
     eprintln!("at most {worst} evaluations to refine (measured 7)");
 }
+
+/// A shallow arc that almost surrounds the origin (radius 1.0003 about (0, 1e-4): nearest point
+/// 1.0002 mm away, every grid sample of it within 1e-5 mm of that), then a straight line 1 mm
+/// from the origin whose nearest point falls half-way between two grid samples.
+#[derive(Debug)]
+struct ArcThenLine {
+    arc_len: f64,
+    line_start: f64,
+}
+
+impl ArcThenLine {
+    const R: f64 = 1.0003;
+    const LINE_LEN: f64 = 2.0;
+}
+
+impl Path for ArcThenLine {
+    fn theta_start(&self) -> f64 {
+        -(self.arc_len + Self::LINE_LEN)
+    }
+    fn point(&self, theta: f64) -> PathPoint {
+        let s = theta.clamp(self.theta_start(), 0.0) - self.theta_start();
+        let v = nalgebra::Vector2::new;
+        if s <= self.arc_len {
+            // counter-clockwise through the bottom, φ from −π/2 − half to −π/2 + half
+            let phi = -std::f64::consts::FRAC_PI_2 - 0.5 * self.arc_len / Self::R + s / Self::R;
+            let (sn, cs) = phi.sin_cos();
+            let pos = v(Self::R * cs, 1e-4 + Self::R * sn);
+            PathPoint::new(theta, pos, v(-sn, cs), v(-cs / Self::R, -sn / Self::R), phi + std::f64::consts::FRAC_PI_2)
+        } else {
+            let t = s - self.arc_len;
+            PathPoint::new(theta, v(self.line_start + t, 1.0), v(1.0, 0.0), v(0.0, 0.0), 0.0)
+        }
+    }
+}
+
+/// Spec map: (3): θ_r is the global minimiser even where a shallow basin offers more nearly-close
+/// grid samples than the true minimum's basin does.
+#[test]
+fn projection_refines_every_local_minimum_not_only_the_closest_samples() {
+    let arc_len = 1.0;
+    let len = arc_len + ArcThenLine::LINE_LEN;
+    let n = ((len / 0.05).ceil() as usize).clamp(8, PROJECTION_SAMPLES);
+    let h = len / n as f64;
+    // the nearest point of the line, (0, 1), at s = arc_len − line_start: put it at 10.5 spacings
+    // past the arc's end, so the nearest line samples are h/2 off (1 + h²/4 > 1.0002²)
+    let line_start = -(10.5 * h - (arc_len - (arc_len / h).floor() * h));
+    let path = ArcThenLine { arc_len, line_start };
+    let s_star = arc_len - line_start;
+    let off = s_star / h - (s_star / h).floor();
+    assert!((off - 0.5).abs() < 1e-9, "grid offset {off}");
+    assert!(1.0 + (0.5 * h).powi(2) > (ArcThenLine::R - 1e-4).powi(2));
+    let pr = project(&path, 0.0, 0.0);
+    // the line's point (0, 1) at distance 1, not the arc's 1.0002
+    assert!((pr.distance - 1.0).abs() <= 1e-12, "{pr:?}");
+    assert!((pr.theta_r - (path.theta_start() + s_star)).abs() <= 1e-9, "{pr:?}");
+}
