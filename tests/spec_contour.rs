@@ -162,6 +162,13 @@ fn projection_finds_the_global_minimum_and_breaks_ties_towards_the_earliest_poin
             let pr = project(&path, 5.0, y);
             assert_eq!(pr.distance, 5.0, "legs at {up}, {down}: y = {y}");
             assert!((pr.theta_r - (y - 30.0)).abs() <= 1e-12, "legs at {up}, {down}, y = {y}: θ_r = {}", pr.theta_r);
+            // nearer the last leg by δ: within 1e-12 mm a tie (the first leg), beyond it the last
+            // leg; the tolerance is on distances, |d₁² − d₂²| ≤ 1e-12 (d₁ + d₂)
+            for (delta, tie) in [(3e-13, true), (0.9e-12, true), (2e-12, false), (1e-11, false)] {
+                let pr = project(&path, 5.0 + 0.5 * delta * (down - up).signum(), y);
+                let want = if tie { y - 30.0 } else { -y };
+                assert!((pr.theta_r - want).abs() <= 1e-12, "legs at {up}, {down}, y = {y}, δ = {delta:e}: {pr:?}");
+            }
             // nearer the last leg by 1e-6 mm: the last leg wins, whatever the order of the grid
             let x = 5.0 + 1e-6 * (down - up).signum();
             let pr = project(&path, x, y);
