@@ -463,6 +463,22 @@ fn p_of_18_may_be_any_symmetric_positive_definite_matrix() {
     assert!(neither.validate(8).unwrap_err().to_string().contains("exactly one"));
     let short = ContractionSettings { p_diag: Some(vec![1.0; 7]), ..ContractionSettings::paper() };
     assert!(short.validate(8).unwrap_err().to_string().contains("8 entries"));
+    // P in full must be n × n: a missing row and a short row are both refused, naming the shape
+    let mut rows: Vec<Vec<f64>> = (0..8).map(|i| (0..8).map(|j| if i == j { 1e-3 } else { 0.0 }).collect()).collect();
+    let square = ContractionSettings { p_diag: None, p_matrix: Some(rows.clone()), ..ContractionSettings::paper() };
+    assert!(square.validate(8).is_ok());
+    rows[3].pop();
+    let ragged = ContractionSettings { p_matrix: Some(rows.clone()), ..square.clone() };
+    let e = ragged.validate(8).unwrap_err().to_string();
+    assert!(e.contains("contraction.p_matrix") && e.contains("8 rows of 8"), "{e}");
+    rows.remove(3);
+    let e = ContractionSettings { p_matrix: Some(rows), ..square.clone() }.validate(8).unwrap_err().to_string();
+    assert!(e.contains("8 rows of 8"), "{e}");
+    // with_p_diag replaces either form by the diagonal one
+    let back = square.with_p_diag(&[2e-3; 8]);
+    assert_eq!((back.p_diag, back.p_matrix), (Some(vec![2e-3; 8]), None));
+    let again = ContractionSettings::paper().with_p_diag(&[3e-3; 8]);
+    assert_eq!((again.p_diag.as_deref(), again.p_matrix.is_none()), (Some(&[3e-3; 8][..]), true));
 }
 
 /// The half circle of issue 11 (Euler model and plant), where (20) binds with P = 9 I.
