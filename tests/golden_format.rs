@@ -56,6 +56,7 @@ fn the_worked_example_is_what_simulate_writes_and_compares_as_stated() {
     let path = cfg.path.build().unwrap();
     let run = cfg.closed_loop(path.as_ref()).unwrap().run();
     let ours = Trajectory::from_log(&run.log, cfg.golden_header("configs/golden_example.toml"));
+    assert!(COLUMNS.iter().all(|c| ours.has(c)), "a trajectory from a log has every column");
     let exact = compare(&full, &ours, |_| 0.0);
     assert!(exact.matches(0), "{exact:?}");
     assert_eq!(ours.to_csv().trim(), blocks[0].trim(), "the spec's example is out of date");
@@ -239,6 +240,8 @@ fn a_difference_at_the_tolerance_matches_and_nan_is_equal_only_to_nan() {
     let c = compare(&a, &b, |n| if n == "x" { exact(n) } else { 0.0 });
     let x = c.columns.iter().find(|d| d.column == "x").unwrap();
     assert!(x.max_abs <= shift && x.first_divergence.is_none() && c.matches(0), "{x:?}");
+    // the maximum is equal on every row: its k is the first one
+    assert_eq!(x.at_k, 0);
     let below = compare(&a, &b, |n| if n == "x" { shift * (1.0 - f64::EPSILON) } else { 0.0 });
     assert!(!below.matches(0) && below.first_divergence == Some(0));
     // NaN against NaN is equal, NaN against a number diverges, +∞ equals +∞
@@ -251,6 +254,14 @@ fn a_difference_at_the_tolerance_matches_and_nan_is_equal_only_to_nan() {
     let d = compare(&t(&n1), &t(&num), default_tolerance);
     assert!(!d.matches(0) && d.columns.iter().any(|c| c.column == "ec_hat" && c.max_abs == f64::INFINITY));
     assert!(!compare(&t(&inf), &t(&num), default_tolerance).matches(0));
+    // files with no k in common never match, whatever the row tolerance
+    let later = edit(&text, |c| c[col("k")] = format!("{}", c[col("k")].parse::<i64>().unwrap() + 10_000));
+    let disjoint = compare(&a, &t(&later), default_tolerance);
+    assert_eq!(disjoint.common_rows, 0);
+    assert!(!disjoint.matches(usize::MAX));
+    // which columns a file has: the text columns too, and every column of a trajectory built
+    // from a step log
+    assert!(a.has("status") && a.has("contraction") && a.has("theta_r") && !a.has("nonsense"));
     // a tolerance must be finite and ≥ 0: NaN would make every comparison false, a silent MATCH
     for bad in [f64::NAN, -1e-3, f64::INFINITY] {
         let e = mpcc::golden::check_tolerance("--tol", bad).unwrap_err().to_string();

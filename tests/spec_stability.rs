@@ -474,6 +474,17 @@ fn p_of_18_may_be_any_symmetric_positive_definite_matrix() {
     rows.remove(3);
     let e = ContractionSettings { p_matrix: Some(rows), ..square.clone() }.validate(8).unwrap_err().to_string();
     assert!(e.contains("8 rows of 8"), "{e}");
+    // symmetric to 1e-12 of P's largest entry: 1e-16 off on |P| = 1e-3 (1e-13 of it) passes,
+    // 1e-14 (1e-11) does not; the zero matrix is symmetric and refused as not positive definite
+    let skew = |d: f64| {
+        let mut m: Vec<Vec<f64>> = (0..8).map(|i| (0..8).map(|j| if i == j { 1e-3 } else { 0.0 }).collect()).collect();
+        m[5][2] = d;
+        ContractionSettings { p_matrix: Some(m), ..square.clone() }.validate(8).err().map(|e| e.to_string())
+    };
+    assert_eq!(skew(1e-16), None);
+    assert!(skew(1e-14).unwrap().contains("contraction.p_matrix[5][2]"));
+    let zero = ContractionSettings { p_matrix: Some(vec![vec![0.0; 8]; 8]), ..square.clone() };
+    assert!(zero.validate(8).unwrap_err().to_string().contains("positive definite"));
     // with_p_diag replaces either form by the diagonal one
     let back = square.with_p_diag(&[2e-3; 8]);
     assert_eq!((back.p_diag, back.p_matrix), (Some(vec![2e-3; 8]), None));
