@@ -299,6 +299,13 @@ fn summary_metrics_are_computed_from_the_rows_as_stated() {
     let status = COLUMNS.len();
     assert_eq!(m.fallbacks, Some(rows.iter().filter(|r| r[status].ends_with("+fallback")).count()));
     assert_eq!(m.qcqp_solves, Some(rows.iter().filter(|r| r[status + 1] == "qcqp_solved").count()));
+    // a file that starts later (k = 100): the sample period is over the k it spans
+    let lines: Vec<&str> = text.lines().collect();
+    let header_end = lines.iter().position(|l| !l.starts_with('#')).unwrap() + 1;
+    let late_start = [&lines[..header_end], &lines[header_end + 100..]].concat().join("\n");
+    let m100 = mpcc::golden::Metrics::of(&Trajectory::from_csv(&late_start, "late").unwrap(), 1e-3);
+    assert_eq!(m100.sample_period, (num(last, "t") - num(&rows[100], "t")) / (num(last, "k") - 100.0));
+    assert!((m100.sample_period - 1e-3).abs() < 1e-15);
     // a run that stops short of the end has no traversal time
     let short =
         Trajectory::from_csv(&text.lines().take(text.lines().count() - 100).collect::<Vec<_>>().join("\n"), "s")

@@ -203,7 +203,8 @@ pub struct Metrics {
 impl Metrics {
     /// The metrics of `t`, with the path complete once θ ≥ −`delta` (mm; mpcc: 1e-3).
     pub fn of(t: &Trajectory, delta: f64) -> Metrics {
-        let col = |name: &str| COLUMNS.iter().position(|c| *c == name).unwrap_or(NCOL - 1);
+        // the names below are all in COLUMNS: not input, so no error path
+        let col = |name: &str| COLUMNS.iter().position(|c| *c == name).expect("a column of the format");
         let (first, last) = (t.rows.first(), t.rows.last());
         let get = |r: Option<&[f64; NCOL]>, name: &str| r.map_or(f64::NAN, |r| r[col(name)]);
         let final_theta = get(last, "theta");
