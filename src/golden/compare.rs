@@ -203,15 +203,15 @@ pub struct Metrics {
 impl Metrics {
     /// The metrics of `t`, with the path complete once θ ≥ −`delta` (mm; mpcc: 1e-3).
     pub fn of(t: &Trajectory, delta: f64) -> Metrics {
-        // the names below are all in COLUMNS: not input, so no error path
-        let col = |name: &str| COLUMNS.iter().position(|c| *c == name).expect("a column of the format");
+        // NaN for a missing row (an empty file); the names are all of COLUMNS
+        let col = |name: &str| COLUMNS.iter().position(|c| *c == name);
         let (first, last) = (t.rows.first(), t.rows.last());
-        let get = |r: Option<&[f64; NCOL]>, name: &str| r.map_or(f64::NAN, |r| r[col(name)]);
+        let get = |r: Option<&[f64; NCOL]>, name: &str| r.zip(col(name)).map_or(f64::NAN, |(r, j)| r[j]);
         let final_theta = get(last, "theta");
         let dk = get(last, "k") - get(first, "k");
         Metrics {
             traversal_time: (final_theta >= -delta).then(|| get(last, "t")),
-            max_contour_error: t.rows.iter().map(|r| r[col("ec_true")].abs()).fold(0.0, f64::max),
+            max_contour_error: t.rows.iter().map(|r| get(Some(r), "ec_true").abs()).fold(0.0, f64::max),
             final_theta,
             steps: get(last, "k") as i64,
             fallbacks: (!t.status.is_empty()).then(|| t.status.iter().filter(|s| s.ends_with("+fallback")).count()),
