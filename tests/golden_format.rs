@@ -324,6 +324,14 @@ fn summary_metrics_are_computed_from_the_rows_as_stated() {
         })
     };
     assert!(pass(&scale(1.0 + 0.0099), "max_contour_error_mm"), "0.99 % of {ec}");
+    // |a − b| and |a − b|/|a| side by side; equal values, zero included, are 0 apart, not NaN
+    let row =
+        |b: &Trajectory, metric: &str| compare_metrics(&g, b, &rules).into_iter().find(|d| d.metric == metric).unwrap();
+    let r = row(&scale(1.005), "max_contour_error_mm");
+    assert_eq!(r.rel, Some(r.abs.unwrap() / ec));
+    assert!((r.rel.unwrap() - 0.005).abs() < 1e-12);
+    let same = row(&g, "fallbacks");
+    assert_eq!((same.a, same.abs, same.rel), (Some(0.0), Some(0.0), Some(0.0)));
     assert!(!pass(&scale(1.0 + 0.0101), "max_contour_error_mm"), "1.01 % of {ec}");
     let late = |dt: f64| {
         moved(&move |c: &mut Vec<String>| c[col("t")] = format!("{:?}", c[col("t")].parse::<f64>().unwrap() + dt))
