@@ -62,6 +62,9 @@ fn v_norm_18_is_a_norm_while_the_printed_quadratic_form_is_not() {
     // and the √ form is what Lemma 1's √σmax bound needs: ‖ξ, 0‖_V ≤ √σmax ‖ξ‖.
     assert!(c.v_norm(&a, 0.0) <= c.sigma_max().sqrt() * a.norm() + 1e-15);
     assert_relative_eq!(c.v_norm(&Vector::zeros(8), -2.0), 200.0);
+    // both forms by hand, P = 1e-5 I, p = 100: ξ̃ = 100·1 gives ξ̃ᵀPξ̃ = 8e4·1e-5 = 0.8
+    assert_relative_eq!(c.v_norm_as_printed(&a, -2.0), 0.8 + 200.0, max_relative = 1e-15);
+    assert_relative_eq!(c.v_norm(&a, -2.0), 0.8f64.sqrt() + 200.0, max_relative = 1e-15);
 }
 
 #[test]
