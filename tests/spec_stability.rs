@@ -401,6 +401,8 @@ fn remark_4_without_linearisation_error_any_alpha_in_0_1_works() {
         let ts = path.theta_start();
         let soc = c.linearise(&model, path, 50, 0, 0.6 * ts, 1.0);
         assert_eq!(soc.stage, 50);
+        // at k = lN + m the constraint binds the prediction of time (l+1)N: stage N − m
+        assert_eq!(c.linearise(&model, path, 50, 7, 0.6 * ts, 1.0).stage, 43);
         for theta in [ts, 0.3 * ts, 0.0] {
             let exact = c.v_norm(&xi_tilde(&model, path, &xi, theta), theta);
             let gap = (soc.lhs(&xi, theta) - exact).abs();
