@@ -314,9 +314,9 @@ fn summary_metrics_are_computed_from_the_rows_as_stated() {
     // the rules: traversal within one sample (+1e-9 s), max |ε^c| within 1 % of a's, θ within δ
     let rules = MetricRules::default();
     let moved = |f: &dyn Fn(&mut Vec<String>)| Trajectory::from_csv(&edit(&text, f), "b").unwrap();
-    let pass = |b: &Trajectory, metric: &str| {
-        compare_metrics(&g, b, &rules).into_iter().find(|d| d.metric == metric).unwrap().pass.unwrap()
-    };
+    let row =
+        |b: &Trajectory, metric: &str| compare_metrics(&g, b, &rules).into_iter().find(|d| d.metric == metric).unwrap();
+    let pass = |b: &Trajectory, metric: &str| row(b, metric).pass.unwrap();
     let ec = m.max_contour_error;
     let scale = |factor: f64| {
         moved(&move |c: &mut Vec<String>| {
@@ -325,8 +325,6 @@ fn summary_metrics_are_computed_from_the_rows_as_stated() {
     };
     assert!(pass(&scale(1.0 + 0.0099), "max_contour_error_mm"), "0.99 % of {ec}");
     // |a − b| and |a − b|/|a| side by side; equal values, zero included, are 0 apart, not NaN
-    let row =
-        |b: &Trajectory, metric: &str| compare_metrics(&g, b, &rules).into_iter().find(|d| d.metric == metric).unwrap();
     let r = row(&scale(1.005), "max_contour_error_mm");
     assert_eq!(r.rel, Some(r.abs.unwrap() / ec));
     assert!((r.rel.unwrap() - 0.005).abs() < 1e-12);

@@ -482,7 +482,7 @@ fn p_of_18_may_be_any_symmetric_positive_definite_matrix() {
     // symmetric to 1e-12 of P's largest entry: 1e-16 off on |P| = 1e-3 (1e-13 of it) passes,
     // 1e-14 (1e-11) does not; the zero matrix is symmetric and refused as not positive definite
     let skew = |d: f64| {
-        let mut m: Vec<Vec<f64>> = (0..8).map(|i| (0..8).map(|j| if i == j { 1e-3 } else { 0.0 }).collect()).collect();
+        let mut m = square.p_matrix.clone().unwrap();
         m[5][2] = d;
         ContractionSettings { p_matrix: Some(m), ..square.clone() }.validate(8).err().map(|e| e.to_string())
     };
