@@ -90,13 +90,18 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
         // (20) holds to its scaled tolerance: rhs ~ 1e4, tol 1e-10 relative to the scaled rows
         assert!(q.excess <= 1e-8, "QCQP {k}: {q:?}");
     }
-    // The fallback (Clarabel) is the exception: measured 13 of 100 (the Cholesky pivot fails
-    // where the cone's NT Hessian reaches 1e17 near the optimum; spec/performance.md).
-    assert!(own.len() * 100 >= 85 * seen.len(), "{} of {} by the Riccati backend", own.len(), seen.len());
+    // The fallback (Clarabel) is the exception: measured 10 of 100 (7 failed Cholesky pivots where
+    // the cone's NT Hessian reaches 1e17 near the optimum, 3 iteration caps while the cone's gap
+    // stalls at ~1e-10; spec/performance.md).
+    assert!(own.len() * 100 >= 88 * seen.len(), "{} of {} by the Riccati backend", own.len(), seen.len());
     assert_eq!(run.summary.qcqp_by_clarabel, seen.len() - own.len());
     // measured max 3e-12
     let mut its: Vec<u32> = own.iter().map(|q| q.iterations).collect();
     its.sort_unstable();
+    // Each QCQP starts from the previous step's QCQP, shifted: median 10 iterations (23 when it
+    // started from its own QP's iterate, which sits on the bounds the cone moves). Iteration
+    // counts are deterministic; 12 leaves room for rounding-level changes of the path taken.
+    assert!(its[its.len() / 2] <= 12, "median {} iterations", its[its.len() / 2]);
     eprintln!(
         "{} QCQPs, {} by the Riccati backend (iterations median {}, max {}), worst |Δu0| {:.2e} A, worst own KKT {:.1e}",
         seen.len(),

@@ -100,6 +100,14 @@ pub struct RiccatiBackend {
     qp_fallbacks: u64,
     /// Whether the cone's multiplier is from a solved QCQP of the previous step.
     cone_warm: bool,
+    /// Time steps seen: a new initial state starts one.
+    step: u64,
+    /// The step of the last solved QCQP (20), with its increments and slacks: the next step's
+    /// QCQP starts from them, shifted by one stage, rather than from its own QP's iterate, which
+    /// sits on the bounds that the cone moves (spec/performance.md).
+    qcqp_step: Option<(u64, Structure)>,
+    qcqp_w: Vec<f64>,
+    qcqp_slacks: Vec<Slack>,
 }
 
 impl RiccatiBackend {
@@ -123,6 +131,10 @@ impl RiccatiBackend {
             qcqp_fallbacks: 0,
             qp_fallbacks: 0,
             cone_warm: false,
+            step: 0,
+            qcqp_step: None,
+            qcqp_w: Vec::new(),
+            qcqp_slacks: Vec::new(),
         }
     }
 
@@ -209,7 +221,8 @@ impl QpBackend for RiccatiBackend {
         // Receding horizon: shift by one stage, unless this is the same time step again (the
         // same initial state: Procedure 1's iterations, the first step after it, and the QCQP
         // (20) after its QP).
-        let shift = usize::from(self.x0_last != x0);
+        let mut shift = usize::from(self.x0_last != x0);
+        self.step += shift as u64;
         self.x0_last.clone_from(&x0);
         let theta_scale = 1.0 + problem.limits.theta_s.abs();
         // (20): the cone on its stage, started from this step's QP iterate (the QP-first strategy)
@@ -227,6 +240,19 @@ impl QpBackend for RiccatiBackend {
             self.saved_slacks.clone_from(&self.slacks);
         }
         let with_cone = problem.contraction.is_some();
+        let mut warm = warm;
+        if with_cone
+            && self.qcqp_step == Some((self.step.wrapping_sub(1), structure))
+            && self.qcqp_slacks.len() == self.slacks.len()
+        {
+            let nw = self.qcqp_w.len() / n.max(1);
+            match structure {
+                Structure::Xy => self.xy.set_increments(self.qcqp_w.chunks_exact(nw)),
+                Structure::Dense => self.dense.set_increments(self.qcqp_w.chunks_exact(nw)),
+            }
+            self.slacks.clone_from(&self.qcqp_slacks);
+            (warm, shift) = (true, 1);
+        }
         let (status, iterations) = match structure {
             Structure::Xy => {
                 let x0: [f64; 12] = std::array::from_fn(|i| x0[i]);
@@ -292,6 +318,15 @@ impl QpBackend for RiccatiBackend {
         }
         // the last solved QCQP's multiplier stays the start of the next (the QPs between leave it)
         self.cone_warm |= with_cone;
+        if with_cone && status.is_usable() {
+            self.qcqp_w.clear();
+            match structure {
+                Structure::Xy => self.qcqp_w.extend(self.xy.increments().flatten()),
+                Structure::Dense => self.qcqp_w.extend(self.dense.increments().flatten()),
+            }
+            self.qcqp_slacks.clone_from(&self.slacks);
+            self.qcqp_step = Some((self.step, structure));
+        }
         self.cone = cone;
         if self.full_duals {
             out.z = complete_duals(problem, &out.x, &out.z, nb);
