@@ -153,3 +153,63 @@ fn the_contraction_constraint_and_the_audit_work_for_the_second_model() {
     let e = Controller::new(&path, model, wrong).err().unwrap().to_string();
     assert!(e.contains("weights.r") && e.contains("3 rows of 3"), "{e}");
 }
+
+/// ξ_d = M p_d of (15) with η_d linear in the path position: speeds and currents that grow with x_d
+/// and y_d (an equilibrium only where they vanish).
+fn moving_map() -> Matrix {
+    Matrix::from_row_slice(6, 2, &[1.0, 0.0, 0.0, 1.0, 0.3, -0.2, 0.1, 0.5, 2.0, 0.0, 0.0, -1.0])
+}
+
+#[test]
+fn a_linear_equilibrium_maps_the_path_point_and_its_derivatives_by_m() {
+    let d = three_state_model();
+    let eq = LinearEquilibrium::new(&d, moving_map()).unwrap();
+    assert_eq!(eq.map(), &moving_map());
+    let path = path();
+    let p = path.point(17.0);
+    // order 0, 1, 2: M (x_d, y_d), M ∇(x_d, y_d), M ∇²(x_d, y_d), by nalgebra's product
+    for (order, v) in [(0, p.pos), (1, p.d1), (2, p.d2)] {
+        let mut out = Vector::zeros(6);
+        mpcc::model::Equilibrium::eval(&eq, &p, order, &mut out);
+        let want = moving_map() * Vector::from_column_slice(v.as_slice());
+        // two products of two terms per row: a few ulps at most
+        assert!((&out - &want).norm() <= 1e-15 * want.norm(), "order {order}: {out} vs {want}");
+    }
+}
+
+/// An equilibrium that states no bound on ∇²ξ_d.
+#[derive(Debug)]
+struct Unbounded;
+
+impl mpcc::model::Equilibrium for Unbounded {
+    fn nx(&self) -> usize {
+        6
+    }
+    fn eval(&self, p: &mpcc::path::PathPoint, _order: usize, out: &mut Vector) {
+        out.fill(0.0);
+        (out[0], out[1]) = (p.pos.x, p.pos.y);
+    }
+}
+
+#[test]
+fn an_equilibrium_without_a_stated_bound_on_its_second_derivative_has_none() {
+    // G of Assumption 4 then cannot be certified: infinite, so Theorem 1 fails rather than passes
+    assert_eq!(mpcc::model::Equilibrium::second_derivative_bound(&Unbounded, &path()), f64::INFINITY);
+}
+
+#[test]
+fn the_equilibrium_residual_is_that_of_assumption_1_at_theta_0() {
+    // θ ∈ [θs, 0]: θ = 0 is the path's end, here (25, 8), where ξ_d(0) = M p_d(0) is not zero
+    let path = QuinticSpline::through(&[[5.0, 3.0], [15.0, 0.0], [25.0, 8.0]], SplineOptions::default()).unwrap();
+    let d = three_state_model();
+    let m = Model::new(d.clone(), LinearEquilibrium::new(&d, moving_map()).unwrap()).unwrap();
+    let xd = moving_map() * Vector::from_vec(vec![25.0, 8.0]);
+    // ‖A ξ_d − ξ_d‖ with u = 0, from the discretised A
+    let want = (d.a() * &xd - &xd).norm();
+    assert!(want > 1.0, "{want}");
+    let got = m.equilibrium_residual(&path);
+    // the same sums in another order: rounding of ~1e-15 relative
+    assert!((got - want).abs() <= 1e-12 * want, "{got} vs {want}");
+    // at rest on the same path: the positions are integrators, so the residual is zero
+    assert!(model().equilibrium_residual(&path) <= 1e-12);
+}

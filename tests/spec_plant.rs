@@ -218,3 +218,20 @@ fn invalid_parameters_are_rejected_with_field_names() {
     p.b_m = -1.0;
     assert!(p.validate().unwrap_err().to_string().contains("plant.b_m"));
 }
+
+#[test]
+fn table_ii_validates_and_an_overflowing_discretisation_is_rejected() {
+    assert_eq!(PlantParams::table_ii().validate(), Ok(()));
+    // every parameter in range, but k / J_m · T_s² overflows: (1) has no finite discretisation
+    let p = PlantParams { k: 1e300, j_m: 1e-300, ..PlantParams::table_ii() };
+    let e = p.validate().unwrap_err();
+    assert_eq!(e.field, "plant");
+    assert!(e.allowed.contains("discretisation (1) is finite"), "{e}");
+}
+
+#[test]
+fn discretisations_display_as_the_configuration_spells_them() {
+    // the names of `discretisation = "…"` in configs/*.toml (spec/config.md)
+    assert_eq!(Discretisation::Euler.to_string(), "euler");
+    assert_eq!(Discretisation::Zoh.to_string(), "zoh");
+}
