@@ -190,6 +190,12 @@ fn equilibria_are_fixed_points_with_zero_input() {
         let mut off = eq.clone();
         off[AXIS_X[0]] += 0.01;
         assert!((m.step(&off, &Vector::zeros(2)) - &off).norm() > 1e-6);
+        // ξ_d = M (x_d, y_d) of the controller's model is the same equilibrium, on both axes
+        let map = p.equilibrium_map();
+        let xd = map.map() * Vector::from_vec(vec![12.5, -3.0]);
+        assert!((&xd - &eq).norm() <= 1e-15 * eq.norm(), "{xd} vs {eq}");
+        assert!((m.step(&xd, &Vector::zeros(2)) - &xd).norm() < 1e-10);
+        assert_relative_eq!(xd[AXIS_Y[0]], -3.0 / p.tau, max_relative = 1e-15);
     }
 }
 
