@@ -122,14 +122,10 @@ fn printed_euler_model_is_unstable_while_zoh_is_stable() {
     assert!((flex - (p.ts * s.0).exp()).abs() < 5e-13, "ZOH coupling mode modulus {flex}");
 }
 
-#[test]
-fn zoh_matches_an_independent_taylor_series_of_the_matrix_exponential() {
-    // [A B; 0 I] = exp([Ac Bc; 0 0] Ts): recompute A = Σ (Ac Ts)^j / j! and B = Σ Ac^j Bc Ts^{j+1}/(j+1)!
-    // with 60 terms (‖Ac Ts‖ ≈ 270, but the series is summed in scaled steps below).
-    let p = PlantParams::table_ii();
-    let (ac, bc) = p.continuous();
-    // scaling and squaring by hand: h = Ts / 2^10, series for exp(Ac h), then square 10 times.
-    let h = p.ts / 1024.0;
+/// [A B; 0 I] = exp([Ac Bc; 0 0] Ts) by an independent series: A = Σ (Ac Ts)^j / j! and
+/// B = Σ Ac^j Bc Ts^{j+1}/(j+1)!, summed for h = Ts / 2^10 (‖Ac Ts‖ ≈ 270) and squared 10 times.
+fn zoh_by_series(ac: &StateMatrix, bc: &InputMatrix, ts: f64) -> (StateMatrix, InputMatrix) {
+    let h = ts / 1024.0;
     let mut a = StateMatrix::identity();
     let mut b = InputMatrix::zeros();
     let mut term = StateMatrix::identity();
@@ -145,10 +141,40 @@ fn zoh_matches_an_independent_taylor_series_of_the_matrix_exponential() {
         b = (a + StateMatrix::identity()) * b;
         a = a * a;
     }
+    (a, b)
+}
+
+#[test]
+fn zoh_matches_an_independent_taylor_series_of_the_matrix_exponential() {
+    let p = PlantParams::table_ii();
+    let (ac, bc) = p.continuous();
+    let (a, b) = zoh_by_series(&ac, &bc, p.ts);
     let (az, bz) = p.zoh();
     // 1e-9 relative: 10 squarings amplify rounding by ~2^10 · 1e-16 · ‖A‖.
     assert_relative_eq!(az, a, max_relative = 1e-9, epsilon = 1e-9);
     assert_relative_eq!(bz, b, max_relative = 1e-9, epsilon = 1e-12);
+}
+
+#[test]
+fn the_disturbance_input_is_a_load_torque_discretised_like_the_plant() {
+    // a torque on each load enters φ̈ as 1/J_l (33): continuous input e_φ̇/J_l per axis
+    let p = PlantParams::table_ii();
+    let (ac, _) = p.continuous();
+    let mut bc = InputMatrix::zeros();
+    bc[(AXIS_X[2], 0)] = 1.0 / p.j_l;
+    bc[(AXIS_Y[2], 1)] = 1.0 / p.j_l;
+    let (_, b) = zoh_by_series(&ac, &bc, p.ts);
+    let zoh = p.disturbance_input(Discretisation::Zoh);
+    let euler = p.disturbance_input(Discretisation::Euler);
+    assert_eq!((zoh.shape(), euler.shape()), ((8, 2), (8, 2)));
+    for r in 0..8 {
+        for c in 0..2 {
+            // the series' accuracy, as above
+            assert_relative_eq!(zoh[(r, c)], b[(r, c)], max_relative = 1e-9, epsilon = 1e-12);
+            // Euler: Ts times the continuous input, exactly
+            assert_eq!(euler[(r, c)], bc[(r, c)] * p.ts, "({r}, {c})");
+        }
+    }
 }
 
 #[test]
@@ -233,6 +259,11 @@ fn table_ii_validates_and_an_overflowing_discretisation_is_rejected() {
     let e = p.validate().unwrap_err();
     assert_eq!(e.field, "plant");
     assert!(e.allowed.contains("discretisation (1) is finite"), "{e}");
+    // a finite but large ‖[Ac Bc] T_s‖∞ (b_m/J_m · T_s ≈ 5 300 > 700) is refused too, as the
+    // matrix exponential's guard documents, even where exp would be finite (a damped mode)
+    let p = PlantParams { b_m: 100.0, ..PlantParams::table_ii() };
+    assert!(p.zoh().0.iter().all(|v| v.is_nan()));
+    assert_eq!(p.validate().unwrap_err().field, "plant");
 }
 
 #[test]
