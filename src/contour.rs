@@ -91,7 +91,7 @@ pub fn project(path: &dyn Path, x: f64, y: f64) -> Projection {
     for &i in &cand {
         let lo = grid[i.saturating_sub(1)];
         let hi = grid[(i + 1).min(grid.len() - 1)];
-        let th = refine(path, x, y, grid[i], lo, hi);
+        let th = refine_projection(path, x, y, grid[i], lo, hi);
         let dd = dist2(th);
         // a tie is distances within 1e-12 mm: |d² − b²| ≤ 1e-12 (d + b), relative to the
         // squared distance (an absolute 1e-24 mm² is below the rounding of any d² ≳ 1e-8 mm²)
@@ -105,9 +105,11 @@ pub fn project(path: &dyn Path, x: f64, y: f64) -> Projection {
     Projection { theta_r: best.0, distance: best.1.sqrt(), ec: t.y * (x - pp.pos.x) - t.x * (y - pp.pos.y) }
 }
 
-/// Minimises |p − p_d(θ)|² on [lo, hi] starting at `th` (Newton on the derivative, bisection
-/// when Newton leaves the bracket or the curvature term makes it ascend).
-fn refine(path: &dyn Path, x: f64, y: f64, mut th: f64, mut lo: f64, mut hi: f64) -> f64 {
+/// The local step of [`project`]: a minimiser of |p − p_d(θ)|² on [lo, hi], from `th` inside it
+/// (Newton on d/dθ, bisection when Newton leaves the bracket or the curvature term makes it
+/// ascend; an end of the bracket when d/dθ has one sign on it). For callers that track θ_r from
+/// a known neighbourhood, and for checks of the method.
+pub fn refine_projection(path: &dyn Path, x: f64, y: f64, mut th: f64, mut lo: f64, mut hi: f64) -> f64 {
     let g = |t: f64| {
         let (pos, d1, d2) = path.jet(t);
         let r = pos - nalgebra::Vector2::new(x, y);

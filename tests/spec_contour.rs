@@ -284,3 +284,43 @@ fn projection_refines_every_local_minimum_not_only_the_closest_samples() {
     assert!((pr.distance - 1.0).abs() <= 1e-12, "{pr:?}");
     assert!((pr.theta_r - (path.theta_start() + s_star)).abs() <= 1e-9, "{pr:?}");
 }
+
+/// A full circle of radius 10 mm about the origin, counter-clockwise from (10, 0), and a point
+/// δ = 0.5 mm from its centre at the angle π/2 + 0.3: |p − p_d|² = R² + δ² − 2Rδ cos(ψ − ψ*), so the
+/// closest point is at ψ* = π/2 + 0.3, θ* = R ψ* − 2Rπ, and on d/dθ = δ sin(ψ − ψ*) Newton steps
+/// by −R tan(ψ − ψ*): far beyond the minimiser when ψ − ψ* nears ±π/2 (towards the farthest
+/// point, ψ* + π, another root of d/dθ), uphill beyond.
+fn near_centre() -> (Arc, [f64; 2], f64) {
+    let (r, delta, psi) = (10.0, 0.5, std::f64::consts::FRAC_PI_2 + 0.3);
+    let arc = Arc::new([0.0, 0.0], r, 0.0, std::f64::consts::TAU).unwrap();
+    (arc, [delta * psi.cos(), delta * psi.sin()], r * psi - r * std::f64::consts::TAU)
+}
+
+#[test]
+fn refine_projection_returns_the_nearer_end_of_a_bracket_without_the_minimiser() {
+    let (arc, [x, y], star) = near_centre();
+    // d/dθ has one sign on each bracket: the minimum of the distance on it is its end nearest θ*
+    assert_eq!(refine_projection(&arc, x, y, star - 5.0, star - 8.0, star - 2.0), star - 2.0);
+    assert_eq!(refine_projection(&arc, x, y, star + 5.0, star + 2.0, star + 8.0), star + 2.0);
+}
+
+#[test]
+fn refine_projection_bisects_where_newton_leaves_the_bracket_or_ascends() {
+    let (arc, [x, y], star) = near_centre();
+    // the bracket is ψ − ψ* ∈ [−1.8, 1.2] rad, inside the circle's [−1.87, 4.41]
+    let (lo, hi) = (star - 18.0, star + 12.0);
+    // from ψ − ψ* = −1.4 rad Newton would step by +R tan 1.4 = +58 mm and from −1.55 by +480 mm,
+    // out of the bracket; at −1.7 the curvature term is negative (cos < 0) and Newton ascends;
+    // from 1.19 it stays inside
+    for start in [star - 14.0, star - 15.5, star - 17.0, star + 11.9] {
+        let th = refine_projection(&arc, x, y, start, lo, hi);
+        // the bracket's stop is 1e-14 relative; d/dθ has slope δ/R = 0.05 at the root
+        assert!((th - star).abs() <= 1e-12, "from {start}: {th} vs {star}");
+    }
+    // near the root Newton converges (from ψ − ψ* = 0.2: 0.2 − tan 0.2 = −2.7e-3, then cubically
+    // on sin): the bracket's 2 ends and ≤ 6 steps, where bisection alone needs ~50
+    let counted = Counted { inner: arc, jets: Default::default() };
+    let th = refine_projection(&counted, x, y, star + 2.0, lo, hi);
+    let evaluations = counted.jets.load(std::sync::atomic::Ordering::Relaxed);
+    assert!((th - star).abs() <= 1e-12 && evaluations <= 8, "{th}: {evaluations} evaluations");
+}
