@@ -239,3 +239,39 @@ fn reference_spline_follows_its_segments_within_two_microns() {
     let ratio = worst(&segment_fit(&coarse, &REFERENCE_CONTOUR, 200_000)) / worst(&fit);
     assert!(ratio > 3.5 && ratio < 4.5, "h² ratio {ratio}");
 }
+
+/// A circle of radius 4 mm traversed at twice the arc-length speed: |∇p| = 2, so the parameter is
+/// not arc length. It states neither a bound on ∇²p nor its breakpoints.
+#[derive(Debug)]
+struct FastCircle;
+
+impl Path for FastCircle {
+    fn theta_start(&self) -> f64 {
+        -3.0
+    }
+    fn point(&self, theta: f64) -> PathPoint {
+        let a = 2.0 * theta.clamp(-3.0, 0.0) / 4.0;
+        let (s, c) = a.sin_cos();
+        let pos = nalgebra::Vector2::new(4.0 * c, 4.0 * s);
+        let d1 = nalgebra::Vector2::new(-2.0 * s, 2.0 * c);
+        let d2 = nalgebra::Vector2::new(-c, -s); // −(2²/4)(cos, sin)
+        PathPoint::new(theta, pos, d1, d2, a + std::f64::consts::FRAC_PI_2)
+    }
+}
+
+#[test]
+fn curvature_is_per_unit_length_whatever_the_parameterisation() {
+    let p = FastCircle.point(-1.0);
+    // dφ/dθ = 2/R for a speed of 2, and κ = dφ/ds = 1/R
+    assert_relative_eq!(p.dphi, 0.5, max_relative = 1e-15);
+    assert_relative_eq!(p.curvature(), 0.25, max_relative = 1e-15);
+}
+
+#[test]
+fn a_path_that_states_no_bound_and_no_pieces_gets_the_safe_defaults() {
+    // no bound on ∇²p: infinite, so Assumption 4 (and Theorem 1) fails rather than passes
+    assert_eq!(FastCircle.second_derivative_bound(&nalgebra::Matrix2::identity()), f64::INFINITY);
+    // one piece: its ends bracket the projection of (3) and the maximum of Assumption 4
+    assert_eq!(FastCircle.breakpoints(), vec![-3.0, 0.0]);
+    assert_eq!(FastCircle.length(), 3.0);
+}
