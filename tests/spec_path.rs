@@ -275,3 +275,71 @@ fn a_path_that_states_no_bound_and_no_pieces_gets_the_safe_defaults() {
     assert_eq!(FastCircle.breakpoints(), vec![-3.0, 0.0]);
     assert_eq!(FastCircle.length(), 3.0);
 }
+
+/// max over [0, 1] of Σ a_j t^j by 200 001 samples and a parabola through the best three: an
+/// independent value for the certified bound.
+fn sampled_max(a: &[f64]) -> f64 {
+    let f = |t: f64| a.iter().rev().fold(0.0, |acc, c| acc * t + c);
+    let n = 200_000;
+    let (i, _) =
+        (0..=n).map(|i| (i, f(i as f64 / n as f64))).fold((0, f64::NEG_INFINITY), |b, x| if x.1 > b.1 { x } else { b });
+    if i == 0 || i == n {
+        return f(i as f64 / n as f64);
+    }
+    let h = 1.0 / n as f64;
+    let (l, c, r) = (f((i - 1) as f64 * h), f(i as f64 * h), f((i + 1) as f64 * h));
+    let dt = 0.5 * h * (l - r) / (l - 2.0 * c + r);
+    f(i as f64 * h + dt).max(c)
+}
+
+#[test]
+fn the_bernstein_bound_is_certified_and_tight_on_polynomials_with_known_maxima() {
+    use mpcc::path::bound::max_on_unit_interval;
+    // (coefficients, maximum): interior, at t = 0, at t = 1, negative, and a degree-6 one whose
+    // maximum is interior and is sampled
+    let six = [0.2, -1.3, 4.1, -2.2, -3.0, 2.5, 0.4];
+    let cases: [(&[f64], f64); 5] = [
+        (&[0.0, 4.0, -4.0], 1.0),
+        (&[0.0, -1.0, 0.0, 1.0], 0.0),
+        (&[0.5, 0.0, -3.0, 4.0], 1.5),
+        (&[-1.0, 0.0, -1.0], -1.0),
+        (&six, sampled_max(&six)),
+    ];
+    for (a, max) in cases {
+        let size: f64 = a.iter().map(|v| v.abs()).sum();
+        let b = max_on_unit_interval(a, 1e-12);
+        // above the maximum (the sampled one is below the true one by ≤ the parabola's error,
+        // ~1e-16 here), and within the requested 1e-12 of the coefficients' size plus the
+        // documented rounding margin of 256 ε per unit of size (the bound's size counts both
+        // coefficient sets: ≤ 2^6 + 1 times that of the monomials)
+        assert!(b >= max - 1e-13, "{a:?}: {b} < {max}");
+        assert!(b <= max + (1e-12 + 256.0 * f64::EPSILON) * 65.0 * size, "{a:?}: {b} vs {max}");
+    }
+    assert_eq!(max_on_unit_interval(&[], 1e-9), f64::NEG_INFINITY);
+}
+
+#[test]
+fn second_derivative_bounds_of_arcs_and_splines_against_their_curves() {
+    // an arc: ∇²p = −(cos a, sin a)/r, so √(∇²pᵀ S ∇²p) peaks at √λmax(S)/r
+    let arc = Arc::new([1.0, 2.0], 4.0, 0.0, std::f64::consts::TAU).unwrap();
+    assert_relative_eq!(arc.second_derivative_bound(&nalgebra::Matrix2::identity()), 0.25, max_relative = 1e-15);
+    assert_relative_eq!(
+        arc.second_derivative_bound(&nalgebra::Matrix2::new(4.0, 0.0, 0.0, 1.0)),
+        0.5,
+        max_relative = 1e-15
+    );
+    // a spline: the bound is at or above the sampled maximum and within 1e-6 of it (the pieces
+    // are bounded to 1e-10 relative; 20 001 samples per mm miss the peak by ≪ 1e-6)
+    let spline =
+        QuinticSpline::through(&[[0.0, 0.0], [10.0, 2.0], [14.0, 9.0], [6.0, 12.0]], SplineOptions::default()).unwrap();
+    let s = nalgebra::Matrix2::new(2.0, 0.3, 0.3, 1.0);
+    let n = (spline.length() * 20_000.0) as usize;
+    let sampled = (0..=n)
+        .map(|i| {
+            let d2 = spline.point(spline.theta_start() * (1.0 - i as f64 / n as f64)).d2;
+            (d2.transpose() * s * d2)[0].sqrt()
+        })
+        .fold(0.0, f64::max);
+    let b = spline.second_derivative_bound(&s);
+    assert!(b >= sampled && b <= sampled * (1.0 + 1e-6), "{b} vs sampled {sampled}");
+}
