@@ -343,3 +343,12 @@ fn second_derivative_bounds_of_arcs_and_splines_against_their_curves() {
     let b = spline.second_derivative_bound(&s);
     assert!(b >= sampled && b <= sampled * (1.0 + 1e-6), "{b} vs sampled {sampled}");
 }
+
+#[test]
+fn a_line_has_no_curvature_to_bound_and_a_segment_line_its_euclidean_length() {
+    let line = Line::new([1.0, -2.0], [4.0, 2.0]).unwrap();
+    assert_eq!(line.second_derivative_bound(&nalgebra::Matrix2::new(3.0, 1.0, 1.0, 2.0)), 0.0);
+    // (3, 4, 5): the length of a segment that starts off the axes
+    assert_eq!(Segment::Line { start: [1.0, -2.0], end: [4.0, 2.0] }.length(), 5.0);
+    assert_eq!(line.length(), 5.0);
+}
