@@ -15,7 +15,8 @@
 //! (fixed-size kernels over its decoupled axes, the real-time path) and `dense` for any other
 //! model (dense stage blocks). Both share the interior-point method of `ipm`. The iterates satisfy
 //! the dynamics exactly; all work arrays are allocated once per horizon length and reused. The
-//! contraction QCQP (20) is delegated to Clarabel.
+//! contraction QCQP (20) is solved here too (its cone in `cone`), started from the previous step's
+//! QCQP; a QCQP or QP that the iterations cannot solve goes to Clarabel (spec/performance.md).
 //!
 //! ```
 //! use mpcc::qp::{QpBackend, RiccatiBackend, SolverSettings};
