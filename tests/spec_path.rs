@@ -194,13 +194,14 @@ fn segment_distance_is_exact_on_both_sides_and_beyond_the_ends() {
     assert!(arc.distance(q) > 1.0);
     // the same off the origin, with ends (−1, −1) and (1, 1) and a point nearer the start
     let arc2 = Segment::Arc { centre: [1.0, -1.0], radius: 2.0, start_angle: PI, sweep: -FRAC_PI_2 };
+    let ends = |q: [f64; 2]| ((q[0] + 1.0).hypot(q[1] + 1.0), (q[0] - 1.0).hypot(q[1] - 1.0));
     let q = [1.0 + 3.0 * (-PI / 3.0).cos(), -1.0 + 3.0 * (-PI / 3.0).sin()];
-    let (to_start, to_end) = ((q[0] + 1.0).hypot(q[1] + 1.0), (q[0] - 1.0).hypot(q[1] - 1.0));
+    let (to_start, to_end) = ends(q);
     assert!(to_start < to_end - 0.4);
     assert_relative_eq!(arc2.distance(q), to_start, epsilon = 1e-14);
     // and one at π/3, off the sweep beyond its end
     let q = [1.0 + 3.0 * (PI / 3.0).cos(), -1.0 + 3.0 * (PI / 3.0).sin()];
-    let (to_start, to_end) = ((q[0] + 1.0).hypot(q[1] + 1.0), (q[0] - 1.0).hypot(q[1] - 1.0));
+    let (to_start, to_end) = ends(q);
     assert!(to_end < to_start - 0.4);
     assert_relative_eq!(arc2.distance(q), to_end, epsilon = 1e-14);
     assert_relative_eq!(arc.at(1.0)[1], 2.0, epsilon = 1e-15);

@@ -91,10 +91,9 @@ pub struct RiccatiBackend {
     slacks: Vec<Slack>, // per bound, stage-major
     x0: Vec<f64>,
     cone: SocSlack,
-    /// The QP's increments and slacks, kept while the QCQP (20) runs: restored if it fails, so
-    /// that the next step still starts from them.
-    saved_w: Vec<f64>,
-    saved_slacks: Vec<Slack>,
+    /// The QP's iterate, kept while the QCQP (20) runs: restored if it fails, so that the next
+    /// step still starts from it.
+    saved: SavedIterate,
     /// QCQPs (20) this backend could not solve and handed to Clarabel.
     qcqp_fallbacks: u64,
     /// QPs (14) that ended in a numerical error here and went to Clarabel.
@@ -103,12 +102,11 @@ pub struct RiccatiBackend {
     cone_warm: bool,
     /// Time steps seen: a new initial state starts one.
     step: u64,
-    /// The step of the last solved QCQP (20), with its increments and slacks: the next step's
-    /// QCQP starts from them, shifted by one stage, rather than from its own QP's iterate, which
-    /// sits on the bounds that the cone moves (spec/performance.md).
+    /// The step of the last solved QCQP (20), and its iterate: the next step's QCQP starts from
+    /// it, shifted by one stage, rather than from its own QP's iterate, which sits on the bounds
+    /// that the cone moves (spec/performance.md).
     qcqp_step: Option<(u64, Structure)>,
-    qcqp_w: Vec<f64>,
-    qcqp_slacks: Vec<Slack>,
+    qcqp: SavedIterate,
 }
 
 impl RiccatiBackend {
@@ -127,15 +125,13 @@ impl RiccatiBackend {
             slacks: Vec::new(),
             x0: Vec::new(),
             cone: SocSlack::default(),
-            saved_w: Vec::new(),
-            saved_slacks: Vec::new(),
+            saved: SavedIterate::default(),
             qcqp_fallbacks: 0,
             qp_fallbacks: 0,
             cone_warm: false,
             step: 0,
             qcqp_step: None,
-            qcqp_w: Vec::new(),
-            qcqp_slacks: Vec::new(),
+            qcqp: SavedIterate::default(),
         }
     }
 
@@ -226,32 +222,22 @@ impl QpBackend for RiccatiBackend {
         self.step += shift as u64;
         self.x0_last.clone_from(&x0);
         let theta_scale = 1.0 + problem.limits.theta_s.abs();
-        // (20): the cone on its stage, started from this step's QP iterate (the QP-first strategy)
+        // (20): the cone on its stage; this step's QP iterate is kept in case the QCQP fails
         let mut cone = std::mem::take(&mut self.cone);
         if let Some(soc) = &problem.contraction {
             match structure {
                 Structure::Xy => cone.load(soc, 12, XyStages::position),
                 Structure::Dense => cone.load(soc, self.dense.stage_width(), |j| j),
             }
-            self.saved_w.clear();
-            match structure {
-                Structure::Xy => self.saved_w.extend(self.xy.increments().flatten()),
-                Structure::Dense => self.saved_w.extend(self.dense.increments().flatten()),
-            }
-            self.saved_slacks.clone_from(&self.slacks);
+            self.saved.save(&self.xy, &self.dense, structure, &self.slacks);
         }
         let with_cone = problem.contraction.is_some();
         let mut warm = warm;
         if with_cone
             && self.qcqp_step == Some((self.step.wrapping_sub(1), structure))
-            && self.qcqp_slacks.len() == self.slacks.len()
+            && self.qcqp.slacks.len() == self.slacks.len()
         {
-            let nw = self.qcqp_w.len() / n.max(1);
-            match structure {
-                Structure::Xy => self.xy.set_increments(self.qcqp_w.chunks_exact(nw)),
-                Structure::Dense => self.dense.set_increments(self.qcqp_w.chunks_exact(nw)),
-            }
-            self.slacks.clone_from(&self.qcqp_slacks);
+            self.qcqp.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
             (warm, shift) = (true, 1);
         }
         let (status, iterations) = match structure {
@@ -281,12 +267,7 @@ impl QpBackend for RiccatiBackend {
         if with_cone && !status.is_usable() {
             // The documented fallback: Clarabel, which also proves infeasibility. The QP's
             // iterate is restored for the next step's warm start.
-            let nw = self.saved_w.len() / n.max(1);
-            match structure {
-                Structure::Xy => self.xy.set_increments(self.saved_w.chunks_exact(nw)),
-                Structure::Dense => self.dense.set_increments(self.saved_w.chunks_exact(nw)),
-            }
-            self.slacks.clone_from(&self.saved_slacks);
+            self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
             self.cone = cone;
             self.cone_warm = false;
             self.qcqp_fallbacks += 1;
@@ -320,12 +301,7 @@ impl QpBackend for RiccatiBackend {
         // the last solved QCQP's multiplier stays the start of the next (the QPs between leave it)
         self.cone_warm |= with_cone;
         if with_cone && status.is_usable() {
-            self.qcqp_w.clear();
-            match structure {
-                Structure::Xy => self.qcqp_w.extend(self.xy.increments().flatten()),
-                Structure::Dense => self.qcqp_w.extend(self.dense.increments().flatten()),
-            }
-            self.qcqp_slacks.clone_from(&self.slacks);
+            self.qcqp.save(&self.xy, &self.dense, structure, &self.slacks);
             self.qcqp_step = Some((self.step, structure));
         }
         self.cone = cone;
@@ -375,6 +351,42 @@ impl RiccatiBackend {
         dual_scale: f64,
     ) -> (QpStatus, u32) {
         ipm::iterate(&mut self.xy, bounds, &mut self.slacks, cone, &self.settings, theta_scale, dual_scale)
+    }
+}
+
+/// A copy of an iterate of the iterations: every stage's increments and the bounds' slacks (the
+/// states follow from the increments by the rollout). Kept without allocating once sized.
+#[derive(Debug, Clone, Default)]
+struct SavedIterate {
+    w: Vec<f64>,
+    slacks: Vec<Slack>,
+}
+
+impl SavedIterate {
+    fn save(&mut self, xy: &XyStages, dense: &DenseStages, structure: Structure, slacks: &[Slack]) {
+        self.w.clear();
+        match structure {
+            Structure::Xy => self.w.extend(xy.increments().flatten()),
+            Structure::Dense => self.w.extend(dense.increments().flatten()),
+        }
+        self.slacks.clear();
+        self.slacks.extend_from_slice(slacks);
+    }
+
+    fn restore(
+        &self,
+        xy: &mut XyStages,
+        dense: &mut DenseStages,
+        structure: Structure,
+        n: usize,
+        slacks: &mut Vec<Slack>,
+    ) {
+        let nw = self.w.len() / n.max(1);
+        match structure {
+            Structure::Xy => xy.set_increments(self.w.chunks_exact(nw)),
+            Structure::Dense => dense.set_increments(self.w.chunks_exact(nw)),
+        }
+        slacks.clone_from(&self.slacks);
     }
 }
 
