@@ -17,6 +17,7 @@
 //! # Ok::<(), mpcc::error::PathError>(())
 //! ```
 
+use crate::error::{require_finite, require_in, OutOfRange};
 use crate::path::Path;
 
 /// ε̂c, ε̂l of (5)-(6) at one (x, y, θ) with their gradients ∇ = (∂/∂x, ∂/∂y, ∂/∂θ).
@@ -91,7 +92,7 @@ pub fn project(path: &dyn Path, x: f64, y: f64) -> Projection {
     for &i in &cand {
         let lo = grid[i.saturating_sub(1)];
         let hi = grid[(i + 1).min(grid.len() - 1)];
-        let th = refine_projection(path, x, y, grid[i], lo, hi);
+        let th = refine(path, x, y, grid[i], lo, hi);
         let dd = dist2(th);
         // a tie is distances within 1e-12 mm: |d² − b²| ≤ 1e-12 (d + b), relative to the
         // squared distance (an absolute 1e-24 mm² is below the rounding of any d² ≳ 1e-8 mm²)
@@ -105,11 +106,22 @@ pub fn project(path: &dyn Path, x: f64, y: f64) -> Projection {
     Projection { theta_r: best.0, distance: best.1.sqrt(), ec: t.y * (x - pp.pos.x) - t.x * (y - pp.pos.y) }
 }
 
-/// The local step of [`project`]: a minimiser of |p − p_d(θ)|² on [lo, hi], from `th` inside it
-/// (Newton on d/dθ, bisection when Newton leaves the bracket or the curvature term makes it
-/// ascend; an end of the bracket when d/dθ has one sign on it). For callers that track θ_r from
-/// a known neighbourhood, and for checks of the method.
-pub fn refine_projection(path: &dyn Path, x: f64, y: f64, mut th: f64, mut lo: f64, mut hi: f64) -> f64 {
+/// The local step of [`project`] (θ_r of (3)): a minimiser of |p − p_d(θ)|² on [lo, hi], from
+/// `th` inside it (Newton on d/dθ, bisection when Newton leaves the bracket or the curvature term
+/// makes it ascend; an end of the bracket when d/dθ has one sign on it). For callers that track
+/// θ_r from a known neighbourhood, and for checks of the method. x, y must be finite and
+/// θs ≤ lo ≤ th ≤ hi ≤ 0; the error names the first argument that is not.
+pub fn refine_projection(path: &dyn Path, x: f64, y: f64, th: f64, lo: f64, hi: f64) -> Result<f64, OutOfRange> {
+    require_finite("x", x)?;
+    require_finite("y", y)?;
+    require_in("lo", lo, path.theta_start(), 0.0)?;
+    require_in("hi", hi, lo, 0.0)?;
+    require_in("th", th, lo, hi)?;
+    Ok(refine(path, x, y, th, lo, hi))
+}
+
+/// [`refine_projection`] on arguments known to be valid (the grid of [`project`]).
+fn refine(path: &dyn Path, x: f64, y: f64, mut th: f64, mut lo: f64, mut hi: f64) -> f64 {
     let g = |t: f64| {
         let (pos, d1, d2) = path.jet(t);
         let r = pos - nalgebra::Vector2::new(x, y);

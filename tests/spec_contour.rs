@@ -300,8 +300,8 @@ fn near_centre() -> (Arc, [f64; 2], f64) {
 fn refine_projection_returns_the_nearer_end_of_a_bracket_without_the_minimiser() {
     let (arc, [x, y], star) = near_centre();
     // d/dθ has one sign on each bracket: the minimum of the distance on it is its end nearest θ*
-    assert_eq!(refine_projection(&arc, x, y, star - 5.0, star - 8.0, star - 2.0), star - 2.0);
-    assert_eq!(refine_projection(&arc, x, y, star + 5.0, star + 2.0, star + 8.0), star + 2.0);
+    assert_eq!(refine_projection(&arc, x, y, star - 5.0, star - 8.0, star - 2.0).unwrap(), star - 2.0);
+    assert_eq!(refine_projection(&arc, x, y, star + 5.0, star + 2.0, star + 8.0).unwrap(), star + 2.0);
 }
 
 #[test]
@@ -313,14 +313,28 @@ fn refine_projection_bisects_where_newton_leaves_the_bracket_or_ascends() {
     // out of the bracket; at −1.7 the curvature term is negative (cos < 0) and Newton ascends;
     // from 1.19 it stays inside
     for start in [star - 14.0, star - 15.5, star - 17.0, star + 11.9] {
-        let th = refine_projection(&arc, x, y, start, lo, hi);
+        let th = refine_projection(&arc, x, y, start, lo, hi).unwrap();
         // the bracket's stop is 1e-14 relative; d/dθ has slope δ/R = 0.05 at the root
         assert!((th - star).abs() <= 1e-12, "from {start}: {th} vs {star}");
     }
     // near the root Newton converges (from ψ − ψ* = 0.2: 0.2 − tan 0.2 = −2.7e-3, then cubically
     // on sin): the bracket's 2 ends and ≤ 6 steps, where bisection alone needs ~50
     let counted = Counted { inner: arc, jets: Default::default() };
-    let th = refine_projection(&counted, x, y, star + 2.0, lo, hi);
+    let th = refine_projection(&counted, x, y, star + 2.0, lo, hi).unwrap();
     let evaluations = counted.jets.load(std::sync::atomic::Ordering::Relaxed);
     assert!((th - star).abs() <= 1e-12 && evaluations <= 8, "{th}: {evaluations} evaluations");
+}
+
+#[test]
+fn refine_projection_names_the_argument_outside_its_bracket() {
+    let (arc, [x, y], star) = near_centre();
+    let field = |r: Result<f64, mpcc::error::OutOfRange>| r.unwrap_err().field;
+    assert_eq!(field(refine_projection(&arc, f64::NAN, y, star, star - 1.0, star + 1.0)), "x");
+    assert_eq!(field(refine_projection(&arc, x, f64::INFINITY, star, star - 1.0, star + 1.0)), "y");
+    // the bracket within [θs, 0] = [−20π, 0], ordered, and the start inside it
+    assert_eq!(field(refine_projection(&arc, x, y, star, -70.0, star + 1.0)), "lo");
+    assert_eq!(field(refine_projection(&arc, x, y, star, star - 1.0, 0.5)), "hi");
+    assert_eq!(field(refine_projection(&arc, x, y, star, star + 1.0, star - 1.0)), "hi");
+    assert_eq!(field(refine_projection(&arc, x, y, star + 2.0, star - 1.0, star + 1.0)), "th");
+    assert_eq!(refine_projection(&arc, x, y, star, star - 1.0, star + 1.0).map(|t| (t - star).abs() < 1e-12), Ok(true));
 }
