@@ -15,6 +15,8 @@ use std::sync::{Arc, Mutex};
 struct Qcqp {
     solver: BackendKind,
     iterations: u32,
+    /// The iterations of the same step's QP (14), solved just before.
+    qp_iterations: u32,
     status: QpStatus,
     du: f64,
     kkt: f64,
@@ -26,6 +28,7 @@ struct Twin {
     riccati: RiccatiBackend,
     clarabel: ClarabelBackend,
     seen: Arc<Mutex<Vec<Qcqp>>>,
+    last_qp_iterations: u32,
 }
 
 impl QpBackend for Twin {
@@ -34,6 +37,9 @@ impl QpBackend for Twin {
     }
     fn solve(&mut self, p: &MpcProblem) -> QpSolution {
         let a = self.riccati.solve(p);
+        if p.contraction.is_none() {
+            self.last_qp_iterations = a.iterations;
+        }
         if let Some(soc) = &p.contraction {
             let b = self.clarabel.solve(p);
             assert_eq!(b.status, QpStatus::Solved);
@@ -41,6 +47,7 @@ impl QpBackend for Twin {
             self.seen.lock().unwrap().push(Qcqp {
                 solver: a.solver,
                 iterations: a.iterations,
+                qp_iterations: self.last_qp_iterations,
                 status: a.status,
                 du: (&a.plan.u[0] - &b.plan.u[0]).norm(),
                 kkt: kkt_residuals(&p.to_sparse(), &a.x, &a.z).max(),
@@ -65,6 +72,7 @@ fn binding_run_compared() -> (Vec<Qcqp>, mpcc::simulation::RunResult) {
         riccati: RiccatiBackend::new(s).with_full_duals(),
         clarabel: ClarabelBackend::new(s),
         seen: seen.clone(),
+        last_qp_iterations: 0,
     };
     let c = Controller::new(path.as_ref(), model.clone(), cfg.controller.clone()).unwrap().with_backend(Box::new(twin));
     let opts = RunOptions { ts: cfg.ts(), ..RunOptions::default() };
@@ -90,18 +98,26 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
         // (20) holds to its scaled tolerance: rhs ~ 1e4, tol 1e-10 relative to the scaled rows
         assert!(q.excess <= 1e-8, "QCQP {k}: {q:?}");
     }
-    // The fallback (Clarabel) is the exception: measured 10 of 100 (7 failed Cholesky pivots where
+    // The fallback (Clarabel) is the exception: 13 of 100 here (10 failed Cholesky pivots where
     // the cone's NT Hessian reaches 1e17 near the optimum, 3 iteration caps while the cone's gap
-    // stalls at ~1e-10; spec/performance.md).
-    assert!(own.len() * 100 >= 88 * seen.len(), "{} of {} by the Riccati backend", own.len(), seen.len());
+    // stalls at ~1e-10; spec/performance.md). The count is chaotic at that floor: starting θ₀
+    // ±1e-12 to 2e-11 mm away gave 5-17 fallbacks over 12 starts (8-14 before the QP kept its own
+    // warm start), so 20 is the bound, not the count at this one start.
+    assert!(own.len() * 100 >= 80 * seen.len(), "{} of {} by the Riccati backend", own.len(), seen.len());
     assert_eq!(run.summary.qcqp_by_clarabel, seen.len() - own.len());
     // measured max 3e-12
     let mut its: Vec<u32> = own.iter().map(|q| q.iterations).collect();
     its.sort_unstable();
     // Each QCQP starts from the previous step's QCQP, shifted: median 10 iterations (23 when it
-    // started from its own QP's iterate, which sits on the bounds the cone moves). Iteration
-    // counts are deterministic; 12 leaves room for rounding-level changes of the path taken.
+    // started from its own QP's iterate, which sits on the bounds the cone moves). Over the 12
+    // perturbed starts above the median was 9-11.5; 12 is over that spread and under 23.
     assert!(its[its.len() / 2] <= 12, "median {} iterations", its[its.len() / 2]);
+    // The QP before each QCQP starts from the previous step's QP, not from its QCQP (the cone
+    // holds that plan away from the QP's optimum): median 4 iterations, as on plain steps
+    // (spec/performance.md); started from the QCQP it took 19-20.
+    let mut qp_its: Vec<u32> = seen.iter().map(|q| q.qp_iterations).collect();
+    qp_its.sort_unstable();
+    assert!(qp_its[qp_its.len() / 2] <= 6, "the QPs before the QCQPs: median {} iterations", qp_its[qp_its.len() / 2]);
     eprintln!(
         "{} QCQPs, {} by the Riccati backend (iterations median {}, max {}), worst |Δu0| {:.2e} A, worst own KKT {:.1e}",
         seen.len(),

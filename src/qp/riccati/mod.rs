@@ -91,8 +91,8 @@ pub struct RiccatiBackend {
     slacks: Vec<Slack>, // per bound, stage-major
     x0: Vec<f64>,
     cone: SocSlack,
-    /// The QP's iterate, kept while the QCQP (20) runs: restored if it fails, so that the next
-    /// step still starts from it.
+    /// The QP's iterate, kept while the QCQP (20) runs: restored after it, so that the next
+    /// step's QP starts from it whether the QCQP was solved or failed.
     saved: SavedIterate,
     /// QCQPs (20) this backend could not solve and handed to Clarabel.
     qcqp_fallbacks: u64,
@@ -303,6 +303,10 @@ impl QpBackend for RiccatiBackend {
         if with_cone && status.is_usable() {
             self.qcqp.save(&self.xy, &self.dense, structure, &self.slacks);
             self.qcqp_step = Some((self.step, structure));
+            // The next step's QP starts from this step's QP, not from the QCQP: the cone holds
+            // the QCQP's plan away from the QP's optimum, and a QP started there took 15-25
+            // iterations instead of 4-5 (spec/performance.md, "Two warm starts").
+            self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
         }
         self.cone = cone;
         if self.full_duals {
