@@ -228,6 +228,54 @@ fn contours_of_segments_must_join_and_name_the_bad_segment() {
     assert_eq!(w[2], [0.5, 0.0]);
 }
 
+/// The limits of `sample_segments` (spec/config.md, path section), each at its boundary: a joint
+/// gap of exactly `JOIN_TOLERANCE` passes and the next float refuses; a contour of exactly
+/// `MAX_WAYPOINTS` points passes and one more refuses. The gaps and lengths are exact in binary
+/// (hypot(x, 0) = |x|, L / 0.5 = 2L), so each limit is met with equality, not within rounding.
+#[test]
+fn sample_segments_limits_hold_at_their_boundaries() {
+    use mpcc::limits::MAX_WAYPOINTS;
+    let a = Segment::Line { start: [-1.0, 0.0], end: [0.0, 0.0] };
+    let join = |x: f64, y: f64| sample_segments(&[a, Segment::Line { start: [x, y], end: [1.0, 1.0] }], 0.5);
+    assert!(join(JOIN_TOLERANCE, 0.0).is_ok());
+    assert!(join(0.0, -JOIN_TOLERANCE).is_ok());
+    let e = join(f64::from_bits(JOIN_TOLERANCE.to_bits() + 1), 0.0).unwrap_err().to_string();
+    assert!(e.contains("path.segments[1]") && e.contains("mm of [0, 0]"), "{e}");
+    // one line of length L at spacing 1/2: 1 + 2L points (2L exact)
+    let line = |l: f64| sample_segments(&[Segment::Line { start: [0.0, 0.0], end: [l, 0.0] }], 0.5);
+    let last = (MAX_WAYPOINTS - 1) as f64 / 2.0;
+    let w = line(last).unwrap();
+    assert_eq!(w.len(), MAX_WAYPOINTS);
+    assert_relative_eq!(w[1][0], 0.5, max_relative = 1e-15); // L · (1/m) rounded twice
+    assert_eq!(w[MAX_WAYPOINTS - 1], [last, 0.0]);
+    let e = line(MAX_WAYPOINTS as f64 / 2.0).unwrap_err().to_string();
+    assert!(e.contains("path.spacing") && e.contains(&format!("at most {MAX_WAYPOINTS} waypoints")), "{e}");
+    // the count sums over segments: two halves of the same length need one point more (the joint
+    // once, each half rounded up), and that point is over the limit
+    let half = (MAX_WAYPOINTS / 4) as f64 - 0.25;
+    let halves = [
+        Segment::Line { start: [0.0, 0.0], end: [half, 0.0] },
+        Segment::Line { start: [half, 0.0], end: [2.0 * half, 0.0] },
+    ];
+    assert!(sample_segments(&halves, 0.5).unwrap_err().to_string().contains("path.spacing"));
+}
+
+/// `segment_fit` against a closed form: FastCircle (R = 4 mm, θ ∈ [−3, 0], angle θ/2) and its
+/// chord. A point at angle a lies R (cos(a + 0.75) − cos 0.75) from the chord, largest at the
+/// middle (θ = −1.5, sample 500 of 1000, exact in binary): the sagitta R (1 − cos 0.75). Every
+/// sample is attributed to the chord, none to a far segment, whose fit stays empty.
+#[test]
+fn segment_fit_finds_the_sagitta_of_a_chord_and_attributes_by_distance() {
+    let chord = Segment::Line { start: FastCircle.point(-3.0).pos.into(), end: FastCircle.point(0.0).pos.into() };
+    let far = Segment::Line { start: [100.0, 0.0], end: [101.0, 0.0] };
+    let fit = segment_fit(&FastCircle, &[far, chord], 1000);
+    // the sagitta's rounding: a few ulps of R
+    assert_relative_eq!(fit[1].max_distance, 4.0 * (1.0 - 0.75f64.cos()), max_relative = 1e-14);
+    assert_relative_eq!(fit[1].max_curvature, 0.25, max_relative = 1e-15);
+    assert_relative_eq!(fit[1].min_radius, 4.0, max_relative = 1e-15);
+    assert_eq!((fit[0].max_distance, fit[0].max_curvature, fit[0].min_radius), (0.0, 0.0, f64::INFINITY));
+}
+
 /// The reference contour's spline follows its lines and arcs (spec/table3.md, "Reference
 /// contour"): the design requirement is that straights be straight at the scale of the accurate
 /// setting's contouring error (4 µm), so every segment within 2 µm (measured: 1.46 µm on the
