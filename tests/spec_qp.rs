@@ -1,0 +1,115 @@
+//! The QP's own checks against hand-computed values (spec/s3a-ltv.md, "KKT scaling"): the four
+//! KKT residuals of `mpcc::qp::kkt` on each kind of cone, and the Farkas certificate of
+//! infeasibility. Every expected number below is worked out in the comments from the data; the
+//! tolerances are the rounding of those few operations (a few ulps).
+
+use approx::assert_relative_eq;
+use mpcc::qp::kkt::{farkas_certificate, kkt_residuals, KktResiduals};
+use mpcc::qp::{Cone, SparseQp, Triplets};
+
+/// min ½xᵀPx + qᵀx with P = [[2, 1], [1, 3]] (upper triangle stored), q = (1, −1), and the rows
+/// `rows` of A, b under `cones`. At x = (1, 2): Px = (4, 7), ½xᵀPx + qᵀx = 9 − 1 = 8.
+fn qp(rows: &[([f64; 2], f64)], cones: Vec<Cone>) -> SparseQp {
+    let mut p = Triplets::new(2, 2);
+    p.push(0, 0, 2.0);
+    p.push(0, 1, 1.0);
+    p.push(1, 1, 3.0);
+    let mut a = Triplets::new(rows.len(), 2);
+    for (r, (row, _)) in rows.iter().enumerate() {
+        a.push(r, 0, row[0]);
+        a.push(r, 1, row[1]);
+    }
+    SparseQp { p, q: vec![1.0, -1.0], constant: 0.0, a, b: rows.iter().map(|r| r.1).collect(), cones }
+}
+
+const X: [f64; 2] = [1.0, 2.0];
+// one equality row: s = 2.5 − 3 = −0.5
+const ZERO: [([f64; 2], f64); 1] = [([1.0, 1.0], 2.5)];
+// two inequality rows: s = (0 − 1, 5 − 2) = (−1, 3)
+const NONNEG: [([f64; 2], f64); 2] = [([1.0, 0.0], 0.0), ([0.0, 1.0], 5.0)];
+// a 3-row cone: s = (2.5 − 1, 2 − 2, 0 − 3) = (1.5, 0, −3), ‖s₁‖ = 3
+const SOC: [([f64; 2], f64); 3] = [([1.0, 0.0], 2.5), ([0.0, 1.0], 2.0), ([1.0, 1.0], 0.0)];
+
+fn check(r: KktResiduals, expected: [f64; 4]) {
+    let got = [r.primal, r.stationarity, r.dual, r.complementarity];
+    for (name, (g, e)) in ["primal", "stationarity", "dual", "complementarity"].iter().zip(got.iter().zip(expected)) {
+        assert_relative_eq!(*g, e, max_relative = 1e-15, epsilon = 1e-300);
+        assert!(g.is_finite(), "{name}");
+    }
+}
+
+#[test]
+fn kkt_residuals_are_the_four_conditions_on_each_kind_of_cone() {
+    // Equality row, z = 0.25: primal |s| = 0.5 over 1 + max(‖Ax‖ = 3, ‖b‖ = 2.5) = 4;
+    // Px + q + Aᵀz = (5.25, 6.25) over 1 + max(7, 1, 0.25) = 8; no dual or complementarity terms.
+    let z = [0.25];
+    check(kkt_residuals(&qp(&ZERO, vec![Cone::Zero(1)]), &X, &z), [0.125, 6.25 / 8.0, 0.0, 0.0]);
+    // Inequality rows, z = (−0.5, 2): primal max(1, 0) = 1 over 1 + max(2, 5) = 6; Px + q + Aᵀz =
+    // (4.5, 8) over 1 + max(7, 1, 2) = 8; dual max(0.5, 0) over 1 + 2; complementarity over the
+    // parts in the cone, 0·0 + 3·2 = 6, over 1 + |8| = 9.
+    let z = [-0.5, 2.0];
+    let r = kkt_residuals(&qp(&NONNEG, vec![Cone::Nonneg(2)]), &X, &z);
+    check(r, [1.0 / 6.0, 1.0, 0.5 / 3.0, 6.0 / 9.0]);
+    assert_eq!(r.max(), r.stationarity);
+    // The cone, z = (1, 1.2, 1.6) (‖z₁‖ = 2): primal ‖s₁‖ − s₀ = 1.5 over 1 + max(3, 2.5) = 4;
+    // Aᵀz = (2.6, 2.8), Px + q + Aᵀz = (7.6, 8.8) over 1 + max(7, 1, 2.8) = 8; dual 2 − 1 over
+    // 1 + 1.6; complementarity |sᵀz| = |1.5 − 4.8| = 3.3 over 9.
+    let z = [1.0, 1.2, 1.6];
+    let r = kkt_residuals(&qp(&SOC, vec![Cone::Soc(3)]), &X, &z);
+    check(r, [0.375, 8.8 / 8.0, 1.0 / 2.6, 3.3 / 9.0]);
+    assert_eq!(r.max(), r.stationarity);
+    // All three, in that order (each cone reads its own rows): primal max(0.5, 1, 1.5) over
+    // 1 + max(3, 5); Aᵀz = (0.25 − 0.5 + 2.6, 0.25 + 2 + 2.8) = (2.35, 5.05), so Px + q + Aᵀz =
+    // (7.35, 11.05) over 1 + max(7, 1, 5.05); dual max(0.5, 1) over 1 + 2; complementarity
+    // 6 + 3.3 over 9.
+    let rows: Vec<_> = ZERO.iter().chain(&NONNEG).chain(&SOC).copied().collect();
+    let z = [0.25, -0.5, 2.0, 1.0, 1.2, 1.6];
+    let r = kkt_residuals(&qp(&rows, vec![Cone::Zero(1), Cone::Nonneg(2), Cone::Soc(3)]), &X, &z);
+    check(r, [1.5 / 6.0, 11.05 / 8.0, 1.0 / 3.0, 9.3 / 9.0]);
+    // at a KKT point every residual vanishes: min ½x² − x s.t. x ≤ 0.5 has x* = 0.5, z* = 0.5
+    let mut p = Triplets::new(1, 1);
+    p.push(0, 0, 1.0);
+    let mut a = Triplets::new(1, 1);
+    a.push(0, 0, 1.0);
+    let tiny = SparseQp { p, q: vec![-1.0], constant: 0.0, a, b: vec![0.5], cones: vec![Cone::Nonneg(1)] };
+    assert_eq!(kkt_residuals(&tiny, &[0.5], &[0.5]).max(), 0.0);
+}
+
+#[test]
+fn a_farkas_certificate_proves_infeasibility_from_the_data_alone() {
+    // x ≥ 1 and x ≤ 0 (rows −x + s = −1, x + s = 0, s ≥ 0): z = (1, 1) has Aᵀz = 0 and bᵀz = −1,
+    // so (Aᵀz)ᵀx − bᵀz = 1 > 0 for every x: infeasible, by a margin of 1.
+    let mut p = Triplets::new(1, 1);
+    p.push(0, 0, 1.0);
+    let mut a = Triplets::new(2, 1);
+    a.push(0, 0, -1.0);
+    a.push(1, 0, 1.0);
+    let boxed = SparseQp { p, q: vec![0.0], constant: 0.0, a, b: vec![-1.0, 0.0], cones: vec![Cone::Nonneg(2)] };
+    let c = farkas_certificate(&boxed, &[2.0, 2.0], &[(-10.0, 10.0)]).expect("a certificate");
+    // z is normalised to bᵀz = −1 first: (2, 2) → (1, 1), margin 1, nothing projected
+    assert_eq!((c.margin, c.dual_projection), (1.0, 0.0));
+    // z = (2, −1) is projected onto z ≥ 0: (2, 0) → (1, 0) after normalising; Aᵀz = −1, and the
+    // box's x = 10 gives −10 + 1 < 0: no certificate (x = 1 is feasible for that row alone)
+    assert!(farkas_certificate(&boxed, &[2.0, -1.0], &[(-10.0, 10.0)]).is_none());
+    // bᵀz ≥ 0 certifies nothing
+    assert!(farkas_certificate(&boxed, &[0.0, 1.0], &[(-10.0, 10.0)]).is_none());
+
+    // A cone: s = (−1, x) ∈ {s₀ ≥ |s₁|} is empty. z = (0.5, 1) lies outside the cone and is
+    // projected to ((0.5 + 1)/2, 1 · 0.75) = (0.75, 0.75); bᵀz = −0.75, so z → (1, 1) and
+    // Aᵀz = (0, −1)·(1, 1) = −1. Over x ∈ [−0.5, 0.5]: min −x = −0.5, margin −0.5 + 1 = 0.5.
+    // The projection moved z/0.75 = (2/3, 4/3) by 1/3.
+    let mut p = Triplets::new(1, 1);
+    p.push(0, 0, 1.0);
+    let mut a = Triplets::new(2, 1);
+    a.push(1, 0, -1.0);
+    let cone = SparseQp { p, q: vec![0.0], constant: 0.0, a, b: vec![-1.0, 0.0], cones: vec![Cone::Soc(2)] };
+    let c = farkas_certificate(&cone, &[0.5, 1.0], &[(-0.5, 0.5)]).expect("a certificate");
+    assert_relative_eq!(c.margin, 0.5, max_relative = 1e-15);
+    assert_relative_eq!(c.dual_projection, 1.0 / 3.0, max_relative = 1e-15);
+    // a wider box holds x with −x below −1: margin < 0
+    assert!(farkas_certificate(&cone, &[0.5, 1.0], &[(-2.0, 2.0)]).is_none());
+    // z inside the cone is kept: (1, 0) has Aᵀz = 0, margin 1 on any box
+    assert_eq!(farkas_certificate(&cone, &[1.0, 0.0], &[(-1e3, 1e3)]).map(|c| c.margin), Some(1.0));
+    // z in the polar cone (|z₁| ≤ −z₀) projects to 0, where bᵀz = 0 certifies nothing
+    assert!(farkas_certificate(&cone, &[-2.0, 1.0], &[(-0.5, 0.5)]).is_none());
+}
