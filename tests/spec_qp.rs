@@ -106,10 +106,79 @@ fn a_farkas_certificate_proves_infeasibility_from_the_data_alone() {
     let c = farkas_certificate(&cone, &[0.5, 1.0], &[(-0.5, 0.5)]).expect("a certificate");
     assert_relative_eq!(c.margin, 0.5, max_relative = 1e-15);
     assert_relative_eq!(c.dual_projection, 1.0 / 3.0, max_relative = 1e-15);
+    // the same with ‖z₁‖ = 2: (1, 2) → (1.5, 2 · 1.5/2) = (1.5, 1.5), normalised (1, 1) again
+    let c = farkas_certificate(&cone, &[1.0, 2.0], &[(-0.5, 0.5)]).expect("a certificate");
+    assert_relative_eq!(c.margin, 0.5, max_relative = 1e-15);
+    assert_relative_eq!(c.dual_projection, 1.0 / 3.0, max_relative = 1e-15);
     // a wider box holds x with −x below −1: margin < 0
     assert!(farkas_certificate(&cone, &[0.5, 1.0], &[(-2.0, 2.0)]).is_none());
     // z inside the cone is kept: (1, 0) has Aᵀz = 0, margin 1 on any box
     assert_eq!(farkas_certificate(&cone, &[1.0, 0.0], &[(-1e3, 1e3)]).map(|c| c.margin), Some(1.0));
     // z in the polar cone (|z₁| ≤ −z₀) projects to 0, where bᵀz = 0 certifies nothing
     assert!(farkas_certificate(&cone, &[-2.0, 1.0], &[(-0.5, 0.5)]).is_none());
+    // A margin must exceed the rounding of its sums, 1e-9 (1 + Σ|terms|): here the one term is
+    // −hi, so the margin is 1 − hi against 1e-9 (1 + hi) ≈ 2e-9.
+    assert!(farkas_certificate(&cone, &[0.5, 1.0], &[(-0.5, 1.0 - 1.5e-9)]).is_none());
+    let c = farkas_certificate(&cone, &[0.5, 1.0], &[(-0.5, 1.0 - 3e-9)]).expect("a margin of 3e-9");
+    assert_relative_eq!(c.margin, 3e-9, max_relative = 1e-6); // 1 − (1 − 3e-9) loses 7 digits
+                                                              // The mirror image, s = (−1, −x): Aᵀz = +1, so the box's lower end is the worst x
+    let mut a = Triplets::new(2, 1);
+    a.push(1, 0, 1.0);
+    let mirror = SparseQp { a, ..cone.clone() };
+    let c = farkas_certificate(&mirror, &[0.5, 1.0], &[(-0.5, 2.0)]).expect("a certificate");
+    assert_relative_eq!(c.margin, 0.5, max_relative = 1e-15);
+}
+
+#[test]
+fn a_feasible_problem_never_gets_a_farkas_certificate_and_each_cone_reads_its_own_rows() {
+    // x ≤ 1 (x + s = 1): feasible. z = 1 has bᵀz = 1 > 0, which certifies nothing; normalised
+    // anyway it would claim a margin of 1 − 1/2 over x ∈ [−5, 0.5].
+    let mut p = Triplets::new(1, 1);
+    p.push(0, 0, 1.0);
+    let mut a = Triplets::new(1, 1);
+    a.push(0, 0, 1.0);
+    let feasible = SparseQp { p, q: vec![0.0], constant: 0.0, a, b: vec![1.0], cones: vec![Cone::Nonneg(1)] };
+    assert!(farkas_certificate(&feasible, &[1.0], &[(-5.0, 0.5)]).is_none());
+    // An equality row first, then x ≥ 1 and x ≤ 0: z = (0.3, 1, 1) with the equality's
+    // multiplier free. Its row 0 is x = 7 (b = 7), so bᵀz = 2.1 − 1 = 1.1 > 0: no certificate.
+    // z = (0, 1, −1) is projected to (0, 1, 0) on the inequality rows alone (the third), so
+    // bᵀz = −1 and Aᵀz = −1; over x ∈ [−10, 0.5] the margin is 1 − 0.5 = 0.5. Projecting the
+    // first two rows instead (as if the cones started at row 0) would keep −1 and certify
+    // nothing (bᵀz = −1, Aᵀz = −2, margin 1 − 1 = 0).
+    let mut p = Triplets::new(1, 1);
+    p.push(0, 0, 1.0);
+    let mut a = Triplets::new(3, 1);
+    a.push(0, 0, 1.0);
+    a.push(1, 0, -1.0);
+    a.push(2, 0, 1.0);
+    let rows = SparseQp {
+        p,
+        q: vec![0.0],
+        constant: 0.0,
+        a,
+        b: vec![7.0, -1.0, 0.0],
+        cones: vec![Cone::Zero(1), Cone::Nonneg(2)],
+    };
+    assert!(farkas_certificate(&rows, &[0.3, 1.0, 1.0], &[(-10.0, 0.5)]).is_none());
+    let c = farkas_certificate(&rows, &[0.0, 1.0, -1.0], &[(-10.0, 0.5)]).expect("a certificate");
+    assert_eq!((c.margin, c.dual_projection), (0.5, 1.0));
+    // x ≥ 1 and x ≤ 0, then a cone (5 − x, 0) ∈ 𝒦. z = (1, 1, −2, 1): its cone part lies in the
+    // polar cone (1 ≤ 2) and is projected to 0, so bᵀz = −1, Aᵀz = 0 and the margin is 1; the
+    // projection moved z by 2.
+    let mut p = Triplets::new(1, 1);
+    p.push(0, 0, 1.0);
+    let mut a = Triplets::new(4, 1);
+    a.push(0, 0, -1.0);
+    a.push(1, 0, 1.0);
+    a.push(2, 0, 1.0);
+    let mixed = SparseQp {
+        p,
+        q: vec![0.0],
+        constant: 0.0,
+        a,
+        b: vec![-1.0, 0.0, 5.0, 0.0],
+        cones: vec![Cone::Nonneg(2), Cone::Soc(2)],
+    };
+    let c = farkas_certificate(&mixed, &[1.0, 1.0, -2.0, 1.0], &[(-10.0, 10.0)]).expect("a certificate");
+    assert_eq!((c.margin, c.dual_projection), (1.0, 2.0));
 }
