@@ -228,6 +228,56 @@ fn contours_of_segments_must_join_and_name_the_bad_segment() {
     assert_eq!(w[2], [0.5, 0.0]);
 }
 
+/// The natural cubic spline that seeds the quintic one, against its definition: the tridiagonal
+/// system for M, M_0 = M_n = 0, and first derivatives that agree from both sides of every knot
+/// (C¹), on knots 1, 2 and 3 apart so that no two h or diagonals are equal. On three pieces the
+/// solution by hand is M = (0, −27/14, 9/7, 0).
+#[test]
+fn the_natural_cubic_spline_solves_its_tridiagonal_system_and_is_c1() {
+    let (t, y) = ([0.0, 1.0, 3.0, 6.0], [0.0, 1.0, 0.0, 3.0]);
+    let (_, m) = natural_cubic_derivatives(&t, &y);
+    let hand = [0.0, -27.0 / 14.0, 9.0 / 7.0, 0.0];
+    for (a, b) in m.iter().zip(hand) {
+        assert_relative_eq!(*a, b, max_relative = 1e-14, epsilon = 1e-300); // a few roundings
+    }
+    // a longer, irregular case: the defining equations hold to rounding
+    let t: Vec<f64> = (0..12).map(|i| (i * i) as f64 * 0.3 + i as f64).collect();
+    let y: Vec<f64> = t.iter().map(|t| (0.7 * t).sin() * 5.0).collect();
+    let (d, m) = natural_cubic_derivatives(&t, &y);
+    let n = t.len() - 1;
+    assert_eq!((m[0], m[n]), (0.0, 0.0));
+    let h = |i: usize| t[i + 1] - t[i];
+    let slope = |i: usize| (y[i + 1] - y[i]) / h(i);
+    for i in 1..n {
+        let lhs = h(i - 1) * m[i - 1] + 2.0 * (h(i - 1) + h(i)) * m[i] + h(i) * m[i + 1];
+        assert_relative_eq!(lhs, 6.0 * (slope(i) - slope(i - 1)), epsilon = 1e-12);
+    }
+    // y' at the left end of piece i and at the right end of piece i − 1 (the cubic's own formulas)
+    for i in 0..=n {
+        if i < n {
+            assert_relative_eq!(d[i], slope(i) - h(i) * (2.0 * m[i] + m[i + 1]) / 6.0, epsilon = 1e-12);
+        }
+        if i > 0 {
+            let right = slope(i - 1) + h(i - 1) * (m[i - 1] + 2.0 * m[i]) / 6.0;
+            assert_relative_eq!(d[i], right, epsilon = 1e-12);
+        }
+    }
+}
+
+/// `QuinticSpline::through` takes up to `MAX_WAYPOINTS` waypoints: one more is refused by name
+/// before any fitting. (Fitting exactly `MAX_WAYPOINTS` is the limit's other side; it costs
+/// seconds, so the count is checked through the error of a later limit instead: 100 000 points
+/// 1e-7 mm apart pass the count and are refused for their spacing, under `MIN_FEATURE`.)
+#[test]
+fn a_spline_takes_at_most_max_waypoints_waypoints() {
+    use mpcc::limits::MAX_WAYPOINTS;
+    let line = |n: usize, step: f64| (0..n).map(|i| [i as f64 * step, 0.0]).collect::<Vec<_>>();
+    let e = QuinticSpline::through(&line(MAX_WAYPOINTS + 1, 1.0), SplineOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("path.waypoints") && e.contains(&format!("2 to {MAX_WAYPOINTS} points")), "{e}");
+    let e = QuinticSpline::through(&line(MAX_WAYPOINTS, 1e-7), SplineOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("path.waypoints[1]") && e.contains("more than 1e-6 mm"), "{e}");
+}
+
 /// The limits of `sample_segments` (spec/config.md, path section), each at its boundary: a joint
 /// gap of exactly `JOIN_TOLERANCE` passes and the next float refuses; a contour of exactly
 /// `MAX_WAYPOINTS` points passes and one more refuses. The gaps and lengths are exact in binary

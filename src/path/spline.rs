@@ -131,8 +131,11 @@ fn arc_length(piece: &Piece, a: f64, b: f64) -> f64 {
     total
 }
 
-/// Natural cubic spline through (t_i, y_i): first and second derivatives at the knots.
-fn natural_cubic_derivatives(t: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
+/// The natural cubic spline through (t_i, y_i) (t increasing, at least 2 points): its first and
+/// second derivatives at the knots, the Hermite data from which [`QuinticSpline::through`]
+/// starts. The second derivatives solve `h_{i−1} M_{i−1} + 2 (h_{i−1} + h_i) M_i + h_i M_{i+1} =
+/// 6 (Δ_i − Δ_{i−1})` with M_0 = M_n = 0 (h_i = t_{i+1} − t_i, Δ_i = (y_{i+1} − y_i)/h_i).
+pub fn natural_cubic_derivatives(t: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let n = t.len() - 1;
     let mut m = vec![0.0; n + 1];
     if n >= 2 {
