@@ -167,8 +167,17 @@ fn bad_waypoints_are_rejected_with_field_names() {
     assert!(e.contains("path.waypoints") && e.contains("2 to 100000 points"), "{e}");
     let e = QuinticSpline::through(&[[0.0, 0.0], [1.0, 0.0], [1.0, 0.0]], o).unwrap_err().to_string();
     assert!(e.contains("path.waypoints[2]") && e.contains("repeated"), "{e}");
-    let e = QuinticSpline::through(&[[0.0, 0.0], [f64::NAN, 0.0]], o).unwrap_err().to_string();
-    assert!(e.contains("path.waypoints[1]") && e.contains("finite"), "{e}");
+    // each coordinate on its own: not finite, or beyond ±1e6 mm (the other one valid)
+    for bad in [[f64::NAN, 0.0], [0.0, f64::NAN], [2e6, 0.0], [0.0, -2e6]] {
+        let e = QuinticSpline::through(&[[0.0, 0.0], bad], o).unwrap_err().to_string();
+        assert!(e.contains("path.waypoints[1]") && e.contains("finite"), "{bad:?}: {e}");
+    }
+    // a repeat is measured in both coordinates: 1e-7 mm apart at y = 5 is one, 1 mm apart is not
+    let e = QuinticSpline::through(&[[0.0, 5.0], [1e-7, 5.0]], o).unwrap_err().to_string();
+    assert!(e.contains("path.waypoints[1]") && e.contains("repeated"), "{e}");
+    let e = QuinticSpline::through(&[[5.0, 0.0], [5.0, 1e-7]], o).unwrap_err().to_string();
+    assert!(e.contains("path.waypoints[1]") && e.contains("repeated"), "{e}");
+    assert!(QuinticSpline::through(&[[0.0, 5.0], [1.0, 5.0]], o).is_ok());
     let bad = SplineOptions { max_knot_spacing: 0.0, ..o };
     assert!(QuinticSpline::through(&[[0.0, 0.0], [1.0, 0.0]], bad)
         .unwrap_err()
