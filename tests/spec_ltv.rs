@@ -77,6 +77,46 @@ fn cost_13_equals_cost_7_at_the_linearisation_point() {
     assert_relative_eq!(ja, j, max_relative = 1e-9);
 }
 
+/// The condensed QP's constraint rows against the staged QP's, at the same (non-optimal) plan:
+/// s = b − A x must agree row by row on every bound of (10), a state box with finite and infinite
+/// ends, and the cone (20), which both builds list in the same order after the staged QP's
+/// dynamics rows. Both are exact algebra on the same data; 1e-9 absolute is rounding at the
+/// rows' scale (θ ~ 1e2 mm, the cone's rhs ~ 1e1).
+#[test]
+fn staged_and_condensed_qps_have_the_same_constraint_values() {
+    let path = reference_path();
+    let sim = SimulationSettings::nominal(Discretisation::Zoh);
+    let opts = ReproduceOptions { contraction: true, ..ReproduceOptions::default() };
+    let mut s = settings_for(&TABLE_III[0], &opts);
+    let (mut lo, mut hi) = (vec![-50.0; 8], vec![60.0; 8]);
+    (lo[3], hi[5]) = (f64::NEG_INFINITY, f64::INFINITY);
+    s.state_box = Some((lo, hi));
+    let mut ctrl = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
+    let (xi, th) = mpcc::simulation::rest_at_start(&path, &sim.controller_model());
+    ctrl.initialise(&xi, th);
+    let mut prob = ctrl.problem(&xi, th, ctrl.warm_start());
+    prob.contraction = ctrl.contraction_constraint(&xi, th);
+    assert!(prob.contraction.is_some() && prob.limits.state_box.is_some());
+    let plan = some_plan(s.horizon);
+    let slack = |qp: &mpcc::qp::SparseQp, x: &[f64]| -> Vec<f64> {
+        qp.b.iter().zip(qp.a.mul(x)).map(|(b, ax)| b - ax).collect()
+    };
+    let staged = prob.to_sparse();
+    let condensed = condense(&prob);
+    let (a, b) = (slack(&staged, &staged_x(&prob, &plan)), slack(&condensed, &condensed_x(&plan)));
+    let zero = match staged.cones[0] {
+        mpcc::qp::Cone::Zero(k) => k,
+        _ => panic!("the staged QP starts with its dynamics rows"),
+    };
+    assert_eq!(a.len() - zero, b.len());
+    assert_eq!(&staged.cones[1..], &condensed.cones[..]);
+    for (r, (sa, sb)) in a[zero..].iter().zip(&b).enumerate() {
+        assert!((sa - sb).abs() <= 1e-9, "row {r}: staged {sa}, condensed {sb}");
+    }
+    // the plan is non-trivial for these rows: some bounds and the cone's components are nonzero
+    assert!(b.iter().filter(|v| v.abs() > 1e-3).count() > b.len() / 2);
+}
+
 #[test]
 fn staged_and_condensed_qps_are_the_same_function() {
     // The two constructions evaluated at the same (non-optimal) plan agree, with and without
