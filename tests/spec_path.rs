@@ -287,6 +287,26 @@ fn a_spline_takes_at_most_max_waypoints_waypoints() {
     assert!(e.contains("path.waypoints[1]") && e.contains("more than 1e-6 mm"), "{e}");
 }
 
+/// The spline keeps its waypoints and reports its knots: θs first, 0 last, increasing, no gap
+/// wider than `max_knot_spacing`, and the spline passes through a knot's own point (the knots
+/// are where the pieces meet, so the point at a knot is the same from either piece).
+#[test]
+fn a_spline_keeps_its_waypoints_and_reports_its_knots() {
+    let w = [[0.0, 0.0], [3.0, 1.0], [5.0, 4.0], [9.0, 4.5]];
+    let o = SplineOptions::default();
+    let s = QuinticSpline::through(&w, o).unwrap();
+    assert_eq!(s.waypoints(), &w[..]);
+    let k = s.knots();
+    assert!(k.len() > w.len(), "{} knots", k.len());
+    assert_eq!((k[0], k[k.len() - 1]), (s.theta_start(), 0.0));
+    assert!(k.windows(2).all(|p| p[1] > p[0] && p[1] - p[0] <= o.max_knot_spacing * (1.0 + 1e-12)));
+    // either side of an interior knot, the two pieces meet (C⁰ by construction, to rounding)
+    for &t in &k[1..k.len() - 1] {
+        let (a, b) = (s.point(t - 1e-9).pos, s.point(t + 1e-9).pos);
+        assert!((a - b).norm() < 1e-8, "knot {t}: {a} vs {b}");
+    }
+}
+
 /// The limits of `sample_segments` (spec/config.md, path section), each at its boundary: a joint
 /// gap of exactly `JOIN_TOLERANCE` passes and the next float refuses; a contour of exactly
 /// `MAX_WAYPOINTS` points passes and one more refuses. The gaps and lengths are exact in binary
