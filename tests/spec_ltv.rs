@@ -86,17 +86,23 @@ fn cost_13_equals_cost_7_at_the_linearisation_point() {
 fn staged_and_condensed_qps_have_the_same_constraint_values() {
     let path = reference_path();
     let sim = SimulationSettings::nominal(Discretisation::Zoh);
-    let opts = ReproduceOptions { contraction: true, ..ReproduceOptions::default() };
+    let backend = mpcc::qp::BackendKind::Riccati;
+    let opts = ReproduceOptions { contraction: true, backend, ..ReproduceOptions::default() };
     let mut s = settings_for(&TABLE_III[0], &opts);
     let (mut lo, mut hi) = (vec![-50.0; 8], vec![60.0; 8]);
     (lo[3], hi[5]) = (f64::NEG_INFINITY, f64::INFINITY);
     s.state_box = Some((lo, hi));
-    let mut ctrl = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
+    // 60 steps in, so that the states, and the free response f of the condensed rows, are not 0
     let (xi, th) = mpcc::simulation::rest_at_start(&path, &sim.controller_model());
-    ctrl.initialise(&xi, th);
-    let mut prob = ctrl.problem(&xi, th, ctrl.warm_start());
-    prob.contraction = ctrl.contraction_constraint(&xi, th);
+    let mut run = mpcc::simulation::closed_loop(&path, &sim, &s, xi, th).unwrap();
+    for _ in 0..60 {
+        run.advance();
+    }
+    let ((xi, th), ctrl) = (run.state(), run.controller());
+    let mut prob = ctrl.problem(xi, th, ctrl.warm_start());
+    prob.contraction = ctrl.contraction_constraint(xi, th);
     assert!(prob.contraction.is_some() && prob.limits.state_box.is_some());
+    assert!(xi.iter().filter(|v| v.abs() > 1e-3).count() >= 4, "{xi}");
     let plan = some_plan(s.horizon);
     let slack = |qp: &mpcc::qp::SparseQp, x: &[f64]| -> Vec<f64> {
         qp.b.iter().zip(qp.a.mul(x)).map(|(b, ax)| b - ax).collect()
