@@ -299,6 +299,8 @@ fn a_spline_keeps_its_waypoints_and_reports_its_knots() {
     let k = s.knots();
     assert!(k.len() > w.len(), "{} knots", k.len());
     assert_eq!((k[0], k[k.len() - 1]), (s.theta_start(), 0.0));
+    // its pieces are what the projection of (3) and Assumption 4's maximum bracket by
+    assert_eq!(s.breakpoints(), k);
     assert!(k.windows(2).all(|p| p[1] > p[0] && p[1] - p[0] <= o.max_knot_spacing * (1.0 + 1e-12)));
     // either side of an interior knot, the two pieces meet (C⁰ by construction, to rounding)
     for &t in &k[1..k.len() - 1] {
