@@ -178,6 +178,9 @@ fn bad_waypoints_are_rejected_with_field_names() {
     let e = QuinticSpline::through(&[[5.0, 0.0], [5.0, 1e-7]], o).unwrap_err().to_string();
     assert!(e.contains("path.waypoints[1]") && e.contains("repeated"), "{e}");
     assert!(QuinticSpline::through(&[[0.0, 5.0], [1.0, 5.0]], o).is_ok());
+    // a reversal (cusp) has no arc-length parameterisation: refused, naming its segment
+    let e = QuinticSpline::through(&[[0.0, 0.0], [10.0, 0.0], [0.0, 0.0]], o).unwrap_err().to_string();
+    assert!(e.contains("path.waypoints[0..=1]") && e.contains("cusp"), "{e}");
     let bad = SplineOptions { max_knot_spacing: 0.0, ..o };
     assert!(QuinticSpline::through(&[[0.0, 0.0], [1.0, 0.0]], bad)
         .unwrap_err()
