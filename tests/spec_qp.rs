@@ -22,6 +22,17 @@ fn qp(rows: &[([f64; 2], f64)], cones: Vec<Cone>) -> SparseQp {
     SparseQp { p, q: vec![1.0, -1.0], constant: 0.0, a, b: rows.iter().map(|r| r.1).collect(), cones }
 }
 
+/// A one-variable problem, min ½x² s.t. s = b − a x ∈ `cones` (one row per entry of `a`).
+fn one_variable(a: &[f64], b: &[f64], cones: Vec<Cone>) -> SparseQp {
+    let mut p = Triplets::new(1, 1);
+    p.push(0, 0, 1.0);
+    let mut at = Triplets::new(a.len(), 1);
+    for (r, v) in a.iter().enumerate() {
+        at.push(r, 0, *v);
+    }
+    SparseQp { p, q: vec![0.0], constant: 0.0, a: at, b: b.to_vec(), cones }
+}
+
 const X: [f64; 2] = [1.0, 2.0];
 // one equality row: s = 2.5 − 3 = −0.5
 const ZERO: [([f64; 2], f64); 1] = [([1.0, 1.0], 2.5)];
@@ -67,11 +78,7 @@ fn kkt_residuals_are_the_four_conditions_on_each_kind_of_cone() {
     let r = kkt_residuals(&qp(&rows, vec![Cone::Zero(1), Cone::Nonneg(2), Cone::Soc(3)]), &X, &z);
     check(r, [1.5 / 6.0, 11.05 / 8.0, 1.0 / 3.0, 9.3 / 9.0]);
     // at a KKT point every residual vanishes: min ½x² − x s.t. x ≤ 0.5 has x* = 0.5, z* = 0.5
-    let mut p = Triplets::new(1, 1);
-    p.push(0, 0, 1.0);
-    let mut a = Triplets::new(1, 1);
-    a.push(0, 0, 1.0);
-    let tiny = SparseQp { p, q: vec![-1.0], constant: 0.0, a, b: vec![0.5], cones: vec![Cone::Nonneg(1)] };
+    let tiny = SparseQp { q: vec![-1.0], ..one_variable(&[1.0], &[0.5], vec![Cone::Nonneg(1)]) };
     assert_eq!(kkt_residuals(&tiny, &[0.5], &[0.5]).max(), 0.0);
 }
 
@@ -79,12 +86,7 @@ fn kkt_residuals_are_the_four_conditions_on_each_kind_of_cone() {
 fn a_farkas_certificate_proves_infeasibility_from_the_data_alone() {
     // x ≥ 1 and x ≤ 0 (rows −x + s = −1, x + s = 0, s ≥ 0): z = (1, 1) has Aᵀz = 0 and bᵀz = −1,
     // so (Aᵀz)ᵀx − bᵀz = 1 > 0 for every x: infeasible, by a margin of 1.
-    let mut p = Triplets::new(1, 1);
-    p.push(0, 0, 1.0);
-    let mut a = Triplets::new(2, 1);
-    a.push(0, 0, -1.0);
-    a.push(1, 0, 1.0);
-    let boxed = SparseQp { p, q: vec![0.0], constant: 0.0, a, b: vec![-1.0, 0.0], cones: vec![Cone::Nonneg(2)] };
+    let boxed = one_variable(&[-1.0, 1.0], &[-1.0, 0.0], vec![Cone::Nonneg(2)]);
     let c = farkas_certificate(&boxed, &[2.0, 2.0], &[(-10.0, 10.0)]).expect("a certificate");
     // z is normalised to bᵀz = −1 first: (2, 2) → (1, 1), margin 1, nothing projected
     assert_eq!((c.margin, c.dual_projection), (1.0, 0.0));
@@ -98,11 +100,7 @@ fn a_farkas_certificate_proves_infeasibility_from_the_data_alone() {
     // projected to ((0.5 + 1)/2, 1 · 0.75) = (0.75, 0.75); bᵀz = −0.75, so z → (1, 1) and
     // Aᵀz = (0, −1)·(1, 1) = −1. Over x ∈ [−0.5, 0.5]: min −x = −0.5, margin −0.5 + 1 = 0.5.
     // The projection moved z/0.75 = (2/3, 4/3) by 1/3.
-    let mut p = Triplets::new(1, 1);
-    p.push(0, 0, 1.0);
-    let mut a = Triplets::new(2, 1);
-    a.push(1, 0, -1.0);
-    let cone = SparseQp { p, q: vec![0.0], constant: 0.0, a, b: vec![-1.0, 0.0], cones: vec![Cone::Soc(2)] };
+    let cone = one_variable(&[0.0, -1.0], &[-1.0, 0.0], vec![Cone::Soc(2)]);
     let c = farkas_certificate(&cone, &[0.5, 1.0], &[(-0.5, 0.5)]).expect("a certificate");
     assert_relative_eq!(c.margin, 0.5, max_relative = 1e-15);
     assert_relative_eq!(c.dual_projection, 1.0 / 3.0, max_relative = 1e-15);
@@ -120,11 +118,10 @@ fn a_farkas_certificate_proves_infeasibility_from_the_data_alone() {
     // −hi, so the margin is 1 − hi against 1e-9 (1 + hi) ≈ 2e-9.
     assert!(farkas_certificate(&cone, &[0.5, 1.0], &[(-0.5, 1.0 - 1.5e-9)]).is_none());
     let c = farkas_certificate(&cone, &[0.5, 1.0], &[(-0.5, 1.0 - 3e-9)]).expect("a margin of 3e-9");
-    assert_relative_eq!(c.margin, 3e-9, max_relative = 1e-6); // 1 − (1 − 3e-9) loses 7 digits
-                                                              // The mirror image, s = (−1, −x): Aᵀz = +1, so the box's lower end is the worst x
-    let mut a = Triplets::new(2, 1);
-    a.push(1, 0, 1.0);
-    let mirror = SparseQp { a, ..cone.clone() };
+    // 1 − (1 − 3e-9) loses 7 digits
+    assert_relative_eq!(c.margin, 3e-9, max_relative = 1e-6);
+    // The mirror image, s = (−1, −x): Aᵀz = +1, so the box's lower end is the worst x
+    let mirror = one_variable(&[0.0, 1.0], &[-1.0, 0.0], vec![Cone::Soc(2)]);
     let c = farkas_certificate(&mirror, &[0.5, 1.0], &[(-0.5, 2.0)]).expect("a certificate");
     assert_relative_eq!(c.margin, 0.5, max_relative = 1e-15);
 }
@@ -133,11 +130,7 @@ fn a_farkas_certificate_proves_infeasibility_from_the_data_alone() {
 fn a_feasible_problem_never_gets_a_farkas_certificate_and_each_cone_reads_its_own_rows() {
     // x ≤ 1 (x + s = 1): feasible. z = 1 has bᵀz = 1 > 0, which certifies nothing; normalised
     // anyway it would claim a margin of 1 − 1/2 over x ∈ [−5, 0.5].
-    let mut p = Triplets::new(1, 1);
-    p.push(0, 0, 1.0);
-    let mut a = Triplets::new(1, 1);
-    a.push(0, 0, 1.0);
-    let feasible = SparseQp { p, q: vec![0.0], constant: 0.0, a, b: vec![1.0], cones: vec![Cone::Nonneg(1)] };
+    let feasible = one_variable(&[1.0], &[1.0], vec![Cone::Nonneg(1)]);
     assert!(farkas_certificate(&feasible, &[1.0], &[(-5.0, 0.5)]).is_none());
     // An equality row first, then x ≥ 1 and x ≤ 0: z = (0.3, 1, 1) with the equality's
     // multiplier free. Its row 0 is x = 7 (b = 7), so bᵀz = 2.1 − 1 = 1.1 > 0: no certificate.
@@ -145,40 +138,14 @@ fn a_feasible_problem_never_gets_a_farkas_certificate_and_each_cone_reads_its_ow
     // bᵀz = −1 and Aᵀz = −1; over x ∈ [−10, 0.5] the margin is 1 − 0.5 = 0.5. Projecting the
     // first two rows instead (as if the cones started at row 0) would keep −1 and certify
     // nothing (bᵀz = −1, Aᵀz = −2, margin 1 − 1 = 0).
-    let mut p = Triplets::new(1, 1);
-    p.push(0, 0, 1.0);
-    let mut a = Triplets::new(3, 1);
-    a.push(0, 0, 1.0);
-    a.push(1, 0, -1.0);
-    a.push(2, 0, 1.0);
-    let rows = SparseQp {
-        p,
-        q: vec![0.0],
-        constant: 0.0,
-        a,
-        b: vec![7.0, -1.0, 0.0],
-        cones: vec![Cone::Zero(1), Cone::Nonneg(2)],
-    };
+    let rows = one_variable(&[1.0, -1.0, 1.0], &[7.0, -1.0, 0.0], vec![Cone::Zero(1), Cone::Nonneg(2)]);
     assert!(farkas_certificate(&rows, &[0.3, 1.0, 1.0], &[(-10.0, 0.5)]).is_none());
     let c = farkas_certificate(&rows, &[0.0, 1.0, -1.0], &[(-10.0, 0.5)]).expect("a certificate");
     assert_eq!((c.margin, c.dual_projection), (0.5, 1.0));
     // x ≥ 1 and x ≤ 0, then a cone (5 − x, 0) ∈ 𝒦. z = (1, 1, −2, 1): its cone part lies in the
     // polar cone (1 ≤ 2) and is projected to 0, so bᵀz = −1, Aᵀz = 0 and the margin is 1; the
     // projection moved z by 2.
-    let mut p = Triplets::new(1, 1);
-    p.push(0, 0, 1.0);
-    let mut a = Triplets::new(4, 1);
-    a.push(0, 0, -1.0);
-    a.push(1, 0, 1.0);
-    a.push(2, 0, 1.0);
-    let mixed = SparseQp {
-        p,
-        q: vec![0.0],
-        constant: 0.0,
-        a,
-        b: vec![-1.0, 0.0, 5.0, 0.0],
-        cones: vec![Cone::Nonneg(2), Cone::Soc(2)],
-    };
+    let mixed = one_variable(&[-1.0, 1.0, 1.0, 0.0], &[-1.0, 0.0, 5.0, 0.0], vec![Cone::Nonneg(2), Cone::Soc(2)]);
     let c = farkas_certificate(&mixed, &[1.0, 1.0, -2.0, 1.0], &[(-10.0, 10.0)]).expect("a certificate");
     assert_eq!((c.margin, c.dual_projection), (1.0, 2.0));
 }
