@@ -247,7 +247,7 @@ fn contours_of_segments_must_join_and_name_the_bad_segment() {
 #[test]
 fn the_natural_cubic_spline_solves_its_tridiagonal_system_and_is_c1() {
     let (t, y) = ([0.0, 1.0, 3.0, 6.0], [0.0, 1.0, 0.0, 3.0]);
-    let (_, m) = natural_cubic_derivatives(&t, &y);
+    let (_, m) = natural_cubic_derivatives(&t, &y).unwrap();
     let hand = [0.0, -27.0 / 14.0, 9.0 / 7.0, 0.0];
     for (a, b) in m.iter().zip(hand) {
         assert_relative_eq!(*a, b, max_relative = 1e-14, epsilon = 1e-300); // a few roundings
@@ -255,7 +255,7 @@ fn the_natural_cubic_spline_solves_its_tridiagonal_system_and_is_c1() {
     // a longer, irregular case: the defining equations hold to rounding
     let t: Vec<f64> = (0..12).map(|i| (i * i) as f64 * 0.3 + i as f64).collect();
     let y: Vec<f64> = t.iter().map(|t| (0.7 * t).sin() * 5.0).collect();
-    let (d, m) = natural_cubic_derivatives(&t, &y);
+    let (d, m) = natural_cubic_derivatives(&t, &y).unwrap();
     let n = t.len() - 1;
     assert_eq!((m[0], m[n]), (0.0, 0.0));
     let h = |i: usize| t[i + 1] - t[i];
@@ -276,6 +276,18 @@ fn the_natural_cubic_spline_solves_its_tridiagonal_system_and_is_c1() {
     }
 }
 
+#[test]
+fn the_natural_cubic_spline_names_its_first_bad_argument() {
+    let field = |t: &[f64], y: &[f64]| natural_cubic_derivatives(t, y).unwrap_err().field;
+    assert_eq!(field(&[0.0], &[1.0]), "t");
+    assert_eq!(field(&[0.0, 1.0], &[1.0]), "y");
+    assert_eq!(field(&[0.0, f64::NAN], &[1.0, 2.0]), "t[1]");
+    assert_eq!(field(&[0.0, 1.0], &[1.0, f64::INFINITY]), "y[1]");
+    assert_eq!(field(&[0.0, 1.0, 1.0], &[1.0, 2.0, 3.0]), "t[2]");
+    // two points: a line, M = 0 and the slope at both ends
+    assert_eq!(natural_cubic_derivatives(&[0.0, 2.0], &[1.0, 2.0]), Ok((vec![0.5, 0.5], vec![0.0, 0.0])));
+}
+
 /// `QuinticSpline::through` takes up to `MAX_WAYPOINTS` waypoints: one more is refused by name
 /// before any fitting. (Fitting exactly `MAX_WAYPOINTS` is the limit's other side; it costs
 /// seconds, so the count is checked through the error of a later limit instead: 100 000 points
@@ -291,8 +303,8 @@ fn a_spline_takes_at_most_max_waypoints_waypoints() {
 }
 
 /// The spline keeps its waypoints and reports its knots: θs first, 0 last, increasing, no gap
-/// wider than `max_knot_spacing`, and the spline passes through a knot's own point (the knots
-/// are where the pieces meet, so the point at a knot is the same from either piece).
+/// wider than `max_knot_spacing`, its breakpoints, and where its pieces meet: 1e-9 mm either side
+/// of an interior knot the two pieces are within 1e-8 mm (no jump between them).
 #[test]
 fn a_spline_keeps_its_waypoints_and_reports_its_knots() {
     let w = [[0.0, 0.0], [3.0, 1.0], [5.0, 4.0], [9.0, 4.5]];

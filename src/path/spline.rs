@@ -15,7 +15,7 @@
 //! shrinks like h⁶ (measured in `tests/spec_path.rs`).
 
 use super::{unwrap_near, Path, PathPoint};
-use crate::error::{require_in, OutOfRange, PathError};
+use crate::error::{require_finite, require_in, OutOfRange, PathError};
 use crate::limits::{MAX_COORDINATE, MAX_KNOTS, MAX_WAYPOINTS, MIN_FEATURE, MIN_KNOT_SPACING, SPEED_TOLERANCE};
 use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
@@ -133,9 +133,29 @@ fn arc_length(piece: &Piece, a: f64, b: f64) -> f64 {
 
 /// The natural cubic spline through (t_i, y_i) (t increasing, at least 2 points): its first and
 /// second derivatives at the knots, the Hermite data from which [`QuinticSpline::through`]
-/// starts. The second derivatives solve `h_{i−1} M_{i−1} + 2 (h_{i−1} + h_i) M_i + h_i M_{i+1} =
+/// starts the arc-length spline of (2) (ref. \[9\], spec/s2-problem.md). The second derivatives solve `h_{i−1} M_{i−1} + 2 (h_{i−1} + h_i) M_i + h_i M_{i+1} =
 /// 6 (Δ_i − Δ_{i−1})` with M_0 = M_n = 0 (h_i = t_{i+1} − t_i, Δ_i = (y_{i+1} − y_i)/h_i).
-pub fn natural_cubic_derivatives(t: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
+/// The error names the first bad argument: fewer than 2 points, y of another length, a t or y
+/// that is not finite, or a t not above the one before it.
+pub fn natural_cubic_derivatives(t: &[f64], y: &[f64]) -> Result<(Vec<f64>, Vec<f64>), OutOfRange> {
+    if t.len() < 2 {
+        return Err(OutOfRange::new("t", format!("{} points", t.len()), "at least 2 points"));
+    }
+    if y.len() != t.len() {
+        return Err(OutOfRange::new("y", format!("{} points", y.len()), format!("{} points, as t", t.len())));
+    }
+    for i in 0..t.len() {
+        require_finite(&format!("t[{i}]"), t[i])?;
+        require_finite(&format!("y[{i}]"), y[i])?;
+        if i > 0 && t[i] <= t[i - 1] {
+            return Err(OutOfRange::new(format!("t[{i}]"), t[i], format!("above t[{}] = {}", i - 1, t[i - 1])));
+        }
+    }
+    Ok(natural_cubic(t, y))
+}
+
+/// [`natural_cubic_derivatives`] on arguments known to be valid (the chord lengths of `through`).
+fn natural_cubic(t: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let n = t.len() - 1;
     let mut m = vec![0.0; n + 1];
     if n >= 2 {
@@ -222,8 +242,8 @@ impl QuinticSpline {
         }
         let xs: Vec<f64> = waypoints.iter().map(|w| w[0]).collect();
         let ys: Vec<f64> = waypoints.iter().map(|w| w[1]).collect();
-        let (dx, ddx) = natural_cubic_derivatives(&t, &xs);
-        let (dy, ddy) = natural_cubic_derivatives(&t, &ys);
+        let (dx, ddx) = natural_cubic(&t, &xs);
+        let (dy, ddy) = natural_cubic(&t, &ys);
         let jets: Vec<Jet> = (0..waypoints.len())
             .map(|i| Jet {
                 p: Vector2::new(xs[i], ys[i]),
