@@ -80,8 +80,8 @@ fn cost_13_equals_cost_7_at_the_linearisation_point() {
 /// The condensed QP's constraint rows against the staged QP's, at the same (non-optimal) plan:
 /// s = b − A x must agree row by row on every bound of (10), a state box with finite and infinite
 /// ends, and the cone (20), which both builds list in the same order after the staged QP's
-/// dynamics rows. Both are exact algebra on the same data; 1e-9 absolute is rounding at the
-/// rows' scale (θ ~ 1e2 mm, the cone's rhs ~ 1e1).
+/// dynamics rows. Both are exact algebra on the same data, so they differ by rounding only:
+/// measured 1.1e-11 at most (θ rows ~ 1e2 mm), and 1e-10 is 9× that.
 #[test]
 fn staged_and_condensed_qps_have_the_same_constraint_values() {
     let path = reference_path();
@@ -117,7 +117,7 @@ fn staged_and_condensed_qps_have_the_same_constraint_values() {
     assert_eq!(a.len() - zero, b.len());
     assert_eq!(&staged.cones[1..], &condensed.cones[..]);
     for (r, (sa, sb)) in a[zero..].iter().zip(&b).enumerate() {
-        assert!((sa - sb).abs() <= 1e-9, "row {r}: staged {sa}, condensed {sb}");
+        assert!((sa - sb).abs() <= 1e-10, "row {r}: staged {sa}, condensed {sb}");
     }
     // the plan is non-trivial for these rows: some bounds and the cone's components are nonzero
     assert!(b.iter().filter(|v| v.abs() > 1e-3).count() > b.len() / 2);

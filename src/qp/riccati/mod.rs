@@ -222,7 +222,7 @@ impl QpBackend for RiccatiBackend {
         self.step += shift as u64;
         self.x0_last.clone_from(&x0);
         let theta_scale = 1.0 + problem.limits.theta_s.abs();
-        // (20): the cone on its stage; this step's QP iterate is kept in case the QCQP fails
+        // (20): the cone on its stage; this step's QP iterate is kept for the next step's QP
         let mut cone = std::mem::take(&mut self.cone);
         if let Some(soc) = &problem.contraction {
             match structure {
@@ -304,8 +304,8 @@ impl QpBackend for RiccatiBackend {
             self.qcqp.save(&self.xy, &self.dense, structure, &self.slacks);
             self.qcqp_step = Some((self.step, structure));
             // The next step's QP starts from this step's QP, not from the QCQP: the cone holds
-            // the QCQP's plan away from the QP's optimum, and a QP started there took 15-25
-            // iterations instead of 4-5 (spec/performance.md, "Two warm starts").
+            // the QCQP's plan away from the QP's optimum, and a QP started there took a median
+            // of 19-20 iterations instead of 4 (spec/performance.md, "Two warm starts").
             self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
         }
         self.cone = cone;
