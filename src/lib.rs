@@ -90,7 +90,7 @@ pub use cost::Weights;
 pub use error::{FormatError, ModelError, OutOfRange, PathError, SetupError};
 pub use model::xy_table::{Discretisation, PlantParams};
 pub use model::{Equilibrium, LinearEquilibrium, LinearModel, Model, Vector};
-pub use path::{Arc, Line, Path, QuinticSpline, SplineOptions};
+pub use path::{Arc, Line, Path, QuinticSpline, SplineOptions, SplineReport};
 pub use plan::Plan;
 pub use qp::{BackendKind, ClarabelBackend, QpBackend, QpSolution, QpStatus, RiccatiBackend, SolverSettings};
 pub use simulation::{ClosedLoop, Plant, RunOptions, RunResult, RunStatus, SimulationSettings, Summary};

@@ -60,7 +60,7 @@ fn path() -> impl Strategy<Value = PathConfig> {
         4 => (prop::collection::vec(point(), 0..6), field(0.2..2.0), field(1e-9..1e-5))
             .prop_map(|(waypoints, max_knot_spacing, speed_tolerance)| PathConfig::Spline {
                 waypoints,
-                options: SplineOptions { max_knot_spacing, speed_tolerance },
+                options: SplineOptions { max_knot_spacing, speed_tolerance, ..SplineOptions::default() },
             }),
     ]
 }

@@ -150,8 +150,8 @@ fn spline_speed_error_shrinks_with_knot_spacing() {
             [20.0 * a.cos(), 20.0 * a.sin()]
         })
         .collect();
-    let coarse = SplineOptions { max_knot_spacing: 1.0, speed_tolerance: 1.0 };
-    let fine = SplineOptions { max_knot_spacing: 0.5, speed_tolerance: 1.0 };
+    let coarse = SplineOptions { max_knot_spacing: 1.0, speed_tolerance: 1.0, ..SplineOptions::default() };
+    let fine = SplineOptions { max_knot_spacing: 0.5, speed_tolerance: 1.0, ..SplineOptions::default() };
     let e1 = max_speed_error(&QuinticSpline::through(&w, coarse).unwrap(), 50_000);
     let e2 = max_speed_error(&QuinticSpline::through(&w, fine).unwrap(), 50_000);
     assert!(e1 / e2 > 16.0, "coarse {e1:e}, fine {e2:e}");

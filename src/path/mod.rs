@@ -23,7 +23,7 @@ mod spline;
 pub use arc::Arc;
 pub use line::Line;
 pub use segments::{sample_segments, segment_fit, Segment, SegmentFit, JOIN_TOLERANCE};
-pub use spline::{natural_cubic_derivatives, QuinticSpline, SplineOptions};
+pub use spline::{natural_cubic_derivatives, QuinticSpline, SplineOptions, SplineReport};
 
 use nalgebra::{Matrix2, Vector2};
 

@@ -20,6 +20,9 @@ use crate::limits::{MAX_COORDINATE, MAX_KNOTS, MAX_WAYPOINTS, MIN_FEATURE, MIN_K
 use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
+mod arclength;
+use arclength::{arc_length, resample, speed_error, Work};
+
 /// Settings of the arc-length re-fit.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -27,14 +30,42 @@ pub struct SplineOptions {
     /// Largest arc-length step between knots of the re-fitted spline, mm.
     pub max_knot_spacing: f64,
     /// Target for max | ‖dP/dθ‖ − 1 |: a piece's knots are doubled until the speed error
-    /// sampled between them is below it (at most 12 doublings).
+    /// sampled between them is below it (at most 12 doublings, and within `max_knots`).
     pub speed_tolerance: f64,
+    /// Most knots of the arc-length spline, both ends included: 2 to [`MAX_KNOTS`]. A path that
+    /// needs more at `max_knot_spacing` is refused; the doubling stops where it would exceed it
+    /// ([`SplineReport::within_tolerance`] then says so).
+    pub max_knots: usize,
 }
 
 impl Default for SplineOptions {
     fn default() -> Self {
-        SplineOptions { max_knot_spacing: 0.5, speed_tolerance: 1e-7 }
+        SplineOptions { max_knot_spacing: 0.5, speed_tolerance: 1e-7, max_knots: MAX_KNOTS }
     }
+}
+
+/// What the construction of a [`QuinticSpline`] did (steps 2-4 of ref. \[9\]) and what it
+/// achieved: the figures a user needs to trust the arc-length parameterisation of (2).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SplineReport {
+    /// Knots of the arc-length spline, both ends included.
+    pub knots: usize,
+    /// For each waypoint segment, how many times its knot count was doubled.
+    pub doublings: Vec<u32>,
+    /// max | ‖dP/dθ‖ − 1 | at 7 interior points (q/8, q = 1..7) of every piece: the figure
+    /// compared with `speed_tolerance`.
+    pub speed_error: f64,
+    /// `speed_error ≤ speed_tolerance`. False when a segment stopped doubling at 12 doublings or
+    /// at `max_knots`.
+    pub within_tolerance: bool,
+    /// Arc-length inversions s(t) = s_j solved, one per interior knot of every resampling.
+    pub inversions: usize,
+    /// Their iterations, Newton and bisection together (each one quadrature of s(t)).
+    pub inversion_iterations: usize,
+    /// Of those, the bisection steps: the Newton step left the bracket.
+    pub bisections: usize,
+    /// max |s(t_j) − s_j| over every inversion, mm.
+    pub max_inversion_residual: f64,
 }
 
 /// One quintic Hermite piece on [t0, t0 + h], coefficients in the local variable (t − t0)/h.
@@ -100,37 +131,6 @@ impl Piece {
     }
 }
 
-/// 10-point Gauss–Legendre nodes and weights on [−1, 1] (Abramowitz & Stegun 25.4.30).
-const GL_X: [f64; 5] = [
-    0.148_874_338_981_631_2,
-    0.433_395_394_129_247_2,
-    0.679_409_568_299_024_4,
-    0.865_063_366_688_984_5,
-    0.973_906_528_517_171_7,
-];
-const GL_W: [f64; 5] = [
-    0.295_524_224_714_752_9,
-    0.269_266_719_309_996_4,
-    0.219_086_362_515_982,
-    0.149_451_349_150_580_6,
-    0.066_671_344_308_688_1,
-];
-
-/// Arc length of `piece` between t = a and t = b (composite 10-point Gauss–Legendre, 4 panels).
-fn arc_length(piece: &Piece, a: f64, b: f64) -> f64 {
-    const PANELS: usize = 4;
-    let w = (b - a) / PANELS as f64;
-    let mut total = 0.0;
-    for k in 0..PANELS {
-        let mid = a + (k as f64 + 0.5) * w;
-        let half = 0.5 * w;
-        for (x, wt) in GL_X.iter().zip(GL_W.iter()) {
-            total += wt * half * (piece.speed(mid + half * x) + piece.speed(mid - half * x));
-        }
-    }
-    total
-}
-
 /// The natural cubic spline through (t_i, y_i) (t increasing, at least 2 points): its first and
 /// second derivatives at the knots, the Hermite data from which [`QuinticSpline::through`]
 /// starts the arc-length spline of (2) (ref. \[9\], spec/s2-problem.md). The second derivatives solve `h_{i−1} M_{i−1} + 2 (h_{i−1} + h_i) M_i + h_i M_{i+1} =
@@ -194,15 +194,23 @@ pub struct QuinticSpline {
     phi0: Vec<f64>,
     theta_s: f64,
     waypoints: Vec<[f64; 2]>,
+    report: SplineReport,
 }
 
 impl QuinticSpline {
     /// Fits the spline through `waypoints`: 2 to [`MAX_WAYPOINTS`] of them, each coordinate finite
     /// and within ±[`MAX_COORDINATE`] mm, no two consecutive within [`MIN_FEATURE`]; at most
-    /// [`MAX_KNOTS`] knots in all.
+    /// `options.max_knots` knots in all.
     pub fn through(waypoints: &[[f64; 2]], options: SplineOptions) -> Result<Self, PathError> {
         require_in("path.options.max_knot_spacing", options.max_knot_spacing, MIN_KNOT_SPACING, MAX_COORDINATE)?;
         require_in("path.options.speed_tolerance", options.speed_tolerance, SPEED_TOLERANCE.0, SPEED_TOLERANCE.1)?;
+        if !(2..=MAX_KNOTS).contains(&options.max_knots) {
+            return Err(PathError::Parameter(OutOfRange::new(
+                "path.options.max_knots",
+                options.max_knots,
+                format!("2 to {MAX_KNOTS} knots"),
+            )));
+        }
         if waypoints.len() < 2 || waypoints.len() > MAX_WAYPOINTS {
             return Err(PathError::Parameter(OutOfRange::new(
                 "path.waypoints",
@@ -256,23 +264,32 @@ impl QuinticSpline {
 
         // Steps 2-4: equal arc-length knots within each piece, exact jets there, re-fit; the
         // knot count of a piece doubles until the re-fitted speed is within the tolerance.
+        let mut work = Work::default();
         let mut knots: Vec<(f64, Jet)> = Vec::new(); // (s, jet in s)
         let mut s_acc = 0.0;
         let lengths: Vec<f64> = base.iter().map(|p| arc_length(p, p.t0, p.t0 + p.h)).collect();
-        let planned: f64 = lengths.iter().map(|l| (l / options.max_knot_spacing).ceil().max(1.0)).sum();
-        if planned.is_nan() || planned > MAX_KNOTS as f64 {
-            return Err(too_many_knots(planned, options.max_knot_spacing));
+        // in f64: a long path at a fine spacing overflows a count before the budget refuses it
+        let planned: f64 = 1.0 + lengths.iter().map(|l| (l / options.max_knot_spacing).ceil().max(1.0)).sum::<f64>();
+        // (a NaN length, which finite waypoints cannot give, is refused below as not regular)
+        if planned > options.max_knots as f64 {
+            return Err(too_many_knots(planned, options));
         }
+        // the knots of the whole spline as planned so far; a doubling of m adds m more
+        let mut total = planned as usize;
+        let mut doublings = Vec::with_capacity(base.len());
+        let mut speed_error_max: f64 = 0.0;
         for (pi, piece) in base.iter().enumerate() {
             let len = lengths[pi];
             let mut m = ((len / options.max_knot_spacing).ceil() as usize).max(1);
-            let mut local = resample(piece, len, m);
-            for _ in 0..12 {
-                if speed_error(&local) <= options.speed_tolerance || knots.len() + 2 * m > MAX_KNOTS {
-                    break;
-                }
+            let mut local = resample(piece, len, m, &mut work);
+            let mut error = speed_error(&local);
+            let mut doubled = 0;
+            while doubled < 12 && error > options.speed_tolerance && total + m <= options.max_knots {
+                total += m;
                 m *= 2;
-                local = resample(piece, len, m);
+                doubled += 1;
+                local = resample(piece, len, m, &mut work);
+                error = speed_error(&local);
             }
             // the arc-length jets divide by the first curve's speed: a waypoint where the curve
             // stops and turns back (a cusp, e.g. [0,0], [10,0], [0,0]) has none
@@ -286,15 +303,29 @@ impl QuinticSpline {
                      a cusp or reversal, so it has no arc-length parameterisation",
                 )));
             }
-            let first = if pi == 0 { 0 } else { 1 };
-            if knots.len() + local.len() > MAX_KNOTS {
-                return Err(too_many_knots((knots.len() + local.len()) as f64, options.max_knot_spacing));
+            // a near-cusp: 12 doublings cannot resolve the turn, and a speed error above the
+            // largest tolerance one may ask for (1) means θ is not arc length at all
+            if error > SPEED_TOLERANCE.1 {
+                return Err(PathError::Parameter(OutOfRange::new(
+                    format!("path.waypoints[{}..={}]", pi, pi + 1),
+                    format!("{:?} to {:?}", waypoints[pi], waypoints[pi + 1]),
+                    format!(
+                        "a curve the arc-length re-fit can follow: its speed error on this segment is {error:.3e} \
+                         after {doubled} doublings, above {:e} (a near-cusp or sharp reversal: smooth the turn or \
+                         add waypoints)",
+                        SPEED_TOLERANCE.1
+                    ),
+                )));
             }
+            doublings.push(doubled);
+            speed_error_max = speed_error_max.max(error);
+            let first = if pi == 0 { 0 } else { 1 };
             for (s, jet) in local.into_iter().skip(first) {
                 knots.push((s_acc + s, jet));
             }
             s_acc += len;
         }
+        debug_assert_eq!(knots.len(), total);
         let theta_s = -s_acc;
         let mut pieces = Vec::with_capacity(knots.len() - 1);
         let mut phi0 = Vec::with_capacity(knots.len() - 1);
@@ -307,7 +338,23 @@ impl QuinticSpline {
             phi0.push(phi);
             phi_prev = phi;
         }
-        Ok(QuinticSpline { pieces, phi0, theta_s, waypoints: waypoints.to_vec() })
+        let report = SplineReport {
+            knots: knots.len(),
+            doublings,
+            speed_error: speed_error_max,
+            within_tolerance: speed_error_max <= options.speed_tolerance,
+            inversions: work.inversions,
+            inversion_iterations: work.iterations,
+            bisections: work.bisections,
+            max_inversion_residual: work.max_residual,
+        };
+        Ok(QuinticSpline { pieces, phi0, theta_s, waypoints: waypoints.to_vec(), report })
+    }
+
+    /// What the construction did and achieved: knots, doublings, the sampled speed error and
+    /// the work of the arc-length inversions.
+    pub fn report(&self) -> &SplineReport {
+        &self.report
     }
 
     /// The waypoints the spline passes through.
@@ -328,75 +375,16 @@ impl QuinticSpline {
     }
 }
 
-fn too_many_knots(count: f64, spacing: f64) -> PathError {
+fn too_many_knots(count: f64, options: SplineOptions) -> PathError {
     PathError::Parameter(OutOfRange::new(
         "path.options.max_knot_spacing",
-        spacing,
+        options.max_knot_spacing,
         format!(
-            "large enough for at most {MAX_KNOTS} knots (the path needs {count:e}: a shorter path or a wider spacing)"
+            "large enough for at most path.options.max_knots = {} knots (the path needs {count:e}: a shorter path or \
+             a wider spacing)",
+            options.max_knots
         ),
     ))
-}
-
-/// The arc-length knots (s from the piece start, jet in s) of `m` equal steps over `piece`.
-fn resample(piece: &Piece, len: f64, m: usize) -> Vec<(f64, Jet)> {
-    (0..=m)
-        .map(|j| {
-            let target = len * j as f64 / m as f64;
-            let tj = if j == 0 {
-                piece.t0
-            } else if j == m {
-                piece.t0 + piece.h
-            } else {
-                invert_arc_length(piece, target, piece.t0 + piece.h * j as f64 / m as f64)
-            };
-            (target, arc_length_jet(&piece.jet(tj)))
-        })
-        .collect()
-}
-
-/// max | ‖dP/ds‖ − 1 | of the Hermite pieces through `knots`, sampled at 7 interior points each.
-fn speed_error(knots: &[(f64, Jet)]) -> f64 {
-    let mut e: f64 = 0.0;
-    for w in knots.windows(2) {
-        let p = Piece::from_jets(w[0].0, w[1].0 - w[0].0, &w[0].1, &w[1].1);
-        for q in 1..8 {
-            let s = p.t0 + p.h * q as f64 / 8.0;
-            e = e.max((p.speed(s) - 1.0).abs());
-        }
-    }
-    e
-}
-
-/// Converts a jet in any parameter t into the arc-length jet (unit tangent, curvature vector).
-fn arc_length_jet(j: &Jet) -> Jet {
-    let speed = j.d1.norm();
-    let tangent = j.d1 / speed;
-    let normal_acc = j.d2 - tangent * j.d2.dot(&tangent);
-    Jet { p: j.p, d1: tangent, d2: normal_acc / (speed * speed) }
-}
-
-/// Finds t in `piece` with arc length `target` from its start (Newton, bisection safeguard).
-fn invert_arc_length(piece: &Piece, target: f64, guess: f64) -> f64 {
-    let (mut lo, mut hi) = (piece.t0, piece.t0 + piece.h);
-    let mut t = guess;
-    for _ in 0..60 {
-        let g = arc_length(piece, piece.t0, t) - target;
-        if g.abs() <= 1e-14 * (1.0 + target) {
-            break;
-        }
-        if g > 0.0 {
-            hi = t;
-        } else {
-            lo = t;
-        }
-        let newton = t - g / piece.speed(t);
-        t = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
-        if hi - lo <= 1e-15 * piece.h {
-            break;
-        }
-    }
-    t
 }
 
 impl Path for QuinticSpline {
