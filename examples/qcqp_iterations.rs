@@ -10,8 +10,9 @@ use mpcc::qp::{BackendKind, MpcProblem, QpBackend, QpSolution, RiccatiBackend};
 use mpcc::simulation::{rest_at_start, ClosedLoop, Plant, RunOptions};
 use std::sync::{Arc, Mutex};
 
-/// Per QCQP: the preceding QP's iterations, the QCQP's, and whether Clarabel solved it.
-type Seen = Arc<Mutex<Vec<(u32, u32, bool)>>>;
+/// Per QCQP: the preceding QP's iterations, the QCQP's, whether Clarabel solved it, and whether
+/// the backend started it a second time.
+type Seen = Arc<Mutex<Vec<(u32, u32, bool, bool)>>>;
 
 struct Recorder {
     riccati: RiccatiBackend,
@@ -29,9 +30,16 @@ impl QpBackend for Recorder {
         out
     }
     fn solve_into(&mut self, p: &MpcProblem, out: &mut QpSolution) {
+        let retries = self.riccati.qcqp_retries();
         self.riccati.solve_into(p, out);
         if p.contraction.is_some() {
-            self.seen.lock().unwrap().push((self.last_qp, out.iterations, out.solver == BackendKind::Clarabel));
+            let retried = self.riccati.qcqp_retries() > retries;
+            self.seen.lock().unwrap().push((
+                self.last_qp,
+                out.iterations,
+                out.solver == BackendKind::Clarabel,
+                retried,
+            ));
         } else {
             self.last_qp = out.iterations;
         }
@@ -55,8 +63,11 @@ fn main() -> Result<(), String> {
     let cfg = RunConfig::read(&file).map_err(|e| e.to_string())?;
     let path = cfg.path.build().map_err(|e| e.to_string())?;
     let model = cfg.controller_model().map_err(|e| e.to_string())?;
-    println!("| θ₀ offset (mm) | QCQPs | QP before: median, mean its | QCQP median its | QP + QCQP median its | by Clarabel |");
-    println!("|---|---|---|---|---|---|");
+    println!(
+        "| θ₀ offset (mm) | QCQPs | QP before: median, mean its | QCQP median its | QP + QCQP median its | \
+         started twice | by Clarabel |"
+    );
+    println!("|---|---|---|---|---|---|---|");
     for offset in [0.0, 1e-12, -1e-12, 2e-12, -2e-12, 3e-12, -3e-12, 5e-12, -5e-12, 1e-11, -1e-11, 2e-11] {
         let (xi0, th0) = rest_at_start(path.as_ref(), &model);
         let seen = Seen::default();
@@ -68,14 +79,15 @@ fn main() -> Result<(), String> {
         ClosedLoop::new(c, Plant::nominal(&model), opts, xi0, th0 + offset).map_err(|e| e.to_string())?.run();
         let seen = seen.lock().unwrap().clone();
         let qp: Vec<f64> = seen.iter().map(|s| f64::from(s.0)).collect();
-        let own: Vec<&(u32, u32, bool)> = seen.iter().filter(|s| !s.2).collect();
+        let own: Vec<&(u32, u32, bool, bool)> = seen.iter().filter(|s| !s.2).collect();
         println!(
-            "| {offset:e} | {} | {}, {:.1} | {} | {} | {} |",
+            "| {offset:e} | {} | {}, {:.1} | {} | {} | {} | {} |",
             seen.len(),
             median(qp.clone()),
             qp.iter().sum::<f64>() / qp.len().max(1) as f64,
             median(own.iter().map(|s| f64::from(s.1)).collect()),
             median(own.iter().map(|s| f64::from(s.0 + s.1)).collect()),
+            seen.iter().filter(|s| s.3).count(),
             seen.len() - own.len()
         );
     }

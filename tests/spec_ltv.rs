@@ -576,3 +576,69 @@ fn the_warm_start_shift_rotates_the_plan_and_appends_zero_inputs() {
     mpcc::warm_start::shift_zero_in_place(&mut empty);
     assert!(empty.is_empty());
 }
+
+/// `MpcProblem::variable_box`, which bounds every point of (10) for the Farkas certificate: u, v
+/// and θ within their limits, and each ξ_{i+1} between the rollouts of (1) under the bang-bang
+/// plans that push row r down and up, u_j = ∓u_max sign((A^{i−j} B)_{r, c}) (the extremes of
+/// A^{i+1} ξ_k + Σ_j A^{i−j} B u_j over the input box), intersected with the state box. The
+/// rollouts are `ltv::rollout`'s, an independent evaluation of (1); they differ from the box's
+/// sums by rounding (ξ ≤ 1e3 here, so 1e-9 is ~1e4 ulps).
+#[test]
+fn the_variable_box_is_spanned_by_the_bang_bang_rollouts_within_the_state_box() {
+    let path = reference_path();
+    let sim = SimulationSettings::nominal(Discretisation::Zoh);
+    let opts = ReproduceOptions { contraction: false, ..ReproduceOptions::default() };
+    let mut s = settings_for(&TABLE_III[0], &opts);
+    s.horizon = 8;
+    let (mut lo, mut hi) = (vec![-1e3; 8], vec![1e3; 8]);
+    // x at most 0.01 mm above its value now (below), one row unbounded either way
+    (lo[2], hi[5]) = (f64::NEG_INFINITY, f64::INFINITY);
+    let (xi, th) = mpcc::simulation::rest_at_start(&path, &sim.controller_model());
+    let mut run = mpcc::simulation::closed_loop(&path, &sim, &s, xi, th).unwrap();
+    for _ in 0..40 {
+        run.advance();
+    }
+    let ((xi, th), ctrl) = (run.state(), run.controller());
+    let mut prob = ctrl.problem(xi, th, ctrl.warm_start());
+    hi[0] = xi[0] + 0.01;
+    prob.limits.state_box = Some((Vector::from_vec(lo.clone()), Vector::from_vec(hi.clone())));
+    let (n, nu, nx) = (prob.horizon(), prob.model.nu(), prob.model.nx());
+    let lay = StageLayout::of(&prob);
+    let bx = prob.variable_box();
+    assert_eq!(bx.len(), lay.width() * n);
+    let lim = &prob.limits;
+    assert!(lim.u_max > 0.0 && lim.v_max > 0.0 && lim.theta_s < 0.0);
+    let (a, b) = (prob.model.a().clone(), prob.model.b().clone());
+    let mut clipped = 0;
+    for i in 0..n {
+        for j in 0..nu {
+            assert_eq!(bx[lay.u(i, j)], (-lim.u_max, lim.u_max));
+        }
+        assert_eq!(bx[lay.v(i)], (0.0, lim.v_max));
+        assert_eq!(bx[lay.theta(i)], (lim.theta_s, 0.0));
+        for r in 0..nx {
+            let extreme = |sign: f64| {
+                let u = (0..n)
+                    .map(|j| {
+                        let ad_b = if j <= i { a.pow((i - j) as u32) * &b } else { b.clone() * 0.0 };
+                        Vector::from_fn(nu, |c, _| sign * lim.u_max * ad_b[(r, c)].signum())
+                    })
+                    .collect();
+                let plan = Plan { u, v: vec![0.0; n] };
+                rollout(&prob.model, &prob.xi0, prob.theta0, &plan).0[i][r]
+            };
+            let (want_lo, want_hi) = (extreme(-1.0).max(lo[r]), extreme(1.0).min(hi[r]));
+            let (got_lo, got_hi) = bx[lay.xi(i, r)];
+            let tol = |v: f64| 1e-9 * (1.0 + v.abs());
+            assert!((got_lo - want_lo).abs() <= tol(want_lo), "stage {i} row {r}: lo {got_lo} vs {want_lo}");
+            assert!((got_hi - want_hi).abs() <= tol(want_hi), "stage {i} row {r}: hi {got_hi} vs {want_hi}");
+            if want_hi == hi[r] || want_lo == lo[r] {
+                assert_eq!((r, want_hi), (0, hi[0]), "stage {i}: only x's upper end is clipped");
+                clipped += 1;
+            }
+        }
+    }
+    // the stage moves on by more than 0.01 mm in one step, so x's upper end is the box's at
+    // every stage, and no other end is (the other rows' boxes are ±1e3 or infinite)
+    assert_eq!(clipped, n);
+}

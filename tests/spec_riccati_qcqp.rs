@@ -18,6 +18,8 @@ struct Qcqp {
     /// The iterations of the same step's QP (14), solved just before.
     qp_iterations: u32,
     status: QpStatus,
+    /// Whether the backend started it a second time, from its QP's iterate.
+    retried: bool,
     du: f64,
     kkt: f64,
     excess: f64,
@@ -36,6 +38,7 @@ impl QpBackend for Twin {
         "twin"
     }
     fn solve(&mut self, p: &MpcProblem) -> QpSolution {
+        let retries = self.riccati.qcqp_retries();
         let a = self.riccati.solve(p);
         if p.contraction.is_none() {
             self.last_qp_iterations = a.iterations;
@@ -49,6 +52,7 @@ impl QpBackend for Twin {
                 iterations: a.iterations,
                 qp_iterations: self.last_qp_iterations,
                 status: a.status,
+                retried: self.riccati.qcqp_retries() > retries,
                 du: (&a.plan.u[0] - &b.plan.u[0]).norm(),
                 kkt: kkt_residuals(&p.to_sparse(), &a.x, &a.z).max(),
                 excess: soc.lhs(&a.xi[i], a.theta[i]) - soc.rhs,
@@ -89,8 +93,9 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
     let own: Vec<&Qcqp> = seen.iter().filter(|q| q.solver == BackendKind::Riccati).collect();
     for (k, q) in seen.iter().enumerate() {
         assert!(q.status.is_usable(), "QCQP {k}: {q:?}");
-        // the issue's bound on the first input; measured max 9.6e-7 A (both solutions are optimal
-        // to KKT ≤ 1e-13: the first input of (20) is this weakly determined)
+        // the issue's bound on the first input; measured max 9.7e-7 A (both solutions are optimal
+        // to KKT ≤ 1e-13: the first input of (20) is this weakly determined). The second starts
+        // are not the worst: ≤ 6.5e-7 A over the 12 starts above.
         assert!(q.du <= 1e-6, "QCQP {k}: {q:?}");
         // the acceptance residual of the Clarabel backend (ACCEPT_KKT), on the staged QCQP
         // rebuilt from the problem's data, with the cone's multipliers
@@ -98,12 +103,15 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
         // (20) holds to its scaled tolerance: rhs ~ 1e4, tol 1e-10 relative to the scaled rows
         assert!(q.excess <= 1e-8, "QCQP {k}: {q:?}");
     }
-    // The fallback (Clarabel) is the exception: 13 of 100 here (10 failed Cholesky pivots where
-    // the cone's NT Hessian reaches 1e17 near the optimum, 3 iteration caps while the cone's gap
-    // stalls at ~1e-10; spec/performance.md). The count is chaotic at that floor: starting θ₀
-    // ±1e-12 to 2e-11 mm away gave 5-17 fallbacks over 12 starts (8-14 before the QP kept its own
-    // warm start), so 20 is the bound, not the count at this one start.
-    assert!(own.len() * 100 >= 80 * seen.len(), "{} of {} by the Riccati backend", own.len(), seen.len());
+    // The fallback (Clarabel) is the exception: 6 of 100 here (failed Cholesky pivots where the
+    // cone's NT Hessian reaches 1e17 near the optimum, iteration caps while the cone's gap stalls
+    // at ~1e-10; spec/performance.md). The count is chaotic at that floor: starting θ₀ ±1e-12 to
+    // 2e-11 mm away gave 5-11 fallbacks over 12 starts, so 12 is the bound, not the count at this
+    // one start. Without the second start from the QP's iterate it was 5-17, and 13 here.
+    assert!(own.len() * 100 >= 88 * seen.len(), "{} of {} by the Riccati backend", own.len(), seen.len());
+    // the second start rescues QCQPs whose first start failed: 7 of the 10 started twice here
+    let rescued = own.iter().filter(|q| q.retried).count();
+    assert!(rescued >= 1, "no QCQP was solved by its second start");
     assert_eq!(run.summary.qcqp_by_clarabel, seen.len() - own.len());
     // measured max 3e-12
     let mut its: Vec<u32> = own.iter().map(|q| q.iterations).collect();
@@ -119,9 +127,12 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
     qp_its.sort_unstable();
     assert!(qp_its[qp_its.len() / 2] <= 6, "the QPs before the QCQPs: median {} iterations", qp_its[qp_its.len() / 2]);
     eprintln!(
-        "{} QCQPs, {} by the Riccati backend (iterations median {}, max {}), worst |Δu0| {:.2e} A, worst own KKT {:.1e}",
+        "{} QCQPs, {} by the Riccati backend ({} started twice, {} solved by the second start; iterations median {}, \
+         max {}), worst |Δu0| {:.2e} A, worst own KKT {:.1e}",
         seen.len(),
         own.len(),
+        seen.iter().filter(|q| q.retried).count(),
+        rescued,
         its[its.len() / 2],
         its[its.len() - 1],
         seen.iter().map(|q| q.du).fold(0.0, f64::max),

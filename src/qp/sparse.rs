@@ -233,17 +233,16 @@ impl StageLayout {
     }
 }
 
-/// Adds `2 m` on the (a, b) block of the upper-triangular Hessian, a[i] and b[j] being indices.
+/// Adds `2 m` on the (a, b) block of the upper-triangular Hessian, a[i] and b[j] being indices:
+/// a diagonal block (`ia == ib`, whose lower half mirrors the upper) or a block above the
+/// diagonal (every index of `ia` below every index of `ib`, as the stages are ordered).
 fn add_block(p: &mut Triplets, ia: &[usize], ib: &[usize], m: &Matrix) {
     for r in 0..ia.len() {
         for c in 0..ib.len() {
             let (i, j) = (ia[r], ib[c]);
+            debug_assert!(ia == ib || i < j, "a block below the diagonal: ({i}, {j})");
             if i <= j {
                 p.push(i, j, 2.0 * m[(r, c)]);
-            } else if ia == ib {
-                // lower half of a diagonal block: its mirror is already pushed
-            } else {
-                p.push(j, i, 2.0 * m[(r, c)]);
             }
         }
     }

@@ -107,6 +107,10 @@ pub struct RiccatiBackend {
     /// that the cone moves (spec/performance.md).
     qcqp_step: Option<(u64, Structure)>,
     qcqp: SavedIterate,
+    /// The cone's multiplier at the start of a QCQP, for its second start.
+    cone_z0: Vec<f64>,
+    /// QCQPs started a second time, from their QP's iterate, after the first start failed.
+    qcqp_retries: u64,
 }
 
 impl RiccatiBackend {
@@ -132,6 +136,8 @@ impl RiccatiBackend {
             step: 0,
             qcqp_step: None,
             qcqp: SavedIterate::default(),
+            cone_z0: Vec::new(),
+            qcqp_retries: 0,
         }
     }
 
@@ -139,6 +145,13 @@ impl RiccatiBackend {
     /// documented fallback), since construction.
     pub fn qcqp_fallbacks(&self) -> u64 {
         self.qcqp_fallbacks
+    }
+
+    /// QCQPs (20) whose first start (from the previous step's QCQP) failed and that were started
+    /// again from their QP's iterate, since construction; those that failed again are among
+    /// [`Self::qcqp_fallbacks`].
+    pub fn qcqp_retries(&self) -> u64 {
+        self.qcqp_retries
     }
 
     /// QPs (14) that ended in a numerical error and went to Clarabel, since construction.
@@ -232,36 +245,39 @@ impl QpBackend for RiccatiBackend {
             self.saved.save(&self.xy, &self.dense, structure, &self.slacks);
         }
         let with_cone = problem.contraction.is_some();
+        let (warm_qp, shift_qp) = (warm, shift);
         let mut warm = warm;
-        if with_cone
+        let from_qcqp = with_cone
             && self.qcqp_step == Some((self.step.wrapping_sub(1), structure))
-            && self.qcqp.slacks.len() == self.slacks.len()
-        {
+            && self.qcqp.slacks.len() == self.slacks.len();
+        if from_qcqp {
             self.qcqp.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
             (warm, shift) = (true, 1);
         }
-        let (status, iterations) = match structure {
-            Structure::Xy => {
-                let x0: [f64; 12] = std::array::from_fn(|i| x0[i]);
-                self.xy.rollout(&x0, warm, shift);
-                ipm::start(&self.xy, &bounds, &mut self.slacks, warm, shift);
-                if with_cone {
-                    cone.start(ipm::Newton::x(&self.xy, cone.stage), self.cone_warm);
-                }
-                let dual_scale = self.xy.dual_scale();
-                self.iterate_xy(&bounds, with_cone.then_some(&mut cone), theta_scale, dual_scale)
-            }
-            Structure::Dense => {
-                self.dense.rollout(&x0, warm, shift);
-                ipm::start(&self.dense, &bounds, &mut self.slacks, warm, shift);
-                if with_cone {
-                    cone.start(ipm::Newton::x(&self.dense, cone.stage), self.cone_warm);
-                }
-                let dual_scale = self.dense.dual_scale();
-                let c = with_cone.then_some(&mut cone);
-                ipm::iterate(&mut self.dense, &bounds, &mut self.slacks, c, &self.settings, theta_scale, dual_scale)
-            }
-        };
+        // A QCQP started from the previous step's QCQP gets half the iterations; if it fails (the
+        // cone's rounding floor, spec/performance.md), the rest go to a second start from this
+        // step's QP iterate, before the fallback. The two together keep to `max_iter`.
+        let cap = self.settings.max_iter;
+        if with_cone {
+            // kept on every QCQP, so that the buffer is sized by the first (no allocation after it)
+            self.cone_z0.clone_from(&cone.z);
+        }
+        if from_qcqp {
+            self.settings.max_iter = cap.div_ceil(2);
+        }
+        let (mut status, mut iterations) =
+            self.attempt(structure, &bounds, &x0, with_cone.then_some(&mut cone), warm, shift, theta_scale);
+        self.settings.max_iter = cap;
+        if from_qcqp && !status.is_usable() && iterations < cap {
+            self.qcqp_retries += 1;
+            self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
+            cone.z.clone_from(&self.cone_z0);
+            self.settings.max_iter = cap - iterations;
+            let (second, more) = self.attempt(structure, &bounds, &x0, Some(&mut cone), warm_qp, shift_qp, theta_scale);
+            self.settings.max_iter = cap;
+            status = second;
+            iterations += more;
+        }
         self.bounds = bounds;
         self.x0 = x0;
         if with_cone && !status.is_usable() {
@@ -320,6 +336,41 @@ impl QpBackend for RiccatiBackend {
 }
 
 impl RiccatiBackend {
+    /// One run of the iterations from the current iterate (warm, shifted by `shift` stages).
+    #[allow(clippy::too_many_arguments)]
+    fn attempt(
+        &mut self,
+        structure: Structure,
+        bounds: &[Bound],
+        x0: &[f64],
+        mut cone: Option<&mut SocSlack>,
+        warm: bool,
+        shift: usize,
+        theta_scale: f64,
+    ) -> (QpStatus, u32) {
+        match structure {
+            Structure::Xy => {
+                let x0: [f64; 12] = std::array::from_fn(|i| x0[i]);
+                self.xy.rollout(&x0, warm, shift);
+                ipm::start(&self.xy, bounds, &mut self.slacks, warm, shift);
+                if let Some(c) = cone.as_mut() {
+                    c.start(ipm::Newton::x(&self.xy, c.stage), self.cone_warm);
+                }
+                let dual_scale = self.xy.dual_scale();
+                self.iterate_xy(bounds, cone, theta_scale, dual_scale)
+            }
+            Structure::Dense => {
+                self.dense.rollout(x0, warm, shift);
+                ipm::start(&self.dense, bounds, &mut self.slacks, warm, shift);
+                if let Some(c) = cone.as_mut() {
+                    c.start(ipm::Newton::x(&self.dense, c.stage), self.cone_warm);
+                }
+                let dual_scale = self.dense.dual_scale();
+                ipm::iterate(&mut self.dense, bounds, &mut self.slacks, cone, &self.settings, theta_scale, dual_scale)
+            }
+        }
+    }
+
     /// The documented fallback: Clarabel's solution, with the iterations spent here added.
     fn clarabel_into(&mut self, problem: &MpcProblem, out: &mut QpSolution, iterations: u32) {
         *out = self.fallback.solve(problem);
