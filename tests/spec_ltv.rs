@@ -372,6 +372,12 @@ fn procedure_1_fixed_point_is_a_kkt_point_of_the_nonlinear_problem_9_10() {
         b
     })) / (2.0 * h);
     assert!((g10 + atz[3 * 10]).abs() > 1e3 * 1e-6 * scale, "{g10} vs {}", atz[3 * 10]);
+    // At the fixed point the condensed QP's solution is p* itself, read from its layout
+    // [u_i, v_i] per stage, to Procedure 1's own tolerances (its last change was below
+    // eps_u = 1e-9 A and eps_v = 1e-10 mm); measured 7.6e-13 A and 1.5e-14 mm.
+    let du = (0..plan.len()).map(|i| (&cond.plan.u[i] - &plan.u[i]).norm()).fold(0.0, f64::max);
+    let dv = (0..plan.len()).map(|i| (cond.plan.v[i] - plan.v[i]).abs()).fold(0.0, f64::max);
+    assert!(cond.plan.len() == plan.len() && du <= 1e-9 && dv <= 1e-10, "du {du:e}, dv {dv:e}");
 }
 
 /// Spec map: (8): R is validated: shape, size, symmetry and positive definiteness.
