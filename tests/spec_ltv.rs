@@ -607,6 +607,8 @@ fn the_variable_box_is_spanned_by_the_bang_bang_rollouts_within_the_state_box() 
     let ((xi, th), ctrl) = (run.state(), run.controller());
     let mut prob = ctrl.problem(xi, th, ctrl.warm_start());
     hi[0] = xi[0] + 0.01;
+    // not the paper's 1 A, so that a bound scaled by u_max is told from one divided by it
+    prob.limits.u_max = 0.7;
     prob.limits.state_box = Some((Vector::from_vec(lo.clone()), Vector::from_vec(hi.clone())));
     let (n, nu, nx) = (prob.horizon(), prob.model.nu(), prob.model.nx());
     let lay = StageLayout::of(&prob);
