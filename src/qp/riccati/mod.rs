@@ -258,35 +258,23 @@ impl QpBackend for RiccatiBackend {
         // cone's rounding floor, spec/performance.md), the rest go to a second start from this
         // step's QP iterate, before the fallback. The two together keep to `max_iter`.
         let cap = self.settings.max_iter;
-        let first_budget = if from_qcqp { cap.div_ceil(2) } else { cap };
         if with_cone {
             // kept on every QCQP, so that the buffer is sized by the first (no allocation after it)
             self.cone_z0.clone_from(&cone.z);
         }
-        let (mut status, mut iterations) = self.attempt(
-            structure,
-            &bounds,
-            &x0,
-            with_cone.then_some(&mut cone),
-            warm,
-            shift,
-            theta_scale,
-            first_budget,
-        );
+        if from_qcqp {
+            self.settings.max_iter = cap.div_ceil(2);
+        }
+        let (mut status, mut iterations) =
+            self.attempt(structure, &bounds, &x0, with_cone.then_some(&mut cone), warm, shift, theta_scale);
+        self.settings.max_iter = cap;
         if from_qcqp && !status.is_usable() && iterations < cap {
             self.qcqp_retries += 1;
             self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
             cone.z.clone_from(&self.cone_z0);
-            let (second, more) = self.attempt(
-                structure,
-                &bounds,
-                &x0,
-                Some(&mut cone),
-                warm_qp,
-                shift_qp,
-                theta_scale,
-                cap - iterations,
-            );
+            self.settings.max_iter = cap - iterations;
+            let (second, more) = self.attempt(structure, &bounds, &x0, Some(&mut cone), warm_qp, shift_qp, theta_scale);
+            self.settings.max_iter = cap;
             status = second;
             iterations += more;
         }
@@ -348,8 +336,7 @@ impl QpBackend for RiccatiBackend {
 }
 
 impl RiccatiBackend {
-    /// One run of at most `max_iter` iterations from the current iterate (warm, shifted by
-    /// `shift` stages).
+    /// One run of the iterations from the current iterate (warm, shifted by `shift` stages).
     #[allow(clippy::too_many_arguments)]
     fn attempt(
         &mut self,
@@ -360,9 +347,7 @@ impl RiccatiBackend {
         warm: bool,
         shift: usize,
         theta_scale: f64,
-        max_iter: u32,
     ) -> (QpStatus, u32) {
-        let settings = SolverSettings { max_iter, ..self.settings };
         match structure {
             Structure::Xy => {
                 let x0: [f64; 12] = std::array::from_fn(|i| x0[i]);
@@ -372,7 +357,7 @@ impl RiccatiBackend {
                     c.start(ipm::Newton::x(&self.xy, c.stage), self.cone_warm);
                 }
                 let dual_scale = self.xy.dual_scale();
-                self.iterate_xy(bounds, cone, &settings, theta_scale, dual_scale)
+                self.iterate_xy(bounds, cone, theta_scale, dual_scale)
             }
             Structure::Dense => {
                 self.dense.rollout(x0, warm, shift);
@@ -381,7 +366,7 @@ impl RiccatiBackend {
                     c.start(ipm::Newton::x(&self.dense, c.stage), self.cone_warm);
                 }
                 let dual_scale = self.dense.dual_scale();
-                ipm::iterate(&mut self.dense, bounds, &mut self.slacks, cone, &settings, theta_scale, dual_scale)
+                ipm::iterate(&mut self.dense, bounds, &mut self.slacks, cone, &self.settings, theta_scale, dual_scale)
             }
         }
     }
@@ -400,16 +385,15 @@ impl RiccatiBackend {
         &mut self,
         bounds: &[Bound],
         cone: Option<&mut SocSlack>,
-        settings: &SolverSettings,
         theta_scale: f64,
         dual_scale: f64,
     ) -> (QpStatus, u32) {
         #[cfg(target_arch = "x86_64")]
         if self.simd == Simd::Avx2 {
             // SAFETY: `Simd::Avx2` is set only where the CPU was detected to have AVX2.
-            return unsafe { self.iterate_xy_avx2(bounds, cone, settings, theta_scale, dual_scale) };
+            return unsafe { self.iterate_xy_avx2(bounds, cone, theta_scale, dual_scale) };
         }
-        ipm::iterate(&mut self.xy, bounds, &mut self.slacks, cone, settings, theta_scale, dual_scale)
+        ipm::iterate(&mut self.xy, bounds, &mut self.slacks, cone, &self.settings, theta_scale, dual_scale)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -418,11 +402,10 @@ impl RiccatiBackend {
         &mut self,
         bounds: &[Bound],
         cone: Option<&mut SocSlack>,
-        settings: &SolverSettings,
         theta_scale: f64,
         dual_scale: f64,
     ) -> (QpStatus, u32) {
-        ipm::iterate(&mut self.xy, bounds, &mut self.slacks, cone, settings, theta_scale, dual_scale)
+        ipm::iterate(&mut self.xy, bounds, &mut self.slacks, cone, &self.settings, theta_scale, dual_scale)
     }
 }
 
