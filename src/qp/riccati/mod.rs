@@ -33,6 +33,7 @@
 //! # Ok::<(), mpcc::error::SetupError>(())
 //! ```
 
+mod attempt;
 mod cone;
 mod dense;
 mod ipm;
@@ -41,6 +42,7 @@ mod xy;
 use super::clarabel_backend::ClarabelBackend;
 use super::{BackendKind, MpcProblem, QpBackend, QpSolution, QpStatus, SolverSettings, StageLayout};
 use crate::model::Vector;
+use attempt::{SavedIterate, Start};
 use cone::SocSlack;
 use dense::DenseStages;
 use ipm::{Bound, Slack};
@@ -50,9 +52,9 @@ use xy::XyStages;
 /// The instruction sets the iterations are compiled for; chosen once, at construction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Simd {
-    /// The target's baseline (SSE2 on x86-64).
+    /// The target's baseline (SSE2 on x86-64, whose fused multiply-adds are library calls).
     Baseline,
-    /// 256-bit vectors (x86-64 with AVX2, detected at run time).
+    /// 256-bit vectors with fused multiply-add (x86-64 with AVX2 and FMA, detected at run time).
     #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     Avx2,
 }
@@ -60,7 +62,7 @@ enum Simd {
 impl Simd {
     fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
             return Simd::Avx2;
         }
         Simd::Baseline
@@ -174,7 +176,7 @@ impl RiccatiBackend {
         self
     }
 
-    /// Which build of the iterations runs on this CPU: "avx2" or "baseline".
+    /// Which build of the iterations runs on this CPU: "avx2" (AVX2 and FMA) or "baseline".
     pub fn simd(&self) -> &'static str {
         match self.simd {
             Simd::Baseline => "baseline",
@@ -262,20 +264,18 @@ impl QpBackend for RiccatiBackend {
             // kept on every QCQP, so that the buffer is sized by the first (no allocation after it)
             self.cone_z0.clone_from(&cone.z);
         }
-        if from_qcqp {
-            self.settings.max_iter = cap.div_ceil(2);
-        }
+        let first_budget = if from_qcqp { cap.div_ceil(2) } else { cap };
+        let first = Start { warm, shift };
         let (mut status, mut iterations) =
-            self.attempt(structure, &bounds, &x0, with_cone.then_some(&mut cone), warm, shift, theta_scale);
-        self.settings.max_iter = cap;
+            self.attempt(structure, &bounds, &x0, with_cone.then_some(&mut cone), first, first_budget, theta_scale);
         if from_qcqp && !status.is_usable() && iterations < cap {
             self.qcqp_retries += 1;
             self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
             cone.z.clone_from(&self.cone_z0);
-            self.settings.max_iter = cap - iterations;
-            let (second, more) = self.attempt(structure, &bounds, &x0, Some(&mut cone), warm_qp, shift_qp, theta_scale);
-            self.settings.max_iter = cap;
-            status = second;
+            let second = Start { warm: warm_qp, shift: shift_qp };
+            let (again, more) =
+                self.attempt(structure, &bounds, &x0, Some(&mut cone), second, cap - iterations, theta_scale);
+            status = again;
             iterations += more;
         }
         self.bounds = bounds;
@@ -336,112 +336,11 @@ impl QpBackend for RiccatiBackend {
 }
 
 impl RiccatiBackend {
-    /// One run of the iterations from the current iterate (warm, shifted by `shift` stages).
-    #[allow(clippy::too_many_arguments)]
-    fn attempt(
-        &mut self,
-        structure: Structure,
-        bounds: &[Bound],
-        x0: &[f64],
-        mut cone: Option<&mut SocSlack>,
-        warm: bool,
-        shift: usize,
-        theta_scale: f64,
-    ) -> (QpStatus, u32) {
-        match structure {
-            Structure::Xy => {
-                let x0: [f64; 12] = std::array::from_fn(|i| x0[i]);
-                self.xy.rollout(&x0, warm, shift);
-                ipm::start(&self.xy, bounds, &mut self.slacks, warm, shift);
-                if let Some(c) = cone.as_mut() {
-                    c.start(ipm::Newton::x(&self.xy, c.stage), self.cone_warm);
-                }
-                let dual_scale = self.xy.dual_scale();
-                self.iterate_xy(bounds, cone, theta_scale, dual_scale)
-            }
-            Structure::Dense => {
-                self.dense.rollout(x0, warm, shift);
-                ipm::start(&self.dense, bounds, &mut self.slacks, warm, shift);
-                if let Some(c) = cone.as_mut() {
-                    c.start(ipm::Newton::x(&self.dense, c.stage), self.cone_warm);
-                }
-                let dual_scale = self.dense.dual_scale();
-                ipm::iterate(&mut self.dense, bounds, &mut self.slacks, cone, &self.settings, theta_scale, dual_scale)
-            }
-        }
-    }
-
     /// The documented fallback: Clarabel's solution, with the iterations spent here added.
     fn clarabel_into(&mut self, problem: &MpcProblem, out: &mut QpSolution, iterations: u32) {
         *out = self.fallback.solve(problem);
         out.iterations += iterations;
         out.solver = BackendKind::Clarabel;
-    }
-
-    /// The iterations of the XY structure, on the CPU's widest vector unit this backend has a
-    /// build of. The same operations in the same order either way, so the results are
-    /// bit-identical (tested); only the width of the vector instructions differs.
-    fn iterate_xy(
-        &mut self,
-        bounds: &[Bound],
-        cone: Option<&mut SocSlack>,
-        theta_scale: f64,
-        dual_scale: f64,
-    ) -> (QpStatus, u32) {
-        #[cfg(target_arch = "x86_64")]
-        if self.simd == Simd::Avx2 {
-            // SAFETY: `Simd::Avx2` is set only where the CPU was detected to have AVX2.
-            return unsafe { self.iterate_xy_avx2(bounds, cone, theta_scale, dual_scale) };
-        }
-        ipm::iterate(&mut self.xy, bounds, &mut self.slacks, cone, &self.settings, theta_scale, dual_scale)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn iterate_xy_avx2(
-        &mut self,
-        bounds: &[Bound],
-        cone: Option<&mut SocSlack>,
-        theta_scale: f64,
-        dual_scale: f64,
-    ) -> (QpStatus, u32) {
-        ipm::iterate(&mut self.xy, bounds, &mut self.slacks, cone, &self.settings, theta_scale, dual_scale)
-    }
-}
-
-/// A copy of an iterate of the iterations: every stage's increments and the bounds' slacks (the
-/// states follow from the increments by the rollout). Kept without allocating once sized.
-#[derive(Debug, Clone, Default)]
-struct SavedIterate {
-    w: Vec<f64>,
-    slacks: Vec<Slack>,
-}
-
-impl SavedIterate {
-    fn save(&mut self, xy: &XyStages, dense: &DenseStages, structure: Structure, slacks: &[Slack]) {
-        self.w.clear();
-        match structure {
-            Structure::Xy => self.w.extend(xy.increments().flatten()),
-            Structure::Dense => self.w.extend(dense.increments().flatten()),
-        }
-        self.slacks.clear();
-        self.slacks.extend_from_slice(slacks);
-    }
-
-    fn restore(
-        &self,
-        xy: &mut XyStages,
-        dense: &mut DenseStages,
-        structure: Structure,
-        n: usize,
-        slacks: &mut Vec<Slack>,
-    ) {
-        let nw = self.w.len() / n.max(1);
-        match structure {
-            Structure::Xy => xy.set_increments(self.w.chunks_exact(nw)),
-            Structure::Dense => dense.set_increments(self.w.chunks_exact(nw)),
-        }
-        slacks.clone_from(&self.slacks);
     }
 }
 
