@@ -19,8 +19,11 @@ fn riccati_setup(row: &TableIIIRow) -> (mpcc::path::QuinticSpline, SimulationSet
 
 /// Solves `prob` with both backends and checks the Riccati solution: KKT of the staged QP from
 /// its data (spec/s3a-ltv.md scaling), and against the reference backend (Clarabel on the staged
-/// QP) the 1e-5 A on the first input and 2e-8 relative on J^a (10x the 2e-9 measured on
-/// the Table III runs; u₀ differed by up to 6.5e-7 A).
+/// QP) the 1e-5 A on the first input and 2e-8 on J^a, relative to max(|J^a|, 1). Relative
+/// to 1 near the path's end: Clarabel's gap tolerance is relative to its own objective, which does
+/// not fall with J^a, so its J^a is good to an absolute ~1e-9 there (measured: 4.4e-10 absolute,
+/// 2.0e-8 relative, at k = 804 of (1000, 0.1), where J^a = 0.022; at most 1.1e-9 relative where
+/// J^a ≥ 1). u₀ differed by up to 6.5e-7 A.
 fn riccati_matches_clarabel(
     prob: &mpcc::qp::MpcProblem,
     riccati: &mut RiccatiBackend,
@@ -35,8 +38,8 @@ fn riccati_matches_clarabel(
     assert_eq!(a.status, mpcc::qp::QpStatus::Solved, "k {k}");
     let du = (&a.plan.u[0] - &r.plan.u[0]).norm();
     assert!(du <= 1e-5, "k {k}: |u0 clarabel - riccati| = {du:.2e} A");
-    let dj = (a.objective - r.objective).abs() / r.objective.abs();
-    assert!(dj <= 2e-8, "k {k}: J^a {} vs {} ({dj:.1e} relative)", a.objective, r.objective);
+    let dj = (a.objective - r.objective).abs() / r.objective.abs().max(1.0);
+    assert!(dj <= 2e-8, "k {k}: J^a {} vs {} ({dj:.1e} relative to max(|J^a|, 1))", a.objective, r.objective);
     r
 }
 
@@ -105,8 +108,10 @@ fn riccati_iteration_cap_is_an_outcome() {
 
 #[test]
 fn the_vector_builds_of_the_riccati_iterations_give_bit_identical_solutions() {
-    // Same operations in the same order (no fused multiply-add), so the AVX2 build must agree
-    // to the last bit with the baseline one; on a CPU without AVX2 both runs are the baseline.
+    // Same operations in the same order, with each fused multiply-add rounded once in both (a
+    // vector FMA in the AVX2 build, the correctly rounded library call in the baseline), so the
+    // AVX2 build must agree to the last bit with the baseline one; on a CPU without AVX2 and FMA
+    // both runs are the baseline.
     let (path, mut sim, s) = riccati_setup(&TABLE_III[1]);
     sim.max_steps = Some(300);
     let (xi, th) = rest_at_start(&path, &sim.controller_model());

@@ -86,9 +86,17 @@ pub(super) trait Newton {
     fn advance(&mut self, a: f64);
 }
 
-/// Slacks of the rollout and multipliers for a start: on a warm start the previous multipliers
-/// shifted by `shift` stages, floored and raised to s z ≥ MU_WARM; on a cold one s = max(slack, 1),
-/// z = 1.
+/// Slacks of the rollout and multipliers for a start. On a warm start each multiplier is the
+/// larger of the previous one shifted by `shift` stages and the previous one of the same stage,
+/// and s z ≥ MU_WARM: the slack of an active bound is floored at `min(FLOOR, MU_WARM / z)`, every
+/// multiplier at `max(FLOOR, MU_WARM / s)`. On a cold start s = max(slack, 1), z = 1.
+///
+/// Why the larger of the two: the multipliers of the active bounds are tied partly to time (a
+/// corner of the contour moves one stage closer each step) and partly to the horizon's end (v at
+/// v_max over its last stages, with multipliers rising towards the start). A multiplier started
+/// too small makes the predictor block at the bound (Δs = −s (1 + Δz/z), α = 0.5 when z must
+/// double); one started too large does not. Both Table III runs: mean iterations 4.60 → 4.20,
+/// steps of 3 iterations 19 → 525 of 1 585 (spec/performance.md).
 pub(super) fn start<S: Newton + ?Sized>(sys: &S, bounds: &[Bound], slacks: &mut [Slack], warm: bool, shift: usize) {
     let (n, nb) = (sys.stages(), bounds.len());
     for i in 0..n {
@@ -96,10 +104,15 @@ pub(super) fn start<S: Newton + ?Sized>(sys: &S, bounds: &[Bound], slacks: &mut 
         for (r, bd) in bounds.iter().enumerate() {
             let k = i * nb + r;
             let slack = bd.sigma * x[bd.j] - bd.b;
-            let z_next = slacks[(k + shift * nb).min(n * nb - nb + r)].z;
+            let z_prev = slacks[(k + shift * nb).min(n * nb - nb + r)].z.max(slacks[k].z);
             let b = &mut slacks[k];
-            b.s = if warm { slack.max(FLOOR) } else { slack.max(1.0) };
-            b.z = if warm { z_next.max(FLOOR).max(MU_WARM / b.s) } else { 1.0 };
+            if warm {
+                b.s = slack.max(FLOOR.min(MU_WARM / z_prev));
+                b.z = z_prev.max(FLOOR).max(MU_WARM / b.s);
+            } else {
+                b.s = slack.max(1.0);
+                b.z = 1.0;
+            }
         }
     }
 }

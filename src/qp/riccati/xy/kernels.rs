@@ -104,7 +104,7 @@ impl Dynamics {
             for c in 0..4 {
                 let xc = x[o + c];
                 for r in 0..4 {
-                    out[o + r] += self.a[ax][c][r] * xc;
+                    out[o + r] = fma(self.a[ax][c][r], xc, out[o + r]);
                 }
             }
             out[o + 4] = x[o + 4];
@@ -131,13 +131,13 @@ impl Dynamics {
         for c in 0..4 {
             let mut acc = 0.0;
             for r in 0..4 {
-                acc += self.a[ax][c][r] * v[o + r];
+                acc = fma(self.a[ax][c][r], v[o + r], acc);
             }
             out[o + c] = acc;
         }
         let mut acc = v[o + 4];
         for r in 0..4 {
-            acc += self.b[ax][r] * v[o + r];
+            acc = fma(self.b[ax][r], v[o + r], acc);
         }
         out[o + 4] = acc;
     }
@@ -172,7 +172,7 @@ impl Dynamics {
         };
         for k in 0..4 {
             for r in R0..NS {
-                x[r] += f[k] * p[o + k][r];
+                x[r] = fma(f[k], p[o + k][r], x[r]);
             }
         }
         x
@@ -247,8 +247,8 @@ impl Chol3 {
     #[inline(always)]
     pub(super) fn solve_lower(&self, b: &V3) -> V3 {
         let t0 = b[0] * self.inv[0];
-        let t1 = (b[1] - self.l10 * t0) * self.inv[1];
-        let t2 = (b[2] - self.l20 * t0 - self.l21 * t1) * self.inv[2];
+        let t1 = fma(-self.l10, t0, b[1]) * self.inv[1];
+        let t2 = fma(-self.l21, t1, fma(-self.l20, t0, b[2])) * self.inv[2];
         [t0, t1, t2]
     }
 
@@ -256,8 +256,8 @@ impl Chol3 {
     #[inline(always)]
     pub(super) fn solve_upper(&self, t: &V3) -> V3 {
         let x2 = t[2] * self.inv[2];
-        let x1 = (t[1] - self.l21 * x2) * self.inv[1];
-        let x0 = (t[0] - self.l10 * x1 - self.l20 * x2) * self.inv[0];
+        let x1 = fma(-self.l21, x2, t[1]) * self.inv[1];
+        let x0 = fma(-self.l20, x2, fma(-self.l10, x1, t[0])) * self.inv[0];
         [x0, x1, x2]
     }
 }
@@ -281,7 +281,7 @@ impl Default for StageFactor {
 pub(super) fn downdate<const R0: usize>(pc: &mut V, hc: &V, y: &[V; NW], c: usize) {
     let (a, b, d) = (y[0][c], y[1][c], y[2][c]);
     for r in R0..NS {
-        pc[r] = hc[r] - (a * y[0][r] + b * y[1][r] + d * y[2][r]);
+        pc[r] = fma(-d, y[2][r], fma(-b, y[1][r], fma(-a, y[0][r], hc[r])));
     }
 }
 
@@ -289,16 +289,21 @@ pub(super) fn downdate<const R0: usize>(pc: &mut V, hc: &V, y: &[V; NW], c: usiz
 pub(super) fn dot(a: &V, b: &V) -> f64 {
     let mut s = 0.0;
     for r in 0..NS {
-        s += a[r] * b[r];
+        s = fma(a[r], b[r], s);
     }
     s
 }
 
 #[inline(always)]
 pub(super) fn mul3(m: &M3, v: &V3) -> V3 {
-    [
-        m[0][0] * v[0] + m[0][1] * v[1] + m[0][2] * v[2],
-        m[1][0] * v[0] + m[1][1] * v[1] + m[1][2] * v[2],
-        m[2][0] * v[0] + m[2][1] * v[1] + m[2][2] * v[2],
-    ]
+    std::array::from_fn(|r| fma(m[r][2], v[2], fma(m[r][1], v[1], m[r][0] * v[0])))
+}
+
+/// a·b + c with one rounding. Every build computes the same number: a vector FMA in the AVX2
+/// build, the hardware instruction on targets that always have one (aarch64), the correctly
+/// rounded library call in x86-64's baseline build (slow, but only for CPUs without FMA and for
+/// the test that the builds agree to the bit).
+#[inline(always)]
+pub(super) fn fma(a: f64, b: f64, c: f64) -> f64 {
+    a.mul_add(b, c)
 }

@@ -99,6 +99,7 @@ impl XyStages {
 
     /// The initial point: x_0, and the rollout of the previous iterate's increments shifted by
     /// `shift` stages (or of w = 0 when `warm` is false).
+    #[inline(always)]
     pub fn rollout(&mut self, x0: &V, warm: bool, shift: usize) {
         let n = self.n;
         self.x[0] = *x0;
@@ -135,7 +136,7 @@ impl XyStages {
         let mut g = self.qg[i];
         let q = &self.q3[i];
         for a in 0..3 {
-            g[C3[a]] += q[a][0] * x[C3[0]] + q[a][1] * x[C3[1]] + q[a][2] * x[C3[2]];
+            g[C3[a]] = fma(q[a][2], x[C3[2]], fma(q[a][1], x[C3[1]], fma(q[a][0], x[C3[0]], g[C3[a]])));
         }
         g
     }
@@ -245,10 +246,10 @@ impl Newton for XyStages {
                 f.y[0][j] = h[W[0]][j] * l.inv[0];
             }
             for j in 0..NS {
-                f.y[1][j] = (h[W[1]][j] - l.l10 * f.y[0][j]) * l.inv[1];
+                f.y[1][j] = fma(-l.l10, f.y[0][j], h[W[1]][j]) * l.inv[1];
             }
             for j in 0..NS {
-                f.y[2][j] = (h[W[2]][j] - l.l20 * f.y[0][j] - l.l21 * f.y[1][j]) * l.inv[2];
+                f.y[2][j] = fma(-l.l21, f.y[1][j], fma(-l.l20, f.y[0][j], h[W[2]][j])) * l.inv[2];
             }
             if i == 0 {
                 break; // P_0 is not needed: x_0 is fixed
@@ -301,7 +302,8 @@ impl Newton for XyStages {
             self.t[i] = t;
             if i > 0 {
                 for r in 0..NS {
-                    pv[r] = qv[r] + ftp[r] - (f.y[0][r] * t[0] + f.y[1][r] * t[1] + f.y[2][r] * t[2]);
+                    let yt = fma(f.y[2][r], t[2], fma(f.y[1][r], t[1], f.y[0][r] * t[0]));
+                    pv[r] = qv[r] + ftp[r] - yt;
                 }
             }
         }
@@ -352,12 +354,12 @@ impl Newton for XyStages {
     fn advance(&mut self, a: f64) {
         for (w, dw) in self.w.iter_mut().zip(&self.dw) {
             for r in 0..NW {
-                w[r] += a * dw[r];
+                w[r] = fma(a, dw[r], w[r]);
             }
         }
         for (x, dx) in self.x[1..].iter_mut().zip(&self.dx[1..]) {
             for r in 0..NS {
-                x[r] += a * dx[r];
+                x[r] = fma(a, dx[r], x[r]);
             }
         }
     }
