@@ -32,7 +32,8 @@ pub(super) struct Bound {
 }
 
 /// The interior-point quantities of one bound `σ x[j] − b = s ≥ 0` with multiplier z ≥ 0: the
-/// iterate, its Newton step and the residuals r_p (primal) and r_c (complementarity).
+/// iterate, its Newton step, the residuals r_p (primal) and r_c (complementarity), and 1/s, 1/z
+/// (two divisions per bound and iteration instead of seven).
 #[derive(Debug, Clone, Copy, Default)]
 pub(super) struct Slack {
     pub s: f64,
@@ -41,20 +42,22 @@ pub(super) struct Slack {
     pub dz: f64,
     pub rp: f64,
     pub rc: f64,
+    pub inv_s: f64,
+    pub inv_z: f64,
 }
 
 impl Slack {
     /// The barrier's Hessian entry z/s on its state component.
     #[inline(always)]
     pub fn hessian(&self) -> f64 {
-        self.z / self.s
+        self.z * self.inv_s
     }
 
     /// The bound's term in the right-hand side of the reduced Newton system (gradient of the
     /// Lagrangian with r_p and r_c eliminated).
     #[inline(always)]
     pub fn gradient(&self, bd: &Bound) -> f64 {
-        bd.sigma * (-self.z + (self.z * self.rp + self.rc) / self.s)
+        bd.sigma * (-self.z + (self.z * self.rp + self.rc) * self.inv_s)
     }
 
     /// The bound's contribution −σz to the costate (dual residual).
@@ -148,6 +151,8 @@ pub(super) fn iterate<S: Newton>(
                 b.rp = bd.sigma * x[bd.j] - bd.b - b.s;
                 rp_max = rp_max.max(b.rp.abs());
                 gap += b.s * b.z;
+                b.inv_s = 1.0 / b.s;
+                b.inv_z = 1.0 / b.z;
             }
         }
         // the cone's own gap sᵀz is held to tol by itself: within the average μ it could keep
@@ -247,7 +252,7 @@ fn newton_step<S: Newton>(sys: &mut S, bounds: &[Bound], slacks: &mut [Slack], m
         let dx = sys.dx(i);
         for (bd, b) in bounds.iter().zip(stage) {
             b.ds = bd.sigma * dx[bd.j] + b.rp;
-            b.dz = -(b.z * b.ds + b.rc) / b.s;
+            b.dz = -(b.z * b.ds + b.rc) * b.inv_s;
         }
     }
     if let Some(c) = cone {
@@ -256,17 +261,26 @@ fn newton_step<S: Newton>(sys: &mut S, bounds: &[Bound], slacks: &mut [Slack], m
     }
 }
 
-/// Largest step in (0, 1] keeping s, z ≥ (1 − fraction)·current.
+/// Largest step in (0, 1] keeping s, z ≥ (1 − fraction)·current: `fraction / max(−Δs/s, −Δz/z)`,
+/// with neither a division nor a branch per bound (the branches on the sign of Δs and Δz were
+/// unpredictable), and four running maxima to keep the dependency chain short.
 #[inline(always)]
 fn step_length(slacks: &[Slack], fraction: f64) -> f64 {
-    let mut a: f64 = 1.0;
-    for b in slacks {
-        if b.ds < 0.0 {
-            a = a.min(-fraction * b.s / b.ds);
-        }
-        if b.dz < 0.0 {
-            a = a.min(-fraction * b.z / b.dz);
+    let mut worst = [0.0f64; 4];
+    let chunks = slacks.chunks_exact(4);
+    let rest = chunks.remainder();
+    for chunk in chunks {
+        for (m, b) in worst.iter_mut().zip(chunk) {
+            *m = m.max(-b.ds * b.inv_s).max(-b.dz * b.inv_z);
         }
     }
-    a
+    for b in rest {
+        worst[0] = worst[0].max(-b.ds * b.inv_s).max(-b.dz * b.inv_z);
+    }
+    let worst = worst[0].max(worst[1]).max(worst[2].max(worst[3]));
+    if worst <= fraction {
+        1.0
+    } else {
+        fraction / worst
+    }
 }
