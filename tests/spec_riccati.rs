@@ -92,9 +92,10 @@ fn riccati_closed_loops_match_the_golden_baselines() {
 #[test]
 fn the_warm_start_and_the_split_step_keep_the_iteration_counts_of_both_runs() {
     // Iterations per step over both Table III runs (spec/performance.md, "How it got here",
-    // items 13 and 16): measured mean 4.065, max 13. Without the separate primal and dual steps:
-    // 4.199 and 17; without the larger-of-two multipliers of the warm start as well: 4.602 and 16.
-    // The bounds sit between, with a margin of 0.085 in the mean for rounding-level changes.
+    // items 13, 16 and 17): measured mean 3.923, max 13. Without the predictor's fraction to the
+    // boundary: 4.065 and 13; without the separate primal and dual steps as well: 4.199 and 17;
+    // without the larger-of-two multipliers of the warm start as well: 4.602 and 16. The bounds
+    // sit between, with a margin of 0.077 in the mean for rounding-level changes.
     let opts = ReproduceOptions { contraction: false, backend: BackendKind::Riccati, ..ReproduceOptions::default() };
     let mut its = Vec::new();
     for row in &TABLE_III {
@@ -104,7 +105,7 @@ fn the_warm_start_and_the_split_step_keep_the_iteration_counts_of_both_runs() {
     let mean = its.iter().map(|&i| f64::from(i)).sum::<f64>() / its.len() as f64;
     let max = its.iter().copied().max().unwrap();
     eprintln!("{} steps: mean {mean:.3} iterations, max {max}", its.len());
-    assert!(mean <= 4.15, "mean {mean:.3} iterations per step");
+    assert!(mean <= 4.0, "mean {mean:.3} iterations per step");
     assert!(max <= 15, "max {max} iterations per step");
 }
 
