@@ -110,6 +110,26 @@ fn the_warm_start_and_the_split_step_keep_the_iteration_counts_of_both_runs() {
 }
 
 #[test]
+fn the_horizon_sweep_keeps_every_qp_in_the_riccati_iterations() {
+    // The bench's horizon sweep, (10, 10) at N = 100: without the floor on the centring target
+    // (spec/performance.md, "How it got here", item 18) two steps (k = 665 and 671) ended in a
+    // failed pivot, with z/s at 1e22-1e26 while the dual residual sat at 1.6× its tolerance,
+    // and went to Clarabel.
+    let path = reference_path();
+    let sim = SimulationSettings::nominal(Discretisation::Zoh);
+    let opts = ReproduceOptions { contraction: false, backend: BackendKind::Riccati, ..ReproduceOptions::default() };
+    let s = ControllerSettings { horizon: 100, ..settings_for(&TABLE_III[0], &opts) };
+    let run = mpcc::simulation::simulate(&path, &sim, &s).unwrap();
+    let handed: Vec<usize> = run.log[..run.summary.steps]
+        .iter()
+        .filter(|r| r.qp_solver == Some(BackendKind::Clarabel))
+        .map(|r| r.k)
+        .collect();
+    assert!(handed.is_empty(), "QPs handed to Clarabel at k = {handed:?}");
+    assert_eq!(run.summary.solver_failures, 0);
+}
+
+#[test]
 fn riccati_iteration_cap_is_an_outcome() {
     let path = reference_path();
     let sim = SimulationSettings::nominal(Discretisation::Zoh);

@@ -93,9 +93,11 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
     let own: Vec<&Qcqp> = seen.iter().filter(|q| q.solver == BackendKind::Riccati).collect();
     for (k, q) in seen.iter().enumerate() {
         assert!(q.status.is_usable(), "QCQP {k}: {q:?}");
-        // the issue's bound on the first input; measured max 9.7e-7 A (both solutions are optimal
-        // to KKT ≤ 1e-13: the first input of (20) is this weakly determined). The second starts
-        // are not the worst: ≤ 6.5e-7 A over the 12 starts above.
+        // the issue's bound on the first input; measured max 6.8e-7 A (both solutions are optimal
+        // to KKT ≤ 1e-13: the first input of (20) is this weakly determined). Over 12 starts with
+        // θ₀ moved by ±1e-12 to 2e-11 mm, one start reached 1.2e-6 A (two did before the floor on
+        // the centring target; spec/performance.md, item 18): the bound is at the reference's own
+        // spread, and this start is the one the issue names.
         assert!(q.du <= 1e-6, "QCQP {k}: {q:?}");
         // the acceptance residual of the Clarabel backend (ACCEPT_KKT), on the staged QCQP
         // rebuilt from the problem's data, with the cone's multipliers
@@ -103,22 +105,24 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
         // (20) holds to its scaled tolerance: rhs ~ 1e4, tol 1e-10 relative to the scaled rows
         assert!(q.excess <= 1e-8, "QCQP {k}: {q:?}");
     }
-    // The fallback (Clarabel) is the exception: 6 of 100 here (failed Cholesky pivots where the
+    // The fallback (Clarabel) is the exception: 1 of 100 here (failed Cholesky pivots where the
     // cone's NT Hessian reaches 1e17 near the optimum, iteration caps while the cone's gap stalls
     // at ~1e-10; spec/performance.md). The count is chaotic at that floor: starting θ₀ ±1e-12 to
-    // 2e-11 mm away gave 5-11 fallbacks over 12 starts, so 12 is the bound, not the count at this
-    // one start. Without the second start from the QP's iterate it was 5-17, and 13 here.
-    assert!(own.len() * 100 >= 88 * seen.len(), "{} of {} by the Riccati backend", own.len(), seen.len());
-    // the second start rescues QCQPs whose first start failed: 7 of the 10 started twice here
+    // 2e-11 mm away gave 0-4 fallbacks over 12 starts, so 6 is the bound, not the count at this
+    // one start. Without the floor on the cone's centring target it was 10 here (2-12 over the
+    // starts); without the second start from the QP's iterate, 13 (session 8).
+    assert!(own.len() * 100 >= 94 * seen.len(), "{} of {} by the Riccati backend", own.len(), seen.len());
+    // the second start rescues QCQPs whose first start failed: 1 of the 2 started twice here
     let rescued = own.iter().filter(|q| q.retried).count();
     assert!(rescued >= 1, "no QCQP was solved by its second start");
     assert_eq!(run.summary.qcqp_by_clarabel, seen.len() - own.len());
     // measured max 3e-12
     let mut its: Vec<u32> = own.iter().map(|q| q.iterations).collect();
     its.sort_unstable();
-    // Each QCQP starts from the previous step's QCQP, shifted: median 10 iterations (23 when it
+    // Each QCQP starts from the previous step's QCQP, shifted: median 9 iterations (23 when it
     // started from its own QP's iterate, which sits on the bounds the cone moves). Over the 12
-    // perturbed starts above the median was 9-11.5; 12 is over that spread and under 23.
+    // perturbed starts above the median was 8-11.5 in sessions 8-9; 12 is over that spread and
+    // under 23.
     assert!(its[its.len() / 2] <= 12, "median {} iterations", its[its.len() / 2]);
     // The QP before each QCQP starts from the previous step's QP, not from its QCQP (the cone
     // holds that plan away from the QP's optimum): median 4 iterations, as on plain steps

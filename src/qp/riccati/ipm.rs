@@ -9,6 +9,12 @@ use super::cone::SocSlack;
 /// μ must fall to `MU_FACTOR · tol`: 1e-1 keeps the first input within 5e-7 A of the condensed
 /// QP (at 1e1 it drifts to 7e-6 A for a 4 % gain in speed; spec/performance.md).
 pub(super) const MU_FACTOR: f64 = 1e-1;
+/// The corrector's centring target σμ is at least `SIGMA_MU_FLOOR` times μ's target in a QP, and
+/// `SIGMA_MU_FLOOR_CONE` times it in a QCQP (20). For QPs 0.1 and 0.01 gave the same iterations;
+/// for the QCQP 0.1 moved a first input 1.6e-6 A from Clarabel's, 0.001 and 0.03 left more
+/// QCQPs to Clarabel than 0.01 (spec/performance.md, item 18).
+const SIGMA_MU_FLOOR: f64 = 0.1;
+const SIGMA_MU_FLOOR_CONE: f64 = 0.01;
 /// Warm start: slacks and multipliers are floored at `FLOOR`, and every multiplier is raised so
 /// that `s z ≥ MU_WARM`: without the second floor the shifted multipliers of inactive bounds
 /// (~1e-13) leave the start badly off-centre, and the steps where the active set changes took
@@ -207,7 +213,13 @@ pub(super) fn iterate<S: Newton>(
         let (pa, da) = step_lengths(slacks, 1.0, cone.as_deref().map(|c| c.step_length(1.0)));
         let mut gap_aff: f64 = slacks.iter().map(|b| (b.s + pa * b.ds) * (b.z + da * b.dz)).sum();
         gap_aff += cone.as_deref().map_or(0.0, |c| c.gap_at(pa));
+        // Mehrotra's centring, but never aimed far below μ's target: past it, the
+        // iterations only drive z/s towards 1e22-1e26 while the dual residual sits at its
+        // rounding floor, until a pivot fails (the horizon sweep at N = 100 handed two steps to
+        // Clarabel so), and a QCQP's cone stalls there (spec/performance.md, item 18)
         let sigma = (gap_aff / gap).powi(3).clamp(0.0, 1.0);
+        let floor = if cone.is_some() { SIGMA_MU_FLOOR_CONE } else { SIGMA_MU_FLOOR };
+        let sigma = sigma.max(floor * tol * MU_FACTOR / mu);
         // corrector: r_c = s∘z + Δs_aff∘Δz_aff − σμ
         for b in slacks.iter_mut() {
             b.rc = b.s * b.z + b.ds * b.dz - sigma * mu;
