@@ -207,21 +207,21 @@ impl QpBackend for RiccatiBackend {
     }
 
     fn solve_into(&mut self, problem: &MpcProblem, out: &mut QpSolution) {
-        let structure = if XyStages::applies(problem) { Structure::Xy } else { Structure::Dense };
         let n = problem.horizon();
         let mut bounds = std::mem::take(&mut self.bounds);
         let mut x0 = std::mem::take(&mut self.x0);
-        let resized = match structure {
-            Structure::Xy => {
+        // the XY structure when the model has its shape (checked once, by the load)
+        let (structure, resized) = match self.xy.load(problem) {
+            Some(resized) => {
                 xy::stage_bounds(problem, &mut bounds);
                 x0.clear();
                 x0.extend_from_slice(&XyStages::initial_state(problem));
-                self.xy.load(problem)
+                (Structure::Xy, resized)
             }
-            Structure::Dense => {
+            None => {
                 dense::stage_bounds(problem, &mut bounds);
                 DenseStages::initial_state(problem, &mut x0);
-                self.dense.load(problem)
+                (Structure::Dense, self.dense.load(problem))
             }
         };
         let nb = bounds.len();

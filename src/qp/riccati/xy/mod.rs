@@ -41,9 +41,11 @@ impl XyStages {
         Dynamics::from_model(&problem.model).is_some()
     }
 
-    /// Loads the problem's data, resizing for its horizon (returns true if it resized, which makes
-    /// the previous iterate unusable).
-    pub fn load(&mut self, problem: &MpcProblem) -> bool {
+    /// Loads the problem's data, resizing for its horizon: None (and nothing loaded) unless the
+    /// problem has the XY table's shape, else whether it resized, which makes the previous iterate
+    /// unusable.
+    pub fn load(&mut self, problem: &MpcProblem) -> Option<bool> {
+        let dynamics = Dynamics::from_model(&problem.model)?;
         let n = problem.horizon();
         let resized = self.n != n || self.x.len() != n + 1;
         if resized {
@@ -60,9 +62,7 @@ impl XyStages {
                 ..XyStages::default()
             };
         }
-        if let Some(d) = Dynamics::from_model(&problem.model) {
-            self.dynamics = d;
-        }
+        self.dynamics = dynamics;
         let r = &problem.weights.r;
         for a in 0..NW {
             for b in 0..NW {
@@ -84,7 +84,7 @@ impl XyStages {
             }
             qg[PTH] -= problem.weights.q_theta;
         }
-        resized
+        Some(resized)
     }
 
     /// x_0 from the problem, permuted.
