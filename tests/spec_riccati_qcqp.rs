@@ -63,8 +63,8 @@ impl QpBackend for Twin {
 }
 
 /// The binding reference run (configs/contraction_binding.toml) on the Riccati backend, with its
-/// QCQPs compared; and the run.
-fn binding_run_compared() -> (Vec<Qcqp>, mpcc::simulation::RunResult) {
+/// QCQPs compared; and the run. `theta_offset` moves θ₀ (mm) from the path's start.
+fn binding_run_compared(theta_offset: f64) -> (Vec<Qcqp>, mpcc::simulation::RunResult) {
     let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/contraction_binding.toml");
     let cfg = RunConfig::read(&file).unwrap();
     let path = cfg.path.build().unwrap();
@@ -80,14 +80,14 @@ fn binding_run_compared() -> (Vec<Qcqp>, mpcc::simulation::RunResult) {
     };
     let c = Controller::new(path.as_ref(), model.clone(), cfg.controller.clone()).unwrap().with_backend(Box::new(twin));
     let opts = RunOptions { ts: cfg.ts(), ..RunOptions::default() };
-    let run = ClosedLoop::new(c, Plant::nominal(&model), opts, xi0, th0).unwrap().run();
+    let run = ClosedLoop::new(c, Plant::nominal(&model), opts, xi0, th0 + theta_offset).unwrap().run();
     let seen = seen.lock().unwrap().clone();
     (seen, run)
 }
 
 #[test]
 fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
-    let (seen, run) = binding_run_compared();
+    let (seen, run) = binding_run_compared(0.0);
     assert_eq!(seen.len(), run.summary.qcqp_solves);
     assert!(seen.len() >= 100, "{} QCQPs", seen.len());
     let own: Vec<&Qcqp> = seen.iter().filter(|q| q.solver == BackendKind::Riccati).collect();
@@ -112,9 +112,16 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
     // one start. Without the floor on the cone's centring target it was 10 here (2-12 over the
     // starts); without the second start from the QP's iterate, 13 (session 8).
     assert!(own.len() * 100 >= 94 * seen.len(), "{} of {} by the Riccati backend", own.len(), seen.len());
-    // the second start rescues QCQPs whose first start failed: 1 of the 2 started twice here
+    // the second start rescues QCQPs whose first start failed: 1 of the 2 started twice here,
+    // and more on the starts θ₀ ± 1e-12 mm (which QCQPs need it is as chaotic as the fallbacks,
+    // so the three starts are counted together)
     let rescued = own.iter().filter(|q| q.retried).count();
-    assert!(rescued >= 1, "no QCQP was solved by its second start");
+    let rescued_near: usize = [1e-12, -1e-12]
+        .iter()
+        .map(|&d| binding_run_compared(d).0.iter().filter(|q| q.solver == BackendKind::Riccati && q.retried).count())
+        .sum();
+    eprintln!("rescued by the second start: {rescued} here, {rescued_near} on θ₀ ± 1e-12 mm");
+    assert!(rescued + rescued_near >= 1, "no QCQP was solved by its second start on three starts");
     assert_eq!(run.summary.qcqp_by_clarabel, seen.len() - own.len());
     // measured max 3e-12
     let mut its: Vec<u32> = own.iter().map(|q| q.iterations).collect();
