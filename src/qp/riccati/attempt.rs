@@ -26,24 +26,14 @@ impl RiccatiBackend {
         let run = Run { bounds, cone, start, cone_warm: self.cone_warm, settings: &settings, theta_scale };
         match structure {
             Structure::Xy => {
-                let x0: [f64; 12] = std::array::from_fn(|i| x0[i]);
                 #[cfg(target_arch = "x86_64")]
                 if self.simd == Simd::Avx2 {
                     // SAFETY: `Simd::Avx2` is set only where the CPU was detected to have AVX2 and FMA.
-                    return unsafe { run_xy_avx2(&mut self.xy, &mut self.slacks, &x0, run) };
+                    return unsafe { run_xy_avx2(&mut self.xy, &mut self.slacks, x0, run) };
                 }
-                run_xy(&mut self.xy, &mut self.slacks, &x0, run)
+                run_on(&mut self.xy, &mut self.slacks, x0, run)
             }
-            Structure::Dense => {
-                let Run { bounds, mut cone, start, cone_warm, settings, theta_scale } = run;
-                self.dense.rollout(x0, start.warm, start.shift);
-                ipm::start(&self.dense, bounds, &mut self.slacks, start.warm, start.shift);
-                if let Some(c) = cone.as_mut() {
-                    c.start(Newton::x(&self.dense, c.stage), cone_warm);
-                }
-                let dual_scale = self.dense.dual_scale();
-                ipm::iterate(&mut self.dense, bounds, &mut self.slacks, cone, settings, theta_scale, dual_scale)
-            }
+            Structure::Dense => run_on(&mut self.dense, &mut self.slacks, x0, run),
         }
     }
 }
@@ -66,24 +56,25 @@ struct Run<'a> {
     theta_scale: f64,
 }
 
-/// The XY structure's run: the rollout, the start and the iterations, all in one build, so that
-/// every product with F is fused the same way (the builds are bit-identical; tested).
+/// A run on either structure: the rollout, the start and the iterations. Inlined, so that the XY
+/// structure's run is compiled whole into each vector build and every product with F is fused the
+/// same way (the builds are bit-identical; tested).
 #[inline(always)]
-fn run_xy(xy: &mut XyStages, slacks: &mut [Slack], x0: &[f64; 12], run: Run) -> (QpStatus, u32) {
+fn run_on<S: Newton>(sys: &mut S, slacks: &mut [Slack], x0: &[f64], run: Run) -> (QpStatus, u32) {
     let Run { bounds, mut cone, start, cone_warm, settings, theta_scale } = run;
-    xy.rollout(x0, start.warm, start.shift);
-    ipm::start(xy, bounds, slacks, start.warm, start.shift);
+    sys.rollout(x0, start.warm, start.shift);
+    ipm::start(sys, bounds, slacks, start.warm, start.shift);
     if let Some(c) = cone.as_mut() {
-        c.start(Newton::x(xy, c.stage), cone_warm);
+        c.start(sys.x(c.stage), cone_warm);
     }
-    let dual_scale = xy.dual_scale();
-    ipm::iterate(xy, bounds, slacks, cone, settings, theta_scale, dual_scale)
+    let dual_scale = sys.dual_scale();
+    ipm::iterate(sys, bounds, slacks, cone, settings, theta_scale, dual_scale)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn run_xy_avx2(xy: &mut XyStages, slacks: &mut [Slack], x0: &[f64; 12], run: Run) -> (QpStatus, u32) {
-    run_xy(xy, slacks, x0, run)
+fn run_xy_avx2(xy: &mut XyStages, slacks: &mut [Slack], x0: &[f64], run: Run) -> (QpStatus, u32) {
+    run_on(xy, slacks, x0, run)
 }
 
 /// A copy of an iterate of the iterations: every stage's increments and the bounds' slacks (the

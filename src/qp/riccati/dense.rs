@@ -131,24 +131,6 @@ impl DenseStages {
         out.push(problem.v_prev);
     }
 
-    /// x_0, and the rollout of the previous increments shifted by `shift` (or of w = 0).
-    pub fn rollout(&mut self, x0: &[f64], warm: bool, shift: usize) {
-        let (n, ns, nw) = (self.n, self.ns, self.nw);
-        self.x[..ns].copy_from_slice(x0);
-        for i in 0..n {
-            for r in 0..nw {
-                self.w[i * nw + r] = if warm && i + shift < n { self.w[(i + shift) * nw + r] } else { 0.0 };
-            }
-            let (head, tail) = self.x.split_at_mut((i + 1) * ns);
-            step(&self.f, ns, &self.w_at, &head[i * ns..], &self.w[i * nw..(i + 1) * nw], &mut tail[..ns]);
-        }
-    }
-
-    /// 1 + max |q_i|.
-    pub fn dual_scale(&self) -> f64 {
-        1.0 + self.qg[self.ns..].iter().fold(0.0, |m: f64, v| m.max(v.abs()))
-    }
-
     /// Writes the solution into `out`.
     pub fn write_solution(&self, problem: &MpcProblem, out: &mut super::super::QpSolution) {
         let lay = super::super::StageLayout::of(problem);
@@ -241,6 +223,22 @@ fn apply_t(f: &[f64], ns: usize, v: &[f64], out: &mut [f64]) {
 }
 
 impl Newton for DenseStages {
+    fn rollout(&mut self, x0: &[f64], warm: bool, shift: usize) {
+        let (n, ns, nw) = (self.n, self.ns, self.nw);
+        self.x[..ns].copy_from_slice(x0);
+        for i in 0..n {
+            for r in 0..nw {
+                self.w[i * nw + r] = if warm && i + shift < n { self.w[(i + shift) * nw + r] } else { 0.0 };
+            }
+            let (head, tail) = self.x.split_at_mut((i + 1) * ns);
+            step(&self.f, ns, &self.w_at, &head[i * ns..], &self.w[i * nw..(i + 1) * nw], &mut tail[..ns]);
+        }
+    }
+
+    fn dual_scale(&self) -> f64 {
+        1.0 + self.qg[self.ns..].iter().fold(0.0, |m: f64, v| m.max(v.abs()))
+    }
+
     fn stages(&self) -> usize {
         self.n
     }

@@ -77,6 +77,11 @@ impl Slack {
 /// x_{i+1}; the iterates satisfy the dynamics exactly (they start from a rollout and every Newton
 /// step satisfies the same, linear, dynamics).
 pub(super) trait Newton {
+    /// x_0 (permuted as the structure's stage vector), and the rollout of the previous iterate's
+    /// increments shifted by `shift` stages (or of w = 0 when `warm` is false).
+    fn rollout(&mut self, x0: &[f64], warm: bool, shift: usize);
+    /// 1 + max |q_i|: the scale of the dual tolerance.
+    fn dual_scale(&self) -> f64;
     /// N.
     fn stages(&self) -> usize;
     /// The state x_{i+1} seen by the bounds of stage i.

@@ -97,23 +97,6 @@ impl XyStages {
         std::array::from_fn(|p| natural[PERM[p]])
     }
 
-    /// The initial point: x_0, and the rollout of the previous iterate's increments shifted by
-    /// `shift` stages (or of w = 0 when `warm` is false).
-    #[inline(always)]
-    pub fn rollout(&mut self, x0: &V, warm: bool, shift: usize) {
-        let n = self.n;
-        self.x[0] = *x0;
-        for i in 0..n {
-            self.w[i] = if warm && i + shift < n { self.w[i + shift] } else { [0.0; NW] };
-            self.x[i + 1] = self.dynamics.step(&self.x[i], &self.w[i]);
-        }
-    }
-
-    /// 1 + max |q_i|: the scale of the dual tolerance.
-    pub fn dual_scale(&self) -> f64 {
-        1.0 + self.qg[1..=self.n].iter().flatten().fold(0.0, |m: f64, v| m.max(v.abs()))
-    }
-
     /// Writes the solution into the staged vectors of `out`.
     pub fn write_solution(&self, problem: &MpcProblem, out: &mut crate::qp::QpSolution) {
         let lay = crate::qp::StageLayout::of(problem);
@@ -207,6 +190,20 @@ pub(super) fn stage_bounds(problem: &MpcProblem, out: &mut Vec<Bound>) {
 }
 
 impl Newton for XyStages {
+    #[inline(always)]
+    fn rollout(&mut self, x0: &[f64], warm: bool, shift: usize) {
+        let n = self.n;
+        self.x[0] = std::array::from_fn(|p| x0[p]);
+        for i in 0..n {
+            self.w[i] = if warm && i + shift < n { self.w[i + shift] } else { [0.0; NW] };
+            self.x[i + 1] = self.dynamics.step(&self.x[i], &self.w[i]);
+        }
+    }
+
+    fn dual_scale(&self) -> f64 {
+        1.0 + self.qg[1..=self.n].iter().flatten().fold(0.0, |m: f64, v| m.max(v.abs()))
+    }
+
     #[inline(always)]
     fn stages(&self) -> usize {
         self.n
