@@ -3,19 +3,33 @@
 //! rounding-level offsets, with the iterations of each QCQP (20) and of the QP (14) solved just
 //! before it, and the QCQPs handed to Clarabel. The fallback count is chaotic at the cone's
 //! rounding floor, so one start cannot compare two builds; this prints twelve.
-//! Run: `cargo run --release --example qcqp_iterations` (12 closed loops, ~5 s).
+//! Run: `cargo run --release --example qcqp_iterations` (12 closed loops, ~5 s). With
+//! `-- --vs-clarabel` every QCQP is also solved by Clarabel, and a last column gives the largest
+//! |u₀ − u₀(Clarabel)| of each start (spec/performance.md, item 18; ~20 s).
 use mpcc::config::RunConfig;
 use mpcc::controller::Controller;
-use mpcc::qp::{BackendKind, MpcProblem, QpBackend, QpSolution, RiccatiBackend};
+use mpcc::qp::{BackendKind, ClarabelBackend, MpcProblem, QpBackend, QpSolution, RiccatiBackend};
 use mpcc::simulation::{rest_at_start, ClosedLoop, Plant, RunOptions};
 use std::sync::{Arc, Mutex};
 
-/// Per QCQP: the preceding QP's iterations, the QCQP's, whether Clarabel solved it, and whether
-/// the backend started it a second time.
-type Seen = Arc<Mutex<Vec<(u32, u32, bool, bool)>>>;
+/// One QCQP of a run.
+#[derive(Debug, Clone, Copy)]
+struct Qcqp {
+    /// The iterations of the QP solved just before it, and its own.
+    qp_iterations: u32,
+    iterations: u32,
+    by_clarabel: bool,
+    /// Whether the backend started it a second time.
+    retried: bool,
+    /// |u₀ − u₀(Clarabel)| (A), when Clarabel solves it beside.
+    du: f64,
+}
+
+type Seen = Arc<Mutex<Vec<Qcqp>>>;
 
 struct Recorder {
     riccati: RiccatiBackend,
+    clarabel: Option<ClarabelBackend>,
     last_qp: u32,
     seen: Seen,
 }
@@ -33,13 +47,14 @@ impl QpBackend for Recorder {
         let retries = self.riccati.qcqp_retries();
         self.riccati.solve_into(p, out);
         if p.contraction.is_some() {
-            let retried = self.riccati.qcqp_retries() > retries;
-            self.seen.lock().unwrap().push((
-                self.last_qp,
-                out.iterations,
-                out.solver == BackendKind::Clarabel,
-                retried,
-            ));
+            let du = self.clarabel.as_mut().map_or(f64::NAN, |c| (&c.solve(p).plan.u[0] - &out.plan.u[0]).norm());
+            self.seen.lock().unwrap().push(Qcqp {
+                qp_iterations: self.last_qp,
+                iterations: out.iterations,
+                by_clarabel: out.solver == BackendKind::Clarabel,
+                retried: self.riccati.qcqp_retries() > retries,
+                du,
+            });
         } else {
             self.last_qp = out.iterations;
         }
@@ -59,36 +74,45 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() -> Result<(), String> {
+    let vs_clarabel = std::env::args().any(|a| a == "--vs-clarabel");
     let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/contraction_binding.toml");
     let cfg = RunConfig::read(&file).map_err(|e| e.to_string())?;
     let path = cfg.path.build().map_err(|e| e.to_string())?;
     let model = cfg.controller_model().map_err(|e| e.to_string())?;
+    let (extra, rule) = if vs_clarabel { (" worst \\|Δu₀\\| (A) |", "---|") } else { ("", "") };
     println!(
         "| θ₀ offset (mm) | QCQPs | QP before: median, mean its | QCQP median its | QP + QCQP median its | \
-         started twice | by Clarabel |"
+         started twice | by Clarabel |{extra}"
     );
-    println!("|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|{rule}");
     for offset in [0.0, 1e-12, -1e-12, 2e-12, -2e-12, 3e-12, -3e-12, 5e-12, -5e-12, 1e-11, -1e-11, 2e-11] {
         let (xi0, th0) = rest_at_start(path.as_ref(), &model);
         let seen = Seen::default();
-        let recorder = Recorder { riccati: RiccatiBackend::new(cfg.controller.solver), last_qp: 0, seen: seen.clone() };
+        let recorder = Recorder {
+            riccati: RiccatiBackend::new(cfg.controller.solver),
+            clarabel: vs_clarabel.then(|| ClarabelBackend::new(cfg.controller.solver)),
+            last_qp: 0,
+            seen: seen.clone(),
+        };
         let c = Controller::new(path.as_ref(), model.clone(), cfg.controller.clone())
             .map_err(|e| e.to_string())?
             .with_backend(Box::new(recorder));
         let opts = RunOptions { ts: cfg.ts(), ..RunOptions::default() };
         ClosedLoop::new(c, Plant::nominal(&model), opts, xi0, th0 + offset).map_err(|e| e.to_string())?.run();
         let seen = seen.lock().unwrap().clone();
-        let qp: Vec<f64> = seen.iter().map(|s| f64::from(s.0)).collect();
-        let own: Vec<&(u32, u32, bool, bool)> = seen.iter().filter(|s| !s.2).collect();
+        let qp: Vec<f64> = seen.iter().map(|s| f64::from(s.qp_iterations)).collect();
+        let own: Vec<&Qcqp> = seen.iter().filter(|s| !s.by_clarabel).collect();
+        let worst = seen.iter().map(|s| s.du).fold(0.0, f64::max);
         println!(
-            "| {offset:e} | {} | {}, {:.1} | {} | {} | {} | {} |",
+            "| {offset:e} | {} | {}, {:.1} | {} | {} | {} | {} |{}",
             seen.len(),
             median(qp.clone()),
             qp.iter().sum::<f64>() / qp.len().max(1) as f64,
-            median(own.iter().map(|s| f64::from(s.1)).collect()),
-            median(own.iter().map(|s| f64::from(s.0 + s.1)).collect()),
-            seen.iter().filter(|s| s.3).count(),
-            seen.len() - own.len()
+            median(own.iter().map(|s| f64::from(s.iterations)).collect()),
+            median(own.iter().map(|s| f64::from(s.qp_iterations + s.iterations)).collect()),
+            seen.iter().filter(|s| s.retried).count(),
+            seen.len() - own.len(),
+            if vs_clarabel { format!(" {worst:.3e} |") } else { String::new() }
         );
     }
     Ok(())
