@@ -252,15 +252,15 @@ impl Newton for XyStages {
                 break; // P_0 is not needed: x_0 is fixed
             }
             // only the lower block triangle and the diagonal blocks: all `congruence` reads
-            let y = f.y;
+            let y = &f.y;
             for c in 0..NA {
-                downdate::<0>(&mut p[c], &h[c], &y, c);
+                downdate::<0>(&mut p[c], &h[c], y, c);
             }
             for c in NA..PTH {
-                downdate::<NA>(&mut p[c], &h[c], &y, c);
+                downdate::<NA>(&mut p[c], &h[c], y, c);
             }
             for c in PTH..NS {
-                downdate::<PTH>(&mut p[c], &h[c], &y, c);
+                downdate::<PTH>(&mut p[c], &h[c], y, c);
             }
             self.add_stage_hessian(i, &mut p, bounds, slacks, cone);
         }
