@@ -93,11 +93,11 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
     let own: Vec<&Qcqp> = seen.iter().filter(|q| q.solver == BackendKind::Riccati).collect();
     for (k, q) in seen.iter().enumerate() {
         assert!(q.status.is_usable(), "QCQP {k}: {q:?}");
-        // the issue's bound on the first input; measured max 6.8e-7 A (both solutions are optimal
-        // to KKT ≤ 1e-13: the first input of (20) is this weakly determined). Over 12 starts with
-        // θ₀ moved by ±1e-12 to 2e-11 mm, one start reached 1.2e-6 A (two did before the floor on
-        // the centring target; spec/performance.md, item 18): the bound is at the reference's own
-        // spread, and this start is the one the issue names.
+        // the issue's bound on the first input; measured max 7.2e-7 A (both solutions are optimal
+        // to KKT ≤ 1e-12: the first input of (20) is this weakly determined). Over 12 starts with
+        // θ₀ moved by ±1e-12 to 2e-11 mm, two starts reached 1.05e-6 and 1.13e-6 A (one reached
+        // 1.20e-6 A with the cone's gap held to 1 × tol; spec/performance.md, items 18 and 20):
+        // the bound is at the reference's own spread, and this start is the one the issue names.
         assert!(q.du <= 1e-6, "QCQP {k}: {q:?}");
         // the acceptance residual of the Clarabel backend (ACCEPT_KKT), on the staged QCQP
         // rebuilt from the problem's data, with the cone's multipliers
@@ -105,15 +105,15 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
         // (20) holds to its scaled tolerance: rhs ~ 1e4, tol 1e-10 relative to the scaled rows
         assert!(q.excess <= 1e-8, "QCQP {k}: {q:?}");
     }
-    // The fallback (Clarabel) is the exception: 1 of 100 here (failed Cholesky pivots where the
-    // cone's NT Hessian reaches 1e17 near the optimum, iteration caps while the cone's gap stalls
-    // at ~1e-10; spec/performance.md). The count is chaotic at that floor: starting θ₀ ±1e-12 to
-    // 2e-11 mm away gave 0-4 fallbacks over 12 starts, so 6 is the bound, not the count at this
-    // one start. Without the floor on the cone's centring target it was 10 here (2-12 over the
-    // starts); without the second start from the QP's iterate, 13 (session 8).
-    assert!(own.len() * 100 >= 94 * seen.len(), "{} of {} by the Riccati backend", own.len(), seen.len());
-    // the second start rescues QCQPs whose first start failed: 1 of the 2 started twice here,
-    // and more on the starts θ₀ ± 1e-12 mm (which QCQPs need it is as chaotic as the fallbacks,
+    // The fallback (Clarabel) is the exception: none of 100 here (iteration caps while the cone's
+    // gap stalls at 3e-10 to 7e-10, where its NT Hessian reaches 1e17 near the optimum;
+    // spec/performance.md, item 20). The count is chaotic at that floor: starting θ₀ ±1e-12 to
+    // 2e-11 mm away gave 0-2 fallbacks over 12 starts, so 3 is the bound, not the count at this
+    // one start. With the cone's gap held to 1 × tol it was 0-4 (1 here); without the floor on the
+    // cone's centring target 2-12; without the second start from the QP's iterate, 13 here.
+    assert!(own.len() * 100 >= 97 * seen.len(), "{} of {} by the Riccati backend", own.len(), seen.len());
+    // the second start rescues QCQPs whose first start failed: the 1 started twice here,
+    // and 1 on the starts θ₀ ± 1e-12 mm (which QCQPs need it is as chaotic as the fallbacks,
     // so the three starts are counted together)
     let rescued = own.iter().filter(|q| q.retried).count();
     let rescued_near: usize = [1e-12, -1e-12]
@@ -126,11 +126,11 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
     // measured max 3e-12
     let mut its: Vec<u32> = own.iter().map(|q| q.iterations).collect();
     its.sort_unstable();
-    // Each QCQP starts from the previous step's QCQP, shifted: median 9 iterations (23 when it
+    // Each QCQP starts from the previous step's QCQP, shifted: median 8 iterations (23 when it
     // started from its own QP's iterate, which sits on the bounds the cone moves). Over the 12
-    // perturbed starts above the median was 8-11.5 in sessions 8-9; 12 is over that spread and
-    // under 23.
-    assert!(its[its.len() / 2] <= 12, "median {} iterations", its[its.len() / 2]);
+    // perturbed starts above the median is 7-8; it was 9 on every start with the cone's gap held
+    // to 1 × tol (item 20), which this bound rejects.
+    assert!(its[its.len() / 2] <= 8, "median {} iterations", its[its.len() / 2]);
     // The QP before each QCQP starts from the previous step's QP, not from its QCQP (the cone
     // holds that plan away from the QP's optimum): median 4 iterations, as on plain steps
     // (spec/performance.md); started from the QCQP it took 19-20.

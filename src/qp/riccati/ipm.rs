@@ -21,6 +21,13 @@ const SIGMA_MU_FLOOR_CONE: f64 = 0.01;
 /// up to 18 iterations (spec/performance.md has the sweep that chose both values).
 const FLOOR: f64 = 1e-4;
 const MU_WARM: f64 = 3e-4;
+/// The cone's own duality gap must fall to `CONE_GAP_FACTOR · tol`. Near (20)'s optimum its NT
+/// Hessian reaches 1e17, the Newton steps lose their last digits, and the gap stalls at 3e-10 to
+/// 7e-10 on the QCQPs that fail: at 1 × tol, reaching it was luck (1.58 fallbacks per 100 QCQPs
+/// over the 12 starts of `examples/qcqp_iterations`, 9 iterations median); at 3, 0.83 and 8, with
+/// the worst |Δu₀| against Clarabel 1.13e-6 A instead of 1.20e-6; at 5, 0.33 but |Δu₀| > 1e-6 A on
+/// 8 of the 12 starts (spec/performance.md, item 20).
+const CONE_GAP_FACTOR: f64 = 3.0;
 /// The fraction to the boundary is `1 − ETA_SLOPE·μ`, clamped to [0.99, 1 − 1e-6].
 const ETA_SLOPE: f64 = 1e2;
 /// The cone's fraction to the boundary is at most this: its distance to the boundary,
@@ -166,8 +173,8 @@ pub(super) fn iterate<S: Newton>(
                 b.inv_z = 1.0 / b.z;
             }
         }
-        // the cone's own gap sᵀz is held to tol by itself: within the average μ it could keep
-        // (20) slack by ~1e-9, which moved the first input by up to 1.9e-6 A
+        // the cone's own gap sᵀz is held to `CONE_GAP_FACTOR`·tol by itself: within the average
+        // μ it could keep (20) slack by ~1e-9, which moved the first input by up to 1.9e-6 A
         let mut cone_gap = 0.0;
         if let Some(c) = cone.as_deref_mut() {
             let (r, g) = c.residual(sys.x(c.stage));
@@ -181,7 +188,7 @@ pub(super) fn iterate<S: Newton>(
             break;
         }
         // the dual residual costs a backward pass: evaluate it only once the cheap tests pass
-        if rp_max <= tol * theta_scale && mu <= tol * MU_FACTOR && cone_gap <= tol {
+        if rp_max <= tol * theta_scale && mu <= tol * MU_FACTOR && cone_gap <= CONE_GAP_FACTOR * tol {
             if let Some(c) = cone.as_deref_mut() {
                 c.set_multiplier();
             }
