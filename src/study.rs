@@ -116,7 +116,7 @@ pub fn sweep_csv(points: &[SweepPoint]) -> String {
         let tt = s.traversal_time.map_or(String::new(), |x| format!("{x:?}"));
         let lost = s.path_lost_at.map_or(String::new(), |k| k.to_string());
         csv.push_str(&format!(
-            "{:?},{:?},{:?},{:?},{tt},{:?},{:?},{lost},{},{},{},{}\n",
+            "{:?},{:?},{:?},{},{tt},{:?},{:?},{lost},{},{},{},{}\n",
             p.q_c,
             p.q_theta,
             p.v_max,
@@ -169,7 +169,7 @@ pub fn robustness_markdown(rows: &[RobustnessRow]) -> String {
             cells.push(r.summary.traversal_time.map_or("—".into(), |t| format!("{t:.3}")));
             statuses.push(match r.status {
                 RunStatus::Completed => "Completed".to_string(),
-                ref other => format!("{other:?} (θ stalled at {:.3} mm)", r.log.last().map_or(f64::NAN, |l| l.theta)),
+                ref other => format!("{other} (θ stalled at {:.3} mm)", r.log.last().map_or(f64::NAN, |l| l.theta)),
             });
         }
         s.push_str(&format!("| {} | {} | {} |\n", row.case, cells.join(" | "), statuses.join(", ")));

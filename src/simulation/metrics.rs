@@ -82,6 +82,20 @@ pub enum RunStatus {
     },
 }
 
+impl std::fmt::Display for RunStatus {
+    /// The variant's name, and where the run stopped: one token without commas, so that it is a
+    /// single cell of `sweep.csv` (the Debug form of `NonFinite { location, k }` has a comma).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunStatus::Completed => f.write_str("Completed"),
+            RunStatus::MaxSteps => f.write_str("MaxSteps"),
+            RunStatus::SolverFailures { k } => write!(f, "SolverFailures at step {k}"),
+            RunStatus::Interrupted { k } => write!(f, "Interrupted at step {k}"),
+            RunStatus::NonFinite { location, k } => write!(f, "NonFinite ({location}) at step {k}"),
+        }
+    }
+}
+
 /// The metrics of spec/table3.md.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
@@ -196,5 +210,28 @@ pub fn summarise(path: &dyn Path, log: &[StepRecord], ts: f64, status: &RunStatu
         path_lost_at: log.iter().find(|r| (r.theta - r.theta_r).abs() > lost_threshold).map(|r| r.k),
         median_solve_time: times.get(times.len() / 2).copied().unwrap_or(0.0),
         max_solve_time: times.last().copied().unwrap_or(0.0),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_status_is_one_csv_cell() {
+        let all = [
+            RunStatus::Completed,
+            RunStatus::MaxSteps,
+            RunStatus::SolverFailures { k: 12 },
+            RunStatus::Interrupted { k: 3 },
+            RunStatus::NonFinite { location: NonFinite::PlantState, k: 7 },
+        ];
+        for s in &all {
+            assert!(!s.to_string().contains(',') && !s.to_string().contains('\n'), "{s}");
+        }
+        // the Debug form that sweep.csv wrote before had one
+        assert!(format!("{:?}", all[4]).contains(','));
+        assert_eq!(all[4].to_string(), "NonFinite (plant state after applying u_k) at step 7");
+        assert_eq!(all[0].to_string(), "Completed");
     }
 }

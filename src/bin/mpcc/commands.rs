@@ -83,7 +83,7 @@ pub(crate) fn reproduce(
     for (row, run) in TABLE_III.iter().zip(&runs) {
         let t = run.summary.traversal_time.map_or("—".to_string(), |t| format!("{t:.3}"));
         println!(
-            "{:>6} {:>6} | {:>12} {:>12.4} | {:>10} {:>10} | {:?}",
+            "{:>6} {:>6} | {:>12} {:>12.4} | {:>10} {:>10} | {}",
             row.q_c,
             row.q_theta,
             row.max_contour_error,
@@ -325,7 +325,7 @@ pub(crate) fn simulate_cmd(config: PathBuf, out: PathBuf, quiet: bool) -> Result
     }
     let s = &run.summary;
     println!(
-        "{}: {:?}; traversal {} s, max contouring error {:.4} mm, {} steps, {} QP failures, {}, {}",
+        "{}: {}; traversal {} s, max contouring error {:.4} mm, {} steps, {} QP failures, {}, {}",
         config.display(),
         run.status,
         s.traversal_time.map_or("—".into(), |t| format!("{t:.3}")),
