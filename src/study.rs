@@ -176,3 +176,25 @@ pub fn robustness_markdown(rows: &[RobustnessRow]) -> String {
     }
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::path::Line;
+    use crate::simulation::summarise;
+
+    #[test]
+    fn every_sweep_csv_row_has_the_header_s_columns_whatever_the_run_s_status() {
+        // the Debug form of NonFinite { location, k } put a comma inside the status cell
+        let line = Line::new([0.0, 0.0], [10.0, 0.0]).unwrap();
+        let status = RunStatus::NonFinite { location: crate::controller::NonFinite::PlantState, k: 7 };
+        let summary = summarise(&line, &[], 1e-3, &status, 0.1);
+        let result = RunResult { log: vec![], procedure1: Default::default(), summary, status, blocks: vec![] };
+        let csv = sweep_csv(&[SweepPoint { q_c: 10.0, q_theta: 10.0, v_max: 0.3, result }]);
+        let mut lines = csv.lines();
+        let columns = lines.next().unwrap().split(',').count();
+        let row = lines.next().unwrap();
+        assert_eq!(row.split(',').count(), columns, "{row}");
+        assert!(row.contains("NonFinite (plant state after applying u_k) at step 7"), "{row}");
+    }
+}
