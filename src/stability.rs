@@ -180,6 +180,10 @@ pub struct AuditReport {
     pub assumption4: Assumption4Check,
     /// Lemma 1 and Theorem 1.
     pub theorem1: Theorem1Report,
+    /// For a path fitted to arc length (a spline), how well it is: Theorem 1 reads v as path speed
+    /// in mm per sample, which holds only as far as ‖dP/dθ‖ = 1. Reported, not part of `pass`.
+    #[serde(default)]
+    pub path_fit: Option<crate::path::SplineReport>,
     /// Every check passes.
     pub pass: bool,
 }
@@ -218,6 +222,7 @@ pub fn audit(
         assumption1,
         assumption4,
         theorem1,
+        path_fit: path.fit_report().cloned(),
         pass,
     }
 }

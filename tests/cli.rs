@@ -219,6 +219,8 @@ fn audit_certifies_g_rejects_a_cusp_and_reads_a_full_p() {
     let (code, out, err) = mpcc(&["audit", "--config", "configs/contraction_binding.toml"]);
     assert_eq!(code, 0, "{out}{err}");
     assert!(out.contains("certified upper bound") && out.contains("verdict: PASS"), "{out}");
+    // the reference contour is a spline fitted to arc length: how well, beside the verdict
+    assert!(out.contains("path: arc-length spline, ") && out.contains(", within its tolerance"), "{out}");
     let dir = std::env::temp_dir().join(format!("mpcc-cli-audit-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/table3_qc10_qt10.toml")).unwrap();
@@ -250,6 +252,17 @@ fn audit_certifies_g_rejects_a_cusp_and_reads_a_full_p() {
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["sigma_max"], 1e-5);
     assert!(v["contraction"]["p_matrix"].is_array() && v["pass"] == true);
+    assert!(v["path_fit"]["knots"].as_u64().unwrap() > 100 && v["path_fit"]["within_tolerance"] == true, "{v}");
+    // a line is arc length exactly: no fit to report
+    let line = dir.join("line.toml");
+    std::fs::write(
+        &line,
+        text.replace("kind = \"reference\"", "kind = \"line\"\nstart = [0.0, 0.0]\nend = [50.0, 0.0]"),
+    )
+    .unwrap();
+    let (code, out, err) = mpcc(&["audit", "--config", line.to_str().unwrap()]);
+    assert!(code == 0 || code == 1, "{out}{err}");
+    assert!(out.contains("path: lines and arcs, exactly arc-length parameterised"), "{out}");
     // an asymmetric P is refused, naming the entry
     let asym = dir.join("asym.toml");
     let mut bad = rows.clone();

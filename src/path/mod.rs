@@ -98,6 +98,12 @@ pub trait Path: Send + Sync + std::fmt::Debug {
     fn breakpoints(&self) -> Vec<f64> {
         vec![self.theta_start(), 0.0]
     }
+
+    /// How well θ is arc length, for a path fitted to it (the quintic spline of ref. \[9\]); None
+    /// for the exact lines and arcs.
+    fn fit_report(&self) -> Option<&SplineReport> {
+        None
+    }
 }
 
 /// Wraps `raw` by multiples of 2π so that it lies within π of `reference`.

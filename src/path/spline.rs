@@ -46,7 +46,7 @@ impl Default for SplineOptions {
 
 /// What the construction of a [`QuinticSpline`] did (steps 2-4 of ref. \[9\]) and what it
 /// achieved: the figures a user needs to trust the arc-length parameterisation of (2).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SplineReport {
     /// Knots of the arc-length spline, both ends included.
     pub knots: usize,
@@ -390,6 +390,10 @@ fn too_many_knots(count: f64, options: SplineOptions) -> PathError {
 impl Path for QuinticSpline {
     fn theta_start(&self) -> f64 {
         self.theta_s
+    }
+
+    fn fit_report(&self) -> Option<&SplineReport> {
+        Some(&self.report)
     }
 
     fn point(&self, theta: f64) -> PathPoint {

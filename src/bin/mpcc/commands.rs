@@ -206,6 +206,18 @@ pub(crate) fn audit(config: Option<PathBuf>, json: bool, quiet: bool) -> Result<
         "admissible: alpha < {:.6}, alpha_tilde > {:.6}; from (32): p > {:.4} for alpha = {}",
         t.alpha_max, t.alpha_tilde_min, t.p_min_for_alpha, contraction.alpha
     );
+    match &report.path_fit {
+        Some(f) => println!(
+            "path: arc-length spline, {} knots, max | |dP/dθ| − 1 | = {:.2e}{} ({} arc-length inversions, max residual \
+             {:.1e} mm); Theorem 1's v is path speed only as far as θ is arc length",
+            f.knots,
+            f.speed_error,
+            if f.within_tolerance { ", within its tolerance" } else { ", NOT within its tolerance" },
+            f.inversions,
+            f.max_inversion_residual
+        ),
+        None => println!("path: lines and arcs, exactly arc-length parameterised"),
+    }
     println!(
         "verdict: {}",
         if pass { "PASS — Theorem 1's conditions hold" } else { "FAIL — Theorem 1's conditions do not hold" }
