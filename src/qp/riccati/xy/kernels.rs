@@ -43,6 +43,40 @@ pub(super) type M = [[f64; NS]; NS];
 pub(super) type V3 = [f64; NW];
 pub(super) type M3 = [[f64; 3]; 3];
 
+/// Four adjacent entries of a stage vector: the unit the kernels' loops are written in, so that
+/// each product is four isomorphic lanes (one 256-bit multiply-add) whatever LLVM's cost model
+/// makes of the code around it (spec/performance.md, item 21).
+pub(super) type L4 = [f64; 4];
+
+/// Entries i..i+4.
+#[inline(always)]
+pub(super) fn ld(v: &V, i: usize) -> L4 {
+    [v[i], v[i + 1], v[i + 2], v[i + 3]]
+}
+
+#[inline(always)]
+pub(super) fn st(v: &mut V, i: usize, l: L4) {
+    v[i..i + 4].copy_from_slice(&l);
+}
+
+/// a·b lane by lane, b broadcast.
+#[inline(always)]
+pub(super) fn mul4(a: L4, b: f64) -> L4 {
+    [a[0] * b, a[1] * b, a[2] * b, a[3] * b]
+}
+
+/// a·b + c lane by lane, b broadcast.
+#[inline(always)]
+pub(super) fn fma4(a: L4, b: f64, c: L4) -> L4 {
+    [fma(a[0], b, c[0]), fma(a[1], b, c[1]), fma(a[2], b, c[2]), fma(a[3], b, c[3])]
+}
+
+/// The first lane group that covers rows `r0..NS` (rows below r0 are computed too, and unused).
+#[inline(always)]
+pub(super) const fn first_group(r0: usize) -> usize {
+    r0 / 4 * 4
+}
+
 /// F of the permuted stage, `F = diag(F_x, F_y, [1 1; 0 1])` with `F_a = [A_a B_a; 0 1]`.
 #[derive(Debug, Clone, Copy, Default)]
 pub(super) struct Dynamics {
@@ -98,15 +132,13 @@ impl Dynamics {
     pub(super) fn apply(&self, x: &V) -> V {
         let mut out = [0.0; NS];
         for (ax, &o) in AXES.iter().enumerate() {
-            for r in 0..4 {
-                out[o + r] = self.b[ax][r] * x[o + 4];
-            }
+            let b = &self.b[ax];
+            let u = x[o + 4];
+            let mut l = [b[0] * u, b[1] * u, b[2] * u, b[3] * u];
             for c in 0..4 {
-                let xc = x[o + c];
-                for r in 0..4 {
-                    out[o + r] = fma(self.a[ax][c][r], xc, out[o + r]);
-                }
+                l = fma4(self.a[ax][c], x[o + c], l);
             }
+            st(&mut out, o, l);
             out[o + 4] = x[o + 4];
         }
         out[PTH] = x[PTH] + x[PV];
@@ -159,7 +191,7 @@ impl Dynamics {
         out
     }
 
-    /// Column c of axis `ax` of P F, rows `R0..`: `Σ_k F_a[k][c] P[:, o + k]`.
+    /// Column c of axis `ax` of P F, rows `R0..` (and the rows of its first lane group below).
     #[inline(always)]
     pub(super) fn pf_column<const R0: usize>(&self, p: &M, ax: usize, c: usize) -> V {
         let o = AXES[ax];
@@ -167,13 +199,17 @@ impl Dynamics {
         let f = if c < 4 {
             &self.a[ax][c]
         } else {
-            x[R0..].copy_from_slice(&p[o + 4][R0..]);
+            x[first_group(R0)..].copy_from_slice(&p[o + 4][first_group(R0)..]);
             &self.b[ax]
         };
-        for k in 0..4 {
-            for r in R0..NS {
-                x[r] = fma(f[k], p[o + k][r], x[r]);
+        let mut g = first_group(R0);
+        while g < NS {
+            let mut l = ld(&x, g);
+            for k in 0..4 {
+                l = fma4(ld(&p[o + k], g), f[k], l);
             }
+            st(&mut x, g, l);
+            g += 4;
         }
         x
     }
@@ -276,12 +312,15 @@ impl Default for StageFactor {
     }
 }
 
-/// Rows `R0..` of column c of `H − YᵀY`.
+/// Rows `R0..` of column c of `H − YᵀY` (and the rows of its first lane group below).
 #[inline(always)]
 pub(super) fn downdate<const R0: usize>(pc: &mut V, hc: &V, y: &[V; NW], c: usize) {
     let (a, b, d) = (y[0][c], y[1][c], y[2][c]);
-    for r in R0..NS {
-        pc[r] = fma(-d, y[2][r], fma(-b, y[1][r], fma(-a, y[0][r], hc[r])));
+    let mut g = first_group(R0);
+    while g < NS {
+        let l = fma4(ld(&y[2], g), -d, fma4(ld(&y[1], g), -b, fma4(ld(&y[0], g), -a, ld(hc, g))));
+        st(pc, g, l);
+        g += 4;
     }
 }
 

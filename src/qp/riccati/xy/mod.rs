@@ -239,14 +239,13 @@ impl Newton for XyStages {
             // Y = L⁻¹ H[W, :], row by row (H symmetric: row W[r] is column W[r])
             let f = &mut self.factors[i];
             f.l = l;
-            for j in 0..NS {
-                f.y[0][j] = h[W[0]][j] * l.inv[0];
-            }
-            for j in 0..NS {
-                f.y[1][j] = fma(-l.l10, f.y[0][j], h[W[1]][j]) * l.inv[1];
-            }
-            for j in 0..NS {
-                f.y[2][j] = fma(-l.l21, f.y[1][j], fma(-l.l20, f.y[0][j], h[W[2]][j])) * l.inv[2];
+            for g in (0..NS).step_by(4) {
+                let y0 = mul4(ld(&h[W[0]], g), l.inv[0]);
+                let y1 = mul4(fma4(y0, -l.l10, ld(&h[W[1]], g)), l.inv[1]);
+                let y2 = mul4(fma4(y1, -l.l21, fma4(y0, -l.l20, ld(&h[W[2]], g))), l.inv[2]);
+                st(&mut f.y[0], g, y0);
+                st(&mut f.y[1], g, y1);
+                st(&mut f.y[2], g, y2);
             }
             if i == 0 {
                 break; // P_0 is not needed: x_0 is fixed
@@ -298,9 +297,10 @@ impl Newton for XyStages {
             let t = f.l.solve_lower(&rw);
             self.t[i] = t;
             if i > 0 {
-                for r in 0..NS {
-                    let yt = fma(f.y[2][r], t[2], fma(f.y[1][r], t[1], f.y[0][r] * t[0]));
-                    pv[r] = qv[r] + ftp[r] - yt;
+                for g in (0..NS).step_by(4) {
+                    let yt = fma4(ld(&f.y[2], g), t[2], fma4(ld(&f.y[1], g), t[1], mul4(ld(&f.y[0], g), t[0])));
+                    let (q, ft) = (ld(&qv, g), ld(&ftp, g));
+                    st(&mut pv, g, std::array::from_fn(|k| q[k] + ft[k] - yt[k]));
                 }
             }
         }
@@ -355,8 +355,9 @@ impl Newton for XyStages {
             }
         }
         for (x, dx) in self.x[1..].iter_mut().zip(&self.dx[1..]) {
-            for r in 0..NS {
-                x[r] = fma(a, dx[r], x[r]);
+            for g in (0..NS).step_by(4) {
+                let l = fma4(ld(dx, g), a, ld(x, g));
+                st(x, g, l);
             }
         }
     }
