@@ -224,13 +224,18 @@ fn audit_certifies_g_rejects_a_cusp_and_reads_a_full_p() {
     let dir = std::env::temp_dir().join(format!("mpcc-cli-audit-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/table3_qc10_qt10.toml")).unwrap();
+    // the configuration with one line replaced, written to `name` in `dir`
+    let variant = |name: &str, from: &str, to: &str| {
+        let file = dir.join(name);
+        std::fs::write(&file, text.replace(from, to)).unwrap();
+        file
+    };
     // the cusp of issue 11: an error naming the waypoints, never G = 0 and PASS
-    let cusp = dir.join("cusp.toml");
-    std::fs::write(
-        &cusp,
-        text.replace("kind = \"reference\"", "kind = \"spline\"\nwaypoints = [[0.0, 0.0], [10.0, 0.0], [0.0, 0.0]]"),
-    )
-    .unwrap();
+    let cusp = variant(
+        "cusp.toml",
+        "kind = \"reference\"",
+        "kind = \"spline\"\nwaypoints = [[0.0, 0.0], [10.0, 0.0], [0.0, 0.0]]",
+    );
     let (code, out, err) = mpcc(&["audit", "--config", cusp.to_str().unwrap()]);
     assert_eq!(code, 2, "{out}{err}");
     assert!(err.contains("path.waypoints[0..=1]") && err.contains("cusp"), "{err}");
@@ -238,15 +243,8 @@ fn audit_certifies_g_rejects_a_cusp_and_reads_a_full_p() {
     let rows: Vec<String> = (0..8)
         .map(|i| format!("[{}]", (0..8).map(|j| if i == j { "1e-5" } else { "0.0" }).collect::<Vec<_>>().join(", ")))
         .collect();
-    let full = dir.join("full.toml");
-    std::fs::write(
-        &full,
-        text.replace(
-            "p_diag = [1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5]",
-            &format!("p_matrix = [{}]", rows.join(", ")),
-        ),
-    )
-    .unwrap();
+    let p_diag = "p_diag = [1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5]";
+    let full = variant("full.toml", p_diag, &format!("p_matrix = [{}]", rows.join(", ")));
     let (code, out, err) = mpcc(&["audit", "--config", full.to_str().unwrap(), "--json"]);
     assert_eq!(code, 0, "{out}{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
@@ -254,27 +252,14 @@ fn audit_certifies_g_rejects_a_cusp_and_reads_a_full_p() {
     assert!(v["contraction"]["p_matrix"].is_array() && v["pass"] == true);
     assert!(v["path_fit"]["knots"].as_u64().unwrap() > 100 && v["path_fit"]["within_tolerance"] == true, "{v}");
     // a line is arc length exactly: no fit to report
-    let line = dir.join("line.toml");
-    std::fs::write(
-        &line,
-        text.replace("kind = \"reference\"", "kind = \"line\"\nstart = [0.0, 0.0]\nend = [50.0, 0.0]"),
-    )
-    .unwrap();
+    let line = variant("line.toml", "kind = \"reference\"", "kind = \"line\"\nstart = [0.0, 0.0]\nend = [50.0, 0.0]");
     let (code, out, err) = mpcc(&["audit", "--config", line.to_str().unwrap()]);
     assert!(code == 0 || code == 1, "{out}{err}");
     assert!(out.contains("path: lines and arcs, exactly arc-length parameterised"), "{out}");
     // an asymmetric P is refused, naming the entry
-    let asym = dir.join("asym.toml");
     let mut bad = rows.clone();
     bad[0] = "[1e-5, 1e-6, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]".into();
-    std::fs::write(
-        &asym,
-        text.replace(
-            "p_diag = [1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5]",
-            &format!("p_matrix = [{}]", bad.join(", ")),
-        ),
-    )
-    .unwrap();
+    let asym = variant("asym.toml", p_diag, &format!("p_matrix = [{}]", bad.join(", ")));
     let (code, _, err) = mpcc(&["audit", "--config", asym.to_str().unwrap()]);
     assert_eq!(code, 2);
     assert!(err.contains("contraction.p_matrix[1][0]") && err.contains("symmetric"), "{err}");

@@ -132,9 +132,7 @@ impl Dynamics {
     pub(super) fn apply(&self, x: &V) -> V {
         let mut out = [0.0; NS];
         for (ax, &o) in AXES.iter().enumerate() {
-            let b = &self.b[ax];
-            let u = x[o + 4];
-            let mut l = [b[0] * u, b[1] * u, b[2] * u, b[3] * u];
+            let mut l = mul4(self.b[ax], x[o + 4]);
             for c in 0..4 {
                 l = fma4(self.a[ax][c], x[o + c], l);
             }
@@ -202,14 +200,12 @@ impl Dynamics {
             x[first_group(R0)..].copy_from_slice(&p[o + 4][first_group(R0)..]);
             &self.b[ax]
         };
-        let mut g = first_group(R0);
-        while g < NS {
+        for g in (first_group(R0)..NS).step_by(4) {
             let mut l = ld(&x, g);
             for k in 0..4 {
                 l = fma4(ld(&p[o + k], g), f[k], l);
             }
             st(&mut x, g, l);
-            g += 4;
         }
         x
     }
@@ -316,11 +312,9 @@ impl Default for StageFactor {
 #[inline(always)]
 pub(super) fn downdate<const R0: usize>(pc: &mut V, hc: &V, y: &[V; NW], c: usize) {
     let (a, b, d) = (y[0][c], y[1][c], y[2][c]);
-    let mut g = first_group(R0);
-    while g < NS {
+    for g in (first_group(R0)..NS).step_by(4) {
         let l = fma4(ld(&y[2], g), -d, fma4(ld(&y[1], g), -b, fma4(ld(&y[0], g), -a, ld(hc, g))));
         st(pc, g, l);
-        g += 4;
     }
 }
 
