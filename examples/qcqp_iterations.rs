@@ -4,8 +4,9 @@
 //! before it, and the QCQPs handed to Clarabel. The fallback count is chaotic at the cone's
 //! rounding floor, so one start cannot compare two builds; this prints twelve.
 //! Run: `cargo run --release --example qcqp_iterations` (12 closed loops, ~5 s). With
-//! `-- --vs-clarabel` every QCQP is also solved by Clarabel, and a last column gives the largest
-//! |u₀ − u₀(Clarabel)| of each start (spec/performance.md, item 18; ~20 s).
+//! `-- --vs-clarabel` every QCQP is also solved by Clarabel, and two last columns give the largest
+//! |u₀ − u₀(Clarabel)| of each start and how many of its QCQPs differ by more than 1e-6 A
+//! (spec/performance.md, items 18 and 22; ~20 s).
 use mpcc::config::RunConfig;
 use mpcc::controller::Controller;
 use mpcc::qp::{BackendKind, ClarabelBackend, MpcProblem, QpBackend, QpSolution, RiccatiBackend};
@@ -79,7 +80,7 @@ fn main() -> Result<(), String> {
     let cfg = RunConfig::read(&file).map_err(|e| e.to_string())?;
     let path = cfg.path.build().map_err(|e| e.to_string())?;
     let model = cfg.controller_model().map_err(|e| e.to_string())?;
-    let (extra, rule) = if vs_clarabel { (" worst \\|Δu₀\\| (A) |", "---|") } else { ("", "") };
+    let (extra, rule) = if vs_clarabel { (" worst \\|Δu₀\\| (A) | over 1e-6 A |", "---|---|") } else { ("", "") };
     println!(
         "| θ₀ offset (mm) | QCQPs | QP before: median, mean its | QCQP median its | QP + QCQP median its | \
          started twice | by Clarabel |{extra}"
@@ -103,6 +104,7 @@ fn main() -> Result<(), String> {
         let qp: Vec<f64> = seen.iter().map(|s| f64::from(s.qp_iterations)).collect();
         let own: Vec<&Qcqp> = seen.iter().filter(|s| !s.by_clarabel).collect();
         let worst = seen.iter().map(|s| s.du).fold(0.0, f64::max);
+        let over = seen.iter().filter(|s| s.du > 1e-6).count();
         println!(
             "| {offset:e} | {} | {}, {:.1} | {} | {} | {} | {} |{}",
             seen.len(),
@@ -112,7 +114,7 @@ fn main() -> Result<(), String> {
             median(own.iter().map(|s| f64::from(s.qp_iterations + s.iterations)).collect()),
             seen.iter().filter(|s| s.retried).count(),
             seen.len() - own.len(),
-            if vs_clarabel { format!(" {worst:.3e} |") } else { String::new() }
+            if vs_clarabel { format!(" {worst:.3e} | {over} |") } else { String::new() }
         );
     }
     Ok(())

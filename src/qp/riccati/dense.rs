@@ -10,7 +10,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::cone::SocSlack;
-use super::ipm::{Bound, Newton, Slack};
+use super::ipm::{theta_start_implied, Bound, Newton, Slack};
 use super::MpcProblem;
 
 /// The workspace of the dense structure.
@@ -456,8 +456,9 @@ fn cholesky(m: &mut [f64], k: usize) -> bool {
     true
 }
 
-/// The bounds of (10) on one stage state, at their natural positions.
-pub(super) fn stage_bounds(problem: &MpcProblem, out: &mut Vec<Bound>) {
+/// The bounds of (10) on one stage state, at their natural positions, without θ ≥ θs where the
+/// others imply it: returns its row, if left out ([`theta_start_implied`]).
+pub(super) fn stage_bounds(problem: &MpcProblem, out: &mut Vec<Bound>) -> Option<usize> {
     out.clear();
     let (nx, nu) = (problem.model.nx(), problem.model.nu());
     let ns = nx + nu + 2;
@@ -469,7 +470,10 @@ pub(super) fn stage_bounds(problem: &MpcProblem, out: &mut Vec<Bound>) {
     out.push(Bound { j: ns - 1, sigma: -1.0, b: -l.v_max });
     out.push(Bound { j: ns - 1, sigma: 1.0, b: 0.0 });
     out.push(Bound { j: nx, sigma: -1.0, b: 0.0 });
-    out.push(Bound { j: nx, sigma: 1.0, b: l.theta_s });
+    let left_out = theta_start_implied(problem).then_some(out.len());
+    if left_out.is_none() {
+        out.push(Bound { j: nx, sigma: 1.0, b: l.theta_s });
+    }
     if let Some((lo, hi)) = &l.state_box {
         for j in 0..nx {
             if hi[j].is_finite() {
@@ -480,4 +484,5 @@ pub(super) fn stage_bounds(problem: &MpcProblem, out: &mut Vec<Bound>) {
             }
         }
     }
+    left_out
 }

@@ -3,7 +3,7 @@
 //! half (the stage states, the Riccati factorisation and solve, the dual residual) is the
 //! [`Newton`] trait.
 
-use super::super::{QpStatus, SolverSettings};
+use super::super::{MpcProblem, QpStatus, SolverSettings};
 use super::cone::SocSlack;
 
 /// μ must fall to `MU_FACTOR · tol`: 1e-1 keeps the first input within 5e-7 A of the condensed
@@ -34,6 +34,17 @@ const ETA_SLOPE: f64 = 1e2;
 /// s₀ − ‖s₁‖, is a difference of O(1) numbers, and a step to within 1e-6 of it leaves a
 /// distance that rounding cannot resolve (the iterate then leaves the cone).
 const CONE_ETA: f64 = 0.99;
+
+/// Whether the bound θ ≥ θs of (10) is implied by the others on every stage of `problem`, and
+/// so left out of the iterations (its multiplier is reported as 0). θ advances by the stage's v
+/// (θ_{i+1} = θ_i + v_{i+1} in the stage vectors, (4)), and v ≥ 0 is a bound of every stage, so
+/// θ_i ≥ θ_0 over the horizon: with θ_0 ≥ θs the feasible set is the same without it. Kept in,
+/// its slack θ_i − θs (up to the path's length) times the start's multiplier floor made up
+/// most of the starting μ, and its ~50 rows 1/8 of the bounds' work (spec/performance.md,
+/// item 22).
+pub(super) fn theta_start_implied(problem: &MpcProblem) -> bool {
+    problem.theta0 >= problem.limits.theta_s
+}
 
 /// One bound `σ x[j] ≥ b` on a stage state (j a position in the structure's stage vector), in the
 /// row order of [`crate::qp::MpcProblem::to_sparse`].

@@ -210,16 +210,18 @@ impl QpBackend for RiccatiBackend {
         let n = problem.horizon();
         let mut bounds = std::mem::take(&mut self.bounds);
         let mut x0 = std::mem::take(&mut self.x0);
-        // the XY structure when the model has its shape (checked once, by the load)
+        // the XY structure when the model has its shape (checked once, by the load); `left_out`
+        // is the row of an implied bound the iterations do without
+        let left_out;
         let (structure, resized) = match self.xy.load(problem) {
             Some(resized) => {
-                xy::stage_bounds(problem, &mut bounds);
+                left_out = xy::stage_bounds(problem, &mut bounds);
                 x0.clear();
                 x0.extend_from_slice(&XyStages::initial_state(problem));
                 (Structure::Xy, resized)
             }
             None => {
-                dense::stage_bounds(problem, &mut bounds);
+                left_out = dense::stage_bounds(problem, &mut bounds);
                 DenseStages::initial_state(problem, &mut x0);
                 (Structure::Dense, self.dense.load(problem))
             }
@@ -310,7 +312,16 @@ impl QpBackend for RiccatiBackend {
             Structure::Dense => self.dense.write_solution(problem, out),
         }
         out.z.clear();
-        out.z.extend(self.slacks[..n * nb].iter().map(|b| b.z));
+        match left_out {
+            None => out.z.extend(self.slacks[..n * nb].iter().map(|b| b.z)),
+            Some(row) => {
+                for stage in self.slacks[..n * nb].chunks_exact(nb) {
+                    out.z.extend(stage[..row].iter().map(|b| b.z));
+                    out.z.push(0.0);
+                    out.z.extend(stage[row..].iter().map(|b| b.z));
+                }
+            }
+        }
         if with_cone {
             out.z.extend(cone.unscaled_multipliers());
         }
@@ -326,7 +337,7 @@ impl QpBackend for RiccatiBackend {
         }
         self.cone = cone;
         if self.full_duals {
-            out.z = complete_duals(problem, &out.x, &out.z, nb);
+            out.z = complete_duals(problem, &out.x, &out.z, nb + usize::from(left_out.is_some()));
         }
         out.objective = problem.objective_13(&out.plan, &out.xi, &out.theta);
         out.status = status;

@@ -13,7 +13,7 @@
 mod kernels;
 
 use super::cone::SocSlack;
-use super::ipm::{Bound, Newton, Slack};
+use super::ipm::{theta_start_implied, Bound, Newton, Slack};
 use crate::model::xy_table::{NU, NX};
 use crate::qp::MpcProblem;
 use kernels::*;
@@ -165,8 +165,9 @@ impl XyStages {
 }
 
 /// The bounds of (10) on one stage state, in the row order of `to_sparse`, at the permuted
-/// positions.
-pub(super) fn stage_bounds(problem: &MpcProblem, out: &mut Vec<Bound>) {
+/// positions, without θ ≥ θs where the others imply it: returns its row, if left out
+/// ([`theta_start_implied`]).
+pub(super) fn stage_bounds(problem: &MpcProblem, out: &mut Vec<Bound>) -> Option<usize> {
     out.clear();
     let l = &problem.limits;
     for j in 0..NU {
@@ -176,7 +177,10 @@ pub(super) fn stage_bounds(problem: &MpcProblem, out: &mut Vec<Bound>) {
     out.push(Bound { j: PV, sigma: -1.0, b: -l.v_max });
     out.push(Bound { j: PV, sigma: 1.0, b: 0.0 });
     out.push(Bound { j: PTH, sigma: -1.0, b: 0.0 });
-    out.push(Bound { j: PTH, sigma: 1.0, b: l.theta_s });
+    let left_out = theta_start_implied(problem).then_some(out.len());
+    if left_out.is_none() {
+        out.push(Bound { j: PTH, sigma: 1.0, b: l.theta_s });
+    }
     if let Some((lo, hi)) = &l.state_box {
         for j in 0..NX {
             if hi[j].is_finite() {
@@ -187,6 +191,7 @@ pub(super) fn stage_bounds(problem: &MpcProblem, out: &mut Vec<Bound>) {
             }
         }
     }
+    left_out
 }
 
 impl Newton for XyStages {
