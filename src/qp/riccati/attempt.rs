@@ -2,7 +2,7 @@
 //! vector build this CPU has, and the saved iterates that the QP and QCQP warm starts restore.
 
 use super::dense::DenseStages;
-use super::ipm::{self, Bound, Newton, Slack};
+use super::ipm::{self, Newton, Slack, StageBounds};
 use super::xy::XyStages;
 use super::{RiccatiBackend, Simd, Structure};
 use crate::qp::riccati::cone::SocSlack;
@@ -15,7 +15,7 @@ impl RiccatiBackend {
     pub(super) fn attempt(
         &mut self,
         structure: Structure,
-        bounds: &[Bound],
+        bounds: &StageBounds,
         x0: &[f64],
         cone: Option<&mut SocSlack>,
         start: Start,
@@ -47,7 +47,7 @@ pub(super) struct Start {
 
 /// What a run of the iterations needs besides the structure's workspace.
 struct Run<'a> {
-    bounds: &'a [Bound],
+    bounds: &'a StageBounds,
     cone: Option<&'a mut SocSlack>,
     start: Start,
     /// Whether the cone's multiplier is a previous QCQP's.
@@ -74,7 +74,79 @@ fn run_on<S: Newton>(sys: &mut S, slacks: &mut [Slack], x0: &[f64], run: Run) ->
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn run_xy_avx2(xy: &mut XyStages, slacks: &mut [Slack], x0: &[f64], run: Run) -> (QpStatus, u32) {
-    run_on(xy, slacks, x0, run)
+    run_on(&mut XyAvx2(xy), slacks, x0, run)
+}
+
+/// The XY structure in the AVX2 build, with its factorisation and solve compiled as functions of
+/// their own: inlined into the one function of the whole run, their register allocation (and
+/// 8-9 % of the instructions) moved with any change to the bounds' loops around them
+/// (spec/performance.md, item 23).
+#[cfg(target_arch = "x86_64")]
+struct XyAvx2<'a>(&'a mut XyStages);
+
+#[cfg(target_arch = "x86_64")]
+impl Newton for XyAvx2<'_> {
+    #[inline(always)]
+    fn rollout(&mut self, x0: &[f64], warm: bool, shift: usize) {
+        self.0.rollout(x0, warm, shift);
+    }
+
+    #[inline(always)]
+    fn dual_scale(&self) -> f64 {
+        self.0.dual_scale()
+    }
+
+    #[inline(always)]
+    fn stages(&self) -> usize {
+        self.0.stages()
+    }
+
+    #[inline(always)]
+    fn x(&self, i: usize) -> &[f64] {
+        self.0.x(i)
+    }
+
+    #[inline(always)]
+    fn dx(&self, i: usize) -> &[f64] {
+        self.0.dx(i)
+    }
+
+    #[inline(always)]
+    fn factor(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) -> bool {
+        // SAFETY: an `XyAvx2` exists only inside `run_xy_avx2`, which runs only where the CPU was
+        // detected to have AVX2 and FMA.
+        unsafe { factor_avx2(self.0, bounds, slacks, cone) }
+    }
+
+    #[inline(always)]
+    fn solve(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) {
+        // SAFETY: as for `factor`.
+        unsafe { solve_avx2(self.0, bounds, slacks, cone) }
+    }
+
+    #[inline(always)]
+    fn dual_residual(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) -> f64 {
+        self.0.dual_residual(bounds, slacks, cone)
+    }
+
+    #[inline(always)]
+    fn advance(&mut self, a: f64) {
+        self.0.advance(a);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline(never)]
+fn factor_avx2(xy: &mut XyStages, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) -> bool {
+    xy.factor(bounds, slacks, cone)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline(never)]
+fn solve_avx2(xy: &mut XyStages, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) {
+    xy.solve(bounds, slacks, cone);
 }
 
 /// A copy of an iterate of the iterations: every stage's increments and the bounds' slacks (the

@@ -10,7 +10,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::cone::SocSlack;
-use super::ipm::{theta_start_implied, Bound, Newton, Slack};
+use super::ipm::{Newton, Slack, StageBounds};
 use super::MpcProblem;
 
 /// The workspace of the dense structure.
@@ -162,16 +162,23 @@ impl DenseStages {
 
     /// Adds Q_i, the barrier's diagonal of stage i and the cone's block, if it is on stage i, to
     /// the n_s×n_s matrix `m`.
-    fn add_stage_hessian(&self, i: usize, m: &mut [f64], bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>) {
+    fn add_stage_hessian(
+        &self,
+        i: usize,
+        m: &mut [f64],
+        bounds: &StageBounds,
+        slacks: &[Slack],
+        cone: Option<&SocSlack>,
+    ) {
         let ns = self.ns;
-        let nb = bounds.len();
         let c = self.c3;
         for a in 0..3 {
             for b in 0..3 {
                 m[c[b] * ns + c[a]] += self.q3[i][a][b];
             }
         }
-        for (bd, s) in bounds.iter().zip(&slacks[(i - 1) * nb..i * nb]) {
+        let (list, range) = bounds.stage(i - 1, self.n);
+        for (bd, s) in list.iter().zip(&slacks[range]) {
             m[bd.j * ns + bd.j] += s.hessian();
         }
         if let Some(c) = cone.filter(|c| c.stage + 1 == i) {
@@ -251,7 +258,7 @@ impl Newton for DenseStages {
         &self.dx[(i + 1) * self.ns..(i + 2) * self.ns]
     }
 
-    fn factor(&mut self, bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>) -> bool {
+    fn factor(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) -> bool {
         let (n, ns, nw) = (self.n, self.ns, self.nw);
         let mut p = std::mem::take(&mut self.p);
         let mut pf = std::mem::take(&mut self.pf);
@@ -318,16 +325,16 @@ impl Newton for DenseStages {
         ok
     }
 
-    fn solve(&mut self, bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>) {
+    fn solve(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) {
         let (n, ns, nw) = (self.n, self.ns, self.nw);
-        let nb = bounds.len();
         let mut pv = std::mem::take(&mut self.v1);
         let mut qv = std::mem::take(&mut self.v2);
         let mut ftp = std::mem::take(&mut self.v3);
         for i in (0..=n).rev() {
             if i > 0 {
                 self.stage_gradient(i, &self.x[i * ns..(i + 1) * ns], &mut qv);
-                for (bd, s) in bounds.iter().zip(&slacks[(i - 1) * nb..i * nb]) {
+                let (list, range) = bounds.stage(i - 1, n);
+                for (bd, s) in list.iter().zip(&slacks[range]) {
                     qv[bd.j] += s.gradient(bd);
                 }
                 if let Some(c) = cone.filter(|c| c.stage + 1 == i) {
@@ -390,16 +397,16 @@ impl Newton for DenseStages {
         self.v3 = ftp;
     }
 
-    fn dual_residual(&mut self, bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>) -> f64 {
+    fn dual_residual(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) -> f64 {
         let (n, ns, nw) = (self.n, self.ns, self.nw);
-        let nb = bounds.len();
         let mut ft_lam = std::mem::take(&mut self.v1);
         let mut lam = std::mem::take(&mut self.v2);
         ft_lam.fill(0.0);
         let mut worst: f64 = 0.0;
         for i in (0..n).rev() {
             self.stage_gradient(i + 1, &self.x[(i + 1) * ns..(i + 2) * ns], &mut lam);
-            for (bd, s) in bounds.iter().zip(&slacks[i * nb..(i + 1) * nb]) {
+            let (list, range) = bounds.stage(i, n);
+            for (bd, s) in list.iter().zip(&slacks[range]) {
                 lam[bd.j] -= s.multiplier(bd);
             }
             if let Some(c) = cone.filter(|c| c.stage == i) {
@@ -456,33 +463,8 @@ fn cholesky(m: &mut [f64], k: usize) -> bool {
     true
 }
 
-/// The bounds of (10) on one stage state, at their natural positions, without θ ≥ θs where the
-/// others imply it: returns its row, if left out ([`theta_start_implied`]).
-pub(super) fn stage_bounds(problem: &MpcProblem, out: &mut Vec<Bound>) -> Option<usize> {
-    out.clear();
+/// The bounds of (10) at their natural positions.
+pub(super) fn stage_bounds(problem: &MpcProblem, out: &mut StageBounds) {
     let (nx, nu) = (problem.model.nx(), problem.model.nu());
-    let ns = nx + nu + 2;
-    let l = &problem.limits;
-    for j in 0..nu {
-        out.push(Bound { j: nx + 1 + j, sigma: -1.0, b: -l.u_max });
-        out.push(Bound { j: nx + 1 + j, sigma: 1.0, b: -l.u_max });
-    }
-    out.push(Bound { j: ns - 1, sigma: -1.0, b: -l.v_max });
-    out.push(Bound { j: ns - 1, sigma: 1.0, b: 0.0 });
-    out.push(Bound { j: nx, sigma: -1.0, b: 0.0 });
-    let left_out = theta_start_implied(problem).then_some(out.len());
-    if left_out.is_none() {
-        out.push(Bound { j: nx, sigma: 1.0, b: l.theta_s });
-    }
-    if let Some((lo, hi)) = &l.state_box {
-        for j in 0..nx {
-            if hi[j].is_finite() {
-                out.push(Bound { j, sigma: -1.0, b: -hi[j] });
-            }
-            if lo[j].is_finite() {
-                out.push(Bound { j, sigma: 1.0, b: lo[j] });
-            }
-        }
-    }
-    left_out
+    out.load(problem, |j| nx + 1 + j, nx + nu + 1, nx, |j| j);
 }

@@ -18,9 +18,10 @@ const SIGMA_MU_FLOOR_CONE: f64 = 0.01;
 /// Warm start: slacks and multipliers are floored at `FLOOR`, and every multiplier is raised so
 /// that `s z ≥ MU_WARM`: without the second floor the shifted multipliers of inactive bounds
 /// (~1e-13) leave the start badly off-centre, and the steps where the active set changes took
-/// up to 18 iterations (spec/performance.md has the sweep that chose both values).
+/// up to 18 iterations (spec/performance.md has the sweeps that chose both values; `MU_WARM`
+/// 3e-4 → 6e-4 with item 23, whose lower starting μ let one corner step zig-zag for 27).
 const FLOOR: f64 = 1e-4;
-const MU_WARM: f64 = 3e-4;
+const MU_WARM: f64 = 6e-4;
 /// The cone's own duality gap must fall to `CONE_GAP_FACTOR · tol`. Near (20)'s optimum its NT
 /// Hessian reaches 1e17, the Newton steps lose their last digits, and the gap stalls at 3e-10 to
 /// 7e-10 on the QCQPs that fail: at 1 × tol, reaching it was luck (1.58 fallbacks per 100 QCQPs
@@ -35,24 +36,99 @@ const ETA_SLOPE: f64 = 1e2;
 /// distance that rounding cannot resolve (the iterate then leaves the cone).
 const CONE_ETA: f64 = 0.99;
 
-/// Whether the bound θ ≥ θs of (10) is implied by the others on every stage of `problem`, and
-/// so left out of the iterations (its multiplier is reported as 0). θ advances by the stage's v
-/// (θ_{i+1} = θ_i + v_{i+1} in the stage vectors, (4)), and v ≥ 0 is a bound of every stage, so
-/// θ_i ≥ θ_0 over the horizon: with θ_0 ≥ θs the feasible set is the same without it. Kept in,
-/// its slack θ_i − θs (up to the path's length) times the start's multiplier floor made up
-/// most of the starting μ, and its ~50 rows 1/8 of the bounds' work (spec/performance.md,
-/// item 22).
+/// Whether the bound θ ≥ θs of (10) is implied by the others on every stage of `problem`: θ
+/// advances by the stage's v (θ_{i+1} = θ_i + v_{i+1} in the stage vectors, (4)), and v ≥ 0 is
+/// a bound of every stage, so θ_i ≥ θ_0 over the horizon, and θ_0 ≥ θs makes it redundant.
 pub(super) fn theta_start_implied(problem: &MpcProblem) -> bool {
     problem.theta0 >= problem.limits.theta_s
 }
 
-/// One bound `σ x[j] ≥ b` on a stage state (j a position in the structure's stage vector), in the
-/// row order of [`crate::qp::MpcProblem::to_sparse`].
+/// One bound `σ x[j] ≥ b` on a stage state (j a position in the structure's stage vector), and
+/// its row among the stage's bound rows of [`crate::qp::MpcProblem::to_sparse`].
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Bound {
     pub j: usize,
     pub sigma: f64,
     pub b: f64,
+    pub row: usize,
+}
+
+/// The bounds of (10) that the iterations keep, per stage: `each` on every stage but the last,
+/// `last` (the same, then θ ≤ 0) on the last; their slacks are stage-major. Since θ advances by
+/// v ≥ 0 over the horizon, θ ≤ 0 on the last stage implies it on the others, and θ ≥ θs is
+/// implied everywhere from θ_0 ≥ θs ([`theta_start_implied`]; else it stays on every stage):
+/// the feasible set, and so the optimum, is that of (10), and the multipliers of the bounds left
+/// out are reported as 0 in their rows. Kept in, θ ≥ θs's slack θ_i − θs (up to the path's
+/// length) times the start's multiplier floor made up most of the starting μ, and θ ≤ 0 and
+/// v ≥ 0, both active on the stages past the path's end, made those steps degenerate
+/// (spec/performance.md, items 22-23).
+#[derive(Debug, Clone, Default)]
+pub(super) struct StageBounds {
+    pub each: Vec<Bound>,
+    pub last: Vec<Bound>,
+    /// Bound rows per stage in `to_sparse`.
+    pub rows: usize,
+}
+
+impl StageBounds {
+    /// Loads the bounds of `problem` at the stage vector positions of its natural components:
+    /// u_j at `u(j)`, v at `v`, θ at `theta`, ξ_j at `xi(j)`.
+    pub fn load(
+        &mut self,
+        problem: &MpcProblem,
+        u: impl Fn(usize) -> usize,
+        v: usize,
+        theta: usize,
+        xi: impl Fn(usize) -> usize,
+    ) {
+        let l = &problem.limits;
+        let each = &mut self.each;
+        each.clear();
+        let mut row = 0;
+        let mut push = |each: &mut Vec<Bound>, j: usize, sigma: f64, b: f64, keep: bool| {
+            if keep {
+                each.push(Bound { j, sigma, b, row });
+            }
+            row += 1;
+        };
+        for j in 0..problem.u_prev.len() {
+            push(each, u(j), -1.0, -l.u_max, true);
+            push(each, u(j), 1.0, -l.u_max, true);
+        }
+        push(each, v, -1.0, -l.v_max, true);
+        push(each, v, 1.0, 0.0, true);
+        // θ ≤ 0 is the row after u's and v's, kept for the last stage
+        let theta_max = Bound { j: theta, sigma: -1.0, b: 0.0, row: 2 * problem.u_prev.len() + 2 };
+        push(each, theta, -1.0, 0.0, false);
+        push(each, theta, 1.0, l.theta_s, !theta_start_implied(problem));
+        // `to_sparse` has rows only for the box's finite sides
+        if let Some((lo, hi)) = &l.state_box {
+            for j in 0..lo.len() {
+                if hi[j].is_finite() {
+                    push(each, xi(j), -1.0, -hi[j], true);
+                }
+                if lo[j].is_finite() {
+                    push(each, xi(j), 1.0, lo[j], true);
+                }
+            }
+        }
+        self.rows = row;
+        self.last.clone_from(&self.each);
+        self.last.push(theta_max);
+    }
+
+    /// Stage i's bounds (of N) and the range of their slacks.
+    #[inline(always)]
+    pub fn stage(&self, i: usize, n: usize) -> (&[Bound], std::ops::Range<usize>) {
+        let list = if i + 1 == n { &self.last } else { &self.each };
+        let start = i * self.each.len();
+        (list, start..start + list.len())
+    }
+
+    /// The slacks of N stages.
+    pub fn count(&self, n: usize) -> usize {
+        n.saturating_sub(1) * self.each.len() + if n > 0 { self.last.len() } else { 0 }
+    }
 }
 
 /// The interior-point quantities of one bound `σ x[j] − b = s ≥ 0` with multiplier z ≥ 0: the
@@ -108,12 +184,12 @@ pub(super) trait Newton {
     fn dx(&self, i: usize) -> &[f64];
     /// Factorises the barrier-augmented Newton system (with the cone's Hessian term
     /// [`SocSlack::hessian`] at its stage, if any); false if a pivot fails.
-    fn factor(&mut self, bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>) -> bool;
+    fn factor(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) -> bool;
     /// Solves it for the current r_p, r_c (and the cone's [`SocSlack::gradient`]), filling Δx and Δw.
-    fn solve(&mut self, bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>);
+    fn solve(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>);
     /// ‖∇_w L‖∞ at the current iterate, with the costates of its backward pass (and the cone's
     /// [`SocSlack::multiplier`]).
-    fn dual_residual(&mut self, bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>) -> f64;
+    fn dual_residual(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) -> f64;
     /// x += a Δx, w += a Δw.
     fn advance(&mut self, a: f64);
 }
@@ -129,14 +205,18 @@ pub(super) trait Newton {
 /// too small makes the predictor block at the bound (Δs = −s (1 + Δz/z), α = 0.5 when z must
 /// double); one started too large does not. Both Table III runs: mean iterations 4.60 → 4.20,
 /// steps of 3 iterations 19 → 525 of 1 585 (spec/performance.md).
-pub(super) fn start<S: Newton + ?Sized>(sys: &S, bounds: &[Bound], slacks: &mut [Slack], warm: bool, shift: usize) {
-    let (n, nb) = (sys.stages(), bounds.len());
+pub(super) fn start<S: Newton + ?Sized>(sys: &S, bounds: &StageBounds, slacks: &mut [Slack], warm: bool, shift: usize) {
+    let (n, nb) = (sys.stages(), bounds.each.len());
     for i in 0..n {
         let x = sys.x(i);
-        for (r, bd) in bounds.iter().enumerate() {
-            let k = i * nb + r;
+        let (list, range) = bounds.stage(i, n);
+        let from = (i + shift).min(n - 1) * nb;
+        for (r, bd) in list.iter().enumerate() {
+            let k = range.start + r;
             let slack = bd.sigma * x[bd.j] - bd.b;
-            let z_prev = slacks[(k + shift * nb).min(n * nb - nb + r)].z.max(slacks[k].z);
+            // the last stage's own bounds (past `nb`) are not shifted
+            let shifted = if r < nb { from + r } else { k };
+            let z_prev = slacks[shifted].z.max(slacks[k].z);
             let b = &mut slacks[k];
             if warm {
                 b.s = slack.max(FLOOR.min(MU_WARM / z_prev));
@@ -156,7 +236,7 @@ pub(super) fn start<S: Newton + ?Sized>(sys: &S, bounds: &[Bound], slacks: &mut 
 #[inline(always)]
 pub(super) fn iterate<S: Newton>(
     sys: &mut S,
-    bounds: &[Bound],
+    bounds: &StageBounds,
     slacks: &mut [Slack],
     mut cone: Option<&mut SocSlack>,
     settings: &SolverSettings,
@@ -164,8 +244,7 @@ pub(super) fn iterate<S: Newton>(
     dual_scale: f64,
 ) -> (QpStatus, u32) {
     let n = sys.stages();
-    let nb = bounds.len();
-    let m = (n * nb) as f64 + f64::from(u8::from(cone.is_some()));
+    let m = slacks.len() as f64 + f64::from(u8::from(cone.is_some()));
     let tol = settings.tol;
     let mut status = QpStatus::MaxIterations;
     let mut iterations = 0;
@@ -174,9 +253,10 @@ pub(super) fn iterate<S: Newton>(
         // residuals
         let mut rp_max: f64 = 0.0;
         let mut gap = 0.0;
-        for (i, stage) in slacks.chunks_exact_mut(nb).enumerate() {
+        for i in 0..n {
             let x = sys.x(i);
-            for (bd, b) in bounds.iter().zip(stage) {
+            let (list, range) = bounds.stage(i, n);
+            for (bd, b) in list.iter().zip(&mut slacks[range]) {
                 b.rp = bd.sigma * x[bd.j] - bd.b - b.s;
                 rp_max = rp_max.max(b.rp.abs());
                 gap += b.s * b.z;
@@ -282,15 +362,16 @@ pub(super) fn iterate<S: Newton>(
 
 /// The structure's solve, then Δs, Δz of every bound (and of the cone) from Δx.
 #[inline(always)]
-fn newton_step<S: Newton>(sys: &mut S, bounds: &[Bound], slacks: &mut [Slack], mut cone: Option<&mut SocSlack>) {
+fn newton_step<S: Newton>(sys: &mut S, bounds: &StageBounds, slacks: &mut [Slack], mut cone: Option<&mut SocSlack>) {
     if let Some(c) = cone.as_deref_mut() {
         c.set_gradient();
     }
     sys.solve(bounds, slacks, cone.as_deref());
-    let nb = bounds.len();
-    for (i, stage) in slacks.chunks_exact_mut(nb).enumerate() {
+    let n = sys.stages();
+    for i in 0..n {
         let dx = sys.dx(i);
-        for (bd, b) in bounds.iter().zip(stage) {
+        let (list, range) = bounds.stage(i, n);
+        for (bd, b) in list.iter().zip(&mut slacks[range]) {
             b.ds = bd.sigma * dx[bd.j] + b.rp;
             b.dz = -(b.z * b.ds + b.rc) * b.inv_s;
         }

@@ -45,7 +45,7 @@ use crate::model::Vector;
 use attempt::{SavedIterate, Start};
 use cone::SocSlack;
 use dense::DenseStages;
-use ipm::{Bound, Slack};
+use ipm::{Slack, StageBounds};
 use nalgebra::DVector;
 use xy::XyStages;
 
@@ -89,7 +89,7 @@ pub struct RiccatiBackend {
     simd: Simd,
     xy: XyStages,
     dense: DenseStages,
-    bounds: Vec<Bound>, // per stage, the same list
+    bounds: StageBounds,
     slacks: Vec<Slack>, // per bound, stage-major
     x0: Vec<f64>,
     cone: SocSlack,
@@ -127,7 +127,7 @@ impl RiccatiBackend {
             simd: Simd::detect(),
             xy: XyStages::default(),
             dense: DenseStages::default(),
-            bounds: Vec::new(),
+            bounds: StageBounds::default(),
             slacks: Vec::new(),
             x0: Vec::new(),
             cone: SocSlack::default(),
@@ -210,25 +210,23 @@ impl QpBackend for RiccatiBackend {
         let n = problem.horizon();
         let mut bounds = std::mem::take(&mut self.bounds);
         let mut x0 = std::mem::take(&mut self.x0);
-        // the XY structure when the model has its shape (checked once, by the load); `left_out`
-        // is the row of an implied bound the iterations do without
-        let left_out;
+        // the XY structure when the model has its shape (checked once, by the load)
         let (structure, resized) = match self.xy.load(problem) {
             Some(resized) => {
-                left_out = xy::stage_bounds(problem, &mut bounds);
+                xy::stage_bounds(problem, &mut bounds);
                 x0.clear();
                 x0.extend_from_slice(&XyStages::initial_state(problem));
                 (Structure::Xy, resized)
             }
             None => {
-                left_out = dense::stage_bounds(problem, &mut bounds);
+                dense::stage_bounds(problem, &mut bounds);
                 DenseStages::initial_state(problem, &mut x0);
                 (Structure::Dense, self.dense.load(problem))
             }
         };
-        let nb = bounds.len();
-        if self.slacks.len() != n * nb {
-            self.slacks = vec![Slack::default(); n * nb];
+        let nb = bounds.count(n);
+        if self.slacks.len() != nb {
+            self.slacks = vec![Slack::default(); nb];
             self.warm = None;
         }
         let warm = self.warm == Some(structure) && !resized;
@@ -311,15 +309,14 @@ impl QpBackend for RiccatiBackend {
             Structure::Xy => self.xy.write_solution(problem, out),
             Structure::Dense => self.dense.write_solution(problem, out),
         }
+        // the multipliers in `to_sparse`'s rows, 0 in those of the bounds left out (implied)
+        let rows = self.bounds.rows;
         out.z.clear();
-        match left_out {
-            None => out.z.extend(self.slacks[..n * nb].iter().map(|b| b.z)),
-            Some(row) => {
-                for stage in self.slacks[..n * nb].chunks_exact(nb) {
-                    out.z.extend(stage[..row].iter().map(|b| b.z));
-                    out.z.push(0.0);
-                    out.z.extend(stage[row..].iter().map(|b| b.z));
-                }
+        out.z.resize(n * rows, 0.0);
+        for i in 0..n {
+            let (list, range) = self.bounds.stage(i, n);
+            for (bd, s) in list.iter().zip(&self.slacks[range]) {
+                out.z[i * rows + bd.row] = s.z;
             }
         }
         if with_cone {
@@ -337,7 +334,7 @@ impl QpBackend for RiccatiBackend {
         }
         self.cone = cone;
         if self.full_duals {
-            out.z = complete_duals(problem, &out.x, &out.z, nb + usize::from(left_out.is_some()));
+            out.z = complete_duals(problem, &out.x, &out.z, self.bounds.rows);
         }
         out.objective = problem.objective_13(&out.plan, &out.xi, &out.theta);
         out.status = status;

@@ -13,7 +13,7 @@
 mod kernels;
 
 use super::cone::SocSlack;
-use super::ipm::{theta_start_implied, Bound, Newton, Slack};
+use super::ipm::{Newton, Slack, StageBounds};
 use crate::model::xy_table::{NU, NX};
 use crate::qp::MpcProblem;
 use kernels::*;
@@ -127,14 +127,14 @@ impl XyStages {
     /// Adds Q_i, the barrier's diagonal z/s of stage i and the cone's block, if it is on stage i,
     /// to `m`.
     #[inline(always)]
-    fn add_stage_hessian(&self, i: usize, m: &mut M, bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>) {
-        let nb = bounds.len();
+    fn add_stage_hessian(&self, i: usize, m: &mut M, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) {
         for a in 0..3 {
             for b in 0..3 {
                 m[C3[b]][C3[a]] += self.q3[i][a][b];
             }
         }
-        for (bd, b) in bounds.iter().zip(&slacks[(i - 1) * nb..i * nb]) {
+        let (list, range) = bounds.stage(i - 1, self.n);
+        for (bd, b) in list.iter().zip(&slacks[range]) {
             m[bd.j][bd.j] += b.hessian();
         }
         if let Some(c) = cone.filter(|c| c.stage + 1 == i) {
@@ -164,34 +164,9 @@ impl XyStages {
     }
 }
 
-/// The bounds of (10) on one stage state, in the row order of `to_sparse`, at the permuted
-/// positions, without θ ≥ θs where the others imply it: returns its row, if left out
-/// ([`theta_start_implied`]).
-pub(super) fn stage_bounds(problem: &MpcProblem, out: &mut Vec<Bound>) -> Option<usize> {
-    out.clear();
-    let l = &problem.limits;
-    for j in 0..NU {
-        out.push(Bound { j: W[j], sigma: -1.0, b: -l.u_max });
-        out.push(Bound { j: W[j], sigma: 1.0, b: -l.u_max });
-    }
-    out.push(Bound { j: PV, sigma: -1.0, b: -l.v_max });
-    out.push(Bound { j: PV, sigma: 1.0, b: 0.0 });
-    out.push(Bound { j: PTH, sigma: -1.0, b: 0.0 });
-    let left_out = theta_start_implied(problem).then_some(out.len());
-    if left_out.is_none() {
-        out.push(Bound { j: PTH, sigma: 1.0, b: l.theta_s });
-    }
-    if let Some((lo, hi)) = &l.state_box {
-        for j in 0..NX {
-            if hi[j].is_finite() {
-                out.push(Bound { j: INV[j], sigma: -1.0, b: -hi[j] });
-            }
-            if lo[j].is_finite() {
-                out.push(Bound { j: INV[j], sigma: 1.0, b: lo[j] });
-            }
-        }
-    }
-    left_out
+/// The bounds of (10) at the permuted positions.
+pub(super) fn stage_bounds(problem: &MpcProblem, out: &mut StageBounds) {
+    out.load(problem, |j| W[j], PV, PTH, |j| INV[j]);
 }
 
 impl Newton for XyStages {
@@ -227,7 +202,7 @@ impl Newton for XyStages {
     /// The matrix part of the Riccati recursion for the barrier-augmented Hessians (the
     /// [`StageFactor`]s).
     #[inline(always)]
-    fn factor(&mut self, bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>) -> bool {
+    fn factor(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) -> bool {
         let n = self.n;
         let mut p: M = [[0.0; NS]; NS];
         self.add_stage_hessian(n, &mut p, bounds, slacks, cone);
@@ -273,14 +248,14 @@ impl Newton for XyStages {
 
     /// The vector part of the Riccati recursion and the forward pass for the current r_p, r_c.
     #[inline(always)]
-    fn solve(&mut self, bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>) {
+    fn solve(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) {
         let n = self.n;
-        let nb = bounds.len();
         let mut pv = [0.0; NS];
         for i in (0..=n).rev() {
             let mut qv = if i > 0 { self.stage_gradient(i, &self.x[i]) } else { [0.0; NS] };
             if i > 0 {
-                for (bd, b) in bounds.iter().zip(&slacks[(i - 1) * nb..i * nb]) {
+                let (list, range) = bounds.stage(i - 1, n);
+                for (bd, b) in list.iter().zip(&slacks[range]) {
                     qv[bd.j] += b.gradient(bd);
                 }
                 if let Some(c) = cone.filter(|c| c.stage + 1 == i) {
@@ -325,14 +300,14 @@ impl Newton for XyStages {
 
     /// ‖∇_w L‖∞ with the costates of the current iterate (x_0 fixed, dynamics satisfied).
     #[inline(always)]
-    fn dual_residual(&mut self, bounds: &[Bound], slacks: &[Slack], cone: Option<&SocSlack>) -> f64 {
-        let nb = bounds.len();
+    fn dual_residual(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) -> f64 {
         let mut ft_lam = [0.0; NS]; // Fᵀ λ_{i+2}
         let mut worst: f64 = 0.0;
         for i in (0..self.n).rev() {
             // costate at x_{i+1}: Q x + q − Cᵀz + Fᵀ λ_{i+2}
             let mut lam = self.stage_gradient(i + 1, &self.x[i + 1]);
-            for (bd, b) in bounds.iter().zip(&slacks[i * nb..(i + 1) * nb]) {
+            let (list, range) = bounds.stage(i, self.n);
+            for (bd, b) in list.iter().zip(&slacks[range]) {
                 lam[bd.j] -= b.multiplier(bd);
             }
             if let Some(c) = cone.filter(|c| c.stage == i) {
