@@ -125,23 +125,28 @@ impl MpcProblem {
         let r = &self.weights.r;
         let nu = self.u_prev.len();
         let [ix, iy] = self.model.position();
+        // Δ = w_i − w_{i−1} with w = (u, v), w_{−1} = (u_{k−1}, v_{k−1}), once per stage and on
+        // the stack for up to seven inputs (the XY table has two): this runs on every step
+        let mut stack = [0.0; 8];
+        let mut heap = Vec::new();
+        let delta: &mut [f64] = if nu < stack.len() {
+            &mut stack[..=nu]
+        } else {
+            heap.resize(nu + 1, 0.0);
+            &mut heap
+        };
         let mut j = 0.0;
         for i in 0..self.horizon() {
             let e = self.stages[i].errors(xi[i][ix], xi[i][iy], theta[i]);
-            // Δ = w_i − w_{i−1} with w = (u, v), w_{−1} = (u_{k−1}, v_{k−1})
-            let delta = |c: usize| {
-                let (cur, prev) = if c < nu {
-                    (plan.u[i][c], if i == 0 { self.u_prev[c] } else { plan.u[i - 1][c] })
-                } else {
-                    (plan.v[i], if i == 0 { self.v_prev } else { plan.v[i - 1] })
-                };
-                cur - prev
-            };
+            let (u_prev, v_prev) = if i == 0 { (&self.u_prev, self.v_prev) } else { (&plan.u[i - 1], plan.v[i - 1]) };
+            for (d, (u, p)) in delta.iter_mut().zip(plan.u[i].iter().zip(u_prev.iter())) {
+                *d = u - p;
+            }
+            delta[nu] = plan.v[i] - v_prev;
             let mut quad = 0.0;
-            for (a, row) in r.iter().enumerate() {
-                let da = delta(a);
-                for (b, rab) in row.iter().enumerate() {
-                    quad += da * rab * delta(b);
+            for (row, da) in r.iter().zip(delta.iter()) {
+                for (rab, db) in row.iter().zip(delta.iter()) {
+                    quad += da * rab * db;
                 }
             }
             j += (e.transpose() * qm * e)[0] - self.weights.q_theta * theta[i] + quad;
