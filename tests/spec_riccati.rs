@@ -189,12 +189,15 @@ fn theta_s_stays_a_bound_of_the_iterations_where_the_others_do_not_imply_it() {
         below.theta0 = theta_s - 0.5 * prob.limits.v_max;
         let r =
             riccati_matches_clarabel(&below, &mut RiccatiBackend::new(s.solver).with_full_duals(), &mut clarabel, 0);
-        // active: Clarabel's θ_1 on θs to its tolerance (1e-10 relative to |θs|, 1e-9 mm here)
+        // a primal tolerance relative to 1 + |θs| (1.7e-7 mm here; both measured at 0)
+        let primal = 1e-9 * (1.0 + theta_s.abs());
+        // active: Clarabel's θ_1 on θs
         let cl = clarabel.solve(&below);
-        assert!(cl.theta[0] - theta_s <= 1e-6, "θ_1 − θs = {:.2e} mm: the bound is not active", cl.theta[0] - theta_s);
-        // the same tolerance on the Riccati side (its primal residual, relative to 1 + |θs|)
+        let gap = cl.theta[0] - theta_s;
+        assert!(gap <= primal, "θ_1 − θs = {gap:.2e} mm: the bound is not active");
+        // and the Riccati backend's plan on the right side of it
         let worst = r.theta.iter().map(|t| theta_s - t).fold(f64::NEG_INFINITY, f64::max);
-        assert!(worst <= 1e-9 * (1.0 + theta_s.abs()), "θ below θs by {worst:.2e} mm");
+        assert!(worst <= primal, "θ below θs by {worst:.2e} mm");
     }
 }
 

@@ -84,31 +84,32 @@ impl StageBounds {
         let l = &problem.limits;
         let each = &mut self.each;
         each.clear();
+        // the bounds in `to_sparse`'s row order, each numbered by its row
         let mut row = 0;
-        let mut push = |each: &mut Vec<Bound>, j: usize, sigma: f64, b: f64, keep: bool| {
-            if keep {
-                each.push(Bound { j, sigma, b, row });
-            }
+        let mut next = |j: usize, sigma: f64, b: f64| {
             row += 1;
+            Bound { j, sigma, b, row: row - 1 }
         };
         for j in 0..problem.u_prev.len() {
-            push(each, u(j), -1.0, -l.u_max, true);
-            push(each, u(j), 1.0, -l.u_max, true);
+            each.push(next(u(j), -1.0, -l.u_max));
+            each.push(next(u(j), 1.0, -l.u_max));
         }
-        push(each, v, -1.0, -l.v_max, true);
-        push(each, v, 1.0, 0.0, true);
-        // θ ≤ 0 is the row after u's and v's, kept for the last stage
-        let theta_max = Bound { j: theta, sigma: -1.0, b: 0.0, row: 2 * problem.u_prev.len() + 2 };
-        push(each, theta, -1.0, 0.0, false);
-        push(each, theta, 1.0, l.theta_s, !theta_start_implied(problem));
+        each.push(next(v, -1.0, -l.v_max));
+        each.push(next(v, 1.0, 0.0));
+        // θ ≤ 0 is kept for the last stage only
+        let theta_max = next(theta, -1.0, 0.0);
+        let theta_min = next(theta, 1.0, l.theta_s);
+        if !theta_start_implied(problem) {
+            each.push(theta_min);
+        }
         // `to_sparse` has rows only for the box's finite sides
         if let Some((lo, hi)) = &l.state_box {
             for j in 0..lo.len() {
                 if hi[j].is_finite() {
-                    push(each, xi(j), -1.0, -hi[j], true);
+                    each.push(next(xi(j), -1.0, -hi[j]));
                 }
                 if lo[j].is_finite() {
-                    push(each, xi(j), 1.0, lo[j], true);
+                    each.push(next(xi(j), 1.0, lo[j]));
                 }
             }
         }

@@ -224,9 +224,9 @@ impl QpBackend for RiccatiBackend {
                 (Structure::Dense, self.dense.load(problem))
             }
         };
-        let nb = bounds.count(n);
-        if self.slacks.len() != nb {
-            self.slacks = vec![Slack::default(); nb];
+        let n_slacks = bounds.count(n);
+        if self.slacks.len() != n_slacks {
+            self.slacks = vec![Slack::default(); n_slacks];
             self.warm = None;
         }
         let warm = self.warm == Some(structure) && !resized;
