@@ -112,9 +112,9 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
     // one start. With the cone's gap held to 1 × tol it was 0-4 (1 here); without the floor on the
     // cone's centring target 2-12; without the second start from the QP's iterate, 13 here.
     assert!(own.len() * 100 >= 97 * seen.len(), "{} of {} by the Riccati backend", own.len(), seen.len());
-    // the second start rescues QCQPs whose first start failed: the 1 started twice here,
-    // and 1 on the starts θ₀ ± 1e-12 mm (which QCQPs need it is as chaotic as the fallbacks,
-    // so the three starts are counted together)
+    // the second start rescues QCQPs whose first start failed: none here since μ's target in a
+    // QCQP is tol (item 25; 1 before), 3 on the starts θ₀ ± 1e-12 mm (which QCQPs need it is as
+    // chaotic as the fallbacks, so the three starts are counted together)
     let rescued = own.iter().filter(|q| q.retried).count();
     let rescued_near: usize = [1e-12, -1e-12]
         .iter()

@@ -9,6 +9,14 @@ use super::cone::SocSlack;
 /// μ must fall to `MU_FACTOR · tol`: 1e-1 keeps the first input within 5e-7 A of the condensed
 /// QP (at 1e1 it drifts to 7e-6 A for a 4 % gain in speed; spec/performance.md).
 pub(super) const MU_FACTOR: f64 = 1e-1;
+/// In a QCQP (20), μ must fall to `MU_FACTOR_CONE · tol`, the cone's own gap being held to
+/// `CONE_GAP_FACTOR · tol` by itself. At `MU_FACTOR` the QCQPs whose cone reached its rounding
+/// floor first kept iterating for the bounds' μ, whose steps the cone's held to 1e-9-1e-2, and
+/// wandered off a good point for up to 50 iterations: over the 12 starts of
+/// `examples/qcqp_iterations`, second starts 18 → 9, fallbacks 6 → 2, starts with a first input
+/// over 1e-6 A from Clarabel's 4 → 0; at 3 and 10, 1 and 5 such starts (spec/performance.md,
+/// item 25).
+const MU_FACTOR_CONE: f64 = 1.0;
 /// The corrector's centring target σμ is at least `SIGMA_MU_FLOOR` times μ's target in a QP, and
 /// `SIGMA_MU_FLOOR_CONE` times it in a QCQP (20). For QPs 0.1 and 0.01 gave the same iterations;
 /// for the QCQP 0.1 moved a first input 1.6e-6 A from Clarabel's, 0.001 and 0.03 left more
@@ -247,6 +255,7 @@ pub(super) fn iterate<S: Newton>(
     let n = sys.stages();
     let m = slacks.len() as f64 + f64::from(u8::from(cone.is_some()));
     let tol = settings.tol;
+    let mu_factor = if cone.is_some() { MU_FACTOR_CONE } else { MU_FACTOR };
     let mut status = QpStatus::MaxIterations;
     let mut iterations = 0;
     for it in 0..settings.max_iter {
@@ -280,7 +289,7 @@ pub(super) fn iterate<S: Newton>(
             break;
         }
         // the dual residual costs a backward pass: evaluate it only once the cheap tests pass
-        if rp_max <= tol * theta_scale && mu <= tol * MU_FACTOR && cone_gap <= CONE_GAP_FACTOR * tol {
+        if rp_max <= tol * theta_scale && mu <= tol * mu_factor && cone_gap <= CONE_GAP_FACTOR * tol {
             if let Some(c) = cone.as_deref_mut() {
                 c.set_multiplier();
             }

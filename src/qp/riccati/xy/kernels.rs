@@ -82,6 +82,9 @@ pub(super) const fn first_group(r0: usize) -> usize {
 pub(super) struct Dynamics {
     /// The 4×4 blocks A_a of the two axes, column-major: `a[axis][c][r]`.
     a: [[[f64; 4]; 4]; 2],
+    /// The same, row-major (`at[axis][r][c]`): the columns of A_aᵀ, so that the products with Fᵀ
+    /// are whole four-lane multiply-adds as those with F are.
+    at: [[[f64; 4]; 4]; 2],
     /// The input columns B_a.
     b: [[f64; 4]; 2],
 }
@@ -118,6 +121,7 @@ impl Dynamics {
                 } else if pr < PTH && r < 4 {
                     if c < 4 {
                         d.a[ax][c][r] = v;
+                        d.at[ax][r][c] = v;
                     } else {
                         d.b[ax][r] = v;
                     }
@@ -154,17 +158,17 @@ impl Dynamics {
         self.apply(&xe)
     }
 
-    /// `out[axis] = F_aᵀ v[axis]` for one axis block.
+    /// `out[axis] = F_aᵀ v[axis]` for one axis block: A_aᵀ's part as a combination of its columns
+    /// (each lane sums over r in the order of a dot product of A_a's column, so the result is the
+    /// same to the bit), B_aᵀ's as a dot product.
     #[inline(always)]
     pub(super) fn axis_t(&self, ax: usize, v: &V, out: &mut V) {
         let o = AXES[ax];
-        for c in 0..4 {
-            let mut acc = 0.0;
-            for r in 0..4 {
-                acc = fma(self.a[ax][c][r], v[o + r], acc);
-            }
-            out[o + c] = acc;
+        let mut l = mul4(self.at[ax][0], v[o]);
+        for r in 1..4 {
+            l = fma4(self.at[ax][r], v[o + r], l);
         }
+        st(out, o, l);
         let mut acc = v[o + 4];
         for r in 0..4 {
             acc = fma(self.b[ax][r], v[o + r], acc);
@@ -220,8 +224,11 @@ impl Dynamics {
             let x = self.pf_column::<0>(p, 0, c);
             h[c] = self.apply_t(&x);
         }
-        // columns of axis y: rows of axis y and (θ, v)
-        for c in 0..NA {
+        // columns of axis y: rows of axis y and (θ, v). The loop is kept a loop (its bound hidden
+        // from the optimiser): unrolled, LLVM hoisted 25 broadcasts of A_y, B_y and spilled them,
+        // and computed the columns in scalar multiply-adds from the stack (−2.2 % of all
+        // instructions rolled; axis x's loop rolled too costs +5.8 %: spec/performance.md, item 24)
+        for c in 0..std::hint::black_box(NA) {
             let x = self.pf_column::<NA>(p, 1, c);
             self.axis_t(1, &x, &mut h[NA + c]);
             Self::theta_t(&x, &mut h[NA + c]);
