@@ -137,6 +137,12 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
     let mut qp_its: Vec<u32> = seen.iter().map(|q| q.qp_iterations).collect();
     qp_its.sort_unstable();
     assert!(qp_its[qp_its.len() / 2] <= 6, "the QPs before the QCQPs: median {} iterations", qp_its[qp_its.len() / 2]);
+    // Its plan is re-based on the QCQP's applied input: the QP's own inputs, all offset by the
+    // difference, started up to 1.04 A outside their bounds and took up to 45 iterations
+    // (item 26). Measured: mean 4.3, max 14; 7.4 and 45 without the re-basing.
+    let qp_mean = f64::from(qp_its.iter().sum::<u32>()) / qp_its.len() as f64;
+    eprintln!("the QPs before the QCQPs: mean {qp_mean:.2}, max {} iterations", qp_its[qp_its.len() - 1]);
+    assert!(qp_mean <= 5.5, "the QPs before the QCQPs: mean {qp_mean:.2} iterations");
     eprintln!(
         "{} QCQPs, {} by the Riccati backend ({} started twice, {} solved by the second start; iterations median {}, \
          max {}), worst |Δu0| {:.2e} A, worst own KKT {:.1e}",
@@ -182,4 +188,62 @@ fn a_riccati_qcqp_solve_is_tighter_than_the_qp_and_satisfies_the_cone() {
     // the step then applies the QCQP's solution
     let out = c.step(&xi, th);
     assert_eq!((out.contraction, out.qcqp_solver), (ContractionOutcome::QcqpSolved, Some(BackendKind::Riccati)));
+}
+
+/// The Riccati backend on every problem's model with its axes coupled by 1e-300 (below every
+/// entry's rounding, so the same dynamics), which sends it to the dense structure; it records the
+/// iterations of each QP solved just before a QCQP.
+struct Coupled {
+    riccati: RiccatiBackend,
+    last_qp: u32,
+    qp_before_qcqp: Arc<Mutex<Vec<u32>>>,
+}
+
+impl QpBackend for Coupled {
+    fn name(&self) -> &'static str {
+        "coupled"
+    }
+    fn solve(&mut self, p: &MpcProblem) -> QpSolution {
+        let mut a = p.model.a().clone();
+        a[(0, 1)] += 1e-300;
+        let mut q = p.clone();
+        q.model = mpcc::model::LinearModel::new(a, p.model.b().clone(), p.model.position()).unwrap();
+        assert_eq!(RiccatiBackend::structure_for(&q), "dense");
+        let s = self.riccati.solve(&q);
+        if q.contraction.is_some() {
+            self.qp_before_qcqp.lock().unwrap().push(self.last_qp);
+        } else {
+            self.last_qp = s.iterations;
+        }
+        s
+    }
+}
+
+#[test]
+fn the_dense_structure_re_bases_the_shifted_plan_as_the_xy_structure_does() {
+    // The binding run on the dense structure: after a QCQP step the next QP starts from the
+    // previous QP's iterate, whose plan must be re-based on the QCQP's applied input (item 26).
+    // Measured: the QPs before the QCQPs take 4.3 iterations on average, as on the XY structure;
+    // 7.4 without the re-basing.
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/contraction_binding.toml");
+    let cfg = RunConfig::read(&file).unwrap();
+    let path = cfg.path.build().unwrap();
+    let model = cfg.controller_model().unwrap();
+    let (xi0, th0) = rest_at_start(path.as_ref(), &model);
+    let seen = Arc::new(Mutex::new(Vec::new()));
+    let backend =
+        Coupled { riccati: RiccatiBackend::new(cfg.controller.solver), last_qp: 0, qp_before_qcqp: seen.clone() };
+    let c =
+        Controller::new(path.as_ref(), model.clone(), cfg.controller.clone()).unwrap().with_backend(Box::new(backend));
+    let opts = RunOptions { ts: cfg.ts(), ..RunOptions::default() };
+    let run = ClosedLoop::new(c, Plant::nominal(&model), opts, xi0, th0).unwrap().run();
+    let its = seen.lock().unwrap().clone();
+    assert!(its.len() >= 100, "{} QCQPs", its.len());
+    assert_eq!(run.summary.qcqp_solves, its.len());
+    let mean = f64::from(its.iter().sum::<u32>()) / its.len() as f64;
+    eprintln!(
+        "dense structure, the QPs before the QCQPs: mean {mean:.2}, max {} iterations",
+        its.iter().max().unwrap()
+    );
+    assert!(mean <= 5.5, "the QPs before the QCQPs: mean {mean:.2} iterations");
 }

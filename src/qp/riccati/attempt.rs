@@ -154,15 +154,24 @@ fn solve_avx2(xy: &mut XyStages, bounds: &StageBounds, slacks: &[Slack], cone: O
 #[derive(Debug, Clone, Default)]
 pub(super) struct SavedIterate {
     w: Vec<f64>,
+    /// The plan's first input (the rollout re-bases the increments from it).
+    first: Vec<f64>,
     pub slacks: Vec<Slack>,
 }
 
 impl SavedIterate {
     pub fn save(&mut self, xy: &XyStages, dense: &DenseStages, structure: Structure, slacks: &[Slack]) {
         self.w.clear();
+        self.first.clear();
         match structure {
-            Structure::Xy => self.w.extend(xy.increments().flatten()),
-            Structure::Dense => self.w.extend(dense.increments().flatten()),
+            Structure::Xy => {
+                self.w.extend(xy.increments().flatten());
+                self.first.extend(xy.first_input());
+            }
+            Structure::Dense => {
+                self.w.extend(dense.increments().flatten());
+                self.first.extend(dense.first_input());
+            }
         }
         self.slacks.clear();
         self.slacks.extend_from_slice(slacks);
@@ -178,8 +187,8 @@ impl SavedIterate {
     ) {
         let nw = self.w.len() / n.max(1);
         match structure {
-            Structure::Xy => xy.set_increments(self.w.chunks_exact(nw)),
-            Structure::Dense => dense.set_increments(self.w.chunks_exact(nw)),
+            Structure::Xy => xy.set_increments(self.w.chunks_exact(nw), &self.first),
+            Structure::Dense => dense.set_increments(self.w.chunks_exact(nw), &self.first),
         }
         slacks.clone_from(&self.slacks);
     }

@@ -33,6 +33,10 @@ pub(super) struct DenseStages {
     dx: Vec<f64>, // Δx_0..Δx_N
     w: Vec<f64>,  // w_0..w_{N−1}, n_w each
     dw: Vec<f64>,
+    /// The plan's first input (u_0, v_0) when its increments were set from a saved iterate (the
+    /// states are then another iterate's); else x_1's.
+    first: Vec<f64>,
+    first_set: bool,
     l: Vec<f64>, // per stage: the Cholesky factor of M, n_w×n_w column-major (lower)
     y: Vec<f64>, // per stage: Y = L⁻¹H[W, :], n_w×n_s column-major
     t: Vec<f64>, // per stage: L⁻¹ r_w
@@ -68,6 +72,8 @@ impl DenseStages {
                 dx: vec![0.0; (n + 1) * ns],
                 w: vec![0.0; n * nw],
                 dw: vec![0.0; n * nw],
+                first: vec![0.0; nw],
+                first_set: false,
                 l: vec![0.0; n * nw * nw],
                 y: vec![0.0; n * nw * ns],
                 t: vec![0.0; n * nw],
@@ -193,11 +199,28 @@ impl DenseStages {
         self.w.chunks_exact(self.nw)
     }
 
-    /// Sets the increments (the rollout makes the states from them).
-    pub fn set_increments<'a>(&mut self, w: impl Iterator<Item = &'a [f64]>) {
+    /// Component r of the plan's first input (u_0, v_0), natural order as the increments.
+    fn first_at(&self, r: usize) -> f64 {
+        if self.first_set {
+            self.first[r]
+        } else {
+            self.x[self.ns + self.w_at[r]]
+        }
+    }
+
+    /// The plan's first input.
+    pub fn first_input(&self) -> impl Iterator<Item = f64> + '_ {
+        (0..self.nw).map(|r| self.first_at(r))
+    }
+
+    /// Sets the increments of a plan whose first input is `first` (the rollout makes the states
+    /// from them).
+    pub fn set_increments<'a>(&mut self, w: impl Iterator<Item = &'a [f64]>, first: &[f64]) {
         for (mine, w) in self.w.chunks_exact_mut(self.nw).zip(w) {
             mine.copy_from_slice(w);
         }
+        self.first.clone_from_slice(first);
+        self.first_set = true;
     }
 
     /// n_s.
@@ -236,10 +259,17 @@ impl Newton for DenseStages {
         for i in 0..n {
             for r in 0..nw {
                 self.w[i * nw + r] = if warm && i + shift < n { self.w[(i + shift) * nw + r] } else { 0.0 };
+                if i == 0 && warm && shift > 0 && shift < n {
+                    // the shifted plan keeps its inputs, as in the XY structure (item 26); x_1 and
+                    // w_1.. are still the previous plan's here
+                    let before = self.first_at(r) + (1..shift).map(|k| self.w[k * nw + r]).sum::<f64>();
+                    self.w[r] += before - x0[self.w_at[r]];
+                }
             }
             let (head, tail) = self.x.split_at_mut((i + 1) * ns);
             step(&self.f, ns, &self.w_at, &head[i * ns..], &self.w[i * nw..(i + 1) * nw], &mut tail[..ns]);
         }
+        self.first_set = false;
     }
 
     fn dual_scale(&self) -> f64 {

@@ -33,6 +33,9 @@ pub(super) struct XyStages {
     t: Vec<V3>,  // L⁻¹ r_w of the backward vector pass
     q3: Vec<M3>, // stage Hessians Q_i on (x, y, θ) (without barrier), index i = 1..N
     qg: Vec<V>,  // stage gradients q_i
+    /// The plan's first input (u_0, v_0) when its increments were set from a saved iterate (the
+    /// states are then another iterate's); else x_1's.
+    first_set: Option<V3>,
 }
 
 impl XyStages {
@@ -156,11 +159,18 @@ impl XyStages {
         self.w.iter().map(|w| w.as_slice())
     }
 
-    /// Sets the increments (the rollout makes the states from them).
-    pub fn set_increments<'a>(&mut self, w: impl Iterator<Item = &'a [f64]>) {
+    /// The plan's first input (u_0, v_0), natural order as the increments.
+    pub fn first_input(&self) -> V3 {
+        self.first_set.unwrap_or_else(|| std::array::from_fn(|r| self.x.get(1).map_or(0.0, |x| x[W[r]])))
+    }
+
+    /// Sets the increments of a plan whose first input is `first` (the rollout makes the states
+    /// from them).
+    pub fn set_increments<'a>(&mut self, w: impl Iterator<Item = &'a [f64]>, first: &[f64]) {
         for (mine, w) in self.w.iter_mut().zip(w) {
             mine.copy_from_slice(w);
         }
+        self.first_set = Some(std::array::from_fn(|r| first.get(r).copied().unwrap_or(0.0)));
     }
 }
 
@@ -173,9 +183,27 @@ impl Newton for XyStages {
     #[inline(always)]
     fn rollout(&mut self, x0: &[f64], warm: bool, shift: usize) {
         let n = self.n;
+        // The shifted plan keeps its inputs: its first increment is re-based from the input the
+        // plan had before stage `shift` to the one x_0 holds, the one applied (item 26)
+        let mut rebase = [0.0; NW];
+        if warm && shift > 0 && shift < n {
+            let mut before = self.first_input();
+            for w in &self.w[1..shift] {
+                for r in 0..NW {
+                    before[r] += w[r];
+                }
+            }
+            rebase = std::array::from_fn(|r| before[r] - x0[W[r]]);
+        }
+        self.first_set = None;
         self.x[0] = std::array::from_fn(|p| x0[p]);
         for i in 0..n {
             self.w[i] = if warm && i + shift < n { self.w[i + shift] } else { [0.0; NW] };
+            if i == 0 {
+                for r in 0..NW {
+                    self.w[0][r] += rebase[r];
+                }
+            }
             self.x[i + 1] = self.dynamics.step(&self.x[i], &self.w[i]);
         }
     }
