@@ -219,7 +219,7 @@ impl DenseStages {
         for (mine, w) in self.w.chunks_exact_mut(self.nw).zip(w) {
             mine.copy_from_slice(w);
         }
-        self.first.clone_from_slice(first);
+        self.first.iter_mut().zip(first).for_each(|(mine, f)| *mine = *f);
         self.first_set = true;
     }
 
