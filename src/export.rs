@@ -51,7 +51,7 @@ pub fn qp_at_step(mut run: ClosedLoop<'_>, step: usize) -> Result<QpExport, Step
     let beyond = |run: &ClosedLoop<'_>| StepBeyondRun {
         step,
         last: run.k().saturating_sub(1),
-        status: run.status().map_or("completed or capped".to_string(), |s| format!("{s:?}")),
+        status: run.status().map_or("completed or capped".to_string(), |s| s.to_string()),
     };
     for _ in 0..step {
         if !run.has_next_step() {
