@@ -213,3 +213,31 @@ fn the_equilibrium_residual_is_that_of_assumption_1_at_theta_0() {
     // at rest on the same path: the positions are integrators, so the residual is zero
     assert!(model().equilibrium_residual(&path) <= 1e-12);
 }
+
+#[test]
+fn a_step_of_1_is_a_gemv_to_the_bit_on_every_state_dimension() {
+    // `LinearModel::step_into` has its own loop for 8 states (the XY table's, on every stage of
+    // every step's rollout): it must give nalgebra's `gemv` to the bit, as the other sizes do by
+    // using it. Entries over twelve orders of magnitude and both signs, so that any change in the
+    // order or the rounding of the sums (a fused multiply-add, say) shows.
+    let entry = |k: usize| {
+        let m = ((k * 7919) % 997) as f64 / 997.0 - 0.5;
+        m * 10f64.powi((k % 13) as i32 - 6)
+    };
+    for (nx, nu) in [(8, 2), (8, 3), (3, 2), (12, 2)] {
+        let a = Matrix::from_fn(nx, nx, |r, c| entry(r * nx + c));
+        let b = Matrix::from_fn(nx, nu, |r, c| entry(1000 + r * nu + c));
+        let model = LinearModel::new(a.clone(), b.clone(), [0, 1]).unwrap();
+        for t in 0..50 {
+            let xi = Vector::from_fn(nx, |r, _| entry(2000 + 31 * t + r));
+            let u = Vector::from_fn(nu, |r, _| entry(3000 + 17 * t + r));
+            let mut reference = Vector::zeros(nx);
+            reference.gemv(1.0, &a, &xi, 0.0);
+            reference.gemv(1.0, &b, &u, 1.0);
+            let got = model.step(&xi, &u);
+            for r in 0..nx {
+                assert_eq!(got[r].to_bits(), reference[r].to_bits(), "n = {nx}, n_u = {nu}, t = {t}, row {r}");
+            }
+        }
+    }
+}

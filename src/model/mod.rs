@@ -103,17 +103,53 @@ impl LinearModel {
         out
     }
 
-    /// One step of (1) into `out` (which must not be `xi`), without allocating.
+    /// One step of (1) into `out` (which must not be `xi`), without allocating. For 8 states (the
+    /// XY table's, on every stage of every step's rollout) in fixed-size columns, with `gemv`'s
+    /// roundings (the same to the bit; tested) and 10 k instructions per controller step fewer
+    /// (spec/performance.md, item 27).
     #[inline]
     pub fn step_into(&self, xi: &Vector, u: &Vector, out: &mut Vector) {
-        out.gemv(1.0, &self.a, xi, 0.0);
-        out.gemv(1.0, &self.b, u, 1.0);
+        match <&mut [f64; 8]>::try_from(out.as_mut_slice()) {
+            Ok(y) if self.a.nrows() == 8 && xi.len() == 8 && u.len() == self.b.ncols() => {
+                gemv_columns(y, self.a.as_slice(), xi.as_slice(), self.b.as_slice(), u.as_slice())
+            }
+            _ => {
+                out.gemv(1.0, &self.a, xi, 0.0);
+                out.gemv(1.0, &self.b, u, 1.0);
+            }
+        }
     }
 
     /// Largest eigenvalue modulus of A (spectral radius).
     pub fn spectral_radius(&self) -> f64 {
         self.a.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max)
     }
+}
+
+/// `y = A ξ + B u` (A, B column-major with N rows) column by column, each entry with the roundings
+/// of nalgebra's `gemv`.
+#[inline]
+fn gemv_columns<const N: usize>(y: &mut [f64; N], a: &[f64], xi: &[f64], b: &[f64], u: &[f64]) {
+    let mut acc = [0.0; N];
+    for (j, (col, &xj)) in a.chunks_exact(N).zip(xi).enumerate() {
+        let Ok(col) = <&[f64; N]>::try_from(col) else { continue };
+        if j == 0 {
+            for r in 0..N {
+                acc[r] = col[r] * xj;
+            }
+        } else {
+            for r in 0..N {
+                acc[r] += col[r] * xj;
+            }
+        }
+    }
+    for (col, &uj) in b.chunks_exact(N).zip(u) {
+        let Ok(col) = <&[f64; N]>::try_from(col) else { continue };
+        for r in 0..N {
+            acc[r] += col[r] * uj;
+        }
+    }
+    *y = acc;
 }
 
 /// ξ_d(θ) of (15) along a path: [x_d, y_d] in the position rows and η_d of Assumption 1 in the
