@@ -102,17 +102,16 @@ impl XyStages {
 
     /// Writes the solution into the staged vectors of `out`.
     pub fn write_solution(&self, problem: &MpcProblem, out: &mut crate::qp::QpSolution) {
-        let lay = crate::qp::StageLayout::of(problem);
-        for i in 0..self.n {
-            let s = &self.x[i + 1];
-            out.plan.u[i][0] = s[W[0]];
-            out.plan.u[i][1] = s[W[1]];
-            out.plan.v[i] = s[PV];
-            for j in 0..NX {
-                out.xi[i][j] = s[INV[j]];
-            }
-            out.theta[i] = s[PTH];
-            lay.write_stage(&mut out.x, i, &out.plan.u[i], s[PV], &out.xi[i], s[PTH]);
+        // the staged rows `[u_i, v_i, ξ_{i+1}, θ_{i+1}]` of `StageLayout`, written as slices
+        let width = crate::qp::StageLayout::of(problem).width();
+        let stages = out.plan.u.iter_mut().zip(out.plan.v.iter_mut()).zip(out.xi.iter_mut()).zip(out.theta.iter_mut());
+        for ((((u, v), xi), theta), (s, row)) in stages.zip(self.x[1..].iter().zip(out.x.chunks_exact_mut(width))) {
+            let natural: [f64; NS] = std::array::from_fn(|k| s[STAGED[k]]);
+            u.as_mut_slice().copy_from_slice(&natural[..NU]);
+            *v = natural[NU];
+            xi.as_mut_slice().copy_from_slice(&natural[NU + 1..NU + 1 + NX]);
+            *theta = natural[NS - 1];
+            row.copy_from_slice(&natural);
         }
     }
 
@@ -173,6 +172,9 @@ impl XyStages {
         self.first_set = Some(std::array::from_fn(|r| first.get(r).copied().unwrap_or(0.0)));
     }
 }
+
+/// Position in the stage vector of each entry of a staged row `[u (2), v, ξ (8), θ]`.
+const STAGED: [usize; NS] = [W[0], W[1], PV, INV[0], INV[1], INV[2], INV[3], INV[4], INV[5], INV[6], INV[7], PTH];
 
 /// The bounds of (10) at the permuted positions.
 pub(super) fn stage_bounds(problem: &MpcProblem, out: &mut StageBounds) {
