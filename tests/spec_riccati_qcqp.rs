@@ -4,8 +4,12 @@
 
 use mpcc::config::RunConfig;
 use mpcc::controller::{ContractionOutcome, Controller};
+use mpcc::model::{Model, Vector};
+use mpcc::path::Path;
 use mpcc::qp::kkt::kkt_residuals;
-use mpcc::qp::{BackendKind, ClarabelBackend, MpcProblem, QpBackend, QpSolution, QpStatus, RiccatiBackend};
+use mpcc::qp::{
+    BackendKind, ClarabelBackend, MpcProblem, QpBackend, QpSolution, QpStatus, RiccatiBackend, SolverSettings,
+};
 use mpcc::simulation::{rest_at_start, ClosedLoop, Plant, RunOptions};
 use std::sync::{Arc, Mutex};
 
@@ -62,25 +66,43 @@ impl QpBackend for Twin {
     }
 }
 
-/// The binding reference run (configs/contraction_binding.toml) on the Riccati backend, with its
-/// QCQPs compared; and the run. `theta_offset` moves θ₀ (mm) from the path's start.
-fn binding_run_compared(theta_offset: f64) -> (Vec<Qcqp>, mpcc::simulation::RunResult) {
+/// The binding reference run's configuration (configs/contraction_binding.toml), its path and
+/// controller model, and the state at rest at the path's start.
+fn binding_setup() -> (RunConfig, Box<dyn Path>, Model, Vector, f64) {
     let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/contraction_binding.toml");
     let cfg = RunConfig::read(&file).unwrap();
     let path = cfg.path.build().unwrap();
     let model = cfg.controller_model().unwrap();
     let (xi0, th0) = rest_at_start(path.as_ref(), &model);
-    let seen = Arc::new(Mutex::new(Vec::new()));
-    let s = cfg.controller.solver;
-    let twin = Twin {
-        riccati: RiccatiBackend::new(s).with_full_duals(),
-        clarabel: ClarabelBackend::new(s),
-        seen: seen.clone(),
-        last_qp_iterations: 0,
-    };
-    let c = Controller::new(path.as_ref(), model.clone(), cfg.controller.clone()).unwrap().with_backend(Box::new(twin));
+    (cfg, path, model, xi0, th0)
+}
+
+/// The binding reference run's closed loop on the backend `make` builds from its solver settings,
+/// θ₀ moved by `theta_offset` (mm) from the path's start.
+fn binding_run_on(
+    make: impl FnOnce(SolverSettings) -> Box<dyn QpBackend>,
+    theta_offset: f64,
+) -> mpcc::simulation::RunResult {
+    let (cfg, path, model, xi0, th0) = binding_setup();
+    let backend = make(cfg.controller.solver);
+    let c = Controller::new(path.as_ref(), model.clone(), cfg.controller.clone()).unwrap().with_backend(backend);
     let opts = RunOptions { ts: cfg.ts(), ..RunOptions::default() };
-    let run = ClosedLoop::new(c, Plant::nominal(&model), opts, xi0, th0 + theta_offset).unwrap().run();
+    ClosedLoop::new(c, Plant::nominal(&model), opts, xi0, th0 + theta_offset).unwrap().run()
+}
+
+/// The binding reference run on the Riccati backend, with its QCQPs compared; and the run.
+/// `theta_offset` moves θ₀ (mm) from the path's start.
+fn binding_run_compared(theta_offset: f64) -> (Vec<Qcqp>, mpcc::simulation::RunResult) {
+    let seen = Arc::new(Mutex::new(Vec::new()));
+    let twin = |s: SolverSettings| -> Box<dyn QpBackend> {
+        Box::new(Twin {
+            riccati: RiccatiBackend::new(s).with_full_duals(),
+            clarabel: ClarabelBackend::new(s),
+            seen: seen.clone(),
+            last_qp_iterations: 0,
+        })
+    };
+    let run = binding_run_on(twin, theta_offset);
     let seen = seen.lock().unwrap().clone();
     (seen, run)
 }
@@ -163,11 +185,7 @@ fn a_riccati_qcqp_solve_is_tighter_than_the_qp_and_satisfies_the_cone() {
     // One binding QCQP, from rest at the start of the binding run: the QP violates (20), the
     // QCQP's solution satisfies it, costs more than the QP's (it is the QP with one more
     // constraint) and matches Clarabel's objective.
-    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/contraction_binding.toml");
-    let cfg = RunConfig::read(&file).unwrap();
-    let path = cfg.path.build().unwrap();
-    let model = cfg.controller_model().unwrap();
-    let (xi, th) = rest_at_start(path.as_ref(), &model);
+    let (cfg, path, model, xi, th) = binding_setup();
     let settings = mpcc::controller::ControllerSettings { backend: BackendKind::Riccati, ..cfg.controller.clone() };
     let mut c = Controller::new(path.as_ref(), model, settings).unwrap();
     c.initialise(&xi, th);
@@ -225,18 +243,11 @@ fn the_dense_structure_re_bases_the_shifted_plan_as_the_xy_structure_does() {
     // previous QP's iterate, whose plan must be re-based on the QCQP's applied input (item 26).
     // Measured: the QPs before the QCQPs take 4.3 iterations on average, as on the XY structure;
     // 7.4 without the re-basing.
-    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/contraction_binding.toml");
-    let cfg = RunConfig::read(&file).unwrap();
-    let path = cfg.path.build().unwrap();
-    let model = cfg.controller_model().unwrap();
-    let (xi0, th0) = rest_at_start(path.as_ref(), &model);
     let seen = Arc::new(Mutex::new(Vec::new()));
-    let backend =
-        Coupled { riccati: RiccatiBackend::new(cfg.controller.solver), last_qp: 0, qp_before_qcqp: seen.clone() };
-    let c =
-        Controller::new(path.as_ref(), model.clone(), cfg.controller.clone()).unwrap().with_backend(Box::new(backend));
-    let opts = RunOptions { ts: cfg.ts(), ..RunOptions::default() };
-    let run = ClosedLoop::new(c, Plant::nominal(&model), opts, xi0, th0).unwrap().run();
+    let coupled = |s: SolverSettings| -> Box<dyn QpBackend> {
+        Box::new(Coupled { riccati: RiccatiBackend::new(s), last_qp: 0, qp_before_qcqp: seen.clone() })
+    };
+    let run = binding_run_on(coupled, 0.0);
     let its = seen.lock().unwrap().clone();
     assert!(its.len() >= 100, "{} QCQPs", its.len());
     assert_eq!(run.summary.qcqp_solves, its.len());

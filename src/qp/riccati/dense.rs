@@ -36,7 +36,7 @@ pub(super) struct DenseStages {
     /// The plan's first input (u_0, v_0) when its increments were set from a saved iterate (the
     /// states are then another iterate's); else x_1's.
     first: Vec<f64>,
-    first_set: bool,
+    first_saved: bool,
     l: Vec<f64>, // per stage: the Cholesky factor of M, n_w×n_w column-major (lower)
     y: Vec<f64>, // per stage: Y = L⁻¹H[W, :], n_w×n_s column-major
     t: Vec<f64>, // per stage: L⁻¹ r_w
@@ -73,7 +73,7 @@ impl DenseStages {
                 w: vec![0.0; n * nw],
                 dw: vec![0.0; n * nw],
                 first: vec![0.0; nw],
-                first_set: false,
+                first_saved: false,
                 l: vec![0.0; n * nw * nw],
                 y: vec![0.0; n * nw * ns],
                 t: vec![0.0; n * nw],
@@ -201,7 +201,7 @@ impl DenseStages {
 
     /// Component r of the plan's first input (u_0, v_0), natural order as the increments.
     fn first_at(&self, r: usize) -> f64 {
-        if self.first_set {
+        if self.first_saved {
             self.first[r]
         } else {
             self.x[self.ns + self.w_at[r]]
@@ -220,7 +220,7 @@ impl DenseStages {
             mine.copy_from_slice(w);
         }
         self.first.iter_mut().zip(first).for_each(|(mine, f)| *mine = *f);
-        self.first_set = true;
+        self.first_saved = true;
     }
 
     /// n_s.
@@ -269,7 +269,7 @@ impl Newton for DenseStages {
             let (head, tail) = self.x.split_at_mut((i + 1) * ns);
             step(&self.f, ns, &self.w_at, &head[i * ns..], &self.w[i * nw..(i + 1) * nw], &mut tail[..ns]);
         }
-        self.first_set = false;
+        self.first_saved = false;
     }
 
     fn dual_scale(&self) -> f64 {

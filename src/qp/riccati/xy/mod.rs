@@ -35,7 +35,7 @@ pub(super) struct XyStages {
     qg: Vec<V>,  // stage gradients q_i
     /// The plan's first input (u_0, v_0) when its increments were set from a saved iterate (the
     /// states are then another iterate's); else x_1's.
-    first_set: Option<V3>,
+    first_saved: Option<V3>,
 }
 
 impl XyStages {
@@ -160,7 +160,7 @@ impl XyStages {
 
     /// The plan's first input (u_0, v_0), natural order as the increments.
     pub fn first_input(&self) -> V3 {
-        self.first_set.unwrap_or_else(|| std::array::from_fn(|r| self.x.get(1).map_or(0.0, |x| x[W[r]])))
+        self.first_saved.unwrap_or_else(|| std::array::from_fn(|r| self.x.get(1).map_or(0.0, |x| x[W[r]])))
     }
 
     /// Sets the increments of a plan whose first input is `first` (the rollout makes the states
@@ -169,7 +169,7 @@ impl XyStages {
         for (mine, w) in self.w.iter_mut().zip(w) {
             mine.copy_from_slice(w);
         }
-        self.first_set = Some(std::array::from_fn(|r| first.get(r).copied().unwrap_or(0.0)));
+        self.first_saved = Some(std::array::from_fn(|r| first.get(r).copied().unwrap_or(0.0)));
     }
 }
 
@@ -197,7 +197,7 @@ impl Newton for XyStages {
             }
             rebase = std::array::from_fn(|r| before[r] - x0[W[r]]);
         }
-        self.first_set = None;
+        self.first_saved = None;
         self.x[0] = std::array::from_fn(|p| x0[p]);
         for i in 0..n {
             self.w[i] = if warm && i + shift < n { self.w[i + shift] } else { [0.0; NW] };
