@@ -142,8 +142,22 @@ fn the_riccati_backend_solves_every_qp_that_clarabel_solves_on_the_corpus() {
             run.summary.path_lost_at,
             run.summary.qp_by_clarabel
         );
+        if case.name.contains("issue 16") {
+            // The steps issue 16 names, where the iterations lost their grip (a numerical error,
+            // then Clarabel): since the active-set polish (spec/performance.md, item 29) the
+            // backend solves them itself, and this corpus has no fallback left.
+            for k in [132, 135, 165, 167] {
+                let row = run.log.iter().find(|r| r.k == k).expect("the half circle runs past k = 167");
+                assert_eq!(row.qp_solver, Some(BackendKind::Riccati), "half circle, k = {k}: {row:?}");
+                assert!(row.status.is_usable(), "half circle, k = {k}: {row:?}");
+            }
+            // After the path is lost, numerical errors remain, and the documented fallback takes
+            // them (Clarabel fails on them too): measured 23 QPs, none before k = 181.
+            let lost = run.summary.path_lost_at.expect("the half circle loses the path");
+            assert!(run.summary.qp_by_clarabel > 0);
+            assert!(run.log.iter().all(|r| r.qp_solver != Some(BackendKind::Clarabel) || r.k > lost));
+        }
     }
     eprintln!("{steps} QPs: {own} by the Riccati backend, {fallback} by its fallback, {riccati_only} only it solved; worst |Δu0| {worst:e} A");
-    assert!(fallback > 0, "the corpus includes the half circle's hard steps");
     assert!(own >= 50 * fallback, "{own} own, {fallback} fallbacks");
 }

@@ -26,14 +26,37 @@ fn an_iteration_cap_of_one_ends_the_run_with_solver_failures() {
         s.solver.max_iter = 1;
         let sim = SimulationSettings::nominal(Discretisation::Zoh);
         let r = simulate(&line(), &sim, &s).unwrap();
-        assert_eq!(r.status, RunStatus::SolverFailures { k: s.max_consecutive_failures - 1 }, "{backend:?}");
-        assert_eq!(r.summary.solver_failures, s.max_consecutive_failures);
-        assert!(r.log.iter().all(|row| row.fallback && row.status == QpStatus::MaxIterations));
+        let fails = s.max_consecutive_failures;
+        let RunStatus::SolverFailures { k } = r.status else { panic!("{backend:?}: {:?}", r.status) };
+        let failed = |row: &&StepRecord| row.fallback && row.status == QpStatus::MaxIterations;
+        // the run ends at its first `fails` consecutive failures, and says so
+        assert_eq!(k + 1, r.log.len(), "{backend:?}");
+        assert!(r.log[r.log.len() - fails..].iter().all(|row| failed(&row)), "{backend:?}");
+        assert!(r.log.windows(fails).take(r.log.len() - fails).all(|w| !w.iter().all(|row| failed(&row))));
+        match backend {
+            BackendKind::Clarabel => {
+                assert_eq!(k, fails - 1);
+                assert_eq!(r.summary.solver_failures, s.max_consecutive_failures);
+            }
+            // The warm start of a capped iterate lowers μ step by step until the active-set polish
+            // is tried; a polish that passes every test solves the QP within the one iteration
+            // allowed (one factorisation), so this run fails later, with solved steps between.
+            _ => {
+                let solved: Vec<_> = r.log.iter().filter(|row| !failed(row)).collect();
+                assert!(
+                    !solved.is_empty()
+                        && solved.iter().all(|row| row.status == QpStatus::Solved && row.iterations == 1)
+                );
+                assert_eq!(r.summary.solver_failures as usize, r.log.len() - solved.len());
+            }
+        }
         // Procedure 1 stops at its first failed QP and says so.
         assert!(!r.procedure1.converged);
         assert_eq!(r.procedure1.iterations.len(), 1);
-        // the fallback applies the shifted previous plan: zeros here, so the stage never moves
-        assert!(r.log.iter().all(|row| row.u == [0.0, 0.0] && row.v == 0.0));
+        // until a step is solved, the fallback applies the shifted previous plan: zeros here, so
+        // the stage does not move
+        let first = r.log.iter().position(|row| !failed(&row)).unwrap_or(r.log.len());
+        assert!(r.log[..first].iter().all(|row| row.u == [0.0, 0.0] && row.v == 0.0));
     }
 }
 

@@ -70,6 +70,12 @@ fn riccati_agrees_with_the_reference_qps_on_every_step_of_both_runs() {
             k += 1;
         }
         assert!(k > 700);
+        // The active-set polish (spec/performance.md, item 29) gives most of these solutions at
+        // the warm start, before any iteration, so the agreement above is mostly its: measured
+        // 750 of 759 and 789 of 805 (and all the others at its second try).
+        let [first, second] = riccati.polished().map(|n| n as usize);
+        eprintln!("({}, {}): {first} + {second} of {k} QPs polished", row.q_c, row.q_theta);
+        assert!(first * 10 >= k * 9, "{first} of {k} QPs polished at the warm start");
     }
 }
 
@@ -91,11 +97,14 @@ fn riccati_closed_loops_match_the_golden_baselines() {
 
 #[test]
 fn the_warm_start_and_the_split_step_keep_the_iteration_counts_of_both_runs() {
-    // Iterations per step over both Table III runs (spec/performance.md, "How it got here",
-    // items 13, 16 and 17): measured mean 3.923, max 13. Without the predictor's fraction to the
-    // boundary: 4.065 and 13; without the separate primal and dual steps as well: 4.199 and 17;
-    // without the larger-of-two multipliers of the warm start as well: 4.602 and 16. The bounds
-    // sit between, with a margin of 0.077 in the mean for rounding-level changes.
+    // Iterations per step over both Table III runs, the active-set polish's factorisations
+    // counted as iterations (spec/performance.md, "How it got here", items 13, 16, 17 and 29):
+    // measured mean 1.618, p99 6, max 18. Without the polish: 3.887, 9 and 14; with one
+    // correction of the guess in each of its tries instead of 4 and 2: 1.884, 10 and 15. Before
+    // the polish, without the predictor's fraction to the boundary: 4.065 and 13; without the
+    // separate primal and dual steps as well: 4.199 and 17; without the larger-of-two
+    // multipliers of the warm start as well: 4.602 and 16. The bounds leave ~0.1 in the mean
+    // and 2 in the maximum for rounding-level changes (the maximum is one corner step's).
     let opts = ReproduceOptions { contraction: false, backend: BackendKind::Riccati, ..ReproduceOptions::default() };
     let mut its = Vec::new();
     for row in &TABLE_III {
@@ -103,10 +112,12 @@ fn the_warm_start_and_the_split_step_keep_the_iteration_counts_of_both_runs() {
         its.extend(run.log[..run.summary.steps].iter().map(|r| r.iterations));
     }
     let mean = its.iter().map(|&i| f64::from(i)).sum::<f64>() / its.len() as f64;
-    let max = its.iter().copied().max().unwrap();
-    eprintln!("{} steps: mean {mean:.3} iterations, max {max}", its.len());
-    assert!(mean <= 4.0, "mean {mean:.3} iterations per step");
-    assert!(max <= 15, "max {max} iterations per step");
+    its.sort_unstable();
+    let (p99, max) = (its[its.len() * 99 / 100], its[its.len() - 1]);
+    eprintln!("{} steps: mean {mean:.3} iterations, p99 {p99}, max {max}", its.len());
+    assert!(mean <= 1.7, "mean {mean:.3} iterations per step");
+    assert!(p99 <= 7, "p99 {p99} iterations per step");
+    assert!(max <= 20, "max {max} iterations per step");
 }
 
 #[test]

@@ -2,11 +2,11 @@
 //! vector build this CPU has, and the saved iterates that the QP and QCQP warm starts restore.
 
 use super::dense::DenseStages;
-use super::ipm::{self, Newton, Slack, StageBounds};
+use super::ipm::{self, Ended, Newton, Slack, StageBounds};
 use super::xy::XyStages;
 use super::{RiccatiBackend, Simd, Structure};
 use crate::qp::riccati::cone::SocSlack;
-use crate::qp::{QpStatus, SolverSettings};
+use crate::qp::SolverSettings;
 
 impl RiccatiBackend {
     /// One run of at most `max_iter` iterations from the current iterate (warm, shifted by
@@ -21,9 +21,10 @@ impl RiccatiBackend {
         start: Start,
         max_iter: u32,
         theta_scale: f64,
-    ) -> (QpStatus, u32) {
+    ) -> Ended {
         let settings = SolverSettings { max_iter, ..self.settings };
-        let run = Run { bounds, cone, start, cone_warm: self.cone_warm, settings: &settings, theta_scale };
+        let trial = &mut self.trial;
+        let run = Run { bounds, trial, cone, start, cone_warm: self.cone_warm, settings: &settings, theta_scale };
         match structure {
             Structure::Xy => {
                 #[cfg(target_arch = "x86_64")]
@@ -48,6 +49,8 @@ pub(super) struct Start {
 /// What a run of the iterations needs besides the structure's workspace.
 struct Run<'a> {
     bounds: &'a StageBounds,
+    /// The polish's scratch slacks.
+    trial: &'a mut [Slack],
     cone: Option<&'a mut SocSlack>,
     start: Start,
     /// Whether the cone's multiplier is a previous QCQP's.
@@ -60,20 +63,20 @@ struct Run<'a> {
 /// structure's run is compiled whole into each vector build and every product with F is fused the
 /// same way (the builds are bit-identical; tested).
 #[inline(always)]
-fn run_on<S: Newton>(sys: &mut S, slacks: &mut [Slack], x0: &[f64], run: Run) -> (QpStatus, u32) {
-    let Run { bounds, mut cone, start, cone_warm, settings, theta_scale } = run;
+fn run_on<S: Newton>(sys: &mut S, slacks: &mut [Slack], x0: &[f64], run: Run) -> Ended {
+    let Run { bounds, trial, mut cone, start, cone_warm, settings, theta_scale } = run;
     sys.rollout(x0, start.warm, start.shift);
     ipm::start(sys, bounds, slacks, start.warm, start.shift);
     if let Some(c) = cone.as_mut() {
         c.start(sys.x(c.stage), cone_warm);
     }
     let dual_scale = sys.dual_scale();
-    ipm::iterate(sys, bounds, slacks, cone, settings, theta_scale, dual_scale)
+    ipm::iterate(sys, bounds, slacks, trial, cone, settings, theta_scale, dual_scale)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn run_xy_avx2(xy: &mut XyStages, slacks: &mut [Slack], x0: &[f64], run: Run) -> (QpStatus, u32) {
+fn run_xy_avx2(xy: &mut XyStages, slacks: &mut [Slack], x0: &[f64], run: Run) -> Ended {
     run_on(&mut XyAvx2(xy), slacks, x0, run)
 }
 

@@ -5,6 +5,7 @@
 
 use super::super::{MpcProblem, QpStatus, SolverSettings};
 use super::cone::SocSlack;
+use super::polish;
 
 /// μ must fall to `MU_FACTOR · tol`: 1e-1 keeps the first input within 5e-7 A of the condensed
 /// QP (at 1e1 it drifts to 7e-6 A for a 4 % gain in speed; spec/performance.md).
@@ -35,8 +36,10 @@ const MU_WARM: f64 = 6e-4;
 /// 7e-10 on the QCQPs that fail: at 1 × tol, reaching it was luck (1.58 fallbacks per 100 QCQPs
 /// over the 12 starts of `examples/qcqp_iterations`, 9 iterations median); at 3, 0.83 and 8, with
 /// the worst |Δu₀| against Clarabel 1.13e-6 A instead of 1.20e-6; at 5, 0.33 but |Δu₀| > 1e-6 A on
-/// 8 of the 12 starts (spec/performance.md, item 20).
-const CONE_GAP_FACTOR: f64 = 3.0;
+/// 8 of the 12 starts (spec/performance.md, item 20). With the QP polish (item 29) 3 left a QCQP
+/// of the binding run itself at 1.55e-6 A and 5 of the 12 starts over 1e-6 A; 2.5 the same QCQP;
+/// 2 none here and 1 start over (1.37e-6 A), with 5 fallbacks over the 12 starts instead of 1.
+const CONE_GAP_FACTOR: f64 = 2.0;
 /// The fraction to the boundary is `1 − ETA_SLOPE·μ`, clamped to [0.99, 1 − 1e-6].
 const ETA_SLOPE: f64 = 1e2;
 /// The cone's fraction to the boundary is at most this: its distance to the boundary,
@@ -238,28 +241,45 @@ pub(super) fn start<S: Newton + ?Sized>(sys: &S, bounds: &StageBounds, slacks: &
     }
 }
 
-/// Mehrotra predictor-corrector iterations from the current point; returns the status and the
-/// iteration count. `theta_scale` and `dual_scale` make the primal and dual tolerances relative.
-/// With a `cone` (the contraction constraint (20)), its NT-scaled terms join the bounds' (the
-/// cone has degree 1 in μ).
+/// How a run of the iterations ended.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Ended {
+    pub status: QpStatus,
+    /// Iterations plus the polish's factorisations (each costs about one iteration).
+    pub iterations: u32,
+    /// Which of the active-set polish's tries gave the solution, if one did.
+    pub polished: Option<usize>,
+}
+
+/// Mehrotra predictor-corrector iterations from the current point. `theta_scale` and
+/// `dual_scale` make the primal and dual tolerances relative. With a `cone` (the contraction
+/// constraint (20)), its NT-scaled terms join the bounds' (the cone has degree 1 in μ). A QP
+/// tries the active-set polish ([`polish::TRIES`], `trial` its scratch) when μ first falls to
+/// each try's threshold; its factorisations count against `max_iter`.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 pub(super) fn iterate<S: Newton>(
     sys: &mut S,
     bounds: &StageBounds,
     slacks: &mut [Slack],
+    trial: &mut [Slack],
     mut cone: Option<&mut SocSlack>,
     settings: &SolverSettings,
     theta_scale: f64,
     dual_scale: f64,
-) -> (QpStatus, u32) {
+) -> Ended {
     let n = sys.stages();
     let m = slacks.len() as f64 + f64::from(u8::from(cone.is_some()));
     let tol = settings.tol;
     let mu_factor = if cone.is_some() { MU_FACTOR_CONE } else { MU_FACTOR };
     let mut status = QpStatus::MaxIterations;
     let mut iterations = 0;
+    let (mut tries, mut spent, mut polished) = (0, 0, None);
     for it in 0..settings.max_iter {
-        iterations = it + 1;
+        if it + spent >= settings.max_iter {
+            break;
+        }
+        iterations = it + spent + 1;
         // residuals
         let mut rp_max: f64 = 0.0;
         let mut gap = 0.0;
@@ -300,7 +320,21 @@ pub(super) fn iterate<S: Newton>(
             }
             if rd <= tol * dual_scale {
                 status = QpStatus::Solved;
-                iterations = it;
+                iterations = it + spent;
+                break;
+            }
+        }
+        // the polish's factorisations count against the budget: what is left after this one
+        let left = settings.max_iter - (it + spent);
+        if cone.is_none() && tries < polish::TRIES.len() && mu <= polish::TRIES[tries].mu {
+            let mut how = polish::TRIES[tries];
+            how.corrections = how.corrections.min(left - 1);
+            tries += 1;
+            let tols = (tol * theta_scale, tol * dual_scale, tol * MU_FACTOR);
+            let (done, used) = polish::polish(sys, bounds, slacks, trial, how, tols.0, tols.1, tols.2);
+            spent += used;
+            if done {
+                (status, iterations, polished) = (QpStatus::Solved, it + spent, Some(tries - 1));
                 break;
             }
         }
@@ -367,7 +401,7 @@ pub(super) fn iterate<S: Newton>(
             c.advance(pa);
         }
     }
-    (status, iterations)
+    Ended { status, iterations, polished }
 }
 
 /// The structure's solve, then Δs, Δz of every bound (and of the cone) from Δx.

@@ -37,6 +37,7 @@ mod attempt;
 mod cone;
 mod dense;
 mod ipm;
+mod polish;
 mod xy;
 
 use super::clarabel_backend::ClarabelBackend;
@@ -91,6 +92,10 @@ pub struct RiccatiBackend {
     dense: DenseStages,
     bounds: StageBounds,
     slacks: Vec<Slack>, // per bound, stage-major
+    /// The active-set polish's scratch, the slacks' length.
+    trial: Vec<Slack>,
+    /// QPs whose solution the polish gave, by its try.
+    polished: [u64; 2],
     x0: Vec<f64>,
     cone: SocSlack,
     /// The QP's iterate, kept while the QCQP (20) runs: restored after it, so that the next
@@ -129,6 +134,8 @@ impl RiccatiBackend {
             dense: DenseStages::default(),
             bounds: StageBounds::default(),
             slacks: Vec::new(),
+            trial: Vec::new(),
+            polished: [0; 2],
             x0: Vec::new(),
             cone: SocSlack::default(),
             saved: SavedIterate::default(),
@@ -154,6 +161,13 @@ impl RiccatiBackend {
     /// [`Self::qcqp_fallbacks`].
     pub fn qcqp_retries(&self) -> u64 {
         self.qcqp_retries
+    }
+
+    /// QPs (14) whose solution the active-set polish gave (the guessed active set held as
+    /// equalities, checked by every test the iterations end on), since construction: by its first
+    /// try (at the warm start, before any iteration) and by its second (near the iterations' end).
+    pub fn polished(&self) -> [u64; 2] {
+        self.polished
     }
 
     /// QPs (14) that ended in a numerical error and went to Clarabel, since construction.
@@ -227,6 +241,7 @@ impl QpBackend for RiccatiBackend {
         let n_slacks = bounds.count(n);
         if self.slacks.len() != n_slacks {
             self.slacks = vec![Slack::default(); n_slacks];
+            self.trial = vec![Slack::default(); n_slacks];
             self.warm = None;
         }
         let warm = self.warm == Some(structure) && !resized;
@@ -266,17 +281,20 @@ impl QpBackend for RiccatiBackend {
         }
         let first_budget = if from_qcqp { cap.div_ceil(2) } else { cap };
         let first = Start { warm, shift };
-        let (mut status, mut iterations) =
+        let ended =
             self.attempt(structure, &bounds, &x0, with_cone.then_some(&mut cone), first, first_budget, theta_scale);
+        let (mut status, mut iterations) = (ended.status, ended.iterations);
+        if let Some(i) = ended.polished {
+            self.polished[i] += 1;
+        }
         if from_qcqp && !status.is_usable() && iterations < cap {
             self.qcqp_retries += 1;
             self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
             cone.z.clone_from(&self.cone_z0);
             let second = Start { warm: warm_qp, shift: shift_qp };
-            let (again, more) =
-                self.attempt(structure, &bounds, &x0, Some(&mut cone), second, cap - iterations, theta_scale);
-            status = again;
-            iterations += more;
+            let again = self.attempt(structure, &bounds, &x0, Some(&mut cone), second, cap - iterations, theta_scale);
+            status = again.status;
+            iterations += again.iterations;
         }
         self.bounds = bounds;
         self.x0 = x0;
