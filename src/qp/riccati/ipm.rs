@@ -337,6 +337,10 @@ pub(super) fn iterate<S: Newton>(
                 (status, iterations, polished) = (QpStatus::Solved, it + spent, Some(tries - 1));
                 break;
             }
+            if it + spent >= settings.max_iter {
+                iterations = it + spent;
+                break;
+            }
         }
         // one factorisation per iteration serves predictor and corrector
         if let Some(c) = cone.as_deref_mut() {
