@@ -15,9 +15,9 @@
 
 use super::ipm::{Newton, Slack, StageBounds};
 
-/// The penalty on a held bound: at 1e8 the first solve left r at 1e-11 (J 2e-7 below the
+/// The penalty on a held bound: at 1e8 the two solves left r at ~1e-11 (J 2e-7 below the
 /// optimum, the bounds violated on 49 stages); at 1e12 the rounding of the Riccati recursion put
-/// the dual residual over its tolerance on 94 % of the steps (spec/performance.md, item 29).
+/// the dual residual over its tolerance on 94 % of the tries (spec/performance.md, item 29).
 const RHO: f64 = 1e10;
 
 /// When a polish is tried, and how it guesses.
@@ -33,11 +33,11 @@ pub(super) struct PolishTry {
     pub corrections: u32,
 }
 
-/// The two tries, chosen by the sweeps of spec/performance.md (item 29): the first at the warm
-/// start, where the floors of [`super::ipm::start`] leave an active bound at s ≤ 1e-4 with its
-/// previous multiplier and an inactive one at s z = 6e-4, so z > 1e4 s is the shifted plan's
-/// active set; the second once the iterations are near the central path's end, where
-/// z > 100 s is s < 1e-3.5 √μ-wise.
+/// The two tries, chosen by the sweeps of spec/performance.md (item 29). The first is at the
+/// warm start, where the floors of [`super::ipm::start`] leave an active bound at s ≤ 1e-4 with
+/// its previous multiplier (z/s ≥ 6e4) and an inactive one at s z = 6e-4 (z/s > 1e4 only if
+/// s < 2.4e-4), so z > 1e4 s is the shifted plan's active set. The second is near the end of
+/// the iterations, where s z ≈ μ ≤ 1e-5 makes z > 100 s mean s < 3e-4.
 pub(super) const TRIES: [PolishTry; 2] =
     [PolishTry { mu: 1e-3, ratio: 1e4, corrections: 4 }, PolishTry { mu: 1e-5, ratio: 1e2, corrections: 2 }];
 
