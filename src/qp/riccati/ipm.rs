@@ -330,8 +330,8 @@ pub(super) fn iterate<S: Newton>(
             let mut how = polish::TRIES[tries];
             how.corrections = how.corrections.min(left - 1);
             tries += 1;
-            let tols = (tol * theta_scale, tol * dual_scale, tol * MU_FACTOR);
-            let (done, used) = polish::polish(sys, bounds, slacks, trial, how, tols.0, tols.1, tols.2);
+            let (tol_primal, tol_dual, tol_mu) = (tol * theta_scale, tol * dual_scale, tol * MU_FACTOR);
+            let (done, used) = polish::polish(sys, bounds, slacks, trial, how, tol_primal, tol_dual, tol_mu);
             spent += used;
             if done {
                 (status, iterations, polished) = (QpStatus::Solved, it + spent, Some(tries - 1));

@@ -111,6 +111,9 @@ pub(super) fn polish<S: Newton>(
             }
             t.s = r.max(0.0);
         });
+        // a wrong guess is corrected; a right one whose gap is over μ's target goes round again
+        // with the multipliers just updated (a further augmented-Lagrangian step: returning
+        // instead handed a half-circle QP of the corpus to Clarabel before the path was lost)
         if !right || gap > tol_mu * trial.len() as f64 {
             continue;
         }
