@@ -24,6 +24,8 @@ struct Qcqp {
     status: QpStatus,
     /// Whether the backend started it a second time, from its QP's iterate.
     retried: bool,
+    /// Whether the polish solved it, without interior-point iterations.
+    polished: bool,
     du: f64,
     kkt: f64,
     excess: f64,
@@ -43,6 +45,7 @@ impl QpBackend for Twin {
     }
     fn solve(&mut self, p: &MpcProblem) -> QpSolution {
         let retries = self.riccati.qcqp_retries();
+        let polished = self.riccati.qcqp_polished();
         let a = self.riccati.solve(p);
         if p.contraction.is_none() {
             self.last_qp_iterations = a.iterations;
@@ -57,6 +60,7 @@ impl QpBackend for Twin {
                 qp_iterations: self.last_qp_iterations,
                 status: a.status,
                 retried: self.riccati.qcqp_retries() > retries,
+                polished: self.riccati.qcqp_polished() > polished,
                 du: (&a.plan.u[0] - &b.plan.u[0]).norm(),
                 kkt: kkt_residuals(&p.to_sparse(), &a.x, &a.z).max(),
                 excess: soc.lhs(&a.xi[i], a.theta[i]) - soc.rhs,
@@ -91,12 +95,14 @@ fn binding_run_on(
 }
 
 /// The binding reference run on the Riccati backend, with its QCQPs compared; and the run.
-/// `theta_offset` moves θ₀ (mm) from the path's start.
-fn binding_run_compared(theta_offset: f64) -> (Vec<Qcqp>, mpcc::simulation::RunResult) {
+/// `theta_offset` moves θ₀ (mm) from the path's start; `polish` is whether a QCQP tries the
+/// polish before the iterations.
+fn binding_run_compared(theta_offset: f64, polish: bool) -> (Vec<Qcqp>, mpcc::simulation::RunResult) {
     let seen = Arc::new(Mutex::new(Vec::new()));
     let twin = |s: SolverSettings| -> Box<dyn QpBackend> {
+        let riccati = RiccatiBackend::new(s).with_full_duals();
         Box::new(Twin {
-            riccati: RiccatiBackend::new(s).with_full_duals(),
+            riccati: if polish { riccati } else { riccati.without_qcqp_polish() },
             clarabel: ClarabelBackend::new(s),
             seen: seen.clone(),
             last_qp_iterations: 0,
@@ -107,19 +113,17 @@ fn binding_run_compared(theta_offset: f64) -> (Vec<Qcqp>, mpcc::simulation::RunR
     (seen, run)
 }
 
-#[test]
-fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
-    let (seen, run) = binding_run_compared(0.0);
-    assert_eq!(seen.len(), run.summary.qcqp_solves);
-    assert!(seen.len() >= 100, "{} QCQPs", seen.len());
-    let own: Vec<&Qcqp> = seen.iter().filter(|q| q.solver == BackendKind::Riccati).collect();
+/// The checks every QCQP of a run passes, with the polish or without it.
+fn assert_each_agrees(seen: &[Qcqp]) {
     for (k, q) in seen.iter().enumerate() {
         assert!(q.status.is_usable(), "QCQP {k}: {q:?}");
-        // the issue's bound on the first input; measured max 7.2e-7 A (both solutions are optimal
-        // to KKT ≤ 1e-12: the first input of (20) is this weakly determined). Over 12 starts with
-        // θ₀ moved by ±1e-12 to 2e-11 mm, two starts reached 1.05e-6 and 1.13e-6 A (one reached
-        // 1.20e-6 A with the cone's gap held to 1 × tol; spec/performance.md, items 18 and 20):
-        // the bound is at the reference's own spread, and this start is the one the issue names.
+        // the issue's bound on the first input; measured max 4.9e-7 A with the polish, 7.2e-7 A
+        // without (both solutions are optimal to KKT ≤ 1e-11: the first input of (20) is this
+        // weakly determined). Over the 12 starts of `examples/qcqp_iterations` (θ₀ moved by
+        // ±1e-12 to 2e-11 mm) the polish's worst is 9.9e-7 A; without it two starts reached 1.05e-6
+        // and 1.13e-6 A, and where the polish differed by 1.6e-6 A in a trial its J^a was 1.3e-6
+        // below Clarabel's on a point as feasible (spec/performance.md, items 18, 20 and 30): the
+        // bound is at the reference's own spread, and this start is the one the issue names.
         assert!(q.du <= 1e-6, "QCQP {k}: {q:?}");
         // the acceptance residual of the Clarabel backend (ACCEPT_KKT), on the staged QCQP
         // rebuilt from the problem's data, with the cone's multipliers
@@ -127,6 +131,59 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
         // (20) holds to its scaled tolerance: rhs ~ 1e4, tol 1e-10 relative to the scaled rows
         assert!(q.excess <= 1e-8, "QCQP {k}: {q:?}");
     }
+}
+
+/// The QPs solved just before the QCQPs: their median and mean iterations.
+fn qp_before(seen: &[Qcqp]) -> (u32, f64) {
+    let mut its: Vec<u32> = seen.iter().map(|q| q.qp_iterations).collect();
+    its.sort_unstable();
+    (its[its.len() / 2], f64::from(its.iter().sum::<u32>()) / its.len() as f64)
+}
+
+#[test]
+fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
+    let (seen, run) = binding_run_compared(0.0, true);
+    assert_eq!(seen.len(), run.summary.qcqp_solves);
+    assert!(seen.len() >= 100, "{} QCQPs", seen.len());
+    assert_each_agrees(&seen);
+    let own: Vec<&Qcqp> = seen.iter().filter(|q| q.solver == BackendKind::Riccati).collect();
+    assert_eq!(run.summary.qcqp_by_clarabel, seen.len() - own.len());
+    // The polish solves every QCQP: from the previous step's QCQP shifted, or from its QP's
+    // solution on the first of the block (1 200 of 1 200 over the 12 starts of
+    // `examples/qcqp_iterations`); none needs the iterations, none Clarabel.
+    let polished = own.iter().filter(|q| q.polished).count();
+    assert_eq!((polished, own.len()), (seen.len(), seen.len()), "polished, by the Riccati backend");
+    // Rounds (one factorisation each): median 3 on every one of the 12 starts, max 8, the first
+    // of the block (the interior-point iterations alone: median 8, that one 22-26).
+    let mut its: Vec<u32> = own.iter().map(|q| q.iterations).collect();
+    its.sort_unstable();
+    let (median, max) = (its[its.len() / 2], its[its.len() - 1]);
+    assert!(median <= 3 && max <= 10, "median {median}, max {max} rounds");
+    // The QP before each QCQP starts from the previous step's QP, not from its QCQP (the cone
+    // holds that plan away from the QP's optimum; started from the QCQP it took 19-20 iterations),
+    // re-based on the QCQP's applied input (item 26): its inputs, all offset by the difference,
+    // started up to 1.04 A outside their bounds (mean 7.4, max 45 without the re-basing, 4.3 with
+    // it before the QP's polish of item 29). Measured: median 2, mean 2.1.
+    let (qp_median, qp_mean) = qp_before(&seen);
+    assert!(qp_median <= 2 && qp_mean <= 3.0, "the QPs before the QCQPs: median {qp_median}, mean {qp_mean:.2}");
+    let kkt = own.iter().map(|q| q.kkt).fold(0.0, f64::max);
+    eprintln!(
+        "{} QCQPs, {polished} polished (rounds median {median}, max {max}), worst |Δu0| {:.2e} A, worst KKT {kkt:.1e}; \
+         the QPs before: median {qp_median}, mean {qp_mean:.2}",
+        seen.len(),
+        seen.iter().map(|q| q.du).fold(0.0, f64::max),
+    );
+    // measured 3.3e-12
+    assert!(kkt <= 1e-11, "{kkt:e}");
+}
+
+#[test]
+fn without_the_polish_the_iterations_solve_the_qcqp_20_and_a_second_start_rescues_some() {
+    let (seen, run) = binding_run_compared(0.0, false);
+    assert!(seen.len() >= 100, "{} QCQPs", seen.len());
+    assert_each_agrees(&seen);
+    let own: Vec<&Qcqp> = seen.iter().filter(|q| q.solver == BackendKind::Riccati).collect();
+    assert!(own.iter().all(|q| !q.polished));
     // The fallback (Clarabel) is the exception: none of 100 here (iteration caps while the cone's
     // gap stalls at 3e-10 to 7e-10, where its NT Hessian reaches 1e17 near the optimum;
     // spec/performance.md, item 20). The count is chaotic at that floor: starting θ₀ ±1e-12 to
@@ -134,49 +191,30 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
     // one start. With the cone's gap held to 1 × tol it was 0-4 (1 here); without the floor on the
     // cone's centring target 2-12; without the second start from the QP's iterate, 13 here.
     assert!(own.len() * 100 >= 97 * seen.len(), "{} of {} by the Riccati backend", own.len(), seen.len());
-    // the second start rescues QCQPs whose first start failed: none here since μ's target in a
-    // QCQP is tol (item 25; 1 before), 3 on the starts θ₀ ± 1e-12 mm (which QCQPs need it is as
-    // chaotic as the fallbacks, so the three starts are counted together)
+    assert_eq!(run.summary.qcqp_by_clarabel, seen.len() - own.len());
+    // the second start rescues QCQPs whose first start failed: 2 here, 2 on the starts θ₀ ±
+    // 1e-12 mm (which QCQPs need it is as chaotic as the fallbacks, so the three starts are
+    // counted together)
     let rescued = own.iter().filter(|q| q.retried).count();
     let rescued_near: usize = [1e-12, -1e-12]
         .iter()
-        .map(|&d| binding_run_compared(d).0.iter().filter(|q| q.solver == BackendKind::Riccati && q.retried).count())
+        .map(|&d| {
+            let near = binding_run_compared(d, false).0;
+            near.iter().filter(|q| q.solver == BackendKind::Riccati && q.retried).count()
+        })
         .sum();
     eprintln!("rescued by the second start: {rescued} here, {rescued_near} on θ₀ ± 1e-12 mm");
     assert!(rescued + rescued_near >= 1, "no QCQP was solved by its second start on three starts");
-    assert_eq!(run.summary.qcqp_by_clarabel, seen.len() - own.len());
-    // measured max 3e-12
-    let mut its: Vec<u32> = own.iter().map(|q| q.iterations).collect();
-    its.sort_unstable();
     // Each QCQP starts from the previous step's QCQP, shifted: median 8 iterations (23 when it
     // started from its own QP's iterate, which sits on the bounds the cone moves). Over the 12
     // perturbed starts above the median is 7-8; it was 9 on every start with the cone's gap held
     // to 1 × tol (item 20), which this bound rejects.
+    let mut its: Vec<u32> = own.iter().map(|q| q.iterations).collect();
+    its.sort_unstable();
     assert!(its[its.len() / 2] <= 8, "median {} iterations", its[its.len() / 2]);
-    // The QP before each QCQP starts from the previous step's QP, not from its QCQP (the cone
-    // holds that plan away from the QP's optimum): median 4 iterations, as on plain steps
-    // (spec/performance.md); started from the QCQP it took 19-20.
-    let mut qp_its: Vec<u32> = seen.iter().map(|q| q.qp_iterations).collect();
-    qp_its.sort_unstable();
-    assert!(qp_its[qp_its.len() / 2] <= 6, "the QPs before the QCQPs: median {} iterations", qp_its[qp_its.len() / 2]);
-    // Its plan is re-based on the QCQP's applied input: the QP's own inputs, all offset by the
-    // difference, started up to 1.04 A outside their bounds and took up to 45 iterations
-    // (item 26). Measured: mean 4.3, max 14; 7.4 and 45 without the re-basing.
-    let qp_mean = f64::from(qp_its.iter().sum::<u32>()) / qp_its.len() as f64;
-    eprintln!("the QPs before the QCQPs: mean {qp_mean:.2}, max {} iterations", qp_its[qp_its.len() - 1]);
-    assert!(qp_mean <= 5.5, "the QPs before the QCQPs: mean {qp_mean:.2} iterations");
-    eprintln!(
-        "{} QCQPs, {} by the Riccati backend ({} started twice, {} solved by the second start; iterations median {}, \
-         max {}), worst |Δu0| {:.2e} A, worst own KKT {:.1e}",
-        seen.len(),
-        own.len(),
-        seen.iter().filter(|q| q.retried).count(),
-        rescued,
-        its[its.len() / 2],
-        its[its.len() - 1],
-        seen.iter().map(|q| q.du).fold(0.0, f64::max),
-        own.iter().map(|q| q.kkt).fold(0.0, f64::max)
-    );
+    let (qp_median, qp_mean) = qp_before(&seen);
+    assert!(qp_median <= 2 && qp_mean <= 3.0, "the QPs before the QCQPs: median {qp_median}, mean {qp_mean:.2}");
+    // measured max 3e-12
     assert!(own.iter().all(|q| q.kkt <= 1e-11), "{:?}", own.iter().map(|q| q.kkt).fold(0.0, f64::max));
 }
 

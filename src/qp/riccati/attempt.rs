@@ -3,6 +3,7 @@
 
 use super::dense::DenseStages;
 use super::ipm::{self, Ended, Newton, Slack, StageBounds};
+use super::polish;
 use super::xy::XyStages;
 use super::{RiccatiBackend, Simd, Structure};
 use crate::qp::riccati::cone::SocSlack;
@@ -21,10 +22,11 @@ impl RiccatiBackend {
         start: Start,
         max_iter: u32,
         theta_scale: f64,
+        hold: Option<f64>,
     ) -> Ended {
         let settings = SolverSettings { max_iter, ..self.settings };
         let trial = &mut self.trial;
-        let run = Run { bounds, trial, cone, start, cone_warm: self.cone_warm, settings: &settings, theta_scale };
+        let run = Run { bounds, trial, cone, start, cone_warm: self.cone_warm, settings: &settings, theta_scale, hold };
         match structure {
             Structure::Xy => {
                 #[cfg(target_arch = "x86_64")]
@@ -57,6 +59,9 @@ struct Run<'a> {
     cone_warm: bool,
     settings: &'a SolverSettings,
     theta_scale: f64,
+    /// The polish of a QCQP (20) instead of the iterations ([`polish::hold`]), from the cone's
+    /// multiplier given.
+    hold: Option<f64>,
 }
 
 /// A run on either structure: the rollout, the start and the iterations. Inlined, so that the XY
@@ -64,13 +69,17 @@ struct Run<'a> {
 /// same way (the builds are bit-identical; tested).
 #[inline(always)]
 fn run_on<S: Newton>(sys: &mut S, slacks: &mut [Slack], x0: &[f64], run: Run) -> Ended {
-    let Run { bounds, trial, mut cone, start, cone_warm, settings, theta_scale } = run;
+    let Run { bounds, trial, mut cone, start, cone_warm, settings, theta_scale, hold } = run;
     sys.rollout(x0, start.warm, start.shift);
+    let dual_scale = sys.dual_scale();
+    if let (Some(nu), Some(c)) = (hold, cone.as_deref_mut()) {
+        ipm::start(sys, bounds, slacks, start.warm, start.shift);
+        return polish::hold(sys, bounds, slacks, trial, c, nu, settings, theta_scale, dual_scale);
+    }
     ipm::start(sys, bounds, slacks, start.warm, start.shift);
     if let Some(c) = cone.as_mut() {
         c.start(sys.x(c.stage), cone_warm);
     }
-    let dual_scale = sys.dual_scale();
     ipm::iterate(sys, bounds, slacks, trial, cone, settings, theta_scale, dual_scale)
 }
 

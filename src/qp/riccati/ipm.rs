@@ -17,7 +17,7 @@ pub(super) const MU_FACTOR: f64 = 1e-1;
 /// `examples/qcqp_iterations`, second starts 18 → 9, fallbacks 6 → 2, starts with a first input
 /// over 1e-6 A from Clarabel's 4 → 0; at 3 and 10, 1 and 5 such starts (spec/performance.md,
 /// item 25).
-const MU_FACTOR_CONE: f64 = 1.0;
+pub(super) const MU_FACTOR_CONE: f64 = 1.0;
 /// The corrector's centring target σμ is at least `SIGMA_MU_FLOOR` times μ's target in a QP, and
 /// `SIGMA_MU_FLOOR_CONE` times it in a QCQP (20). For QPs 0.1 and 0.01 gave the same iterations;
 /// for the QCQP 0.1 moved a first input 1.6e-6 A from Clarabel's, 0.001 and 0.03 left more
@@ -39,7 +39,7 @@ const MU_WARM: f64 = 6e-4;
 /// 8 of the 12 starts (spec/performance.md, item 20). With the QP polish (item 29) 3 left a QCQP
 /// of the binding run itself at 1.55e-6 A and 5 of the 12 starts over 1e-6 A; 2.5 the same QCQP;
 /// 2 none here and 1 start over (1.37e-6 A), with 5 fallbacks over the 12 starts instead of 1.
-const CONE_GAP_FACTOR: f64 = 2.0;
+pub(super) const CONE_GAP_FACTOR: f64 = 2.0;
 /// The fraction to the boundary is `1 − ETA_SLOPE·μ`, clamped to [0.99, 1 − 1e-6].
 const ETA_SLOPE: f64 = 1e2;
 /// The cone's fraction to the boundary is at most this: its distance to the boundary,

@@ -118,6 +118,10 @@ pub struct RiccatiBackend {
     cone_z0: Vec<f64>,
     /// QCQPs started a second time, from their QP's iterate, after the first start failed.
     qcqp_retries: u64,
+    /// QCQPs (20) the polish solved.
+    qcqp_polished: u64,
+    /// Whether a QCQP (20) tries the polish before the iterations.
+    qcqp_polish: bool,
 }
 
 impl RiccatiBackend {
@@ -147,6 +151,8 @@ impl RiccatiBackend {
             qcqp: SavedIterate::default(),
             cone_z0: Vec::new(),
             qcqp_retries: 0,
+            qcqp_polished: 0,
+            qcqp_polish: true,
         }
     }
 
@@ -161,6 +167,11 @@ impl RiccatiBackend {
     /// [`Self::qcqp_fallbacks`].
     pub fn qcqp_retries(&self) -> u64 {
         self.qcqp_retries
+    }
+
+    /// QCQPs (20) the polish solved, without interior-point iterations.
+    pub fn qcqp_polished(&self) -> u64 {
+        self.qcqp_polished
     }
 
     /// QPs (14) whose solution the active-set polish gave (the guessed active set held as
@@ -187,6 +198,13 @@ impl RiccatiBackend {
     /// vector builds give bit-identical results).
     pub fn with_baseline_simd(mut self) -> Self {
         self.simd = Simd::Baseline;
+        self
+    }
+
+    /// Solve every QCQP (20) by the interior-point iterations, without the polish first (to
+    /// compare the two, and to check the iterations' own second start).
+    pub fn without_qcqp_polish(mut self) -> Self {
+        self.qcqp_polish = false;
         self
     }
 
@@ -263,36 +281,68 @@ impl QpBackend for RiccatiBackend {
         }
         let with_cone = problem.contraction.is_some();
         let (warm_qp, shift_qp) = (warm, shift);
-        let mut warm = warm;
-        let from_qcqp = with_cone
-            && self.qcqp_step == Some((self.step.wrapping_sub(1), structure))
-            && self.qcqp.slacks.len() == self.slacks.len();
-        if from_qcqp {
-            self.qcqp.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
-            (warm, shift) = (true, 1);
-        }
-        // A QCQP started from the previous step's QCQP gets half the iterations; if it fails (the
-        // cone's rounding floor, spec/performance.md), the rest go to a second start from this
-        // step's QP iterate, before the fallback. The two together keep to `max_iter`.
         let cap = self.settings.max_iter;
         if with_cone {
             // kept on every QCQP, so that the buffer is sized by the first (no allocation after it)
             self.cone_z0.clone_from(&cone.z);
         }
-        let first_budget = if from_qcqp { cap.div_ceil(2) } else { cap };
-        let first = Start { warm, shift };
-        let ended =
-            self.attempt(structure, &bounds, &x0, with_cone.then_some(&mut cone), first, first_budget, theta_scale);
-        let (mut status, mut iterations) = (ended.status, ended.iterations);
-        if let Some(i) = ended.polished {
+        let from_qcqp = with_cone
+            && self.qcqp_step == Some((self.step.wrapping_sub(1), structure))
+            && self.qcqp.slacks.len() == self.slacks.len();
+        // (20): first the polish, from the previous step's QCQP shifted where there is one, else
+        // from the QP's solution (far outside the cone, where the cone's linearisation is poor: 8
+        // rounds there against 3 from a QCQP); if it fails, the iterations, from the iterate they
+        // would have started from (spec/performance.md, item 30)
+        let mut spent = 0;
+        let mut held = None;
+        if with_cone && self.qcqp_polish && (from_qcqp || warm) {
+            let nu = if self.cone_warm { cone.z[0].max(0.0) } else { 0.0 };
+            let here = if from_qcqp {
+                self.qcqp.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
+                Start { warm: true, shift: 1 }
+            } else {
+                Start { warm, shift }
+            };
+            let ended = self.attempt(structure, &bounds, &x0, Some(&mut cone), here, cap, theta_scale, Some(nu));
+            if ended.status == QpStatus::Solved {
+                self.qcqp_polished += 1;
+                held = Some(ended);
+            } else {
+                spent = ended.iterations;
+                self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
+                cone.z.clone_from(&self.cone_z0);
+            }
+        }
+        let mut warm = warm;
+        let (mut status, mut iterations, polished) = match held {
+            Some(ended) => (ended.status, ended.iterations, None),
+            None => {
+                if from_qcqp {
+                    self.qcqp.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
+                    (warm, shift) = (true, 1);
+                }
+                // A QCQP started from the previous step's QCQP gets half the iterations; if it
+                // fails (the cone's rounding floor, spec/performance.md), the rest go to a second
+                // start from this step's QP iterate, before the fallback. Together, and with the
+                // polish's, they keep to `max_iter`.
+                let left = cap - spent;
+                let first_budget = if from_qcqp { left.div_ceil(2) } else { left };
+                let first = Start { warm, shift };
+                let cone_now = with_cone.then_some(&mut cone);
+                let ended = self.attempt(structure, &bounds, &x0, cone_now, first, first_budget, theta_scale, None);
+                (ended.status, spent + ended.iterations, ended.polished)
+            }
+        };
+        if let Some(i) = polished {
             self.polished[i] += 1;
         }
-        if from_qcqp && !status.is_usable() && iterations < cap {
+        if from_qcqp && held.is_none() && !status.is_usable() && iterations < cap {
             self.qcqp_retries += 1;
             self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
             cone.z.clone_from(&self.cone_z0);
             let second = Start { warm: warm_qp, shift: shift_qp };
-            let again = self.attempt(structure, &bounds, &x0, Some(&mut cone), second, cap - iterations, theta_scale);
+            let again =
+                self.attempt(structure, &bounds, &x0, Some(&mut cone), second, cap - iterations, theta_scale, None);
             status = again.status;
             iterations += again.iterations;
         }

@@ -12,8 +12,16 @@
 //! `s = 1/ρ, z = 1` (Hessian ρ), with `r_p = r` and `r_c = (1 − ẑ)/ρ`, whose gradient is
 //! `σ(ρ r − ẑ)` with no cancellation of ρ-sized terms (writing ρ as z instead lost ε·ρ in it);
 //! a dropped bound is `z = 0`, no term at all.
+//!
+//! The QCQP (20) is polished the same way with its cone held active, c(x) = s₀ − ‖s₁‖ = 0
+//! ([`polish_qcqp`]). c is not linear, so each round is a step of sequential quadratic
+//! programming: c linearised at the current point, its curvature weighted by the last
+//! multiplier, the subproblem solved as above, the point moved to its solution; three rounds on
+//! most QCQPs, against eight interior-point iterations (spec/performance.md, item 30).
 
-use super::ipm::{Newton, Slack, StageBounds};
+use super::super::{QpStatus, SolverSettings};
+use super::cone::SocSlack;
+use super::ipm::{Ended, Newton, Slack, StageBounds, CONE_GAP_FACTOR, MU_FACTOR_CONE};
 
 /// The penalty on a held bound: at 1e8 the two solves left r at ~1e-11 (J 2e-7 below the
 /// optimum, the bounds violated on 49 stages); at 1e12 the rounding of the Riccati recursion put
@@ -56,61 +64,17 @@ pub(super) fn polish<S: Newton>(
     tol_dual: f64,
     tol_mu: f64,
 ) -> (bool, u32) {
-    let n = sys.stages();
-    // the guess: `ds` marks a held bound and `dz` carries its multiplier estimate ẑ (the trial
-    // array is the polish's own; the Newton systems read only s, z, r_p, r_c and 1/s)
-    for (b, t) in slacks.iter().zip(trial.iter_mut()) {
-        t.ds = if b.z > how.ratio * b.s { 1.0 } else { 0.0 };
-        t.dz = b.z;
-    }
+    guess(slacks, trial, how.ratio);
     for round in 0..=how.corrections {
-        for i in 0..n {
-            let x = sys.x(i);
-            let (list, range) = bounds.stage(i, n);
-            for (bd, t) in list.iter().zip(&mut trial[range]) {
-                let held = t.ds > 0.0;
-                t.rp = if held { bd.sigma * x[bd.j] - bd.b } else { 0.0 };
-                t.rc = if held { (1.0 - t.dz) / RHO } else { 0.0 };
-                t.z = if held { 1.0 } else { 0.0 };
-                t.inv_s = if held { RHO } else { 1.0 };
-            }
-        }
+        hold_guess(sys, bounds, trial);
         if !sys.factor(bounds, trial, None) {
             return (false, round + 1);
         }
         sys.solve(bounds, trial, None);
         // the multipliers' update, then the same factors again
-        each_bound(sys, bounds, trial, |r, t| {
-            if t.ds > 0.0 {
-                t.dz -= RHO * r;
-                t.rc = (1.0 - t.dz) / RHO;
-            }
-        });
+        update_multipliers(sys, bounds, trial);
         sys.solve(bounds, trial, None);
-        // the tests of the iterations' end: primal feasibility, dual feasibility of the held
-        // bounds; a wrong guess is corrected for the next round
-        let mut right = true;
-        let mut gap = 0.0;
-        each_bound(sys, bounds, trial, |r, t| {
-            if t.ds > 0.0 {
-                let z = t.dz - RHO * r;
-                right &= z >= -tol_dual && r.abs() <= tol_primal;
-                gap += z.max(0.0) * r.max(0.0);
-                t.z = z.max(0.0);
-                if z < 0.0 {
-                    t.ds = 0.0;
-                }
-                t.dz = z;
-            } else {
-                right &= r >= -tol_primal;
-                t.z = 0.0;
-                if r < -tol_primal {
-                    t.ds = 1.0;
-                    t.dz = 0.0;
-                }
-            }
-            t.s = r.max(0.0);
-        });
+        let (right, gap) = check_guess(sys, bounds, trial, tol_primal, tol_dual);
         // a wrong guess is corrected; a right one whose gap is over μ's target goes round again
         // with the multipliers just updated (a further augmented-Lagrangian step: returning
         // instead handed a half-circle QP of the corpus to Clarabel before the path was lost)
@@ -132,6 +96,80 @@ pub(super) fn polish<S: Newton>(
     (false, how.corrections + 1)
 }
 
+/// The guess: a bound is held when z > `ratio` · s. `ds` marks a held bound and `dz` carries its
+/// multiplier estimate ẑ (the trial array is the polish's own; the Newton systems read only s, z,
+/// r_p, r_c and 1/s).
+fn guess(slacks: &[Slack], trial: &mut [Slack], ratio: f64) {
+    for (b, t) in slacks.iter().zip(trial.iter_mut()) {
+        t.ds = if b.z > ratio * b.s { 1.0 } else { 0.0 };
+        t.dz = b.z;
+    }
+}
+
+/// The trial slacks of the guess at the current point: a held bound is `s = 1/ρ, z = 1` with
+/// `r_p = r`, `r_c = (1 − ẑ)/ρ`; a dropped one has no term.
+fn hold_guess<S: Newton>(sys: &S, bounds: &StageBounds, trial: &mut [Slack]) {
+    let n = sys.stages();
+    for i in 0..n {
+        let x = sys.x(i);
+        let (list, range) = bounds.stage(i, n);
+        for (bd, t) in list.iter().zip(&mut trial[range]) {
+            let held = t.ds > 0.0;
+            t.rp = if held { bd.sigma * x[bd.j] - bd.b } else { 0.0 };
+            t.rc = if held { (1.0 - t.dz) / RHO } else { 0.0 };
+            t.z = if held { 1.0 } else { 0.0 };
+            t.inv_s = if held { RHO } else { 1.0 };
+        }
+    }
+}
+
+/// The held bounds' multipliers after a solve, ẑ ← ẑ − ρ r, for the next solve with the same
+/// factors.
+fn update_multipliers<S: Newton>(sys: &S, bounds: &StageBounds, trial: &mut [Slack]) {
+    each_bound(sys, bounds, trial, |r, t| {
+        if t.ds > 0.0 {
+            t.dz -= RHO * r;
+            t.rc = (1.0 - t.dz) / RHO;
+        }
+    });
+}
+
+/// The tests of the iterations' end on the bounds at the step's end, primal feasibility and the
+/// held bounds' dual feasibility, and the correction of a wrong guess for the next round (release
+/// the bounds whose multiplier came out negative, hold those violated). Leaves each trial slack's
+/// s and z at the step's end; returns whether the guess was right, and the bounds' gap.
+fn check_guess<S: Newton>(
+    sys: &S,
+    bounds: &StageBounds,
+    trial: &mut [Slack],
+    tol_primal: f64,
+    tol_dual: f64,
+) -> (bool, f64) {
+    let mut right = true;
+    let mut gap = 0.0;
+    each_bound(sys, bounds, trial, |r, t| {
+        if t.ds > 0.0 {
+            let z = t.dz - RHO * r;
+            right &= z >= -tol_dual && r.abs() <= tol_primal;
+            gap += z.max(0.0) * r.max(0.0);
+            t.z = z.max(0.0);
+            if z < 0.0 {
+                t.ds = 0.0;
+            }
+            t.dz = z;
+        } else {
+            right &= r >= -tol_primal;
+            t.z = 0.0;
+            if r < -tol_primal {
+                t.ds = 1.0;
+                t.dz = 0.0;
+            }
+        }
+        t.s = r.max(0.0);
+    });
+    (right, gap)
+}
+
 /// `f(r, trial slack)` for every bound, with r = σ(x + Δx)_j − b at the step's end.
 #[inline(always)]
 fn each_bound<S: Newton>(sys: &S, bounds: &StageBounds, trial: &mut [Slack], mut f: impl FnMut(f64, &mut Slack)) {
@@ -143,4 +181,120 @@ fn each_bound<S: Newton>(sys: &S, bounds: &StageBounds, trial: &mut [Slack], mut
             f(bd.sigma * (x[bd.j] + dx[bd.j]) - bd.b, t);
         }
     }
+}
+
+/// The penalty on the held cone (20), as [`RHO`] on a bound.
+const RHO_CONE: f64 = 1e10;
+
+/// The polish of a QCQP (20) from the current iterate (the previous step's QCQP shifted, or the
+/// QP's solution): the bounds guessed as in [`polish`]
+/// (`ratio`), the cone held active, c(x) = s₀ − ‖s₁‖ = 0 ([`SocSlack::hold`]). c is not linear, so
+/// this is sequential quadratic programming: each round linearises c at the current point (with
+/// its curvature weighted by the last multiplier ν), solves the subproblem as the QP polish does
+/// (one factorisation, two solves, the multipliers updated between), corrects the bounds' guess
+/// and moves to the subproblem's solution; it ends when the point passes the tests the QCQP's
+/// iterations end on. `nu` is the start's multiplier of c (the previous QCQP's, or 0). The
+/// iterate is left where the rounds took it whether or not they succeed (the caller restores its
+/// copy on failure); the cone's s and z are the polished point's on success. Returns it with the
+/// factorisations spent.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn polish_qcqp<S: Newton>(
+    sys: &mut S,
+    bounds: &StageBounds,
+    slacks: &mut [Slack],
+    trial: &mut [Slack],
+    cone: &mut SocSlack,
+    mut nu: f64,
+    ratio: f64,
+    rounds: u32,
+    tol: QcqpTolerances,
+) -> (bool, u32) {
+    let stage = cone.stage;
+    guess(slacks, trial, ratio);
+    for round in 0..rounds {
+        hold_guess(sys, bounds, trial);
+        let Some(c) = cone.hold(sys.x(stage), nu.max(0.0), RHO_CONE) else { return (false, round) };
+        if !sys.factor(bounds, trial, Some(cone)) {
+            return (false, round + 1);
+        }
+        sys.solve(bounds, trial, Some(cone));
+        update_multipliers(sys, bounds, trial);
+        nu -= RHO_CONE * cone.held_after(c, sys.dx(stage));
+        cone.set_hold_gradient(c, nu, RHO_CONE);
+        sys.solve(bounds, trial, Some(cone));
+        nu -= RHO_CONE * cone.held_after(c, sys.dx(stage));
+        let (right_bounds, gap) = check_guess(sys, bounds, trial, tol.primal, tol.dual);
+        let mut right = right_bounds && nu >= -tol.dual;
+        if nu < 0.0 {
+            // the cone released: the solution would be the QP's, which violates (20); a wrong
+            // linearisation, left to the iterations
+            return (false, round + 1);
+        }
+        sys.advance(1.0);
+        // the tests at the new point, where c is evaluated, not linearised
+        let c = cone.set_held(sys.x(stage), nu);
+        if !c.is_finite() {
+            return (false, round + 1);
+        }
+        right &= c.abs() <= tol.primal;
+        if !right || gap > tol.mu * trial.len() as f64 || (nu * c).abs() > tol.cone_gap {
+            continue;
+        }
+        let rd = sys.dual_residual(bounds, trial, Some(cone));
+        if rd.is_nan() || rd > tol.dual {
+            continue;
+        }
+        for (b, t) in slacks.iter_mut().zip(trial.iter()) {
+            b.s = t.s;
+            b.z = t.z;
+        }
+        return (true, round + 1);
+    }
+    (false, rounds)
+}
+
+/// Factorisations the polish of a QCQP (20) may take ([`hold`]): from the previous step's QCQP it
+/// took at most 6 over the 12 starts of `examples/qcqp_iterations`, and 8 from the QP's solution
+/// on the first QCQP of a block, against 22-26 iterations there (spec/performance.md, item 30).
+const QCQP_ROUNDS: u32 = 10;
+
+/// The polish of a QCQP (20) from the current iterate, its QP's solution
+/// ([`polish_qcqp`]), held to the tests the QCQP's iterations end on; `nu` is the start's
+/// multiplier of the cone. Ends `Solved`, or `MaxIterations` with the iterate moved (the caller
+/// restores it).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn hold<S: Newton>(
+    sys: &mut S,
+    bounds: &StageBounds,
+    slacks: &mut [Slack],
+    trial: &mut [Slack],
+    cone: &mut SocSlack,
+    nu: f64,
+    settings: &SolverSettings,
+    theta_scale: f64,
+    dual_scale: f64,
+) -> Ended {
+    let tol = settings.tol;
+    let tols = QcqpTolerances {
+        primal: tol * theta_scale,
+        dual: tol * dual_scale,
+        mu: tol * MU_FACTOR_CONE,
+        cone_gap: CONE_GAP_FACTOR * tol,
+    };
+    let rounds = QCQP_ROUNDS.min(settings.max_iter);
+    let ratio = TRIES[0].ratio;
+    let (done, iterations) = polish_qcqp(sys, bounds, slacks, trial, cone, nu, ratio, rounds, tols);
+    let status = if done { QpStatus::Solved } else { QpStatus::MaxIterations };
+    Ended { status, iterations, polished: None }
+}
+
+/// The tests a QCQP's polish ends on, those of the iterations.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct QcqpTolerances {
+    pub primal: f64,
+    pub dual: f64,
+    /// On the bounds' mean complementarity.
+    pub mu: f64,
+    /// On the cone's gap νc.
+    pub cone_gap: f64,
 }
