@@ -1,13 +1,34 @@
 //! Median per-step time of the Riccati backend along both Table III runs, and its IPM
 //! iteration counts (`cargo run --release --example timing`); for profiling under `perf` or
 //! callgrind. `timing 1 steps` prints one line per step instead, `k iterations`, in the order of
-//! the steps (spec/performance.md, "The tail in instructions").
+//! the steps (spec/performance.md, "The tail in instructions"); `timing 1 binding` the same for
+//! the binding reference run (configs/contraction_binding.toml), `k iterations qcqp`, with
+//! qcqp 1 on the steps that solved (20).
+use mpcc::config::RunConfig;
+use mpcc::controller::ContractionOutcome;
 use mpcc::qp::BackendKind;
 use mpcc::reference::*;
 
 fn main() {
     let passes: usize = std::env::args().nth(1).map_or(3, |v| v.parse().unwrap_or(3));
-    let per_step = std::env::args().nth(2).as_deref() == Some("steps");
+    let mode = std::env::args().nth(2);
+    let per_step = mode.as_deref() == Some("steps");
+    if mode.as_deref() == Some("binding") {
+        let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/contraction_binding.toml");
+        let cfg = RunConfig::read(&file).expect("the binding configuration");
+        let path = cfg.path.build().expect("its path");
+        let sim = cfg.simulation().expect("an XY table");
+        let mut settings = cfg.controller.clone();
+        settings.backend = BackendKind::Riccati;
+        for _ in 0..passes {
+            let run = mpcc::simulation::simulate(path.as_ref(), &sim, &settings).expect("valid settings");
+            for r in &run.log[..run.summary.steps] {
+                let qcqp = matches!(r.contraction, ContractionOutcome::QcqpSolved);
+                println!("{} {} {}", r.k, r.iterations, u8::from(qcqp));
+            }
+        }
+        return;
+    }
     for pass in 0..passes {
         if !per_step {
             println!("pass {pass}");

@@ -161,14 +161,18 @@ fn solve_avx2(xy: &mut XyStages, bounds: &StageBounds, slacks: &[Slack], cone: O
     xy.solve(bounds, slacks, cone);
 }
 
-/// A copy of an iterate of the iterations: every stage's increments and the bounds' slacks (the
-/// states follow from the increments by the rollout). Kept without allocating once sized.
+/// A copy of an iterate of the iterations: every stage's increments and the bounds' slacks and
+/// multipliers (the states follow from the increments by the rollout, and every other field of a
+/// [`Slack`] is recomputed from s and z before it is read: copying the whole slacks was 40 k
+/// instructions a copy on the binding run, four copies per QCQP step). Kept without allocating
+/// once sized.
 #[derive(Debug, Clone, Default)]
 pub(super) struct SavedIterate {
     w: Vec<f64>,
     /// The plan's first input (the rollout re-bases the increments from it).
     first: Vec<f64>,
-    pub slacks: Vec<Slack>,
+    /// (s, z) of every bound.
+    sz: Vec<[f64; 2]>,
 }
 
 impl SavedIterate {
@@ -185,8 +189,13 @@ impl SavedIterate {
                 self.first.extend(dense.first_input());
             }
         }
-        self.slacks.clear();
-        self.slacks.extend_from_slice(slacks);
+        self.sz.clear();
+        self.sz.extend(slacks.iter().map(|b| [b.s, b.z]));
+    }
+
+    /// The number of bounds saved.
+    pub fn bounds(&self) -> usize {
+        self.sz.len()
     }
 
     pub fn restore(
@@ -202,6 +211,10 @@ impl SavedIterate {
             Structure::Xy => xy.set_increments(self.w.chunks_exact(nw), &self.first),
             Structure::Dense => dense.set_increments(self.w.chunks_exact(nw), &self.first),
         }
-        slacks.clone_from(&self.slacks);
+        slacks.resize(self.sz.len(), Slack::default());
+        for (b, &[s, z]) in slacks.iter_mut().zip(&self.sz) {
+            b.s = s;
+            b.z = z;
+        }
     }
 }

@@ -50,6 +50,10 @@ pub(super) struct SocSlack {
     /// s₁/‖s₁‖ (from index 1) and the gradient of c(x) = s₀ − ‖s₁‖ on the stage vector.
     u: Vec<f64>,
     grad_c: Vec<f64>,
+    /// uᵀG₁ on the stage vector, and G₁ᵀG₁ on the components G touches (m×m, in `cols`' order;
+    /// fixed by the load).
+    ug: Vec<f64>,
+    gg: Vec<f64>,
 }
 
 impl SocSlack {
@@ -83,6 +87,8 @@ impl SocSlack {
                 v2: vec![0.0; m],
                 u: vec![0.0; m],
                 grad_c: vec![0.0; ns],
+                ug: vec![0.0; ns],
+                gg: vec![0.0; m * m],
                 ..SocSlack::default()
             };
         }
@@ -106,6 +112,11 @@ impl SocSlack {
             }
             self.g[(r + 1) * ns + position(n)] = -lg * scale;
             self.h[r + 1] = -loff * scale;
+        }
+        for (a, &i) in self.cols.iter().enumerate() {
+            for (b, &j) in self.cols.iter().enumerate() {
+                self.gg[a * m + b] = (1..m).map(|r| self.g[r * ns + i] * self.g[r * ns + j]).sum();
+            }
         }
     }
 
@@ -302,15 +313,14 @@ impl SocSlack {
         self.hessian.fill(0.0);
         self.grad_c.fill(0.0);
         for &i in &self.cols {
-            let a: f64 = (1..m).map(|r| self.u[r] * self.g[r * ns + i]).sum();
-            self.grad_c[i] = self.g[i] - a;
+            self.ug[i] = (1..m).map(|r| self.u[r] * self.g[r * ns + i]).sum();
+            self.grad_c[i] = self.g[i] - self.ug[i];
         }
-        for &j in &self.cols {
-            let aj: f64 = (1..m).map(|r| self.u[r] * self.g[r * ns + j]).sum();
-            for &i in &self.cols {
-                let ai: f64 = (1..m).map(|r| self.u[r] * self.g[r * ns + i]).sum();
-                let gg: f64 = (1..m).map(|r| self.g[r * ns + i] * self.g[r * ns + j]).sum();
-                self.hessian[j * ns + i] = rho * self.grad_c[i] * self.grad_c[j] + nu_hat * (gg - ai * aj) / n1;
+        for (a, &j) in self.cols.iter().enumerate() {
+            let (gj, uj) = (self.grad_c[j], self.ug[j]);
+            for (b, &i) in self.cols.iter().enumerate() {
+                let curvature = self.gg[a * m + b] - self.ug[i] * uj;
+                self.hessian[j * ns + i] = rho * self.grad_c[i] * gj + nu_hat * curvature / n1;
             }
         }
         self.set_hold_gradient(c, nu_hat, rho);

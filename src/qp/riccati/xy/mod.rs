@@ -211,7 +211,15 @@ impl Newton for XyStages {
     }
 
     fn dual_scale(&self) -> f64 {
-        1.0 + self.qg[1..=self.n].iter().flatten().fold(0.0, |m: f64, v| m.max(v.abs()))
+        // a maximum per component, then across: the same maximum, in lanes (a flattened fold
+        // took 21 k instructions at N = 50)
+        let mut lanes = [0.0f64; NS];
+        for q in &self.qg[1..=self.n] {
+            for (m, v) in lanes.iter_mut().zip(q) {
+                *m = m.max(v.abs());
+            }
+        }
+        1.0 + lanes.iter().fold(0.0, |m: f64, v| m.max(*v))
     }
 
     #[inline(always)]
