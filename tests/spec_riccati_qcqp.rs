@@ -117,12 +117,12 @@ fn binding_run_compared(theta_offset: f64, polish: bool) -> (Vec<Qcqp>, mpcc::si
 fn assert_each_agrees(seen: &[Qcqp]) {
     for (k, q) in seen.iter().enumerate() {
         assert!(q.status.is_usable(), "QCQP {k}: {q:?}");
-        // the issue's bound on the first input; measured max 4.9e-7 A with the polish, 7.2e-7 A
+        // the issue's bound on the first input; measured max 8.5e-7 A with the polish, 7.2e-7 A
         // without (both solutions are optimal to KKT ≤ 1e-11: the first input of (20) is this
         // weakly determined). Over the 12 starts of `examples/qcqp_iterations` (θ₀ moved by
-        // ±1e-12 to 2e-11 mm) the polish's worst is 9.9e-7 A; without it two starts reached 1.05e-6
-        // and 1.13e-6 A, and where the polish differed by 1.6e-6 A in a trial its J^a was 1.3e-6
-        // below Clarabel's on a point as feasible (spec/performance.md, items 18, 20 and 30): the
+        // ±1e-12 to 2e-11 mm) one start has a QCQP polished 1.59e-6 A from Clarabel's, with a J^a
+        // 1.3e-6 below Clarabel's on a point as feasible; without the polish two starts reached
+        // 1.05e-6 and 1.13e-6 A (spec/performance.md, items 18, 20 and 30): the
         // bound is at the reference's own spread, and this start is the one the issue names.
         assert!(q.du <= 1e-6, "QCQP {k}: {q:?}");
         // the acceptance residual of the Clarabel backend (ACCEPT_KKT), on the staged QCQP
@@ -153,8 +153,9 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
     // `examples/qcqp_iterations`); none needs the iterations, none Clarabel.
     let polished = own.iter().filter(|q| q.polished).count();
     assert_eq!((polished, own.len()), (seen.len(), seen.len()), "polished, by the Riccati backend");
-    // Rounds (one factorisation each): median 3 on every one of the 12 starts, max 8, the first
-    // of the block (the interior-point iterations alone: median 8, that one 22-26).
+    // Rounds (one factorisation each, or two solves with the last factors in a chord round):
+    // median 3 on every one of the 12 starts, max 9, the first of the block (the interior-point
+    // iterations alone: median 8, that one 22-26).
     let mut its: Vec<u32> = own.iter().map(|q| q.iterations).collect();
     its.sort_unstable();
     let (median, max) = (its[its.len() / 2], its[its.len() - 1]);

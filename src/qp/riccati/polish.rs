@@ -74,7 +74,7 @@ pub(super) fn polish<S: Newton>(
         // the multipliers' update, then the same factors again
         update_multipliers(sys, bounds, trial);
         sys.solve(bounds, trial, None);
-        let (right, gap) = check_guess(sys, bounds, trial, tol_primal, tol_dual);
+        let (right, gap, _) = check_guess(sys, bounds, trial, tol_primal, tol_dual);
         // a wrong guess is corrected; a right one whose gap is over μ's target goes round again
         // with the multipliers just updated (a further augmented-Lagrangian step: returning
         // instead handed a half-circle QP of the corpus to Clarabel before the path was lost)
@@ -137,16 +137,19 @@ fn update_multipliers<S: Newton>(sys: &S, bounds: &StageBounds, trial: &mut [Sla
 /// The tests of the iterations' end on the bounds at the step's end, primal feasibility and the
 /// held bounds' dual feasibility, and the correction of a wrong guess for the next round (release
 /// the bounds whose multiplier came out negative, hold those violated). Leaves each trial slack's
-/// s and z at the step's end; returns whether the guess was right, and the bounds' gap.
+/// s and z at the step's end; returns whether the guess was right, the bounds' gap, and whether
+/// the guess changed (a held bound's multiplier within the tolerance below 0 releases it in a
+/// right guess too).
 fn check_guess<S: Newton>(
     sys: &S,
     bounds: &StageBounds,
     trial: &mut [Slack],
     tol_primal: f64,
     tol_dual: f64,
-) -> (bool, f64) {
+) -> (bool, f64, bool) {
     let mut right = true;
     let mut gap = 0.0;
+    let mut changed = false;
     each_bound(sys, bounds, trial, |r, t| {
         if t.ds > 0.0 {
             let z = t.dz - RHO * r;
@@ -155,6 +158,7 @@ fn check_guess<S: Newton>(
             t.z = z.max(0.0);
             if z < 0.0 {
                 t.ds = 0.0;
+                changed = true;
             }
             t.dz = z;
         } else {
@@ -163,11 +167,12 @@ fn check_guess<S: Newton>(
             if r < -tol_primal {
                 t.ds = 1.0;
                 t.dz = 0.0;
+                changed = true;
             }
         }
         t.s = r.max(0.0);
     });
-    (right, gap)
+    (right, gap, changed)
 }
 
 /// `f(r, trial slack)` for every bound, with r = σ(x + Δx)_j − b at the step's end.
@@ -182,6 +187,10 @@ fn each_bound<S: Newton>(sys: &S, bounds: &StageBounds, trial: &mut [Slack], mut
         }
     }
 }
+
+/// A QCQP's polish round after one whose guess was right and left |c| at most this reuses its
+/// factors (a chord step).
+const CHORD_C: f64 = 1e-6;
 
 /// The penalty on the held cone (20), as [`RHO`] on a bound.
 const RHO_CONE: f64 = 1e10;
@@ -211,10 +220,11 @@ pub(super) fn polish_qcqp<S: Newton>(
 ) -> (bool, u32) {
     let stage = cone.stage;
     guess(slacks, trial, ratio);
+    let mut refactor = true;
     for round in 0..rounds {
         hold_guess(sys, bounds, trial);
-        let Some(c) = cone.hold(sys.x(stage), nu.max(0.0), RHO_CONE) else { return (false, round) };
-        if !sys.factor(bounds, trial, Some(cone)) {
+        let Some(c) = cone.hold(sys.x(stage), nu.max(0.0), RHO_CONE, refactor) else { return (false, round) };
+        if refactor && !sys.factor(bounds, trial, Some(cone)) {
             return (false, round + 1);
         }
         sys.solve(bounds, trial, Some(cone));
@@ -223,7 +233,7 @@ pub(super) fn polish_qcqp<S: Newton>(
         cone.set_hold_gradient(c, nu, RHO_CONE);
         sys.solve(bounds, trial, Some(cone));
         nu -= RHO_CONE * cone.held_after(c, sys.dx(stage));
-        let (right_bounds, gap) = check_guess(sys, bounds, trial, tol.primal, tol.dual);
+        let (right_bounds, gap, changed) = check_guess(sys, bounds, trial, tol.primal, tol.dual);
         let mut right = right_bounds && nu >= -tol.dual;
         if nu < 0.0 {
             // the cone released: the solution would be the QP's, which violates (20); a wrong
@@ -236,6 +246,10 @@ pub(super) fn polish_qcqp<S: Newton>(
         if !c.is_finite() {
             return (false, round + 1);
         }
+        // a chord round next (the same factors, the new point's gradients) when only the cone's
+        // linearisation is left to converge: the guess unchanged, so the bounds' Hessian terms are
+        // the factors' own, and c small, so the cone's have moved little
+        refactor = changed || c.abs() > CHORD_C;
         right &= c.abs() <= tol.primal;
         if !right || gap > tol.mu * trial.len() as f64 || (nu * c).abs() > tol.cone_gap {
             continue;
@@ -253,8 +267,8 @@ pub(super) fn polish_qcqp<S: Newton>(
     (false, rounds)
 }
 
-/// Factorisations the polish of a QCQP (20) may take ([`hold`]): from the previous step's QCQP it
-/// took at most 6 over the 12 starts of `examples/qcqp_iterations`, and 8 from the QP's solution
+/// Rounds (factorisations, or chord rounds) the polish of a QCQP (20) may take ([`hold`]): from the previous step's QCQP it
+/// took at most 6 over the 12 starts of `examples/qcqp_iterations`, and 9 from the QP's solution
 /// on the first QCQP of a block, against 22-26 iterations there (spec/performance.md, item 30).
 const QCQP_ROUNDS: u32 = 10;
 
