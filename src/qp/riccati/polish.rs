@@ -267,9 +267,10 @@ pub(super) fn polish_qcqp<S: Newton>(
     (false, rounds)
 }
 
-/// Rounds (factorisations, or chord rounds) the polish of a QCQP (20) may take ([`hold`]): from the previous step's QCQP it
-/// took at most 6 over the 12 starts of `examples/qcqp_iterations`, and 9 from the QP's solution
-/// on the first QCQP of a block, against 22-26 iterations there (spec/performance.md, item 30).
+/// Rounds (factorisations, or chord rounds) the polish of a QCQP (20) may take ([`hold`]): from
+/// the previous step's QCQP it took at most 6 over the 12 starts of `examples/qcqp_iterations`,
+/// and 9 from the QP's solution on the first QCQP of a block, against 22-26 iterations there
+/// (spec/performance.md, item 30).
 const QCQP_ROUNDS: u32 = 10;
 
 /// The polish of a QCQP (20) from the current iterate, its QP's solution
