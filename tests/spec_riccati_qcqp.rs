@@ -219,71 +219,79 @@ fn without_the_polish_the_iterations_solve_the_qcqp_20_and_a_second_start_rescue
     assert!(own.iter().all(|q| q.kkt <= 1e-11), "{:?}", own.iter().map(|q| q.kkt).fold(0.0, f64::max));
 }
 
+/// The binding run's first step, from rest at the path's start: `f` gets the run's configuration,
+/// the controller (Riccati backend) initialised there, its QP (14), the contraction constraint
+/// (20) of the step, and the state.
+fn at_the_first_binding_step(
+    f: impl FnOnce(&RunConfig, &mut Controller, MpcProblem, mpcc::qp::SocConstraint, &Vector, f64),
+) {
+    let (cfg, path, model, xi, th) = binding_setup();
+    let settings = mpcc::controller::ControllerSettings { backend: BackendKind::Riccati, ..cfg.controller.clone() };
+    let mut c = Controller::new(path.as_ref(), model, settings).unwrap();
+    c.initialise(&xi, th);
+    let p = c.problem(&xi, th, c.warm_start());
+    let soc = c.contraction_constraint(&xi, th).unwrap();
+    f(&cfg, &mut c, p, soc, &xi, th);
+}
+
 #[test]
 fn a_riccati_qcqp_solve_is_tighter_than_the_qp_and_satisfies_the_cone() {
     // One binding QCQP, from rest at the start of the binding run: the QP violates (20), the
     // QCQP's solution satisfies it, costs more than the QP's (it is the QP with one more
     // constraint) and matches Clarabel's objective.
-    let (cfg, path, model, xi, th) = binding_setup();
-    let settings = mpcc::controller::ControllerSettings { backend: BackendKind::Riccati, ..cfg.controller.clone() };
-    let mut c = Controller::new(path.as_ref(), model, settings).unwrap();
-    c.initialise(&xi, th);
-    let mut p = c.problem(&xi, th, c.warm_start());
-    let soc = c.contraction_constraint(&xi, th).unwrap();
-    let mut riccati = RiccatiBackend::new(cfg.controller.solver);
-    let qp = riccati.solve(&p);
-    let i = soc.stage - 1;
-    assert!(soc.lhs(&qp.xi[i], qp.theta[i]) > soc.rhs * (1.0 + 1e-6), "the QP already satisfies (20)");
-    p.contraction = Some(soc.clone());
-    let r = riccati.solve(&p);
-    let cl = ClarabelBackend::new(cfg.controller.solver).solve(&p);
-    assert_eq!((r.status, r.solver), (QpStatus::Solved, BackendKind::Riccati));
-    assert!(soc.lhs(&r.xi[i], r.theta[i]) <= soc.rhs * (1.0 + 1e-12));
-    assert!(r.objective > qp.objective);
-    // J^a to 1e-9 relative: both are optimal to KKT ≤ 1e-13 (measured 2e-12)
-    assert!((r.objective - cl.objective).abs() <= 1e-9 * cl.objective.abs(), "{} vs {}", r.objective, cl.objective);
-    // the step then applies the QCQP's solution
-    let out = c.step(&xi, th);
-    assert_eq!((out.contraction, out.qcqp_solver), (ContractionOutcome::QcqpSolved, Some(BackendKind::Riccati)));
+    at_the_first_binding_step(|cfg, c, mut p, soc, xi, th| {
+        let mut riccati = RiccatiBackend::new(cfg.controller.solver);
+        let qp = riccati.solve(&p);
+        let i = soc.stage - 1;
+        assert!(soc.lhs(&qp.xi[i], qp.theta[i]) > soc.rhs * (1.0 + 1e-6), "the QP already satisfies (20)");
+        p.contraction = Some(soc.clone());
+        let r = riccati.solve(&p);
+        let cl = ClarabelBackend::new(cfg.controller.solver).solve(&p);
+        assert_eq!((r.status, r.solver), (QpStatus::Solved, BackendKind::Riccati));
+        assert!(soc.lhs(&r.xi[i], r.theta[i]) <= soc.rhs * (1.0 + 1e-12));
+        assert!(r.objective > qp.objective);
+        // J^a to 1e-9 relative: both are optimal to KKT ≤ 1e-13 (measured 2e-12)
+        assert!((r.objective - cl.objective).abs() <= 1e-9 * cl.objective.abs(), "{} vs {}", r.objective, cl.objective);
+        // the step then applies the QCQP's solution
+        let out = c.step(xi, th);
+        assert_eq!((out.contraction, out.qcqp_solver), (ContractionOutcome::QcqpSolved, Some(BackendKind::Riccati)));
+    });
 }
 
 #[test]
 fn a_barely_binding_cone_is_held_to_its_tolerance_by_the_polish() {
     // (20) with its rhs moved to just below the QP's lhs: the QCQP's solution is then near the
-    // QP's and the cone's multiplier small, so its gap |ν c| says little about c, and the polish
-    // must hold c itself to the primal tolerance. Against Clarabel on the same problem.
-    let (cfg, path, model, xi, th) = binding_setup();
-    let settings = mpcc::controller::ControllerSettings { backend: BackendKind::Riccati, ..cfg.controller.clone() };
-    let mut c = Controller::new(path.as_ref(), model, settings).unwrap();
-    c.initialise(&xi, th);
-    let mut p = c.problem(&xi, th, c.warm_start());
-    let mut soc = c.contraction_constraint(&xi, th).unwrap();
-    let i = soc.stage - 1;
-    for shortfall in [1e-3, 1e-6, 1e-9] {
-        let mut riccati = RiccatiBackend::new(cfg.controller.solver);
-        p.contraction = None;
-        let qp = riccati.solve(&p);
-        soc.rhs = soc.lhs(&qp.xi[i], qp.theta[i]) * (1.0 - shortfall);
-        p.contraction = Some(soc.clone());
-        let polished = riccati.qcqp_polished();
-        let r = riccati.solve(&p);
-        let cl = ClarabelBackend::new(cfg.controller.solver).solve(&p);
-        assert_eq!((r.status, r.solver), (QpStatus::Solved, BackendKind::Riccati), "shortfall {shortfall:e}");
-        assert_eq!(riccati.qcqp_polished(), polished + 1, "shortfall {shortfall:e}: not polished");
-        let excess = soc.lhs(&r.xi[i], r.theta[i]) - soc.rhs;
-        let du = (&r.plan.u[0] - &cl.plan.u[0]).norm();
-        let dj = (r.objective - cl.objective).abs() / cl.objective.abs();
-        let excess_cl = soc.lhs(&cl.xi[i], cl.theta[i]) - soc.rhs;
-        eprintln!(
+    // QP's and the cone's multiplier small, so its gap |ν c| says little about c. Against
+    // Clarabel on the same problem: the first input here does not depend on the cone (|Δu₀|
+    // ~1e-16 A), J^a and (20)'s excess do.
+    at_the_first_binding_step(|cfg, _, mut p, mut soc, _, _| {
+        let i = soc.stage - 1;
+        for shortfall in [1e-3, 1e-6, 1e-9] {
+            let mut riccati = RiccatiBackend::new(cfg.controller.solver);
+            p.contraction = None;
+            let qp = riccati.solve(&p);
+            soc.rhs = soc.lhs(&qp.xi[i], qp.theta[i]) * (1.0 - shortfall);
+            p.contraction = Some(soc.clone());
+            let polished = riccati.qcqp_polished();
+            let r = riccati.solve(&p);
+            let cl = ClarabelBackend::new(cfg.controller.solver).solve(&p);
+            assert_eq!((r.status, r.solver), (QpStatus::Solved, BackendKind::Riccati), "shortfall {shortfall:e}");
+            assert_eq!(riccati.qcqp_polished(), polished + 1, "shortfall {shortfall:e}: not polished");
+            let excess = soc.lhs(&r.xi[i], r.theta[i]) - soc.rhs;
+            let du = (&r.plan.u[0] - &cl.plan.u[0]).norm();
+            let dj = (r.objective - cl.objective).abs() / cl.objective.abs();
+            let excess_cl = soc.lhs(&cl.xi[i], cl.theta[i]) - soc.rhs;
+            eprintln!(
             "shortfall {shortfall:e}: excess {excess:.2e} (Clarabel {excess_cl:.2e}, rhs {:.3e}), |du0| {du:.2e} A, \
              dJ {dj:.1e}, {} rounds",
             soc.rhs, r.iterations
         );
-        // (20) to the scaled rows' tolerance (rhs ~ 1e4: 1e-8 absolute is ~1e-12 relative), the
-        // first input to the issue's bound, J^a to 1e-9 relative (as above)
-        assert!(excess <= 1e-6, "shortfall {shortfall:e}: (20) exceeded by {excess:e}");
-        assert!(du <= 1e-6 && dj <= 1e-9, "shortfall {shortfall:e}: |du0| {du:e} A, dJ {dj:e}");
-    }
+            // (20) to the scaled rows' tolerance (rhs ~ 1e4: 1e-8 absolute is ~1e-12 relative), the
+            // first input to the issue's bound, J^a to 1e-9 relative (as above)
+            assert!(excess <= 1e-6, "shortfall {shortfall:e}: (20) exceeded by {excess:e}");
+            assert!(du <= 1e-6 && dj <= 1e-9, "shortfall {shortfall:e}: |du0| {du:e} A, dJ {dj:e}");
+        }
+    });
 }
 
 /// The Riccati backend on every problem's model with its axes coupled by 1e-300 (below every
