@@ -290,7 +290,7 @@ impl QpBackend for RiccatiBackend {
             && self.qcqp_step == Some((self.step.wrapping_sub(1), structure))
             && self.qcqp.bounds() == self.slacks.len();
         // (20): first the polish, from the previous step's QCQP shifted where there is one, else
-        // from the QP's solution (far outside the cone, where the cone's linearisation is poor: 8
+        // from the QP's solution (far outside the cone, where the cone's linearisation is poor: 9
         // rounds there against 3 from a QCQP); if it fails, the iterations, from the iterate they
         // would have started from (spec/performance.md, item 30)
         let mut spent = 0;
