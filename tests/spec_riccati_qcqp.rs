@@ -159,7 +159,9 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
     let mut its: Vec<u32> = own.iter().map(|q| q.iterations).collect();
     its.sort_unstable();
     let (median, max) = (its[its.len() / 2], its[its.len() - 1]);
-    assert!(median <= 3 && max <= 10, "median {median}, max {max} rounds");
+    // The median is asserted as measured (the builds are bit-identical), so that a miscount of the
+    // rounds fails too: returning one round fewer on success passed `median <= 3` (cargo-mutants).
+    assert!(median == 3 && max <= 10, "median {median}, max {max} rounds");
     // The QP before each QCQP starts from the previous step's QP, not from its QCQP (the cone
     // holds that plan away from the QP's optimum; started from the QCQP it took 19-20 iterations),
     // re-based on the QCQP's applied input (item 26): its inputs, all offset by the difference,
