@@ -309,7 +309,10 @@ impl QpBackend for RiccatiBackend {
                 held = Some(ended);
             } else {
                 spent = ended.iterations;
-                self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
+                // the iterations' start: the previous QCQP's, restored below, or the QP's
+                if !from_qcqp {
+                    self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
+                }
                 cone.z.clone_from(&self.cone_z0);
             }
         }

@@ -87,10 +87,7 @@ pub(super) fn polish<S: Newton>(
             sys.advance(-1.0);
             return (false, round + 1);
         }
-        for (b, t) in slacks.iter_mut().zip(trial.iter()) {
-            b.s = t.s;
-            b.z = t.z;
-        }
+        accept(slacks, trial);
         return (true, round + 1);
     }
     (false, how.corrections + 1)
@@ -175,6 +172,14 @@ fn check_guess<S: Newton>(
     (right, gap, changed)
 }
 
+/// The polished point's bounds: each slack and multiplier from the trial's.
+fn accept(slacks: &mut [Slack], trial: &[Slack]) {
+    for (b, t) in slacks.iter_mut().zip(trial) {
+        b.s = t.s;
+        b.z = t.z;
+    }
+}
+
 /// `f(r, trial slack)` for every bound, with r = σ(x + Δx)_j − b at the step's end.
 #[inline(always)]
 fn each_bound<S: Newton>(sys: &S, bounds: &StageBounds, trial: &mut [Slack], mut f: impl FnMut(f64, &mut Slack)) {
@@ -188,8 +193,8 @@ fn each_bound<S: Newton>(sys: &S, bounds: &StageBounds, trial: &mut [Slack], mut
     }
 }
 
-/// A QCQP's polish round after one whose guess was right and left |c| at most this reuses its
-/// factors (a chord step).
+/// A QCQP's polish round after one whose guess did not change and which left |c| at most this
+/// reuses its factors (a chord round).
 const CHORD_C: f64 = 1e-6;
 
 /// The penalty on the held cone (20), as [`RHO`] on a bound.
@@ -205,7 +210,7 @@ const RHO_CONE: f64 = 1e10;
 /// iterations end on. `nu` is the start's multiplier of c (the previous QCQP's, or 0). The
 /// iterate is left where the rounds took it whether or not they succeed (the caller restores its
 /// copy on failure); the cone's s and z are the polished point's on success. Returns it with the
-/// factorisations spent.
+/// rounds spent (factorisations and chord rounds).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn polish_qcqp<S: Newton>(
     sys: &mut S,
@@ -233,13 +238,12 @@ pub(super) fn polish_qcqp<S: Newton>(
         cone.set_hold_gradient(c, nu, RHO_CONE);
         sys.solve(bounds, trial, Some(cone));
         nu -= RHO_CONE * cone.held_after(c, sys.dx(stage));
-        let (right_bounds, gap, changed) = check_guess(sys, bounds, trial, tol.primal, tol.dual);
-        let mut right = right_bounds && nu >= -tol.dual;
         if nu < 0.0 {
             // the cone released: the solution would be the QP's, which violates (20); a wrong
             // linearisation, left to the iterations
             return (false, round + 1);
         }
+        let (mut right, gap, changed) = check_guess(sys, bounds, trial, tol.primal, tol.dual);
         sys.advance(1.0);
         // the tests at the new point, where c is evaluated, not linearised
         let c = cone.set_held(sys.x(stage), nu);
@@ -258,10 +262,7 @@ pub(super) fn polish_qcqp<S: Newton>(
         if rd.is_nan() || rd > tol.dual {
             continue;
         }
-        for (b, t) in slacks.iter_mut().zip(trial.iter()) {
-            b.s = t.s;
-            b.z = t.z;
-        }
+        accept(slacks, trial);
         return (true, round + 1);
     }
     (false, rounds)
@@ -273,8 +274,8 @@ pub(super) fn polish_qcqp<S: Newton>(
 /// (spec/performance.md, item 30).
 const QCQP_ROUNDS: u32 = 10;
 
-/// The polish of a QCQP (20) from the current iterate, its QP's solution
-/// ([`polish_qcqp`]), held to the tests the QCQP's iterations end on; `nu` is the start's
+/// The polish of a QCQP (20) from the current iterate (the previous step's QCQP shifted, or the
+/// QP's solution; [`polish_qcqp`]), held to the tests the QCQP's iterations end on; `nu` is the start's
 /// multiplier of the cone. Ends `Solved`, or `MaxIterations` with the iterate moved (the caller
 /// restores it).
 #[allow(clippy::too_many_arguments)]
