@@ -70,12 +70,13 @@ fn riccati_agrees_with_the_reference_qps_on_every_step_of_both_runs() {
             k += 1;
         }
         assert!(k > 700);
-        // The active-set polish (spec/performance.md, item 29) gives most of these solutions at
-        // the warm start, before any iteration, so the agreement above is mostly its: measured
-        // 750 of 759 and 789 of 805 (and all the others at its second try).
+        // The active-set polish (spec/performance.md, items 29 and 31) gives these solutions at
+        // the warm start, before any iteration, so the agreement above is its: measured 758 of
+        // 759 and 804 of 805 (the other at its second try); 750 and 789 when the first try waited
+        // for μ ≤ 1e-3 and did not creep.
         let [first, second] = riccati.polished().map(|n| n as usize);
         eprintln!("({}, {}): {first} + {second} of {k} QPs polished", row.q_c, row.q_theta);
-        assert!(first * 10 >= k * 9, "{first} of {k} QPs polished at the warm start");
+        assert!(first + 2 >= k, "{first} of {k} QPs polished at the warm start");
     }
 }
 
@@ -92,6 +93,12 @@ fn riccati_closed_loops_match_the_golden_baselines() {
         let c = compare(&gold, &ours, default_tolerance);
         assert!(c.matches(0), "{:?}", c.columns.iter().filter(|d| d.first_divergence.is_some()).collect::<Vec<_>>());
         assert_eq!(run.summary.solver_failures, 0);
+        // The worst step in factorisations (iterations and the polish's rounds), which sets the
+        // real-time tail: measured 9 / 8 (spec/performance.md, item 31); 18 / 14 before, when the
+        // polish neither crept nor refined.
+        let worst = run.log[..run.summary.steps].iter().map(|r| r.iterations).max().unwrap();
+        let bound = if row.q_c == 10.0 { 9 } else { 8 };
+        assert!(worst <= bound, "({}, {}): a step of {worst} factorisations", row.q_c, row.q_theta);
     }
 }
 
@@ -299,13 +306,14 @@ fn riccati_warm_starts_from_procedure_1_and_survives_an_iteration_cap() {
             cold.iterations
         );
     }
-    // A real-time cap below the hardest steps' 12 iterations: the capped steps are QP failures
-    // with the documented fallback, and the next step starts from the capped iterate, so both
-    // runs still complete with the uncapped accuracy (measured: 15 / 7 capped steps).
+    // A real-time cap below the hardest steps' 9 / 8 iterations: the capped steps are QP
+    // failures with the documented fallback, and the next step starts from the capped iterate, so
+    // both runs still complete with the uncapped accuracy (measured: 1 / 6 capped steps; a cap of
+    // 6 ends the (1000, 0.1) run at a chain of capped steps, as it did before item 31).
     for row in &TABLE_III {
         let opts = ReproduceOptions { backend: BackendKind::Riccati, ..ReproduceOptions::default() };
         let mut s = settings_for(row, &opts);
-        s.solver.max_iter = 10;
+        s.solver.max_iter = 7;
         let path = reference_path();
         let sim = SimulationSettings::nominal(Discretisation::Zoh);
         let run = mpcc::simulation::simulate(&path, &sim, &s).unwrap();

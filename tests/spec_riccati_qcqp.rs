@@ -166,9 +166,11 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
     // holds that plan away from the QP's optimum; started from the QCQP it took 19-20 iterations),
     // re-based on the QCQP's applied input (item 26): its inputs, all offset by the difference,
     // started up to 1.04 A outside their bounds (mean 7.4, max 45 without the re-basing, 4.3 with
-    // it before the QP's polish of item 29). Measured: median 2, mean 2.1.
+    // it before the QP's polish of item 29). Measured: median 1, mean 1.29 (median 2, mean 2.1
+    // when the QP's polish waited for μ ≤ 1e-3: after a QCQP step the warm start's μ is 2-5e-3,
+    // and its iterations took μ up to ~1 before it fell; item 31).
     let (qp_median, qp_mean) = qp_before(&seen);
-    assert!(qp_median <= 2 && qp_mean <= 3.0, "the QPs before the QCQPs: median {qp_median}, mean {qp_mean:.2}");
+    assert!(qp_median == 1 && qp_mean <= 1.5, "the QPs before the QCQPs: median {qp_median}, mean {qp_mean:.2}");
     let kkt = own.iter().map(|q| q.kkt).fold(0.0, f64::max);
     eprintln!(
         "{} QCQPs, {polished} polished (rounds median {median}, max {max}), worst |Δu0| {:.2e} A, worst KKT {kkt:.1e}; \
@@ -215,8 +217,9 @@ fn without_the_polish_the_iterations_solve_the_qcqp_20_and_a_second_start_rescue
     let mut its: Vec<u32> = own.iter().map(|q| q.iterations).collect();
     its.sort_unstable();
     assert!(its[its.len() / 2] <= 8, "median {} iterations", its[its.len() / 2]);
+    // measured: median 1, mean 1.29, as with the polish
     let (qp_median, qp_mean) = qp_before(&seen);
-    assert!(qp_median <= 2 && qp_mean <= 3.0, "the QPs before the QCQPs: median {qp_median}, mean {qp_mean:.2}");
+    assert!(qp_median == 1 && qp_mean <= 1.5, "the QPs before the QCQPs: median {qp_median}, mean {qp_mean:.2}");
     // measured max 3e-12
     assert!(own.iter().all(|q| q.kkt <= 1e-11), "{:?}", own.iter().map(|q| q.kkt).fold(0.0, f64::max));
 }
@@ -329,8 +332,8 @@ impl QpBackend for Coupled {
 fn the_dense_structure_re_bases_the_shifted_plan_as_the_xy_structure_does() {
     // The binding run on the dense structure: after a QCQP step the next QP starts from the
     // previous QP's iterate, whose plan must be re-based on the QCQP's applied input (item 26).
-    // Measured: the QPs before the QCQPs take 4.3 iterations on average, as on the XY structure;
-    // 7.4 without the re-basing.
+    // Measured: the QPs before the QCQPs take 1.29 iterations on average, as on the XY structure
+    // (4.3 before item 31); 7.4 without the re-basing, before item 29.
     let seen = Arc::new(Mutex::new(Vec::new()));
     let coupled = |s: SolverSettings| -> Box<dyn QpBackend> {
         Box::new(Coupled { riccati: RiccatiBackend::new(s), last_qp: 0, qp_before_qcqp: seen.clone() })
@@ -344,5 +347,5 @@ fn the_dense_structure_re_bases_the_shifted_plan_as_the_xy_structure_does() {
         "dense structure, the QPs before the QCQPs: mean {mean:.2}, max {} iterations",
         its.iter().max().unwrap()
     );
-    assert!(mean <= 5.5, "the QPs before the QCQPs: mean {mean:.2} iterations");
+    assert!(mean <= 2.0, "the QPs before the QCQPs: mean {mean:.2} iterations");
 }

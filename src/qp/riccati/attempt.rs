@@ -145,6 +145,14 @@ impl Newton for XyAvx2<'_> {
     fn advance(&mut self, a: f64) {
         self.0.advance(a);
     }
+
+    fn keep(&mut self) {
+        self.0.keep();
+    }
+
+    fn back(&mut self) {
+        self.0.back();
+    }
 }
 
 #[cfg(target_arch = "x86_64")]

@@ -9,9 +9,12 @@
 // The kernels index flat column-major arrays on purpose (the indices are the maths).
 #![allow(clippy::needless_range_loop)]
 
+mod cholesky;
+
 use super::cone::SocSlack;
 use super::ipm::{Newton, Slack, StageBounds};
 use super::MpcProblem;
+use cholesky::cholesky;
 
 /// The workspace of the dense structure.
 #[derive(Debug, Clone, Default)]
@@ -49,6 +52,8 @@ pub(super) struct DenseStages {
     v1: Vec<f64>,
     v2: Vec<f64>,
     v3: Vec<f64>,
+    /// The iterate (x, w) of [`Newton::keep`], sized at load (a step allocates nothing).
+    kept: (Vec<f64>, Vec<f64>),
 }
 
 impl DenseStages {
@@ -85,6 +90,7 @@ impl DenseStages {
                 v1: vec![0.0; ns],
                 v2: vec![0.0; ns],
                 v3: vec![0.0; ns],
+                kept: (vec![0.0; (n + 1) * ns], vec![0.0; n * nw]),
             };
         }
         let [ix, iy] = problem.model.position();
@@ -467,30 +473,16 @@ impl Newton for DenseStages {
             *x += a * dx;
         }
     }
-}
 
-/// In-place Cholesky factor (lower triangle) of the symmetric `m` (column-major k×k); false unless
-/// every pivot is positive and finite.
-fn cholesky(m: &mut [f64], k: usize) -> bool {
-    for j in 0..k {
-        let mut d = m[j * k + j];
-        for p in 0..j {
-            d -= m[p * k + j] * m[p * k + j];
-        }
-        if !(d > 0.0 && d.is_finite()) {
-            return false;
-        }
-        let d = d.sqrt();
-        m[j * k + j] = d;
-        for i in j + 1..k {
-            let mut v = m[j * k + i];
-            for p in 0..j {
-                v -= m[p * k + i] * m[p * k + j];
-            }
-            m[j * k + i] = v / d;
-        }
+    fn keep(&mut self) {
+        self.kept.0.copy_from_slice(&self.x);
+        self.kept.1.copy_from_slice(&self.w);
     }
-    true
+
+    fn back(&mut self) {
+        self.x.copy_from_slice(&self.kept.0);
+        self.w.copy_from_slice(&self.kept.1);
+    }
 }
 
 /// The bounds of (10) at their natural positions.

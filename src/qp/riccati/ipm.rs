@@ -204,6 +204,10 @@ pub(super) trait Newton {
     fn dual_residual(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) -> f64;
     /// x += a Δx, w += a Δw.
     fn advance(&mut self, a: f64);
+    /// Copies the iterate (x, w) aside, for [`Newton::back`].
+    fn keep(&mut self);
+    /// Returns to the iterate last kept.
+    fn back(&mut self);
 }
 
 /// Slacks of the rollout and multipliers for a start. On a warm start each multiplier is the
@@ -255,7 +259,8 @@ pub(super) struct Ended {
 /// `dual_scale` make the primal and dual tolerances relative. With a `cone` (the contraction
 /// constraint (20)), its NT-scaled terms join the bounds' (the cone has degree 1 in μ). A QP
 /// tries the active-set polish ([`polish::TRIES`], `trial` its scratch) when μ first falls to
-/// each try's threshold; its factorisations count against `max_iter`.
+/// each try's threshold (or, for a try whose start threshold is higher, at the start); its
+/// factorisations count against `max_iter`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub(super) fn iterate<S: Newton>(
@@ -326,9 +331,11 @@ pub(super) fn iterate<S: Newton>(
         }
         // the polish's factorisations count against the budget: what is left after this one
         let left = settings.max_iter - (it + spent);
-        if cone.is_none() && tries < polish::TRIES.len() && mu <= polish::TRIES[tries].mu {
+        let at = |how: polish::PolishTry| if it == 0 && left > how.corrections + 1 { how.mu_start } else { how.mu };
+        if cone.is_none() && tries < polish::TRIES.len() && mu <= at(polish::TRIES[tries]) {
             let mut how = polish::TRIES[tries];
             how.corrections = how.corrections.min(left - 1);
+            how.creeping = how.creeping.min(left - 1 - how.corrections);
             tries += 1;
             let (tol_primal, tol_dual, tol_mu) = (tol * theta_scale, tol * dual_scale, tol * MU_FACTOR);
             let (done, used) = polish::polish(sys, bounds, slacks, trial, how, tol_primal, tol_dual, tol_mu);

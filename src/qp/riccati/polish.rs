@@ -31,23 +31,40 @@ const RHO: f64 = 1e10;
 /// When a polish is tried, and how it guesses.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct PolishTry {
-    /// Tried at the first iteration whose μ is at most this.
+    /// Tried at the first iteration whose μ is at most this,
     pub mu: f64,
+    /// or at the start, at a μ up to this, when the budget left covers its corrections and one
+    /// iteration more: with less, a failed try would spend the budget, and a capped run would
+    /// start each step from the same unprogressed iterate.
+    pub mu_start: f64,
     /// A bound is guessed active when z > `ratio` · s.
     pub ratio: f64,
     /// Corrections of a wrong guess (primal-dual active set: release the bounds whose
     /// multiplier came out negative, hold those the solution violates), each one more
     /// factorisation.
     pub corrections: u32,
+    /// Further corrections, each allowed only while the last one changed at most
+    /// [`CREEP_CHANGES`] bounds: the end of a block of active bounds moving a stage or two a round.
+    pub creeping: u32,
 }
 
-/// The two tries, chosen by the sweeps of spec/performance.md (item 29). The first is at the
-/// warm start, where the floors of [`super::ipm::start`] leave an active bound at s ≤ 1e-4 with
+/// The most bounds a correction may change for the next to be one of [`PolishTry::creeping`].
+const CREEP_CHANGES: u32 = 2;
+
+/// The two tries, chosen by the sweeps of spec/performance.md (items 29 and 31). The first is at
+/// a warm start, where the floors of [`super::ipm::start`] leave an active bound at s ≤ 1e-4 with
 /// its previous multiplier (z/s ≥ 6e4) and an inactive one at s z = 6e-4 (z/s > 1e4 only if
-/// s < 2.4e-4), so z > 1e4 s is the shifted plan's active set. The second is near the end of
-/// the iterations, where s z ≈ μ ≤ 1e-5 makes z > 100 s mean s < 3e-4.
-pub(super) const TRIES: [PolishTry; 2] =
-    [PolishTry { mu: 1e-3, ratio: 1e4, corrections: 4 }, PolishTry { mu: 1e-5, ratio: 1e2, corrections: 2 }];
+/// s < 2.4e-4), so z > 1e4 s is the shifted plan's active set. Its start threshold takes every
+/// warm start (μ ≤ 4.8e-3 on both Table III runs and the binding run: a kept multiplier on a bound
+/// whose slack grew adds up to ~0.8 to the sum) and no cold one (μ ≥ 1); at 1e-3 alone, 430 of
+/// 2 343 warm starts iterated first, up to 10 iterations with μ rising to ~1 on the QPs after a
+/// QCQP step. It creeps on for up to 4 more rounds: the longest creeps of both Table III runs end in
+/// 6-8 rounds, against 5 rounds, 2-11 iterations and a second try of 1-3 before. The second try
+/// is near the end of the iterations, where s z ≈ μ ≤ 1e-5 makes z > 100 s mean s < 3e-4.
+pub(super) const TRIES: [PolishTry; 2] = [
+    PolishTry { mu: 1e-3, mu_start: 0.1, ratio: 1e4, corrections: 4, creeping: 4 },
+    PolishTry { mu: 1e-5, mu_start: 1e-5, ratio: 1e2, corrections: 2, creeping: 0 },
+];
 
 /// One try from the current iterate; `trial` is scratch of the slacks' length. On success the
 /// iterate moves to the polished point (bounds' slacks and multipliers included) and the result is
@@ -65,7 +82,15 @@ pub(super) fn polish<S: Newton>(
     tol_mu: f64,
 ) -> (bool, u32) {
     guess(slacks, trial, how.ratio);
-    for round in 0..=how.corrections {
+    let mut changes = 0;
+    for round in 0..=how.corrections + how.creeping {
+        // a correction of more bounds than there are stages is a guess of another plan, on which
+        // the corrections cycle (k = 701 of (10, 10): 98 changes, then 4-61 a round for 12 more
+        // rounds); the iterations get there in 6
+        let creeping = round > how.corrections;
+        if round > 0 && (changes > sys.stages() as u32 || creeping && changes > CREEP_CHANGES) {
+            return (false, round);
+        }
         hold_guess(sys, bounds, trial);
         if !sys.factor(bounds, trial, None) {
             return (false, round + 1);
@@ -74,23 +99,57 @@ pub(super) fn polish<S: Newton>(
         // the multipliers' update, then the same factors again
         update_multipliers(sys, bounds, trial);
         sys.solve(bounds, trial, None);
-        let (right, gap, _) = check_guess(sys, bounds, trial, tol_primal, tol_dual);
+        let (right, gap, changed) = check_guess(sys, bounds, trial, tol_primal, tol_dual);
         // a wrong guess is corrected; a right one whose gap is over μ's target goes round again
         // with the multipliers just updated (a further augmented-Lagrangian step: returning
         // instead handed a half-circle QP of the corpus to Clarabel before the path was lost)
-        if !right || gap > tol_mu * trial.len() as f64 {
+        changes = changed;
+        let tol_gap = tol_mu * trial.len() as f64;
+        if !right || gap > tol_gap {
             continue;
         }
         sys.advance(1.0);
         let rd = sys.dual_residual(bounds, trial, None);
-        if rd.is_nan() || rd > tol_dual {
-            sys.advance(-1.0);
-            return (false, round + 1);
+        if rd <= tol_dual {
+            accept(slacks, trial);
+            return (true, round + 1);
         }
-        accept(slacks, trial);
-        return (true, round + 1);
+        // the step's rounding, amplified by ρ, can leave the dual residual over its tolerance on
+        // a right guess: one more solve from the new point, with the same factors (iterative
+        // refinement), takes it from ~1e-5 to ~1e-10 (spec/performance.md, item 31)
+        sys.advance(-1.0);
+        if changed == 0 && rd.is_finite() {
+            sys.keep();
+            sys.advance(1.0);
+            if refine(sys, bounds, trial, tol_primal, tol_dual, tol_gap) {
+                accept(slacks, trial);
+                return (true, round + 1);
+            }
+            sys.back();
+        }
+        return (false, round + 1);
     }
-    (false, how.corrections + 1)
+    (false, how.corrections + how.creeping + 1)
+}
+
+/// One solve from the current point with the factors of the guess and the multipliers of its last
+/// solve, then the tests of [`polish`] at the point it reaches (left there if they pass).
+fn refine<S: Newton>(
+    sys: &mut S,
+    bounds: &StageBounds,
+    trial: &mut [Slack],
+    tol_primal: f64,
+    tol_dual: f64,
+    tol_gap: f64,
+) -> bool {
+    hold_guess(sys, bounds, trial);
+    sys.solve(bounds, trial, None);
+    let (right, gap, changed) = check_guess(sys, bounds, trial, tol_primal, tol_dual);
+    if !right || changed > 0 || gap > tol_gap {
+        return false;
+    }
+    sys.advance(1.0);
+    sys.dual_residual(bounds, trial, None) <= tol_dual
 }
 
 /// The guess: a bound is held when z > `ratio` · s. `ds` marks a held bound and `dz` carries its
@@ -134,19 +193,19 @@ fn update_multipliers<S: Newton>(sys: &S, bounds: &StageBounds, trial: &mut [Sla
 /// The tests of the iterations' end on the bounds at the step's end, primal feasibility and the
 /// held bounds' dual feasibility, and the correction of a wrong guess for the next round (release
 /// the bounds whose multiplier came out negative, hold those violated). Leaves each trial slack's
-/// s and z at the step's end; returns whether the guess was right, the bounds' gap, and whether
-/// the guess changed (a held bound's multiplier within the tolerance below 0 releases it in a
-/// right guess too).
+/// s and z at the step's end; returns whether the guess was right, the bounds' gap, and how many
+/// bounds the correction changed (a held bound's multiplier within the tolerance below 0 releases
+/// it in a right guess too).
 fn check_guess<S: Newton>(
     sys: &S,
     bounds: &StageBounds,
     trial: &mut [Slack],
     tol_primal: f64,
     tol_dual: f64,
-) -> (bool, f64, bool) {
+) -> (bool, f64, u32) {
     let mut right = true;
     let mut gap = 0.0;
-    let mut changed = false;
+    let mut changed = 0;
     each_bound(sys, bounds, trial, |r, t| {
         if t.ds > 0.0 {
             let z = t.dz - RHO * r;
@@ -155,7 +214,7 @@ fn check_guess<S: Newton>(
             t.z = z.max(0.0);
             if z < 0.0 {
                 t.ds = 0.0;
-                changed = true;
+                changed += 1;
             }
             t.dz = z;
         } else {
@@ -164,7 +223,7 @@ fn check_guess<S: Newton>(
             if r < -tol_primal {
                 t.ds = 1.0;
                 t.dz = 0.0;
-                changed = true;
+                changed += 1;
             }
         }
         t.s = r.max(0.0);
@@ -188,7 +247,9 @@ fn each_bound<S: Newton>(sys: &S, bounds: &StageBounds, trial: &mut [Slack], mut
         let (x, dx) = (sys.x(i), sys.dx(i));
         let (list, range) = bounds.stage(i, n);
         for (bd, t) in list.iter().zip(&mut trial[range]) {
-            f(bd.sigma * (x[bd.j] + dx[bd.j]) - bd.b, t);
+            // σx − b first, exact where x is near its bound (Sterbenz): rounding x + Δx first
+            // put ρ·ulp(b), ~2e-6 at b = 1, into a held bound's multiplier ẑ − ρr
+            f((bd.sigma * x[bd.j] - bd.b) + bd.sigma * dx[bd.j], t);
         }
     }
 }
@@ -253,7 +314,7 @@ pub(super) fn polish_qcqp<S: Newton>(
         // a chord round next (the same factors, the new point's gradients) when only the cone's
         // linearisation is left to converge: the guess unchanged, so the bounds' Hessian terms are
         // the factors' own, and c small, so the cone's have moved little
-        refactor = changed || c.abs() > CHORD_C;
+        refactor = changed > 0 || c.abs() > CHORD_C;
         right &= c.abs() <= tol.primal;
         if !right || gap > tol.mu * trial.len() as f64 || (nu * c).abs() > tol.cone_gap {
             continue;

@@ -36,6 +36,8 @@ pub(super) struct XyStages {
     /// The plan's first input (u_0, v_0) when its increments were set from a saved iterate (the
     /// states are then another iterate's); else x_1's.
     first_saved: Option<V3>,
+    /// The iterate (x, w) of [`Newton::keep`], sized at load (a step allocates nothing).
+    kept: (Vec<V>, Vec<V3>),
 }
 
 impl XyStages {
@@ -62,6 +64,7 @@ impl XyStages {
                 t: vec![[0.0; NW]; n],
                 q3: vec![[[0.0; 3]; 3]; n + 1],
                 qg: vec![[0.0; NS]; n + 1],
+                kept: (vec![[0.0; NS]; n + 1], vec![[0.0; NW]; n]),
                 ..XyStages::default()
             };
         }
@@ -378,6 +381,16 @@ impl Newton for XyStages {
                 st(x, g, l);
             }
         }
+    }
+
+    fn keep(&mut self) {
+        self.kept.0.copy_from_slice(&self.x);
+        self.kept.1.copy_from_slice(&self.w);
+    }
+
+    fn back(&mut self) {
+        self.x.copy_from_slice(&self.kept.0);
+        self.w.copy_from_slice(&self.kept.1);
     }
 }
 
