@@ -183,6 +183,21 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
 }
 
 #[test]
+fn a_start_just_before_the_path_keeps_its_warm_start_when_the_bounds_change() {
+    // θ₀ 1e-12 mm before θs keeps θ ≥ θs on every stage until θ passes θs, where the bound is
+    // dropped (θ_0 ≥ θs implies it): the slacks are re-laid there, not started cold (item 31)
+    let (seen, run) = binding_run_compared(-1e-12, true);
+    let first = &seen[0];
+    assert!(first.qp_iterations <= 2 && first.polished, "the first step: {first:?}");
+    // (the agreement with Clarabel is not asserted here: on these perturbed starts one QCQP in a
+    // start may reach 1.59e-6 A with a J^a below Clarabel's, which start moves with any change)
+    assert!(run.summary.qcqp_solves >= 100, "{} QCQPs", run.summary.qcqp_solves);
+    assert!(seen.iter().all(|q| q.status.is_usable() && q.kkt <= 1e-9), "{seen:?}");
+    // every QP before a QCQP, as from θ₀: measured max 3 (14, a cold start, without the relay)
+    assert!(seen.iter().all(|q| q.qp_iterations <= 3), "{:?}", seen.iter().map(|q| q.qp_iterations).max());
+}
+
+#[test]
 fn without_the_polish_the_iterations_solve_the_qcqp_20_and_a_second_start_rescues_some() {
     let (seen, run) = binding_run_compared(0.0, false);
     assert!(seen.len() >= 100, "{} QCQPs", seen.len());

@@ -37,6 +37,7 @@ mod attempt;
 mod cone;
 mod dense;
 mod ipm;
+mod layout;
 mod polish;
 mod xy;
 
@@ -91,6 +92,8 @@ pub struct RiccatiBackend {
     xy: XyStages,
     dense: DenseStages,
     bounds: StageBounds,
+    /// The previous problem's, which the slacks are laid out for.
+    bounds_before: StageBounds,
     slacks: Vec<Slack>, // per bound, stage-major
     /// The active-set polish's scratch, the slacks' length.
     trial: Vec<Slack>,
@@ -137,6 +140,7 @@ impl RiccatiBackend {
             xy: XyStages::default(),
             dense: DenseStages::default(),
             bounds: StageBounds::default(),
+            bounds_before: StageBounds::default(),
             slacks: Vec::new(),
             trial: Vec::new(),
             polished: [0; 2],
@@ -242,6 +246,9 @@ impl QpBackend for RiccatiBackend {
         let n = problem.horizon();
         let mut bounds = std::mem::take(&mut self.bounds);
         let mut x0 = std::mem::take(&mut self.x0);
+        // field by field: a derived `clone_from` clones whole, which allocates
+        self.bounds_before.each.clone_from(&bounds.each);
+        self.bounds_before.last.clone_from(&bounds.last);
         // the XY structure when the model has its shape (checked once, by the load)
         let (structure, resized) = match self.xy.load(problem) {
             Some(resized) => {
@@ -257,12 +264,17 @@ impl QpBackend for RiccatiBackend {
             }
         };
         let n_slacks = bounds.count(n);
-        if self.slacks.len() != n_slacks {
-            self.slacks = vec![Slack::default(); n_slacks];
-            self.trial = vec![Slack::default(); n_slacks];
-            self.warm = None;
-        }
         let warm = self.warm == Some(structure) && !resized;
+        if self.slacks.len() != n_slacks {
+            let old = std::mem::replace(&mut self.slacks, vec![Slack::default(); n_slacks]);
+            self.trial = vec![Slack::default(); n_slacks];
+            if warm && old.len() == self.bounds_before.count(n) {
+                layout::relay(&self.bounds_before, &bounds, n, &old, &mut self.slacks);
+            } else {
+                self.warm = None;
+            }
+        }
+        let warm = warm && self.warm.is_some();
         // Receding horizon: shift by one stage, unless this is the same time step again (the
         // same initial state: Procedure 1's iterations, the first step after it, and the QCQP
         // (20) after its QP).
