@@ -92,8 +92,9 @@ pub struct RiccatiBackend {
     xy: XyStages,
     dense: DenseStages,
     bounds: StageBounds,
-    /// The previous problem's, which the slacks are laid out for.
-    bounds_before: StageBounds,
+    /// The buffer this problem's bounds are loaded into, while `bounds` keeps the previous
+    /// problem's (which the slacks are laid out for); the two swap at the end of a solve.
+    bounds_spare: StageBounds,
     slacks: Vec<Slack>, // per bound, stage-major
     /// The active-set polish's scratch, the slacks' length.
     trial: Vec<Slack>,
@@ -140,7 +141,7 @@ impl RiccatiBackend {
             xy: XyStages::default(),
             dense: DenseStages::default(),
             bounds: StageBounds::default(),
-            bounds_before: StageBounds::default(),
+            bounds_spare: StageBounds::default(),
             slacks: Vec::new(),
             trial: Vec::new(),
             polished: [0; 2],
@@ -244,11 +245,8 @@ impl QpBackend for RiccatiBackend {
 
     fn solve_into(&mut self, problem: &MpcProblem, out: &mut QpSolution) {
         let n = problem.horizon();
-        let mut bounds = std::mem::take(&mut self.bounds);
+        let mut bounds = std::mem::take(&mut self.bounds_spare);
         let mut x0 = std::mem::take(&mut self.x0);
-        // field by field: a derived `clone_from` clones whole, which allocates
-        self.bounds_before.each.clone_from(&bounds.each);
-        self.bounds_before.last.clone_from(&bounds.last);
         // the XY structure when the model has its shape (checked once, by the load)
         let (structure, resized) = match self.xy.load(problem) {
             Some(resized) => {
@@ -264,17 +262,16 @@ impl QpBackend for RiccatiBackend {
             }
         };
         let n_slacks = bounds.count(n);
-        let warm = self.warm == Some(structure) && !resized;
+        let mut warm = self.warm == Some(structure) && !resized;
         if self.slacks.len() != n_slacks {
             let old = std::mem::replace(&mut self.slacks, vec![Slack::default(); n_slacks]);
             self.trial = vec![Slack::default(); n_slacks];
-            if warm && old.len() == self.bounds_before.count(n) {
-                layout::relay(&self.bounds_before, &bounds, n, &old, &mut self.slacks);
+            if warm && old.len() == self.bounds.count(n) {
+                layout::relay(&self.bounds, &bounds, n, &old, &mut self.slacks);
             } else {
-                self.warm = None;
+                (self.warm, warm) = (None, false);
             }
         }
-        let warm = warm && self.warm.is_some();
         // Receding horizon: shift by one stage, unless this is the same time step again (the
         // same initial state: Procedure 1's iterations, the first step after it, and the QCQP
         // (20) after its QP).
@@ -328,7 +325,6 @@ impl QpBackend for RiccatiBackend {
                 cone.z.clone_from(&self.cone_z0);
             }
         }
-        let mut warm = warm;
         let (mut status, mut iterations, polished) = match held {
             Some(ended) => (ended.status, ended.iterations, None),
             None => {
@@ -361,7 +357,7 @@ impl QpBackend for RiccatiBackend {
             status = again.status;
             iterations += again.iterations;
         }
-        self.bounds = bounds;
+        self.bounds_spare = std::mem::replace(&mut self.bounds, bounds);
         self.x0 = x0;
         if with_cone && !status.is_usable() {
             // The documented fallback: Clarabel, which also proves infeasibility. The QP's
