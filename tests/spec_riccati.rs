@@ -72,10 +72,15 @@ fn riccati_agrees_with_the_reference_qps_on_every_step_of_both_runs() {
         assert!(k > 700);
         // The active-set polish (spec/performance.md, items 29 and 31) gives these solutions at
         // the warm start, before any iteration, so the agreement above is its: measured 758 of
-        // 759 and 804 of 805 (the other at its second try); 750 and 789 when the first try waited
-        // for μ ≤ 1e-3 and did not creep.
+        // 759 (the other at its second try) and 805 of 805 (804 before item 32); 750 and 789 when
+        // the first try waited for μ ≤ 1e-3 and did not creep.
         let [first, second] = riccati.polished().map(|n| n as usize);
         eprintln!("({}, {}): {first} + {second} of {k} QPs polished", row.q_c, row.q_theta);
+        // A corrected guess that is still clearly wrong is corrected again from its first solve
+        // (item 32): measured 13 and 74 rounds that skipped their second solve
+        let skipped = riccati.skipped_solves();
+        let measured = if row.q_c == 10.0 { 13 } else { 74 };
+        assert!(4 * skipped >= 3 * measured, "{skipped} rounds skipped their second solve");
         assert!(first + 2 >= k, "{first} of {k} QPs polished at the warm start");
     }
 }

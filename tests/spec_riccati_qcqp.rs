@@ -26,6 +26,9 @@ struct Qcqp {
     retried: bool,
     /// Whether the polish solved it, without interior-point iterations.
     polished: bool,
+    /// Its polish's rounds that skipped their second solve (a clearly wrong guess far from the
+    /// cone).
+    skipped: u64,
     du: f64,
     kkt: f64,
     excess: f64,
@@ -46,6 +49,7 @@ impl QpBackend for Twin {
     fn solve(&mut self, p: &MpcProblem) -> QpSolution {
         let retries = self.riccati.qcqp_retries();
         let polished = self.riccati.qcqp_polished();
+        let skipped = self.riccati.skipped_solves();
         let a = self.riccati.solve(p);
         if p.contraction.is_none() {
             self.last_qp_iterations = a.iterations;
@@ -61,6 +65,7 @@ impl QpBackend for Twin {
                 status: a.status,
                 retried: self.riccati.qcqp_retries() > retries,
                 polished: self.riccati.qcqp_polished() > polished,
+                skipped: self.riccati.skipped_solves() - skipped,
                 du: (&a.plan.u[0] - &b.plan.u[0]).norm(),
                 kkt: kkt_residuals(&p.to_sparse(), &a.x, &a.z).max(),
                 excess: soc.lhs(&a.xi[i], a.theta[i]) - soc.rhs,
@@ -171,6 +176,14 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
     // and its iterations took μ up to ~1 before it fell; item 31).
     let (qp_median, qp_mean) = qp_before(&seen);
     assert!(qp_median == 1 && qp_mean <= 1.5, "the QPs before the QCQPs: median {qp_median}, mean {qp_mean:.2}");
+    // The rounds whose clearly wrong guess skips its second solve are those far outside the cone
+    // (|c| > 1e-3): measured 5 of the 9 rounds of the run's first QCQP (from its QP's solution)
+    // and 3 of the first of the second block (k = 50); none on the others, which start near the
+    // cone from the previous QCQP. Skipping there too, 3 of the 12 starts of
+    // `examples/qcqp_iterations` put a QCQP over 1e-6 A from Clarabel's (spec/performance.md,
+    // item 32).
+    let skipped: Vec<(usize, u64)> = own.iter().map(|q| q.skipped).enumerate().filter(|&(_, s)| s > 0).collect();
+    assert!(skipped.len() <= 2 && skipped.first().is_some_and(|&(k, s)| k == 0 && s >= 3), "skipped {skipped:?}");
     let kkt = own.iter().map(|q| q.kkt).fold(0.0, f64::max);
     eprintln!(
         "{} QCQPs, {polished} polished (rounds median {median}, max {max}), worst |Δu0| {:.2e} A, worst KKT {kkt:.1e}; \

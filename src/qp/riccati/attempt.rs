@@ -27,17 +27,17 @@ impl RiccatiBackend {
         let settings = SolverSettings { max_iter, ..self.settings };
         let trial = &mut self.trial;
         let run = Run { bounds, trial, cone, start, cone_warm: self.cone_warm, settings: &settings, theta_scale, hold };
-        match structure {
-            Structure::Xy => {
-                #[cfg(target_arch = "x86_64")]
-                if self.simd == Simd::Avx2 {
-                    // SAFETY: `Simd::Avx2` is set only where the CPU was detected to have AVX2 and FMA.
-                    return unsafe { run_xy_avx2(&mut self.xy, &mut self.slacks, x0, run) };
-                }
-                run_on(&mut self.xy, &mut self.slacks, x0, run)
+        let ended = match structure {
+            #[cfg(target_arch = "x86_64")]
+            Structure::Xy if self.simd == Simd::Avx2 => {
+                // SAFETY: `Simd::Avx2` is set only where the CPU was detected to have AVX2 and FMA.
+                unsafe { run_xy_avx2(&mut self.xy, &mut self.slacks, x0, run) }
             }
+            Structure::Xy => run_on(&mut self.xy, &mut self.slacks, x0, run),
             Structure::Dense => run_on(&mut self.dense, &mut self.slacks, x0, run),
-        }
+        };
+        self.skipped_solves += u64::from(ended.skipped);
+        ended
     }
 }
 

@@ -253,6 +253,8 @@ pub(super) struct Ended {
     pub iterations: u32,
     /// Which of the active-set polish's tries gave the solution, if one did.
     pub polished: Option<usize>,
+    /// The polish's rounds that skipped their second solve on a clearly wrong guess.
+    pub skipped: u32,
 }
 
 /// Mehrotra predictor-corrector iterations from the current point. `theta_scale` and
@@ -279,7 +281,7 @@ pub(super) fn iterate<S: Newton>(
     let mu_factor = if cone.is_some() { MU_FACTOR_CONE } else { MU_FACTOR };
     let mut status = QpStatus::MaxIterations;
     let mut iterations = 0;
-    let (mut tries, mut spent, mut polished) = (0, 0, None);
+    let (mut tries, mut spent, mut polished, mut skipped) = (0, 0, None, 0);
     for it in 0..settings.max_iter {
         if it + spent >= settings.max_iter {
             break;
@@ -338,7 +340,8 @@ pub(super) fn iterate<S: Newton>(
             how.creeping = how.creeping.min(left - 1 - how.corrections);
             tries += 1;
             let (tol_primal, tol_dual, tol_mu) = (tol * theta_scale, tol * dual_scale, tol * MU_FACTOR);
-            let (done, used) = polish::polish(sys, bounds, slacks, trial, how, tol_primal, tol_dual, tol_mu);
+            let (done, used) =
+                polish::polish(sys, bounds, slacks, trial, how, [tol_primal, tol_dual, tol_mu], &mut skipped);
             spent += used;
             if done {
                 (status, iterations, polished) = (QpStatus::Solved, it + spent, Some(tries - 1));
@@ -412,7 +415,7 @@ pub(super) fn iterate<S: Newton>(
             c.advance(pa);
         }
     }
-    Ended { status, iterations, polished }
+    Ended { status, iterations, polished, skipped }
 }
 
 /// The structure's solve, then Δs, Δz of every bound (and of the cone) from Δx.

@@ -100,6 +100,8 @@ pub struct RiccatiBackend {
     trial: Vec<Slack>,
     /// QPs whose solution the polish gave, by its try.
     polished: [u64; 2],
+    /// The polish's rounds that skipped their second solve.
+    skipped_solves: u64,
     x0: Vec<f64>,
     cone: SocSlack,
     /// The QP's iterate, kept while the QCQP (20) runs: restored after it, so that the next
@@ -145,6 +147,7 @@ impl RiccatiBackend {
             slacks: Vec::new(),
             trial: Vec::new(),
             polished: [0; 2],
+            skipped_solves: 0,
             x0: Vec::new(),
             cone: SocSlack::default(),
             saved: SavedIterate::default(),
@@ -184,6 +187,12 @@ impl RiccatiBackend {
     /// try (at the warm start, before any iteration) and by its second (near the iterations' end).
     pub fn polished(&self) -> [u64; 2] {
         self.polished
+    }
+
+    /// Rounds of the polish, QP's or QCQP's, that corrected a clearly wrong guess from their first
+    /// solve and skipped the second (one solve of three), since construction.
+    pub fn skipped_solves(&self) -> u64 {
+        self.skipped_solves
     }
 
     /// QPs (14) that ended in a numerical error and went to Clarabel, since construction.

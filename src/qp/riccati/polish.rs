@@ -69,17 +69,16 @@ pub(super) const TRIES: [PolishTry; 2] = [
 /// One try from the current iterate; `trial` is scratch of the slacks' length. On success the
 /// iterate moves to the polished point (bounds' slacks and multipliers included) and the result is
 /// true; otherwise the iterate is as it was (up to the rounding of moving back). Returns it with
-/// the number of factorisations spent.
-#[allow(clippy::too_many_arguments)]
+/// the number of factorisations spent; `tols` are the primal, dual and μ tolerances, `skipped`
+/// counts the rounds that skip their second solve ([`WRONG_BY`]).
 pub(super) fn polish<S: Newton>(
     sys: &mut S,
     bounds: &StageBounds,
     slacks: &mut [Slack],
     trial: &mut [Slack],
     how: PolishTry,
-    tol_primal: f64,
-    tol_dual: f64,
-    tol_mu: f64,
+    [tol_primal, tol_dual, tol_mu]: [f64; 3],
+    skipped: &mut u32,
 ) -> (bool, u32) {
     guess(slacks, trial, how.ratio);
     let mut changes = 0;
@@ -96,8 +95,16 @@ pub(super) fn polish<S: Newton>(
             return (false, round + 1);
         }
         sys.solve(bounds, trial, None);
-        // the multipliers' update, then the same factors again
-        update_multipliers(sys, bounds, trial);
+        // the multipliers' update, then the same factors again, unless a corrected guess is
+        // still clearly wrong: then it is corrected again from this solve (not tested in the
+        // first round, whose guess is right on most steps)
+        if round == 0 {
+            update_multipliers::<false, _>(sys, bounds, trial, 0.0);
+        } else if update_multipliers::<true, _>(sys, bounds, trial, WRONG_BY * tol_dual) {
+            changes = correct_guess(sys, bounds, trial, tol_primal);
+            *skipped += 1;
+            continue;
+        }
         sys.solve(bounds, trial, None);
         let (right, gap, changed) = check_guess(sys, bounds, trial, tol_primal, tol_dual);
         // a wrong guess is corrected; a right one whose gap is over μ's target goes round again
@@ -179,15 +186,55 @@ fn hold_guess<S: Newton>(sys: &S, bounds: &StageBounds, trial: &mut [Slack]) {
     }
 }
 
+/// A guess is clearly wrong after its first solve when a held bound's updated multiplier ẑ − ρ r
+/// is below minus `WRONG_BY` times the dual tolerance. The second solve moves z by ρ r: on the
+/// 2 611 rounds of both Table III runs and the binding run whose guess was right, by less than 100
+/// times the dual tolerance, so it would not change the decision, and skipping it saves one solve
+/// of the three per wrong round. Only the multipliers are tested (the held
+/// bounds' r is computed anyway): testing the dropped bounds' violations too read every bound's
+/// state on the rounds whose guess is right, 3 k instructions more on the steps of two rounds,
+/// and saved less on the tail (spec/performance.md, item 32).
+const WRONG_BY: f64 = 1e4;
+
 /// The held bounds' multipliers after a solve, ẑ ← ẑ − ρ r, for the next solve with the same
-/// factors.
-fn update_multipliers<S: Newton>(sys: &S, bounds: &StageBounds, trial: &mut [Slack]) {
+/// factors. With `TEST`, returns whether the guess is clearly wrong (an updated multiplier below
+/// −`dual`, [`WRONG_BY`]); without, false.
+fn update_multipliers<const TEST: bool, S: Newton>(
+    sys: &S,
+    bounds: &StageBounds,
+    trial: &mut [Slack],
+    dual: f64,
+) -> bool {
+    let mut wrong = false;
     each_bound(sys, bounds, trial, |r, t| {
         if t.ds > 0.0 {
             t.dz -= RHO * r;
             t.rc = (1.0 - t.dz) / RHO;
+            wrong |= TEST && t.dz < -dual;
         }
     });
+    wrong
+}
+
+/// The correction of a clearly wrong guess from its first solve, as [`check_guess`] corrects one
+/// ([`update_multipliers`] has already taken the held bounds' multipliers to ẑ − ρ r): release
+/// the held bounds whose multiplier is negative, hold the dropped ones violated. Returns how many
+/// bounds it changed.
+fn correct_guess<S: Newton>(sys: &S, bounds: &StageBounds, trial: &mut [Slack], tol_primal: f64) -> u32 {
+    let mut changed = 0;
+    each_bound(sys, bounds, trial, |r, t| {
+        if t.ds > 0.0 {
+            if t.dz < 0.0 {
+                t.ds = 0.0;
+                changed += 1;
+            }
+        } else if r < -tol_primal {
+            t.ds = 1.0;
+            t.dz = 0.0;
+            changed += 1;
+        }
+    });
+    changed
 }
 
 /// The tests of the iterations' end on the bounds at the step's end, primal feasibility and the
@@ -258,6 +305,10 @@ fn each_bound<S: Newton>(sys: &S, bounds: &StageBounds, trial: &mut [Slack], mut
 /// reuses its factors (a chord round).
 const CHORD_C: f64 = 1e-6;
 
+/// A QCQP's polish round skips its second solve on a clearly wrong guess ([`WRONG_BY`]) only while
+/// the cone is this far from active, |c| > `FAR_C`, at the round's start.
+const FAR_C: f64 = 1e-3;
+
 /// The penalty on the held cone (20), as [`RHO`] on a bound.
 const RHO_CONE: f64 = 1e10;
 
@@ -271,7 +322,8 @@ const RHO_CONE: f64 = 1e10;
 /// iterations end on. `nu` is the start's multiplier of c (the previous QCQP's, or 0). The
 /// iterate is left where the rounds took it whether or not they succeed (the caller restores its
 /// copy on failure); the cone's s and z are the polished point's on success. Returns it with the
-/// rounds spent (factorisations and chord rounds).
+/// rounds spent (factorisations and chord rounds); `skipped` counts the rounds that skip their
+/// second solve ([`FAR_C`]).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn polish_qcqp<S: Newton>(
     sys: &mut S,
@@ -283,6 +335,7 @@ pub(super) fn polish_qcqp<S: Newton>(
     ratio: f64,
     rounds: u32,
     tol: QcqpTolerances,
+    skipped: &mut u32,
 ) -> (bool, u32) {
     let stage = cone.stage;
     guess(slacks, trial, ratio);
@@ -294,8 +347,24 @@ pub(super) fn polish_qcqp<S: Newton>(
             return (false, round + 1);
         }
         sys.solve(bounds, trial, Some(cone));
-        update_multipliers(sys, bounds, trial);
+        let far = c.abs() > FAR_C;
+        let wrong = if far {
+            update_multipliers::<true, _>(sys, bounds, trial, WRONG_BY * tol.dual)
+        } else {
+            update_multipliers::<false, _>(sys, bounds, trial, 0.0)
+        };
         nu -= RHO_CONE * cone.held_after(c, sys.dx(stage));
+        if wrong {
+            // corrected from this solve, and the point moved to it (a new linearisation next)
+            correct_guess(sys, bounds, trial, tol.primal);
+            *skipped += 1;
+            if nu < 0.0 {
+                return (false, round + 1);
+            }
+            sys.advance(1.0);
+            refactor = true;
+            continue;
+        }
         cone.set_hold_gradient(c, nu, RHO_CONE);
         sys.solve(bounds, trial, Some(cone));
         nu -= RHO_CONE * cone.held_after(c, sys.dx(stage));
@@ -360,9 +429,10 @@ pub(super) fn hold<S: Newton>(
     };
     let rounds = QCQP_ROUNDS.min(settings.max_iter);
     let ratio = TRIES[0].ratio;
-    let (done, iterations) = polish_qcqp(sys, bounds, slacks, trial, cone, nu, ratio, rounds, tols);
+    let mut skipped = 0;
+    let (done, iterations) = polish_qcqp(sys, bounds, slacks, trial, cone, nu, ratio, rounds, tols, &mut skipped);
     let status = if done { QpStatus::Solved } else { QpStatus::MaxIterations };
-    Ended { status, iterations, polished: None }
+    Ended { status, iterations, polished: None, skipped }
 }
 
 /// The tests a QCQP's polish ends on, those of the iterations.
