@@ -77,10 +77,15 @@ fn riccati_agrees_with_the_reference_qps_on_every_step_of_both_runs() {
         let [first, second] = riccati.polished().map(|n| n as usize);
         eprintln!("({}, {}): {first} + {second} of {k} QPs polished", row.q_c, row.q_theta);
         // A corrected guess that is still clearly wrong is corrected again from its first solve
-        // (item 32): measured 13 and 74 rounds that skipped their second solve
+        // (item 32): measured 13 and 74 rounds that skipped their second solve; the band is ±⅓
+        // for rounding-level changes elsewhere. Testing the first rounds as well, the guesses of
+        // the warm start, gave 127 and 155 (cargo-mutants: `round == 0` → `!=`).
         let skipped = riccati.skipped_solves();
         let measured = if row.q_c == 10.0 { 13 } else { 74 };
-        assert!(4 * skipped >= 3 * measured, "{skipped} rounds skipped their second solve");
+        assert!(
+            4 * skipped >= 3 * measured && 3 * skipped <= 4 * measured,
+            "{skipped} rounds skipped their second solve (measured {measured})"
+        );
         assert!(first + 2 >= k, "{first} of {k} QPs polished at the warm start");
     }
 }
