@@ -189,8 +189,9 @@ impl RiccatiBackend {
         self.polished
     }
 
-    /// Rounds of the polish, QP's or QCQP's, that corrected a clearly wrong guess from their first
-    /// solve and skipped the second (one solve of three), since construction.
+    /// Rounds of the polish, of a QP (14) or a QCQP (20), that corrected a clearly wrong guess
+    /// from their first solve and skipped the second (one solve of three), since construction
+    /// (spec/performance.md, item 32).
     pub fn skipped_solves(&self) -> u64 {
         self.skipped_solves
     }
