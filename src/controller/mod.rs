@@ -297,6 +297,8 @@ impl<'a> Controller<'a> {
     /// back to Clarabel.
     pub fn step(&mut self, xi: &Vector, theta: f64) -> &StepOutput {
         let t0 = Instant::now();
+        #[cfg(feature = "trace")]
+        crate::qp::riccati::trace::step();
         // step 2: once per block (k = lN), linearise the contraction about the warm start.
         let mut e = std::mem::take(&mut self.e);
         self.block = self.block_at(xi, theta, &mut e);

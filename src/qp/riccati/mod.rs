@@ -39,6 +39,8 @@ mod dense;
 mod ipm;
 mod layout;
 mod polish;
+#[cfg(feature = "trace")]
+pub mod trace;
 mod xy;
 
 use super::clarabel_backend::ClarabelBackend;

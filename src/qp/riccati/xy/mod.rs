@@ -151,6 +151,23 @@ impl XyStages {
         }
     }
 
+    /// The Hessian terms of each stage for [`super::trace`].
+    #[cfg(feature = "trace")]
+    fn trace_factor(&self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) {
+        let terms = (1..=self.n)
+            .map(|i| {
+                let mut t: Vec<f64> = self.q3[i].iter().flatten().copied().collect();
+                let (list, range) = bounds.stage(i - 1, self.n);
+                t.extend(slacks[range].iter().take(list.len()).map(Slack::hessian));
+                if let Some(c) = cone.filter(|c| c.stage + 1 == i) {
+                    t.extend_from_slice(&c.hessian);
+                }
+                t
+            })
+            .collect();
+        super::trace::factor(terms, cone.map(|c| c.stage + 1));
+    }
+
     /// The stage vector's position of natural component j (the permutation of the cone's rows).
     pub fn position(j: usize) -> usize {
         INV[j]
@@ -245,6 +262,8 @@ impl Newton for XyStages {
     #[inline(always)]
     fn factor(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) -> bool {
         let n = self.n;
+        #[cfg(feature = "trace")]
+        self.trace_factor(bounds, slacks, cone);
         let mut p: M = [[0.0; NS]; NS];
         self.add_stage_hessian(n, &mut p, bounds, slacks, cone);
         let mut h: M = [[0.0; NS]; NS];
@@ -291,6 +310,8 @@ impl Newton for XyStages {
     #[inline(always)]
     fn solve(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) {
         let n = self.n;
+        #[cfg(feature = "trace")]
+        super::trace::solve();
         let mut pv = [0.0; NS];
         for i in (0..=n).rev() {
             let mut qv = if i > 0 { self.stage_gradient(i, &self.x[i]) } else { [0.0; NS] };
