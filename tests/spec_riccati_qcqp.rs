@@ -178,12 +178,13 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
     assert!(qp_median == 1 && qp_mean <= 1.5, "the QPs before the QCQPs: median {qp_median}, mean {qp_mean:.2}");
     // The rounds whose clearly wrong guess skips its second solve are those far outside the cone
     // (|c| > 1e-3): measured 5 of the 9 rounds of the run's first QCQP (from its QP's solution)
-    // and 3 of the first of the second block (k = 50); none on the others, which start near the
-    // cone from the previous QCQP. Skipping there too, 3 of the 12 starts of
+    // and 3 of the first of the second block (the 51st QCQP, step k = 50); none on the others,
+    // which start near the cone from the previous QCQP. Skipping there too, 3 of the 12 starts of
     // `examples/qcqp_iterations` put a QCQP over 1e-6 A from Clarabel's (spec/performance.md,
-    // item 32).
+    // item 32). Asserted as measured, since the builds are bit-identical: a lower bound let
+    // `*skipped += 1` → `-= 1` through, whose u32 wraps in a release build (cargo-mutants).
     let skipped: Vec<(usize, u64)> = own.iter().map(|q| q.skipped).enumerate().filter(|&(_, s)| s > 0).collect();
-    assert!(skipped.len() <= 2 && skipped.first().is_some_and(|&(k, s)| k == 0 && s >= 3), "skipped {skipped:?}");
+    assert_eq!(skipped, [(0, 5), (50, 3)], "QCQPs (index, rounds) that skipped a second solve");
     let kkt = own.iter().map(|q| q.kkt).fold(0.0, f64::max);
     eprintln!(
         "{} QCQPs, {polished} polished (rounds median {median}, max {max}), worst |Δu0| {:.2e} A, worst KKT {kkt:.1e}; \
