@@ -74,7 +74,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         println!("{k} {} {factors} {solves} {forward:.3} {backward:.3}", u8::from(q));
         rows.push((factors, forward, backward));
     }
-    if let [file, factor] = &args[1..] {
+    let rest = args.get(1..).unwrap_or_default();
+    if !matches!(rest.len(), 0 | 2) {
+        return Err(
+            format!("after RUN, STEPS and FACTOR come together or not at all: {} arguments given", rest.len()).into()
+        );
+    }
+    if let [file, factor] = rest {
         let factor: f64 = factor.parse().map_err(|_| format!("FACTOR is a number of instructions, not `{factor}`"))?;
         let measured: Vec<f64> =
             std::fs::read_to_string(file)?.split_whitespace().map(str::parse).collect::<Result<_, _>>()?;
