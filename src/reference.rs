@@ -152,6 +152,10 @@ pub fn golden_header(row: &TableIIIRow, opts: &ReproduceOptions) -> std::collect
 /// Finds the v_max at which the (q_c, q_θ) = (10, 10) run's traversal time is closest to
 /// `target` s by bisection on [lo, hi] (traversal time decreases with v_max), without the
 /// contraction constraint. Returns (v_max, traversal time).
+///
+/// The bracket must contain the target, t(hi) ≤ target ≤ t(lo) (a run that does not complete
+/// counts as an infinite time), and `iterations` is in 1..=60; otherwise an error names `--lo` /
+/// `--hi` with the times at both ends, or `--iterations` (the command's options).
 pub fn calibrate_v_max(
     target: f64,
     mut lo: f64,
@@ -164,7 +168,23 @@ pub fn calibrate_v_max(
         let opts = ReproduceOptions { contraction: false, v_max: v, discretisation, ..ReproduceOptions::default() };
         Ok(run_row(&row, &opts)?.summary.traversal_time.unwrap_or(f64::INFINITY))
     };
-    let mut best = (hi, time_at(hi)?);
+    if !(1..=60).contains(&iterations) {
+        return Err(crate::error::OutOfRange::new("--iterations", iterations, "in 1..=60").into());
+    }
+    crate::error::require_positive("--lo", lo)?;
+    if !(hi.is_finite() && hi > lo) {
+        return Err(crate::error::OutOfRange::new("--hi", hi, format!("finite and greater than --lo = {lo}")).into());
+    }
+    let (t_lo, t_hi) = (time_at(lo)?, time_at(hi)?);
+    if !(t_hi <= target && target <= t_lo) {
+        return Err(crate::error::OutOfRange::new(
+            "--lo, --hi",
+            format!("[{lo}, {hi}] mm/sample, whose runs take {t_lo} s and {t_hi} s"),
+            format!("a bracket whose traversal times enclose the target {target} s (time falls as v_max grows)"),
+        )
+        .into());
+    }
+    let mut best = if (t_lo - target).abs() < (t_hi - target).abs() { (lo, t_lo) } else { (hi, t_hi) };
     for _ in 0..iterations {
         let mid = 0.5 * (lo + hi);
         let t = time_at(mid)?;

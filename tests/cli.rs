@@ -78,6 +78,19 @@ fn compare_matches_a_file_with_itself_and_finds_a_divergence() {
     let (code, out, _) = mpcc(&["compare", g, p.to_str().unwrap()]);
     assert_eq!(code, 1, "{out}");
     assert!(out.contains("first divergence beyond tolerance at k = 100"), "{out}");
+    // rows k = 300..399 removed: a mismatch by both rules, naming the range
+    let holed: Vec<&str> = lines
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| !(first_data + 300..first_data + 400).contains(i))
+        .map(|(_, l)| l.as_str())
+        .collect();
+    std::fs::write(&p, holed.join("\n")).unwrap();
+    for extra in [&[][..], &["--metrics"][..], &["--row-tol", "1000"][..]] {
+        let (code, out, _) = mpcc(&[&["compare", g, p.to_str().unwrap()][..], extra].concat());
+        assert_eq!(code, 1, "{extra:?}: {out}");
+        assert!(out.contains("MISMATCH: rows missing (b lacks k = 300..399)"), "{extra:?}: {out}");
+    }
 }
 
 #[test]

@@ -336,3 +336,46 @@ fn summary_metrics_are_computed_from_the_rows_as_stated() {
     };
     assert!(pass(&late(0.9e-3), "traversal_time_s") && !pass(&late(1.1e-3), "traversal_time_s"));
 }
+
+/// The golden text with the data rows whose k satisfies `drop` removed.
+fn without_rows(text: &str, drop: impl Fn(i64) -> bool) -> Trajectory {
+    let mut seen_columns = false;
+    let kept: Vec<&str> = text
+        .lines()
+        .filter(|l| {
+            if l.starts_with('#') || !seen_columns {
+                seen_columns |= !l.starts_with('#');
+                return true;
+            }
+            !drop(l.split(',').next().unwrap().parse().unwrap())
+        })
+        .collect();
+    Trajectory::from_csv(&kept.join("\n"), "damaged").unwrap()
+}
+
+#[test]
+fn rows_missing_inside_the_k_range_are_a_mismatch_that_names_them() {
+    let (text, g) = gold();
+    let last = g.rows.last().unwrap()[0] as i64;
+    // the two damaged copies: k = 300..399 removed, and only the first and last rows kept
+    let hole = without_rows(&text, |k| (300..=399).contains(&k));
+    let ends = without_rows(&text, |k| k != 0 && k != last);
+    for (b, missing) in [(&hole, vec![(300, 399)]), (&ends, vec![(1, last - 1)])] {
+        let c = compare(&g, b, default_tolerance);
+        assert_eq!(c.first_divergence, None, "the rows both have agree");
+        assert_eq!(c.gaps, (vec![], missing.clone()));
+        // no row tolerance excuses rows missing from the middle
+        assert!(!c.matches(0) && !c.matches(usize::MAX), "{c:?}");
+        let (s, e) = missing[0];
+        assert!(c.gaps_message().contains(&format!("b lacks k = {s}..{e}")), "{}", c.gaps_message());
+        // swapped, the gap is a's
+        assert_eq!(compare(b, &g, default_tolerance).gaps, (missing, vec![]));
+    }
+    // one row gone is a gap of one k
+    let one = compare(&g, &without_rows(&text, |k| k == 5), default_tolerance);
+    assert_eq!(one.gaps.1, vec![(5, 5)]);
+    assert!(one.gaps_message().contains("b lacks k = 5"), "{}", one.gaps_message());
+    // the last row gone is a different range, which --row-tol may allow
+    let short = compare(&g, &without_rows(&text, |k| k == last), default_tolerance);
+    assert!(!short.has_gaps() && !short.matches(0) && short.matches(1));
+}

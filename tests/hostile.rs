@@ -165,6 +165,20 @@ fn calibrate_checks_its_bracket_first() {
     assert!(e.contains("`--lo` = -1"), "{e}");
     let e = error_of(&["calibrate", "--lo", "0.3", "--hi", "0.2"]);
     assert!(e.contains("`--hi` = 0.2") && e.contains("greater than --lo"), "{e}");
+    let e = error_of(&["calibrate", "--iterations", "0"]);
+    assert!(e.contains("`--iterations` = 0") && e.contains("1..=60"), "{e}");
+    // a bracket above the calibrated 0.225 mm/sample (spec/table3.md): both ends run faster than
+    // 0.759 s, which used to be reported as the result with exit 0
+    let e = error_of(&["calibrate", "--lo", "0.3", "--hi", "0.4", "--iterations", "2"]);
+    assert!(e.contains("`--lo, --hi`") && e.contains("[0.3, 0.4] mm/sample") && e.contains("target 0.759"), "{e}");
+    let times: Vec<f64> = e
+        .split("take ")
+        .nth(1)
+        .unwrap()
+        .split(" s")
+        .filter_map(|w| w.trim_start_matches(" and").trim().parse().ok())
+        .collect();
+    assert!(times.len() == 2 && times.iter().all(|&t| t < 0.759), "both ends' times named: {e}");
 }
 
 #[test]

@@ -125,6 +125,19 @@ fn every_settings_rule_names_its_field() {
         (Box::new(|s| s.procedure1.max_iter = 0), "procedure1.max_iter"),
         (Box::new(|s| s.state_box = Some((vec![1.0; 8], vec![0.0; 8]))), "controller.state_box[0]"),
         (Box::new(|s| s.state_box = Some((vec![0.0; 7], vec![1.0; 8]))), "controller.state_box"),
+        // an impossible infinite bound used to be dropped by the QP's builders: no box at all
+        (
+            Box::new(|s| {
+                let mut lo = vec![f64::NEG_INFINITY; 8];
+                lo[1] = f64::INFINITY;
+                s.state_box = Some((lo, vec![f64::INFINITY; 8]));
+            }),
+            "controller.state_box[1] lower bound",
+        ),
+        (
+            Box::new(|s| s.state_box = Some((vec![f64::NEG_INFINITY; 8], vec![f64::NEG_INFINITY; 8]))),
+            "controller.state_box[0] upper bound",
+        ),
         (Box::new(|s| s.weights.r = vec![vec![1.0]]), "weights.r"),
     ];
     for (f, field) in cases {

@@ -88,6 +88,22 @@ impl ControllerSettings {
                         "lower <= upper, not NaN",
                     ));
                 }
+                // an infinite bound on the wrong side admits no state; the QP's builders drop
+                // infinite bounds, so it would silently become no bound at all
+                if lo[i] == f64::INFINITY {
+                    return Err(OutOfRange::new(
+                        format!("controller.state_box[{i}] lower bound"),
+                        lo[i],
+                        "below +inf (a lower bound of +inf admits no state; -inf for none)",
+                    ));
+                }
+                if hi[i] == f64::NEG_INFINITY {
+                    return Err(OutOfRange::new(
+                        format!("controller.state_box[{i}] upper bound"),
+                        hi[i],
+                        "above -inf (an upper bound of -inf admits no state; +inf for none)",
+                    ));
+                }
             }
         }
         if let Some(c) = &self.contraction {

@@ -65,13 +65,45 @@ pub struct Comparison {
     pub first_divergence: Option<i64>,
     /// Rows where `status` or `contraction` differ (compared where both files have the column).
     pub text: Vec<TextDiff>,
+    /// The k ranges (first, last, inclusive) that a (`.0`) and b (`.1`) lack inside their own
+    /// first and last k: rows missing from the middle of a file. Never allowed by `row_tol`.
+    pub gaps: (Vec<(i64, i64)>, Vec<(i64, i64)>),
 }
 
 impl Comparison {
     /// True when the k ranges agree at both ends within `row_tol` rows, no column exceeds its
     /// tolerance and the status and contraction columns agree.
     pub fn matches(&self, row_tol: usize) -> bool {
-        self.ranges_agree(row_tol) && self.common_rows > 0 && self.first_divergence.is_none() && self.text.is_empty()
+        self.ranges_agree(row_tol)
+            && self.common_rows > 0
+            && !self.has_gaps()
+            && self.first_divergence.is_none()
+            && self.text.is_empty()
+    }
+
+    /// Whether either file lacks rows between its first and its last k.
+    pub fn has_gaps(&self) -> bool {
+        !self.gaps.0.is_empty() || !self.gaps.1.is_empty()
+    }
+
+    /// One sentence naming the missing k ranges, e.g. "a lacks k = 300..399; b lacks none";
+    /// empty when neither file has a gap.
+    pub fn gaps_message(&self) -> String {
+        let list = |g: &[(i64, i64)]| {
+            let mut parts: Vec<String> =
+                g.iter().take(5).map(|&(s, e)| if s == e { format!("{s}") } else { format!("{s}..{e}") }).collect();
+            if g.len() > 5 {
+                parts.push(format!("… ({} ranges)", g.len()));
+            }
+            parts.join(", ")
+        };
+        let mut out = Vec::new();
+        for (name, g) in [("a", &self.gaps.0), ("b", &self.gaps.1)] {
+            if !g.is_empty() {
+                out.push(format!("{name} lacks k = {}", list(g)));
+            }
+        }
+        out.join("; ")
     }
 
     /// Whether the first and the last k of a and b differ by at most `row_tol`.
@@ -108,8 +140,17 @@ fn difference(a: f64, b: f64) -> f64 {
     }
 }
 
+/// The k ranges missing between consecutive rows (k is strictly increasing: the reader checks it).
+fn k_gaps(t: &Trajectory) -> Vec<(i64, i64)> {
+    t.rows
+        .windows(2)
+        .filter_map(|w| ((w[1][0] - w[0][0]) > 1.0).then(|| (w[0][0] as i64 + 1, w[1][0] as i64 - 1)))
+        .collect()
+}
+
 /// Compares `a` and `b` on the rows of equal k, column by column with `tol(column)` over the
-/// columns both have, and their status and contraction columns row by row.
+/// columns both have, and their status and contraction columns row by row. Rows missing inside
+/// either file's k range are listed in [`Comparison::gaps`] and make it a mismatch.
 pub fn compare(a: &Trajectory, b: &Trajectory, tol: impl Fn(&str) -> f64) -> Comparison {
     let b_index: HashMap<i64, usize> = b.rows.iter().enumerate().map(|(i, r)| (r[0] as i64, i)).collect();
     let pairs: Vec<(i64, usize, usize)> = a
@@ -178,6 +219,7 @@ pub fn compare(a: &Trajectory, b: &Trajectory, tol: impl Fn(&str) -> f64) -> Com
         only_in,
         first_divergence: first,
         text,
+        gaps: (k_gaps(a), k_gaps(b)),
     }
 }
 

@@ -30,7 +30,9 @@ pub(crate) fn compare_cmd(args: CompareArgs) -> Result<bool, CliError> {
     let (ok, verdict) = match args.metrics {
         Some(_) => {
             let failed: Vec<&str> = metrics.iter().filter(|m| m.pass == Some(false)).map(|m| m.metric).collect();
-            if failed.is_empty() {
+            if c.has_gaps() {
+                (false, format!("MISMATCH: rows missing ({})", c.gaps_message()))
+            } else if failed.is_empty() {
                 (true, "MATCH (summary metrics)".to_string())
             } else {
                 (false, format!("MISMATCH: summary metrics {} outside their rules", failed.join(", ")))
@@ -40,6 +42,7 @@ pub(crate) fn compare_cmd(args: CompareArgs) -> Result<bool, CliError> {
             let ok = c.matches(args.row_tol);
             let verdict = match (c.first_divergence, c.text.first()) {
                 _ if c.common_rows == 0 => format!("MISMATCH: no rows of equal k ({})", c.rows_message()),
+                _ if c.has_gaps() => format!("MISMATCH: rows missing ({})", c.gaps_message()),
                 (Some(k), _) => format!("MISMATCH: first divergence beyond tolerance at k = {k}"),
                 (None, Some(t)) => format!("MISMATCH: {} differs first at k = {}", t.column, t.k),
                 (None, None) if !ok => {
@@ -73,6 +76,9 @@ pub(crate) fn compare_cmd(args: CompareArgs) -> Result<bool, CliError> {
 
 fn print_comparison(c: &mpcc::golden::Comparison, metrics: &[mpcc::golden::MetricDiff], ignored: [&Vec<String>; 2]) {
     println!("rows: {}", c.rows_message());
+    if c.has_gaps() {
+        println!("rows missing: {}", c.gaps_message());
+    }
     for (name, cols) in [("a", &c.only_in.0), ("b", &c.only_in.1)] {
         if !cols.is_empty() {
             println!("columns only in {name} (not compared): {}", cols.join(", "));

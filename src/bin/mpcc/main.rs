@@ -17,16 +17,16 @@ use mpcc::Discretisation;
 use output::CliError;
 use std::process::ExitCode;
 
-/// `--lo` < `--hi`, both positive and finite, at most 60 bisection steps: checked before the
-/// runs, naming the option.
+/// `--lo` < `--hi`, both positive and finite, 1 to 60 bisection steps: checked before the runs,
+/// naming the option (the library then checks that the bracket contains the target).
 fn calibrate_bracket(lo: f64, hi: f64, iterations: usize) -> Result<(), CliError> {
     mpcc::error::require_positive("--lo", lo)?;
     mpcc::error::require_positive("--hi", hi)?;
     if hi <= lo {
         return Err(mpcc::error::OutOfRange::new("--hi", hi, format!("greater than --lo = {lo}")).into());
     }
-    if iterations > 60 {
-        return Err(mpcc::error::OutOfRange::new("--iterations", iterations, "at most 60").into());
+    if !(1..=60).contains(&iterations) {
+        return Err(mpcc::error::OutOfRange::new("--iterations", iterations, "in 1..=60").into());
     }
     Ok(())
 }
@@ -41,7 +41,7 @@ fn main() -> ExitCode {
             mpcc::reference::calibrate_v_max(TABLE_III[0].traversal_time, lo, hi, iterations, Discretisation::Zoh)
                 .map(|(v, t)| {
                     println!(
-                        "v_max = {v} mm/sample gives traversal time {t} s for (q_c, q_θ) = (10, 10) (target {})",
+                        "v_max = {v} mm/sample achieves traversal time {t} s for (q_c, q_θ) = (10, 10) (target {})",
                         TABLE_III[0].traversal_time
                     );
                     true
