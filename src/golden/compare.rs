@@ -48,6 +48,9 @@ pub struct TextDiff {
     pub b: String,
 }
 
+/// A range of k, first and last inclusive.
+pub type KRange = (i64, i64);
+
 /// Result of comparing two trajectories.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Comparison {
@@ -67,7 +70,7 @@ pub struct Comparison {
     pub text: Vec<TextDiff>,
     /// The k ranges (first, last, inclusive) that a (`.0`) and b (`.1`) lack inside their own
     /// first and last k: rows missing from the middle of a file. Never allowed by `row_tol`.
-    pub gaps: (Vec<(i64, i64)>, Vec<(i64, i64)>),
+    pub gaps: (Vec<KRange>, Vec<KRange>),
 }
 
 impl Comparison {
@@ -89,7 +92,7 @@ impl Comparison {
     /// One sentence naming the missing k ranges, e.g. "a lacks k = 300..399; b lacks none";
     /// empty when neither file has a gap.
     pub fn gaps_message(&self) -> String {
-        let list = |g: &[(i64, i64)]| {
+        let list = |g: &[KRange]| {
             let mut parts: Vec<String> =
                 g.iter().take(5).map(|&(s, e)| if s == e { format!("{s}") } else { format!("{s}..{e}") }).collect();
             if g.len() > 5 {
@@ -141,11 +144,8 @@ fn difference(a: f64, b: f64) -> f64 {
 }
 
 /// The k ranges missing between consecutive rows (k is strictly increasing: the reader checks it).
-fn k_gaps(t: &Trajectory) -> Vec<(i64, i64)> {
-    t.rows
-        .windows(2)
-        .filter_map(|w| ((w[1][0] - w[0][0]) > 1.0).then(|| (w[0][0] as i64 + 1, w[1][0] as i64 - 1)))
-        .collect()
+fn k_gaps(t: &Trajectory) -> Vec<KRange> {
+    t.rows.windows(2).filter(|w| w[1][0] - w[0][0] > 1.0).map(|w| (w[0][0] as i64 + 1, w[1][0] as i64 - 1)).collect()
 }
 
 /// Compares `a` and `b` on the rows of equal k, column by column with `tol(column)` over the

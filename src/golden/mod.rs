@@ -16,7 +16,8 @@ mod compare;
 mod csv;
 
 pub use compare::{
-    compare, compare_metrics, default_tolerance, ColumnDiff, Comparison, MetricDiff, MetricRules, Metrics, TextDiff,
+    compare, compare_metrics, default_tolerance, ColumnDiff, Comparison, KRange, MetricDiff, MetricRules, Metrics,
+    TextDiff,
 };
 
 use crate::simulation::StepRecord;
