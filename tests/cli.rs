@@ -27,6 +27,31 @@ fn audit_fails_on_a_violating_config_with_exit_1_and_json() {
 }
 
 #[test]
+fn audit_reports_assumption_3_at_the_start_and_with_simulate_along_the_run() {
+    // the slot of configs/slot_three_state_axes.toml: Theorem 1 holds, Assumption 3 does not
+    let slot = "configs/slot_three_state_axes.toml";
+    let (code, out, _) = mpcc(&["audit", "--config", slot]);
+    assert_eq!(code, 1, "{out}");
+    assert!(out.contains("Assumption 3, necessary") && out.contains("Assumption 3, start state"), "{out}");
+    assert!(out.contains("verdict: FAIL: Theorem 1's conditions hold;"), "{out}");
+    assert!(out.contains("not checked (--simulate runs the closed loop)"), "{out}");
+    let (code, out, _) = mpcc(&["audit", "--config", slot, "--json", "--simulate"]);
+    assert_eq!(code, 1);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let a3 = &v["assumption3"];
+    assert_eq!(
+        (&a3["necessary"]["pass"], &a3["at_start"]["pass"], &a3["along_run"]["pass"]),
+        (&false.into(), &false.into(), &false.into())
+    );
+    assert_eq!(v["theorem1"]["stable"], true);
+    assert!(a3["along_run"]["infeasible_steps"].as_u64().unwrap() > 0, "{a3}");
+    // the binding run: all three hold, and the verdict says so
+    let (code, out, _) = mpcc(&["--quiet", "audit", "--config", "configs/contraction_binding.toml", "--simulate"]);
+    assert_eq!(code, 0, "{out}");
+    assert!(out.contains("PASS") && out.contains("(19) holds at all 15 block ends of the run"), "{out}");
+}
+
+#[test]
 fn bad_invocations_get_one_line_errors() {
     let dir = std::env::temp_dir().join(format!("mpcc-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

@@ -147,8 +147,11 @@ fn run_case(cfg: &RunConfig, tally: &mut Tally) -> Result<(), TestCaseError> {
     };
     let model = cfg.controller_model().map_err(|e| TestCaseError::fail(e.to_string()))?;
     if let Some(c) = &cfg.controller.contraction {
-        let a = mpcc::audit(&model, path.as_ref(), cfg.controller.horizon, cfg.controller.v_max, c);
-        prop_assert!(a.assumption4.g >= 0.0, "{a:?}");
+        // a report, or an error that names the field (v_max beyond this path's length)
+        match mpcc::audit(&model, path.as_ref(), cfg.controller.horizon, cfg.controller.v_max, c) {
+            Ok(a) => prop_assert!(a.assumption4.g >= 0.0, "{a:?}"),
+            Err(e) => prop_assert!(e.to_string().contains("controller.v_max"), "{e}"),
+        }
     }
     let mut short = cfg.clone();
     short.controller.procedure1.max_iter = short.controller.procedure1.max_iter.min(3);

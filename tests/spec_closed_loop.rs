@@ -160,6 +160,28 @@ fn contraction_19_holds_at_every_block_end_where_it_binds() {
     assert!(excess > allowance, "without (20): V exceeds (19) by {excess}, Lemma 1 allows {allowance}");
 }
 
+/// Assumption 3 on the binding run: the audit's three checks hold, and its certificate agrees
+/// with the test above (the same block ends, the same margins).
+#[test]
+fn the_audit_certifies_assumption_3_on_the_binding_run() {
+    let (cfg, run) = binding_run();
+    let path = cfg.path.build().unwrap();
+    let model = cfg.controller_model().unwrap();
+    let report = mpcc::stability::audit_controller(&model, path.as_ref(), &cfg.controller).unwrap();
+    let a3 = report.assumption3.clone();
+    assert!(a3.necessary.pass && a3.at_start.as_ref().unwrap().pass, "{a3:?}");
+    let report = report.with_run(run, &model, path.as_ref());
+    let r = report.assumption3.along_run.as_ref().unwrap();
+    assert!(r.pass && report.pass, "{}", report.verdict);
+    assert_eq!((r.blocks.len(), r.infeasible_steps, r.failed_steps), (run.blocks.len() - 1, 0, 0));
+    let worst = r.blocks.iter().map(|b| (b.v_end - b.bound - b.linearisation_error) / b.bound).fold(f64::MIN, f64::max);
+    assert_eq!(worst, worst_excess_19(cfg, run));
+    // the start check's least V at k = N is below what (19) demands there, and the run's V at
+    // k = N is not below it (it is one of the points that (10) allows)
+    let s = a3.at_start.as_ref().unwrap();
+    assert!(s.least_v <= run.blocks[1].v_norm + 1e-6 * s.least_v, "{s:?} vs {:?}", run.blocks[1]);
+}
+
 /// Spec map: (30): the contraction holds at every block end of the Table III runs.
 #[test]
 fn contraction_19_holds_at_every_block_end_of_the_table_iii_runs() {

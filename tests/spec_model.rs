@@ -129,7 +129,7 @@ fn the_contraction_constraint_and_the_audit_work_for_the_second_model() {
         alpha_tilde: 30.0,
     };
     s.contraction = Some(c.clone());
-    let report = mpcc::audit(&model, &path, s.horizon, s.v_max, &c);
+    let report = mpcc::audit(&model, &path, s.horizon, s.v_max, &c).unwrap();
     assert!(report.assumption1.pass && report.assumption4.pass, "{report:?}");
     // G from the path alone (η_d = 0): ½ max |∇²p|, the spline's bound with M = [I; 0]
     assert!((report.assumption4.g - 0.5 * path.second_derivative_bound(&nalgebra::Matrix2::identity())).abs() < 1e-12);

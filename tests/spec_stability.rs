@@ -181,7 +181,7 @@ fn g_is_infinite_for_a_path_without_a_bound_and_a_cusp_is_rejected() {
     assert_eq!(g_assumption4(&plant.model(Discretisation::Zoh), &Unknown), f64::INFINITY);
     let t = theorem1(f64::INFINITY, 50, 0.22, &ContractionSettings::paper());
     assert!(!t.stable && !t.condition1.pass && !t.condition2.pass);
-    let a = audit(&plant.model(Discretisation::Zoh), &Unknown, 50, 0.22, &ContractionSettings::paper());
+    let a = audit(&plant.model(Discretisation::Zoh), &Unknown, 50, 0.22, &ContractionSettings::paper()).unwrap();
     assert!(!a.pass && !a.assumption4.pass);
     // The cusp of the issue: the spline through it has no arc-length parameterisation.
     let e = QuinticSpline::through(&[[0.0, 0.0], [10.0, 0.0], [0.0, 0.0]], SplineOptions::default()).unwrap_err();
@@ -797,7 +797,7 @@ fn the_audit_checks_assumption_1_at_its_threshold() {
         )
         .unwrap();
         let model = Model::new(lm.clone(), LinearEquilibrium::at_rest(&lm)).unwrap();
-        audit(&model, &line, 50, 0.2, &c)
+        audit(&model, &line, 50, 0.2, &c).unwrap()
     };
     for (a, pass) in [(0.0, true), (1.05e-9, true), (1.15e-9, false), (-1.15e-9, false), (1e-3, false)] {
         let r = audit_with(a);

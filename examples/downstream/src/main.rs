@@ -50,7 +50,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     settings.contraction = Some(contraction.clone());
 
     // Theorem 1 for these parameters before running anything
-    let audit = mpcc::audit(&model, &path, settings.horizon, settings.v_max, &contraction);
+    let audit = mpcc::audit(&model, &path, settings.horizon, settings.v_max, &contraction)?;
     println!(
         "Theorem 1: {} (G = {:.4} 1/mm, alpha + lambda1 = {:.3})",
         if audit.pass { "holds" } else { "fails" },

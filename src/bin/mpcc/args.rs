@@ -101,6 +101,9 @@ pub(crate) enum Command {
         /// Print the report as JSON.
         #[arg(long)]
         json: bool,
+        /// Also run the closed loop and certify (19) at every block end (Assumption 3 along the run).
+        #[arg(long)]
+        simulate: bool,
     },
     /// Time both backends on both Table III runs in this process, one core, and the Riccati
     /// backend over horizons N ∈ {10, 25, 50, 100, 200}.

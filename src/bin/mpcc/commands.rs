@@ -133,15 +133,22 @@ fn read_config(config: Option<&PathBuf>) -> Result<RunConfig, ConfigError> {
     }
 }
 
-pub(crate) fn audit(config: Option<PathBuf>, json: bool, quiet: bool) -> Result<bool, CliError> {
+pub(crate) fn audit(config: Option<PathBuf>, json: bool, simulate: bool, quiet: bool) -> Result<bool, CliError> {
     let cfg = read_config(config.as_ref())?;
     let contraction = cfg.controller.contraction.clone().ok_or_else(|| {
         OutOfRange::new("controller.contraction", "missing", "a [controller.contraction] section: nothing to audit")
     })?;
     let path = cfg.path.build()?;
     let model = cfg.controller_model().map_err(ConfigError::from)?;
-    let report =
-        mpcc::stability::audit(&model, path.as_ref(), cfg.controller.horizon, cfg.controller.v_max, &contraction);
+    let mut report =
+        mpcc::stability::audit_controller(&model, path.as_ref(), &cfg.controller).map_err(ConfigError::from)?;
+    if simulate {
+        let name = config.as_ref().map_or("configs/table3_qc10_qt10.toml".to_string(), |p| p.display().to_string());
+        let mut progress = Progress::new(None, &name, quiet || json);
+        let run = cfg.closed_loop(path.as_ref())?.run_observed(&mut |step| progress.update(step));
+        progress.finish();
+        report = report.with_run(&run, &model, path.as_ref());
+    }
     let (t, g, pass) = (&report.theorem1, report.assumption4.g, report.pass);
     if json {
         let mut v = serde_json::to_value(&report).map_err(|e| CliError::Run(e.to_string()))?;
@@ -151,7 +158,7 @@ pub(crate) fn audit(config: Option<PathBuf>, json: bool, quiet: bool) -> Result<
     }
     let verdict = |p: bool| if p { "PASS" } else { "FAIL" };
     if quiet {
-        println!("verdict: {}", verdict(pass));
+        println!("verdict: {}", report.verdict);
         return Ok(pass);
     }
     println!(
@@ -174,6 +181,7 @@ pub(crate) fn audit(config: Option<PathBuf>, json: bool, quiet: bool) -> Result<
         "",
         verdict(report.assumption1.pass)
     );
+    print_assumption3(&report.assumption3);
     println!(
         "{:<34} {:<28} {:>12.5} {:>12} {:>12}  {} (1/mm, certified upper bound)",
         "Assumption 4",
@@ -218,11 +226,60 @@ pub(crate) fn audit(config: Option<PathBuf>, json: bool, quiet: bool) -> Result<
         ),
         None => println!("path: lines and arcs, exactly arc-length parameterised"),
     }
-    println!(
-        "verdict: {}",
-        if pass { "PASS — Theorem 1's conditions hold" } else { "FAIL — Theorem 1's conditions do not hold" }
-    );
+    println!("verdict: {}", report.verdict);
     Ok(pass)
+}
+
+/// The audit's Assumption 3 rows: the necessary condition, the start state, the run.
+fn print_assumption3(a3: &mpcc::stability::Assumption3Report) {
+    let verdict = |p: bool| if p { "PASS" } else { "FAIL" };
+    let n = &a3.necessary;
+    println!(
+        "{:<34} {:<28} {:>12.6} {:>12.6} {:>12.3e}  {} (drop of V over block 0 from rest: demanded by (19) vs p min(N v_max, |θs|))",
+        "Assumption 3, necessary",
+        "drop demanded <= available",
+        n.drop_demanded,
+        n.drop_available,
+        n.margin,
+        verdict(n.pass)
+    );
+    match &a3.at_start {
+        Some(s) => println!(
+            "{:<34} {:<28} {:>12.6} {:>12.6} {:>12.3e}  {} (least V at k = N under (10), SOCP {:?}, {} linearisations; V_0 = {:.6})",
+            "Assumption 3, start state",
+            "least V_N <= rhs of (19)",
+            s.least_v,
+            s.demanded,
+            s.margin,
+            verdict(s.pass),
+            s.status,
+            s.linearisations,
+            s.v_start
+        ),
+        None => println!("{:<34} {:<28}  not checked", "Assumption 3, start state", ""),
+    }
+    match &a3.along_run {
+        Some(r) => {
+            println!(
+                "{:<34} {:<28} {:>12} {:>12} {:>12.3e}  {} ({} block ends checked, (19) violated at {}, QCQP infeasible on {} steps in blocks {:?}, failed on {}; run {})",
+                "Assumption 3, closed loop",
+                "(19) at every block end",
+                r.violated.len(),
+                0,
+                r.min_margin,
+                verdict(r.pass),
+                r.blocks.len(),
+                if r.violated.is_empty() { "none".to_string() } else { format!("l = {:?}", r.violated) },
+                r.infeasible_steps,
+                r.infeasible_blocks,
+                r.failed_steps,
+                r.run_status
+            );
+        }
+        None => {
+            println!("{:<34} {:<28}  not checked (--simulate runs the closed loop)", "Assumption 3, closed loop", "")
+        }
+    }
 }
 
 /// The binding reference run, built into the binary so that `mpcc bench` runs from any directory.

@@ -53,7 +53,7 @@ fn main() -> ExitCode {
             compare_cmd(CompareArgs { a, b, tol, row_tol, metrics: metrics.then_some(rules), json, quiet: cli.quiet })
         }
         Command::Conformance { action } => conformance::run(action, cli.quiet),
-        Command::Audit { config, json } => audit(config, json, cli.quiet),
+        Command::Audit { config, json, simulate } => audit(config, json, simulate, cli.quiet),
         Command::Bench { no_horizons, repeats, json } => bench(no_horizons, repeats, json),
         Command::Robustness => robustness(),
         Command::Simulate { config, out } => simulate_cmd(config, out, cli.quiet),

@@ -1,6 +1,17 @@
-//! Lemma 1's bounds and Theorem 1's conditions (with Remarks 3-5), and the audit built on them.
+//! Lemma 1's bounds and Theorem 1's conditions (with Remarks 3-5), Assumption 3 as far as it can
+//! be checked ([`assumption3`]), and the audit built on them.
+
+pub mod assumption3;
+
+pub use assumption3::{
+    necessary_at_start, run_certificate, start_check, Assumption3Report, BlockCheck, NecessaryCondition,
+    RunCertificate, StartCheck,
+};
 
 use crate::contraction::ContractionSettings;
+use crate::controller::ControllerSettings;
+use crate::error::{OutOfRange, SetupError};
+use crate::limits::MAX_HORIZON;
 use crate::model::Model;
 use crate::path::Path;
 use serde::{Deserialize, Serialize};
@@ -163,7 +174,7 @@ pub struct Assumption4Check {
     pub pass: bool,
 }
 
-/// The audit of one configuration: Assumptions 1 and 4, Lemma 1 and Theorem 1 (`mpcc audit`).
+/// The audit of one configuration: Assumptions 1, 3 and 4, Lemma 1 and Theorem 1 (`mpcc audit`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AuditReport {
     /// N.
@@ -176,6 +187,9 @@ pub struct AuditReport {
     pub sigma_max: f64,
     /// Assumption 1.
     pub assumption1: Assumption1Check,
+    /// Assumption 3: the necessary condition at the start, and where checked, the start state
+    /// exactly and a closed-loop run.
+    pub assumption3: Assumption3Report,
     /// Assumption 4.
     pub assumption4: Assumption4Check,
     /// Lemma 1 and Theorem 1.
@@ -184,21 +198,98 @@ pub struct AuditReport {
     /// in mm per sample, which holds only as far as ‖dP/dθ‖ = 1. Reported, not part of `pass`.
     #[serde(default)]
     pub path_fit: Option<crate::path::SplineReport>,
-    /// Every check passes.
+    /// Theorem 1's conditions and every assumption checked hold.
     pub pass: bool,
+    /// What `pass` covers, in one sentence: which conditions hold or fail, and what was not checked.
+    pub verdict: String,
+}
+
+impl AuditReport {
+    /// Adds the certificate of a closed-loop run of the audited configuration (its model, path
+    /// and horizon): (19) at every block end and the blocks whose QCQP (20) was proven infeasible.
+    pub fn with_run(mut self, run: &crate::simulation::RunResult, model: &Model, path: &dyn Path) -> Self {
+        let cert = assumption3::run_certificate(run, model, path, &self.contraction, self.horizon);
+        self.assumption3.along_run = Some(cert);
+        self.conclude();
+        self
+    }
+
+    fn conclude(&mut self) {
+        let a3 = &self.assumption3;
+        self.pass = self.assumption1.pass && self.assumption4.pass && self.theorem1.stable && a3.pass();
+        let holds = |p: bool| if p { "holds" } else { "FAILS" };
+        let mut parts = vec![format!(
+            "Theorem 1's conditions {}; Assumption 1 {}, Assumption 4 {}",
+            if self.theorem1.stable { "hold" } else { "FAIL" },
+            holds(self.assumption1.pass),
+            holds(self.assumption4.pass)
+        )];
+        let mut a3_parts = vec![format!("the necessary condition at the start {}", holds(a3.necessary.pass))];
+        match &a3.at_start {
+            Some(s) => {
+                a3_parts.push(format!("(20) at the start {}", if s.pass { "is feasible" } else { "is INFEASIBLE" }))
+            }
+            None => a3_parts.push("the start state not checked exactly".to_string()),
+        }
+        match &a3.along_run {
+            Some(r) if r.pass => a3_parts.push(format!("(19) holds at all {} block ends of the run", r.blocks.len())),
+            Some(r) => a3_parts.push(format!(
+                "along the run (19) FAILS at {} of {} block ends and (20) was infeasible on {} steps",
+                r.violated.len(),
+                r.blocks.len(),
+                r.infeasible_steps
+            )),
+            None => a3_parts.push("not checked along a run".to_string()),
+        }
+        parts.push(format!("Assumption 3: {}", a3_parts.join(", ")));
+        self.verdict = format!("{}: {}", if self.pass { "PASS" } else { "FAIL" }, parts.join("; "));
+    }
+}
+
+/// Checks the audit's inputs against the model and the path: N in [1, MAX_HORIZON],
+/// 0 < v_max ≤ the path length, and P, p, α, α̃ by [`ContractionSettings::validate`] (P of the
+/// model's state size, symmetric positive definite).
+fn validate_audit(
+    model: &Model,
+    path: &dyn Path,
+    horizon: usize,
+    v_max: f64,
+    contraction: &ContractionSettings,
+) -> Result<(), SetupError> {
+    if horizon == 0 || horizon > MAX_HORIZON {
+        return Err(OutOfRange::new("controller.horizon", horizon, format!("in [1, {MAX_HORIZON}]")).into());
+    }
+    crate::error::require_positive("controller.v_max", v_max)?;
+    let length = path.length();
+    if v_max > length {
+        return Err(OutOfRange::new(
+            "controller.v_max",
+            v_max,
+            format!("at most the path length {} mm per sample", crate::error::show(length)),
+        )
+        .into());
+    }
+    contraction.validate(model.nx())?;
+    Ok(())
 }
 
 /// Audits Theorem 1 for the controller's `model`, `path`, horizon N, v_max and the contraction
-/// parameters.
+/// parameters, with Assumption 3's necessary condition at the start. The inputs are validated
+/// first (an `Err` names the field); [`audit_controller`] adds the exact check of (20) at the
+/// start, which needs the input bounds.
 ///
 /// ```
 /// use mpcc::{stability, ContractionSettings, Discretisation, PlantParams};
 /// let path = mpcc::reference::reference_path();
 /// let model = PlantParams::table_ii().model(Discretisation::Zoh);
 /// let v_max = mpcc::reference::REFERENCE_V_MAX;
-/// let report = stability::audit(&model, &path, 50, v_max, &ContractionSettings::paper());
+/// let report = stability::audit(&model, &path, 50, v_max, &ContractionSettings::paper())?;
 /// assert!(report.pass); // §IV's parameters satisfy Theorem 1 on the reference contour
 /// assert!((report.assumption4.g - 0.9215).abs() < 1e-4); // spec/s3b-stability.md
+/// // a P of the wrong size is an error, not a verdict
+/// let p6 = ContractionSettings::paper().with_p_diag(&[1e-5; 6]);
+/// assert!(stability::audit(&model, &path, 50, v_max, &p6).is_err());
+/// # Ok::<(), mpcc::error::SetupError>(())
 /// ```
 pub fn audit(
     model: &Model,
@@ -206,23 +297,45 @@ pub fn audit(
     horizon: usize,
     v_max: f64,
     contraction: &ContractionSettings,
-) -> AuditReport {
+) -> Result<AuditReport, SetupError> {
+    validate_audit(model, path, horizon, v_max, contraction)?;
     let xd0 = model.at_rest(path, 0.0);
     let residual = model.equilibrium_residual(path);
     let assumption1 = Assumption1Check { equilibrium_residual: residual, pass: residual <= 1e-9 * (1.0 + xd0.norm()) };
     let g = g_assumption4(model, path);
     let assumption4 = Assumption4Check { g, pass: g.is_finite() };
     let theorem1 = theorem1(g, horizon, v_max, contraction);
-    let pass = assumption1.pass && assumption4.pass && theorem1.stable;
-    AuditReport {
+    let necessary = assumption3::necessary_at_start(path.theta_start(), horizon, v_max, contraction);
+    let mut report = AuditReport {
         horizon,
         v_max,
         contraction: contraction.clone(),
         sigma_max: contraction.sigma_max(),
         assumption1,
+        assumption3: Assumption3Report { necessary, at_start: None, along_run: None },
         assumption4,
         theorem1,
         path_fit: path.fit_report().cloned(),
-        pass,
-    }
+        pass: false,
+        verdict: String::new(),
+    };
+    report.conclude();
+    Ok(report)
+}
+
+/// [`audit`] of a controller's settings (their contraction constraint, which must be on), with
+/// the exact check of (20) at the start state under the settings' bounds (10).
+pub fn audit_controller(
+    model: &Model,
+    path: &dyn Path,
+    settings: &ControllerSettings,
+) -> Result<AuditReport, SetupError> {
+    let contraction = settings.contraction.as_ref().ok_or_else(|| {
+        OutOfRange::new("controller.contraction", "missing", "a contraction constraint: nothing to audit")
+    })?;
+    settings.validate(model.nx(), model.nu())?;
+    let mut report = audit(model, path, settings.horizon, settings.v_max, contraction)?;
+    report.assumption3.at_start = assumption3::start_check(model, path, settings);
+    report.conclude();
+    Ok(report)
 }
