@@ -77,6 +77,14 @@ pub fn project(path: &dyn Path, x: f64, y: f64) -> Projection {
     let n = ((len / 0.05).ceil() as usize).clamp(8, PROJECTION_SAMPLES);
     let mut grid: Vec<f64> = (0..n).map(|j| ts + len * j as f64 / n as f64).collect();
     grid.push(0.0);
+    let mut best = (ts, f64::INFINITY);
+    best_on_grid(path, x, y, &grid, &mut best);
+    projection_at(path, x, y, best)
+}
+
+/// Refines the best few local minima of the sampled distance on `grid` (increasing θ) and keeps
+/// the closest in `best` (θ, squared distance), the earliest θ on a tie.
+fn best_on_grid(path: &dyn Path, x: f64, y: f64, grid: &[f64], best: &mut (f64, f64)) {
     let dist2 = |th: f64| {
         let p = path.jet(th).0;
         (p.x - x).powi(2) + (p.y - y).powi(2)
@@ -88,7 +96,6 @@ pub fn project(path: &dyn Path, x: f64, y: f64) -> Projection {
         .collect();
     cand.sort_by(|&a, &b| d[a].total_cmp(&d[b]));
     cand.truncate(4);
-    let mut best = (ts, f64::INFINITY);
     for &i in &cand {
         let lo = grid[i.saturating_sub(1)];
         let hi = grid[(i + 1).min(grid.len() - 1)];
@@ -98,12 +105,65 @@ pub fn project(path: &dyn Path, x: f64, y: f64) -> Projection {
         // squared distance (an absolute 1e-24 mm² is below the rounding of any d² ≳ 1e-8 mm²)
         let tie = 1e-12 * (dd.sqrt() + best.1.sqrt());
         if best.1.is_infinite() || dd < best.1 - tie || (dd <= best.1 + tie && th < best.0) {
-            best = (th, dd);
+            *best = (th, dd);
         }
     }
+}
+
+fn projection_at(path: &dyn Path, x: f64, y: f64, best: (f64, f64)) -> Projection {
     let pp = path.point(best.0);
     let t = pp.tangent();
     Projection { theta_r: best.0, distance: best.1.sqrt(), ec: t.y * (x - pp.pos.x) - t.x * (y - pp.pos.y) }
+}
+
+/// θ − θ_r as a mismatch along the path: on a closed path ([`Path::is_closed`]) taken modulo the
+/// length into [−L/2, L/2], since θs and 0 are the same point.
+pub fn theta_mismatch(path: &dyn Path, theta: f64, theta_r: f64) -> f64 {
+    let d = theta - theta_r;
+    if path.is_closed() {
+        let l = path.length();
+        d - l * (d / l).round()
+    } else {
+        d
+    }
+}
+
+/// θ_r of (3) continued from the previous step's `previous` (a tracked projection): the global
+/// projection when it lies within `window` mm of `previous` along the path (modulo the length on
+/// a closed path), else the closest point within that window, unless the global projection is
+/// nearer than that point by more than `slack` mm (then the stage has left this part of the path,
+/// and θ_r goes with it). Where two parts of the path are about equally near (the crossing of a
+/// figure-eight, the joint of a closed contour, a curve the stage cuts) the global minimiser
+/// jumps between them; the stage does not, so neither does θ_r. `window` is how far θ_r may move
+/// in one step; the closed loop uses the lost threshold plus ten times the stage's displacement,
+/// and the lost threshold as `slack`.
+pub fn track_projection(path: &dyn Path, x: f64, y: f64, previous: f64, window: f64, slack: f64) -> Projection {
+    let global = project(path, x, y);
+    if theta_mismatch(path, global.theta_r, previous).abs() <= window {
+        return global;
+    }
+    let ts = path.theta_start();
+    let mut intervals = vec![((previous - window).max(ts), (previous + window).min(0.0))];
+    if path.is_closed() {
+        let l = path.length();
+        if previous + window > 0.0 {
+            intervals.push((ts, (ts + previous + window).min(0.0)));
+        }
+        if previous - window < ts {
+            intervals.push(((previous - window + l).max(ts), 0.0));
+        }
+    }
+    let mut best = (previous.clamp(ts, 0.0), f64::INFINITY);
+    for (a, b) in intervals.into_iter().filter(|(a, b)| b > a) {
+        let n = (((b - a) / 0.05).ceil() as usize).clamp(8, PROJECTION_SAMPLES);
+        let mut grid: Vec<f64> = (0..n).map(|j| a + (b - a) * j as f64 / n as f64).collect();
+        grid.push(b);
+        best_on_grid(path, x, y, &grid, &mut best);
+    }
+    if best.1.is_infinite() || best.1.sqrt() > global.distance + slack {
+        return global;
+    }
+    projection_at(path, x, y, best)
 }
 
 /// The local step of [`project`] (θ_r of (3)): a minimiser of |p − p_d(θ)|² on [lo, hi], from

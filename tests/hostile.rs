@@ -214,9 +214,13 @@ fn messages_are_compact_and_cut() {
     let f = config_with(&d, "kind.toml", "kind = \"reference\"", &format!("kind = \"{}\"", "x".repeat(1 << 20)));
     let e = error_of(&["audit", "--config", &f]);
     assert!(e.len() < 1000, "{} bytes", e.len());
-    // 13: --quiet leaves the audit's verdict only
+    // 13: --quiet leaves the audit's verdict only: one line, which says what PASS covers
     let (code, out, _) = mpcc(&["--quiet", "audit"]);
-    assert_eq!((code, out.trim()), (0, "verdict: PASS"));
+    assert_eq!((code, out.trim().lines().count()), (0, 1), "{out}");
+    assert!(
+        out.starts_with("verdict: PASS: Theorem 1's conditions hold;") && out.contains("not checked along a run"),
+        "{out}"
+    );
 }
 
 #[test]

@@ -104,6 +104,13 @@ pub trait Path: Send + Sync + std::fmt::Debug {
     fn fit_report(&self) -> Option<&SplineReport> {
         None
     }
+
+    /// Whether the path is closed: its end point (x_d(0), y_d(0)) is its start point within
+    /// [`JOIN_TOLERANCE`] (a full circle, a slot, a figure-eight). θ then wraps: a stage a little
+    /// past the end is a little past the start, and mismatches in θ are taken modulo the length.
+    fn is_closed(&self) -> bool {
+        (self.point(self.theta_start()).pos - self.point(0.0).pos).norm() <= JOIN_TOLERANCE
+    }
 }
 
 /// Wraps `raw` by multiples of 2π so that it lies within π of `reference`.

@@ -1,5 +1,6 @@
 //! The step log of a closed-loop run and the metrics of §IV (spec/table3.md, "Metrics").
 
+use crate::contour::theta_mismatch;
 use crate::controller::{ContractionOutcome, NonFinite};
 use crate::path::Path;
 use crate::qp::{BackendKind, QpStatus};
@@ -125,7 +126,8 @@ pub struct Summary {
     /// fallbacks with it.
     #[serde(default)]
     pub qp_by_clarabel: usize,
-    /// max_k |θ_k − θ_r(x_k, y_k)|, mm: how far the path parameter strayed from the projection.
+    /// max_k |θ_k − θ_r(x_k, y_k)|, mm (modulo the length on a closed path): how far the path
+    /// parameter strayed from the tracked projection.
     pub max_theta_mismatch: f64,
     /// First k at which |θ_k − θ_r| exceeded the lost threshold: the LTV approximation lost the
     /// path there (spec/table3.md, "Where the LTV scheme breaks down").
@@ -206,8 +208,8 @@ pub fn summarise(path: &dyn Path, log: &[StepRecord], ts: f64, status: &RunStatu
         qcqp_infeasible: count(ContractionOutcome::Infeasible),
         qcqp_by_clarabel: log.iter().filter(|r| r.qcqp_solver == Some(BackendKind::Clarabel)).count(),
         qp_by_clarabel: log.iter().filter(|r| r.qp_solver == Some(BackendKind::Clarabel)).count(),
-        max_theta_mismatch: log.iter().fold(0.0, |m, r| m.max((r.theta - r.theta_r).abs())),
-        path_lost_at: log.iter().find(|r| (r.theta - r.theta_r).abs() > lost_threshold).map(|r| r.k),
+        max_theta_mismatch: log.iter().fold(0.0, |m, r| m.max(theta_mismatch(path, r.theta, r.theta_r).abs())),
+        path_lost_at: log.iter().find(|r| theta_mismatch(path, r.theta, r.theta_r).abs() > lost_threshold).map(|r| r.k),
         median_solve_time: times.get(times.len() / 2).copied().unwrap_or(0.0),
         max_solve_time: times.last().copied().unwrap_or(0.0),
     }

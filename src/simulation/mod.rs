@@ -188,7 +188,17 @@ impl<'a> ClosedLoop<'a> {
         let [ix, iy] = self.controller.model().dynamics().position();
         let (x, y, theta) = (self.xi[ix], self.xi[iy], self.theta);
         let e = contour_errors(path, x, y, theta);
+        // ε^c of (3) is the distance to the whole path; θ_r is continued from the previous row,
+        // so that a crossing or the joint of a closed contour does not make it jump
         let pr = project(path, x, y);
+        let theta_r = match self.log.last() {
+            Some(prev) => {
+                let moved = (x - prev.position[0]).hypot(y - prev.position[1]);
+                let window = self.options.lost_threshold + 10.0 * moved;
+                crate::contour::track_projection(path, x, y, prev.theta_r, window, self.options.lost_threshold).theta_r
+            }
+            None => pr.theta_r,
+        };
         Some(StepRecord {
             k,
             t: k as f64 * self.options.ts,
@@ -199,7 +209,7 @@ impl<'a> ClosedLoop<'a> {
             ec_hat: e.ec,
             el_hat: e.el,
             ec_true: pr.ec,
-            theta_r: pr.theta_r,
+            theta_r,
             position: [x, y],
             stepped: false,
             status: QpStatus::Solved,
