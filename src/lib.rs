@@ -33,11 +33,11 @@
 //! let mut controller = Controller::new(&path, model.clone(), settings)?;
 //!
 //! let (mut xi, mut theta) = (model.at_rest(&path, path.theta_start()), path.theta_start());
-//! controller.initialise(&xi, theta); // Control Algorithm 1, step 1 (Procedure 1)
+//! controller.initialise(&xi, theta)?; // Control Algorithm 1, step 1 (Procedure 1)
 //! while theta < -1e-3 && controller.k() < 2000 {
-//!     let out = controller.step(&xi, theta); // steps 2-7
+//!     let out = controller.step(&xi, theta)?; // steps 2-7
 //!     assert!(out.status.is_usable(), "{:?}", out.status);
-//!     xi = plant.step(&xi, &out.u);
+//!     xi = plant.step(&xi, &out.u)?;
 //!     theta += out.v;
 //! }
 //! assert!(theta >= -1e-3, "the path was traversed in {} steps", controller.k());

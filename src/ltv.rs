@@ -35,7 +35,10 @@ pub fn rollout(model: &LinearModel, xi0: &Vector, theta0: f64, plan: &Plan) -> (
     let mut th = Vec::with_capacity(plan.len());
     let (mut x, mut t) = (xi0.clone(), theta0);
     for (u, v) in plan.u.iter().zip(&plan.v) {
-        x = model.step(&x, u);
+        // sizes that do not fit the model give NaN states (LinearModel::step_into), not a panic
+        let mut next = Vector::zeros(model.nx());
+        model.step_into(&x, u, &mut next);
+        x = next;
         t += v;
         xi.push(x.clone());
         th.push(t);

@@ -41,9 +41,9 @@ fn step_applies_the_first_element_and_shifts_the_plan() {
     let mut c = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
     let p0 = path.point(path.theta_start()).pos;
     let xi = sim.model.equilibrium(p0.x, p0.y);
-    c.initialise(&xi, path.theta_start());
+    c.initialise(&xi, path.theta_start()).unwrap();
     assert_eq!(c.k(), 0);
-    let out = c.step(&xi, path.theta_start()).clone();
+    let out = c.step(&xi, path.theta_start()).unwrap().clone();
     let sol = c.last_solution().cloned().unwrap();
     // step 5: the first elements are applied
     assert_eq!(out.u, sol.plan.u[0]);

@@ -156,7 +156,7 @@ fn the_qp_shifted_to_the_hold_rollout_is_the_same_problem() {
     let (path, sim, s) = start(1);
     let mut ctrl = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
     let (xi, th) = mpcc::simulation::rest_at_start(&path, &sim.controller_model());
-    ctrl.initialise(&xi, th);
+    ctrl.initialise(&xi, th).unwrap();
     let prob = ctrl.problem(&xi, th, ctrl.warm_start());
     let qp = prob.to_sparse();
     let x_hat = prob.hold_rollout();
@@ -220,7 +220,7 @@ fn procedure_1_converges_and_its_fixed_point_reproduces_itself() {
         let p0 = path.point(path.theta_start()).pos;
         let xi0 = sim.model.equilibrium(p0.x, p0.y);
         let th0 = path.theta_start();
-        let report = ctrl.initialise(&xi0, th0);
+        let report = ctrl.initialise(&xi0, th0).unwrap();
         assert!(report.converged, "row {row}: {:?}", report.iterations);
         let it = &report.iterations;
         assert!(it.len() >= 2 && it.len() <= 10, "row {row}: {} iterations", it.len());
@@ -325,7 +325,7 @@ fn procedure_1_fixed_point_is_a_kkt_point_of_the_nonlinear_problem_9_10() {
     let mut ctrl = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
     let p0 = path.point(path.theta_start()).pos;
     let (xi0, th0) = (sim.model.equilibrium(p0.x, p0.y), path.theta_start());
-    assert!(ctrl.initialise(&xi0, th0).converged);
+    assert!(ctrl.initialise(&xi0, th0).unwrap().converged);
     let plan = ctrl.warm_start().clone();
     let prob = ctrl.problem(&xi0, th0, &plan);
     let cond = solve_condensed(&prob, &s.solver);
@@ -493,7 +493,7 @@ fn procedure_1_fixed_point_is_a_stationary_point_of_the_nonlinear_problem_9_10()
     let mut ctrl = Controller::new(&arc, sim.controller_model(), s.clone()).unwrap();
     let xi0 = sim.model.equilibrium(0.0, 0.0);
     let th0 = arc.theta_start();
-    assert!(ctrl.initialise(&xi0, th0).converged);
+    assert!(ctrl.initialise(&xi0, th0).unwrap().converged);
     let plan = ctrl.warm_start().clone();
     let prob = ctrl.problem(&xi0, th0, &plan);
     let zero = Plan { u: vec![Vector::zeros(2); plan.v.len()], v: vec![0.0; plan.v.len()] };

@@ -70,10 +70,10 @@ fn the_second_model_is_what_it_says() {
     let rho = m.spectral_radius();
     assert!((rho - 1.0).abs() < 1e-12, "{rho}");
     // a constant command of 1 A drives ẋ towards a/b (mm/s); one step from rest moves the current
-    let x1 = m.step(&Vector::zeros(6), &Vector::from_vec(vec![1.0, 0.0]));
+    let x1 = m.step(&Vector::zeros(6), &Vector::from_vec(vec![1.0, 0.0])).unwrap();
     assert!((x1[4] - (1.0 - (-TS / TAU_E).exp())).abs() < 1e-12, "{}", x1[4]);
     // the coupling: an x command accelerates y
-    let x2 = m.step(&x1, &Vector::from_vec(vec![1.0, 0.0]));
+    let x2 = m.step(&x1, &Vector::from_vec(vec![1.0, 0.0])).unwrap();
     assert!(x2[3] > 0.0 && x2[3] < x2[2] * 0.1);
     assert!(model().equilibrium_residual(&path()) < 1e-12);
 }
@@ -234,7 +234,7 @@ fn a_step_of_1_is_a_gemv_to_the_bit_on_every_state_dimension() {
             let mut reference = Vector::zeros(nx);
             reference.gemv(1.0, &a, &xi, 0.0);
             reference.gemv(1.0, &b, &u, 1.0);
-            let got = model.step(&xi, &u);
+            let got = model.step(&xi, &u).unwrap();
             for r in 0..nx {
                 assert_eq!(got[r].to_bits(), reference[r].to_bits(), "n = {nx}, n_u = {nu}, t = {t}, row {r}");
             }

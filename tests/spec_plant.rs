@@ -190,7 +190,7 @@ fn rigid_body_acceleration_is_10_6_m_per_s2_per_amp() {
         let mut xi = Vector::zeros(8);
         let u = Vector::from_vec(vec![1.0, 1.0]);
         for _ in 0..100 {
-            xi = m.step(&xi, &u);
+            xi = m.step(&xi, &u).unwrap();
         }
         let t = 0.1;
         let a_eff = 2.0 * xi[IX] / (t * t);
@@ -208,19 +208,19 @@ fn equilibria_are_fixed_points_with_zero_input() {
     for method in [Discretisation::Euler, Discretisation::Zoh] {
         let m = p.discrete(method);
         let eq = p.equilibrium(12.5, -3.0);
-        let next = m.step(&eq, &Vector::zeros(2));
+        let next = m.step(&eq, &Vector::zeros(2)).unwrap();
         // 1e-10 mm: ZOH entries come from a matrix exponential accurate to ~1e-13 relative.
         assert!((&next - &eq).norm() < 1e-10, "{method}: {}", (&next - &eq).norm());
         assert_relative_eq!(eq[AXIS_X[0]], 12.5 / p.tau, max_relative = 1e-15);
         // a state off the manifold (motor ahead of load) is not a fixed point
         let mut off = eq.clone();
         off[AXIS_X[0]] += 0.01;
-        assert!((m.step(&off, &Vector::zeros(2)) - &off).norm() > 1e-6);
+        assert!((m.step(&off, &Vector::zeros(2)).unwrap() - &off).norm() > 1e-6);
         // ξ_d = M (x_d, y_d) of the controller's model is the same equilibrium, on both axes
         let map = p.equilibrium_map();
         let xd = map.map() * Vector::from_vec(vec![12.5, -3.0]);
         assert!((&xd - &eq).norm() <= 1e-15 * eq.norm(), "{xd} vs {eq}");
-        assert!((m.step(&xd, &Vector::zeros(2)) - &xd).norm() < 1e-10);
+        assert!((m.step(&xd, &Vector::zeros(2)).unwrap() - &xd).norm() < 1e-10);
         assert_relative_eq!(xd[AXIS_Y[0]], -3.0 / p.tau, max_relative = 1e-15);
     }
 }

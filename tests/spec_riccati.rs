@@ -239,7 +239,7 @@ fn a_model_that_couples_the_axes_is_solved_by_the_dense_structure() {
         settings_for(&TABLE_III[0], &ReproduceOptions { backend: BackendKind::Riccati, ..ReproduceOptions::default() });
     let mut c = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
     let (xi, th) = rest_at_start(&path, &sim.controller_model());
-    c.initialise(&xi, th);
+    c.initialise(&xi, th).unwrap();
     let prob = c.problem(&xi, th, c.warm_start());
     let mut a = prob.model.a().clone();
     a[(0, 1)] = 1e-3;
@@ -301,12 +301,12 @@ fn riccati_warm_starts_from_procedure_1_and_survives_an_iteration_cap() {
         let (path, sim, s) = riccati_setup(row);
         let mut c = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
         let (xi, th) = rest_at_start(&path, &sim.controller_model());
-        let report = c.initialise(&xi, th);
+        let report = c.initialise(&xi, th).unwrap();
         assert!(report.converged);
-        let out = c.step(&xi, th);
+        let out = c.step(&xi, th).unwrap();
         // the same first step from a cold start (no Procedure 1: zero plan, default iterate)
         let mut cold = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
-        let cold = cold.step(&xi, th);
+        let cold = cold.step(&xi, th).unwrap();
         eprintln!("first step: warm {} / cold {} iterations", out.iterations, cold.iterations);
         assert!(
             out.status.is_usable() && cold.status.is_usable() && out.iterations + 4 <= cold.iterations,

@@ -262,7 +262,7 @@ fn at_the_first_binding_step(
     let (cfg, path, model, xi, th) = binding_setup();
     let settings = mpcc::controller::ControllerSettings { backend: BackendKind::Riccati, ..cfg.controller.clone() };
     let mut c = Controller::new(path.as_ref(), model, settings).unwrap();
-    c.initialise(&xi, th);
+    c.initialise(&xi, th).unwrap();
     let p = c.problem(&xi, th, c.warm_start());
     let soc = c.contraction_constraint(&xi, th).unwrap();
     f(&cfg, &mut c, p, soc, &xi, th);
@@ -287,7 +287,7 @@ fn a_riccati_qcqp_solve_is_tighter_than_the_qp_and_satisfies_the_cone() {
         // J^a to 1e-9 relative: both are optimal to KKT ≤ 1e-13 (measured 2e-12)
         assert!((r.objective - cl.objective).abs() <= 1e-9 * cl.objective.abs(), "{} vs {}", r.objective, cl.objective);
         // the step then applies the QCQP's solution
-        let out = c.step(xi, th);
+        let out = c.step(xi, th).unwrap();
         assert_eq!((out.contraction, out.qcqp_solver), (ContractionOutcome::QcqpSolved, Some(BackendKind::Riccati)));
     });
 }

@@ -20,7 +20,7 @@ fn xi_d_lies_on_the_equilibrium_manifold_assumption_1() {
     for th in [path.theta_start(), -80.0, -3.0, 0.0] {
         let xd = xi_d(&model, &path, th);
         // ξ_d(θ) is an equilibrium of (1) with u = 0 for every θ, in particular θ = 0.
-        assert!((model.dynamics().step(&xd, &Vector::zeros(2)) - &xd).norm() < 1e-10);
+        assert!((model.dynamics().step(&xd, &Vector::zeros(2)).unwrap() - &xd).norm() < 1e-10);
         assert_relative_eq!(xd[2], xd[0] / plant.tau, max_relative = 1e-15);
         assert_eq!([xd[3], xd[4], xd[6], xd[7]], [0.0; 4]);
     }
@@ -540,15 +540,15 @@ fn step_4_reports_a_failed_qp_a_failed_qcqp_and_an_infeasible_qcqp_and_applies_t
     // The QP fails: (20) cannot be checked, the fallback plan is applied (bug 2: this was logged
     // as satisfied by the QP).
     let mut c = failing(true, false);
-    c.initialise(&xi, th);
-    let out = c.step(&xi, th);
+    c.initialise(&xi, th).unwrap();
+    let out = c.step(&xi, th).unwrap();
     assert_eq!((out.contraction, out.fallback), (ContractionOutcome::QpFailed, true));
     // The QCQP fails on its first (binding) step: the QP's solution is applied, and the outcome says so.
     let mut c = failing(false, true);
-    c.initialise(&xi, th);
+    c.initialise(&xi, th).unwrap();
     let problem = c.problem(&xi, th, c.warm_start());
     let qp = ClarabelBackend::new(s.solver).solve(&problem);
-    let out = c.step(&xi, th);
+    let out = c.step(&xi, th).unwrap();
     assert_eq!((out.contraction, out.fallback), (ContractionOutcome::QcqpFailed, false));
     assert_eq!(out.u, qp.plan.u[0]);
     // A QCQP that is truly infeasible: α̃ = 15 000 asks V to fall from p|θs| = 15 708 to 708 within
@@ -556,13 +556,13 @@ fn step_4_reports_a_failed_qp_a_failed_qcqp_and_an_infeasible_qcqp_and_applies_t
     // passes the independent Farkas check, and the QP's solution is applied.
     let (path, sim, s) = half_circle_settings(15_000.0);
     let mut c = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
-    c.initialise(&xi, th);
+    c.initialise(&xi, th).unwrap();
     let mut problem = c.problem(&xi, th, c.warm_start());
     let qp = ClarabelBackend::new(s.solver).solve(&problem);
     problem.contraction = c.contraction_constraint(&xi, th);
     let qcqp = ClarabelBackend::new(s.solver).solve(&problem);
     assert_eq!(qcqp.status, QpStatus::Infeasible);
-    let out = c.step(&xi, th);
+    let out = c.step(&xi, th).unwrap();
     assert_eq!((out.contraction, out.fallback), (ContractionOutcome::Infeasible, false));
     assert_eq!(out.u, qp.plan.u[0]);
     // and the run counts every such step
@@ -582,7 +582,7 @@ fn a_farkas_certificate_is_checked_independently_of_the_solver() {
     let (path, sim, s) = half_circle_settings(15_000.0);
     let (xi, th) = rest_at_start(&path, &sim.controller_model());
     let mut c = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
-    c.initialise(&xi, th);
+    c.initialise(&xi, th).unwrap();
     let mut problem = c.problem(&xi, th, c.warm_start());
     problem.contraction = c.contraction_constraint(&xi, th);
     let qp = problem.to_sparse();

@@ -21,11 +21,11 @@
 //! let model = PlantParams::table_ii().model(Discretisation::Zoh);
 //! let mut controller = Controller::new(&path, model.clone(), ControllerSettings::paper(10.0, 10.0, 0.22))?;
 //! let (mut xi, mut theta) = (model.at_rest(&path, path.theta_start()), path.theta_start());
-//! controller.initialise(&xi, theta); // Procedure 1
+//! controller.initialise(&xi, theta)?; // Procedure 1
 //! for _ in 0..5 {
-//!     let out = controller.step(&xi, theta); // steps 2-7
+//!     let out = controller.step(&xi, theta)?; // steps 2-7
 //!     assert!(out.status.is_usable() && out.v >= 0.0);
-//!     xi = model.dynamics().step(&xi, &out.u); // the plant: here the model itself
+//!     xi = model.dynamics().step(&xi, &out.u)?; // the plant: here the model itself
 //!     theta += out.v;
 //! }
 //! assert_eq!(controller.k(), 5);
@@ -40,7 +40,7 @@ pub use settings::ControllerSettings;
 
 use crate::contraction::{block_index, v_norm_with};
 use crate::cost::{cost_7, Weights};
-use crate::error::SetupError;
+use crate::error::{OutOfRange, SetupError};
 use crate::ltv::{linearise_into, rollout};
 use crate::model::{Matrix, Model, Vector};
 use crate::path::Path;
@@ -225,7 +225,11 @@ impl<'a> Controller<'a> {
     }
 
     /// Algorithm 1 step 1: Procedure 1 from the zero plan at (ξ_0, θ_0).
-    pub fn initialise(&mut self, xi0: &Vector, theta0: f64) -> Procedure1Report {
+    ///
+    /// ξ_0 must have the model's n entries, all finite, and θ_0 be finite in [θs, 0]; else an
+    /// `Err` names it.
+    pub fn initialise(&mut self, xi0: &Vector, theta0: f64) -> Result<Procedure1Report, OutOfRange> {
+        self.check_measurement(xi0, theta0, true)?;
         let settings = self.settings.procedure1;
         let initial = Plan::zeros(self.settings.horizon, self.model.nu());
         // Procedure 1 runs on the controller's own backend, so that the first step starts from
@@ -241,7 +245,7 @@ impl<'a> Controller<'a> {
         self.warm = plan;
         self.k = 0;
         self.block = None;
-        report
+        Ok(report)
     }
 
     /// J of (7) for `plan` from (ξ, θ).
@@ -295,10 +299,19 @@ impl<'a> Controller<'a> {
     /// One pass of Algorithm 1 steps 2-7 at the measured (ξ_k, θ_k). With the Riccati backend it
     /// allocates nothing once warm (`tests/alloc.rs`), the QCQP (20) included unless it falls
     /// back to Clarabel.
-    pub fn step(&mut self, xi: &Vector, theta: f64) -> &StepOutput {
+    ///
+    /// A ξ of another length than the model's n, or a finite θ outside [θs, 0] (by more than
+    /// [`THETA_SLACK`]), is an `Err` naming it. A non-finite ξ or θ is an outcome, not an error: no
+    /// QP is solved, the step reports [`QpStatus::InvalidData`] with [`NonFinite::MeasuredState`]
+    /// and applies the fallback plan, as for a failed solve.
+    pub fn step(&mut self, xi: &Vector, theta: f64) -> Result<&StepOutput, OutOfRange> {
+        self.check_measurement(xi, theta, false)?;
         let t0 = Instant::now();
         #[cfg(feature = "trace")]
         crate::qp::riccati::trace::step();
+        if !(xi.iter().all(|v| v.is_finite()) && theta.is_finite()) {
+            return Ok(self.step_without_solution(t0, NonFinite::MeasuredState));
+        }
         // step 2: once per block (k = lN), linearise the contraction about the warm start.
         let mut e = std::mem::take(&mut self.e);
         self.block = self.block_at(xi, theta, &mut e);
@@ -313,13 +326,11 @@ impl<'a> Controller<'a> {
         let mut work = std::mem::replace(&mut self.work, [Vector::zeros(0), Vector::zeros(0)]);
         self.fill_problem(&mut p, xi, theta, &self.warm, &mut work);
         self.work = work;
-        let mut non_finite = if !(xi.iter().all(|v| v.is_finite()) && theta.is_finite()) {
-            Some(NonFinite::MeasuredState)
-        } else if !p.stages.iter().all(|s| s.c.iter().chain(s.j.iter()).all(|v| v.is_finite())) {
-            Some(NonFinite::Linearisation)
-        } else {
-            None
-        };
+        if !p.stages.iter().all(|s| s.c.iter().chain(s.j.iter()).all(|v| v.is_finite())) {
+            self.problem = p;
+            return Ok(self.step_without_solution(t0, NonFinite::Linearisation));
+        }
+        let mut non_finite = None;
         // step 4: QP (14) first; QCQP (20) only if the QP's prediction violates the contraction.
         self.backend.solve_into(&p, &mut self.sol);
         let mut iterations = self.sol.iterations;
@@ -361,11 +372,38 @@ impl<'a> Controller<'a> {
         }
         let usable = sol.status.is_usable() && finite_solution;
         let status = if sol.status.is_usable() && !usable { QpStatus::NumericalError } else { sol.status };
+        if usable {
+            self.warm.copy_from(&self.sol.plan);
+        }
+        let out = StepRecordParts { status, iterations, contraction, qcqp_solver, qp_solver, non_finite };
+        Ok(self.apply(usable, out, solve_time))
+    }
+
+    /// A step whose data are not finite: no QP is solved; InvalidData and the fallback plan.
+    fn step_without_solution(&mut self, t0: Instant, location: NonFinite) -> &StepOutput {
+        let out = StepRecordParts {
+            status: QpStatus::InvalidData,
+            iterations: 0,
+            contraction: if self.settings.contraction.is_some() {
+                ContractionOutcome::QpFailed
+            } else {
+                ContractionOutcome::Off
+            },
+            qcqp_solver: None,
+            qp_solver: self.sol.solver,
+            non_finite: Some(location),
+        };
+        self.block = None;
+        self.apply(false, out, t0.elapsed().as_secs_f64())
+    }
+
+    /// Steps 5-7 of Algorithm 1 after the solve: the first elements of the warm start applied
+    /// (the new plan if `usable`, else the shifted previous plan), the shift, k + 1.
+    fn apply(&mut self, usable: bool, parts: StepRecordParts, solve_time: f64) -> &StepOutput {
         // Fallback: the shifted previous plan (still feasible for (10) on the nominal model).
         let fallback = !usable;
         if usable {
             self.consecutive_failures = 0;
-            self.warm.copy_from(&sol.plan);
         } else {
             self.consecutive_failures += 1;
         }
@@ -385,17 +423,59 @@ impl<'a> Controller<'a> {
         self.k += 1;
         let out = &mut self.out;
         out.v = v;
-        out.status = status;
-        out.iterations = iterations;
+        out.status = parts.status;
+        out.iterations = parts.iterations;
         out.fallback = fallback;
-        out.contraction = contraction;
-        out.qcqp_solver = qcqp_solver;
-        out.qp_solver = qp_solver;
+        out.contraction = parts.contraction;
+        out.qcqp_solver = parts.qcqp_solver;
+        out.qp_solver = parts.qp_solver;
         out.block = self.block;
         out.solve_time = solve_time;
-        out.non_finite = non_finite;
+        out.non_finite = parts.non_finite;
         &self.out
     }
+
+    /// ξ of the model's n entries and θ in [θs, 0] (within [`THETA_SLACK`]); with `finite`, every
+    /// entry finite as well.
+    fn check_measurement(&self, xi: &Vector, theta: f64, finite: bool) -> Result<(), OutOfRange> {
+        let nx = self.model.nx();
+        if xi.len() != nx {
+            return Err(OutOfRange::new(
+                "xi",
+                format!("{} entries", xi.len()),
+                format!("{nx} entries (the model's state dimension n)"),
+            ));
+        }
+        if finite {
+            if let Some((i, v)) = xi.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return Err(OutOfRange::new(format!("xi[{i}]"), v, "a finite number"));
+            }
+            crate::error::require_finite("theta", theta)?;
+        }
+        let ts = self.path.theta_start();
+        if theta.is_finite() && !(ts - THETA_SLACK..=THETA_SLACK).contains(&theta) {
+            return Err(OutOfRange::new(
+                "theta",
+                theta,
+                format!("in [θs, 0] = [{}, 0] mm, the path's parameter range", crate::error::show(ts)),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// How far θ may lie outside [θs, 0] for [`Controller::step`], mm: the rounding of θ + v at the
+/// path's end and of the solver's tolerance on θ ≤ 0.
+pub const THETA_SLACK: f64 = 1e-6;
+
+/// What a step reports besides the applied inputs.
+struct StepRecordParts {
+    status: QpStatus,
+    iterations: u32,
+    contraction: ContractionOutcome,
+    qcqp_solver: Option<BackendKind>,
+    qp_solver: BackendKind,
+    non_finite: Option<NonFinite>,
 }
 
 /// A placeholder problem with no data (no allocation), swapped in while a step fills the real one.

@@ -13,14 +13,14 @@
 //! // at rest on the path: ξ_d = [x_d, y_d, 0, 0], linear in the position
 //! let eq = LinearEquilibrium::at_rest(&dynamics);
 //! let model = Model::new(dynamics, eq)?;
-//! let next = model.dynamics().step(&DVector::from_vec(vec![1.0, 2.0, 10.0, 0.0]), &DVector::from_vec(vec![0.0, 0.0]));
+//! let next = model.dynamics().step(&DVector::from_vec(vec![1.0, 2.0, 10.0, 0.0]), &DVector::from_vec(vec![0.0, 0.0]))?;
 //! assert!((next[0] - 1.01).abs() < 1e-12);
 //! # Ok::<(), mpcc::error::ModelError>(())
 //! ```
 
 pub mod xy_table;
 
-use crate::error::ModelError;
+use crate::error::{ModelError, OutOfRange};
 use crate::path::{Path, PathPoint};
 use nalgebra::{DMatrix, DVector, Matrix2};
 use std::sync::Arc;
@@ -96,23 +96,36 @@ impl LinearModel {
         self.b.ncols()
     }
 
-    /// One step of (1).
-    pub fn step(&self, xi: &Vector, u: &Vector) -> Vector {
+    /// One step of (1). ξ must have n entries and u n_u; else an `Err` names which.
+    pub fn step(&self, xi: &Vector, u: &Vector) -> Result<Vector, ModelError> {
+        for (name, len, expected) in [("xi", xi.len(), self.nx()), ("u", u.len(), self.nu())] {
+            if len != expected {
+                return Err(ModelError::Parameter(OutOfRange::new(
+                    name,
+                    format!("{len} entries"),
+                    format!("{expected} entries (the model's {})", if name == "xi" { "n" } else { "n_u" }),
+                )));
+            }
+        }
         let mut out = Vector::zeros(self.nx());
         self.step_into(xi, u, &mut out);
-        out
+        Ok(out)
     }
 
     /// One step of (1) into `out` (which must not be `xi`), without allocating. For 8 states (the
     /// XY table's, on every stage of every step's rollout) in fixed-size columns, with `gemv`'s
-    /// roundings (the same to the bit; tested) and 10 k instructions per controller step fewer
-    /// (spec/performance.md, item 27).
+    /// roundings (the same to the bit; tested) and 10 k instructions per controller step fewer.
+    /// Sizes that do not fit the model (ξ, `out` of n, u of n_u) fill `out` with NaN instead of
+    /// panicking; [`LinearModel::step`] reports them as an error.
     #[inline]
     pub fn step_into(&self, xi: &Vector, u: &Vector, out: &mut Vector) {
+        let n = self.a.nrows();
+        if xi.len() != n || out.len() != n || u.len() != self.b.ncols() {
+            out.fill(f64::NAN);
+            return;
+        }
         match <&mut [f64; 8]>::try_from(out.as_mut_slice()) {
-            Ok(y) if self.a.nrows() == 8 && xi.len() == 8 && u.len() == self.b.ncols() => {
-                gemv_columns(y, self.a.as_slice(), xi.as_slice(), self.b.as_slice(), u.as_slice())
-            }
+            Ok(y) if n == 8 => gemv_columns(y, self.a.as_slice(), xi.as_slice(), self.b.as_slice(), u.as_slice()),
             _ => {
                 out.gemv(1.0, &self.a, xi, 0.0);
                 out.gemv(1.0, &self.b, u, 1.0);
@@ -295,6 +308,8 @@ impl Model {
     /// Assumption 1 at θ = 0: ‖A ξ_d(0) − ξ_d(0)‖ with u = 0 (zero when ξ_d(0) is an equilibrium).
     pub fn equilibrium_residual(&self, path: &dyn Path) -> f64 {
         let xd = self.at_rest(path, 0.0);
-        (self.dynamics.step(&xd, &Vector::zeros(self.nu())) - &xd).norm()
+        let mut next = Vector::zeros(self.nx());
+        self.dynamics.step_into(&xd, &Vector::zeros(self.nu()), &mut next);
+        (next - &xd).norm()
     }
 }

@@ -112,7 +112,7 @@ impl<'a> ClosedLoop<'a> {
         let mut options = options;
         let max_steps = options.max_steps.unwrap_or_else(|| crate::limits::default_max_steps(length, v_max));
         options.max_steps = Some(max_steps);
-        let procedure1 = controller.initialise(&xi0, theta0);
+        let procedure1 = controller.initialise(&xi0, theta0)?;
         let horizon = controller.settings().horizon;
         let rng = options.noise.map(|n| (Gaussian::new(n.seed), n.std));
         Ok(ClosedLoop {
@@ -254,7 +254,17 @@ impl<'a> ClosedLoop<'a> {
             }
         }
         let n = self.controller.settings().horizon;
-        let out = self.controller.step(&self.measured, self.theta);
+        // ξ has the model's size and θ ∈ [θ_0, −δ) here by construction, so the step's checks pass;
+        // were one to fail, the run stops there instead of applying anything
+        let out = match self.controller.step(&self.measured, self.theta) {
+            Ok(out) => out,
+            Err(_) => {
+                self.log.extend(rec);
+                self.status = Some(RunStatus::Interrupted { k });
+                self.last_output = false;
+                return Some(self.event(k));
+            }
+        };
         if let (Some(b), 0) = (out.block, k % n) {
             self.blocks.push(BlockRecord {
                 l: b.l,

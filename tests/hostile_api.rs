@@ -1,0 +1,161 @@
+//! The library never panics on input of the right type (spec/robustness.md, "The library's
+//! inputs"): vectors of the wrong size, values outside the path, non-finite measurements, on a
+//! plant that is not (33) and contours that are not the reference one.
+
+use mpcc::contraction::ContractionSettings;
+use mpcc::controller::{Controller, ControllerSettings, NonFinite};
+use mpcc::model::{LinearEquilibrium, LinearModel, Matrix, Model, Vector};
+use mpcc::path::{Arc, Line, Path};
+use mpcc::qp::{BackendKind, QpStatus};
+use proptest::prelude::*;
+
+/// Three states per axis, ξ = [x, ẋ, i_x, y, ẏ, i_y] (configs/slot_three_state_axes.toml's plant).
+fn three_state_axes() -> Model {
+    let mut a = Matrix::zeros(6, 6);
+    let mut b = Matrix::zeros(6, 2);
+    for (axis, o) in [0, 3].into_iter().enumerate() {
+        a[(o, o)] = 1.0;
+        a[(o, o + 1)] = 1e-3;
+        a[(o + 1, o + 1)] = 0.999;
+        a[(o + 1, o + 2)] = 10.0;
+        a[(o + 2, o + 2)] = 0.5;
+        b[(o + 2, axis)] = 0.5;
+    }
+    let lm = LinearModel::new(a, b, [0, 3]).unwrap();
+    Model::new(lm.clone(), LinearEquilibrium::at_rest(&lm)).unwrap()
+}
+
+fn settings(backend: BackendKind) -> ControllerSettings {
+    let mut s = ControllerSettings::paper(10.0, 10.0, 0.1);
+    s.horizon = 10;
+    s.backend = backend;
+    s
+}
+
+#[test]
+fn a_measurement_of_the_wrong_size_or_off_the_path_is_an_error_naming_it() {
+    let path = Arc::new([0.0, 0.0], 8.0, 0.0, 3.0).unwrap();
+    let model = three_state_axes();
+    for backend in [BackendKind::Riccati, BackendKind::Clarabel] {
+        let mut c = Controller::new(&path, model.clone(), settings(backend)).unwrap();
+        let xi = model.at_rest(&path, path.theta_start());
+        // the issue's reproduction: a 4-vector on a 6-state controller died in nalgebra's assert
+        let e = c.step(&Vector::zeros(4), path.theta_start()).unwrap_err().to_string();
+        assert!(e.contains("`xi` = 4 entries") && e.contains("6 entries"), "{e}");
+        let e = c.initialise(&Vector::zeros(7), path.theta_start()).unwrap_err().to_string();
+        assert!(e.contains("`xi` = 7 entries"), "{e}");
+        // θ 50 mm before the path's start, and past its end
+        for theta in [path.theta_start() - 50.0, 1.0] {
+            let e = c.step(&xi, theta).unwrap_err().to_string();
+            assert!(e.contains("`theta`") && e.contains("[θs, 0]"), "{e}");
+        }
+        // Procedure 1 needs a finite start
+        let mut nan = xi.clone();
+        nan[2] = f64::NAN;
+        let e = c.initialise(&nan, path.theta_start()).unwrap_err().to_string();
+        assert!(e.contains("`xi[2]` = NaN"), "{e}");
+        // nothing was stepped by the refused calls
+        assert_eq!(c.k(), 0);
+        assert!(c.step(&xi, path.theta_start()).unwrap().status.is_usable());
+    }
+}
+
+#[test]
+fn a_non_finite_measurement_is_an_outcome_without_a_solve() {
+    let path = Line::new([0.0, 0.0], [30.0, 10.0]).unwrap();
+    let model = three_state_axes();
+    let mut s = settings(BackendKind::Riccati);
+    s.contraction = Some(ContractionSettings { p_diag: Some(vec![1.0; 6]), ..ContractionSettings::paper() });
+    let mut c = Controller::new(&path, model.clone(), s).unwrap();
+    let xi = model.at_rest(&path, path.theta_start());
+    c.initialise(&xi, path.theta_start()).unwrap();
+    let first = c.step(&xi, path.theta_start()).unwrap().clone();
+    assert!(first.status.is_usable());
+    for (bad, theta) in [(f64::NAN, -20.0), (f64::INFINITY, -20.0), (0.0, f64::NAN)] {
+        let mut m = xi.clone();
+        m[4] = bad;
+        let out = c.step(&m, theta).unwrap();
+        // before, the NaN reached the solver, which the Riccati backend handed to Clarabel, whose
+        // InvalidData became NumericalError
+        assert_eq!(out.status, QpStatus::InvalidData);
+        assert_eq!(out.non_finite, Some(NonFinite::MeasuredState));
+        assert!(out.fallback && out.iterations == 0 && out.block.is_none(), "{out:?}");
+        // the fallback plan is applied: finite inputs within the bounds
+        assert!(out.u.iter().all(|u| u.is_finite() && u.abs() <= 1.0) && out.v.is_finite());
+    }
+    assert_eq!(c.consecutive_failures(), 3);
+    // and a finite measurement afterwards is solved again
+    assert!(c.step(&xi, path.theta_start() + 0.1).unwrap().status.is_usable());
+    assert_eq!(c.consecutive_failures(), 0);
+}
+
+#[test]
+fn the_model_step_checks_its_sizes() {
+    let model = three_state_axes();
+    let m = model.dynamics();
+    let e = m.step(&Vector::zeros(4), &Vector::zeros(2)).unwrap_err().to_string();
+    assert!(e.contains("`xi` = 4 entries") && e.contains("6 entries"), "{e}");
+    let e = m.step(&Vector::zeros(6), &Vector::zeros(3)).unwrap_err().to_string();
+    assert!(e.contains("`u` = 3 entries") && e.contains("2 entries"), "{e}");
+    // the allocation-free form cannot return an error: wrong sizes give NaN, not a panic
+    let mut out = Vector::zeros(6);
+    m.step_into(&Vector::zeros(5), &Vector::zeros(2), &mut out);
+    assert!(out.iter().all(|v| v.is_nan()));
+    let x = m.step(&Vector::zeros(6), &Vector::from_vec(vec![1.0, 0.0])).unwrap();
+    assert_eq!((x[2], x[5]), (0.5, 0.0));
+}
+
+/// What a call may end in: a value or an error naming a field; never a panic.
+fn entries(n: usize) -> impl Strategy<Value = Vec<f64>> {
+    let value = prop_oneof![
+        4 => -10.0..10.0f64,
+        1 => Just(f64::NAN),
+        1 => Just(f64::INFINITY),
+        1 => Just(-1e300),
+    ];
+    proptest::collection::vec(value, n)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
+
+    #[test]
+    fn step_and_audit_end_in_a_value_or_a_named_error(
+        xi_len in 0usize..9,
+        xi in entries(8),
+        u_len in 0usize..4,
+        u in entries(3),
+        theta in prop_oneof![-40.0..5.0f64, Just(f64::NAN), Just(f64::NEG_INFINITY)],
+        horizon in 0usize..12,
+        v_max in prop_oneof![-1.0..2.0f64, Just(f64::NAN), Just(1e9)],
+        p_len in 4usize..9,
+        alpha in -0.5..1.5f64,
+    ) {
+        let path = Line::new([0.0, 0.0], [30.0, 10.0]).unwrap();
+        let model = three_state_axes();
+        let xi = Vector::from_iterator(xi_len, xi.into_iter().cycle().take(xi_len));
+        let u = Vector::from_iterator(u_len, u.into_iter().cycle().take(u_len));
+        match model.dynamics().step(&xi, &u) {
+            Ok(x) => prop_assert!(xi_len == 6 && u_len == 2 && x.len() == 6),
+            Err(e) => prop_assert!(e.to_string().contains("entries"), "{e}"),
+        }
+        let mut c = Controller::new(&path, model.clone(), settings(BackendKind::Riccati)).unwrap();
+        // a non-finite θ is an outcome (InvalidData), a finite one outside [θs, 0] an error
+        let in_range = !theta.is_finite() || (theta >= path.theta_start() - 1e-6 && theta <= 1e-6);
+        match c.step(&xi, theta) {
+            Ok(out) => {
+                prop_assert!(xi_len == 6 && in_range);
+                let finite = xi.iter().all(|v| v.is_finite()) && theta.is_finite();
+                prop_assert_eq!(out.status == QpStatus::InvalidData, !finite, "{:?}", out);
+                prop_assert!(out.u.iter().all(|u| u.is_finite()));
+            }
+            Err(e) => prop_assert!(xi_len != 6 || !in_range, "{e}"),
+        }
+        let c = ContractionSettings { p_diag: Some(vec![1.0; p_len]), alpha, ..ContractionSettings::paper() };
+        let valid = horizon >= 1 && v_max > 0.0 && v_max <= path.length() && p_len == 6 && alpha > 0.0 && alpha < 1.0;
+        match mpcc::audit(&model, &path, horizon, v_max, &c) {
+            Ok(r) => prop_assert!(valid && r.assumption4.g == 0.0, "{r:?}"),
+            Err(e) => prop_assert!(!valid, "{e}"),
+        }
+    }
+}
