@@ -3,7 +3,7 @@
 //! from the exact x_0. `regression_tolerance` in tests/spec_closed_loop.rs is 10× the largest.
 //! Run: `cargo run --release --example golden_drift` (about 12 closed loops).
 use mpcc::config::RunConfig;
-use mpcc::golden::{compare, Trajectory};
+use mpcc::golden::{compare, StateColumns, Trajectory};
 use mpcc::model::xy_table::Discretisation;
 use mpcc::reference::*;
 use mpcc::simulation::*;
@@ -25,7 +25,7 @@ fn runs(eps: f64) -> Result<Vec<Trajectory>, String> {
         let (mut xi, th) = rest_at_start(&reference_path(), &sim.controller_model());
         xi[0] += eps;
         let r = simulate_from(&reference_path(), &sim, &s, xi, th).map_err(|e| e.to_string())?;
-        out.push(Trajectory::from_log(&r.log, golden_header(row, &opts)));
+        out.push(Trajectory::from_log(&r.log, golden_header(row, &opts), StateColumns::XyTable));
     }
     let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/contraction_binding.toml");
     let cfg = RunConfig::read(&file).map_err(|e| e.to_string())?;
@@ -34,7 +34,11 @@ fn runs(eps: f64) -> Result<Vec<Trajectory>, String> {
     xi[0] += eps;
     let sim = cfg.simulation().ok_or("an XY-table configuration")?;
     let r = simulate_from(path.as_ref(), &sim, &cfg.controller, xi, th).map_err(|e| e.to_string())?;
-    out.push(Trajectory::from_log(&r.log, cfg.golden_header("configs/contraction_binding.toml")));
+    out.push(Trajectory::from_log(
+        &r.log,
+        cfg.golden_header("configs/contraction_binding.toml"),
+        StateColumns::XyTable,
+    ));
     Ok(out)
 }
 

@@ -343,6 +343,16 @@ impl RunConfig {
         Ok(ClosedLoop::new(controller, plant, options, xi0, theta0)?)
     }
 
+    /// How the trajectory file names ξ's states: the XY table's names, or `xi_0` … for a
+    /// `[model]` of one's own (spec/golden-format.md).
+    pub fn state_columns(&self) -> crate::golden::StateColumns {
+        if self.model.is_some() {
+            crate::golden::StateColumns::Indexed
+        } else {
+            crate::golden::StateColumns::XyTable
+        }
+    }
+
     /// The header of the trajectory file `mpcc simulate` writes for this configuration, read from
     /// the file `name` (spec/golden-format.md).
     pub fn golden_header(&self, name: &str) -> std::collections::BTreeMap<String, String> {

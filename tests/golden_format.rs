@@ -55,7 +55,7 @@ fn the_worked_example_is_what_simulate_writes_and_compares_as_stated() {
     let cfg = RunConfig::read(&file).unwrap();
     let path = cfg.path.build().unwrap();
     let run = cfg.closed_loop(path.as_ref()).unwrap().run();
-    let ours = Trajectory::from_log(&run.log, cfg.golden_header("configs/golden_example.toml"));
+    let ours = Trajectory::from_log(&run.log, cfg.golden_header("configs/golden_example.toml"), cfg.state_columns());
     assert!(COLUMNS.iter().all(|c| ours.has(c)), "a trajectory from a log has every column");
     let exact = compare(&full, &ours, |_| 0.0);
     assert!(exact.matches(0), "{exact:?}");
@@ -378,4 +378,44 @@ fn rows_missing_inside_the_k_range_are_a_mismatch_that_names_them() {
     // the last row gone is a different range, which --row-tol may allow
     let short = compare(&g, &without_rows(&text, |k| k == last), default_tolerance);
     assert!(!short.has_gaps() && !short.matches(0) && short.matches(1));
+}
+
+/// Spec map: Table III's format for a model of one's own (spec/golden-format.md, "Columns").
+#[test]
+fn a_model_of_ones_own_writes_its_positions_as_x_y_and_its_states_by_index() {
+    // three states per axis, ξ = [x, ẋ, i_x, y, ẏ, i_y]: the position rows are [0, 3], not [0, 1]
+    let file = root().join("configs/slot_three_state_axes.toml");
+    let mut cfg = RunConfig::read(&file).unwrap();
+    cfg.simulation.max_steps = Some(300);
+    let path = cfg.path.build().unwrap();
+    let run = cfg.closed_loop(path.as_ref()).unwrap().run();
+    let t = Trajectory::from_log(&run.log, cfg.golden_header("slot"), cfg.state_columns());
+    let text = t.to_csv();
+    let columns = text.lines().find(|l| l.starts_with("k,")).unwrap();
+    assert_eq!(
+        columns,
+        "k,t,x,y,theta,u_x,u_y,v,ec_hat,el_hat,ec_true,theta_r,xi_0,xi_1,xi_2,xi_3,xi_4,xi_5,status,contraction"
+    );
+    let back = Trajectory::from_csv(&text, "slot").unwrap();
+    // read back, it writes the same text (a NaN cell is not equal to itself, so not `back == t`)
+    assert!(back.to_csv() == text && back.own.len() == 6);
+    let (x, y) = (back.column("x").unwrap(), back.column("y").unwrap());
+    assert_eq!((x, y), (back.column("xi_0").unwrap(), back.column("xi_3").unwrap()));
+    // the bug: `y` held ξ1, the x velocity (up to 100 mm/s), and the states sat under the XY
+    // table's names, padded with NaN
+    let speed = back.column("xi_1").unwrap();
+    assert!(speed.iter().any(|v| v.abs() > 10.0) && back.column("y").unwrap().iter().all(|v| v.abs() <= 16.0 + 1.0));
+    assert!(!back.has("psi_x") && !columns.contains("psi"));
+    for r in &run.log {
+        assert_eq!(r.position, [r.xi[0], r.xi[3]]);
+    }
+    // compare reads and judges the states by name: one damaged cell of xi_4 is found
+    let damaged = text.replacen(&format!(",{:?},", back.column("xi_4").unwrap()[200]), ",123.0,", 1);
+    let c = compare(&back, &Trajectory::from_csv(&damaged, "damaged").unwrap(), default_tolerance);
+    let d = c.columns.iter().find(|d| d.column == "xi_4").unwrap();
+    assert!(d.first_divergence.is_some() && !c.matches(0), "{d:?}");
+    // an XY-table file and an own-model file: the states are "only in" one of them
+    let (_, xy) = gold();
+    let c = compare(&xy, &back, default_tolerance);
+    assert!(c.only_in.0.contains(&"psi_x".to_string()) && c.only_in.1.contains(&"xi_5".to_string()), "{:?}", c.only_in);
 }

@@ -74,23 +74,18 @@ fn an_infeasible_state_box_is_reported_as_infeasible() {
 }
 
 #[test]
-fn a_nan_in_the_state_stops_the_run_saying_where() {
+fn a_nan_in_the_start_state_is_refused_naming_the_entry() {
+    // A NaN start is bad input: Procedure 1 cannot run from it (a NaN measured later is an
+    // outcome of the step, tests/hostile_api.rs::a_non_finite_measurement_is_an_outcome_without_a_solve)
     for backend in [BackendKind::Clarabel, BackendKind::Riccati] {
         let s = settings(backend);
         let sim = SimulationSettings::nominal(Discretisation::Zoh);
         let mut xi = Vector::zeros(8);
         xi[3] = f64::NAN;
-        let r = simulate_from(&line(), &sim, &s, xi, line().theta_start()).unwrap();
-        match &r.status {
-            RunStatus::NonFinite { location, k } => {
-                assert_eq!(*location, NonFinite::MeasuredState);
-                assert_eq!(location.to_string(), "measured state");
-                assert_eq!(*k, 0);
-            }
-            other => panic!("{backend:?}: {other:?}"),
-        }
-        assert_ne!(r.log[0].status, QpStatus::Solved);
-        assert!(r.log[0].fallback);
+        let e = simulate_from(&line(), &sim, &s, xi, line().theta_start()).unwrap_err().to_string();
+        assert!(e.contains("`xi[3]` = NaN"), "{backend:?}: {e}");
+        let e = simulate_from(&line(), &sim, &s, Vector::zeros(8), f64::NAN).unwrap_err().to_string();
+        assert!(e.contains("`theta` = NaN"), "{backend:?}: {e}");
     }
 }
 

@@ -5,7 +5,7 @@
 use mpcc::config::RunConfig;
 use mpcc::contraction::linearisation_error_21;
 use mpcc::controller::*;
-use mpcc::golden::{compare, default_tolerance, Trajectory};
+use mpcc::golden::{compare, default_tolerance, StateColumns, Trajectory};
 use mpcc::model::xy_table::Discretisation;
 use mpcc::model::Vector;
 use mpcc::path::Path;
@@ -207,12 +207,17 @@ fn golden_runs() -> Vec<(String, Trajectory, &'static RunResult)> {
         .iter()
         .zip(runs())
         .map(|(row, run)| {
-            let t = Trajectory::from_log(&run.log, golden_header(row, &ReproduceOptions::default()));
+            let t =
+                Trajectory::from_log(&run.log, golden_header(row, &ReproduceOptions::default()), StateColumns::XyTable);
             (format!("table3_qc{}_qt{}", row.q_c, row.q_theta), t, run)
         })
         .collect();
     let (cfg, run) = binding_run();
-    out.push(("contraction_binding".into(), Trajectory::from_log(&run.log, cfg.golden_header(BINDING_CONFIG)), run));
+    out.push((
+        "contraction_binding".into(),
+        Trajectory::from_log(&run.log, cfg.golden_header(BINDING_CONFIG), StateColumns::XyTable),
+        run,
+    ));
     out
 }
 
@@ -240,7 +245,7 @@ fn a_rounding_level_perturbation_stays_inside_the_regression_tolerance() {
     let path = cfg.path.build().unwrap();
     let mut worst: std::collections::BTreeMap<String, f64> = Default::default();
     let mut record = |gold: &Trajectory, log: &[StepRecord]| {
-        let c = compare(gold, &Trajectory::from_log(log, gold.header.clone()), |_| 0.0);
+        let c = compare(gold, &Trajectory::from_log(log, gold.header.clone(), StateColumns::XyTable), |_| 0.0);
         for d in c.columns {
             let w = worst.entry(d.column.clone()).or_insert(0.0);
             *w = w.max(d.max_abs);

@@ -96,7 +96,7 @@ fn riccati_closed_loops_match_the_golden_baselines() {
     for row in &TABLE_III {
         let opts = ReproduceOptions { backend: BackendKind::Riccati, ..ReproduceOptions::default() };
         let run = run_row(row, &opts).unwrap();
-        let ours = Trajectory::from_log(&run.log, golden_header(row, &opts));
+        let ours = Trajectory::from_log(&run.log, golden_header(row, &opts), mpcc::golden::StateColumns::XyTable);
         let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join(format!("golden/table3_qc{}_qt{}.csv", row.q_c, row.q_theta));
         let gold = Trajectory::read(&file).unwrap();

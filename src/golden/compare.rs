@@ -15,6 +15,9 @@ pub fn default_tolerance(column: &str) -> f64 {
         "psi_x" | "psi_y" => 2e-3,
         "dpsi_x" | "dphi_x" | "dpsi_y" | "dphi_y" => 1e-1,
         "u_x" | "u_y" => 5e-3,
+        // a model of one's own: its states and inputs are in its own units; as x, y (the
+        // position rows are among them), which --tol overrides
+        c if super::is_own_column(c) => 1e-3,
         "v" => 1e-5,
         _ => 1e-6,
     }
@@ -143,6 +146,29 @@ fn difference(a: f64, b: f64) -> f64 {
     }
 }
 
+/// One column's deviations over the rows of equal k (`pairs`: k and the row in a and in b).
+fn column_diff(
+    name: &str,
+    tol: f64,
+    pairs: &[(i64, usize, usize)],
+    a: impl Fn(usize) -> f64,
+    b: impl Fn(usize) -> f64,
+) -> ColumnDiff {
+    let mut d = ColumnDiff { column: name.to_string(), max_abs: 0.0, at_k: 0, tol, first_divergence: None };
+    for &(k, i, j) in pairs {
+        let e = difference(a(i), b(j));
+        if e > d.max_abs {
+            d.max_abs = e;
+            d.at_k = k;
+        }
+        // a NaN tolerance is refused by check_tolerance; here NaN compares as a divergence
+        if (e > tol || tol.is_nan()) && d.first_divergence.is_none() {
+            d.first_divergence = Some(k);
+        }
+    }
+    d
+}
+
 /// The k ranges missing between consecutive rows (k is strictly increasing: the reader checks it).
 fn k_gaps(t: &Trajectory) -> Vec<KRange> {
     t.rows.windows(2).filter(|w| w[1][0] - w[0][0] > 1.0).map(|w| (w[0][0] as i64 + 1, w[1][0] as i64 - 1)).collect()
@@ -175,24 +201,26 @@ pub fn compare(a: &Trajectory, b: &Trajectory, tol: impl Fn(&str) -> f64) -> Com
             }
             (false, false) => continue,
         }
-        let t = tol(name);
-        let mut d = ColumnDiff { column: name.to_string(), max_abs: 0.0, at_k: 0, tol: t, first_divergence: None };
-        for &(k, i, j) in &pairs {
-            let e = difference(a.rows[i][c], b.rows[j][c]);
-            if e > d.max_abs {
-                d.max_abs = e;
-                d.at_k = k;
-            }
-            // a NaN tolerance is refused by check_tolerance; here NaN compares as a divergence
-            if (e > t || t.is_nan()) && d.first_divergence.is_none() {
-                d.first_divergence = Some(k);
-            }
-        }
+        let d = column_diff(name, tol(name), &pairs, |i| a.rows[i][c], |j| b.rows[j][c]);
         if let Some(k) = d.first_divergence {
             first = Some(first.map_or(k, |f: i64| f.min(k)));
         }
         columns.push(d);
     }
+    // the states (and further inputs) of a model of one's own, by name
+    for (name, va) in &a.own {
+        let Some((_, vb)) = b.own.iter().find(|(n, _)| n == name) else {
+            only_in.0.push(name.clone());
+            continue;
+        };
+        let cell = |v: &Vec<f64>, i: usize| v.get(i).copied().unwrap_or(f64::NAN);
+        let d = column_diff(name, tol(name), &pairs, |i| cell(va, i), |j| cell(vb, j));
+        if let Some(k) = d.first_divergence {
+            first = Some(first.map_or(k, |f: i64| f.min(k)));
+        }
+        columns.push(d);
+    }
+    only_in.1.extend(b.own.iter().filter(|(n, _)| !a.own.iter().any(|(m, _)| m == n)).map(|(n, _)| n.clone()));
     let mut text = Vec::new();
     for (column, ta, tb) in [("status", &a.status, &b.status), ("contraction", &a.contraction, &b.contraction)] {
         match (ta.is_empty(), tb.is_empty()) {

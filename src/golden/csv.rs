@@ -7,20 +7,25 @@ use crate::error::FormatError;
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Slot {
     Numeric(usize),
+    Own(usize),
     Status,
     Contraction,
     Ignored,
 }
 
 impl Trajectory {
-    /// The CSV text: every column, in the order of [`COLUMNS`] then `status,contraction`.
+    /// The CSV text: the columns of [`COLUMNS`] the trajectory has, in that order, then those of
+    /// a model of one's own, then `status,contraction`.
     pub fn to_csv(&self) -> String {
         let mut s = String::new();
         s.push_str(&format!("# mpcc golden trajectory, format {FORMAT_VERSION}\n"));
         for (k, v) in &self.header {
             s.push_str(&format!("# {k}: {v}\n"));
         }
-        s.push_str(&COLUMNS.join(","));
+        let columns: Vec<usize> = (0..NCOL).filter(|&j| self.present[j]).collect();
+        let names: Vec<&str> =
+            columns.iter().map(|&j| COLUMNS[j]).chain(self.own.iter().map(|(n, _)| n.as_str())).collect();
+        s.push_str(&names.join(","));
         s.push_str(",status,contraction\n");
         for (i, row) in self.rows.iter().enumerate() {
             // k is the key: an integer; the rest lossless
@@ -29,7 +34,9 @@ impl Trajectory {
             } else {
                 format!("{:?}", row[0])
             };
-            let cells: Vec<String> = std::iter::once(k).chain(row[1..].iter().map(|v| format!("{v:?}"))).collect();
+            let own = self.own.iter().map(|(_, v)| format!("{:?}", v.get(i).copied().unwrap_or(f64::NAN)));
+            let cells: Vec<String> =
+                std::iter::once(k).chain(columns[1..].iter().map(|&j| format!("{:?}", row[j]))).chain(own).collect();
             s.push_str(&cells.join(","));
             for text in [&self.status, &self.contraction] {
                 s.push(',');
@@ -104,6 +111,16 @@ impl Trajectory {
                             err(ln, col, format!("`{cell}` in column `{}` is not a number", COLUMNS[j]))
                         })?;
                     }
+                    Slot::Own(j) => {
+                        let v = if cell.is_empty() {
+                            f64::NAN
+                        } else {
+                            cell.parse::<f64>().map_err(|_| {
+                                err(ln, col, format!("`{cell}` in column `{}` is not a number", t.own[j].0))
+                            })?
+                        };
+                        t.own[j].1.push(v);
+                    }
                     Slot::Status if !valid_status(cell) => {
                         return Err(err(
                             ln,
@@ -164,6 +181,10 @@ fn column_line(
                 Some(j) => {
                     t.present[j] = true;
                     Slot::Numeric(j)
+                }
+                None if super::is_own_column(name) => {
+                    t.own.push((name.to_string(), Vec::new()));
+                    Slot::Own(t.own.len() - 1)
                 }
                 None => {
                     t.ignored.push(name.to_string());

@@ -69,6 +69,33 @@ pub struct Trajectory {
     pub contraction: Vec<String>,
     /// Columns of the file that are not part of the format, ignored.
     pub ignored: Vec<String>,
+    /// The state and input columns of a model of one's own ([`is_own_column`]: `xi_0` …
+    /// `xi_{n−1}`, and `u_2` … beyond the first two inputs), by name, in file order.
+    pub own: Vec<(String, Vec<f64>)>,
+}
+
+/// Whether `name` is a column of a model of one's own: `xi_<i>` (state i of ξ) or `u_<i>` with
+/// i ≥ 2 (inputs beyond `u_x`, `u_y`), i a decimal integer without leading zeros.
+pub fn is_own_column(name: &str) -> bool {
+    let index = |rest: &str| {
+        !rest.is_empty() && rest.bytes().all(|b| b.is_ascii_digit()) && (rest == "0" || !rest.starts_with('0'))
+    };
+    match (name.strip_prefix("xi_"), name.strip_prefix("u_")) {
+        (Some(i), _) => index(i),
+        (_, Some(i)) => index(i) && i.parse::<usize>().is_ok_and(|i| i >= 2),
+        _ => false,
+    }
+}
+
+/// How [`Trajectory::from_log`] names the states of ξ.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StateColumns {
+    /// The XY table's ξ of (33): `psi_x`, `dpsi_x`, `dphi_x`, `psi_y`, `dpsi_y`, `dphi_y` beside
+    /// the positions `x`, `y`.
+    XyTable,
+    /// A model of one's own: every state as `xi_0` … `xi_{n−1}`, the positions also as `x`, `y`
+    /// (from the model's position rows).
+    Indexed,
 }
 
 /// Whether a `status` value is in the vocabulary ([`STATUSES`], with `+fallback` allowed).
@@ -78,17 +105,34 @@ pub fn valid_status(s: &str) -> bool {
 }
 
 impl Trajectory {
-    /// Builds a trajectory from a step log with the given header entries. The state columns are
-    /// those of the XY table's ξ of (33); a model with other states fills the first of them (NaN
-    /// where it has fewer).
-    pub fn from_log(log: &[StepRecord], header: BTreeMap<String, String>) -> Self {
+    /// Builds a trajectory from a step log with the given header entries: `x`, `y` from the
+    /// model's position rows, the other states named as `states` says, u_0 and u_1 as `u_x`, `u_y`
+    /// (further inputs as `u_2` …).
+    pub fn from_log(log: &[StepRecord], header: BTreeMap<String, String>, states: StateColumns) -> Self {
         let mut t = Trajectory { header, present: [true; NCOL], ..Default::default() };
+        let (nx, nu) = log.first().map_or((0, 0), |r| (r.xi.len(), r.u.len()));
+        if states == StateColumns::Indexed {
+            for j in [4, 5, 6, 7, 8, 9] {
+                t.present[j] = false;
+            }
+            t.own.extend((0..nx).map(|i| (format!("xi_{i}"), Vec::with_capacity(log.len()))));
+            t.own.extend((2..nu).map(|i| (format!("u_{i}"), Vec::with_capacity(log.len()))));
+        }
         for r in log {
-            let mut row = [0.0; NCOL];
+            let mut row = [f64::NAN; NCOL];
             row[0] = r.k as f64;
             row[1] = r.t;
-            for (j, cell) in row[2..10].iter_mut().enumerate() {
-                *cell = r.xi.get(j).copied().unwrap_or(f64::NAN);
+            row[2] = r.position[0];
+            row[3] = r.position[1];
+            if states == StateColumns::XyTable {
+                for (j, cell) in row[4..10].iter_mut().enumerate() {
+                    *cell = r.xi.get(j + 2).copied().unwrap_or(f64::NAN);
+                }
+            } else {
+                let values = r.xi.iter().chain(r.u.iter().skip(2));
+                for ((_, column), v) in t.own.iter_mut().zip(values) {
+                    column.push(*v);
+                }
             }
             row[10] = r.theta;
             row[11] = r.u.first().copied().unwrap_or(f64::NAN);
@@ -119,18 +163,25 @@ impl Trajectory {
         Self::from_csv(&text, &name)
     }
 
-    /// The values of one column (NaN where the file does not have it).
+    /// The values of one column (NaN where the file does not have it), a column of the format or
+    /// one of a model of one's own.
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        if let Some((_, v)) = self.own.iter().find(|(n, _)| n == name) {
+            return Some(v.clone());
+        }
         let j = COLUMNS.iter().position(|c| *c == name)?;
         Some(self.rows.iter().map(|r| r[j]).collect())
     }
 
-    /// Whether the file has the column `name` (numeric or text).
+    /// Whether the file has the column `name` (numeric, own or text).
     pub fn has(&self, name: &str) -> bool {
         match name {
             "status" => !self.status.is_empty(),
             "contraction" => !self.contraction.is_empty(),
-            _ => COLUMNS.iter().position(|c| *c == name).is_some_and(|j| self.present[j]),
+            _ => {
+                COLUMNS.iter().position(|c| *c == name).is_some_and(|j| self.present[j])
+                    || self.own.iter().any(|(n, _)| n == name)
+            }
         }
     }
 

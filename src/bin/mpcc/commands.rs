@@ -4,7 +4,7 @@ use crate::args::{Backend, Disc};
 use crate::output::{output_dir, write, CliError, Progress};
 use mpcc::config::RunConfig;
 use mpcc::error::{ConfigError, OutOfRange};
-use mpcc::golden::Trajectory;
+use mpcc::golden::{StateColumns, Trajectory};
 use mpcc::reference::{golden_header, ReproduceOptions, PAPER_STEP_TIME, TABLE_III};
 use mpcc::simulation::RunStatus;
 use std::path::PathBuf;
@@ -66,7 +66,7 @@ pub(crate) fn reproduce(
         1e-3,
     )?;
     for (row, run) in TABLE_III.iter().zip(&runs) {
-        let t = Trajectory::from_log(&run.log, golden_header(row, &opts));
+        let t = Trajectory::from_log(&run.log, golden_header(row, &opts), StateColumns::XyTable);
         write(&dir.join(file_name(row.q_c, row.q_theta)), &t.to_csv())?;
     }
     println!(
@@ -377,7 +377,7 @@ pub(crate) fn simulate_cmd(config: PathBuf, out: PathBuf, quiet: bool) -> Result
     let header = cfg.golden_header(&config.display().to_string());
     let stem = config.file_stem().map_or("run".into(), |s| s.to_string_lossy().to_string());
     let file = out.join(format!("{stem}.csv"));
-    write(&file, &Trajectory::from_log(&run.log, header).to_csv())?;
+    write(&file, &Trajectory::from_log(&run.log, header, cfg.state_columns()).to_csv())?;
     let label = format!("q_c = {}, q_θ = {}", cfg.controller.weights.q_c, cfg.controller.weights.q_theta);
     let mut pictures = mpcc::plot::run_pictures(
         &out,
