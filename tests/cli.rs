@@ -429,7 +429,8 @@ fn compare_reports_metrics_side_by_side_judges_by_them_and_speaks_json() {
     let dir = std::env::temp_dir().join(format!("mpcc-cli-metrics-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let g = "golden/table3_qc10_qt10.csv";
-    // 0.01 A more current everywhere: the trajectories mismatch, the summary metrics agree
+    // 0.01 A more current on every step (the final row applies none): the trajectories mismatch,
+    // the summary metrics and the physics agree
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/golden/table3_qc10_qt10.csv")).unwrap();
     let mut past_columns = false;
     let drift: Vec<String> = text
@@ -443,7 +444,9 @@ fn compare_reports_metrics_side_by_side_judges_by_them_and_speaks_json() {
                 return l.to_string();
             }
             let mut c: Vec<String> = l.split(',').map(String::from).collect();
-            c[11] = format!("{:?}", c[11].parse::<f64>().unwrap() + 0.01);
+            if !l.ends_with(",none,none") {
+                c[11] = format!("{:?}", c[11].parse::<f64>().unwrap() + 0.01);
+            }
             c.join(",")
         })
         .collect();
@@ -456,7 +459,7 @@ fn compare_reports_metrics_side_by_side_judges_by_them_and_speaks_json() {
     assert!(out.contains("first divergence beyond tolerance at k = 0"), "{out}");
     let (code, out, _) = mpcc(&["compare", g, b, "--metrics"]);
     assert_eq!(code, 0, "{out}");
-    assert!(out.trim_end().ends_with("MATCH (summary metrics)"), "{out}");
+    assert!(out.trim_end().ends_with("MATCH (summary metrics and physics)"), "{out}");
     // a tighter rule than the data allow fails, naming the metric
     let (code, out, _) = mpcc(&["compare", g, b, "--metrics", "--traversal-samples", "0", "--contour-error-rel", "0"]);
     assert_eq!(code, 0, "identical metrics pass even at zero tolerance: {out}");
@@ -476,4 +479,6 @@ fn compare_reports_metrics_side_by_side_judges_by_them_and_speaks_json() {
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["pass"], false);
     assert!(v["verdict"].as_str().unwrap().contains("max_contour_error_mm"), "{}", v["verdict"]);
+    // the accurate run's contouring error is 100× smaller: its scale fails too, by name
+    assert!(v["verdict"].as_str().unwrap().contains("scale (ec_true)"), "{}", v["verdict"]);
 }

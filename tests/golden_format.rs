@@ -419,3 +419,93 @@ fn a_model_of_ones_own_writes_its_positions_as_x_y_and_its_states_by_index() {
     let c = compare(&xy, &back, default_tolerance);
     assert!(c.only_in.0.contains(&"psi_x".to_string()) && c.only_in.1.contains(&"xi_5".to_string()), "{:?}", c.only_in);
 }
+
+/// `--metrics`'s verdict on `b` against the (10, 10) golden run, on the reference contour.
+fn metrics_verdict_of(a: &Trajectory, b: &Trajectory) -> Result<(), Vec<String>> {
+    let path = mpcc::reference::reference_path();
+    let c = compare(a, b, default_tolerance);
+    let m = compare_metrics(a, b, &MetricRules::default());
+    mpcc::golden::metrics_verdict(&c, &m, &mpcc::golden::check_physics(a, b, Some(&path)))
+}
+
+/// Spec map: golden format, the physics of `compare --metrics`: each break that an author of
+/// another implementation makes (issue "Verdicts a user can trust", item 7) fails, naming it.
+#[test]
+fn metrics_mode_fails_every_kind_of_broken_answer_and_names_it() {
+    let (text, g) = gold();
+    let scaled = |names: &[&str], f: f64| {
+        let js: Vec<usize> = names.iter().map(|n| col(n)).collect();
+        edit(&text, move |c| {
+            for &j in &js {
+                c[j] = format!("{:?}", c[j].parse::<f64>().unwrap() * f);
+            }
+        })
+    };
+    let rows_of = |t: &Trajectory| t.rows.len();
+    let mut cases: Vec<(&str, String, &str)> = vec![
+        ("x, y in metres", scaled(&["x", "y"], 1e-3), "scale (x)"),
+        (
+            "x in another frame, 5 mm over",
+            edit(&text, |c| c[col("x")] = format!("{:?}", c[col("x")].parse::<f64>().unwrap() + 5.0)),
+            "on the path (x, y)",
+        ),
+        ("v in mm/s", scaled(&["v"], 1e3), "scale (v)"),
+        ("u in mA", scaled(&["u_x", "u_y"], 1e3), "scale (u_x)"),
+        ("ψ in degrees", scaled(&["psi_x", "psi_y"], 180.0 / std::f64::consts::PI), "scale (psi_x)"),
+        ("ε^c sign flipped", scaled(&["ec_true"], -1.0), "ε^c of (3) (ec_true)"),
+        (
+            "ε^c unsigned",
+            edit(&text, |c| c[col("ec_true")] = format!("{:?}", c[col("ec_true")].parse::<f64>().unwrap().abs())),
+            "ε^c of (3) (ec_true)",
+        ),
+        ("k counted from 1", edit(&text, |c| c[0] = (c[0].parse::<i64>().unwrap() + 1).to_string()), "start state (k)"),
+        (
+            "a contraction column without the constraint",
+            edit(&text, |c| {
+                let n = c.len();
+                if c[n - 1] != "none" {
+                    c[n - 1] = "off".to_string();
+                }
+            }),
+            "contraction on (contraction)",
+        ),
+    ];
+    // the final row with the last step's inputs
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let n = lines.len();
+    let prev: Vec<String> = lines[n - 2].split(',').map(String::from).collect();
+    let mut last: Vec<String> = lines[n - 1].split(',').map(String::from).collect();
+    for name in ["u_x", "u_y", "v"] {
+        last[col(name)] = prev[col(name)].clone();
+    }
+    lines[n - 1] = last.join(",");
+    cases.push(("a wrong final row", lines.join("\n"), "final row (u_x, u_y, v, status)"));
+    // the log shifted by one row: row k holds the state of k + 1 with u_k (a log that pairs
+    // x_{k+1} with u_k, written without the shift the format asks for)
+    let first = text.lines().position(|l| l.starts_with("k,")).unwrap() + 1;
+    let data: Vec<Vec<String>> = text.lines().skip(first).map(|l| l.split(',').map(String::from).collect()).collect();
+    let mut shifted: Vec<String> = text.lines().take(first).map(String::from).collect();
+    for i in 0..data.len() - 1 {
+        let mut row = data[i + 1].clone();
+        for name in ["k", "t", "u_x", "u_y", "v"] {
+            row[col(name)] = data[i][col(name)].clone();
+        }
+        shifted.push(row.join(","));
+    }
+    cases.push(("the log shifted by one row", shifted.join("\n"), "start state (theta)"));
+    for (what, broken, named) in &cases {
+        let b = Trajectory::from_csv(broken, what).unwrap();
+        assert!(rows_of(&b) >= g.rows.len() - 1, "{what}");
+        // the summary metrics alone pass most of these (11 of the issue's 30 copies did)
+        let reasons = metrics_verdict_of(&g, &b).expect_err(what).join("; ");
+        assert!(reasons.contains(named), "{what}: expected `{named}` in {reasons}");
+    }
+    // what legitimately differs passes: a copy with 0.01 A more on every step
+    let drift = edit(&text, |c| {
+        if c[c.len() - 1] != "none" {
+            c[col("u_x")] = format!("{:?}", c[col("u_x")].parse::<f64>().unwrap() + 0.01);
+        }
+    });
+    metrics_verdict_of(&g, &Trajectory::from_csv(&drift, "drift").unwrap()).unwrap();
+    metrics_verdict_of(&g, &g).unwrap();
+}

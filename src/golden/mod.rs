@@ -14,6 +14,9 @@
 
 mod compare;
 mod csv;
+mod physics;
+
+pub use physics::{check_physics, metrics_verdict, PhysicsCheck};
 
 pub use compare::{
     compare, compare_metrics, default_tolerance, ColumnDiff, Comparison, KRange, MetricDiff, MetricRules, Metrics,

@@ -210,6 +210,10 @@ pub(crate) enum Command {
         /// Metric rule: largest relative difference of max |ε^c|.
         #[arg(long, default_value_t = 0.01)]
         contour_error_rel: f64,
+        /// With --metrics: the configuration whose path both runs follow, for the checks on the
+        /// path (ε^c recomputed from x, y); default: the reference contour when a's header names it.
+        #[arg(long)]
+        config: Option<PathBuf>,
         /// Print the whole report as JSON.
         #[arg(long)]
         json: bool,

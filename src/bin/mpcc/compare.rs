@@ -12,6 +12,8 @@ pub(crate) struct CompareArgs {
     pub row_tol: usize,
     /// Judge by the summary metrics with these rules.
     pub metrics: Option<mpcc::golden::MetricRules>,
+    /// The configuration whose path both runs follow (for the physics checks of --metrics).
+    pub config: Option<PathBuf>,
     pub json: bool,
     pub quiet: bool,
 }
@@ -27,17 +29,18 @@ pub(crate) fn compare_cmd(args: CompareArgs) -> Result<bool, CliError> {
     let tb = Trajectory::read(&args.b)?;
     let c = compare(&ta, &tb, |col| args.tol.unwrap_or_else(|| default_tolerance(col)));
     let metrics = mpcc::golden::compare_metrics(&ta, &tb, &rules);
-    let (ok, verdict) = match args.metrics {
+    let physics = match args.metrics {
         Some(_) => {
-            let failed: Vec<&str> = metrics.iter().filter(|m| m.pass == Some(false)).map(|m| m.metric).collect();
-            if c.has_gaps() {
-                (false, format!("MISMATCH: rows missing ({})", c.gaps_message()))
-            } else if failed.is_empty() {
-                (true, "MATCH (summary metrics)".to_string())
-            } else {
-                (false, format!("MISMATCH: summary metrics {} outside their rules", failed.join(", ")))
-            }
+            let path = metrics_path(&args, &ta)?;
+            mpcc::golden::check_physics(&ta, &tb, path.as_deref())
         }
+        None => Vec::new(),
+    };
+    let (ok, verdict) = match args.metrics {
+        Some(_) => match mpcc::golden::metrics_verdict(&c, &metrics, &physics) {
+            Ok(()) => (true, "MATCH (summary metrics and physics)".to_string()),
+            Err(reasons) => (false, format!("MISMATCH: {}", reasons.join("; "))),
+        },
         None => {
             let ok = c.matches(args.row_tol);
             let verdict = match (c.first_divergence, c.text.first()) {
@@ -63,15 +66,35 @@ pub(crate) fn compare_cmd(args: CompareArgs) -> Result<bool, CliError> {
             "ignored_columns": {"a": ta.ignored, "b": tb.ignored},
             "comparison": c,
             "metrics": metrics,
+            "physics": physics,
         });
         println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
         return Ok(ok);
     }
     if !args.quiet {
         print_comparison(&c, &metrics, [&ta.ignored, &tb.ignored]);
+        if !physics.is_empty() {
+            println!("physics of b (--metrics):");
+            for p in &physics {
+                println!("  {:<16} {:<22} {}  {}", p.check, p.column, if p.pass { "pass" } else { "FAIL" }, p.detail);
+            }
+        }
     }
     println!("{verdict}");
     Ok(ok)
+}
+
+/// The path of --metrics's checks on the path: from `--config`, or the reference contour when a's
+/// header names it; none otherwise (those checks are then not made, and the report says so).
+fn metrics_path(args: &CompareArgs, a: &Trajectory) -> Result<Option<Box<dyn mpcc::path::Path>>, CliError> {
+    if let Some(file) = &args.config {
+        let cfg = mpcc::config::RunConfig::read(file)?;
+        return Ok(Some(cfg.path.build()?));
+    }
+    if a.header.get("path").map(String::as_str) == Some(mpcc::reference::REFERENCE_PATH_NAME) {
+        return Ok(Some(Box::new(mpcc::reference::reference_path())));
+    }
+    Ok(None)
 }
 
 fn print_comparison(c: &mpcc::golden::Comparison, metrics: &[mpcc::golden::MetricDiff], ignored: [&Vec<String>; 2]) {

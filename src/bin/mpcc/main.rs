@@ -48,9 +48,10 @@ fn main() -> ExitCode {
                 })
                 .map_err(CliError::from)
         }),
-        Command::Compare { a, b, tol, row_tol, metrics, traversal_samples, contour_error_rel, json } => {
+        Command::Compare { a, b, tol, row_tol, metrics, traversal_samples, contour_error_rel, config, json } => {
             let rules = mpcc::golden::MetricRules { traversal_samples, contour_error_rel, ..Default::default() };
-            compare_cmd(CompareArgs { a, b, tol, row_tol, metrics: metrics.then_some(rules), json, quiet: cli.quiet })
+            let metrics = metrics.then_some(rules);
+            compare_cmd(CompareArgs { a, b, tol, row_tol, metrics, config, json, quiet: cli.quiet })
         }
         Command::Conformance { action } => conformance::run(action, cli.quiet),
         Command::Audit { config, json, simulate } => audit(config, json, simulate, cli.quiet),
