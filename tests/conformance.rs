@@ -69,7 +69,7 @@ fn golden_vectors_are_what_the_code_computes() {
             e.abs_tol *= 1e-3;
             e.rel_tol *= 1e-3;
         }
-        let r = check(&tight, &answer_of(v));
+        let r = check(&tight, &answer_of(v), false);
         assert!(r.pass, "{}: {:?}; run `mpcc conformance write`", v.name, r.outputs.iter().find(|o| !o.pass));
         assert_eq!((&f.equation, &f.description), (&v.equation, &v.description), "{}", v.name);
     }
@@ -108,7 +108,7 @@ fn perturb(value: &Value, by: f64) -> (Value, bool) {
 #[test]
 fn mpcc_answers_pass_and_any_output_moved_beyond_its_tolerance_fails() {
     for v in fresh() {
-        let right = check(v, &answer_of(v));
+        let right = check(v, &answer_of(v), false);
         assert!(right.pass, "{}: {:?}", v.name, right.outputs.iter().find(|o| !o.pass));
         for (name, e) in &v.outputs {
             let first = numbers(&e.value).first().copied().unwrap_or(0.0);
@@ -118,7 +118,7 @@ fn mpcc_answers_pass_and_any_output_moved_beyond_its_tolerance_fails() {
             let (moved, done) = perturb(&e.value, by);
             assert!(done, "{}.{name} has nothing to perturb", v.name);
             answer["outputs"][name] = moved;
-            let r = check(v, &answer);
+            let r = check(v, &answer, false);
             let o = r.outputs.iter().find(|o| &o.output == name).unwrap();
             assert!(!r.pass && !o.pass, "{}.{name}: a miss of {by:e} passed", v.name);
             // a number's miss is reported at its size (a boolean's as a note)
@@ -130,13 +130,13 @@ fn mpcc_answers_pass_and_any_output_moved_beyond_its_tolerance_fails() {
         let mut answer = answer_of(v);
         let (name, _) = v.outputs.iter().next().unwrap();
         answer["outputs"].as_object_mut().unwrap().remove(name);
-        let r = check(v, &answer);
+        let r = check(v, &answer, false);
         assert!(!r.pass && r.outputs.iter().any(|o| o.note.as_deref() == Some("missing in the answer")));
     }
     let v = find(fresh(), "qp14_qc10_qt10_k100");
     let mut answer = answer_of(v);
     answer["outputs"]["u"].as_array_mut().unwrap().pop();
-    let r = check(v, &answer);
+    let r = check(v, &answer, false);
     let u = r.outputs.iter().find(|o| o.output == "u").unwrap();
     assert!(u.note.as_deref().unwrap().contains("expected 50 elements, found 49"), "{u:?}");
 }
@@ -315,4 +315,51 @@ fn conformance_check_reports_per_vector_and_fails_on_a_perturbed_answer() {
     assert_eq!(code, 1, "{out}");
     let (code, _, err) = mpcc(&["conformance", "check", "no/such/dir"]);
     assert!(code == 2 && err.contains("no/such/dir"), "{err}");
+}
+
+#[test]
+fn conformance_check_reports_and_fails_on_files_and_keys_it_does_not_expect() {
+    let dir = common::temp_dir("conformance-extra");
+    let d = dir.to_str().unwrap();
+    let (code, out, err) = mpcc(&["conformance", "answers", d]);
+    assert_eq!(code, 0, "{out}{err}");
+    let check =
+        |extra: &[&str]| mpcc(&[&["conformance", "check", d, "--vectors", "golden/vectors"][..], extra].concat());
+    // a misspelt answer file beside the good ones: before, it was never mentioned and all passed
+    std::fs::copy(dir.join("model_zoh.json"), dir.join("model_zho.json")).unwrap();
+    let (code, out, _) = check(&[]);
+    assert_eq!(code, 1, "{out}");
+    assert!(out.contains("files that answer no vector (1): model_zho.json"), "{out}");
+    assert!(out.contains("FAIL: 22 answered, 22 passed, 0 failed, 0 not answered, 1 unrecognised files"), "{out}");
+    let (code, out, _) = check(&["--json"]);
+    assert_eq!(code, 1);
+    let v: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["unrecognised"], serde_json::json!(["model_zho.json"]));
+    let (code, out, _) = check(&["--allow-extra"]);
+    assert_eq!(code, 0, "{out}");
+    assert!(out.contains("files that answer no vector (1, allowed)"), "{out}");
+    std::fs::remove_file(dir.join("model_zho.json")).unwrap();
+    // an extra key, and a misnamed one: both named, the vector fails
+    let file = dir.join("model_zoh.json");
+    let original = std::fs::read_to_string(&file).unwrap();
+    let mut answer: Value = serde_json::from_str(&original).unwrap();
+    let outputs = answer["outputs"].as_object_mut().unwrap();
+    let (name, value) = outputs.iter().next().map(|(k, v)| (k.clone(), v.clone())).unwrap();
+    outputs.insert("comment".to_string(), serde_json::json!(1.0));
+    std::fs::write(&file, answer.to_string()).unwrap();
+    let (code, out, _) = check(&[]);
+    assert_eq!(code, 1, "{out}");
+    assert!(
+        out.contains("FAIL model_zoh") && out.contains("keys no output of this vector has: outputs.comment"),
+        "{out}"
+    );
+    assert_eq!(check(&["--allow-extra"]).0, 0);
+    let outputs = answer["outputs"].as_object_mut().unwrap();
+    outputs.remove("comment");
+    outputs.remove(&name);
+    outputs.insert(format!("{name}_"), value);
+    std::fs::write(&file, answer.to_string()).unwrap();
+    let (code, out, _) = check(&["--allow-extra"]);
+    assert_eq!(code, 1, "a misnamed key still leaves its output missing: {out}");
+    assert!(out.contains(&format!("outputs.{name}_")) && out.contains("missing in the answer"), "{out}");
 }

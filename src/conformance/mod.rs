@@ -84,15 +84,20 @@ pub struct VectorResult {
     pub name: String,
     /// The paper's item.
     pub equation: String,
-    /// True when every output passes.
+    /// True when every output passes and the answer has no key the vector does not expect.
     pub pass: bool,
     /// Per output.
     pub outputs: Vec<OutputResult>,
+    /// Keys of the answer that the vector does not expect: outputs it has no such name for
+    /// (`outputs.<key>`, e.g. a misspelt output, whose expected name is then missing) and top-level
+    /// keys other than `schema`, `name`, `outputs`. They fail the vector (unless allowed).
+    pub unexpected: Vec<String>,
 }
 
 /// Compares `answer` (`{"outputs": {name: value}}`, a value also accepted as `{"value": …}`)
-/// with the expected outputs of `v`.
-pub fn check(v: &TestVector, answer: &Value) -> VectorResult {
+/// with the expected outputs of `v`; a key it does not expect fails the vector unless
+/// `allow_extra`.
+pub fn check(v: &TestVector, answer: &Value, allow_extra: bool) -> VectorResult {
     let given = answer.get("outputs");
     let outputs: Vec<OutputResult> = v
         .outputs
@@ -114,7 +119,15 @@ pub fn check(v: &TestVector, answer: &Value) -> VectorResult {
             r
         })
         .collect();
-    VectorResult { name: v.name.clone(), equation: v.equation.clone(), pass: outputs.iter().all(|o| o.pass), outputs }
+    let mut unexpected: Vec<String> = match answer.as_object() {
+        Some(top) => top.keys().filter(|k| !["schema", "name", "outputs"].contains(&k.as_str())).cloned().collect(),
+        None => vec!["(the answer is not a JSON object)".to_string()],
+    };
+    if let Some(o) = given.and_then(Value::as_object) {
+        unexpected.extend(o.keys().filter(|k| !v.outputs.contains_key(*k)).map(|k| format!("outputs.{k}")));
+    }
+    let pass = outputs.iter().all(|o| o.pass) && (allow_extra || unexpected.is_empty());
+    VectorResult { name: v.name.clone(), equation: v.equation.clone(), pass, outputs, unexpected }
 }
 
 fn fail(r: &mut OutputResult, at: &str, note: &str) {
@@ -269,12 +282,28 @@ pub fn read(dir: &std::path::Path) -> Result<Vec<TestVector>, FormatError> {
     Ok(out)
 }
 
+/// What [`check_dir`] found in a folder of answers.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DirCheck {
+    /// A result per answered vector.
+    pub results: Vec<VectorResult>,
+    /// The vectors without an answer file.
+    pub unanswered: Vec<String>,
+    /// Files of the folder that answer no vector (a misspelt name, a stray file), sorted.
+    pub unrecognised: Vec<String>,
+}
+
+impl DirCheck {
+    /// Every answered vector passes, at least one was answered, and (unless `allow_extra`) the
+    /// folder holds no file that answers no vector.
+    pub fn pass(&self, allow_extra: bool) -> bool {
+        !self.results.is_empty() && self.results.iter().all(|r| r.pass) && (allow_extra || self.unrecognised.is_empty())
+    }
+}
+
 /// Checks the answers in `dir` (`<name>.json` per vector) against `vectors`: a result per
-/// answered vector, and the names of those without an answer file.
-pub fn check_dir(
-    vectors: &[TestVector],
-    dir: &std::path::Path,
-) -> Result<(Vec<VectorResult>, Vec<String>), FormatError> {
+/// answered vector, the vectors without an answer file, and the files that answer none.
+pub fn check_dir(vectors: &[TestVector], dir: &std::path::Path, allow_extra: bool) -> Result<DirCheck, FormatError> {
     if !dir.is_dir() {
         return Err(FormatError::new(dir.display().to_string(), "not a directory of answers"));
     }
@@ -283,10 +312,18 @@ pub fn check_dir(
     for v in vectors {
         let file = dir.join(format!("{}.json", v.name));
         if file.exists() {
-            results.push(check(v, &read_json(&file)?));
+            results.push(check(v, &read_json(&file)?, allow_extra));
         } else {
             unanswered.push(v.name.clone());
         }
     }
-    Ok((results, unanswered))
+    let expected: std::collections::BTreeSet<String> = vectors.iter().map(|v| format!("{}.json", v.name)).collect();
+    let entries = std::fs::read_dir(dir).map_err(|e| FormatError::new(dir.display().to_string(), e.to_string()))?;
+    let mut unrecognised: Vec<String> = entries
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|name| !expected.contains(name))
+        .collect();
+    unrecognised.sort();
+    Ok(DirCheck { results, unanswered, unrecognised })
 }

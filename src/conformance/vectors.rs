@@ -356,6 +356,9 @@ fn table3_steps(row: usize) -> Result<Vec<TestVector>, SetupError> {
         let problem = c.problem(&xi, theta, &plan);
         let (xs, ts) = crate::ltv::rollout(&problem.model, &xi, theta, &plan);
         let [ix, iy] = problem.model.position();
+        // c's tolerance follows from J's: |δc| = |δJ ŵ| ≤ 1e-7 ‖ŵ‖₁ at the stage's ŵ = (x̂, ŷ, θ̂)
+        let w_max = xs.iter().zip(&ts).map(|(x, t)| x[ix].abs() + x[iy].abs() + t.abs()).fold(0.0, f64::max);
+        let c_tol = 1e-7 * w_max + 1e-8;
         out_vectors.push(vector(
             &format!("linearise_{name}_k{k}"),
             "(11)-(12) about the rollout (§III-A-1)",
@@ -370,7 +373,7 @@ fn table3_steps(row: usize) -> Result<Vec<TestVector>, SetupError> {
             vec![
                 ("rollout_xy", out(json!(xs.iter().map(|x| [x[ix], x[iy]]).collect::<Vec<_>>()), 1e-10, 1e-12, ROUNDING)),
                 ("rollout_theta", out(json!(ts), 1e-10, 0.0, ROUNDING)),
-                ("c", out(json!(problem.stages.iter().map(|s| [s.c[0], s.c[1]]).collect::<Vec<_>>()), 1e-6, 0.0, "c = ε̂(ŵ) − J ŵ with |ŵ| up to 170 mm: the path's 1e-8 mm times |ŵ| times the curvature")),
+                ("c", out(json!(problem.stages.iter().map(|s| [s.c[0], s.c[1]]).collect::<Vec<_>>()), c_tol, 0.0, "c = ε̂(ŵ) − J ŵ: J within its 1e-7 moves c by up to 1e-7 ‖ŵ‖₁, the largest |x̂| + |ŷ| + |θ̂| over the stages, plus 1e-8 mm for ε̂ itself")),
                 ("J", out(json!(problem.stages.iter().map(|s| [[s.j[(0, 0)], s.j[(0, 1)], s.j[(0, 2)]], [s.j[(1, 0)], s.j[(1, 1)], s.j[(1, 2)]]]).collect::<Vec<_>>()), 1e-7, 0.0, "as the path's d1")),
             ],
         ));

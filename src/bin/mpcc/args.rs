@@ -240,9 +240,13 @@ pub(crate) enum ConformanceAction {
     Check {
         /// Folder of answer files.
         dir: PathBuf,
-        /// Read the vectors from this folder (default: compute them, as golden/vectors holds).
+        /// Read the vectors from this folder (default: compute them, as golden/vectors holds;
+        /// about 13 s, so `--vectors golden/vectors` is the fast path).
         #[arg(long)]
         vectors: Option<PathBuf>,
+        /// Pass files that answer no vector and keys that no vector expects (still reported).
+        #[arg(long)]
+        allow_extra: bool,
         /// Print the verdicts as JSON.
         #[arg(long)]
         json: bool,

@@ -25,24 +25,29 @@ pub(crate) fn run(action: ConformanceAction, quiet: bool) -> Result<bool, CliErr
             println!("mpcc's answers to {} vectors written to {}", v.len(), dir.display());
             Ok(true)
         }
-        ConformanceAction::Check { dir, vectors: from, json } => {
+        ConformanceAction::Check { dir, vectors: from, allow_extra, json } => {
             let v = the_vectors(from.as_ref())?;
-            let (results, unanswered) = check_dir(&v, &dir)?;
+            let found = check_dir(&v, &dir, allow_extra)?;
+            let (results, unanswered) = (&found.results, &found.unanswered);
             let failed = results.iter().filter(|r| !r.pass).count();
-            let ok = failed == 0 && !results.is_empty();
+            let ok = found.pass(allow_extra);
             if json {
                 let report = serde_json::json!({
                     "pass": ok, "answered": results.len(), "failed": failed,
-                    "unanswered": unanswered, "vectors": results,
+                    "unanswered": unanswered, "unrecognised": found.unrecognised,
+                    "allow_extra": allow_extra, "vectors": results,
                 });
                 println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
                 return Ok(ok);
             }
-            for r in &results {
+            for r in results {
                 if quiet && r.pass {
                     continue;
                 }
                 println!("{} {} ({})", if r.pass { "pass" } else { "FAIL" }, r.name, r.equation);
+                if !r.unexpected.is_empty() {
+                    println!("    keys no output of this vector has: {}", r.unexpected.join(", "));
+                }
                 for o in r.outputs.iter().filter(|o| !quiet || !o.pass) {
                     let verdict = if o.pass { "ok  " } else { "MISS" };
                     let what = match &o.note {
@@ -58,13 +63,22 @@ pub(crate) fn run(action: ConformanceAction, quiet: bool) -> Result<bool, CliErr
             if !unanswered.is_empty() && !quiet {
                 println!("not answered ({}): {}", unanswered.len(), unanswered.join(", "));
             }
+            if !found.unrecognised.is_empty() {
+                println!(
+                    "files that answer no vector ({}{}): {}",
+                    found.unrecognised.len(),
+                    if allow_extra { ", allowed" } else { "" },
+                    found.unrecognised.join(", ")
+                );
+            }
             println!(
-                "{}: {} answered, {} passed, {} failed, {} not answered",
+                "{}: {} answered, {} passed, {} failed, {} not answered, {} unrecognised files",
                 if ok { "PASS" } else { "FAIL" },
                 results.len(),
                 results.len() - failed,
                 failed,
-                unanswered.len()
+                unanswered.len(),
+                found.unrecognised.len()
             );
             Ok(ok)
         }
