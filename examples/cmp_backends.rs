@@ -23,7 +23,7 @@ fn main() {
             let k = run.k();
             let prob = {
                 let ((xi, th), c) = (run.state(), run.controller());
-                c.problem(xi, th, c.warm_start())
+                c.problem(xi, th, c.warm_start()).expect("the loop's state is valid")
             };
             let a = cl.solve(&prob);
             let b = rc.solve(&prob);

@@ -64,7 +64,12 @@ pub fn qp_at_step(mut run: ClosedLoop<'_>, step: usize) -> Result<QpExport, Step
     }
     let (xi, theta) = run.state();
     let c = run.controller();
-    let problem = c.problem(xi, theta, c.warm_start());
+    // a state the loop goes on from is finite, of the model's size and on the path
+    let problem = c.problem(xi, theta, c.warm_start()).map_err(|e| StepBeyondRun {
+        step,
+        last: run.k().saturating_sub(1),
+        status: e.to_string(),
+    })?;
     let qp = problem.to_sparse();
     let solution = ClarabelBackend::new(c.settings().solver).solve(&problem);
     Ok(QpExport { step, problem, qp, solution })

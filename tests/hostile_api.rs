@@ -54,6 +54,17 @@ fn a_measurement_of_the_wrong_size_or_off_the_path_is_an_error_naming_it() {
         nan[2] = f64::NAN;
         let e = c.initialise(&nan, path.theta_start()).unwrap_err().to_string();
         assert!(e.contains("`xi[2]` = NaN"), "{e}");
+        // the problem (14) and the cost (7) check ξ, θ and the plan's sizes the same way
+        let plan = c.warm_start().clone();
+        let e = c.problem(&Vector::zeros(4), path.theta_start(), &plan).unwrap_err().to_string();
+        assert!(e.contains("`xi` = 4 entries"), "{e}");
+        let short = mpcc::qp::Plan::zeros(3, 2);
+        let e = c.true_cost(&xi, path.theta_start(), &short).unwrap_err().to_string();
+        assert!(e.contains("`plan` = 3 inputs and 3 speeds") && e.contains("10 of each"), "{e}");
+        let wide = mpcc::qp::Plan::zeros(10, 3);
+        let e = c.problem(&xi, path.theta_start(), &wide).unwrap_err().to_string();
+        assert!(e.contains("`plan.u[0]` = 3 entries"), "{e}");
+        assert!(c.true_cost(&xi, path.theta_start(), &plan).unwrap().is_finite());
         // nothing was stepped by the refused calls
         assert_eq!(c.k(), 0);
         assert!(c.step(&xi, path.theta_start()).unwrap().status.is_usable());

@@ -68,7 +68,7 @@ fn cost_13_equals_cost_7_at_the_linearisation_point() {
     let xi0 = sim.model.equilibrium(p0.x + 0.05, p0.y - 0.02);
     let th0 = path.theta_start() + 3.0;
     let plan = some_plan(s.horizon);
-    let prob = ctrl.problem(&xi0, th0, &plan);
+    let prob = ctrl.problem(&xi0, th0, &plan).unwrap();
     let qp = prob.to_sparse();
     let ja = qp.objective(&staged_x(&prob, &plan));
     let (xs, ts) = rollout(ctrl.model().dynamics(), &xi0, th0, &plan);
@@ -99,7 +99,7 @@ fn staged_and_condensed_qps_have_the_same_constraint_values() {
         run.advance();
     }
     let ((xi, th), ctrl) = (run.state(), run.controller());
-    let mut prob = ctrl.problem(xi, th, ctrl.warm_start());
+    let mut prob = ctrl.problem(xi, th, ctrl.warm_start()).unwrap();
     prob.contraction = ctrl.contraction_constraint(xi, th);
     assert!(prob.contraction.is_some() && prob.limits.state_box.is_some());
     assert!(xi.iter().filter(|v| v.abs() > 1e-3).count() >= 4, "{xi}");
@@ -136,7 +136,7 @@ fn staged_and_condensed_qps_are_the_same_function() {
         if run.k() % 40 == 0 {
             let ((xi, th), ctrl) = (run.state(), run.controller());
             let plan = some_plan(s.horizon);
-            let prob = ctrl.problem(xi, th, ctrl.warm_start());
+            let prob = ctrl.problem(xi, th, ctrl.warm_start()).unwrap();
             let a = prob.to_sparse().objective(&staged_x(&prob, &plan));
             let b = condense(&prob).objective(&condensed_x(&plan));
             // 1e-10 relative: exact algebra in both, rounding only.
@@ -157,7 +157,7 @@ fn the_qp_shifted_to_the_hold_rollout_is_the_same_problem() {
     let mut ctrl = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
     let (xi, th) = mpcc::simulation::rest_at_start(&path, &sim.controller_model());
     ctrl.initialise(&xi, th).unwrap();
-    let prob = ctrl.problem(&xi, th, ctrl.warm_start());
+    let prob = ctrl.problem(&xi, th, ctrl.warm_start()).unwrap();
     let qp = prob.to_sparse();
     let x_hat = prob.hold_rollout();
     assert!(kkt_residuals(&qp, &x_hat, &vec![0.0; qp.b.len()]).primal < 1e-12);
@@ -180,7 +180,7 @@ fn dynamics_rows_encode_1_and_4() {
     let ctrl = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
     let xi0 = sim.model.equilibrium(0.0, 0.0);
     let plan = some_plan(s.horizon);
-    let prob = ctrl.problem(&xi0, path.theta_start(), &plan);
+    let prob = ctrl.problem(&xi0, path.theta_start(), &plan).unwrap();
     let qp = prob.to_sparse();
     let mut x = staged_x(&prob, &plan);
     let r = kkt_residuals(&qp, &x, &vec![0.0; qp.b.len()]);
@@ -242,7 +242,7 @@ fn procedure_1_converges_and_its_fixed_point_reproduces_itself() {
         }
         // The fixed point: linearising about it and solving returns it.
         let plan = ctrl.warm_start().clone();
-        let prob = ctrl.problem(&xi0, th0, &plan);
+        let prob = ctrl.problem(&xi0, th0, &plan).unwrap();
         let mut b = mpcc::qp::ClarabelBackend::new(s.solver);
         let again = mpcc::qp::QpBackend::solve(&mut b, &prob);
         let (du, dv) = again.plan.distance(&plan);
@@ -271,7 +271,7 @@ fn kkt_and_condensed(row: usize) {
         k += 1;
         let prob = {
             let ((xi, th), ctrl) = (run.state(), run.controller());
-            ctrl.problem(xi, th, ctrl.warm_start())
+            ctrl.problem(xi, th, ctrl.warm_start()).unwrap()
         };
         let step = run.advance().unwrap();
         let sol = step.controller.last_solution().expect("QP solved");
@@ -327,7 +327,7 @@ fn procedure_1_fixed_point_is_a_kkt_point_of_the_nonlinear_problem_9_10() {
     let (xi0, th0) = (sim.model.equilibrium(p0.x, p0.y), path.theta_start());
     assert!(ctrl.initialise(&xi0, th0).unwrap().converged);
     let plan = ctrl.warm_start().clone();
-    let prob = ctrl.problem(&xi0, th0, &plan);
+    let prob = ctrl.problem(&xi0, th0, &plan).unwrap();
     let cond = solve_condensed(&prob, &s.solver);
     let w = condensed_x(&plan);
     let j_of = |w: &[f64]| {
@@ -495,7 +495,7 @@ fn procedure_1_fixed_point_is_a_stationary_point_of_the_nonlinear_problem_9_10()
     let th0 = arc.theta_start();
     assert!(ctrl.initialise(&xi0, th0).unwrap().converged);
     let plan = ctrl.warm_start().clone();
-    let prob = ctrl.problem(&xi0, th0, &plan);
+    let prob = ctrl.problem(&xi0, th0, &plan).unwrap();
     let zero = Plan { u: vec![Vector::zeros(2); plan.v.len()], v: vec![0.0; plan.v.len()] };
     let h = 1e-6;
     let before = largest_feasible_descent(&arc, &prob, &zero, h);
@@ -605,7 +605,7 @@ fn the_variable_box_is_spanned_by_the_bang_bang_rollouts_within_the_state_box() 
         run.advance();
     }
     let ((xi, th), ctrl) = (run.state(), run.controller());
-    let mut prob = ctrl.problem(xi, th, ctrl.warm_start());
+    let mut prob = ctrl.problem(xi, th, ctrl.warm_start()).unwrap();
     hi[0] = xi[0] + 0.01;
     // not the paper's 1 A, so that a bound scaled by u_max is told from one divided by it
     prob.limits.u_max = 0.7;

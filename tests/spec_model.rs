@@ -93,7 +93,7 @@ fn riccati_takes_its_dense_path_and_agrees_with_clarabel_on_every_step() {
     while run.has_next_step() {
         let prob = {
             let ((xi, th), c) = (run.state(), run.controller());
-            c.problem(xi, th, c.warm_start())
+            c.problem(xi, th, c.warm_start()).unwrap()
         };
         assert_eq!(RiccatiBackend::structure_for(&prob), "dense");
         let r = riccati.solve(&prob);

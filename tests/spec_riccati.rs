@@ -55,7 +55,7 @@ fn riccati_agrees_with_the_reference_qps_on_every_step_of_both_runs() {
         while run.has_next_step() {
             let prob = {
                 let ((xi, th), c) = (run.state(), run.controller());
-                c.problem(xi, th, c.warm_start())
+                c.problem(xi, th, c.warm_start()).unwrap()
             };
             assert_eq!(RiccatiBackend::structure_for(&prob), "xy");
             let r = riccati_matches_clarabel(&prob, &mut riccati, &mut clarabel, k);
@@ -167,7 +167,7 @@ fn riccati_iteration_cap_is_an_outcome() {
     let c = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
     let p0 = path.point(path.theta_start()).pos;
     let xi = sim.model.equilibrium(p0.x, p0.y);
-    let prob = c.problem(&xi, path.theta_start(), &mpcc::qp::Plan::zeros(50, 2));
+    let prob = c.problem(&xi, path.theta_start(), &mpcc::qp::Plan::zeros(50, 2)).unwrap();
     let r = RiccatiBackend::new(s.solver).solve(&prob);
     // two iterations cannot reach 1e-10: an outcome, not a panic
     assert_eq!(r.status, mpcc::qp::QpStatus::MaxIterations);
@@ -190,7 +190,7 @@ fn the_vector_builds_of_the_riccati_iterations_give_bit_identical_solutions() {
     while run.has_next_step() {
         let prob = {
             let ((xi, th), c) = (run.state(), run.controller());
-            c.problem(xi, th, c.warm_start())
+            c.problem(xi, th, c.warm_start()).unwrap()
         };
         let (a, b) = (fast.solve(&prob), base.solve(&prob));
         assert_eq!((a.plan, a.iterations, a.status), (b.plan, b.iterations, b.status), "k {}", run.k());
@@ -209,7 +209,7 @@ fn theta_s_stays_a_bound_of_the_iterations_where_the_others_do_not_imply_it() {
         let (path, sim, s) = riccati_setup(row);
         let c = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
         let (xi, th) = rest_at_start(&path, &sim.controller_model());
-        let prob = c.problem(&xi, th, c.warm_start());
+        let prob = c.problem(&xi, th, c.warm_start()).unwrap();
         let mut clarabel = ClarabelBackend::new(s.solver);
         riccati_matches_clarabel(&prob, &mut RiccatiBackend::new(s.solver).with_full_duals(), &mut clarabel, 0);
         let theta_s = prob.limits.theta_s;
@@ -240,7 +240,7 @@ fn a_model_that_couples_the_axes_is_solved_by_the_dense_structure() {
     let mut c = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
     let (xi, th) = rest_at_start(&path, &sim.controller_model());
     c.initialise(&xi, th).unwrap();
-    let prob = c.problem(&xi, th, c.warm_start());
+    let prob = c.problem(&xi, th, c.warm_start()).unwrap();
     let mut a = prob.model.a().clone();
     a[(0, 1)] = 1e-3;
     let coupled = mpcc::model::LinearModel::new(a, prob.model.b().clone(), [0, 1]).unwrap();
@@ -279,7 +279,7 @@ fn riccati_agrees_with_clarabel_when_a_state_box_is_active() {
         let k = run.k();
         let prob = {
             let ((xi, th), c) = (run.state(), run.controller());
-            c.problem(xi, th, c.warm_start())
+            c.problem(xi, th, c.warm_start()).unwrap()
         };
         let r = riccati_matches_clarabel(&prob, &mut riccati, &mut clarabel, k);
         // a bound counts as active within 1e-6 rad/s of its limit

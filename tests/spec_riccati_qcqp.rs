@@ -263,7 +263,7 @@ fn at_the_first_binding_step(
     let settings = mpcc::controller::ControllerSettings { backend: BackendKind::Riccati, ..cfg.controller.clone() };
     let mut c = Controller::new(path.as_ref(), model, settings).unwrap();
     c.initialise(&xi, th).unwrap();
-    let p = c.problem(&xi, th, c.warm_start());
+    let p = c.problem(&xi, th, c.warm_start()).unwrap();
     let soc = c.contraction_constraint(&xi, th).unwrap();
     f(&cfg, &mut c, p, soc, &xi, th);
 }

@@ -546,7 +546,7 @@ fn step_4_reports_a_failed_qp_a_failed_qcqp_and_an_infeasible_qcqp_and_applies_t
     // The QCQP fails on its first (binding) step: the QP's solution is applied, and the outcome says so.
     let mut c = failing(false, true);
     c.initialise(&xi, th).unwrap();
-    let problem = c.problem(&xi, th, c.warm_start());
+    let problem = c.problem(&xi, th, c.warm_start()).unwrap();
     let qp = ClarabelBackend::new(s.solver).solve(&problem);
     let out = c.step(&xi, th).unwrap();
     assert_eq!((out.contraction, out.fallback), (ContractionOutcome::QcqpFailed, false));
@@ -557,7 +557,7 @@ fn step_4_reports_a_failed_qp_a_failed_qcqp_and_an_infeasible_qcqp_and_applies_t
     let (path, sim, s) = half_circle_settings(15_000.0);
     let mut c = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
     c.initialise(&xi, th).unwrap();
-    let mut problem = c.problem(&xi, th, c.warm_start());
+    let mut problem = c.problem(&xi, th, c.warm_start()).unwrap();
     let qp = ClarabelBackend::new(s.solver).solve(&problem);
     problem.contraction = c.contraction_constraint(&xi, th);
     let qcqp = ClarabelBackend::new(s.solver).solve(&problem);
@@ -583,7 +583,7 @@ fn a_farkas_certificate_is_checked_independently_of_the_solver() {
     let (xi, th) = rest_at_start(&path, &sim.controller_model());
     let mut c = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
     c.initialise(&xi, th).unwrap();
-    let mut problem = c.problem(&xi, th, c.warm_start());
+    let mut problem = c.problem(&xi, th, c.warm_start()).unwrap();
     problem.contraction = c.contraction_constraint(&xi, th);
     let qp = problem.to_sparse();
     let hold = problem.hold_rollout();

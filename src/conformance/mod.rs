@@ -9,10 +9,13 @@
 //! let v: TestVector = serde_json::from_str(r#"{"schema": 1, "name": "sum", "equation": "-",
 //!     "description": "1 + 2", "inputs": {"a": 1, "b": 2},
 //!     "outputs": {"s": {"value": 3.0, "abs_tol": 1e-12, "rel_tol": 0.0, "why": "exact"}}}"#).unwrap();
-//! let ok = check(&v, &serde_json::json!({"outputs": {"s": 3.0}}));
+//! let ok = check(&v, &serde_json::json!({"outputs": {"s": 3.0}}), false);
 //! assert!(ok.pass);
-//! let wrong = check(&v, &serde_json::json!({"outputs": {"s": 3.1}}));
+//! let wrong = check(&v, &serde_json::json!({"outputs": {"s": 3.1}}), false);
 //! assert!(!wrong.pass && (wrong.outputs[0].worst_miss - 0.1).abs() < 1e-12);
+//! // a key the vector does not expect fails it, unless allowed
+//! let extra = serde_json::json!({"outputs": {"s": 3.0, "t": 1.0}});
+//! assert!(!check(&v, &extra, false).pass && check(&v, &extra, true).pass);
 //! ```
 
 mod vectors;

@@ -353,7 +353,7 @@ fn table3_steps(row: usize) -> Result<Vec<TestVector>, SetupError> {
         };
         let c = cl.controller();
         let plan = c.warm_start().clone();
-        let problem = c.problem(&xi, theta, &plan);
+        let problem = c.problem(&xi, theta, &plan)?;
         let (xs, ts) = crate::ltv::rollout(&problem.model, &xi, theta, &plan);
         let [ix, iy] = problem.model.position();
         // c's tolerance follows from J's: |δc| = |δJ ŵ| ≤ 1e-7 ‖ŵ‖₁ at the stage's ŵ = (x̂, ŷ, θ̂)
@@ -415,7 +415,7 @@ fn qcqp_binding() -> Result<TestVector, SetupError> {
         (x.clone(), t)
     };
     let c: &Controller = cl.controller();
-    let mut problem = c.problem(&xi, theta, &c.warm_start().clone());
+    let mut problem = c.problem(&xi, theta, &c.warm_start().clone())?;
     let Some(soc) = c.contraction_constraint(&xi, theta) else {
         unreachable!("the settings above configure the contraction constraint")
     };

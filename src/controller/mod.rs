@@ -206,12 +206,32 @@ impl<'a> Controller<'a> {
         self.consecutive_failures
     }
 
-    /// The problem (14) at (ξ, θ) linearised about `plan` (Algorithm 1 step 3).
-    pub fn problem(&self, xi: &Vector, theta: f64, plan: &Plan) -> MpcProblem {
+    /// The problem (14) at (ξ, θ) linearised about `plan` (Algorithm 1 step 3). ξ of n finite
+    /// entries, θ finite in [θs, 0] and a plan of N inputs of n_u (and N speeds); else an `Err`
+    /// names which.
+    pub fn problem(&self, xi: &Vector, theta: f64, plan: &Plan) -> Result<MpcProblem, OutOfRange> {
+        self.check_measurement(xi, theta, true)?;
+        self.check_plan(plan)?;
         let mut p = self.problem.clone();
         let mut work = self.work.clone();
         self.fill_problem(&mut p, xi, theta, plan, &mut work);
-        p
+        Ok(p)
+    }
+
+    /// A plan of the horizon's N inputs of n_u entries and N speeds.
+    fn check_plan(&self, plan: &Plan) -> Result<(), OutOfRange> {
+        let (n, nu) = (self.settings.horizon, self.model.nu());
+        if plan.u.len() != n || plan.v.len() != n {
+            return Err(OutOfRange::new(
+                "plan",
+                format!("{} inputs and {} speeds", plan.u.len(), plan.v.len()),
+                format!("{n} of each (the horizon N)"),
+            ));
+        }
+        if let Some((i, u)) = plan.u.iter().enumerate().find(|(_, u)| u.len() != nu) {
+            return Err(OutOfRange::new(format!("plan.u[{i}]"), format!("{} entries", u.len()), format!("{nu} (n_u)")));
+        }
+        Ok(())
     }
 
     /// Fills `p` with (14) at (ξ, θ) linearised about `plan`, reusing its buffers.
@@ -235,10 +255,13 @@ impl<'a> Controller<'a> {
         // Procedure 1 runs on the controller's own backend, so that the first step starts from
         // its last iterate (the Riccati backend warm-starts; a cold first step took 14 iterations).
         let mut backend = std::mem::replace(&mut self.backend, self.settings.backend.create(&self.settings.solver));
+        // the sizes were checked above, and every plan comes from a solver of this problem
         let (plan, report) = procedure_1(initial, &settings, |plan| {
-            let problem = self.problem(xi0, theta0, plan);
+            let mut problem = self.problem.clone();
+            let mut work = self.work.clone();
+            self.fill_problem(&mut problem, xi0, theta0, plan, &mut work);
             let sol = backend.solve(&problem);
-            let cost = self.true_cost(xi0, theta0, &sol.plan);
+            let cost = self.cost_of(xi0, theta0, &sol.plan);
             (sol, cost)
         });
         self.backend = backend;
@@ -248,8 +271,15 @@ impl<'a> Controller<'a> {
         Ok(report)
     }
 
-    /// J of (7) for `plan` from (ξ, θ).
-    pub fn true_cost(&self, xi: &Vector, theta: f64, plan: &Plan) -> f64 {
+    /// J of (7) for `plan` from (ξ, θ), with the sizes of [`Controller::problem`].
+    pub fn true_cost(&self, xi: &Vector, theta: f64, plan: &Plan) -> Result<f64, OutOfRange> {
+        self.check_measurement(xi, theta, true)?;
+        self.check_plan(plan)?;
+        Ok(self.cost_of(xi, theta, plan))
+    }
+
+    /// [`Controller::true_cost`] on checked sizes.
+    fn cost_of(&self, xi: &Vector, theta: f64, plan: &Plan) -> f64 {
         let (xs, ts) = rollout(self.model.dynamics(), xi, theta, plan);
         let pos = self.model.dynamics().position();
         cost_7(self.path, &self.settings.weights, pos, &xs, &ts, plan, &self.u_prev, self.v_prev)

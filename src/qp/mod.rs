@@ -12,7 +12,7 @@
 //! let model = PlantParams::table_ii().model(Discretisation::Zoh);
 //! let c = Controller::new(&path, model.clone(), ControllerSettings::paper(10.0, 10.0, 0.22))?;
 //! let xi = model.at_rest(&path, path.theta_start());
-//! let problem = c.problem(&xi, path.theta_start(), c.warm_start()); // (14) about the zero plan
+//! let problem = c.problem(&xi, path.theta_start(), c.warm_start())?; // (14) about the zero plan
 //! let sol = ClarabelBackend::new(SolverSettings::default()).solve(&problem);
 //! assert!(sol.status.is_usable());
 //! assert!(kkt_residuals(&problem.to_sparse(), &sol.x, &sol.z).max() <= 1e-9);

@@ -27,7 +27,7 @@
 //! let model = PlantParams::table_ii().model(Discretisation::Zoh);
 //! let controller = Controller::new(&path, model.clone(), settings.clone())?;
 //! let xi = model.at_rest(&path, path.theta_start());
-//! let problem = controller.problem(&xi, path.theta_start(), controller.warm_start());
+//! let problem = controller.problem(&xi, path.theta_start(), controller.warm_start())?;
 //! let solution = RiccatiBackend::new(SolverSettings::default()).solve(&problem);
 //! assert!(solution.status.is_usable());
 //! # Ok::<(), mpcc::error::SetupError>(())
