@@ -262,3 +262,86 @@ fn a_completed_run_reports_all_of_its_progress() {
     assert_eq!(r.status, mpcc::RunStatus::Completed);
     assert_eq!(last, 1.0);
 }
+
+/// One run of the binary with stdout and stderr as given; (exit code, stderr if captured).
+fn run_with(args: &[&str], stdout: std::process::Stdio, stderr: std::process::Stdio) -> (i32, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mpcc"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(stdout)
+        .stderr(stderr)
+        .output()
+        .unwrap();
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into())
+}
+
+/// stdout's reader gone before the command writes: the pipe's read end dropped as soon as the
+/// child runs. On a loaded machine the child may write first, into the pipe's buffer, and succeed
+/// (exit 0): then it is tried again, up to 20 times; any other code is returned at once.
+fn closed_pipe(args: &[&str]) -> i32 {
+    let mut code = -1;
+    for _ in 0..20 {
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_mpcc"))
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        code = child.wait().unwrap().code().unwrap_or(-1);
+        if code != 0 {
+            break;
+        }
+    }
+    code
+}
+
+fn full() -> std::process::Stdio {
+    std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap().into()
+}
+
+#[test]
+fn every_subcommand_survives_a_full_or_closed_stdout_and_stderr() {
+    use std::process::Stdio;
+    let d = temp_dir("hostile-output");
+    let dir = |name: &str| d.join(name).display().to_string();
+    let (sim, export, answers) = (dir("sim"), dir("qp.json"), dir("answers"));
+    let g = "golden/table3_qc10_qt10.csv";
+    let commands: Vec<Vec<&str>> = vec![
+        vec!["--help"],
+        vec!["audit"],
+        vec!["audit", "--json"],
+        vec!["compare", g, g],
+        vec!["compare", g, g, "--json"],
+        vec!["compare", g, g, "--metrics"],
+        vec!["conformance", "check", &answers, "--vectors", "golden/vectors"],
+        vec!["simulate", "--config", "configs/golden_example.toml", "--out", &sim],
+        vec!["export-qp", "--config", "configs/golden_example.toml", "--step", "1", "--out", &export],
+    ];
+    // the answers once (they take 13 s to compute), for `check` to read
+    assert_eq!(mpcc(&["conformance", "answers", &answers]).0, 0);
+    for args in &commands {
+        let (normal, _) = run_with(args, Stdio::null(), Stdio::null());
+        // the reproduction: a panic (exit 101), or exit 0 with nothing printed
+        let (code, err) = run_with(args, full(), Stdio::piped());
+        assert_eq!(code, 2, "{args:?} with stdout full: {err}");
+        assert!(err.contains("cannot write the output") && err.lines().count() == 1, "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_eq!(closed_pipe(args), 141, "{args:?} with stdout's reader gone");
+        // stderr full or closed: what the command says on stderr is lost, its exit code is not
+        let (code, _) = run_with(args, Stdio::null(), full());
+        assert_eq!(code, normal, "{args:?} with stderr full");
+        assert!(normal == 0 || normal == 1, "{args:?}: {normal}");
+    }
+    // an error with stderr full is still exit 2, not a panic's 101
+    let (code, _) = run_with(&["calibrate", "--iterations", "0"], Stdio::null(), full());
+    assert_eq!(code, 2);
+    let (code, _) = run_with(&["audit", "--config", "no/such.toml"], full(), full());
+    assert_eq!(code, 2);
+    // the files the commands wrote are whole: the answers pass, the export is JSON
+    let (code, out, _) = mpcc(&["conformance", "check", &answers, "--vectors", "golden/vectors"]);
+    assert_eq!(code, 0, "{out}");
+    let text = std::fs::read_to_string(&export).unwrap();
+    assert!(serde_json::from_str::<serde_json::Value>(&text).is_ok());
+}

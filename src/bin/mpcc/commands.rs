@@ -3,7 +3,7 @@
 use crate::args::{Backend, Disc};
 use crate::output::{output_dir, write, CliError, Progress};
 use mpcc::config::RunConfig;
-use mpcc::error::{ConfigError, OutOfRange};
+use mpcc::error::ConfigError;
 use mpcc::golden::{StateColumns, Trajectory};
 use mpcc::reference::{golden_header, ReproduceOptions, PAPER_STEP_TIME, TABLE_III};
 use mpcc::simulation::RunStatus;
@@ -69,20 +69,25 @@ pub(crate) fn reproduce(
         let t = Trajectory::from_log(&run.log, golden_header(row, &opts), StateColumns::XyTable);
         write(&dir.join(file_name(row.q_c, row.q_theta)), &t.to_csv())?;
     }
-    println!(
+    outln!(
         "Table III: paper vs mpcc on the reference contour (spec/table3.md); N = 50, v_max = {} mm/sample, {}, {}, {}",
         opts.v_max,
         opts.discretisation,
         format!("{:?}", opts.backend).to_lowercase(),
         if opts.contraction { "contraction (20) on" } else { "no contraction" }
     );
-    println!(
+    outln!(
         "{:>6} {:>6} | {:>12} {:>12} | {:>10} {:>10} | status",
-        "q_c", "q_θ", "max ε^c paper", "mpcc (mm)", "T paper", "mpcc (s)"
+        "q_c",
+        "q_θ",
+        "max ε^c paper",
+        "mpcc (mm)",
+        "T paper",
+        "mpcc (s)"
     );
     for (row, run) in TABLE_III.iter().zip(&runs) {
         let t = run.summary.traversal_time.map_or("—".to_string(), |t| format!("{t:.3}"));
-        println!(
+        outln!(
             "{:>6} {:>6} | {:>12} {:>12.4} | {:>10} {:>10} | {}",
             row.q_c,
             row.q_theta,
@@ -95,11 +100,11 @@ pub(crate) fn reproduce(
     }
     let ratio_paper = TABLE_III[0].max_contour_error / TABLE_III[1].max_contour_error;
     let ratio_ours = runs[0].summary.max_contour_error / runs[1].summary.max_contour_error;
-    println!("error ratio (10,10)/(1000,0.1): paper {ratio_paper:.0}x, mpcc {ratio_ours:.1}x");
+    outln!("error ratio (10,10)/(1000,0.1): paper {ratio_paper:.0}x, mpcc {ratio_ours:.1}x");
     if !quiet {
         for (row, run) in TABLE_III.iter().zip(&runs) {
             let s = &run.summary;
-            println!(
+            outln!(
                 "({}, {}): per-step linearise+solve median {:.2} ms, max {:.2} ms (paper {:.0} ms: {:.0}x); {} steps, {}; QP failures {}; Procedure 1: {} iterations, converged {}",
                 row.q_c,
                 row.q_theta,
@@ -114,7 +119,7 @@ pub(crate) fn reproduce(
                 run.procedure1.converged
             );
         }
-        println!(
+        outln!(
             "trajectories written to {}; pictures: {}",
             dir.display(),
             pictures.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
@@ -123,162 +128,13 @@ pub(crate) fn reproduce(
     Ok(runs.iter().all(|r| r.status == RunStatus::Completed))
 }
 
-fn read_config(config: Option<&PathBuf>) -> Result<RunConfig, ConfigError> {
+pub(crate) fn read_config(config: Option<&PathBuf>) -> Result<RunConfig, ConfigError> {
     match config {
         Some(p) => RunConfig::read(p),
         None => RunConfig::from_toml(
             include_str!("../../../configs/table3_qc10_qt10.toml"),
             "configs/table3_qc10_qt10.toml",
         ),
-    }
-}
-
-pub(crate) fn audit(config: Option<PathBuf>, json: bool, simulate: bool, quiet: bool) -> Result<bool, CliError> {
-    let cfg = read_config(config.as_ref())?;
-    let contraction = cfg.controller.contraction.clone().ok_or_else(|| {
-        OutOfRange::new("controller.contraction", "missing", "a [controller.contraction] section: nothing to audit")
-    })?;
-    let path = cfg.path.build()?;
-    let model = cfg.controller_model().map_err(ConfigError::from)?;
-    let mut report =
-        mpcc::stability::audit_controller(&model, path.as_ref(), &cfg.controller).map_err(ConfigError::from)?;
-    if simulate {
-        let name = config.as_ref().map_or("configs/table3_qc10_qt10.toml".to_string(), |p| p.display().to_string());
-        let mut progress = Progress::new(None, &name, quiet || json);
-        let run = cfg.closed_loop(path.as_ref())?.run_observed(&mut |step| progress.update(step));
-        progress.finish();
-        report = report.with_run(&run, &model, path.as_ref());
-    }
-    let (t, g, pass) = (&report.theorem1, report.assumption4.g, report.pass);
-    if json {
-        let mut v = serde_json::to_value(&report).map_err(|e| CliError::Run(e.to_string()))?;
-        v["config"] = serde_json::json!(config.as_ref().map(|p| p.display().to_string()));
-        println!("{}", serde_json::to_string_pretty(&v).map_err(|e| CliError::Run(e.to_string()))?);
-        return Ok(pass);
-    }
-    let verdict = |p: bool| if p { "PASS" } else { "FAIL" };
-    if quiet {
-        println!("verdict: {}", report.verdict);
-        return Ok(pass);
-    }
-    println!(
-        "audit of {} (N = {}, v_max = {} mm/sample, σmax(P) = {:e}, p = {}, α = {}, α̃ = {})",
-        config.as_ref().map_or("configs/table3_qc10_qt10.toml (built in)".to_string(), |p| p.display().to_string()),
-        cfg.controller.horizon,
-        cfg.controller.v_max,
-        report.sigma_max,
-        contraction.p,
-        contraction.alpha,
-        contraction.alpha_tilde
-    );
-    println!("{:<34} {:<28} {:>12} {:>12} {:>12}  verdict", "item", "condition", "value", "bound", "margin");
-    println!(
-        "{:<34} {:<28} {:>12.3e} {:>12.1e} {:>12}  {}",
-        "Assumption 1",
-        "xi_d(0) is an equilibrium",
-        report.assumption1.equilibrium_residual,
-        1e-9,
-        "",
-        verdict(report.assumption1.pass)
-    );
-    print_assumption3(&report.assumption3);
-    println!(
-        "{:<34} {:<28} {:>12.5} {:>12} {:>12}  {} (1/mm, certified upper bound)",
-        "Assumption 4",
-        "G >= max |1/2 d2 xi_d|",
-        g,
-        "",
-        "",
-        verdict(report.assumption4.pass)
-    );
-    println!("{:<34} {:<28} {:>12.5e} {:>12} {:>12}", "Lemma 1", "lambda1", t.lemma1.lambda1, "", "");
-    println!("{:<34} {:<28} {:>12.5e} {:>12} {:>12}", "Lemma 1", "lambda2", t.lemma1.lambda2, "", "");
-    let conditions = [
-        (&t.condition1, ""),
-        (&t.condition2, ""),
-        (&t.remark3, ""),
-        (&t.condition1_as_printed, " (errata E4: not used)"),
-    ];
-    for (c, note) in conditions {
-        println!(
-            "{:<34} {:<28} {:>12.6} {:>12.6} {:>12.3e}  {}{note}",
-            c.name,
-            c.statement,
-            c.value,
-            c.bound,
-            c.margin,
-            verdict(c.pass)
-        );
-    }
-    println!(
-        "admissible: alpha < {:.6}, alpha_tilde > {:.6}; from (32): p > {:.4} for alpha = {}",
-        t.alpha_max, t.alpha_tilde_min, t.p_min_for_alpha, contraction.alpha
-    );
-    match &report.path_fit {
-        Some(f) => println!(
-            "path: arc-length spline, {} knots, max | |dP/dθ| − 1 | = {:.2e}{} ({} arc-length inversions, max residual \
-             {:.1e} mm); Theorem 1's v is path speed only as far as θ is arc length",
-            f.knots,
-            f.speed_error,
-            if f.within_tolerance { ", within its tolerance" } else { ", NOT within its tolerance" },
-            f.inversions,
-            f.max_inversion_residual
-        ),
-        None => println!("path: lines and arcs, exactly arc-length parameterised"),
-    }
-    println!("verdict: {}", report.verdict);
-    Ok(pass)
-}
-
-/// The audit's Assumption 3 rows: the necessary condition, the start state, the run.
-fn print_assumption3(a3: &mpcc::stability::Assumption3Report) {
-    let verdict = |p: bool| if p { "PASS" } else { "FAIL" };
-    let n = &a3.necessary;
-    println!(
-        "{:<34} {:<28} {:>12.6} {:>12.6} {:>12.3e}  {} (drop of V over block 0 from rest: demanded by (19) vs p min(N v_max, |θs|))",
-        "Assumption 3, necessary",
-        "drop demanded <= available",
-        n.drop_demanded,
-        n.drop_available,
-        n.margin,
-        verdict(n.pass)
-    );
-    match &a3.at_start {
-        Some(s) => println!(
-            "{:<34} {:<28} {:>12.6} {:>12.6} {:>12.3e}  {} (least V at k = N under (10), SOCP {:?}, {} linearisations; V_0 = {:.6})",
-            "Assumption 3, start state",
-            "least V_N <= rhs of (19)",
-            s.least_v,
-            s.demanded,
-            s.margin,
-            verdict(s.pass),
-            s.status,
-            s.linearisations,
-            s.v_start
-        ),
-        None => println!("{:<34} {:<28}  not checked", "Assumption 3, start state", ""),
-    }
-    match &a3.along_run {
-        Some(r) => {
-            println!(
-                "{:<34} {:<28} {:>12} {:>12} {:>12.3e}  {} ({} block ends checked, (19) violated at {}, QCQP infeasible on {} steps in blocks {:?}, failed on {}; run {})",
-                "Assumption 3, closed loop",
-                "(19) at every block end",
-                r.violated.len(),
-                0,
-                r.min_margin,
-                verdict(r.pass),
-                r.blocks.len(),
-                if r.violated.is_empty() { "none".to_string() } else { format!("l = {:?}", r.violated) },
-                r.infeasible_steps,
-                r.infeasible_blocks,
-                r.failed_steps,
-                r.run_status
-            );
-        }
-        None => {
-            println!("{:<34} {:<28}  not checked (--simulate runs the closed loop)", "Assumption 3, closed loop", "")
-        }
     }
 }
 
@@ -293,14 +149,14 @@ pub(crate) fn bench(no_horizons: bool, repeats: usize, json: bool) -> Result<boo
     let horizons = if no_horizons { Vec::new() } else { mpcc::bench::horizons(repeats)? };
     if json {
         let doc = serde_json::json!({ "build": build, "repeats": repeats.max(1), "rows": rows, "horizons": horizons });
-        println!("{}", serde_json::to_string_pretty(&doc).map_err(|e| CliError::Run(e.to_string()))?);
+        outln!("{}", serde_json::to_string_pretty(&doc).map_err(|e| CliError::Run(e.to_string()))?);
         return Ok(true);
     }
-    println!(
+    outln!(
         "per-step time = linearise (11)-(12) + solve (14) and, where needed, (20), wall clock, release build, one thread; median over {} runs each; Riccati iterations built for: {build}",
         repeats.max(1),
     );
-    println!(
+    outln!(
         "{:>12} {:>9} {:>6} {:>9} {:>14} {:>8} {:>8} {:>7} {:>6} {:>9} {:>9} {:>8} {:>7}",
         "setting",
         "backend",
@@ -317,7 +173,7 @@ pub(crate) fn bench(no_horizons: bool, repeats: usize, json: bool) -> Result<boo
         "run s"
     );
     for r in &rows {
-        println!(
+        outln!(
             "{:>12} {:>9} {:>6} {:>9.3} {:>14} {:>8.3} {:>8.3} {:>7.2} {:>6.2} {:>9} {:>9.3} {:>7.1}x {:>7.2}",
             r.setting,
             r.backend,
@@ -338,22 +194,25 @@ pub(crate) fn bench(no_horizons: bool, repeats: usize, json: bool) -> Result<boo
             r.run_s
         );
     }
-    println!("ratio: median over the Riccati backend's on the same setting; (n C): QCQPs handed to Clarabel");
+    outln!("ratio: median over the Riccati backend's on the same setting; (n C): QCQPs handed to Clarabel");
     let both: f64 = rows.iter().filter(|r| r.backend == "riccati" && r.setting != "binding").map(|r| r.run_s).sum();
-    println!(
-        "both Table III closed loops with the Riccati backend: {both:.2} s wall (including logging and projection)"
-    );
+    outln!("both Table III closed loops with the Riccati backend: {both:.2} s wall (including logging and projection)");
     if !no_horizons {
-        println!(
+        outln!(
             "horizon sweep, (10, 10), Riccati backend, no contraction, horizons interleaved in each of {} runs:",
             repeats.max(1)
         );
-        println!(
+        outln!(
             "{:>6} {:>10} {:>16} {:>10} {:>14} {:>16}",
-            "N", "median ms", "run medians ms", "max ms", "t(N)/t(50)", "IPM its mean/max"
+            "N",
+            "median ms",
+            "run medians ms",
+            "max ms",
+            "t(N)/t(50)",
+            "IPM its mean/max"
         );
         for h in &horizons {
-            println!(
+            outln!(
                 "{:>6} {:>10.3} {:>16} {:>10.3} {:>14.2} {:>16}",
                 h.horizon,
                 h.median_ms,
@@ -393,7 +252,7 @@ pub(crate) fn simulate_cmd(config: PathBuf, out: PathBuf, quiet: bool) -> Result
         pictures.push(f);
     }
     let s = &run.summary;
-    println!(
+    outln!(
         "{}: {}; traversal {} s, max contouring error {:.4} mm, {} steps, {} QP failures, {}, {}",
         config.display(),
         run.status,
@@ -405,7 +264,7 @@ pub(crate) fn simulate_cmd(config: PathBuf, out: PathBuf, quiet: bool) -> Result
         s.path_lost_at.map_or("path kept".into(), |k| format!("path lost at step {k}"))
     );
     if !quiet {
-        println!(
+        outln!(
             "trajectory written to {}; pictures: {}",
             file.display(),
             pictures.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
@@ -420,7 +279,7 @@ pub(crate) fn export_qp(config: PathBuf, step: usize, out: PathBuf) -> Result<bo
     let export = mpcc::export::qp_at_step(cfg.closed_loop(path.as_ref())?, step)?;
     let v = mpcc::export::to_json(&export, &config.display().to_string());
     write(&out, &serde_json::to_string(&v).map_err(|e| CliError::Run(e.to_string()))?)?;
-    println!(
+    outln!(
         "QP of step {step} ({} variables, {} constraint rows, status {}) written to {}",
         export.qp.q.len(),
         export.qp.b.len(),
@@ -441,15 +300,21 @@ pub(crate) fn sweep(grid: mpcc::study::SweepGrid, out: PathBuf, quiet: bool) -> 
         if let Some(b) = &bar {
             b.set_position(done as u64);
         } else if !quiet {
-            eprintln!("sweep: run {done}/{total} done");
+            errln!("sweep: run {done}/{total} done");
         }
     })?;
     if let Some(b) = &bar {
         b.finish();
     }
-    println!(
+    outln!(
         "{:>8} {:>8} {:>6} {:>10} {:>12} {:>10} {:>16}",
-        "q_c", "q_θ", "v_max", "T (s)", "max ε^c mm", "lost at", "QCQP s/f/inf"
+        "q_c",
+        "q_θ",
+        "v_max",
+        "T (s)",
+        "max ε^c mm",
+        "lost at",
+        "QCQP s/f/inf"
     );
     let mut pareto = Vec::new();
     for p in &points {
@@ -468,7 +333,7 @@ pub(crate) fn sweep(grid: mpcc::study::SweepGrid, out: PathBuf, quiet: bool) -> 
         let lost = s.path_lost_at.map_or(String::new(), |k| k.to_string());
         let qcqp = format!("{}/{}/{}", s.qcqp_solves, s.qcqp_failures, s.qcqp_infeasible);
         let show = mpcc::error::show;
-        println!(
+        outln!(
             "{:>8} {:>8} {:>6} {tshow:>10} {:>12.4} {lost:>10} {qcqp:>16}",
             show(p.q_c),
             show(p.q_theta),
@@ -479,17 +344,17 @@ pub(crate) fn sweep(grid: mpcc::study::SweepGrid, out: PathBuf, quiet: bool) -> 
     let file = out.join("sweep.csv");
     write(&file, &mpcc::study::sweep_csv(&points))?;
     if pareto.is_empty() {
-        println!("no run completed: {} written, no Pareto picture", file.display());
+        outln!("no run completed: {} written, no Pareto picture", file.display());
         return Ok(false);
     }
     let svg = out.join("pareto.svg");
     mpcc::plot::pareto(&svg, &pareto)?;
-    println!("written to {} and {}", file.display(), svg.display());
+    outln!("written to {} and {}", file.display(), svg.display());
     Ok(true)
 }
 
 pub(crate) fn robustness() -> Result<bool, CliError> {
     let rows = mpcc::study::robustness();
-    print!("{}", mpcc::study::robustness_markdown(&rows));
+    out!("{}", mpcc::study::robustness_markdown(&rows));
     Ok(rows.iter().all(|r| r.runs.len() == TABLE_III.len() && r.runs.iter().all(|x| x.status == RunStatus::Completed)))
 }

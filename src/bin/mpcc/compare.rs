@@ -68,19 +68,19 @@ pub(crate) fn compare_cmd(args: CompareArgs) -> Result<bool, CliError> {
             "metrics": metrics,
             "physics": physics,
         });
-        println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
+        outln!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
         return Ok(ok);
     }
     if !args.quiet {
-        print_comparison(&c, &metrics, [&ta.ignored, &tb.ignored]);
+        print_comparison(&c, &metrics, [&ta.ignored, &tb.ignored])?;
         if !physics.is_empty() {
-            println!("physics of b (--metrics):");
+            outln!("physics of b (--metrics):");
             for p in &physics {
-                println!("  {:<16} {:<22} {}  {}", p.check, p.column, if p.pass { "pass" } else { "FAIL" }, p.detail);
+                outln!("  {:<16} {:<22} {}  {}", p.check, p.column, if p.pass { "pass" } else { "FAIL" }, p.detail);
             }
         }
     }
-    println!("{verdict}");
+    outln!("{verdict}");
     Ok(ok)
 }
 
@@ -97,31 +97,35 @@ fn metrics_path(args: &CompareArgs, a: &Trajectory) -> Result<Option<Box<dyn mpc
     Ok(None)
 }
 
-fn print_comparison(c: &mpcc::golden::Comparison, metrics: &[mpcc::golden::MetricDiff], ignored: [&Vec<String>; 2]) {
-    println!("rows: {}", c.rows_message());
+fn print_comparison(
+    c: &mpcc::golden::Comparison,
+    metrics: &[mpcc::golden::MetricDiff],
+    ignored: [&Vec<String>; 2],
+) -> Result<(), CliError> {
+    outln!("rows: {}", c.rows_message());
     if c.has_gaps() {
-        println!("rows missing: {}", c.gaps_message());
+        outln!("rows missing: {}", c.gaps_message());
     }
     for (name, cols) in [("a", &c.only_in.0), ("b", &c.only_in.1)] {
         if !cols.is_empty() {
-            println!("columns only in {name} (not compared): {}", cols.join(", "));
+            outln!("columns only in {name} (not compared): {}", cols.join(", "));
         }
     }
     for (name, cols) in [("a", ignored[0]), ("b", ignored[1])] {
         if !cols.is_empty() {
-            println!("columns of {name} outside the format (ignored): {}", cols.join(", "));
+            outln!("columns of {name} outside the format (ignored): {}", cols.join(", "));
         }
     }
-    println!("{:>8} {:>14} {:>8} {:>10} {:>12}", "column", "max |a-b|", "at k", "tol", "first k >tol");
+    outln!("{:>8} {:>14} {:>8} {:>10} {:>12}", "column", "max |a-b|", "at k", "tol", "first k >tol");
     for d in &c.columns {
         let f = d.first_divergence.map_or("-".to_string(), |k| k.to_string());
-        println!("{:>8} {:>14.3e} {:>8} {:>10.1e} {:>12}", d.column, d.max_abs, d.at_k, d.tol, f);
+        outln!("{:>8} {:>14.3e} {:>8} {:>10.1e} {:>12}", d.column, d.max_abs, d.at_k, d.tol, f);
     }
     for t in c.text.iter().take(5) {
-        println!("k = {}: {} `{}` vs `{}`", t.k, t.column, t.a, t.b);
+        outln!("k = {}: {} `{}` vs `{}`", t.k, t.column, t.a, t.b);
     }
     if c.text.len() > 5 {
-        println!("… {} rows with status or contraction differences in all", c.text.len());
+        outln!("… {} rows with status or contraction differences in all", c.text.len());
     }
     let num = |v: Option<f64>| match v {
         Some(v) if v.fract() == 0.0 && v.abs() < 1e15 => format!("{}", v as i64),
@@ -129,15 +133,15 @@ fn print_comparison(c: &mpcc::golden::Comparison, metrics: &[mpcc::golden::Metri
         None => "-".to_string(),
     };
     let sci = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2e}"));
-    println!("summary metrics:");
-    println!("{:>22} {:>14} {:>14} {:>10} {:>10}  rule of --metrics", "metric", "a", "b", "|a-b|", "rel");
+    outln!("summary metrics:");
+    outln!("{:>22} {:>14} {:>14} {:>10} {:>10}  rule of --metrics", "metric", "a", "b", "|a-b|", "rel");
     for m in metrics {
         let verdict = match m.pass {
             Some(true) => " pass",
             Some(false) => " FAIL",
             None => "",
         };
-        println!(
+        outln!(
             "{:>22} {:>14} {:>14} {:>10} {:>10}  {}{verdict}",
             m.metric,
             num(m.a),
@@ -147,4 +151,5 @@ fn print_comparison(c: &mpcc::golden::Comparison, metrics: &[mpcc::golden::Metri
             m.rule.as_deref().unwrap_or("(reported)")
         );
     }
+    Ok(())
 }

@@ -16,13 +16,13 @@ pub(crate) fn run(action: ConformanceAction, quiet: bool) -> Result<bool, CliErr
         ConformanceAction::Write { dir } => {
             let v = vectors()?;
             write(&dir, &v)?;
-            println!("{} vectors written to {}", v.len(), dir.display());
+            outln!("{} vectors written to {}", v.len(), dir.display());
             Ok(true)
         }
         ConformanceAction::Answers { dir } => {
             let v = vectors()?;
             write_answers(&dir, &v)?;
-            println!("mpcc's answers to {} vectors written to {}", v.len(), dir.display());
+            outln!("mpcc's answers to {} vectors written to {}", v.len(), dir.display());
             Ok(true)
         }
         ConformanceAction::Check { dir, vectors: from, allow_extra, json } => {
@@ -37,16 +37,16 @@ pub(crate) fn run(action: ConformanceAction, quiet: bool) -> Result<bool, CliErr
                     "unanswered": unanswered, "unrecognised": found.unrecognised,
                     "allow_extra": allow_extra, "vectors": results,
                 });
-                println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
+                outln!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
                 return Ok(ok);
             }
             for r in results {
                 if quiet && r.pass {
                     continue;
                 }
-                println!("{} {} ({})", if r.pass { "pass" } else { "FAIL" }, r.name, r.equation);
+                outln!("{} {} ({})", if r.pass { "pass" } else { "FAIL" }, r.name, r.equation);
                 if !r.unexpected.is_empty() {
-                    println!("    keys no output of this vector has: {}", r.unexpected.join(", "));
+                    outln!("    keys no output of this vector has: {}", r.unexpected.join(", "));
                 }
                 for o in r.outputs.iter().filter(|o| !quiet || !o.pass) {
                     let verdict = if o.pass { "ok  " } else { "MISS" };
@@ -57,21 +57,21 @@ pub(crate) fn run(action: ConformanceAction, quiet: bool) -> Result<bool, CliErr
                             o.output, o.at, o.worst_miss, o.allowed
                         ),
                     };
-                    println!("    {verdict} {what}");
+                    outln!("    {verdict} {what}");
                 }
             }
             if !unanswered.is_empty() && !quiet {
-                println!("not answered ({}): {}", unanswered.len(), unanswered.join(", "));
+                outln!("not answered ({}): {}", unanswered.len(), unanswered.join(", "));
             }
             if !found.unrecognised.is_empty() {
-                println!(
+                outln!(
                     "files that answer no vector ({}{}): {}",
                     found.unrecognised.len(),
                     if allow_extra { ", allowed" } else { "" },
                     found.unrecognised.join(", ")
                 );
             }
-            println!(
+            outln!(
                 "{}: {} answered, {} passed, {} failed, {} not answered, {} unrecognised files",
                 if ok { "PASS" } else { "FAIL" },
                 results.len(),

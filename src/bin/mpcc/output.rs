@@ -19,6 +19,30 @@ pub(crate) enum CliError {
     Step(#[from] mpcc::export::StepBeyondRun),
     #[error("{0}")]
     Run(String),
+    /// Writing the command's output failed (a full device, a closed descriptor); a closed pipe
+    /// is told apart by [`CliError::is_broken_pipe`].
+    #[error("cannot write the output: {0}")]
+    Output(#[source] std::io::Error),
+}
+
+impl CliError {
+    /// Whether stdout's reader went away (`mpcc … | head`): the command ends quietly.
+    pub(crate) fn is_broken_pipe(&self) -> bool {
+        matches!(self, CliError::Output(e) if e.kind() == std::io::ErrorKind::BrokenPipe)
+    }
+}
+
+/// Writes to stdout; an error is the command's.
+pub(crate) fn out(args: std::fmt::Arguments<'_>) -> Result<(), CliError> {
+    use std::io::Write;
+    let mut o = std::io::stdout().lock();
+    o.write_fmt(args).and_then(|()| o.flush()).map_err(CliError::Output)
+}
+
+/// Writes to stderr, ignoring a failure (stderr is where failures would be told).
+pub(crate) fn err(args: std::fmt::Arguments<'_>) {
+    use std::io::Write;
+    let _ = std::io::stderr().lock().write_fmt(args);
 }
 
 /// Writes `text` to `file` atomically (a failure leaves any earlier file as it was).
@@ -65,7 +89,7 @@ impl Progress {
         } else if !self.quiet {
             while fraction * 4.0 >= (self.quarter + 1) as f64 && self.quarter < 4 {
                 self.quarter += 1;
-                eprintln!("{}: {}% of the path at k = {k}", self.label, self.quarter * 25);
+                errln!("{}: {}% of the path at k = {k}", self.label, self.quarter * 25);
             }
         }
     }
