@@ -180,6 +180,25 @@ impl PathConfig {
     }
 }
 
+/// The first key or array element of `input` that `read` (the configuration written back) does
+/// not have: (its field path, what is extra).
+fn unread(input: &toml::Value, read: &toml::Value, at: &str) -> Option<(String, String)> {
+    let name = |k: &str| if at.is_empty() { k.to_string() } else { format!("{at}.{k}") };
+    match (input, read) {
+        (toml::Value::Table(i), toml::Value::Table(r)) => i.iter().find_map(|(k, v)| match r.get(k) {
+            Some(rv) => unread(v, rv, &name(k)),
+            None => Some((name(k), "a key that nothing reads".to_string())),
+        }),
+        (toml::Value::Array(i), toml::Value::Array(r)) if i.len() > r.len() => {
+            Some((at.to_string(), format!("{} entries, of which {} are read", i.len(), r.len())))
+        }
+        (toml::Value::Array(i), toml::Value::Array(r)) => {
+            i.iter().zip(r).enumerate().find_map(|(j, (iv, rv))| unread(iv, rv, &format!("{at}[{j}]")))
+        }
+        _ => None,
+    }
+}
+
 /// A linear model (1) of one's own instead of the XY table (spec/config.md, `[model]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -257,8 +276,29 @@ impl RunConfig {
     pub fn from_toml(text: &str, file: &str) -> Result<Self, ConfigError> {
         let c: RunConfig =
             toml::from_str(text).map_err(|e| FormatError::new(file, e.to_string().trim().replace('\n', " ")))?;
+        c.check_everything_was_read(text, file)?;
         c.validate()?;
         Ok(c)
+    }
+
+    /// serde drops what it does not read in some shapes (a third element of a pair, a key beside
+    /// a unit variant's `kind`), so the configuration is written back and every key and array of
+    /// the input must be in it, with the same length; and `discretisation` is refused beside
+    /// `[model]`, which it would not affect.
+    fn check_everything_was_read(&self, text: &str, file: &str) -> Result<(), ConfigError> {
+        let input: toml::Table = text.parse().map_err(|e: toml::de::Error| FormatError::new(file, e.to_string()))?;
+        if self.model.is_some() && input.contains_key("discretisation") {
+            return Err(crate::error::OutOfRange::new(
+                "discretisation",
+                "given with [model]",
+                "absent: a [model] is already discrete (its A, B and ts), so the setting would be ignored",
+            )
+            .into());
+        }
+        let read = toml::Table::try_from(self).map_err(|e| FormatError::new(file, e.to_string()))?;
+        unread(&toml::Value::Table(input), &toml::Value::Table(read), "").map_or(Ok(()), |(field, what)| {
+            Err(crate::error::OutOfRange::new(field, what, "not in the format (spec/config.md)").into())
+        })
     }
 
     /// Every rule of spec/robustness.md's input validation that the configuration alone decides:

@@ -345,3 +345,57 @@ fn every_subcommand_survives_a_full_or_closed_stdout_and_stderr() {
     let text = std::fs::read_to_string(&export).unwrap();
     assert!(serde_json::from_str::<serde_json::Value>(&text).is_ok());
 }
+
+#[test]
+fn what_serde_would_drop_from_a_configuration_is_refused_naming_it() {
+    use mpcc::config::RunConfig;
+    let own = read("configs/own_model.toml");
+    let table = read("configs/table3_qc10_qt10.toml");
+    let err = |text: String| RunConfig::from_toml(&text, "c.toml").unwrap_err().to_string();
+    // each used to be accepted, the extra part silently dropped
+    let e = err(own.replace("position = [0, 1]", "position = [0, 1, 99]"));
+    assert!(e.contains("`model.position` = 3 entries, of which 2 are read"), "{e}");
+    let boxed = table.replace("v_max = 0.225", "v_max = 0.225\nstate_box = [[-1e3, -1e3, -1e6, -1e6, -1e6, -1e6, -1e6, -1e6], [1e3, 1e3, 1e6, 1e6, 1e6, 1e6, 1e6, 1e6], [\"junk\"]]");
+    let e = err(boxed);
+    assert!(e.contains("`controller.state_box` = 3 entries, of which 2 are read"), "{e}");
+    let e = err(table.replace("kind = \"reference\"", "kind = \"reference\"\nstart = [0.0, 0.0]"));
+    assert!(e.contains("`path.start` = a key that nothing reads"), "{e}");
+    let e = err(format!("discretisation = \"euler\"\n{own}"));
+    assert!(e.contains("`discretisation` = given with [model]"), "{e}");
+    // and every shipped configuration still reads
+    for f in std::fs::read_dir(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs")).unwrap() {
+        let p = f.unwrap().path();
+        if p.extension().is_some_and(|e| e == "toml") {
+            RunConfig::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        }
+    }
+}
+
+#[test]
+fn no_command_overwrites_a_file_it_was_not_asked_to_or_runs_unbounded() {
+    // export-qp --out naming its own configuration replaced the TOML with JSON
+    let d = temp_dir("hostile-overwrite");
+    let cfg = d.join("line.toml");
+    std::fs::write(&cfg, read("configs/line.toml")).unwrap();
+    let c = cfg.display().to_string();
+    let dotted = d.join(".").join("line.toml").display().to_string();
+    for out in [&c, &dotted] {
+        let e = error_of(&["export-qp", "--config", &c, "--step", "1", "--out", out]);
+        assert!(e.contains("`--out`") && e.contains("another file than the input"), "{e}");
+    }
+    assert_eq!(std::fs::read_to_string(&cfg).unwrap(), read("configs/line.toml"));
+    // --bless outside a checkout: refused, nothing written (it wrote into the build tree)
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mpcc"))
+        .args(["reproduce", "--bless"])
+        .current_dir(&d)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("`--bless`") && err.contains("inside an mpcc checkout"), "{err}");
+    // bench's count has a range: 0 and 10⁹ ran silently
+    for (r, shown) in [("0", "0"), ("1000000000", "1e9")] {
+        let e = error_of(&["bench", "--repeats", r]);
+        assert!(e.contains(&format!("`--repeats` = {shown}")) && e.contains("1..=100"), "{e}");
+    }
+}

@@ -170,3 +170,15 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn the_model_sizes_are_those_of_the_limits() {
+    use mpcc::limits::{MAX_INPUTS, MAX_STATES};
+    let at = |n: usize, nu: usize| LinearModel::new(Matrix::identity(n, n), Matrix::zeros(n, nu), [0, 1]);
+    assert!(at(MAX_STATES, 2).is_ok() && at(4, MAX_INPUTS).is_ok());
+    // n = 201 ran silently for 30 s; n_u = 51 ran
+    let e = at(MAX_STATES + 1, 2).unwrap_err().to_string();
+    assert!(e.contains("`model.a` = 201 states") && e.contains("at most 200"), "{e}");
+    let e = at(4, MAX_INPUTS + 1).unwrap_err().to_string();
+    assert!(e.contains("`model.b` = 51 inputs") && e.contains("at most 50"), "{e}");
+}

@@ -55,6 +55,21 @@ impl LinearModel {
                 expected: "n rows, ≥ 1 column",
             });
         }
+        use crate::limits::{MAX_INPUTS, MAX_STATES};
+        if n > MAX_STATES {
+            return Err(ModelError::Parameter(OutOfRange::new(
+                "model.a",
+                format!("{n} states"),
+                format!("at most {MAX_STATES} states (crate::limits::MAX_STATES)"),
+            )));
+        }
+        if b.ncols() > MAX_INPUTS {
+            return Err(ModelError::Parameter(OutOfRange::new(
+                "model.b",
+                format!("{} inputs", b.ncols()),
+                format!("at most {MAX_INPUTS} inputs (crate::limits::MAX_INPUTS)"),
+            )));
+        }
         for (name, m) in [("A", &a), ("B", &b)] {
             if let Some((i, v)) = m.iter().enumerate().find(|(_, v)| !v.is_finite()) {
                 return Err(ModelError::NonFinite { matrix: name, row: i % m.nrows(), col: i / m.nrows(), value: *v });

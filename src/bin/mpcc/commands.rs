@@ -3,11 +3,30 @@
 use crate::args::{Backend, Disc};
 use crate::output::{output_dir, write, CliError, Progress};
 use mpcc::config::RunConfig;
-use mpcc::error::ConfigError;
+use mpcc::error::{ConfigError, OutOfRange};
 use mpcc::golden::{StateColumns, Trajectory};
 use mpcc::reference::{golden_header, ReproduceOptions, PAPER_STEP_TIME, TABLE_III};
 use mpcc::simulation::RunStatus;
 use std::path::PathBuf;
+
+/// `golden/` of the mpcc checkout that the working directory is in: the nearest folder at or
+/// above it whose Cargo.toml is the `mpcc` package's and which has `golden/` (not the tree the
+/// binary was built in, which an installed binary may not even have).
+fn checkout_golden() -> Result<PathBuf, CliError> {
+    let cwd = std::env::current_dir().map_err(|e| CliError::Run(format!("--bless: the working directory: {e}")))?;
+    for dir in cwd.ancestors() {
+        let manifest = std::fs::read_to_string(dir.join("Cargo.toml")).unwrap_or_default();
+        if manifest.lines().any(|l| l.trim() == "name = \"mpcc\"") && dir.join("golden").is_dir() {
+            return Ok(dir.join("golden"));
+        }
+    }
+    Err(OutOfRange::new(
+        "--bless",
+        format!("run in {}", cwd.display()),
+        "inside an mpcc checkout (a folder at or above the working directory with the mpcc Cargo.toml and golden/)",
+    )
+    .into())
+}
 
 fn file_name(q_c: f64, q_theta: f64) -> String {
     format!("table3_qc{q_c}_qt{q_theta}.csv")
@@ -27,7 +46,7 @@ pub(crate) fn reproduce(
         discretisation: disc.into(),
         ..ReproduceOptions::default()
     };
-    let dir = if bless { PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("golden") } else { out.clone() };
+    let dir = if bless { checkout_golden()? } else { out.clone() };
     output_dir(&dir)?;
     output_dir(&out)?;
     let multi = indicatif::MultiProgress::new();
@@ -65,9 +84,15 @@ pub(crate) fn reproduce(
         &traces,
         1e-3,
     )?;
+    let mut written = Vec::new();
     for (row, run) in TABLE_III.iter().zip(&runs) {
         let t = Trajectory::from_log(&run.log, golden_header(row, &opts), StateColumns::XyTable);
-        write(&dir.join(file_name(row.q_c, row.q_theta)), &t.to_csv())?;
+        let file = dir.join(file_name(row.q_c, row.q_theta));
+        write(&file, &t.to_csv())?;
+        written.push(file.display().to_string());
+    }
+    if bless {
+        outln!("blessed: {}", written.join(", "));
     }
     outln!(
         "Table III: paper vs mpcc on the reference contour (spec/table3.md); N = 50, v_max = {} mm/sample, {}, {}, {}",
@@ -138,10 +163,35 @@ pub(crate) fn read_config(config: Option<&PathBuf>) -> Result<RunConfig, ConfigE
     }
 }
 
+/// An output path that names the input (`--out X.toml --config X.toml`) is refused before
+/// anything runs, also through another spelling of the same file.
+pub(crate) fn refuse_overwriting_input(out: &std::path::Path, input: &std::path::Path) -> Result<(), CliError> {
+    let same = match (std::fs::canonicalize(out), std::fs::canonicalize(input)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => out == input,
+    };
+    if same {
+        return Err(OutOfRange::new(
+            "--out",
+            out.display(),
+            format!("another file than the input {}", input.display()),
+        )
+        .into());
+    }
+    Ok(())
+}
+
 /// The binding reference run, built into the binary so that `mpcc bench` runs from any directory.
 const BINDING_CONFIG: &str = include_str!("../../../configs/contraction_binding.toml");
 
+/// Most `--repeats` of `mpcc bench`: each repeat runs every row (about 40 s), so 100 is over an
+/// hour.
+const MAX_REPEATS: usize = 100;
+
 pub(crate) fn bench(no_horizons: bool, repeats: usize, json: bool) -> Result<bool, CliError> {
+    if !(1..=MAX_REPEATS).contains(&repeats) {
+        return Err(OutOfRange::new("--repeats", repeats, format!("in 1..={MAX_REPEATS}")).into());
+    }
     let build = mpcc::bench::riccati_build();
     let mut rows = mpcc::bench::table_iii(repeats)?;
     let cfg = RunConfig::from_toml(BINDING_CONFIG, "configs/contraction_binding.toml")?;
@@ -274,6 +324,7 @@ pub(crate) fn simulate_cmd(config: PathBuf, out: PathBuf, quiet: bool) -> Result
 }
 
 pub(crate) fn export_qp(config: PathBuf, step: usize, out: PathBuf) -> Result<bool, CliError> {
+    refuse_overwriting_input(&out, &config)?;
     let cfg = RunConfig::read(&config)?;
     let path = cfg.path.build()?;
     let export = mpcc::export::qp_at_step(cfg.closed_loop(path.as_ref())?, step)?;
