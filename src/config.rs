@@ -172,12 +172,21 @@ impl PathConfig {
                 Box::new(QuinticSpline::through(&crate::path::sample_segments(segments, *spacing)?, *options)?)
             }
             PathConfig::SplineFile { file, options } => {
-                let text = std::fs::read_to_string(file).map_err(|e| FormatError::new(file.clone(), e.to_string()))?;
+                let text = crate::io::read_text(std::path::Path::new(file), crate::io::MAX_CONFIG_BYTES)?;
                 let (pts, lines) = read_waypoints_with_lines(&text, file)?;
                 Box::new(QuinticSpline::through(&pts, *options).map_err(|e| at_line(e, file, &lines))?)
             }
         })
     }
+}
+
+/// `line` cut to `limit` characters, with a note of how many there were.
+fn cut_line(line: &str, limit: usize) -> String {
+    let n = line.chars().count();
+    if n <= limit {
+        return line.to_string();
+    }
+    format!("{}… ({n} characters)", line.chars().take(limit).collect::<String>())
 }
 
 /// The first key or array element of `input` that `read` (the configuration written back) does
@@ -274,8 +283,12 @@ pub struct RunConfig {
 impl RunConfig {
     /// Parses TOML text; `file` names the source in errors (toml reports line and column).
     pub fn from_toml(text: &str, file: &str) -> Result<Self, ConfigError> {
-        let c: RunConfig =
-            toml::from_str(text).map_err(|e| FormatError::new(file, e.to_string().trim().replace('\n', " ")))?;
+        // toml echoes the offending line before the reason: each line is cut, so a long line
+        // cannot push the reason out of the message
+        let c: RunConfig = toml::from_str(text).map_err(|e| {
+            let lines: Vec<String> = e.to_string().trim().lines().map(|l| cut_line(l, 160)).collect();
+            FormatError::new(file, lines.join(" "))
+        })?;
         c.check_everything_was_read(text, file)?;
         c.validate()?;
         Ok(c)
@@ -331,7 +344,7 @@ impl RunConfig {
     /// Reads and parses a TOML file; a `spline_file` path is taken relative to its folder.
     pub fn read(path: &std::path::Path) -> Result<Self, ConfigError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| FormatError::new(name.clone(), e.to_string()))?;
+        let text = crate::io::read_text(path, crate::io::MAX_CONFIG_BYTES)?;
         let mut c = Self::from_toml(&text, &name)?;
         if let (PathConfig::SplineFile { file, .. }, Some(dir)) = (&mut c.path, path.parent()) {
             *file = dir.join(&*file).display().to_string();

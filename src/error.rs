@@ -66,7 +66,23 @@ fn compact(text: String) -> String {
 }
 
 /// At most `limit` characters, with the length said when cut.
+/// `text` with the characters a terminal does not show escaped (`\u{feff}`): control characters
+/// (NUL, ESC, …; a newline too, so that a message stays one line) and the invisible format
+/// characters (byte-order mark, zero-width spaces and joiners, direction marks), so that a name
+/// that looks right but is not shows the difference.
+pub fn escape_invisible(text: &str) -> String {
+    let invisible = |c: char| {
+        c.is_control()
+            || matches!(c, '\u{200b}'..='\u{200f}' | '\u{2028}'..='\u{202e}' | '\u{2060}'..='\u{2064}' | '\u{feff}')
+    };
+    if !text.chars().any(invisible) {
+        return text.to_string();
+    }
+    text.chars().map(|c| if invisible(c) { c.escape_unicode().to_string() } else { c.to_string() }).collect()
+}
+
 fn cut(text: String, limit: usize) -> String {
+    let text = escape_invisible(&text);
     let n = text.chars().count();
     if n <= limit {
         return text;

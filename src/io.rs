@@ -57,3 +57,25 @@ pub fn output_dir(dir: &Path) -> Result<(), FormatError> {
     }
     std::fs::create_dir_all(dir).map_err(|e| error(dir, e))
 }
+
+/// The largest configuration file read, bytes: a configuration is a few kB; 100 000 waypoints
+/// inline are ~5 MB.
+pub const MAX_CONFIG_BYTES: u64 = 64 << 20;
+
+/// The largest trajectory or vector file read, bytes: a golden CSV row is ~400 bytes, so 1 GiB
+/// holds ~2.5 million rows (45 minutes at 1 kHz).
+pub const MAX_DATA_BYTES: u64 = 1 << 30;
+
+/// Reads the UTF-8 text of `path`, at most `limit` bytes: a larger file (or an endless one,
+/// `/dev/zero`) is an error naming it and the limit, not an exhausted memory.
+pub fn read_text(path: &Path, limit: u64) -> Result<String, FormatError> {
+    use std::io::Read;
+    let name = path.display().to_string();
+    let file = std::fs::File::open(path).map_err(|e| FormatError::new(name.clone(), e.to_string()))?;
+    let mut bytes = Vec::new();
+    file.take(limit + 1).read_to_end(&mut bytes).map_err(|e| FormatError::new(name.clone(), e.to_string()))?;
+    if bytes.len() as u64 > limit {
+        return Err(FormatError::new(name, format!("larger than {limit} bytes, the most this file is read to")));
+    }
+    String::from_utf8(bytes).map_err(|e| FormatError::new(name, format!("not UTF-8 text: {e}")))
+}

@@ -399,3 +399,31 @@ fn no_command_overwrites_a_file_it_was_not_asked_to_or_runs_unbounded() {
         assert!(e.contains(&format!("`--repeats` = {shown}")) && e.contains("1..=100"), "{e}");
     }
 }
+
+#[test]
+fn messages_keep_their_reason_show_invisible_characters_and_reads_are_bounded() {
+    let d = temp_dir("hostile-messages-3");
+    // a 2 000-character line: the echo is cut, the reason stays
+    let long = format!("q_c = [{}]", vec!["1.0"; 400].join(", "));
+    let e = error_of(&["audit", "--config", &config_with(&d, "long.toml", "q_c = 10.0", &long)]);
+    assert!(e.contains("expected f64") && e.contains("(2011 characters)") && e.len() < 1200, "{e}");
+    // a byte-order mark inside a key, and a NUL: shown escaped, not as a name that looks right
+    let e = error_of(&["audit", "--config", &config_with(&d, "bom.toml", "q_c = 10.0", "q\u{feff}_c = 10.0")]);
+    assert!(e.contains("q\\u{feff}_c"), "{e}");
+    let e = error_of(&["audit", "--config", &config_with(&d, "nul.toml", "q_c = 10.0", "\"q\0_c\" = 10.0")]);
+    assert!(e.contains("q\\u{0}_c") && !e.contains('\0'), "{e}");
+    // an endless file is read to a bound, not to the end of memory (4.2 GB before)
+    let e = error_of(&["audit", "--config", "/dev/zero"]);
+    assert!(e.contains("/dev/zero: larger than 67108864 bytes"), "{e}");
+    // a negative tolerance is a range error, not clap's tip to write `-- -1`
+    let g = "golden/table3_qc10_qt10.csv";
+    let e = error_of(&["compare", g, g, "--tol", "-1"]);
+    assert!(e.contains("`--tol` = -1: must be finite and >= 0"), "{e}");
+    // [plant] ts = 0.01 names T_s and the largest these parameters allow
+    let e = error_of(&[
+        "audit",
+        "--config",
+        &config_with(&d, "ts.toml", "[controller]\n", "[plant]\nts = 0.01\n\n[controller]\n"),
+    ]);
+    assert!(e.contains("`plant.ts` = 0.01: must be at most 2.0957e-3 s"), "{e}");
+}

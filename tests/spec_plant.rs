@@ -263,7 +263,15 @@ fn table_ii_validates_and_an_overflowing_discretisation_is_rejected() {
     // matrix exponential's guard documents, even where exp would be finite (a damped mode)
     let p = PlantParams { b_m: 100.0, ..PlantParams::table_ii() };
     assert!(p.zoh().0.iter().all(|v| v.is_nan()));
-    assert_eq!(p.validate().unwrap_err().field, "plant");
+    let e = p.validate().unwrap_err();
+    // the message names T_s with the largest these parameters allow: 700 / ‖[A_c B_c]‖₁
+    assert_eq!(e.field, "plant.ts");
+    let (ac, _) = p.continuous();
+    let col_max = (0..8).map(|j| (0..8).map(|i| ac[(i, j)].abs()).sum::<f64>()).fold(0.0, f64::max);
+    assert!(e.allowed.contains(&format!("at most {:.4e} s", 700.0 / col_max)), "{e}");
+    // and at that T_s it is accepted
+    let ok = PlantParams { ts: 0.999 * 700.0 / col_max, ..p };
+    assert_eq!(ok.validate(), Ok(()));
 }
 
 #[test]

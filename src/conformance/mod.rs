@@ -263,7 +263,7 @@ pub fn write_answers(dir: &std::path::Path, vectors: &[TestVector]) -> Result<()
 
 fn read_json(file: &std::path::Path) -> Result<Value, FormatError> {
     let name = file.display().to_string();
-    let text = std::fs::read_to_string(file).map_err(|e| FormatError::new(name.clone(), e.to_string()))?;
+    let text = crate::io::read_text(file, crate::io::MAX_DATA_BYTES)?;
     serde_json::from_str(&text)
         .map_err(|e| FormatError::new(name, format!("line {}, column {}: {e}", e.line(), e.column())))
 }

@@ -161,8 +161,7 @@ impl Trajectory {
     /// Reads a golden CSV file.
     pub fn read(path: &std::path::Path) -> Result<Self, crate::error::FormatError> {
         let name = path.display().to_string();
-        let text =
-            std::fs::read_to_string(path).map_err(|e| crate::error::FormatError::new(name.clone(), e.to_string()))?;
+        let text = crate::io::read_text(path, crate::io::MAX_DATA_BYTES)?;
         Self::from_csv(&text, &name)
     }
 

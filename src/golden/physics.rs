@@ -42,7 +42,7 @@ pub const SCALE_FACTOR: f64 = 2.0;
 /// - time: t_k = t_0 + (k − k_0) T_s with a's sample period;
 /// - progress: v_k = θ_{k+1} − θ_k on consecutive rows (row k holds v_k applied over [k, k+1));
 /// - the final row: no input (u = 0, v = 0) and status `none`;
-/// - scales: each numeric column's max |·| within [`SCALE_FACTOR`] of a's (units);
+/// - scales: each numeric column's max |·| within 2× of a's (units; `SCALE_FACTOR`);
 /// - the contraction constraint on in both runs or in neither;
 /// - with the path: ε^c of (3) recomputed from b's x, y agrees with b's `ec_true` (its sign
 ///   included), and x, y lie within max |ε^c| of a plus 1 mm of the path.

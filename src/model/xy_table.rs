@@ -126,10 +126,28 @@ impl PlantParams {
                 Discretisation::Zoh => self.zoh(),
             };
             if !a.iter().chain(b.iter()).all(|v| v.is_finite()) {
+                // the ZOH's matrix exponential is bounded by ‖[A_c B_c] T_s‖∞ ≤ EXP_NORM_MAX:
+                // name T_s, with the largest that these parameters allow
+                let (ac, bc) = self.continuous();
+                let mut m = SMatrix::<f64, { NX + NU }, { NX + NU }>::zeros();
+                m.fixed_view_mut::<NX, NX>(0, 0).copy_from(&ac);
+                m.fixed_view_mut::<NX, NU>(0, NX).copy_from(&bc);
+                let norm = exp_norm(&m);
+                let ts_max = EXP_NORM_MAX / norm;
+                if method == Discretisation::Zoh && ts_max.is_finite() && ts_max > 0.0 {
+                    return Err(OutOfRange::new(
+                        "plant.ts",
+                        self.ts,
+                        format!(
+                            "at most {ts_max:.4e} s with these [plant] parameters: the zoh discretisation of (1) needs ‖[A_c B_c] T_s‖₁ ≤ {EXP_NORM_MAX} (here {:.4e}; A_c's largest column is set by k/J and b/J), or smaller k, b or larger J",
+                            norm * self.ts
+                        ),
+                    ));
+                }
                 return Err(OutOfRange::new(
                     "plant",
-                    format!("{self:?}"),
-                    format!("parameters whose {method} discretisation (1) is finite (stiffness over inertia times T_s² overflows)"),
+                    format!("k/J_m = {:e}, b_m/J_m = {:e} per s²", self.k / self.j_m, self.b_m / self.j_m),
+                    format!("parameters whose {method} discretisation (1) is finite: A_c overflows"),
                 ));
             }
         }
@@ -269,12 +287,21 @@ impl PlantParams {
     }
 }
 
+/// The largest ‖[A_c B_c] T_s‖∞ whose matrix exponential [`exp_bounded`] computes: e^700 is near
+/// f64's largest value.
+const EXP_NORM_MAX: f64 = 700.0;
+
+/// The norm [`exp_bounded`] bounds: ‖m‖₁, the largest column sum of |m|.
+fn exp_norm(m: &SMatrix<f64, { NX + NU }, { NX + NU }>) -> f64 {
+    m.abs().row_sum().max()
+}
+
 /// `exp(m)`, or NaN where it would overflow: nalgebra's scaling and squaring takes ~log₂‖m‖
 /// squarings, so a norm of 1e300 (Table II values of 1e-300, say) would run for ever, and any norm
 /// above ~700 overflows the result anyway. [`PlantParams::validate`] rejects such parameters.
 fn exp_bounded(m: &SMatrix<f64, { NX + NU }, { NX + NU }>) -> SMatrix<f64, { NX + NU }, { NX + NU }> {
-    let norm = m.abs().row_sum().max(); // the ∞-norm
-    if norm.is_finite() && norm <= 700.0 {
+    let norm = exp_norm(m);
+    if norm.is_finite() && norm <= EXP_NORM_MAX {
         m.exp()
     } else {
         SMatrix::from_element(f64::NAN)

@@ -82,10 +82,10 @@ pub(crate) enum Command {
     /// Example: mpcc calibrate --lo 0.15 --hi 0.3
     Calibrate {
         /// Lower end of the bracket, mm per sample.
-        #[arg(long, default_value_t = 0.15)]
+        #[arg(long, default_value_t = 0.15, allow_negative_numbers = true)]
         lo: f64,
         /// Upper end of the bracket, mm per sample.
-        #[arg(long, default_value_t = 0.30)]
+        #[arg(long, default_value_t = 0.30, allow_negative_numbers = true)]
         hi: f64,
         /// Bisection steps.
         #[arg(long, default_value_t = 8)]
@@ -194,7 +194,7 @@ pub(crate) enum Command {
         /// Trajectory to check.
         b: PathBuf,
         /// One absolute tolerance for every column (default: per-column, spec/golden-format.md).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         tol: Option<f64>,
         /// Allowed difference in the first and in the last k.
         #[arg(long, default_value_t = 0)]
@@ -205,10 +205,10 @@ pub(crate) enum Command {
         #[arg(long)]
         metrics: bool,
         /// Metric rule: largest traversal-time difference, in samples.
-        #[arg(long, default_value_t = 1.0)]
+        #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
         traversal_samples: f64,
         /// Metric rule: largest relative difference of max |ε^c|.
-        #[arg(long, default_value_t = 0.01)]
+        #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
         contour_error_rel: f64,
         /// With --metrics: the configuration whose path both runs follow, for the checks on the
         /// path (ε^c recomputed from x, y); default: the reference contour when a's header names it.
