@@ -326,7 +326,8 @@ fn every_subcommand_survives_a_full_or_closed_stdout_and_stderr() {
         // the reproduction: a panic (exit 101), or exit 0 with nothing printed
         let (code, err) = run_with(args, full(), Stdio::piped());
         assert_eq!(code, 2, "{args:?} with stdout full: {err}");
-        assert!(err.contains("cannot write the output") && err.lines().count() == 1, "{args:?}: {err}");
+        let errors: Vec<&str> = err.lines().filter(|l| l.starts_with("error:")).collect();
+        assert!(errors.len() == 1 && errors[0].contains("cannot write the output"), "{args:?}: {err}");
         assert!(!err.contains("panicked"), "{args:?}: {err}");
         assert_eq!(closed_pipe(args), 141, "{args:?} with stdout's reader gone");
         // stderr full or closed: what the command says on stderr is lost, its exit code is not

@@ -61,7 +61,13 @@ pub(crate) struct Progress {
     label: String,
     quarter: usize,
     quiet: bool,
+    /// When the last plain line was printed (None before the first).
+    last: Option<std::time::Instant>,
 }
+
+/// The longest a plain progress report stays silent, s: a run of many steps says where it is
+/// between its quarters.
+const PROGRESS_EVERY: f64 = 5.0;
 
 impl Progress {
     pub(crate) fn new(multi: Option<&indicatif::MultiProgress>, label: &str, quiet: bool) -> Self {
@@ -78,7 +84,7 @@ impl Progress {
                 None => b,
             }
         });
-        Progress { bar, label: label.to_string(), quarter: 0, quiet }
+        Progress { bar, label: label.to_string(), quarter: 0, quiet, last: None }
     }
 
     pub(crate) fn update(&mut self, step: &Step<'_, '_>) {
@@ -87,9 +93,19 @@ impl Progress {
             b.set_position((fraction * 1000.0) as u64);
             b.set_message(format!("k = {k}"));
         } else if !self.quiet {
+            // a first line at once, then each quarter, and at least every PROGRESS_EVERY seconds
+            if self.last.is_none() {
+                errln!("{}: started (k = {k})", self.label);
+                self.last = Some(std::time::Instant::now());
+            }
             while fraction * 4.0 >= (self.quarter + 1) as f64 && self.quarter < 4 {
                 self.quarter += 1;
                 errln!("{}: {}% of the path at k = {k}", self.label, self.quarter * 25);
+                self.last = Some(std::time::Instant::now());
+            }
+            if self.last.is_some_and(|t| t.elapsed().as_secs_f64() >= PROGRESS_EVERY) {
+                errln!("{}: {:.1}% of the path at k = {k}", self.label, fraction * 100.0);
+                self.last = Some(std::time::Instant::now());
             }
         }
     }
