@@ -45,10 +45,22 @@ pub struct SweepPoint {
     pub result: RunResult,
 }
 
+/// Most points of a sweep's grid: each is a closed loop of about a second on one core, so 10 000
+/// are hours on the 2-core reference machine.
+pub const MAX_GRID_POINTS: usize = 10_000;
+
 impl SweepGrid {
     /// The controller settings of every grid point, in the order v_max, q_c, q_θ; each validated
     /// before anything runs (an error names the command-line option).
     pub fn settings(&self) -> Result<Vec<(f64, f64, f64, ControllerSettings)>, OutOfRange> {
+        let points = self.v_max.len().saturating_mul(self.q_c.len()).saturating_mul(self.q_theta.len());
+        if !(1..=MAX_GRID_POINTS).contains(&points) {
+            return Err(OutOfRange::new(
+                "--q-c × --q-theta × --v-max",
+                format!("{} × {} × {} = {points} points", self.q_c.len(), self.q_theta.len(), self.v_max.len()),
+                format!("1 to {MAX_GRID_POINTS} grid points (each is a closed loop of about a second)"),
+            ));
+        }
         let length = crate::path::Path::length(&reference_path());
         let mut out = Vec::new();
         for &v in &self.v_max {

@@ -394,6 +394,10 @@ fn no_command_overwrites_a_file_it_was_not_asked_to_or_runs_unbounded() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("`--bless`") && err.contains("inside an mpcc checkout"), "{err}");
+    // a sweep's grid has a range too: 200 × 200 points would run for half a day
+    let list = (1..=200).map(|i| i.to_string()).collect::<Vec<_>>().join(",");
+    let e = error_of(&["sweep", "--q-c", &list, "--q-theta", &list, "--out", &d.join("sweep").display().to_string()]);
+    assert!(e.contains("= 200 × 200 × 1 = 40000 points") && e.contains("1 to 10000"), "{e}");
     // bench's count has a range: 0 and 10⁹ ran silently
     for (r, shown) in [("0", "0"), ("1000000000", "1e9")] {
         let e = error_of(&["bench", "--repeats", r]);
