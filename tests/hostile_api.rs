@@ -181,4 +181,18 @@ fn the_model_sizes_are_those_of_the_limits() {
     assert!(e.contains("`model.a` = 201 states") && e.contains("at most 200"), "{e}");
     let e = at(4, MAX_INPUTS + 1).unwrap_err().to_string();
     assert!(e.contains("`model.b` = 51 inputs") && e.contains("at most 50"), "{e}");
+    // at the largest sizes the horizon is bounded by the work of a step: N (n + n_u + 1)³ ≤ 2.5e8
+    // (one step did not finish in 60 s at n = 200, n_u = 50, N = 1000)
+    let mut s = ControllerSettings::paper(10.0, 10.0, 0.1);
+    s.weights.r = (0..=50).map(|i| (0..=50).map(|j| if i == j { 5.0 } else { 0.0 }).collect()).collect();
+    s.horizon = 1000;
+    let e = s.validate(200, 50).unwrap_err().to_string();
+    assert!(
+        e.contains("`controller.horizon` = 1e3") && e.contains("at most 15 for a model of 200 states and 50 inputs"),
+        "{e}"
+    );
+    s.horizon = 15;
+    assert!(s.validate(200, 50).is_ok());
+    // the XY table is far inside: N = 1000 at 8 states and 2 inputs is 1.3e6
+    assert!(ControllerSettings { horizon: 1000, ..ControllerSettings::paper(10.0, 10.0, 0.1) }.validate(8, 2).is_ok());
 }

@@ -69,6 +69,18 @@ impl ControllerSettings {
         if self.horizon == 0 || self.horizon > MAX_HORIZON {
             return Err(OutOfRange::new("controller.horizon", self.horizon, format!("in [1, {MAX_HORIZON}]")));
         }
+        let work = self.horizon as f64 * ((nx + nu + 1) as f64).powi(3);
+        if work > crate::limits::MAX_STAGE_WORK {
+            let largest = (crate::limits::MAX_STAGE_WORK / ((nx + nu + 1) as f64).powi(3)).floor();
+            return Err(OutOfRange::new(
+                "controller.horizon",
+                self.horizon,
+                format!(
+                    "at most {largest} for a model of {nx} states and {nu} inputs: N (n + n_u + 1)³ = {work:.3e} exceeds {:e}, beyond which one step takes seconds (crate::limits::MAX_STAGE_WORK)",
+                    crate::limits::MAX_STAGE_WORK
+                ),
+            ));
+        }
         self.weights.validate(nu)?;
         require_positive_at_most("controller.u_max", self.u_max, MAX_INPUT)?;
         require_positive("controller.v_max", self.v_max)?;
