@@ -323,6 +323,14 @@ fn conformance_check_reports_and_fails_on_files_and_keys_it_does_not_expect() {
     let d = dir.to_str().unwrap();
     let (code, out, err) = mpcc(&["conformance", "answers", d]);
     assert_eq!(code, 0, "{out}{err}");
+    // answers written over the vectors would replace them: refused, nothing written
+    let vectors = common::temp_dir("conformance-vectors-copy");
+    std::fs::copy(golden_dir().join("model_zoh.json"), vectors.join("model_zoh.json")).unwrap();
+    let before = std::fs::read_to_string(vectors.join("model_zoh.json")).unwrap();
+    let e = mpcc::conformance::write_answers(&vectors, &committed()).unwrap_err().to_string();
+    assert!(e.contains("model_zoh.json") && e.contains("is a conformance vector"), "{e}");
+    assert_eq!(std::fs::read_to_string(vectors.join("model_zoh.json")).unwrap(), before);
+    assert_eq!(std::fs::read_dir(&vectors).unwrap().count(), 1, "nothing else written");
     let check =
         |extra: &[&str]| mpcc(&[&["conformance", "check", d, "--vectors", "golden/vectors"][..], extra].concat());
     // a misspelt answer file beside the good ones: before, it was never mentioned and all passed

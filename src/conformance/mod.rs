@@ -253,7 +253,20 @@ pub fn write(dir: &std::path::Path, vectors: &[TestVector]) -> Result<(), Format
 }
 
 /// Writes [`answer_of`] every vector as `dir/<name>.json`.
+///
+/// A folder that holds a vector file under an answer's name (`golden/vectors`, say) is refused
+/// before anything is written: an answer would replace the vector.
 pub fn write_answers(dir: &std::path::Path, vectors: &[TestVector]) -> Result<(), FormatError> {
+    for v in vectors {
+        let file = dir.join(format!("{}.json", v.name));
+        let is_vector = file.is_file() && read_json(&file).ok().is_some_and(|j| j.get("equation").is_some());
+        if is_vector {
+            return Err(FormatError::new(
+                file.display().to_string(),
+                "is a conformance vector: answers are written to a folder of their own, not over the vectors",
+            ));
+        }
+    }
     std::fs::create_dir_all(dir).map_err(|e| FormatError::new(dir.display().to_string(), e.to_string()))?;
     for v in vectors {
         crate::io::write_atomic(&dir.join(format!("{}.json", v.name)), to_json(&answer_of(v)).as_bytes())?;
