@@ -138,7 +138,20 @@ pub fn theta_mismatch(path: &dyn Path, theta: f64, theta_r: f64) -> f64 {
 /// in one step; the closed loop uses the lost threshold plus ten times the stage's displacement,
 /// and the lost threshold as `slack`.
 pub fn track_projection(path: &dyn Path, x: f64, y: f64, previous: f64, window: f64, slack: f64) -> Projection {
-    let global = project(path, x, y);
+    track_from(path, x, y, project(path, x, y), previous, window, slack)
+}
+
+/// [`track_projection`] given the global projection `global` of (x, y), for a caller that needs
+/// that as well (the closed loop's ε^c): the projection is the costly part.
+pub(crate) fn track_from(
+    path: &dyn Path,
+    x: f64,
+    y: f64,
+    global: Projection,
+    previous: f64,
+    window: f64,
+    slack: f64,
+) -> Projection {
     if theta_mismatch(path, global.theta_r, previous).abs() <= window {
         return global;
     }

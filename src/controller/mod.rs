@@ -215,10 +215,15 @@ impl<'a> Controller<'a> {
     pub fn problem(&self, xi: &Vector, theta: f64, plan: &Plan) -> Result<MpcProblem, OutOfRange> {
         self.check_measurement(xi, theta, true)?;
         self.check_plan(plan)?;
+        Ok(self.problem_of(xi, theta, plan))
+    }
+
+    /// [`Controller::problem`] on checked sizes.
+    fn problem_of(&self, xi: &Vector, theta: f64, plan: &Plan) -> MpcProblem {
         let mut p = self.problem.clone();
         let mut work = self.work.clone();
         self.fill_problem(&mut p, xi, theta, plan, &mut work);
-        Ok(p)
+        p
     }
 
     /// Fills `p` with (14) at (ξ, θ) linearised about `plan`, reusing its buffers.
@@ -244,9 +249,7 @@ impl<'a> Controller<'a> {
         let mut backend = std::mem::replace(&mut self.backend, self.settings.backend.create(&self.settings.solver));
         // the sizes were checked above, and every plan comes from a solver of this problem
         let (plan, report) = procedure_1(initial, &settings, |plan| {
-            let mut problem = self.problem.clone();
-            let mut work = self.work.clone();
-            self.fill_problem(&mut problem, xi0, theta0, plan, &mut work);
+            let problem = self.problem_of(xi0, theta0, plan);
             let sol = backend.solve(&problem);
             let cost = self.cost_of(xi0, theta0, &sol.plan);
             (sol, cost)

@@ -68,11 +68,7 @@ pub fn check_physics(a: &Trajectory, b: &Trajectory, path: Option<&dyn Path>) ->
         );
     }
     let ts = super::Metrics::of(a, 0.0).sample_period;
-    let worst_t = b
-        .rows
-        .iter()
-        .map(|r| (r[k], (r[t] - (b0[t] + (r[k] - b0[k]) * ts)).abs()))
-        .fold((0.0, 0.0), |m: (f64, f64), e| if e.1 > m.1 || e.1.is_nan() { e } else { m });
+    let worst_t = worst(b.rows.iter().map(|r| (r[k], (r[t] - (b0[t] + (r[k] - b0[k]) * ts)).abs())));
     let t_tol = 1e-9 * (1.0 + b.rows.len() as f64);
     push(
         "t = k T_s",
@@ -80,12 +76,12 @@ pub fn check_physics(a: &Trajectory, b: &Trajectory, path: Option<&dyn Path>) ->
         worst_t.1 <= t_tol,
         format!("worst |t − k T_s| {:.3e} s at k = {} (T_s = {ts} s from a)", worst_t.1, worst_t.0),
     );
-    let worst_v = b
-        .rows
-        .windows(2)
-        .filter(|w| w[1][k] == w[0][k] + 1.0)
-        .map(|w| (w[0][k], (w[0][v] - (w[1][theta] - w[0][theta])).abs()))
-        .fold((0.0, 0.0), |m: (f64, f64), e| if e.1 > m.1 || e.1.is_nan() { e } else { m });
+    let worst_v = worst(
+        b.rows
+            .windows(2)
+            .filter(|w| w[1][k] == w[0][k] + 1.0)
+            .map(|w| (w[0][k], (w[0][v] - (w[1][theta] - w[0][theta])).abs())),
+    );
     push(
         "v = Δθ",
         "v",
@@ -128,17 +124,10 @@ pub fn check_physics(a: &Trajectory, b: &Trajectory, path: Option<&dyn Path>) ->
     }
     if let Some(path) = path {
         let max_ec_a = max_abs(a, ec);
-        let (mut worst_ec, mut worst_off) = ((0.0f64, 0.0f64), (0.0f64, 0.0f64));
-        for r in &b.rows {
-            let p = crate::contour::project(path, r[x], r[y]);
-            let e = (p.ec - r[ec]).abs();
-            if e > worst_ec.1 || e.is_nan() {
-                worst_ec = (r[k], e);
-            }
-            if p.distance > worst_off.1 || p.distance.is_nan() {
-                worst_off = (r[k], p.distance);
-            }
-        }
+        let projections: Vec<(f64, crate::contour::Projection)> =
+            b.rows.iter().map(|r| (r[k], crate::contour::project(path, r[x], r[y]))).collect();
+        let worst_ec = worst(b.rows.iter().zip(&projections).map(|(r, (kr, p))| (*kr, (p.ec - r[ec]).abs())));
+        let worst_off = worst(projections.iter().map(|(kr, p)| (*kr, p.distance)));
         let off_bound = max_ec_a + 1.0;
         push(
             "on the path",
@@ -160,6 +149,11 @@ pub fn check_physics(a: &Trajectory, b: &Trajectory, path: Option<&dyn Path>) ->
         );
     }
     out
+}
+
+/// The largest of (k, e) by e, a NaN counting as the largest; (0, 0) for none.
+fn worst(values: impl Iterator<Item = (f64, f64)>) -> (f64, f64) {
+    values.fold((0.0, 0.0), |m, e| if e.1 > m.1 || e.1.is_nan() { e } else { m })
 }
 
 /// The verdict of `mpcc compare --metrics`: MATCH when no rows are missing, the summary metrics

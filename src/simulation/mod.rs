@@ -195,7 +195,8 @@ impl<'a> ClosedLoop<'a> {
             Some(prev) => {
                 let moved = (x - prev.position[0]).hypot(y - prev.position[1]);
                 let window = self.options.lost_threshold + 10.0 * moved;
-                crate::contour::track_projection(path, x, y, prev.theta_r, window, self.options.lost_threshold).theta_r
+                let slack = self.options.lost_threshold;
+                crate::contour::track_from(path, x, y, pr, prev.theta_r, window, slack).theta_r
             }
             None => pr.theta_r,
         };

@@ -258,8 +258,23 @@ pub fn run_certificate(
     c: &ContractionSettings,
     horizon: usize,
 ) -> RunCertificate {
-    let stepped = |o: ContractionOutcome| run.log.iter().filter(move |r| r.stepped && r.contraction == o);
-    let in_block = |l: usize, o: ContractionOutcome| stepped(o).filter(|r| r.k / horizon == l).count();
+    // per block l: the steps whose QCQP was proven infeasible, and those whose solver failed, in
+    // one pass over the log
+    let mut per_block: Vec<(usize, usize)> = Vec::new();
+    for r in run.log.iter().filter(|r| r.stepped) {
+        let (infeasible, failed) = match r.contraction {
+            ContractionOutcome::Infeasible => (1, 0),
+            ContractionOutcome::QcqpFailed => (0, 1),
+            _ => continue,
+        };
+        let l = r.k / horizon;
+        if per_block.len() <= l {
+            per_block.resize(l + 1, (0, 0));
+        }
+        per_block[l].0 += infeasible;
+        per_block[l].1 += failed;
+    }
+    let in_block = |l: usize| per_block.get(l).copied().unwrap_or((0, 0));
     let blocks: Vec<BlockCheck> = run
         .blocks
         .windows(2)
@@ -276,16 +291,15 @@ pub fn run_certificate(
                 margin: w[0].bound - w[1].v_norm,
                 linearisation_error,
                 holds: w[1].v_norm <= w[0].bound + tolerance,
-                infeasible_steps: in_block(w[0].l, ContractionOutcome::Infeasible),
-                failed_steps: in_block(w[0].l, ContractionOutcome::QcqpFailed),
+                infeasible_steps: in_block(w[0].l).0,
+                failed_steps: in_block(w[0].l).1,
             }
         })
         .collect();
     let violated: Vec<usize> = blocks.iter().filter(|b| !b.holds).map(|b| b.l).collect();
-    let mut infeasible_blocks: Vec<usize> = stepped(ContractionOutcome::Infeasible).map(|r| r.k / horizon).collect();
-    infeasible_blocks.dedup();
-    let infeasible_steps = stepped(ContractionOutcome::Infeasible).count();
-    let failed_steps = stepped(ContractionOutcome::QcqpFailed).count();
+    let infeasible_blocks: Vec<usize> = (0..per_block.len()).filter(|&l| per_block[l].0 > 0).collect();
+    let infeasible_steps = per_block.iter().map(|c| c.0).sum();
+    let failed_steps = per_block.iter().map(|c| c.1).sum();
     RunCertificate {
         min_margin: blocks.iter().map(|b| b.margin).fold(f64::INFINITY, f64::min),
         pass: violated.is_empty() && infeasible_steps == 0 && failed_steps == 0,
