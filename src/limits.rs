@@ -39,10 +39,10 @@ pub const MAX_SOLVER_ITER: u32 = 10_000;
 /// Largest state dimension n of a model (the dense Riccati structure costs O(N n³) per solve).
 pub const MAX_STATES: usize = 200;
 /// Largest N (n + n_u + 1)³ of a controller: what one interior-point iteration of the dense
-/// Riccati structure costs grows so. Measured on a 2-core AMD EPYC (release build) at n = 200,
-/// n_u = 50, N = 50 (N (n + n_u + 1)³ = 7.9e8): a cold solve of Procedure 1 took 15.4 s and a warm
-/// step 2.2 s; at 2.5e8 a cold solve takes about 5 s and a step under a second. The XY table at
-/// N = 50 is 6.7e4.
+/// Riccati structure costs grows so. At the limit (n = 200, n_u = 50, N = 15: 2.4e8) a cold solve
+/// of Procedure 1 takes 7.1 s and a warm step 0.87 s on a 2-core AMD EPYC
+/// (`cargo run --release --example step_size`); at N = 1000 one step did not finish in 60 s.
+/// The XY table at N = 50 is 6.7e4.
 pub const MAX_STAGE_WORK: f64 = 2.5e8;
 /// Largest input dimension n_u of a model.
 pub const MAX_INPUTS: usize = 50;
