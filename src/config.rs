@@ -226,10 +226,45 @@ pub struct ModelConfig {
     pub ts: f64,
 }
 
+/// The first point of `[path]` (`start`, `end`, `centre`, a waypoint, or one of a segment's) that
+/// is not two numbers.
+fn misshapen_point(config: &toml::Table) -> Option<crate::error::OutOfRange> {
+    let is_point = |v: &toml::Value| {
+        v.as_array().is_some_and(|a| a.len() == 2 && a.iter().all(|x| x.is_float() || x.is_integer()))
+    };
+    let bad = |field: String, v: &toml::Value| {
+        let shown = match v.as_array() {
+            Some(a) if a.len() == 1 => "1 entry".to_string(),
+            Some(a) => format!("{} entries", a.len()),
+            None => v.type_str().to_string(),
+        };
+        crate::error::OutOfRange::new(field, shown, "a point [x, y] of two numbers (mm)")
+    };
+    let points_of = |table: &toml::Table, prefix: &str| {
+        for key in ["start", "end", "centre"] {
+            if let Some(v) = table.get(key).filter(|v| !is_point(v)) {
+                return Some(bad(format!("{prefix}.{key}"), v));
+            }
+        }
+        None
+    };
+    let path = config.get("path")?.as_table()?;
+    if let Some(e) = points_of(path, "path") {
+        return Some(e);
+    }
+    if let Some(w) = path.get("waypoints").and_then(toml::Value::as_array) {
+        if let Some((i, v)) = w.iter().enumerate().find(|(_, v)| !is_point(v)) {
+            return Some(bad(format!("path.waypoints[{i}]"), v));
+        }
+    }
+    let segments = path.get("segments").and_then(toml::Value::as_array)?;
+    segments.iter().enumerate().find_map(|(i, s)| points_of(s.as_table()?, &format!("path.segments[{i}]")))
+}
+
 fn matrix(name: &'static str, rows: &[Vec<f64>]) -> Result<Matrix, ModelError> {
     let (r, c) = (rows.len(), rows.first().map_or(0, Vec::len));
-    if rows.iter().any(|row| row.len() != c) {
-        return Err(ModelError::Shape { matrix: name, rows: r, cols: c, expected: "rows of equal length" });
+    if let Some(row) = rows.iter().position(|row| row.len() != c) {
+        return Err(ModelError::Ragged { matrix: name, row, len: rows[row].len(), first: c });
     }
     Ok(Matrix::from_fn(r, c, |i, j| rows[i][j]))
 }
@@ -285,10 +320,18 @@ impl RunConfig {
     pub fn from_toml(text: &str, file: &str) -> Result<Self, ConfigError> {
         // toml echoes the offending line before the reason: each line is cut, so a long line
         // cannot push the reason out of the message
-        let c: RunConfig = toml::from_str(text).map_err(|e| {
-            let lines: Vec<String> = e.to_string().trim().lines().map(|l| cut_line(l, 160)).collect();
-            FormatError::new(file, lines.join(" "))
-        })?;
+        let c: RunConfig = match toml::from_str(text) {
+            Ok(c) => c,
+            Err(e) => {
+                // `[path]` is read through its `kind` tag, which loses the position of an error
+                // inside it: a point of the wrong length is then reported at the table's header
+                if let Some(point) = text.parse::<toml::Table>().ok().and_then(|t| misshapen_point(&t)) {
+                    return Err(point.into());
+                }
+                let lines: Vec<String> = e.to_string().trim().lines().map(|l| cut_line(l, 160)).collect();
+                return Err(FormatError::new(file, lines.join(" ")).into());
+            }
+        };
         c.check_everything_was_read(text, file)?;
         c.validate()?;
         Ok(c)
@@ -350,6 +393,15 @@ impl RunConfig {
             *file = dir.join(&*file).display().to_string();
         }
         Ok(c)
+    }
+
+    /// The files this configuration reads besides itself: a `spline_file`'s waypoints (resolved as
+    /// [`RunConfig::read`] resolves it). A command that writes files checks them against these.
+    pub fn input_files(&self) -> Vec<std::path::PathBuf> {
+        match &self.path {
+            PathConfig::SplineFile { file, .. } => vec![file.into()],
+            _ => Vec::new(),
+        }
     }
 
     /// The XY table's parameters (Table II unless given).

@@ -50,6 +50,11 @@ pub fn show(v: f64) -> String {
     compact(v.to_string())
 }
 
+/// A point `[x, y]` with each coordinate as [`show`] writes it.
+pub fn show_point(p: [f64; 2]) -> String {
+    format!("[{}, {}]", show(p[0]), show(p[1]))
+}
+
 /// A number in the shorter of its decimal and exponent forms (both round-trip).
 fn compact(text: String) -> String {
     match text.parse::<f64>() {
@@ -123,6 +128,20 @@ pub enum ModelError {
         cols: usize,
         /// The shape required.
         expected: &'static str,
+    },
+    /// Rows of different lengths.
+    #[error(
+        "model: {matrix}[{row}] has {len} entries and {matrix}[0] has {first}: every row must have the same length"
+    )]
+    Ragged {
+        /// Which matrix.
+        matrix: &'static str,
+        /// The first row whose length differs from row 0's.
+        row: usize,
+        /// Its length.
+        len: usize,
+        /// Row 0's length.
+        first: usize,
     },
     /// A non-finite entry.
     #[error("model: {matrix}[{row}][{col}] = {value}: must be finite")]

@@ -258,6 +258,9 @@ pub fn time_series_panels(
     crate::io::with_temporary(file, |tmp| panels_to(tmp, title, y_desc, &panels))
 }
 
+/// The files [`run_pictures`] writes into its folder, in the order it returns them.
+pub const RUN_PICTURE_FILES: [&str; 4] = ["contour.svg", "contour_error.svg", "path_speed.svg", "currents.svg"];
+
 /// The four pictures of a set of runs: contour, contouring error (a panel per run), path speed,
 /// motor currents (a panel per run).
 pub fn run_pictures(
@@ -267,8 +270,7 @@ pub fn run_pictures(
     traces: &[Trace],
     ts: f64,
 ) -> Result<Vec<std::path::PathBuf>, FormatError> {
-    let files: Vec<std::path::PathBuf> =
-        ["contour.svg", "contour_error.svg", "path_speed.svg", "currents.svg"].iter().map(|f| dir.join(f)).collect();
+    let files: Vec<std::path::PathBuf> = RUN_PICTURE_FILES.iter().map(|f| dir.join(f)).collect();
     contour(&files[0], title, path, traces)?;
     time_series_panels(&files[1], "true contouring error ε^c of (3), signed as in (3)", "ε^c (mm)", traces, |r| {
         r.ec_true

@@ -382,7 +382,7 @@ fn no_command_overwrites_a_file_it_was_not_asked_to_or_runs_unbounded() {
     let dotted = d.join(".").join("line.toml").display().to_string();
     for out in [&c, &dotted] {
         let e = error_of(&["export-qp", "--config", &c, "--step", "1", "--out", out]);
-        assert!(e.contains("`--out`") && e.contains("another file than the input"), "{e}");
+        assert!(e.contains("`--out`") && e.contains("no output replaces an input"), "{e}");
     }
     assert_eq!(std::fs::read_to_string(&cfg).unwrap(), read("configs/line.toml"));
     // --bless outside a checkout: refused, nothing written (it wrote into the build tree)
@@ -431,4 +431,70 @@ fn messages_keep_their_reason_show_invisible_characters_and_reads_are_bounded() 
         &config_with(&d, "ts.toml", "[controller]\n", "[plant]\nts = 0.01\n\n[controller]\n"),
     ]);
     assert!(e.contains("`plant.ts` = 0.01: must be at most 2.0957e-3 s"), "{e}");
+}
+
+#[test]
+fn outputs_never_replace_a_configuration_or_its_waypoints() {
+    // simulate writes <stem>.csv into --out: a configuration named x.csv, run with --out at its own
+    // folder, was replaced by the trajectory; so was a spline_file's waypoint CSV
+    let d = temp_dir("hostile-inputs");
+    let waypoints = "0,0\n5,0\n10,2\n";
+    std::fs::write(d.join("own.csv"), waypoints).unwrap();
+    let spline = read("configs/line.toml")
+        .replace("kind = \"line\"", "kind = \"spline_file\"\nfile = \"own.csv\"")
+        .replace("start = [0.0, 0.0]\n", "")
+        .replace("end = [43.301, 25.0]\n", "");
+    std::fs::write(d.join("own.toml"), &spline).unwrap();
+    std::fs::write(d.join("x.csv"), read("configs/line.toml")).unwrap();
+    let dir = d.display().to_string();
+    for (config, replaced) in [("x.csv", "x.csv"), ("own.toml", "own.csv")] {
+        let c = d.join(config).display().to_string();
+        let e = error_of(&["simulate", "--config", &c, "--out", &dir]);
+        assert!(e.contains("no output replaces an input") && e.contains(replaced), "{e}");
+    }
+    let out = d.join("own.csv").display().to_string();
+    let e = error_of(&["export-qp", "--config", &d.join("own.toml").display().to_string(), "--out", &out]);
+    assert!(e.contains("no output replaces an input"), "{e}");
+    assert_eq!(std::fs::read_to_string(d.join("own.csv")).unwrap(), waypoints);
+    assert_eq!(std::fs::read_to_string(d.join("x.csv")).unwrap(), read("configs/line.toml"));
+}
+
+#[test]
+fn counts_points_matrices_and_the_state_box_are_named_with_their_rule() {
+    let d = temp_dir("hostile-messages-4");
+    // a negative count was clap's "unexpected argument '-1'"; a fraction "invalid digit"
+    let g = "golden/table3_qc10_qt10.csv";
+    for args in [
+        vec!["compare", g, g, "--row-tol", "-1"],
+        vec!["bench", "--repeats", "2.5"],
+        vec!["calibrate", "--iterations", "-3"],
+        vec!["export-qp", "--config", "configs/line.toml", "--step", "-1"],
+    ] {
+        let e = error_of(&args);
+        assert!(e.contains(&format!("'{}' for '{}", args[args.len() - 1], args[args.len() - 2])), "{e}");
+        assert!(e.contains("must be a whole number >= 0"), "{e}");
+    }
+    // a point of three numbers inside [path] was reported at the table's header, unnamed
+    let line = read("configs/line.toml");
+    let c = d.join("point.toml");
+    std::fs::write(&c, line.replace("start = [0.0, 0.0]", "start = [0.0, 0.0, 1.0]")).unwrap();
+    let e = error_of(&["audit", "--config", &c.display().to_string()]);
+    assert!(e.contains("`path.start` = 3 entries: must be a point [x, y]"), "{e}");
+    // a huge coordinate was printed as 301 digits
+    std::fs::write(&c, line.replace("end = [43.301, 25.0]", "end = [1e300, 0.0]")).unwrap();
+    let e = error_of(&["simulate", "--config", &c.display().to_string(), "--out", &d.join("o").display().to_string()]);
+    assert!(e.contains("`path.end` = [1e300, 0]"), "{e}");
+    // a ragged A was "A is 4×4: must be rows of equal length"
+    let own = read("configs/own_model.toml");
+    std::fs::write(&c, own.replace("[0.0, 0.0, 0.0, 1.0]]", "[0.0, 0.0, 1.0]]")).unwrap();
+    let e = error_of(&["audit", "--config", &c.display().to_string()]);
+    assert!(e.contains("A[3] has 3 entries and A[0] has 4"), "{e}");
+    // a start outside the state box read as ten QP failures
+    let boxed = line.replace(
+        "[controller]\n",
+        "[controller]\nstate_box = [[5, -1, -1, -1, -1, -1, -1, -1], [6, 1, 1, 1, 1, 1, 1, 1]]\n",
+    );
+    std::fs::write(&c, boxed).unwrap();
+    let e = error_of(&["simulate", "--config", &c.display().to_string(), "--out", &d.join("o").display().to_string()]);
+    assert!(e.contains("`controller.state_box[0]` = [5, 6]") && e.contains("ξ_0[0] = 0 lies outside"), "{e}");
 }

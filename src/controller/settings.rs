@@ -96,7 +96,7 @@ impl ControllerSettings {
                 if lo[i].is_nan() || hi[i].is_nan() || lo[i] > hi[i] {
                     return Err(OutOfRange::new(
                         format!("controller.state_box[{i}]"),
-                        format!("[{}, {}]", lo[i], hi[i]),
+                        crate::error::show_point([lo[i], hi[i]]),
                         "lower <= upper, not NaN",
                     ));
                 }

@@ -19,7 +19,7 @@ impl Line {
             if !(p[0].is_finite() && p[1].is_finite() && p[0].abs() <= MAX_COORDINATE && p[1].abs() <= MAX_COORDINATE) {
                 return Err(PathError::Parameter(OutOfRange::new(
                     name,
-                    format!("[{}, {}]", p[0], p[1]),
+                    crate::error::show_point(p),
                     format!("finite coordinates within ±{MAX_COORDINATE:e} mm"),
                 )));
             }
@@ -30,7 +30,7 @@ impl Line {
         if len <= MIN_FEATURE {
             return Err(PathError::Parameter(OutOfRange::new(
                 "path.end",
-                format!("[{}, {}]", end[0], end[1]),
+                crate::error::show_point(end),
                 format!("more than {MIN_FEATURE:e} mm from path.start"),
             )));
         }

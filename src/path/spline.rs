@@ -222,7 +222,7 @@ impl QuinticSpline {
             if !(w[0].is_finite() && w[1].is_finite() && w[0].abs() <= MAX_COORDINATE && w[1].abs() <= MAX_COORDINATE) {
                 return Err(PathError::Parameter(OutOfRange::new(
                     format!("path.waypoints[{i}]"),
-                    format!("[{}, {}]", w[0], w[1]),
+                    crate::error::show_point(*w),
                     format!("finite coordinates within ±{MAX_COORDINATE:e} mm"),
                 )));
             }
@@ -233,7 +233,7 @@ impl QuinticSpline {
             if d <= MIN_FEATURE {
                 return Err(PathError::Parameter(OutOfRange::new(
                     format!("path.waypoints[{i}]"),
-                    format!("[{}, {}]", waypoints[i][0], waypoints[i][1]),
+                    crate::error::show_point(waypoints[i]),
                     format!(
                         "more than {MIN_FEATURE:e} mm from path.waypoints[{}] (no repeated consecutive waypoints)",
                         i - 1

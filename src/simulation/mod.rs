@@ -96,6 +96,20 @@ impl<'a> ClosedLoop<'a> {
                 format!("the controller model's {} states and {} inputs", nx, controller.model().nu()),
             )));
         }
+        // a start outside 𝒳 makes every QP infeasible from the first step, which would read as
+        // ten solver failures rather than as the setting it is
+        if let Some((lo, hi)) = &controller.settings().state_box {
+            if let Some(i) = (0..nx).find(|&i| !(lo[i] <= xi0[i] && xi0[i] <= hi[i])) {
+                return Err(SetupError::Settings(OutOfRange::new(
+                    format!("controller.state_box[{i}]"),
+                    crate::error::show_point([lo[i], hi[i]]),
+                    format!(
+                        "an interval holding the start state: ξ_0[{i}] = {} lies outside 𝒳",
+                        crate::error::show(xi0[i])
+                    ),
+                )));
+            }
+        }
         if let (Some(d), Some(bd)) = (&options.disturbance, &plant.disturbance_input) {
             if bd.nrows() != nx || bd.ncols() != d.value.len() {
                 return Err(SetupError::Settings(OutOfRange::new(

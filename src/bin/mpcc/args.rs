@@ -88,7 +88,7 @@ pub(crate) enum Command {
         #[arg(long, default_value_t = 0.30, allow_negative_numbers = true)]
         hi: f64,
         /// Bisection steps.
-        #[arg(long, default_value_t = 8)]
+        #[arg(long, default_value_t = 8, allow_negative_numbers = true, value_parser = whole_number)]
         iterations: usize,
     },
     /// Audit Theorem 1's conditions for a configuration (default: Table III's first row); exits 1 on FAIL.
@@ -115,7 +115,7 @@ pub(crate) enum Command {
         no_horizons: bool,
         /// Runs per measurement; each figure is the median over the runs, and the spread of
         /// the per-run medians is printed (the machine's speed drifts between runs).
-        #[arg(long, default_value_t = 3)]
+        #[arg(long, default_value_t = 3, allow_negative_numbers = true, value_parser = whole_number)]
         repeats: usize,
         /// Print the figures as JSON (objects with backend, setting, median_ms, p99_ms, max_ms,
         /// mean_iterations, qcqp_steps, qcqp_median_ms, ratio_to_riccati, build) instead of the table.
@@ -142,7 +142,7 @@ pub(crate) enum Command {
         #[arg(long)]
         config: PathBuf,
         /// Time step k whose QP is written.
-        #[arg(long, default_value_t = 0)]
+        #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = whole_number)]
         step: usize,
         /// Output file.
         #[arg(long, default_value = "qp.json")]
@@ -155,13 +155,13 @@ pub(crate) enum Command {
     /// Example: mpcc sweep --q-c 1,10,100,1000 --q-theta 0.1,1,10 --out out
     Sweep {
         /// Contouring weights.
-        #[arg(long, value_delimiter = ',', default_value = "1,10,100,1000")]
+        #[arg(long, value_delimiter = ',', default_value = "1,10,100,1000", allow_negative_numbers = true)]
         q_c: Vec<f64>,
         /// Progress weights.
-        #[arg(long, value_delimiter = ',', default_value = "0.1,1,10")]
+        #[arg(long, value_delimiter = ',', default_value = "0.1,1,10", allow_negative_numbers = true)]
         q_theta: Vec<f64>,
         /// v_max values, mm per sample.
-        #[arg(long, value_delimiter = ',', default_value = "0.22")]
+        #[arg(long, value_delimiter = ',', default_value = "0.22", allow_negative_numbers = true)]
         v_max: Vec<f64>,
         /// Directory for sweep.csv.
         #[arg(long, default_value = "out")]
@@ -197,7 +197,7 @@ pub(crate) enum Command {
         #[arg(long, allow_negative_numbers = true)]
         tol: Option<f64>,
         /// Allowed difference in the first and in the last k.
-        #[arg(long, default_value_t = 0)]
+        #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = whole_number)]
         row_tol: usize,
         /// Judge by the summary metrics instead of the trajectories (for implementations whose
         /// trajectories legitimately drift apart): traversal time within --traversal-samples
@@ -251,4 +251,10 @@ pub(crate) enum ConformanceAction {
         #[arg(long)]
         json: bool,
     },
+}
+
+/// A count option: a whole number, with a message that says so for `-1` or `2.5` (clap's own
+/// says "invalid digit found in string").
+fn whole_number(text: &str) -> Result<usize, String> {
+    text.trim().parse::<usize>().map_err(|_| format!("must be a whole number >= 0, not `{text}`"))
 }

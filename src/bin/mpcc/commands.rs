@@ -165,18 +165,27 @@ pub(crate) fn read_config(config: Option<&PathBuf>) -> Result<RunConfig, ConfigE
 
 /// An output path that names the input (`--out X.toml --config X.toml`) is refused before
 /// anything runs, also through another spelling of the same file.
-pub(crate) fn refuse_overwriting_input(out: &std::path::Path, input: &std::path::Path) -> Result<(), CliError> {
-    let same = match (std::fs::canonicalize(out), std::fs::canonicalize(input)) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => out == input,
-    };
-    if same {
-        return Err(OutOfRange::new(
-            "--out",
-            out.display(),
-            format!("another file than the input {}", input.display()),
-        )
-        .into());
+/// Refuses before anything runs if an output file is one of the inputs (compared as canonical
+/// paths where they exist): `--out` is never allowed to replace a configuration or its waypoints.
+pub(crate) fn refuse_overwriting_inputs(
+    outputs: &[std::path::PathBuf],
+    inputs: &[std::path::PathBuf],
+) -> Result<(), CliError> {
+    for out in outputs {
+        for input in inputs {
+            let same = match (std::fs::canonicalize(out), std::fs::canonicalize(input)) {
+                (Ok(a), Ok(b)) => a == b,
+                _ => out == input,
+            };
+            if same {
+                return Err(OutOfRange::new(
+                    "--out",
+                    out.display(),
+                    format!("a place where no output replaces an input: this is the input {}", input.display()),
+                )
+                .into());
+            }
+        }
     }
     Ok(())
 }
@@ -278,14 +287,17 @@ pub(crate) fn bench(no_horizons: bool, repeats: usize, json: bool) -> Result<boo
 
 pub(crate) fn simulate_cmd(config: PathBuf, out: PathBuf, quiet: bool) -> Result<bool, CliError> {
     let cfg = RunConfig::read(&config)?;
+    let stem = config.file_stem().map_or("run".into(), |s| s.to_string_lossy().to_string());
+    let file = out.join(format!("{stem}.csv"));
+    let mut outputs = vec![file.clone(), out.join("contraction.svg")];
+    outputs.extend(mpcc::plot::RUN_PICTURE_FILES.iter().map(|f| out.join(f)));
+    refuse_overwriting_inputs(&outputs, &[vec![config.clone()], cfg.input_files()].concat())?;
     let path = cfg.path.build()?;
     output_dir(&out)?;
     let mut progress = Progress::new(None, &config.display().to_string(), quiet);
     let run = cfg.closed_loop(path.as_ref())?.run_observed(&mut |step| progress.update(step));
     progress.finish();
     let header = cfg.golden_header(&config.display().to_string());
-    let stem = config.file_stem().map_or("run".into(), |s| s.to_string_lossy().to_string());
-    let file = out.join(format!("{stem}.csv"));
     write(&file, &Trajectory::from_log(&run.log, header, cfg.state_columns()).to_csv())?;
     let label = format!("q_c = {}, q_θ = {}", cfg.controller.weights.q_c, cfg.controller.weights.q_theta);
     let mut pictures = mpcc::plot::run_pictures(
@@ -324,8 +336,8 @@ pub(crate) fn simulate_cmd(config: PathBuf, out: PathBuf, quiet: bool) -> Result
 }
 
 pub(crate) fn export_qp(config: PathBuf, step: usize, out: PathBuf) -> Result<bool, CliError> {
-    refuse_overwriting_input(&out, &config)?;
     let cfg = RunConfig::read(&config)?;
+    refuse_overwriting_inputs(std::slice::from_ref(&out), &[vec![config.clone()], cfg.input_files()].concat())?;
     let path = cfg.path.build()?;
     let export = mpcc::export::qp_at_step(cfg.closed_loop(path.as_ref())?, step)?;
     let v = mpcc::export::to_json(&export, &config.display().to_string());
