@@ -15,28 +15,23 @@
 //! median, p99 and max of the steps as measured and with each saving taken off.
 use mpcc::config::RunConfig;
 use mpcc::controller::ContractionOutcome;
+use mpcc::path::Path;
 use mpcc::qp::riccati::trace::{self, Event};
 use mpcc::qp::BackendKind;
 use mpcc::reference::*;
+use mpcc::simulation::SimulationSettings;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let run = args.first().map(String::as_str).unwrap_or("binding");
-    let (steps, qcqp) = match run {
+    let (path, sim, settings): (Box<dyn Path>, _, _) = match run {
         "binding" => {
             let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/contraction_binding.toml");
             let cfg = RunConfig::read(&file)?;
-            let path = cfg.path.build()?;
             let sim = cfg.simulation().ok_or("the binding configuration is not an XY table")?;
             let mut settings = cfg.controller.clone();
             settings.backend = BackendKind::Riccati;
-            trace::take();
-            let out = mpcc::simulation::simulate(path.as_ref(), &sim, &settings)?;
-            let qcqp: Vec<bool> = out.log[..out.summary.steps]
-                .iter()
-                .map(|r| matches!(r.contraction, ContractionOutcome::QcqpSolved))
-                .collect();
-            (trace::take(), qcqp)
+            (cfg.path.build()?, sim, settings)
         }
         _ => {
             let row = TABLE_III
@@ -45,11 +40,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .ok_or_else(|| format!("RUN is `10,10`, `1000,0.1` or `binding`, not `{run}`"))?;
             let opts =
                 ReproduceOptions { contraction: false, backend: BackendKind::Riccati, ..ReproduceOptions::default() };
-            trace::take();
-            let out = run_row(row, &opts)?;
-            (trace::take(), vec![false; out.summary.steps])
+            (Box::new(reference_path()), SimulationSettings::nominal(opts.discretisation), settings_for(row, &opts))
         }
     };
+    // Procedure 1 runs here, before the first step's marker: its factorisations are not a step's
+    let (xi0, theta0) = mpcc::simulation::rest_at_start(path.as_ref(), &sim.controller_model());
+    let closed_loop = mpcc::simulation::closed_loop(path.as_ref(), &sim, &settings, xi0, theta0)?;
+    trace::take();
+    trace::step();
+    let out = closed_loop.run_observed(&mut |_| trace::step());
+    let mut steps = trace::take();
+    // the markers after the last step (and after the final row) open steps that never ran
+    while steps.last().is_some_and(Vec::is_empty) {
+        steps.pop();
+    }
+    let qcqp: Vec<bool> =
+        out.log[..out.summary.steps].iter().map(|r| matches!(r.contraction, ContractionOutcome::QcqpSolved)).collect();
     if steps.len() != qcqp.len() {
         return Err(format!("{} traced steps against {} in the run's log", steps.len(), qcqp.len()).into());
     }

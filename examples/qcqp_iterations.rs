@@ -10,7 +10,7 @@
 //! items 18, 22 and 30; ~20 s).
 use mpcc::config::RunConfig;
 use mpcc::controller::Controller;
-use mpcc::qp::{BackendKind, ClarabelBackend, MpcProblem, QpBackend, QpSolution, RiccatiBackend};
+use mpcc::qp::{ClarabelBackend, MpcProblem, QpBackend, QpSolution, RiccatiBackend};
 use mpcc::simulation::{rest_at_start, ClosedLoop, Plant, RunOptions};
 use std::sync::{Arc, Mutex};
 
@@ -60,7 +60,7 @@ impl QpBackend for Recorder {
             self.seen.lock().unwrap().push(Qcqp {
                 qp_iterations: self.last_qp,
                 iterations: out.iterations,
-                by_clarabel: out.solver == BackendKind::Clarabel,
+                by_clarabel: out.solver == mpcc::ClarabelBackend::NAME,
                 retried: self.riccati.qcqp_retries() > retries,
                 polished: self.riccati.qcqp_polished() > polished,
                 du,
@@ -112,7 +112,7 @@ fn main() -> Result<(), String> {
         let c = Controller::new(path.as_ref(), model.clone(), cfg.controller.clone())
             .map_err(|e| e.to_string())?
             .with_backend(Box::new(recorder));
-        let opts = RunOptions { ts: cfg.ts(), ..RunOptions::default() };
+        let opts = RunOptions::default();
         ClosedLoop::new(c, Plant::nominal(&model), opts, xi0, th0 + offset).map_err(|e| e.to_string())?.run();
         let seen = seen.lock().unwrap().clone();
         let qp: Vec<f64> = seen.iter().map(|s| f64::from(s.qp_iterations)).collect();

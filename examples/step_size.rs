@@ -21,7 +21,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             b[(j % n, j)] = 0.01;
             b[((j + 2) % n, j)] = 0.5;
         }
-        let lm = LinearModel::new(a, b, [0, 1])?;
+        let lm = LinearModel::new(a, b, [0, 1], 1e-3)?;
         let model = Model::new(lm.clone(), LinearEquilibrium::at_rest(&lm))?;
         let mut s = ControllerSettings::paper(10.0, 10.0, 0.1);
         s.backend = BackendKind::Riccati;

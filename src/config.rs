@@ -272,9 +272,7 @@ fn matrix(name: &'static str, rows: &[Vec<f64>]) -> Result<Matrix, ModelError> {
 impl ModelConfig {
     /// The model.
     pub fn model(&self) -> Result<Model, ModelError> {
-        let (lo, hi) = crate::limits::SAMPLE_PERIOD;
-        crate::error::require_in("model.ts", self.ts, lo, hi)?;
-        let dynamics = LinearModel::new(matrix("A", &self.a)?, matrix("B", &self.b)?, self.position)?;
+        let dynamics = LinearModel::new(matrix("A", &self.a)?, matrix("B", &self.b)?, self.position, self.ts)?;
         let eq = match &self.equilibrium {
             Some(m) => LinearEquilibrium::new(&dynamics, matrix("equilibrium", m)?)?,
             None => LinearEquilibrium::at_rest(&dynamics),
@@ -439,10 +437,9 @@ impl RunConfig {
         let (xi0, theta0) = crate::simulation::rest_at_start(path, &model);
         let (plant, options) = match self.simulation() {
             Some(sim) => (sim.plant_model(), sim.options()),
-            None => (
-                Plant::nominal(&model),
-                RunOptions { ts: self.ts(), max_steps: self.simulation.max_steps, ..RunOptions::default() },
-            ),
+            None => {
+                (Plant::nominal(&model), RunOptions { max_steps: self.simulation.max_steps, ..RunOptions::default() })
+            }
         };
         let controller = Controller::new(path, model, self.controller.clone())?;
         Ok(ClosedLoop::new(controller, plant, options, xi0, theta0)?)

@@ -127,7 +127,7 @@ pub enum ModelError {
         /// Its columns.
         cols: usize,
         /// The shape required.
-        expected: &'static str,
+        expected: String,
     },
     /// Rows of different lengths.
     #[error(
@@ -194,6 +194,17 @@ pub enum SetupError {
     /// The path.
     #[error(transparent)]
     Path(#[from] PathError),
+    /// Parts of different sizes: a plant against the controller's model, a start state against
+    /// either.
+    #[error("{what} has {actual}: must have {expected}")]
+    Dimension {
+        /// Which part.
+        what: &'static str,
+        /// The sizes it has.
+        actual: String,
+        /// The sizes it must have.
+        expected: String,
+    },
 }
 
 /// Reading or writing a file: what is wrong, with the line and column where known.
@@ -264,6 +275,9 @@ impl From<SetupError> for ConfigError {
             SetupError::Settings(e) => ConfigError::Settings(e),
             SetupError::Model(e) => ConfigError::Model(e),
             SetupError::Path(e) => ConfigError::Path(e),
+            SetupError::Dimension { what, actual, expected } => {
+                ConfigError::Settings(OutOfRange::new(what, actual, format!("sizes of {expected}")))
+            }
         }
     }
 }

@@ -3,7 +3,8 @@
 //!
 //! ```
 //! use mpcc::simulation::{ClosedLoop, Plant, RunOptions};
-//! use mpcc::{Controller, ControllerSettings, Discretisation, Path, PlantParams};
+//! use mpcc::path::Path;
+//! use mpcc::{Controller, ControllerSettings, Discretisation, PlantParams};
 //! let path = mpcc::path::Line::new([0.0, 0.0], [20.0, 10.0])?;
 //! let model = PlantParams::table_ii().model(Discretisation::Zoh);
 //! let controller = Controller::new(&path, model.clone(), ControllerSettings::paper(10.0, 10.0, 0.22))?;

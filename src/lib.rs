@@ -51,24 +51,31 @@
 //! [`ltv`] (11)-(13) · [`qp`] (14), (20) and its backends · [`warm_start`] §III-A-2, Procedure 1 ·
 //! [`contraction`] (15)-(21) · [`stability`] Lemma 1, Theorem 1 · [`controller`] Control
 //! Algorithm 1 · [`simulation`] the closed loop and its metrics · [`reference`](mod@reference) the
-//! Table III setup · [`golden`] the trajectory format · [`study`] sweeps and robustness ·
-//! [`export`] the QP as JSON · [`bench`](mod@bench) timing statistics; with the `cli` feature also
-//! `config` (TOML) and `plot` (SVG). spec/README.md, "Layout", describes the layout.
-#![deny(missing_docs)]
+//! Table III setup. The tooling sits behind features, all on by default (`cli`): `golden` the
+//! trajectory format and its comparison, `conformance` the per-equation vectors, `tools` the
+//! sweeps and robustness (`study`), the QP as JSON (`export`) and timing statistics (`bench`);
+//! `cli` also `config` (TOML) and `plot` (SVG). spec/README.md, "Layout" and "The library's API",
+//! describes the layout and lists the API without default features.
+#![deny(missing_docs, missing_debug_implementations)]
 // Library code reports bad input as `Err` and solver trouble as a status, never by panicking.
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
+#[cfg(feature = "tools")]
 pub mod bench;
 #[cfg(feature = "cli")]
 pub mod config;
+#[cfg(feature = "conformance")]
 pub mod conformance;
 pub mod contour;
 pub mod contraction;
 pub mod controller;
 pub mod cost;
 pub mod error;
+#[cfg(feature = "tools")]
 pub mod export;
+#[cfg(feature = "golden")]
 pub mod golden;
+#[cfg(any(feature = "golden", feature = "conformance"))]
 pub mod io;
 pub mod limits;
 pub mod ltv;
@@ -81,17 +88,22 @@ pub mod qp;
 pub mod reference;
 pub mod simulation;
 pub mod stability;
+#[cfg(feature = "tools")]
 pub mod study;
 pub mod warm_start;
 
 pub use contraction::ContractionSettings;
-pub use controller::{ContractionOutcome, Controller, ControllerSettings, StepOutput};
+pub use controller::{ContractionOutcome, Controller, ControllerSettings, InputBounds, StepOutput};
 pub use cost::Weights;
 pub use error::{FormatError, ModelError, OutOfRange, PathError, SetupError};
 pub use model::xy_table::{Discretisation, PlantParams};
-pub use model::{Equilibrium, LinearEquilibrium, LinearModel, Model, Vector};
-pub use path::{Arc, Line, Path, QuinticSpline, SplineOptions, SplineReport};
+pub use model::{Equilibrium, LinearEquilibrium, LinearModel, Matrix, Model, Vector};
+// `path::Path` and `path::Arc` are not re-exported here: they would shadow `std::path::Path`
+// and `std::sync::Arc` in a `use mpcc::*`
+pub use path::{Line, PathRef, QuinticSpline, SplineOptions, SplineReport};
 pub use plan::Plan;
-pub use qp::{BackendKind, ClarabelBackend, QpBackend, QpSolution, QpStatus, RiccatiBackend, SolverSettings};
+pub use qp::{
+    BackendKind, ClarabelBackend, MpcProblem, QpBackend, QpSolution, QpStatus, RiccatiBackend, SolverSettings,
+};
 pub use simulation::{ClosedLoop, Plant, RunOptions, RunResult, RunStatus, SimulationSettings, Summary};
 pub use stability::{audit, AuditReport};

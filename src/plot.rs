@@ -18,6 +18,7 @@ use crate::simulation::StepRecord;
 use plotters::prelude::*;
 
 /// One labelled closed-loop trace.
+#[derive(Debug, Clone)]
 pub struct Trace<'a> {
     /// Legend label, e.g. `q_c = 10, q_θ = 10`.
     pub label: String,
@@ -293,21 +294,28 @@ pub fn run_pictures(
     Ok(files)
 }
 
-/// The trade-off: max contouring error (log scale) against traversal time, one point per run,
-/// the Table III settings marked; an error naming the file if there is no point to draw.
-pub fn pareto(file: &std::path::Path, points: &[(f64, f64, String, bool)]) -> Result<(), FormatError> {
+/// The trade-off: max contouring error (log scale) against traversal time, one point per
+/// completed run. The non-dominated front is drawn as a line through its points, which are
+/// numbered in order of time and listed beside the plot with their settings (labels on the plot
+/// itself would overlap); Table III's settings are ringed. An error names the file if there is no
+/// point to draw.
+pub fn pareto(file: &std::path::Path, points: &[crate::study::TradeOff]) -> Result<(), FormatError> {
     if points.is_empty() {
         return Err(FormatError::new(file.display().to_string(), "no run completed: nothing to draw"));
     }
     crate::io::with_temporary(file, |tmp| pareto_to(tmp, points))
 }
 
+/// Most front points listed beside [`pareto`]'s plot; the rest are numbered on it only.
+const FRONT_LISTED: usize = 30;
+
 /// Renders [`pareto`] into `file`.
-fn pareto_to(file: &std::path::Path, points: &[(f64, f64, String, bool)]) -> Result<(), FormatError> {
-    let root = SVGBackend::new(file, (900, 560)).into_drawing_area();
+fn pareto_to(file: &std::path::Path, points: &[crate::study::TradeOff]) -> Result<(), FormatError> {
+    let root = SVGBackend::new(file, (1200, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(err(file))?;
-    let ((t0, t1), (e0, e1)) = bounds(points.iter().map(|p| (p.0, p.1)));
-    let mut chart = ChartBuilder::on(&root)
+    let (plot, list) = root.split_horizontally(880);
+    let ((t0, t1), (e0, e1)) = bounds(points.iter().map(|p| (p.time, p.error.max(1e-6))));
+    let mut chart = ChartBuilder::on(&plot)
         .caption("accuracy vs productivity: max contouring error against traversal time", ("sans-serif", 18))
         .margin(16)
         .x_label_area_size(40)
@@ -320,21 +328,63 @@ fn pareto_to(file: &std::path::Path, points: &[(f64, f64, String, bool)]) -> Res
         .y_desc("max contouring error (mm)")
         .draw()
         .map_err(err(file))?;
+    let at = |p: &crate::study::TradeOff| (p.time, p.error.max(1e-6));
+    let mut front: Vec<&crate::study::TradeOff> = points.iter().filter(|p| p.on_front).collect();
+    front.sort_by(|a, b| a.time.total_cmp(&b.time));
     chart
+        .draw_series(LineSeries::new(front.iter().map(|p| at(p)), RED.stroke_width(2)))
+        .map_err(err(file))?
+        .label("non-dominated front")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
+    chart
+        .draw_series(points.iter().filter(|p| !p.on_front).map(|p| Circle::new(at(p), 4, BLUE.stroke_width(1))))
+        .map_err(err(file))?
+        .label("dominated run")
+        .legend(|(x, y)| Circle::new((x + 10, y), 4, BLUE.stroke_width(1)));
+    chart
+        .draw_series(front.iter().map(|p| Circle::new(at(p), 5, RED.filled())))
+        .map_err(err(file))?
+        .label("run on the front (numbered, listed on the right)")
+        .legend(|(x, y)| Circle::new((x + 10, y), 5, RED.filled()));
+    chart
+        .draw_series(points.iter().filter(|p| p.table3).map(|p| Circle::new(at(p), 9, BLACK.stroke_width(2))))
+        .map_err(err(file))?
+        .label("Table III setting")
+        .legend(|(x, y)| Circle::new((x + 10, y), 7, BLACK.stroke_width(2)));
+    chart
+        // beside the marker, not on it
         .draw_series(
-            points.iter().map(|p| {
-                Circle::new((p.0, p.1), if p.3 { 7 } else { 4 }, if p.3 { RED.filled() } else { BLUE.filled() })
-            }),
+            front
+                .iter()
+                .enumerate()
+                .map(|(i, p)| EmptyElement::at(at(p)) + Text::new(format!("{}", i + 1), (7, -15), ("sans-serif", 12))),
         )
         .map_err(err(file))?;
     chart
-        .draw_series(points.iter().map(|p| Text::new(p.2.clone(), (p.0, p.1), ("sans-serif", 12))))
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
         .map_err(err(file))?;
+    let line = |i: usize| 40 + 17 * i as i32;
+    list.draw(&Text::new("front: (q_c, q_θ, v_max): T (s), max ε^c (mm)", (0, line(0)), ("sans-serif", 13)))
+        .map_err(err(file))?;
+    for (i, p) in front.iter().take(FRONT_LISTED).enumerate() {
+        let (c, t, v) = p.setting;
+        let text = format!("{}: ({c}, {t}, {v}): {:.3}, {:.4}", i + 1, p.time, p.error);
+        list.draw(&Text::new(text, (0, line(i + 1)), ("sans-serif", 12))).map_err(err(file))?;
+    }
+    if front.len() > FRONT_LISTED {
+        let more = format!("… and {} more (sweep.csv, on_front)", front.len() - FRONT_LISTED);
+        list.draw(&Text::new(more, (0, line(FRONT_LISTED + 1)), ("sans-serif", 12))).map_err(err(file))?;
+    }
     root.present().map_err(err(file))
 }
 
 /// One series of [`block_norms`]: label, points (t, value), and whether it is a bound (drawn as
 /// crosses) or a measured value (a line with dots).
+#[derive(Debug, Clone)]
 pub struct BlockSeries {
     /// Legend label.
     pub label: String,

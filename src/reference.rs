@@ -3,7 +3,7 @@
 //!
 //! ```
 //! use mpcc::reference::{reference_path, TABLE_III};
-//! use mpcc::Path;
+//! use mpcc::path::Path;
 //! assert_eq!(TABLE_III[0].max_contour_error, 0.932); // the paper's Table III, row 1
 //! assert!((reference_path().length() - 165.41).abs() < 0.01); // mm (spec/table3.md)
 //! ```
@@ -143,6 +143,7 @@ pub fn run_row_observed(
 pub const REFERENCE_PATH_NAME: &str = "reference contour (src/reference.rs, spec/table3.md)";
 
 /// The header of a golden file for one row (spec/golden-format.md).
+#[cfg(feature = "golden")]
 pub fn golden_header(row: &TableIIIRow, opts: &ReproduceOptions) -> std::collections::BTreeMap<String, String> {
     let ts = crate::model::xy_table::PlantParams::table_ii().ts;
     let discretisation = opts.discretisation.to_string();

@@ -3,9 +3,9 @@
 //! (`mpcc robustness`).
 //!
 //! ```
-//! use mpcc::study::{sweep, SweepGrid};
+//! use mpcc::study::{sweep, Shard, SweepGrid};
 //! let grid = SweepGrid { q_c: vec![10.0], q_theta: vec![10.0], v_max: vec![0.3], contraction: false };
-//! let points = sweep(&grid, &|_, _| {})?;
+//! let points = sweep(&grid, Shard::WHOLE, &|_, _| {})?;
 //! assert_eq!(points.len(), 1);
 //! assert!(points[0].result.summary.traversal_time.is_some());
 //! # Ok::<(), mpcc::error::SetupError>(())
@@ -35,6 +35,10 @@ pub struct SweepGrid {
 /// One point of the sweep.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SweepPoint {
+    /// Its index in the grid's order (v_max, q_c, q_θ), from 0.
+    pub point: usize,
+    /// The number of points of the whole grid.
+    pub grid_points: usize,
     /// q_c.
     pub q_c: f64,
     /// q_θ.
@@ -88,10 +92,50 @@ impl SweepGrid {
     }
 }
 
-/// Runs every grid point on the reference contour (Riccati backend, all cores), calling
-/// `progress(done, total)` as points finish.
-pub fn sweep(grid: &SweepGrid, progress: &(dyn Fn(usize, usize) + Sync)) -> Result<Vec<SweepPoint>, SetupError> {
-    let jobs = grid.settings()?;
+/// One deterministic share of a grid, for a batch scheduler's job array: share `index` of
+/// `count` (1-based, as `--shard 3/8` and SLURM's `--array=1-8` count) holds the points i with
+/// i mod count = index − 1. The shares of one grid are disjoint and together hold every point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// Which share, 1 to `count`.
+    pub index: usize,
+    /// How many shares.
+    pub count: usize,
+}
+
+impl Shard {
+    /// The whole grid in one share.
+    pub const WHOLE: Shard = Shard { index: 1, count: 1 };
+
+    /// `I/N` with 1 ≤ I ≤ N ≤ [`MAX_GRID_POINTS`].
+    pub fn parse(text: &str) -> Result<Shard, OutOfRange> {
+        let bad =
+            || OutOfRange::new("--shard", text, format!("I/N with 1 <= I <= N <= {MAX_GRID_POINTS} (share I of N)"));
+        let (i, n) = text.split_once('/').ok_or_else(bad)?;
+        let (index, count) =
+            (i.trim().parse::<usize>().map_err(|_| bad())?, n.trim().parse::<usize>().map_err(|_| bad())?);
+        if index == 0 || index > count || count > MAX_GRID_POINTS {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// Whether grid point `i` is in this share.
+    pub fn holds(&self, i: usize) -> bool {
+        i % self.count == self.index - 1
+    }
+}
+
+/// Runs the grid points of `shard` on the reference contour (Riccati backend, all cores),
+/// calling `progress(done, total)` as points finish (total: the share's points).
+pub fn sweep(
+    grid: &SweepGrid,
+    shard: Shard,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Vec<SweepPoint>, SetupError> {
+    let all = grid.settings()?;
+    let grid_points = all.len();
+    let jobs: Vec<_> = all.into_iter().enumerate().filter(|(i, _)| shard.holds(*i)).collect();
     let path = reference_path();
     let sim = SimulationSettings::nominal(Discretisation::Zoh);
     let next = std::sync::atomic::AtomicUsize::new(0);
@@ -102,10 +146,10 @@ pub fn sweep(grid: &SweepGrid, progress: &(dyn Fn(usize, usize) + Sync)) -> Resu
         for _ in 0..threads {
             s.spawn(|| loop {
                 let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let Some((c, t, v, st)) = jobs.get(i) else { break };
+                let Some((point, (c, t, v, st))) = jobs.get(i) else { break };
                 let r = simulate(&path, &sim, st);
                 if let Ok(mut g) = results.lock() {
-                    g.push((i, *c, *t, *v, r));
+                    g.push((*point, *c, *t, *v, r));
                 }
                 progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, jobs.len());
             });
@@ -114,21 +158,157 @@ pub fn sweep(grid: &SweepGrid, progress: &(dyn Fn(usize, usize) + Sync)) -> Resu
     let mut rows = results.into_inner().unwrap_or_else(|p| p.into_inner());
     rows.sort_by_key(|r| r.0);
     let mut points = Vec::with_capacity(rows.len());
-    for (_, q_c, q_theta, v_max, r) in rows {
-        points.push(SweepPoint { q_c, q_theta, v_max, result: r? });
+    for (point, q_c, q_theta, v_max, r) in rows {
+        points.push(SweepPoint { point, grid_points, q_c, q_theta, v_max, result: r? });
     }
     Ok(points)
 }
 
-/// The CSV of `mpcc sweep` (spec/table3.md).
+/// The columns of `sweep.csv` (spec/table3.md, "The sweep's files").
+pub const SWEEP_COLUMNS: &str = "point,grid_points,q_c,q_theta,v_max,status,traversal_time_s,max_contour_error_mm,max_theta_mismatch_mm,path_lost_at,solver_failures,qcqp_solved,qcqp_failed,qcqp_infeasible,on_front";
+
+/// The CSV of `mpcc sweep` (spec/table3.md, "The sweep's files"): one row per point in grid
+/// order; `on_front` marks the completed runs that no other completed run of the file beats in
+/// both traversal time and max contouring error.
 pub fn sweep_csv(points: &[SweepPoint]) -> String {
-    let mut csv = String::from("q_c,q_theta,v_max,status,traversal_time_s,max_contour_error_mm,max_theta_mismatch_mm,path_lost_at,solver_failures,qcqp_solved,qcqp_failed,qcqp_infeasible\n");
-    for p in points {
+    let rows: Vec<String> = points.iter().map(sweep_row).collect();
+    let front = pareto_front(
+        &points
+            .iter()
+            .map(|p| p.result.summary.traversal_time.map(|t| (t, p.result.summary.max_contour_error)))
+            .collect::<Vec<_>>(),
+    );
+    let mut csv = format!("{SWEEP_COLUMNS}\n");
+    for (row, on) in rows.iter().zip(front) {
+        csv.push_str(&format!("{row},{on}\n"));
+    }
+    csv
+}
+
+/// Which of the (traversal time, max contouring error) pairs are non-dominated: no other pair is
+/// at most as large in both and smaller in one. None (a run that did not complete) is never on
+/// the front.
+pub fn pareto_front(points: &[Option<(f64, f64)>]) -> Vec<bool> {
+    points
+        .iter()
+        .map(|p| {
+            p.is_some_and(|(t, e)| !points.iter().flatten().any(|&(t2, e2)| t2 <= t && e2 <= e && (t2 < t || e2 < e)))
+        })
+        .collect()
+}
+
+/// A completed point of a `sweep.csv`, as the Pareto picture draws it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TradeOff {
+    /// Its grid index (`point`).
+    pub point: usize,
+    /// Traversal time, s.
+    pub time: f64,
+    /// Max contouring error, mm.
+    pub error: f64,
+    /// (q_c, q_θ, v_max).
+    pub setting: (f64, f64, f64),
+    /// One of Table III's weight pairs at its calibrated v_max.
+    pub table3: bool,
+    /// Non-dominated among the file's completed points.
+    pub on_front: bool,
+}
+
+/// The completed points of a `sweep.csv` written by [`sweep_csv`] or [`merge_sweep_csv`].
+pub fn trade_offs(csv: &str) -> Vec<TradeOff> {
+    csv.lines()
+        .skip(1)
+        .filter_map(|line| {
+            let c: Vec<&str> = line.split(',').collect();
+            let num = |i: usize| c.get(i).and_then(|s| s.parse::<f64>().ok());
+            let setting = (num(2)?, num(3)?, num(4)?);
+            let table3 = TABLE_III.iter().any(|r| r.q_c == setting.0 && r.q_theta == setting.1)
+                && setting.2 == crate::reference::REFERENCE_V_MAX;
+            Some(TradeOff {
+                point: c.first()?.parse().ok()?,
+                time: num(6)?,
+                error: num(7)?,
+                setting,
+                table3,
+                on_front: c.last() == Some(&"true"),
+            })
+        })
+        .collect()
+}
+
+/// Joins the `sweep.csv` of every share of one grid (`mpcc sweep --shard I/N`), given as (file
+/// name, text), into the file the whole grid writes in one run: the rows in grid order and
+/// `on_front` taken over all of them. Refused, naming the files: another header, shares of
+/// different grids, a point in two files, or points that no file holds.
+pub fn merge_sweep_csv(shares: &[(String, String)]) -> Result<String, crate::error::FormatError> {
+    use crate::error::FormatError;
+    let mut rows: std::collections::BTreeMap<usize, (&str, Vec<&str>)> = Default::default();
+    let mut grid: Option<(usize, &str)> = None;
+    for (name, text) in shares {
+        let mut lines = text.lines();
+        if lines.next() != Some(SWEEP_COLUMNS) {
+            return Err(FormatError::new(name, format!("line 1: not the header of a sweep.csv (`{SWEEP_COLUMNS}`)")));
+        }
+        for (i, line) in lines.enumerate() {
+            let cells: Vec<&str> = line.split(',').collect();
+            let at = |what: &str| FormatError::new(name, format!("line {}: {what}", i + 2));
+            if cells.len() != SWEEP_COLUMNS.split(',').count() {
+                return Err(at("not a row of the header's columns"));
+            }
+            let (point, of) = match (cells[0].parse::<usize>(), cells[1].parse::<usize>()) {
+                (Ok(p), Ok(n)) if p < n => (p, n),
+                _ => return Err(at("`point` and `grid_points` must be whole numbers, point < grid_points")),
+            };
+            match grid {
+                Some((n, first)) if n != of => {
+                    return Err(at(&format!(
+                        "a grid of {of} points, but {first} holds a grid of {n}: shares of different sweeps"
+                    )));
+                }
+                None => grid = Some((of, name)),
+                _ => {}
+            }
+            if let Some((other, _)) = rows.insert(point, (name, cells[..cells.len() - 1].to_vec())) {
+                return Err(at(&format!("point {point} is also in {other}: shares overlap")));
+            }
+        }
+    }
+    let Some((n, _)) = grid else {
+        return Err(FormatError::new(shares.first().map_or("", |s| &s.0), "no rows to merge"));
+    };
+    let missing: Vec<usize> = (0..n).filter(|p| !rows.contains_key(p)).collect();
+    if !missing.is_empty() {
+        let shown: Vec<String> = missing.iter().take(10).map(usize::to_string).collect();
+        return Err(FormatError::new(
+            shares.iter().map(|s| s.0.as_str()).collect::<Vec<_>>().join(", "),
+            format!(
+                "{} of the grid's {n} points are in no file (points {}{}): a share is missing",
+                missing.len(),
+                shown.join(", "),
+                if missing.len() > 10 { ", …" } else { "" }
+            ),
+        ));
+    }
+    let pairs: Vec<Option<(f64, f64)>> =
+        rows.values().map(|(_, c)| Some((c[6].parse::<f64>().ok()?, c[7].parse::<f64>().ok()?))).collect();
+    let front = pareto_front(&pairs);
+    let mut csv = format!("{SWEEP_COLUMNS}\n");
+    for ((_, cells), on) in rows.values().zip(front) {
+        csv.push_str(&format!("{},{on}\n", cells.join(",")));
+    }
+    Ok(csv)
+}
+
+/// One row of [`sweep_csv`] without `on_front`.
+fn sweep_row(p: &SweepPoint) -> String {
+    {
         let s = &p.result.summary;
         let tt = s.traversal_time.map_or(String::new(), |x| format!("{x:?}"));
         let lost = s.path_lost_at.map_or(String::new(), |k| k.to_string());
-        csv.push_str(&format!(
-            "{:?},{:?},{:?},{},{tt},{:?},{:?},{lost},{},{},{},{}\n",
+        format!(
+            "{},{},{:?},{:?},{:?},{},{tt},{:?},{:?},{lost},{},{},{},{}",
+            p.point,
+            p.grid_points,
             p.q_c,
             p.q_theta,
             p.v_max,
@@ -139,9 +319,8 @@ pub fn sweep_csv(points: &[SweepPoint]) -> String {
             s.qcqp_solves,
             s.qcqp_failures,
             s.qcqp_infeasible
-        ));
+        )
     }
-    csv
 }
 
 /// One case of spec/robustness.md: both Table III settings under it.
@@ -202,7 +381,7 @@ mod tests {
         let status = RunStatus::NonFinite { location: crate::controller::NonFinite::PlantState, k: 7 };
         let summary = summarise(&line, &[], 1e-3, &status, 0.1);
         let result = RunResult { log: vec![], procedure1: Default::default(), summary, status, blocks: vec![] };
-        let csv = sweep_csv(&[SweepPoint { q_c: 10.0, q_theta: 10.0, v_max: 0.3, result }]);
+        let csv = sweep_csv(&[SweepPoint { point: 0, grid_points: 1, q_c: 10.0, q_theta: 10.0, v_max: 0.3, result }]);
         let mut lines = csv.lines();
         let columns = lines.next().unwrap().split(',').count();
         let row = lines.next().unwrap();

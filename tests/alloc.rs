@@ -90,7 +90,7 @@ fn riccati_qcqp_steps_do_not_allocate_unless_they_fall_back_to_clarabel() {
         let after = allocations();
         let Some(out) = step.output else { continue };
         match out.qcqp_solver {
-            Some(BackendKind::Clarabel) => fallback += 1,
+            Some(mpcc::ClarabelBackend::NAME) => fallback += 1,
             solver => {
                 if own > 0 || solver.is_none() {
                     assert_eq!(after - before, 0, "{} allocations ({solver:?})", after - before);

@@ -11,7 +11,7 @@ use mpcc::simulation::{rest_at_start, SimulationSettings};
 use std::sync::{Arc as Shared, Mutex};
 
 /// Per step: (Clarabel usable, Riccati usable, Riccati's solver, |Δu₀| if both usable).
-type Seen = Shared<Mutex<Vec<(bool, bool, BackendKind, f64)>>>;
+type Seen = Shared<Mutex<Vec<(bool, bool, &'static str, f64)>>>;
 
 struct Twin {
     riccati: RiccatiBackend,
@@ -120,8 +120,9 @@ fn the_riccati_backend_solves_every_qp_that_clarabel_solves_on_the_corpus() {
             }
             if riccati && clarabel {
                 match solver {
-                    BackendKind::Riccati => own += 1,
-                    BackendKind::Clarabel => fallback += 1,
+                    RiccatiBackend::NAME => own += 1,
+                    ClarabelBackend::NAME => fallback += 1,
+                    other => panic!("{}: solve {k}: unknown solver {other}", case.name),
                 }
                 // 1e-5 A: the bound of tests/spec_riccati.rs (measured ≤ 6.5e-7 A on Table III)
                 // unless the path is lost, where the QPs' first inputs are ill-determined
@@ -133,7 +134,7 @@ fn the_riccati_backend_solves_every_qp_that_clarabel_solves_on_the_corpus() {
         }
         steps += seen.len();
         let handed: Vec<usize> =
-            run.log.iter().filter(|r| r.qp_solver == Some(BackendKind::Clarabel)).map(|r| r.k).collect();
+            run.log.iter().filter(|r| r.qp_solver == Some(ClarabelBackend::NAME)).map(|r| r.k).collect();
         eprintln!(
             "{}: {} solves, {:?}, path lost at {:?}, QP fallbacks {} at k = {handed:?}",
             case.name,
@@ -148,14 +149,14 @@ fn the_riccati_backend_solves_every_qp_that_clarabel_solves_on_the_corpus() {
             // backend solves them itself, and this corpus has no fallback left.
             for k in [132, 135, 165, 167] {
                 let row = run.log.iter().find(|r| r.k == k).expect("the half circle runs past k = 167");
-                assert_eq!(row.qp_solver, Some(BackendKind::Riccati), "half circle, k = {k}: {row:?}");
+                assert_eq!(row.qp_solver, Some(RiccatiBackend::NAME), "half circle, k = {k}: {row:?}");
                 assert!(row.status.is_usable(), "half circle, k = {k}: {row:?}");
             }
             // After the path is lost, numerical errors remain, and the documented fallback takes
             // them (Clarabel fails on them too): measured 23 QPs, none before k = 181.
             let lost = run.summary.path_lost_at.expect("the half circle loses the path");
             assert!(run.summary.qp_by_clarabel > 0);
-            assert!(run.log.iter().all(|r| r.qp_solver != Some(BackendKind::Clarabel) || r.k > lost));
+            assert!(run.log.iter().all(|r| r.qp_solver != Some(ClarabelBackend::NAME) || r.k > lost));
         }
     }
     eprintln!("{steps} QPs: {own} by the Riccati backend, {fallback} by its fallback, {riccati_only} only it solved; worst |Δu0| {worst:e} A");

@@ -141,8 +141,10 @@ fn simulate_export_qp_and_sweep_write_their_files() {
     assert_eq!(code, 0, "{out}{err}");
     let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
     assert_eq!(csv.lines().count(), 2);
-    assert!(csv.lines().nth(1).unwrap().starts_with("10.0,10.0,0.3,Completed,"));
-    assert!(csv.lines().next().unwrap().ends_with(",qcqp_solved,qcqp_failed,qcqp_infeasible"), "{csv}");
+    assert!(csv.lines().nth(1).unwrap().starts_with("0,1,10.0,10.0,0.3,Completed,"), "{csv}");
+    // one completed run is its own front
+    assert!(csv.lines().nth(1).unwrap().ends_with(",true"), "{csv}");
+    assert!(csv.lines().next().unwrap().ends_with(",qcqp_solved,qcqp_failed,qcqp_infeasible,on_front"), "{csv}");
     assert!(out.contains("QCQP s/f/inf"), "{out}");
     assert!(std::fs::read_to_string(dir.join("pareto.svg")).unwrap().contains("traversal time (s)"));
 }
@@ -203,6 +205,9 @@ fn waypoints_from_a_csv_file_and_their_errors() {
     std::fs::write(dir.join("bad.csv"), "x,y\n0,0\n1,abc\n").unwrap();
     let cfg = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/user_waypoints.toml")).unwrap();
     std::fs::write(dir.join("bad.toml"), cfg.replace("profile_waypoints.csv", "bad.csv")).unwrap();
+    // not `d`: the run would write bad.csv there, over its own waypoints (refused, tests/hostile.rs)
+    let out = dir.join("out");
+    let d = out.to_str().unwrap();
     let (code, _, err) = mpcc(&["simulate", "--config", dir.join("bad.toml").to_str().unwrap(), "--out", d]);
     assert_eq!(code, 2);
     assert!(err.contains("bad.csv") && err.contains("line 3, column 3") && err.contains("abc"), "{err}");
@@ -330,7 +335,41 @@ fn a_model_of_ones_own_runs_from_a_configuration() {
     .unwrap();
     let (code, _, err) = mpcc(&["audit", "--config", bad.to_str().unwrap()]);
     assert_eq!(code, 2);
-    assert!(err.contains("B is 3×2"), "{err}");
+    assert!(err.contains("B is 3×2: must be n = 4 rows"), "{err}");
+}
+
+#[test]
+fn per_input_bounds_and_the_models_sample_time_run_from_a_configuration() {
+    // the own model at 2 ms, with x's acceleration limited to [-0.3, 0.2] and y's to ±1
+    let dir = std::env::temp_dir().join(format!("mpcc-cli-bounds-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/own_model.toml")).unwrap();
+    let text = text
+        .replace("u_max = 1.0", "u_max = { lower = [-0.3, -1.0], upper = [0.2, 1.0] }")
+        .replace("ts = 0.001", "ts = 0.002");
+    let cfg = dir.join("bounded.toml");
+    std::fs::write(&cfg, &text).unwrap();
+    let (code, out, err) = mpcc(&["simulate", "--config", cfg.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}{err}");
+    let traj = mpcc::golden::Trajectory::read(&dir.join("bounded.csv")).unwrap();
+    assert!(traj.header["controller"].contains(r#""u_max":{"lower":[-0.3,-1.0],"upper":[0.2,1.0]}"#));
+    assert_eq!(traj.header["ts"], "0.002");
+    let (k, t, ux) = (traj.column("k").unwrap(), traj.column("t").unwrap(), traj.column("u_x").unwrap());
+    assert!(k.iter().zip(&t).all(|(k, t)| *t == k * 0.002));
+    assert!(ux.iter().all(|u| (-0.3..=0.2).contains(u)), "{:?}", ux.iter().fold(0.0f64, |m, u| m.max(*u)));
+    // a table with a third key, or bounds of the wrong count, are named
+    for (bounds, want) in [
+        ("u_max = { lower = [-0.3, -1.0], upper = [0.2, 1.0], mid = 0.0 }", "u_max must be a number"),
+        (
+            "u_max = { lower = [-0.3], upper = [0.2] }",
+            "`controller.u_max` = 1 lower and 1 upper bounds: must be 2 of each",
+        ),
+    ] {
+        std::fs::write(&cfg, text.replace("u_max = { lower = [-0.3, -1.0], upper = [0.2, 1.0] }", bounds)).unwrap();
+        let (code, _, err) = mpcc(&["audit", "--config", cfg.to_str().unwrap()]);
+        assert_eq!(code, 2);
+        assert!(err.contains(want), "{err}");
+    }
 }
 
 /// The text elements of an SVG written by plotters: (x, y, font size, anchor, content).
@@ -481,4 +520,46 @@ fn compare_reports_metrics_side_by_side_judges_by_them_and_speaks_json() {
     assert!(v["verdict"].as_str().unwrap().contains("max_contour_error_mm"), "{}", v["verdict"]);
     // the accurate run's contouring error is 100× smaller: its scale fails too, by name
     assert!(v["verdict"].as_str().unwrap().contains("scale (ec_true)"), "{}", v["verdict"]);
+}
+
+#[test]
+fn three_shards_merged_equal_the_whole_sweep() {
+    let dir = std::env::temp_dir().join(format!("mpcc-cli-shards-{}", std::process::id()));
+    let at = |name: &str| dir.join(name).display().to_string();
+    // Table III's two weight pairs and two mixed ones, at the default (calibrated) v_max
+    let grid = ["sweep", "--q-c", "10,1000", "--q-theta", "0.1,10"];
+    let (code, out, err) = mpcc(&[&grid[..], &["--out", &at("whole")]].concat());
+    assert_eq!(code, 0, "{out}{err}");
+    for i in 1..=3 {
+        let shard = format!("{i}/3");
+        let (code, out, err) = mpcc(&[&grid[..], &["--shard", &shard, "--out", &at(&format!("share{i}"))]].concat());
+        assert_eq!(code, 0, "{out}{err}");
+        assert!(!dir.join(format!("share{i}/pareto.svg")).exists(), "a share draws no front of its own");
+    }
+    let (code, out, err) =
+        mpcc(&["sweep", "merge", &at("share3"), &at("share1"), &at("share2"), "--out", &at("merged")]);
+    assert_eq!(code, 0, "{out}{err}");
+    for file in ["sweep.csv", "pareto.svg"] {
+        let whole = std::fs::read(dir.join("whole").join(file)).unwrap();
+        assert!(whole == std::fs::read(dir.join("merged").join(file)).unwrap(), "{file} differs");
+    }
+    // the default v_max is reproduce's: the Table III rows are (10, 10) and (1000, 0.1) at 0.225
+    let csv = std::fs::read_to_string(dir.join("whole/sweep.csv")).unwrap();
+    assert!(csv.contains(",1000.0,0.1,0.225,Completed,") && csv.contains(",10.0,10.0,0.225,Completed,"), "{csv}");
+    // the front (measured): (10, 0.1) is off it, (1000, 10) being both faster (0.777 s against
+    // 0.798 s) and more accurate; the other three are on it
+    let on = |q: &str| csv.lines().any(|l| l.contains(q) && l.ends_with(",true"));
+    assert!(!on(",10.0,0.1,") && on(",10.0,10.0,") && on(",1000.0,0.1,") && on(",1000.0,10.0,"), "{csv}");
+    let svg = std::fs::read_to_string(dir.join("whole/pareto.svg")).unwrap();
+    assert!(svg.contains("non-dominated front") && svg.contains("(1000, 0.1, 0.225)"), "front listed beside the plot");
+    // a missing share, or one given twice, is refused naming the problem
+    let (code, _, err) = mpcc(&["sweep", "merge", &at("share1"), &at("share2"), "--out", &at("bad")]);
+    assert_eq!(code, 2);
+    assert!(err.contains("of the grid's 4 points are in no file") && err.contains("a share is missing"), "{err}");
+    let (code, _, err) = mpcc(&["sweep", "merge", &at("share1"), &at("share1"), "--out", &at("bad")]);
+    assert_eq!(code, 2);
+    assert!(err.contains("is also in") && err.contains("shares overlap"), "{err}");
+    let (code, _, err) = mpcc(&["sweep", "--q-c", "10", "--shard", "4/3", "--out", &at("bad")]);
+    assert_eq!(code, 2);
+    assert!(err.contains("`--shard` = 4/3: must be I/N with 1 <= I <= N"), "{err}");
 }

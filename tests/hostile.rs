@@ -255,7 +255,7 @@ fn a_completed_run_reports_all_of_its_progress() {
     let path = mpcc::Line::new([0.0, 0.0], [5.0, 0.0]).unwrap();
     let model = mpcc::PlantParams::table_ii().model(mpcc::Discretisation::Zoh);
     let c = mpcc::Controller::new(&path, model.clone(), mpcc::ControllerSettings::paper(1000.0, 0.1, 0.22)).unwrap();
-    let start = model.at_rest(&path, mpcc::Path::theta_start(&path));
+    let start = model.at_rest(&path, mpcc::path::Path::theta_start(&path));
     let run = mpcc::ClosedLoop::new(c, mpcc::Plant::nominal(&model), Default::default(), start, -5.0).unwrap();
     let mut last = 0.0;
     let r = run.run_observed(&mut |s| last = s.progress);

@@ -21,7 +21,7 @@ fn three_state_axes() -> Model {
         a[(o + 2, o + 2)] = 0.5;
         b[(o + 2, axis)] = 0.5;
     }
-    let lm = LinearModel::new(a, b, [0, 3]).unwrap();
+    let lm = LinearModel::new(a, b, [0, 3], 1e-3).unwrap();
     Model::new(lm.clone(), LinearEquilibrium::at_rest(&lm)).unwrap()
 }
 
@@ -174,7 +174,7 @@ proptest! {
 #[test]
 fn the_model_sizes_are_those_of_the_limits() {
     use mpcc::limits::{MAX_INPUTS, MAX_STATES};
-    let at = |n: usize, nu: usize| LinearModel::new(Matrix::identity(n, n), Matrix::zeros(n, nu), [0, 1]);
+    let at = |n: usize, nu: usize| LinearModel::new(Matrix::identity(n, n), Matrix::zeros(n, nu), [0, 1], 1e-3);
     assert!(at(MAX_STATES, 2).is_ok() && at(4, MAX_INPUTS).is_ok());
     // n = 201 ran silently for 30 s; n_u = 51 ran
     let e = at(MAX_STATES + 1, 2).unwrap_err().to_string();

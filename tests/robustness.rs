@@ -62,13 +62,17 @@ fn an_iteration_cap_of_one_ends_the_run_with_solver_failures() {
 
 #[test]
 fn an_infeasible_state_box_is_reported_as_infeasible() {
-    // 𝒳 demands x ≥ 5 mm from the first predicted state on, but the stage starts at x = 0 at rest.
+    // 𝒳 holds the start (x = 0) but demands x ≤ 1e-6 mm from then on, while the motor already
+    // turns at 2000 rad/s towards +x: no input within 1 A stops the load in time. (A start
+    // outside 𝒳 is refused before the run, tests/hostile.rs.)
     let mut s = settings(BackendKind::Clarabel);
-    let mut lo = vec![f64::NEG_INFINITY; 8];
-    lo[0] = 5.0;
-    s.state_box = Some((lo, vec![f64::INFINITY; 8]));
+    let mut hi = vec![f64::INFINITY; 8];
+    hi[0] = 1e-6;
+    s.state_box = Some((vec![f64::NEG_INFINITY; 8], hi));
     let sim = SimulationSettings::nominal(Discretisation::Zoh);
-    let r = simulate(&line(), &sim, &s).unwrap();
+    let (mut xi0, theta0) = mpcc::simulation::rest_at_start(&line(), &sim.controller_model());
+    xi0[3] = 2000.0;
+    let r = simulate_from(&line(), &sim, &s, xi0, theta0).unwrap();
     assert!(matches!(r.status, RunStatus::SolverFailures { .. }), "{:?}", r.status);
     assert!(r.log.iter().all(|row| row.status == QpStatus::Infeasible), "{:?}", r.log[0].status);
 }
@@ -109,7 +113,7 @@ fn every_settings_rule_names_its_field() {
     type Mutation = Box<dyn Fn(&mut ControllerSettings)>;
     let cases: Vec<(Mutation, &str)> = vec![
         (Box::new(|s| s.horizon = 0), "controller.horizon"),
-        (Box::new(|s| s.u_max = 0.0), "controller.u_max"),
+        (Box::new(|s| s.u_max = 0.0.into()), "controller.u_max"),
         (Box::new(|s| s.v_max = -1.0), "controller.v_max"),
         (Box::new(|s| s.v_max = f64::NAN), "controller.v_max"),
         (Box::new(|s| s.weights.q_l = 0.0), "weights.q_l"),

@@ -85,12 +85,12 @@ fn the_necessary_condition_compares_the_demanded_drop_with_p_n_v_max() {
 #[test]
 fn the_start_check_is_the_closed_form_on_two_integrators_along_a_line() {
     let line = Line::new([0.0, 0.0], [50.0, 0.0]).unwrap();
-    let lm = LinearModel::new(Matrix::identity(2, 2), Matrix::identity(2, 2), [0, 1]).unwrap();
+    let lm = LinearModel::new(Matrix::identity(2, 2), Matrix::identity(2, 2), [0, 1], 1e-3).unwrap();
     let model = Model::new(lm.clone(), LinearEquilibrium::at_rest(&lm)).unwrap();
     let settings = |p_x: f64, alpha_tilde: f64| {
         let mut s = ControllerSettings::paper(10.0, 10.0, 0.5);
         s.horizon = 10;
-        s.u_max = 0.2;
+        s.u_max = 0.2.into();
         s.contraction =
             Some(ContractionSettings { p_diag: Some(vec![p_x; 2]), p_matrix: None, p: 10.0, alpha: 0.5, alpha_tilde });
         s

@@ -450,7 +450,8 @@ fn largest_feasible_descent(path: &dyn Path, p: &MpcProblem, plan: &Plan, h: f64
     for i in 0..n {
         for c in 0..=p.u_prev.len() {
             let get = |q: &Plan| if c < p.u_prev.len() { q.u[i][c] } else { q.v[i] };
-            let (lo, hi) = if c < p.u_prev.len() { (-p.limits.u_max, p.limits.u_max) } else { (0.0, p.limits.v_max) };
+            let (lo, hi) =
+                if c < p.u_prev.len() { (p.limits.u_lower[c], p.limits.u_upper[c]) } else { (0.0, p.limits.v_max) };
             let moved = |d: f64| {
                 let mut q = plan.clone();
                 if c < p.u_prev.len() {
@@ -607,31 +608,41 @@ fn the_variable_box_is_spanned_by_the_bang_bang_rollouts_within_the_state_box() 
     let ((xi, th), ctrl) = (run.state(), run.controller());
     let mut prob = ctrl.problem(xi, th, ctrl.warm_start()).unwrap();
     hi[0] = xi[0] + 0.01;
-    // not the paper's 1 A, so that a bound scaled by u_max is told from one divided by it
-    prob.limits.u_max = 0.7;
+    // not the paper's ±1 A, and not symmetric, so that a bound scaled by the limits is told from
+    // one divided by them, and lower from upper
+    prob.limits.u_lower = Vector::from_vec(vec![-0.7, -0.3]);
+    prob.limits.u_upper = Vector::from_vec(vec![0.4, 0.9]);
     prob.limits.state_box = Some((Vector::from_vec(lo.clone()), Vector::from_vec(hi.clone())));
     let (n, nu, nx) = (prob.horizon(), prob.model.nu(), prob.model.nx());
     let lay = StageLayout::of(&prob);
     let bx = prob.variable_box();
     assert_eq!(bx.len(), lay.width() * n);
     let lim = &prob.limits;
-    assert!(lim.u_max > 0.0 && lim.v_max > 0.0 && lim.theta_s < 0.0);
+    assert!(lim.v_max > 0.0 && lim.theta_s < 0.0);
     let (a, b) = (prob.model.a().clone(), prob.model.b().clone());
     let mut clipped = 0;
     for i in 0..n {
         for j in 0..nu {
-            assert_eq!(bx[lay.u(i, j)], (-lim.u_max, lim.u_max));
+            assert_eq!(bx[lay.u(i, j)], (lim.u_lower[j], lim.u_upper[j]));
         }
         assert_eq!(bx[lay.v(i)], (0.0, lim.v_max));
         assert_eq!(bx[lay.theta(i)], (lim.theta_s, 0.0));
         for r in 0..nx {
             let extreme = |sign: f64| {
-                let u = (0..n)
-                    .map(|j| {
-                        let ad_b = if j <= i { a.pow((i - j) as u32) * &b } else { b.clone() * 0.0 };
-                        Vector::from_fn(nu, |c, _| sign * lim.u_max * ad_b[(r, c)].signum())
-                    })
-                    .collect();
+                let u =
+                    (0..n)
+                        .map(|j| {
+                            let ad_b = if j <= i { a.pow((i - j) as u32) * &b } else { b.clone() * 0.0 };
+                            // each input at the bound that moves row r in the direction of `sign`
+                            Vector::from_fn(nu, |c, _| {
+                                if sign * ad_b[(r, c)] >= 0.0 {
+                                    lim.u_upper[c]
+                                } else {
+                                    lim.u_lower[c]
+                                }
+                            })
+                        })
+                        .collect();
                 let plan = Plan { u, v: vec![0.0; n] };
                 rollout(&prob.model, &prob.xi0, prob.theta0, &plan).0[i][r]
             };

@@ -41,7 +41,7 @@ fn three_state_model() -> LinearModel {
     m.view_mut((0, 0), (6, 6)).copy_from(&(ac * TS));
     m.view_mut((0, 6), (6, 2)).copy_from(&(bc * TS));
     let e = m.exp();
-    LinearModel::new(e.view((0, 0), (6, 6)).into_owned(), e.view((0, 6), (6, 2)).into_owned(), [0, 1]).unwrap()
+    LinearModel::new(e.view((0, 0), (6, 6)).into_owned(), e.view((0, 6), (6, 2)).into_owned(), [0, 1], 1e-3).unwrap()
 }
 
 fn model() -> Model {
@@ -227,7 +227,7 @@ fn a_step_of_1_is_a_gemv_to_the_bit_on_every_state_dimension() {
     for (nx, nu) in [(8, 2), (8, 3), (3, 2), (12, 2)] {
         let a = Matrix::from_fn(nx, nx, |r, c| entry(r * nx + c));
         let b = Matrix::from_fn(nx, nu, |r, c| entry(1000 + r * nu + c));
-        let model = LinearModel::new(a.clone(), b.clone(), [0, 1]).unwrap();
+        let model = LinearModel::new(a.clone(), b.clone(), [0, 1], 1e-3).unwrap();
         for t in 0..50 {
             let xi = Vector::from_fn(nx, |r, _| entry(2000 + 31 * t + r));
             let u = Vector::from_fn(nu, |r, _| entry(3000 + 17 * t + r));

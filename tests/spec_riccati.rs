@@ -150,7 +150,7 @@ fn the_horizon_sweep_keeps_every_qp_in_the_riccati_iterations() {
     let run = mpcc::simulation::simulate(&path, &sim, &s).unwrap();
     let handed: Vec<usize> = run.log[..run.summary.steps]
         .iter()
-        .filter(|r| r.qp_solver == Some(BackendKind::Clarabel))
+        .filter(|r| r.qp_solver == Some(mpcc::ClarabelBackend::NAME))
         .map(|r| r.k)
         .collect();
     assert!(handed.is_empty(), "QPs handed to Clarabel at k = {handed:?}");
@@ -243,7 +243,7 @@ fn a_model_that_couples_the_axes_is_solved_by_the_dense_structure() {
     let prob = c.problem(&xi, th, c.warm_start()).unwrap();
     let mut a = prob.model.a().clone();
     a[(0, 1)] = 1e-3;
-    let coupled = mpcc::model::LinearModel::new(a, prob.model.b().clone(), [0, 1]).unwrap();
+    let coupled = mpcc::model::LinearModel::new(a, prob.model.b().clone(), [0, 1], prob.model.ts()).unwrap();
     let mut cprob = prob.clone();
     cprob.model = coupled;
     assert_eq!(RiccatiBackend::structure_for(&cprob), "dense");

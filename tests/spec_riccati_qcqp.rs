@@ -17,7 +17,7 @@ use std::sync::{Arc, Mutex};
 /// residual on the staged QCQP, and (20)'s lhs − rhs.
 #[derive(Debug, Clone)]
 struct Qcqp {
-    solver: BackendKind,
+    solver: &'static str,
     iterations: u32,
     /// The iterations of the same step's QP (14), solved just before.
     qp_iterations: u32,
@@ -95,7 +95,7 @@ fn binding_run_on(
     let (cfg, path, model, xi0, th0) = binding_setup();
     let backend = make(cfg.controller.solver);
     let c = Controller::new(path.as_ref(), model.clone(), cfg.controller.clone()).unwrap().with_backend(backend);
-    let opts = RunOptions { ts: cfg.ts(), ..RunOptions::default() };
+    let opts = RunOptions::default();
     ClosedLoop::new(c, Plant::nominal(&model), opts, xi0, th0 + theta_offset).unwrap().run()
 }
 
@@ -151,7 +151,7 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
     assert_eq!(seen.len(), run.summary.qcqp_solves);
     assert!(seen.len() >= 100, "{} QCQPs", seen.len());
     assert_each_agrees(&seen);
-    let own: Vec<&Qcqp> = seen.iter().filter(|q| q.solver == BackendKind::Riccati).collect();
+    let own: Vec<&Qcqp> = seen.iter().filter(|q| q.solver == RiccatiBackend::NAME).collect();
     assert_eq!(run.summary.qcqp_by_clarabel, seen.len() - own.len());
     // The polish solves every QCQP: from the previous step's QCQP shifted, or from its QP's
     // solution on the first of the block (1 200 of 1 200 over the 12 starts of
@@ -216,7 +216,7 @@ fn without_the_polish_the_iterations_solve_the_qcqp_20_and_a_second_start_rescue
     let (seen, run) = binding_run_compared(0.0, false);
     assert!(seen.len() >= 100, "{} QCQPs", seen.len());
     assert_each_agrees(&seen);
-    let own: Vec<&Qcqp> = seen.iter().filter(|q| q.solver == BackendKind::Riccati).collect();
+    let own: Vec<&Qcqp> = seen.iter().filter(|q| q.solver == RiccatiBackend::NAME).collect();
     assert!(own.iter().all(|q| !q.polished));
     // The fallback (Clarabel) is the exception: none of 100 here (iteration caps while the cone's
     // gap stalls at 3e-10 to 7e-10, where its NT Hessian reaches 1e17 near the optimum;
@@ -234,7 +234,7 @@ fn without_the_polish_the_iterations_solve_the_qcqp_20_and_a_second_start_rescue
         .iter()
         .map(|&d| {
             let near = binding_run_compared(d, false).0;
-            near.iter().filter(|q| q.solver == BackendKind::Riccati && q.retried).count()
+            near.iter().filter(|q| q.solver == RiccatiBackend::NAME && q.retried).count()
         })
         .sum();
     eprintln!("rescued by the second start: {rescued} here, {rescued_near} on θ₀ ± 1e-12 mm");
@@ -281,14 +281,14 @@ fn a_riccati_qcqp_solve_is_tighter_than_the_qp_and_satisfies_the_cone() {
         p.contraction = Some(soc.clone());
         let r = riccati.solve(&p);
         let cl = ClarabelBackend::new(cfg.controller.solver).solve(&p);
-        assert_eq!((r.status, r.solver), (QpStatus::Solved, BackendKind::Riccati));
+        assert_eq!((r.status, r.solver), (QpStatus::Solved, RiccatiBackend::NAME));
         assert!(soc.lhs(&r.xi[i], r.theta[i]) <= soc.rhs * (1.0 + 1e-12));
         assert!(r.objective > qp.objective);
         // J^a to 1e-9 relative: both are optimal to KKT ≤ 1e-13 (measured 2e-12)
         assert!((r.objective - cl.objective).abs() <= 1e-9 * cl.objective.abs(), "{} vs {}", r.objective, cl.objective);
         // the step then applies the QCQP's solution
         let out = c.step(xi, th).unwrap();
-        assert_eq!((out.contraction, out.qcqp_solver), (ContractionOutcome::QcqpSolved, Some(BackendKind::Riccati)));
+        assert_eq!((out.contraction, out.qcqp_solver), (ContractionOutcome::QcqpSolved, Some(RiccatiBackend::NAME)));
     });
 }
 
@@ -309,7 +309,7 @@ fn a_barely_binding_cone_is_held_to_its_tolerance_by_the_polish() {
             let polished = riccati.qcqp_polished();
             let r = riccati.solve(&p);
             let cl = ClarabelBackend::new(cfg.controller.solver).solve(&p);
-            assert_eq!((r.status, r.solver), (QpStatus::Solved, BackendKind::Riccati), "shortfall {shortfall:e}");
+            assert_eq!((r.status, r.solver), (QpStatus::Solved, RiccatiBackend::NAME), "shortfall {shortfall:e}");
             assert_eq!(riccati.qcqp_polished(), polished + 1, "shortfall {shortfall:e}: not polished");
             let excess = soc.lhs(&r.xi[i], r.theta[i]) - soc.rhs;
             let du = (&r.plan.u[0] - &cl.plan.u[0]).norm();
@@ -345,7 +345,7 @@ impl QpBackend for Coupled {
         let mut a = p.model.a().clone();
         a[(0, 1)] += 1e-300;
         let mut q = p.clone();
-        q.model = mpcc::model::LinearModel::new(a, p.model.b().clone(), p.model.position()).unwrap();
+        q.model = mpcc::model::LinearModel::new(a, p.model.b().clone(), p.model.position(), p.model.ts()).unwrap();
         assert_eq!(RiccatiBackend::structure_for(&q), "dense");
         let s = self.riccati.solve(&q);
         if q.contraction.is_some() {

@@ -794,6 +794,7 @@ fn the_audit_checks_assumption_1_at_its_threshold() {
             Matrix::from_diagonal(&Vector::from_vec(vec![1.0 + a, 1.0])),
             Matrix::identity(2, 2),
             [0, 1],
+            1e-3,
         )
         .unwrap();
         let model = Model::new(lm.clone(), LinearEquilibrium::at_rest(&lm)).unwrap();

@@ -284,10 +284,20 @@ fn problem_inputs(p: &MpcProblem) -> Value {
         "q_l": p.weights.q_l,
         "q_theta": p.weights.q_theta,
         "R": p.weights.r,
-        "u_max": p.limits.u_max,
         "v_max": p.limits.v_max,
         "theta_s": p.limits.theta_s,
     });
+    // §IV's symmetric 𝒰 as the one number the schema names; bounds per input otherwise
+    let (lo, hi) = (&p.limits.u_lower, &p.limits.u_upper);
+    let symmetric = hi.iter().zip(lo.iter()).all(|(h, l)| *h == hi[0] && *l == -hi[0]);
+    if let Some(obj) = v.as_object_mut() {
+        if symmetric && !hi.is_empty() {
+            obj.insert("u_max".into(), json!(hi[0]));
+        } else {
+            obj.insert("u_lower".into(), json!(vec_of(lo)));
+            obj.insert("u_upper".into(), json!(vec_of(hi)));
+        }
+    }
     if let (Some(soc), Some(obj)) = (&p.contraction, v.as_object_mut()) {
         obj.insert(
             "contraction".into(),

@@ -6,7 +6,7 @@ use super::{ContractionOutcome, Controller, NonFinite};
 use crate::error::OutOfRange;
 use crate::model::Vector;
 use crate::plan::Plan;
-use crate::qp::{BackendKind, QpStatus};
+use crate::qp::QpStatus;
 
 impl Controller<'_> {
     /// ξ of the model's n entries and θ in [θs, 0] (within [`THETA_SLACK`]); with `finite`, every
@@ -63,7 +63,7 @@ pub(super) struct StepRecordParts {
     pub(super) status: QpStatus,
     pub(super) iterations: u32,
     pub(super) contraction: ContractionOutcome,
-    pub(super) qcqp_solver: Option<BackendKind>,
-    pub(super) qp_solver: BackendKind,
+    pub(super) qcqp_solver: Option<&'static str>,
+    pub(super) qp_solver: &'static str,
     pub(super) non_finite: Option<NonFinite>,
 }

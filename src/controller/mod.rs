@@ -16,7 +16,8 @@
 //! log) is [`crate::simulation`].
 //!
 //! ```
-//! use mpcc::{Controller, ControllerSettings, Discretisation, Path, PlantParams};
+//! use mpcc::path::Path;
+//! use mpcc::{Controller, ControllerSettings, Discretisation, PlantParams};
 //! let path = mpcc::path::Line::new([0.0, 0.0], [20.0, 10.0])?;
 //! let model = PlantParams::table_ii().model(Discretisation::Zoh);
 //! let mut controller = Controller::new(&path, model.clone(), ControllerSettings::paper(10.0, 10.0, 0.22))?;
@@ -32,6 +33,8 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod access;
+mod input_bounds;
 mod inputs;
 mod outcome;
 mod settings;
@@ -39,16 +42,16 @@ mod settings;
 use inputs::StepRecordParts;
 pub use inputs::THETA_SLACK;
 pub use outcome::{BlockInfo, ContractionOutcome, NonFinite, StepOutput};
-pub use settings::ControllerSettings;
+pub use settings::{ControllerSettings, InputBounds};
 
 use crate::contraction::{block_index, v_norm_with};
 use crate::cost::{cost_7, Weights};
 use crate::error::{OutOfRange, SetupError};
 use crate::ltv::{linearise_into, rollout};
 use crate::model::{Matrix, Model, Vector};
-use crate::path::Path;
+use crate::path::PathRef;
 use crate::plan::Plan;
-use crate::qp::{BackendKind, Limits, MpcProblem, QpBackend, QpSolution, QpStatus, SocConstraint};
+use crate::qp::{Limits, MpcProblem, QpBackend, QpSolution, QpStatus, SocConstraint};
 use crate::warm_start::{procedure_1, shift_zero_in_place, Procedure1Report};
 use std::time::Instant;
 
@@ -59,7 +62,7 @@ pub const CONE_TOL: f64 = 1e-9;
 
 /// Control Algorithm 1 for a path and a model (1) with ξ_d.
 pub struct Controller<'a> {
-    path: &'a dyn Path,
+    path: PathRef<'a>,
     model: Model,
     settings: ControllerSettings,
     backend: Box<dyn QpBackend>,
@@ -84,8 +87,10 @@ pub struct Controller<'a> {
 
 impl<'a> Controller<'a> {
     /// A controller for `path` predicting with `model`; the settings are validated against the
-    /// model's sizes.
-    pub fn new(path: &'a dyn Path, model: Model, settings: ControllerSettings) -> Result<Self, SetupError> {
+    /// model's sizes. `path` is borrowed (`&path`) or shared (`Arc::new(path)`, a `'static`
+    /// controller that owns its path; [`PathRef`]).
+    pub fn new(path: impl Into<PathRef<'a>>, model: Model, settings: ControllerSettings) -> Result<Self, SetupError> {
+        let path = path.into();
         let (nx, nu) = (model.nx(), model.nu());
         settings.validate(nx, nu)?;
         settings.validate_for_path(path.length())?;
@@ -100,7 +105,8 @@ impl<'a> Controller<'a> {
             stages: Vec::with_capacity(settings.horizon),
             weights: settings.weights.clone(),
             limits: Limits {
-                u_max: settings.u_max,
+                u_lower: settings.u_max.lower(nu),
+                u_upper: settings.u_max.upper(nu),
                 v_max: settings.v_max,
                 theta_s,
                 state_box: settings
@@ -146,7 +152,7 @@ impl<'a> Controller<'a> {
                 fallback: false,
                 contraction: ContractionOutcome::Off,
                 qcqp_solver: None,
-                qp_solver: BackendKind::Clarabel,
+                qp_solver: "",
                 block: None,
                 solve_time: 0.0,
                 non_finite: None,
@@ -168,47 +174,6 @@ impl<'a> Controller<'a> {
         self.applied_solution.then_some(&self.sol)
     }
 
-    /// What the last [`Controller::step`] returned.
-    pub fn last_output(&self) -> &StepOutput {
-        &self.out
-    }
-
-    /// The linearised contraction constraint (20)-(21) in force at the last step (None without
-    /// the constraint or before the first step).
-    pub fn last_constraint(&self) -> Option<&SocConstraint> {
-        self.block.and(self.soc.as_ref())
-    }
-
-    /// The prediction model.
-    pub fn model(&self) -> &Model {
-        &self.model
-    }
-
-    /// The path.
-    pub fn path(&self) -> &'a dyn Path {
-        self.path
-    }
-
-    /// The settings.
-    pub fn settings(&self) -> &ControllerSettings {
-        &self.settings
-    }
-
-    /// The current warm start û*_k, v̂*_k.
-    pub fn warm_start(&self) -> &Plan {
-        &self.warm
-    }
-
-    /// The time index k of the next step.
-    pub fn k(&self) -> usize {
-        self.k
-    }
-
-    /// Consecutive QP failures so far.
-    pub fn consecutive_failures(&self) -> usize {
-        self.consecutive_failures
-    }
-
     /// The problem (14) at (ξ, θ) linearised about `plan` (Algorithm 1 step 3). ξ of n finite
     /// entries, θ finite in [θs, 0] and a plan of N inputs of n_u (and N speeds); else an `Err`
     /// names which.
@@ -228,7 +193,7 @@ impl<'a> Controller<'a> {
 
     /// Fills `p` with (14) at (ξ, θ) linearised about `plan`, reusing its buffers.
     fn fill_problem(&self, p: &mut MpcProblem, xi: &Vector, theta: f64, plan: &Plan, work: &mut [Vector; 2]) {
-        linearise_into(self.path, self.model.dynamics(), xi, theta, plan, &mut p.stages, work);
+        linearise_into(&*self.path, self.model.dynamics(), xi, theta, plan, &mut p.stages, work);
         p.xi0.copy_from(xi);
         p.theta0 = theta;
         p.u_prev.copy_from(&self.u_prev);
@@ -272,7 +237,7 @@ impl<'a> Controller<'a> {
     fn cost_of(&self, xi: &Vector, theta: f64, plan: &Plan) -> f64 {
         let (xs, ts) = rollout(self.model.dynamics(), xi, theta, plan);
         let pos = self.model.dynamics().position();
-        cost_7(self.path, &self.settings.weights, pos, &xs, &ts, plan, &self.u_prev, self.v_prev)
+        cost_7(&*self.path, &self.settings.weights, pos, &xs, &ts, plan, &self.u_prev, self.v_prev)
     }
 
     /// Algorithm 1 step 2 for the current k at the measured (ξ, θ): a new block at k = lN
@@ -327,8 +292,6 @@ impl<'a> Controller<'a> {
     pub fn step(&mut self, xi: &Vector, theta: f64) -> Result<&StepOutput, OutOfRange> {
         self.check_measurement(xi, theta, false)?;
         let t0 = Instant::now();
-        #[cfg(feature = "trace")]
-        crate::qp::riccati::trace::step();
         if !(xi.iter().all(|v| v.is_finite()) && theta.is_finite()) {
             return Ok(self.step_without_solution(t0, NonFinite::MeasuredState));
         }
@@ -430,9 +393,9 @@ impl<'a> Controller<'a> {
         self.applied_solution = usable;
         // step 5: apply the first elements, projected onto 𝒰 and [0, v_max] to remove
         // solver-tolerance violations (≤ tol).
-        let umax = self.settings.u_max;
-        for (o, w) in self.out.u.iter_mut().zip(self.warm.u[0].iter()) {
-            *o = w.clamp(-umax, umax);
+        let (lo, hi) = (&self.problem.limits.u_lower, &self.problem.limits.u_upper);
+        for (j, (o, w)) in self.out.u.iter_mut().zip(self.warm.u[0].iter()).enumerate() {
+            *o = w.clamp(lo[j], hi[j]);
         }
         let v = self.warm.v[0].clamp(0.0, self.settings.v_max);
         self.u_prev.copy_from(&self.out.u);
@@ -466,7 +429,13 @@ fn empty_problem() -> MpcProblem {
         v_prev: 0.0,
         stages: Vec::new(),
         weights: Weights { q_c: 0.0, q_l: 0.0, q_theta: 0.0, r: Vec::new() },
-        limits: Limits { u_max: 0.0, v_max: 0.0, theta_s: 0.0, state_box: None },
+        limits: Limits {
+            u_lower: Vector::zeros(0),
+            u_upper: Vector::zeros(0),
+            v_max: 0.0,
+            theta_s: 0.0,
+            state_box: None,
+        },
         contraction: None,
     }
 }

@@ -119,12 +119,11 @@ pub struct StepOutput {
     pub fallback: bool,
     /// Contraction handling.
     pub contraction: ContractionOutcome,
-    /// The solver of the QCQP (20), if one was solved (the Riccati backend's fallback is
-    /// Clarabel).
-    pub qcqp_solver: Option<crate::qp::BackendKind>,
-    /// The solver of the QP (14): the Riccati backend hands a QP that ends in a numerical error
-    /// to Clarabel.
-    pub qp_solver: crate::qp::BackendKind,
+    /// The [`crate::QpBackend::name`] of the solver of the QCQP (20), if one was solved.
+    pub qcqp_solver: Option<&'static str>,
+    /// The [`crate::QpBackend::name`] of the solver of the QP (14): the Riccati backend hands a
+    /// QP that ends in a numerical error to Clarabel.
+    pub qp_solver: &'static str,
     /// The block's contraction data (if the constraint is on).
     pub block: Option<BlockInfo>,
     /// Wall time of linearise + solve, s.

@@ -1,10 +1,11 @@
 //! The controller's settings: the paper's parameters of (7)-(10), (18)-(20) and the numerics,
 //! validated against the model's sizes.
 
+pub use super::input_bounds::InputBounds;
 use crate::contraction::ContractionSettings;
 use crate::cost::Weights;
 use crate::error::{require_in, require_positive, require_positive_at_most, OutOfRange};
-use crate::limits::{required_steps, MAX_HORIZON, MAX_INPUT, MAX_SOLVER_ITER, MAX_STEPS, SOLVER_TOL};
+use crate::limits::{required_steps, MAX_HORIZON, MAX_SOLVER_ITER, MAX_STEPS, SOLVER_TOL};
 use crate::qp::{BackendKind, SolverSettings};
 use crate::warm_start::Procedure1Settings;
 use serde::{Deserialize, Serialize};
@@ -17,8 +18,8 @@ pub struct ControllerSettings {
     pub horizon: usize,
     /// Weights (8).
     pub weights: Weights,
-    /// Input limit of 𝒰, |u_j| ≤ u_max for every input (§IV: 1 A).
-    pub u_max: f64,
+    /// 𝒰 of (10): |u_j| ≤ u_max for every input (§IV: 1 A), or bounds per input.
+    pub u_max: InputBounds,
     /// v_max of (4), mm per sample.
     pub v_max: f64,
     /// Optional state box 𝒳 of (10): (lower, upper) per state; ±∞ for none.
@@ -52,7 +53,7 @@ impl ControllerSettings {
         ControllerSettings {
             horizon: 50,
             weights: Weights::paper(q_c, q_theta),
-            u_max: 1.0,
+            u_max: InputBounds::Symmetric(1.0),
             v_max,
             state_box: None,
             contraction: None,
@@ -82,7 +83,7 @@ impl ControllerSettings {
             ));
         }
         self.weights.validate(nu)?;
-        require_positive_at_most("controller.u_max", self.u_max, MAX_INPUT)?;
+        self.u_max.validate(nu)?;
         require_positive("controller.v_max", self.v_max)?;
         if let Some((lo, hi)) = &self.state_box {
             if lo.len() != nx || hi.len() != nx {

@@ -9,7 +9,7 @@
 //! let ts = 1e-3;
 //! let a = dmatrix![1.0, 0.0, ts, 0.0; 0.0, 1.0, 0.0, ts; 0.0, 0.0, 1.0, 0.0; 0.0, 0.0, 0.0, 1.0];
 //! let b = dmatrix![0.5 * ts * ts, 0.0; 0.0, 0.5 * ts * ts; ts, 0.0; 0.0, ts];
-//! let dynamics = LinearModel::new(a, b, [0, 1])?;
+//! let dynamics = LinearModel::new(a, b, [0, 1], ts)?;
 //! // at rest on the path: ξ_d = [x_d, y_d, 0, 0], linear in the position
 //! let eq = LinearEquilibrium::at_rest(&dynamics);
 //! let model = Model::new(dynamics, eq)?;
@@ -36,15 +36,21 @@ pub struct LinearModel {
     a: Matrix,
     b: Matrix,
     position: [usize; 2],
+    ts: f64,
 }
 
 impl LinearModel {
-    /// A model with A (n×n), B (n×n_u) and the indices of x and y in ξ; every entry finite.
-    pub fn new(a: Matrix, b: Matrix, position: [usize; 2]) -> Result<Self, ModelError> {
+    /// A model with A (n×n), B (n×n_u), the indices of x and y in ξ, and the sample period T_s
+    /// (s) at which A and B were discretised; every entry finite, T_s in
+    /// [`crate::limits::SAMPLE_PERIOD`]. A closed loop's times are k T_s.
+    pub fn new(a: Matrix, b: Matrix, position: [usize; 2], ts: f64) -> Result<Self, ModelError> {
         let n = a.nrows();
         if n < 2 || a.ncols() != n {
             return Err(ModelError::Shape {
-                matrix: "A", rows: a.nrows(), cols: a.ncols(), expected: "square, n ≥ 2"
+                matrix: "A",
+                rows: a.nrows(),
+                cols: a.ncols(),
+                expected: format!("square, n × n with n ≥ 2 (here {} rows)", a.nrows()),
             });
         }
         if b.nrows() != n || b.ncols() == 0 {
@@ -52,9 +58,11 @@ impl LinearModel {
                 matrix: "B",
                 rows: b.nrows(),
                 cols: b.ncols(),
-                expected: "n rows, ≥ 1 column",
+                expected: format!("n = {n} rows (A is {n}×{n}) and at least one column"),
             });
         }
+        let (lo, hi) = crate::limits::SAMPLE_PERIOD;
+        crate::error::require_in("model.ts", ts, lo, hi)?;
         use crate::limits::{MAX_INPUTS, MAX_STATES};
         if n > MAX_STATES {
             return Err(ModelError::Parameter(OutOfRange::new(
@@ -78,12 +86,12 @@ impl LinearModel {
         if position[0] >= n || position[1] >= n || position[0] == position[1] {
             return Err(ModelError::Position { position, nx: n });
         }
-        Ok(LinearModel { a, b, position })
+        Ok(LinearModel { a, b, position, ts })
     }
 
     /// A 0×0 placeholder (no allocation), for buffers swapped out while they are filled.
     pub(crate) fn empty() -> Self {
-        LinearModel { a: Matrix::zeros(0, 0), b: Matrix::zeros(0, 0), position: [0, 1] }
+        LinearModel { a: Matrix::zeros(0, 0), b: Matrix::zeros(0, 0), position: [0, 1], ts: 1e-3 }
     }
 
     /// A of (1).
@@ -99,6 +107,11 @@ impl LinearModel {
     /// The indices of x and y in ξ.
     pub fn position(&self) -> [usize; 2] {
         self.position
+    }
+
+    /// T_s, s: the sample period of (1).
+    pub fn ts(&self) -> f64 {
+        self.ts
     }
 
     /// n: the state dimension.
@@ -208,7 +221,12 @@ impl LinearEquilibrium {
     pub fn new(model: &LinearModel, map: Matrix) -> Result<Self, ModelError> {
         let n = model.nx();
         if map.nrows() != n || map.ncols() != 2 {
-            return Err(ModelError::Shape { matrix: "M", rows: map.nrows(), cols: map.ncols(), expected: "n×2" });
+            return Err(ModelError::Shape {
+                matrix: "M",
+                rows: map.nrows(),
+                cols: map.ncols(),
+                expected: format!("{n}×2 (n = {n} rows, as A)"),
+            });
         }
         if let Some((i, v)) = map.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(ModelError::NonFinite { matrix: "M", row: i % n, col: i / n, value: *v });
@@ -282,7 +300,7 @@ impl Model {
                 matrix: "equilibrium",
                 rows: equilibrium.nx(),
                 cols: 1,
-                expected: "n rows (the state dimension of A)",
+                expected: format!("n = {} rows (the state dimension of A)", dynamics.nx()),
             });
         }
         Ok(Model { dynamics, equilibrium: Arc::new(equilibrium) })

@@ -241,7 +241,7 @@ impl PlantParams {
             Discretisation::Zoh => self.zoh(),
         };
         let (a, b) = (Matrix::from_column_slice(NX, NX, a.as_slice()), Matrix::from_column_slice(NX, NU, b.as_slice()));
-        match LinearModel::new(a, b, [IX, IY]) {
+        match LinearModel::new(a, b, [IX, IY], self.ts) {
             Ok(m) => m,
             // (33) is 8×8 by construction; a parameter set that makes it non-finite fails
             // `validate` first, so this holds the shape and carries the NaN through.
@@ -249,6 +249,7 @@ impl PlantParams {
                 a: Matrix::from_element(NX, NX, f64::NAN),
                 b: Matrix::from_element(NX, NU, f64::NAN),
                 position: [IX, IY],
+                ts: self.ts,
             },
         }
     }

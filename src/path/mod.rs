@@ -16,11 +16,13 @@
 
 mod arc;
 pub mod bound;
+mod handle;
 mod line;
 mod segments;
 mod spline;
 
 pub use arc::Arc;
+pub use handle::PathRef;
 pub use line::Line;
 pub use segments::{sample_segments, segment_fit, Segment, SegmentFit, JOIN_TOLERANCE};
 pub use spline::{natural_cubic_derivatives, QuinticSpline, SplineOptions, SplineReport};

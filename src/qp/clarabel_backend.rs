@@ -234,9 +234,22 @@ fn failed_result(qp: &SparseQp, status: QpStatus) -> ConicResult {
     ConicResult { status, x: vec![f64::NAN; n], z: vec![f64::NAN; m], s: vec![f64::NAN; m], iterations: 0 }
 }
 
+impl ClarabelBackend {
+    /// Its [`QpBackend::name`].
+    pub const NAME: &'static str = "clarabel";
+}
+
 impl QpBackend for ClarabelBackend {
     fn name(&self) -> &'static str {
-        "clarabel"
+        Self::NAME
+    }
+
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        Some(self)
+    }
+
+    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
+        Some(self)
     }
 
     fn solve(&mut self, problem: &MpcProblem) -> QpSolution {
@@ -256,7 +269,7 @@ impl QpBackend for ClarabelBackend {
             iterations: r.iterations,
             x: r.x,
             z: r.z,
-            solver: super::BackendKind::Clarabel,
+            solver: Self::NAME,
         }
     }
 }

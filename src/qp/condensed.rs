@@ -126,7 +126,7 @@ pub fn condense(problem: &MpcProblem) -> SparseQp {
         for j in 0..W {
             let mut e = DVector::zeros(nz);
             e[W * i + j] = 1.0;
-            let (hi, lo) = if j < nu { (lim.u_max, -lim.u_max) } else { (lim.v_max, 0.0) };
+            let (hi, lo) = if j < nu { (lim.u_upper[j], lim.u_lower[j]) } else { (lim.v_max, 0.0) };
             push_row(&mut at, &mut b, &e, hi);
             push_row(&mut at, &mut b, &(-&e), -lo);
         }

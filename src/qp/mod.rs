@@ -7,7 +7,8 @@
 //!
 //! ```
 //! use mpcc::qp::{kkt::kkt_residuals, ClarabelBackend, QpBackend, SolverSettings};
-//! use mpcc::{Controller, ControllerSettings, Discretisation, Line, Path, PlantParams};
+//! use mpcc::path::Path;
+//! use mpcc::{Controller, ControllerSettings, Discretisation, Line, PlantParams};
 //! let path = Line::new([0.0, 0.0], [20.0, 10.0])?;
 //! let model = PlantParams::table_ii().model(Discretisation::Zoh);
 //! let c = Controller::new(&path, model.clone(), ControllerSettings::paper(10.0, 10.0, 0.22))?;
@@ -35,12 +36,14 @@ use crate::cost::Weights;
 use crate::model::{LinearModel, Matrix, Vector};
 use serde::{Deserialize, Serialize};
 
-/// The constraint set of (10): 𝒰 = {|u_j| ≤ u_max}, v ∈ [0, v_max], θ ∈ [θs, 0] and an optional
-/// box for 𝒳.
+/// The constraint set of (10): 𝒰 = {lower_j ≤ u_j ≤ upper_j} (§IV: |u_j| ≤ 1 A), v ∈ [0, v_max],
+/// θ ∈ [θs, 0] and an optional box for 𝒳.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Limits {
-    /// Current limit per axis, A (§IV: 1).
-    pub u_max: f64,
+    /// Lower input bounds, one per input (§IV: −1 A).
+    pub u_lower: Vector,
+    /// Upper input bounds, one per input (§IV: 1 A).
+    pub u_upper: Vector,
     /// v_max of (4), mm per sample.
     pub v_max: f64,
     /// θs of (2), mm (< 0).
@@ -214,14 +217,15 @@ pub struct QpSolution {
     pub x: Vec<f64>,
     /// Dual variables in the [`SparseQp`] layout.
     pub z: Vec<f64>,
-    /// The solver that produced it (the Riccati backend hands a QCQP (20) it cannot solve to
-    /// Clarabel).
-    pub solver: BackendKind,
+    /// The [`QpBackend::name`] of the solver that produced it (the Riccati backend hands a QP
+    /// that ends in a numerical error to Clarabel).
+    pub solver: &'static str,
 }
 
 /// A QP solver for [`MpcProblem`].
 pub trait QpBackend: Send {
-    /// A short name for logs.
+    /// A short name, written into [`QpSolution::solver`] and the step log: a backend of one's
+    /// own reports itself, not one of the built-in kinds.
     fn name(&self) -> &'static str;
     /// Solves (14), or (20) when `problem.contraction` is set.
     fn solve(&mut self, problem: &MpcProblem) -> QpSolution;
@@ -230,6 +234,17 @@ pub trait QpBackend: Send {
     /// override it (the Riccati one) do not allocate once the sizes are set.
     fn solve_into(&mut self, problem: &MpcProblem, out: &mut QpSolution) {
         *out = self.solve(problem);
+    }
+
+    /// The backend as `Any`, so that [`crate::Controller::backend_as`] can hand out its own type;
+    /// a backend of one's own returns `Some(self)` to be reachable that way.
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        None
+    }
+
+    /// [`QpBackend::as_any`], mutable.
+    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
+        None
     }
 }
 
@@ -245,7 +260,7 @@ impl QpSolution {
             iterations: 0,
             x: Vec::new(),
             z: Vec::new(),
-            solver: BackendKind::Clarabel,
+            solver: "",
         }
     }
 }
@@ -262,6 +277,14 @@ pub enum BackendKind {
 }
 
 impl BackendKind {
+    /// The name its backend reports ([`QpBackend::name`]).
+    pub fn name(self) -> &'static str {
+        match self {
+            BackendKind::Clarabel => ClarabelBackend::NAME,
+            BackendKind::Riccati => RiccatiBackend::NAME,
+        }
+    }
+
     /// A fresh backend of this kind.
     pub fn create(self, settings: &SolverSettings) -> Box<dyn QpBackend> {
         match self {

@@ -261,8 +261,9 @@ impl MpcProblem {
 
     /// A box `(lo, hi)` per variable of the staged layout that contains every point satisfying the
     /// dynamics and bounds of (10): u and v within their limits, θ within [θs, 0], and each
-    /// ξ_{i+1} within the free response `A^{i+1}ξ_k` plus `Σ_j |A^{i−j}B| u_max` (intersected with
-    /// the state box, if any). Used to check infeasibility certificates
+    /// ξ_{i+1} within the free response `A^{i+1}ξ_k` plus the least and greatest of
+    /// `Σ_j A^{i−j}B u_j` over u_j ∈ 𝒰 (intersected with the state box, if any), each input at the
+    /// bound that moves the row down or up. Used to check infeasibility certificates
     /// ([`super::kkt::farkas_certificate`]).
     pub fn variable_box(&self) -> Vec<(f64, f64)> {
         let n = self.horizon();
@@ -270,25 +271,30 @@ impl MpcProblem {
         let (nx, nu) = (lay.nx, lay.nu);
         let lim = &self.limits;
         let mut bounds = vec![(0.0, 0.0); lay.width() * n];
-        // |A^d B| u_max summed over the inputs, per state row, for d = 0..N−1
+        // per state row, for d = 0..N−1: the least and greatest of A^d B u over u ∈ 𝒰
         let (a, b) = (self.model.a(), self.model.b());
         let mut ad_b = b.clone();
-        let mut spread: Vec<Vector> = Vec::with_capacity(n);
+        let mut spread: Vec<(Vector, Vector)> = Vec::with_capacity(n);
         for _ in 0..n {
-            spread.push(Vector::from_fn(nx, |r, _| (0..nu).map(|c| ad_b[(r, c)].abs()).sum::<f64>() * lim.u_max));
+            let reach = |r: usize, pick: fn(f64, f64) -> f64| {
+                (0..nu).map(|c| pick(ad_b[(r, c)] * lim.u_lower[c], ad_b[(r, c)] * lim.u_upper[c])).sum::<f64>()
+            };
+            spread
+                .push((Vector::from_fn(nx, |r, _| reach(r, f64::min)), Vector::from_fn(nx, |r, _| reach(r, f64::max))));
             ad_b = a * ad_b;
         }
         let mut free = self.xi0.clone();
         for i in 0..n {
             for j in 0..nu {
-                bounds[lay.u(i, j)] = (-lim.u_max, lim.u_max);
+                bounds[lay.u(i, j)] = (lim.u_lower[j], lim.u_upper[j]);
             }
             bounds[lay.v(i)] = (0.0, lim.v_max);
             bounds[lay.theta(i)] = (lim.theta_s, 0.0);
             free = a * free;
             for r in 0..nx {
-                let radius: f64 = spread[..=i].iter().map(|d| d[r]).sum();
-                let (mut lo, mut hi) = (free[r] - radius, free[r] + radius);
+                let down: f64 = spread[..=i].iter().map(|d| d.0[r]).sum();
+                let up: f64 = spread[..=i].iter().map(|d| d.1[r]).sum();
+                let (mut lo, mut hi) = (free[r] + down, free[r] + up);
                 if let Some((blo, bhi)) = &lim.state_box {
                     lo = lo.max(blo[r]);
                     hi = hi.min(bhi[r]);
@@ -383,8 +389,8 @@ impl MpcProblem {
         };
         for i in 0..n {
             for j in 0..nu {
-                bound(&mut a, &mut b, lay.u(i, j), 1.0, lim.u_max);
-                bound(&mut a, &mut b, lay.u(i, j), -1.0, lim.u_max);
+                bound(&mut a, &mut b, lay.u(i, j), 1.0, lim.u_upper[j]);
+                bound(&mut a, &mut b, lay.u(i, j), -1.0, -lim.u_lower[j]);
             }
             bound(&mut a, &mut b, lay.v(i), 1.0, lim.v_max);
             bound(&mut a, &mut b, lay.v(i), -1.0, 0.0);

@@ -3,7 +3,7 @@
 use crate::contour::theta_mismatch;
 use crate::controller::{ContractionOutcome, NonFinite};
 use crate::path::Path;
-use crate::qp::{BackendKind, QpStatus};
+use crate::qp::{ClarabelBackend, QpStatus};
 use crate::warm_start::Procedure1Report;
 use serde::{Deserialize, Serialize};
 
@@ -44,14 +44,15 @@ pub struct StepRecord {
     pub fallback: bool,
     /// Contraction handling at k.
     pub contraction: ContractionOutcome,
-    /// Which solver solved the QCQP (20) at k, if one was solved: the Riccati backend hands the
-    /// QCQPs it cannot solve to Clarabel.
-    #[serde(default)]
-    pub qcqp_solver: Option<BackendKind>,
-    /// Which solver solved the QP (14) at k (None on the final row): the Riccati backend hands a
-    /// QP that ends in a numerical error to Clarabel.
-    #[serde(default)]
-    pub qp_solver: Option<BackendKind>,
+    /// The [`crate::QpBackend::name`] of the solver of the QCQP (20) at k, if one was solved
+    /// (not read back by deserialisation).
+    #[serde(skip_deserializing)]
+    pub qcqp_solver: Option<&'static str>,
+    /// The [`crate::QpBackend::name`] of the solver of the QP (14) at k (None on the final row):
+    /// the Riccati backend hands a QP that ends in a numerical error to Clarabel (not read back
+    /// by deserialisation).
+    #[serde(skip_deserializing)]
+    pub qp_solver: Option<&'static str>,
     /// Wall time of linearise + solve at k, s (0 on the final row).
     pub solve_time: f64,
 }
@@ -206,8 +207,8 @@ pub fn summarise(path: &dyn Path, log: &[StepRecord], ts: f64, status: &RunStatu
         qcqp_solves: count(ContractionOutcome::QcqpSolved),
         qcqp_failures: count(ContractionOutcome::QcqpFailed),
         qcqp_infeasible: count(ContractionOutcome::Infeasible),
-        qcqp_by_clarabel: log.iter().filter(|r| r.qcqp_solver == Some(BackendKind::Clarabel)).count(),
-        qp_by_clarabel: log.iter().filter(|r| r.qp_solver == Some(BackendKind::Clarabel)).count(),
+        qcqp_by_clarabel: log.iter().filter(|r| r.qcqp_solver == Some(ClarabelBackend::NAME)).count(),
+        qp_by_clarabel: log.iter().filter(|r| r.qp_solver == Some(ClarabelBackend::NAME)).count(),
         max_theta_mismatch: log.iter().fold(0.0, |m, r| m.max(theta_mismatch(path, r.theta, r.theta_r).abs())),
         path_lost_at: log.iter().find(|r| theta_mismatch(path, r.theta, r.theta_r).abs() > lost_threshold).map(|r| r.k),
         median_solve_time: times.get(times.len() / 2).copied().unwrap_or(0.0),

@@ -5,7 +5,8 @@
 //!
 //! ```
 //! use mpcc::simulation::{ClosedLoop, Plant, RunOptions};
-//! use mpcc::{Controller, ControllerSettings, Discretisation, Path, PlantParams};
+//! use mpcc::path::Path;
+//! use mpcc::{Controller, ControllerSettings, Discretisation, PlantParams};
 //! let path = mpcc::path::Line::new([0.0, 0.0], [5.0, 0.0])?;
 //! let model = PlantParams::table_ii().model(Discretisation::Zoh);
 //! let controller = Controller::new(&path, model.clone(), ControllerSettings::paper(10.0, 10.0, 0.22))?;
@@ -39,6 +40,7 @@ use crate::warm_start::Procedure1Report;
 use noise::Gaussian;
 
 /// One step of a [`ClosedLoop`], as [`ClosedLoop::advance`] reports it.
+#[derive(Debug)]
 pub struct Step<'s, 'a> {
     /// k.
     pub k: usize,
@@ -78,6 +80,19 @@ pub struct ClosedLoop<'a> {
     last_output: bool,
 }
 
+impl std::fmt::Debug for ClosedLoop<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ClosedLoop")
+            .field("k", &self.k)
+            .field("theta", &self.theta)
+            .field("max_steps", &self.max_steps)
+            .field("status", &self.status)
+            .field("logged_steps", &self.log.len())
+            .field("controller", &self.controller)
+            .finish_non_exhaustive()
+    }
+}
+
 impl<'a> ClosedLoop<'a> {
     /// A closed loop from (ξ_0, θ_0): Algorithm 1 step 1 (Procedure 1) runs here.
     pub fn new(
@@ -89,11 +104,28 @@ impl<'a> ClosedLoop<'a> {
     ) -> Result<Self, SetupError> {
         options.validate()?;
         let nx = controller.model().nx();
-        if plant.dynamics.nx() != nx || plant.dynamics.nu() != controller.model().nu() || xi0.len() != nx {
+        let nu = controller.model().nu();
+        if plant.dynamics.nx() != nx || plant.dynamics.nu() != nu {
+            return Err(SetupError::Dimension {
+                what: "the plant",
+                actual: format!("{} states and {} inputs", plant.dynamics.nx(), plant.dynamics.nu()),
+                expected: format!("the controller model's {nx} states and {nu} inputs"),
+            });
+        }
+        if xi0.len() != nx {
+            return Err(SetupError::Dimension {
+                what: "the start state ξ_0",
+                actual: format!("{} entries", xi0.len()),
+                expected: format!("{nx} entries, one per state of the model"),
+            });
+        }
+        // the log's times are k T_s: one sample period for the plant and the controller
+        let (ts, model_ts) = (plant.dynamics.ts(), controller.model().dynamics().ts());
+        if ts != model_ts {
             return Err(SetupError::Settings(OutOfRange::new(
-                "plant",
-                format!("{} states, {} inputs, ξ_0 of {}", plant.dynamics.nx(), plant.dynamics.nu(), xi0.len()),
-                format!("the controller model's {} states and {} inputs", nx, controller.model().nu()),
+                "plant.ts",
+                ts,
+                format!("the controller model's sample period T_s = {} s", crate::error::show(model_ts)),
             )));
         }
         // a start outside 𝒳 makes every QP infeasible from the first step, which would read as
@@ -216,7 +248,7 @@ impl<'a> ClosedLoop<'a> {
         };
         Some(StepRecord {
             k,
-            t: k as f64 * self.options.ts,
+            t: k as f64 * self.plant.dynamics.ts(),
             xi: self.xi.iter().copied().collect(),
             theta,
             u: vec![0.0; self.controller.model().nu()],
@@ -377,8 +409,13 @@ impl<'a> ClosedLoop<'a> {
             self.advance();
         }
         let status = self.status.clone().unwrap_or(RunStatus::Interrupted { k: self.k });
-        let summary =
-            summarise(self.controller.path(), &self.log, self.options.ts, &status, self.options.lost_threshold);
+        let summary = summarise(
+            self.controller.path(),
+            &self.log,
+            self.plant.dynamics.ts(),
+            &status,
+            self.options.lost_threshold,
+        );
         RunResult { log: self.log, procedure1: self.procedure1, summary, status, blocks: self.blocks }
     }
 }

@@ -56,29 +56,19 @@ pub struct RunOptions {
     pub disturbance: Option<InputDisturbance>,
     /// Measurement noise on x, y (the plant itself is not perturbed).
     pub noise: Option<MeasurementNoise>,
-    /// The sample period, s (for t = k T_s in the log).
-    pub ts: f64,
 }
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions {
-            end_tolerance: 1e-3,
-            max_steps: None,
-            lost_threshold: 1.0,
-            disturbance: None,
-            noise: None,
-            ts: 1e-3,
-        }
+        RunOptions { end_tolerance: 1e-3, max_steps: None, lost_threshold: 1.0, disturbance: None, noise: None }
     }
 }
 
 impl RunOptions {
-    /// δ, the lost threshold and T_s positive, at least one step, noise σ ≥ 0, finite disturbance.
+    /// δ and the lost threshold positive, at least one step, noise σ ≥ 0, finite disturbance.
     pub fn validate(&self) -> Result<(), OutOfRange> {
         require_positive("simulation.end_tolerance", self.end_tolerance)?;
         require_positive("simulation.lost_threshold", self.lost_threshold)?;
-        require_positive("simulation.ts", self.ts)?;
         if let Some(n) = self.max_steps.filter(|&n| n == 0 || n > crate::limits::MAX_STEPS) {
             return Err(OutOfRange::new("simulation.max_steps", n, format!("in [1, {}]", crate::limits::MAX_STEPS)));
         }
@@ -176,7 +166,6 @@ impl SimulationSettings {
             lost_threshold: self.lost_threshold,
             disturbance: self.disturbance.map(|d| InputDisturbance { start: d.start, value: d.torque.to_vec() }),
             noise: self.noise,
-            ts: self.plant.ts,
         }
     }
 }

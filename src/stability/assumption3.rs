@@ -98,12 +98,13 @@ pub fn start_check(model: &Model, path: &dyn Path, settings: &ControllerSettings
         let mut rhs = Vec::new();
         let mut row = 0;
         let mut cones = Vec::new();
-        // |u| ≤ u_max and 0 ≤ v ≤ v_max, as A x + s = b, s ≥ 0
+        // u ∈ 𝒰 and 0 ≤ v ≤ v_max, as A x + s = b, s ≥ 0
         let mut nonneg = 0;
+        let (lower, upper) = (settings.u_max.lower(nu), settings.u_max.upper(nu));
         for j in 0..n * nu {
             at.push(row, j, 1.0);
             at.push(row + 1, j, -1.0);
-            rhs.extend([settings.u_max, settings.u_max]);
+            rhs.extend([upper[j % nu], -lower[j % nu]]);
             row += 2;
             nonneg += 2;
         }

@@ -153,16 +153,26 @@ pub(crate) enum Command {
     /// traversal time, QCQP counts).
     ///
     /// Example: mpcc sweep --q-c 1,10,100,1000 --q-theta 0.1,1,10 --out out
+    ///
+    /// On a batch scheduler, one share per job (`--shard $SLURM_ARRAY_TASK_ID/8 --out share-$SLURM_ARRAY_TASK_ID`),
+    /// then `mpcc sweep merge share-* --out out`.
+    #[command(args_conflicts_with_subcommands = true)]
     Sweep {
+        #[command(subcommand)]
+        action: Option<SweepAction>,
         /// Contouring weights.
         #[arg(long, value_delimiter = ',', default_value = "1,10,100,1000", allow_negative_numbers = true)]
         q_c: Vec<f64>,
         /// Progress weights.
         #[arg(long, value_delimiter = ',', default_value = "0.1,1,10", allow_negative_numbers = true)]
         q_theta: Vec<f64>,
-        /// v_max values, mm per sample.
-        #[arg(long, value_delimiter = ',', default_value = "0.22", allow_negative_numbers = true)]
+        /// v_max values, mm per sample (default: the v_max calibrated to Table III's traversal time, as `reproduce`).
+        #[arg(long, value_delimiter = ',', default_values_t = [mpcc::reference::REFERENCE_V_MAX], allow_negative_numbers = true)]
         v_max: Vec<f64>,
+        /// Run share I of N of the grid (1 <= I <= N; points i with i mod N = I - 1), for a batch
+        /// scheduler's job array; `mpcc sweep merge` joins the shares.
+        #[arg(long, default_value = "1/1")]
+        shard: String,
         /// Directory for sweep.csv.
         #[arg(long, default_value = "out")]
         out: PathBuf,
@@ -217,6 +227,22 @@ pub(crate) enum Command {
         /// Print the whole report as JSON.
         #[arg(long)]
         json: bool,
+    },
+}
+
+/// `mpcc sweep merge`.
+#[derive(Subcommand)]
+pub(crate) enum SweepAction {
+    /// Join the sweep.csv of every share (`mpcc sweep --shard I/N`) into the file and the Pareto
+    /// picture of the whole grid, as one run writes them; refuses shares that overlap, miss
+    /// points or come from different grids.
+    Merge {
+        /// The shares' output folders.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Directory for the merged sweep.csv and pareto.svg.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
     },
 }
 

@@ -30,6 +30,7 @@ mod commands;
 mod compare;
 mod conformance;
 mod output;
+mod sweep;
 
 use args::{Cli, Command};
 use audit::audit;
@@ -99,8 +100,12 @@ fn main() -> ExitCode {
         Command::Robustness => robustness(),
         Command::Simulate { config, out } => simulate_cmd(config, out, cli.quiet),
         Command::ExportQp { config, step, out } => export_qp(config, step, out),
-        Command::Sweep { q_c, q_theta, v_max, out, no_contraction } => {
-            sweep(mpcc::study::SweepGrid { q_c, q_theta, v_max, contraction: !no_contraction }, out, cli.quiet)
+        Command::Sweep { action: Some(args::SweepAction::Merge { dirs, out }), .. } => sweep::merge(dirs, out),
+        Command::Sweep { action: None, q_c, q_theta, v_max, shard, out, no_contraction } => {
+            mpcc::study::Shard::parse(&shard).map_err(CliError::from).and_then(|shard| {
+                let grid = mpcc::study::SweepGrid { q_c, q_theta, v_max, contraction: !no_contraction };
+                sweep::sweep(grid, shard, out, cli.quiet)
+            })
         }
     };
     match result {

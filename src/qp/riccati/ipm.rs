@@ -102,8 +102,8 @@ impl StageBounds {
             Bound { j, sigma, b, row: row - 1 }
         };
         for j in 0..problem.u_prev.len() {
-            each.push(next(u(j), -1.0, -l.u_max));
-            each.push(next(u(j), 1.0, -l.u_max));
+            each.push(next(u(j), -1.0, -l.u_upper[j]));
+            each.push(next(u(j), 1.0, l.u_lower[j]));
         }
         each.push(next(v, -1.0, -l.v_max));
         each.push(next(v, 1.0, 0.0));

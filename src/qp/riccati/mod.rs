@@ -21,7 +21,8 @@
 //! ```
 //! use mpcc::qp::{QpBackend, RiccatiBackend, SolverSettings};
 //! use mpcc::reference::{reference_path, settings_for, ReproduceOptions, TABLE_III};
-//! use mpcc::{Controller, Discretisation, Path, PlantParams};
+//! use mpcc::path::Path;
+//! use mpcc::{Controller, Discretisation, PlantParams};
 //! let path = reference_path();
 //! let settings = settings_for(&TABLE_III[0], &ReproduceOptions { contraction: false, ..Default::default() });
 //! let model = PlantParams::table_ii().model(Discretisation::Zoh);
@@ -35,6 +36,7 @@
 
 mod attempt;
 mod cone;
+mod counters;
 mod dense;
 mod ipm;
 mod layout;
@@ -44,7 +46,7 @@ pub mod trace;
 mod xy;
 
 use super::clarabel_backend::ClarabelBackend;
-use super::{BackendKind, MpcProblem, QpBackend, QpSolution, QpStatus, SolverSettings, StageLayout};
+use super::{MpcProblem, QpBackend, QpSolution, QpStatus, SolverSettings, StageLayout};
 use crate::model::Vector;
 use attempt::{SavedIterate, Start};
 use cone::SocSlack;
@@ -133,6 +135,9 @@ pub struct RiccatiBackend {
 }
 
 impl RiccatiBackend {
+    /// Its [`QpBackend::name`].
+    pub const NAME: &'static str = "riccati";
+
     /// A backend with the given settings (the same tolerance meaning as Clarabel's).
     pub fn new(settings: SolverSettings) -> Self {
         RiccatiBackend {
@@ -164,43 +169,6 @@ impl RiccatiBackend {
             qcqp_polished: 0,
             qcqp_polish: true,
         }
-    }
-
-    /// QCQPs (20) that the interior-point method did not solve and that went to Clarabel (the
-    /// documented fallback), since construction.
-    pub fn qcqp_fallbacks(&self) -> u64 {
-        self.qcqp_fallbacks
-    }
-
-    /// QCQPs (20) whose first start (from the previous step's QCQP) failed and that were started
-    /// again from their QP's iterate, since construction; those that failed again are among
-    /// [`Self::qcqp_fallbacks`].
-    pub fn qcqp_retries(&self) -> u64 {
-        self.qcqp_retries
-    }
-
-    /// QCQPs (20) the polish solved, without interior-point iterations.
-    pub fn qcqp_polished(&self) -> u64 {
-        self.qcqp_polished
-    }
-
-    /// QPs (14) whose solution the active-set polish gave (the guessed active set held as
-    /// equalities, checked by every test the iterations end on), since construction: by its first
-    /// try (at the warm start, before any iteration) and by its second (near the iterations' end).
-    pub fn polished(&self) -> [u64; 2] {
-        self.polished
-    }
-
-    /// Rounds of the polish, of a QP (14) or a QCQP (20), that corrected a clearly wrong guess
-    /// from their first solve and skipped the second (one solve of three), since construction
-    /// (spec/performance.md, item 32).
-    pub fn skipped_solves(&self) -> u64 {
-        self.skipped_solves
-    }
-
-    /// QPs (14) that ended in a numerical error and went to Clarabel, since construction.
-    pub fn qp_fallbacks(&self) -> u64 {
-        self.qp_fallbacks
     }
 
     /// Also return the staged QP's equality multipliers in [`QpSolution::z`] (by
@@ -246,7 +214,15 @@ impl RiccatiBackend {
 
 impl QpBackend for RiccatiBackend {
     fn name(&self) -> &'static str {
-        "riccati"
+        Self::NAME
+    }
+
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        Some(self)
+    }
+
+    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
+        Some(self)
     }
 
     fn solve(&mut self, problem: &MpcProblem) -> QpSolution {
@@ -430,7 +406,7 @@ impl QpBackend for RiccatiBackend {
         out.objective = problem.objective_13(&out.plan, &out.xi, &out.theta);
         out.status = status;
         out.iterations = iterations;
-        out.solver = BackendKind::Riccati;
+        out.solver = Self::NAME;
     }
 }
 
@@ -439,7 +415,7 @@ impl RiccatiBackend {
     fn clarabel_into(&mut self, problem: &MpcProblem, out: &mut QpSolution, iterations: u32) {
         *out = self.fallback.solve(problem);
         out.iterations += iterations;
-        out.solver = BackendKind::Clarabel;
+        out.solver = ClarabelBackend::NAME;
     }
 }
 

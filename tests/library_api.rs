@@ -1,0 +1,235 @@
+//! The library as a control engineer owns it (spec/README.md, "The library's API"): a controller
+//! that owns its path, on a plant that is not (33), with per-input bounds, the plant's own sample
+//! time, and a backend of one's own that the step log names.
+
+use mpcc::controller::{Controller, ControllerSettings, InputBounds};
+use mpcc::error::SetupError;
+use mpcc::model::{LinearEquilibrium, LinearModel, Matrix, Model, Vector};
+use mpcc::path::{Arc as ArcPath, Path};
+use mpcc::qp::{BackendKind, MpcProblem, QpBackend, QpSolution, RiccatiBackend};
+use mpcc::simulation::{rest_at_start, ClosedLoop, Plant, RunOptions};
+use std::sync::Arc;
+
+/// Three states per axis, ξ = [x, ẋ, i_x, y, ẏ, i_y] (configs/slot_three_state_axes.toml's plant)
+/// at sample period `ts`: the same continuous stage, so a slower sample moves further per step.
+fn three_state_axes(ts: f64) -> Model {
+    let mut a = Matrix::zeros(6, 6);
+    let mut b = Matrix::zeros(6, 2);
+    let scale = ts / 1e-3;
+    for (axis, o) in [0, 3].into_iter().enumerate() {
+        a[(o, o)] = 1.0;
+        a[(o, o + 1)] = ts;
+        a[(o + 1, o + 1)] = 1.0 - 1e-3 * scale;
+        a[(o + 1, o + 2)] = 10.0 * scale;
+        a[(o + 2, o + 2)] = 0.5;
+        b[(o + 2, axis)] = 0.5;
+    }
+    let lm = LinearModel::new(a, b, [0, 3], ts).unwrap();
+    Model::new(lm.clone(), LinearEquilibrium::at_rest(&lm)).unwrap()
+}
+
+fn settings(backend: BackendKind, bounds: InputBounds) -> ControllerSettings {
+    let mut s = ControllerSettings::paper(100.0, 1.0, 0.1);
+    s.horizon = 20;
+    s.backend = backend;
+    s.u_max = bounds;
+    s
+}
+
+/// A contour that is not the reference one: three quarters of a circle of 6 mm.
+fn contour() -> ArcPath {
+    ArcPath::new([0.0, 0.0], 6.0, 0.0, 4.7).unwrap()
+}
+
+/// x's amplifier delivers less than y's, and less forwards than backwards. Under |u| ≤ 1 the
+/// contour asks x for [-0.68, 0.17] and y for [-0.17, 1.0] (measured), so both of x's bounds bind.
+fn asymmetric() -> InputBounds {
+    InputBounds::PerInput { lower: vec![-0.15, -1.0], upper: vec![0.1, 1.0] }
+}
+
+/// What a service would hold: one axis pair's controller, owning its contour.
+struct Stage {
+    controller: Controller<'static>,
+}
+
+#[test]
+fn an_owned_controller_lives_in_a_struct_and_moves_to_another_thread() {
+    let path: Arc<dyn Path> = Arc::new(contour());
+    let model = three_state_axes(2e-3);
+    let stage = Stage {
+        controller: Controller::new(path.clone(), model.clone(), settings(BackendKind::Riccati, asymmetric())).unwrap(),
+    };
+    let (xi, theta) = rest_at_start(path.as_ref(), &model);
+    let handle = std::thread::spawn(move || {
+        let mut stage = stage;
+        stage.controller.initialise(&xi, theta).unwrap();
+        let usable = stage.controller.step(&xi, theta).unwrap().status.is_usable();
+        (stage.controller.k(), usable, format!("{:?}", stage.controller))
+    });
+    let (k, usable, debug) = handle.join().unwrap();
+    assert_eq!(k, 1);
+    assert!(usable);
+    assert!(debug.contains("Controller") && debug.contains("riccati"), "{debug}");
+    // the controller shared the path; dropping it released its handle
+    assert_eq!(Arc::strong_count(&path), 1);
+}
+
+#[test]
+fn per_input_bounds_hold_bind_and_agree_between_the_backends() {
+    let path = contour();
+    let model = three_state_axes(1e-3);
+    let runs: Vec<_> = [BackendKind::Riccati, BackendKind::Clarabel]
+        .into_iter()
+        .map(|backend| {
+            let c = Controller::new(&path, model.clone(), settings(backend, asymmetric())).unwrap();
+            let (xi, theta) = rest_at_start(&path, &model);
+            let options = RunOptions { max_steps: Some(150), ..RunOptions::default() };
+            ClosedLoop::new(c, Plant::nominal(&model), options, xi, theta).unwrap().run()
+        })
+        .collect();
+    for run in &runs {
+        let steps = &run.log[..run.log.len() - 1];
+        // every applied input in its own bounds (the step projects onto 𝒰 exactly)
+        assert!(steps.iter().all(|r| (-0.15..=0.1).contains(&r.u[0]) && (-1.0..=1.0).contains(&r.u[1])));
+        // and the bounds bind (within the solvers' 1e-9 tolerances, 1e-6 A): x's upper and
+        // lower limits both, while y goes beyond x's limits
+        let at = |j: usize, b: f64| steps.iter().filter(|r| (r.u[j] - b).abs() < 1e-6).count();
+        assert!(at(0, 0.1) > 0 && at(0, -0.15) > 0, "x at +0.1: {}, at -0.15: {}", at(0, 0.1), at(0, -0.15));
+        assert!(steps.iter().any(|r| r.u[1] > 0.15), "y exceeds x's limit somewhere");
+    }
+    // the same QPs, so the same inputs: both backends solve to 1e-9 relative KKT residuals, and
+    // 1e-6 A is the agreement tests/spec_riccati.rs asks of them on the XY table
+    let worst = runs[0]
+        .log
+        .iter()
+        .zip(&runs[1].log)
+        .map(|(a, b)| a.u.iter().zip(&b.u).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-6, "the backends differ by {worst:e} A");
+}
+
+#[test]
+fn times_come_from_the_models_sample_period() {
+    let path = contour();
+    for ts in [1e-3, 4e-3] {
+        let model = three_state_axes(ts);
+        let c = Controller::new(&path, model.clone(), settings(BackendKind::Riccati, 1.0.into())).unwrap();
+        let (xi, theta) = rest_at_start(&path, &model);
+        let run = ClosedLoop::new(c, Plant::nominal(&model), RunOptions::default(), xi, theta).unwrap().run();
+        for r in &run.log {
+            assert_eq!(r.t, r.k as f64 * ts);
+        }
+        // the traversal time is the final row's k T_s (spec/golden-format.md)
+        let last = run.log.last().unwrap();
+        assert_eq!(run.summary.traversal_time, Some(last.k as f64 * ts));
+    }
+    // a plant sampled at another rate than the controller's model is refused, naming both
+    let model = three_state_axes(1e-3);
+    let c = Controller::new(&path, model.clone(), settings(BackendKind::Riccati, 1.0.into())).unwrap();
+    let (xi, theta) = rest_at_start(&path, &model);
+    let e = ClosedLoop::new(c, Plant::nominal(&three_state_axes(2e-3)), RunOptions::default(), xi, theta).unwrap_err();
+    assert!(
+        e.to_string().contains("`plant.ts` = 2e-3: must be the controller model's sample period T_s = 1e-3 s"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_plant_or_start_of_the_wrong_size_is_a_dimension_error_naming_both_sizes() {
+    let path = contour();
+    let model = three_state_axes(1e-3);
+    let xy = mpcc::PlantParams::table_ii().model(mpcc::Discretisation::Zoh);
+    let (xi, theta) = rest_at_start(&path, &model);
+    let make = || Controller::new(&path, model.clone(), settings(BackendKind::Riccati, 1.0.into())).unwrap();
+    let e = ClosedLoop::new(make(), Plant::nominal(&xy), RunOptions::default(), xi.clone(), theta).unwrap_err();
+    assert!(matches!(e, SetupError::Dimension { what: "the plant", .. }), "{e:?}");
+    assert!(
+        e.to_string().contains("8 states and 2 inputs: must have the controller model's 6 states and 2 inputs"),
+        "{e}"
+    );
+    let e =
+        ClosedLoop::new(make(), Plant::nominal(&model), RunOptions::default(), Vector::zeros(4), theta).unwrap_err();
+    assert!(e.to_string().contains("ξ_0 has 4 entries: must have 6 entries"), "{e}");
+    // B of the wrong height says what n is
+    let e = LinearModel::new(Matrix::identity(6, 6), Matrix::zeros(5, 2), [0, 3], 1e-3).unwrap_err();
+    assert!(e.to_string().contains("B is 5×2: must be n = 6 rows"), "{e}");
+}
+
+#[test]
+fn per_input_bounds_are_validated_naming_the_input() {
+    let model = three_state_axes(1e-3);
+    let path = contour();
+    for (bounds, want) in [
+        (
+            InputBounds::PerInput { lower: vec![-1.0], upper: vec![1.0] },
+            "`controller.u_max` = 1 lower and 1 upper bounds: must be 2 of each",
+        ),
+        (InputBounds::PerInput { lower: vec![-1.0, 0.1], upper: vec![1.0, 1.0] }, "`controller.u_max[1]` = [0.1, 1]"),
+        (
+            InputBounds::PerInput { lower: vec![-1.0, -1.0], upper: vec![1.0, f64::INFINITY] },
+            "`controller.u_max[1]` = [-1, inf]",
+        ),
+        (InputBounds::PerInput { lower: vec![0.0, -1.0], upper: vec![0.0, 1.0] }, "`controller.u_max[0]` = [0, 0]"),
+        (InputBounds::Symmetric(-1.0), "`controller.u_max` = -1"),
+    ] {
+        let e = Controller::new(&path, model.clone(), settings(BackendKind::Riccati, bounds)).unwrap_err().to_string();
+        assert!(e.contains(want), "{e}");
+    }
+}
+
+/// A backend of one's own: here Riccati's solve under another name, counting its calls.
+struct Counting {
+    inner: RiccatiBackend,
+    solves: usize,
+}
+
+impl QpBackend for Counting {
+    fn name(&self) -> &'static str {
+        "counting"
+    }
+
+    fn solve(&mut self, problem: &MpcProblem) -> QpSolution {
+        let mut out = QpSolution::empty();
+        self.solve_into(problem, &mut out);
+        out
+    }
+
+    fn solve_into(&mut self, problem: &MpcProblem, out: &mut QpSolution) {
+        self.solves += 1;
+        self.inner.solve_into(problem, out);
+        out.solver = self.name();
+    }
+
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        Some(self)
+    }
+
+    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
+        Some(self)
+    }
+}
+
+#[test]
+fn a_backend_of_ones_own_is_named_in_the_step_log_and_reachable_with_its_counters() {
+    let path = contour();
+    let model = three_state_axes(1e-3);
+    let own = Counting { inner: RiccatiBackend::new(Default::default()), solves: 0 };
+    let c = Controller::new(&path, model.clone(), settings(BackendKind::Riccati, asymmetric()))
+        .unwrap()
+        .with_backend(Box::new(own));
+    let (xi, theta) = rest_at_start(&path, &model);
+    let options = RunOptions { max_steps: Some(30), ..RunOptions::default() };
+    let mut run = ClosedLoop::new(c, Plant::nominal(&model), options, xi, theta).unwrap();
+    while run.advance().is_some() {}
+    let ctrl = run.controller();
+    assert_eq!(ctrl.backend().name(), "counting");
+    let solves = ctrl.backend_as::<Counting>().expect("the backend offers itself").solves;
+    assert!(solves >= 30, "{solves} solves in 30 steps (Procedure 1 solves too)");
+    assert!(ctrl.backend_as::<RiccatiBackend>().is_none());
+    let result = run.finish();
+    let steps = &result.log[..result.log.len() - 1];
+    assert!(steps.iter().all(|r| r.qp_solver == Some("counting")), "{:?}", steps[0].qp_solver);
+    // the built-in backend's own counters are reachable the same way
+    let c = Controller::new(&path, model, settings(BackendKind::Riccati, 1.0.into())).unwrap();
+    assert_eq!(c.backend_as::<RiccatiBackend>().map(|b| b.qcqp_fallbacks()), Some(0));
+}
