@@ -79,7 +79,18 @@ pub struct ContractionSettings {
 }
 
 impl ContractionSettings {
-    /// §IV's values for the XY table's 8 states: P = 1e-5 I, p = 100, α = 0.997, α̃ = 4.138.
+    /// (18)-(20) with P = diag(`p_diag`), one entry per state of the model.
+    pub fn diagonal(p_diag: &[f64], p: f64, alpha: f64, alpha_tilde: f64) -> Self {
+        ContractionSettings { p_diag: Some(p_diag.to_vec()), p_matrix: None, p, alpha, alpha_tilde }
+    }
+
+    /// (18)-(20) with P in full (n × n, symmetric positive definite).
+    pub fn full(p_matrix: &Matrix, p: f64, alpha: f64, alpha_tilde: f64) -> Self {
+        ContractionSettings::diagonal(&[], p, alpha, alpha_tilde).with_p_matrix(p_matrix)
+    }
+
+    /// §IV's values for the XY table's 8 states: P = 1e-5 I, p = 100, α = 0.997, α̃ = 4.138 (a
+    /// preset of the XY table: another model needs its own P, [`ContractionSettings::diagonal`]).
     pub fn paper() -> Self {
         ContractionSettings { p_diag: Some(vec![1e-5; 8]), p_matrix: None, p: 100.0, alpha: 0.997, alpha_tilde: 4.138 }
     }

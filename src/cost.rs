@@ -33,7 +33,15 @@ pub struct Weights {
 }
 
 impl Weights {
-    /// §IV's weights with the given (q_c, q_θ) of Table III.
+    /// Q = diag(q_c, q_l), q_θ and R ((n_u + 1)×(n_u + 1) over [Δu, Δv]) for a model of any size;
+    /// checked against the model when a controller is made ([`Weights::validate`]).
+    pub fn new(q_c: f64, q_l: f64, q_theta: f64, r: &Matrix) -> Self {
+        let r = (0..r.nrows()).map(|i| r.row(i).iter().copied().collect()).collect();
+        Weights { q_c, q_l, q_theta, r }
+    }
+
+    /// §IV's weights with the given (q_c, q_θ) of Table III: a preset of the XY table (two
+    /// inputs, R = diag{5, 5, 2000}).
     pub fn paper(q_c: f64, q_theta: f64) -> Self {
         Weights { q_c, q_l: 1e3, q_theta, r: vec![vec![5.0, 0.0, 0.0], vec![0.0, 5.0, 0.0], vec![0.0, 0.0, 2000.0]] }
     }

@@ -2,7 +2,9 @@
 //! that owns its path, on a plant that is not (33), with per-input bounds, the plant's own sample
 //! time, and a backend of one's own that the step log names.
 
+use mpcc::contraction::ContractionSettings;
 use mpcc::controller::{Controller, ControllerSettings, InputBounds};
+use mpcc::cost::Weights;
 use mpcc::error::SetupError;
 use mpcc::model::{LinearEquilibrium, LinearModel, Matrix, Model, Vector};
 use mpcc::path::{Arc as ArcPath, Path};
@@ -28,11 +30,11 @@ fn three_state_axes(ts: f64) -> Model {
     Model::new(lm.clone(), LinearEquilibrium::at_rest(&lm)).unwrap()
 }
 
+/// Settings sized for this plant from the general constructors, not from the XY table's preset.
 fn settings(backend: BackendKind, bounds: InputBounds) -> ControllerSettings {
-    let mut s = ControllerSettings::paper(100.0, 1.0, 0.1);
-    s.horizon = 20;
+    let r = Matrix::from_diagonal(&Vector::from_vec(vec![5.0, 5.0, 2000.0]));
+    let mut s = ControllerSettings::new(20, Weights::new(100.0, 1000.0, 1.0, &r), bounds, 0.1);
     s.backend = backend;
-    s.u_max = bounds;
     s
 }
 
@@ -232,4 +234,37 @@ fn a_backend_of_ones_own_is_named_in_the_step_log_and_reachable_with_its_counter
     // the built-in backend's own counters are reachable the same way
     let c = Controller::new(&path, model, settings(BackendKind::Riccati, 1.0.into())).unwrap();
     assert_eq!(c.backend_as::<RiccatiBackend>().map(|b| b.qcqp_fallbacks()), Some(0));
+}
+
+#[test]
+fn settings_for_any_plant_come_from_constructors_and_the_paper_s_are_a_preset() {
+    // the XY table's preset is the general constructor at §IV's values
+    let r = Matrix::from_diagonal(&Vector::from_vec(vec![5.0, 5.0, 2000.0]));
+    assert_eq!(
+        ControllerSettings::paper(10.0, 10.0, 0.2),
+        ControllerSettings::new(50, Weights::new(10.0, 1e3, 10.0, &r), 1.0, 0.2)
+    );
+    assert_eq!(ContractionSettings::paper(), ContractionSettings::diagonal(&[1e-5; 8], 100.0, 0.997, 4.138));
+    // on the 6-state plant the preset's 8-state P is refused, a P of its own size runs
+    let path = contour();
+    let model = three_state_axes(1e-3);
+    let mut s = settings(BackendKind::Riccati, asymmetric());
+    s.contraction = Some(ContractionSettings::paper());
+    let e = Controller::new(&path, model.clone(), s.clone()).unwrap_err().to_string();
+    assert!(e.contains("`contraction.p_diag` = 8 entries: must be 6 entries"), "{e}");
+    let p = Matrix::from_fn(6, 6, |i, j| {
+        if i == j {
+            9.0
+        } else if i.abs_diff(j) == 1 {
+            1.0
+        } else {
+            0.0
+        }
+    });
+    s.contraction = Some(ContractionSettings::full(&p, 100.0, 0.5, 450.0));
+    let mut c = Controller::new(&path, model.clone(), s).unwrap();
+    let (xi, theta) = rest_at_start(&path, &model);
+    c.initialise(&xi, theta).unwrap();
+    assert!(c.step(&xi, theta).unwrap().status.is_usable());
+    assert!(c.last_constraint().is_some(), "the constraint (20) is in force");
 }

@@ -47,13 +47,16 @@ fn default_max_failures() -> usize {
 }
 
 impl ControllerSettings {
-    /// §IV's settings for a Table III weight pair (the XY table's two inputs), without the
-    /// contraction constraint.
-    pub fn paper(q_c: f64, q_theta: f64, v_max: f64) -> Self {
+    /// The settings for a model of any size from what has no default: N, the weights (8), 𝒰 and
+    /// v_max. The rest take their defaults: no state box, no contraction constraint (set
+    /// `contraction`), Procedure 1's and the solver's tolerances, the Clarabel backend (set
+    /// `backend = BackendKind::Riccati` for real time), 10 failures in a row. Checked against the
+    /// model when the controller is made.
+    pub fn new(horizon: usize, weights: Weights, u_max: impl Into<InputBounds>, v_max: f64) -> Self {
         ControllerSettings {
-            horizon: 50,
-            weights: Weights::paper(q_c, q_theta),
-            u_max: InputBounds::Symmetric(1.0),
+            horizon,
+            weights,
+            u_max: u_max.into(),
             v_max,
             state_box: None,
             contraction: None,
@@ -62,6 +65,12 @@ impl ControllerSettings {
             solver: SolverSettings::default(),
             max_consecutive_failures: default_max_failures(),
         }
+    }
+
+    /// §IV's settings for a Table III weight pair: a preset of the XY table (two inputs), N = 50,
+    /// |u| ≤ 1 A, without the contraction constraint.
+    pub fn paper(q_c: f64, q_theta: f64, v_max: f64) -> Self {
+        ControllerSettings::new(50, Weights::paper(q_c, q_theta), 1.0, v_max)
     }
 
     /// Checks every field for a model of `nx` states and `nu` inputs; errors name the field, value

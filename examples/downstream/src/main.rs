@@ -8,7 +8,7 @@ use mpcc::path::{Path, QuinticSpline, SplineOptions};
 use mpcc::simulation::{ClosedLoop, Plant, RunOptions};
 use mpcc::{
     ContractionSettings, Controller, ControllerSettings, InputBounds, MpcProblem, QpBackend, QpSolution,
-    RiccatiBackend,
+    RiccatiBackend, Weights,
 };
 use std::sync::Arc;
 
@@ -82,17 +82,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         SplineOptions::default(),
     )?);
 
-    let mut settings = ControllerSettings::paper(100.0, 1.0, 0.25); // q_c, q_θ, v_max (mm/sample)
-    settings.horizon = 40;
+    // Q = diag(q_c, q_l), q_θ, R over [Δi_x, Δi_y, Δv]
+    let r = Matrix::from_diagonal(&nalgebra::DVector::from_vec(vec![5.0, 5.0, 2000.0]));
+    let weights = Weights::new(100.0, 1000.0, 1.0, &r);
     // x's amplifier gives 0.6 A forwards and 0.8 A backwards, y's ±1 A
-    settings.u_max = InputBounds::PerInput { lower: vec![-0.8, -1.0], upper: vec![0.6, 1.0] };
-    let contraction = ContractionSettings {
-        p_diag: Some(vec![1.0, 1.0, 1e-4, 1e-4, 1.0, 1.0]),
-        p_matrix: None,
-        p: 10.0,
-        alpha: 0.5,
-        alpha_tilde: 10.0,
-    };
+    let bounds = InputBounds::PerInput { lower: vec![-0.8, -1.0], upper: vec![0.6, 1.0] };
+    let mut settings = ControllerSettings::new(40, weights, bounds, 0.25); // N, (8), 𝒰, v_max (mm/sample)
+    // P of (18) for these six states (positions and currents weighted, speeds lightly)
+    let contraction = ContractionSettings::diagonal(&[1.0, 1.0, 1e-4, 1e-4, 1.0, 1.0], 10.0, 0.5, 10.0);
     settings.contraction = Some(contraction.clone());
 
     // Theorem 1 for these parameters before running anything
