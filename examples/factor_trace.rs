@@ -1,5 +1,5 @@
 //! What the Riccati backend's factorisations change, step by step, and what a partial
-//! refactorisation could save at most (spec/performance.md, item 33):
+//! refactorisation could save at most (spec/performance.md, "Tried and not kept"):
 //!
 //! ```sh
 //! cargo run --release --features trace --example factor_trace -- RUN [STEPS FACTOR]
@@ -10,7 +10,7 @@
 //! `backward` count the factorisations in units of a full one, each after the step's first at the
 //! share of stages a forward recursion (stages from the lowest changed to N) or the backward one
 //! (stages 1 to the highest changed) would have to redo. Given STEPS, a file of instructions per
-//! `Controller::step` in the same order (callgrind, spec/performance.md "The tail in
+//! `Controller::step` in the same order (callgrind, spec/performance.md, "How the figures are measured"
 //! instructions"), and FACTOR, the instructions of one full factorisation, it ends with the
 //! median, p99 and max of the steps as measured and with each saving taken off.
 use mpcc::config::RunConfig;

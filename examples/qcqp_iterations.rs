@@ -1,4 +1,4 @@
-//! spec/performance.md's "Two warm starts" table: the binding reference run
+//! spec/performance.md's "The QCQP (20)": the binding reference run
 //! (configs/contraction_binding.toml) on the Riccati backend, started at θ₀ and at θ₀ moved by
 //! rounding-level offsets, with the iterations of each QCQP (20) and of the QP (14) solved just
 //! before it, the QCQPs the polish solved, and those handed to Clarabel. The fallback count is chaotic at the cone's
@@ -7,7 +7,7 @@
 //! `-- --vs-clarabel` every QCQP is also solved by Clarabel, and two last columns give the largest
 //! |u₀ − u₀(Clarabel)| of each start and how many of its QCQPs differ by more than 1e-6 A, with
 //! how many of those have a J^a below Clarabel's, on a point as feasible (spec/performance.md,
-//! items 18, 22 and 30; ~20 s).
+//! "Steps", "Layout", "The QCQP (20)"; ~20 s).
 use mpcc::config::RunConfig;
 use mpcc::controller::Controller;
 use mpcc::qp::{ClarabelBackend, MpcProblem, QpBackend, QpSolution, RiccatiBackend};

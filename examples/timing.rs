@@ -1,7 +1,7 @@
 //! Median per-step time of the Riccati backend along both Table III runs, and its IPM
 //! iteration counts (`cargo run --release --example timing`); for profiling under `perf` or
 //! callgrind. `timing 1 steps` prints one line per step instead, `k iterations`, in the order of
-//! the steps (spec/performance.md, "The tail in instructions"); `timing 1 binding` the same for
+//! the steps (spec/performance.md, "How the figures are measured"); `timing 1 binding` the same for
 //! the binding reference run (configs/contraction_binding.toml), `k iterations qcqp`, with
 //! qcqp 1 on the steps that solved (20).
 use mpcc::config::RunConfig;

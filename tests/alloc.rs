@@ -100,6 +100,6 @@ fn riccati_qcqp_steps_do_not_allocate_unless_they_fall_back_to_clarabel() {
         }
     }
     // a fallback to Clarabel is exempt (none at this start since the cone's gap tolerance of
-    // spec/performance.md item 20; 0-2 of 100 from starts moved by 1e-12 mm)
+    // spec/performance.md, "The QCQP (20)"; 0-2 of 100 from starts moved by 1e-12 mm)
     assert!(own >= 80, "{own} QCQPs in place, {fallback} by Clarabel");
 }

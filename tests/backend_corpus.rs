@@ -1,5 +1,5 @@
 //! The Riccati backend against Clarabel on a corpus of paths, weights, v_max, horizons and
-//! discretisations, including runs that lose the path (spec/performance.md, "Robustness"): on
+//! discretisations, including runs that lose the path (spec/performance.md, "Accuracy"): on
 //! every step both solve the same QP (14); every QP that Clarabel solves, the Riccati backend
 //! solves too (itself, or by its documented fallback to Clarabel, which its solution records).
 
@@ -145,7 +145,7 @@ fn the_riccati_backend_solves_every_qp_that_clarabel_solves_on_the_corpus() {
         );
         if case.name.contains("issue 16") {
             // The steps issue 16 names, where the iterations lost their grip (a numerical error,
-            // then Clarabel): since the active-set polish (spec/performance.md, item 29) the
+            // then Clarabel): since the active-set polish (spec/performance.md, "The active-set polish") the
             // backend solves them itself, and this corpus has no fallback left.
             for k in [132, 135, 165, 167] {
                 let row = run.log.iter().find(|r| r.k == k).expect("the half circle runs past k = 167");

@@ -158,6 +158,9 @@ fn contraction_19_holds_at_every_block_end_where_it_binds() {
     let allowance = l1.bound_25(&c, n, cfg.controller.v_max, a.theta);
     let excess = v_at(b) - c.bound(v_at(a));
     assert!(excess > allowance, "without (20): V exceeds (19) by {excess}, Lemma 1 allows {allowance}");
+    // the figures spec/s3b-stability.md quotes, to its one decimal
+    eprintln!("without (20): excess {excess:.1}, (25) at l = 0 {allowance:.1}");
+    assert!((excess - 769.6).abs() < 0.05 && (allowance - 349.9).abs() < 0.05, "{excess} {allowance}");
 }
 
 /// Assumption 3 on the binding run: the audit's three checks hold, and its certificate agrees

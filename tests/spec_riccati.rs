@@ -70,7 +70,7 @@ fn riccati_agrees_with_the_reference_qps_on_every_step_of_both_runs() {
             k += 1;
         }
         assert!(k > 700);
-        // The active-set polish (spec/performance.md, items 29 and 31) gives these solutions at
+        // The active-set polish (spec/performance.md, "The active-set polish") gives these solutions at
         // the warm start, before any iteration, so the agreement above is its: measured 758 of
         // 759 (the other at its second try) and 805 of 805 (804 before item 32); 750 and 789 when
         // the first try waited for μ ≤ 1e-3 and did not creep.
@@ -104,7 +104,7 @@ fn riccati_closed_loops_match_the_golden_baselines() {
         assert!(c.matches(0), "{:?}", c.columns.iter().filter(|d| d.first_divergence.is_some()).collect::<Vec<_>>());
         assert_eq!(run.summary.solver_failures, 0);
         // The worst step in factorisations (iterations and the polish's rounds), which sets the
-        // real-time tail: measured 9 / 8 (spec/performance.md, item 31); 18 / 14 before, when the
+        // real-time tail: measured 9 / 8 (spec/performance.md, "The active-set polish"); 18 / 14 before, when the
         // polish neither crept nor refined.
         let worst = run.log[..run.summary.steps].iter().map(|r| r.iterations).max().unwrap();
         let bound = if row.q_c == 10.0 { 9 } else { 8 };
@@ -115,7 +115,7 @@ fn riccati_closed_loops_match_the_golden_baselines() {
 #[test]
 fn the_warm_start_and_the_split_step_keep_the_iteration_counts_of_both_runs() {
     // Iterations per step over both Table III runs, the active-set polish's factorisations
-    // counted as iterations (spec/performance.md, "How it got here", items 13, 16, 17 and 29):
+    // counted as iterations (spec/performance.md, "Warm start", "Steps", "The active-set polish"):
     // measured mean 1.618, p99 6, max 18. Without the polish: 3.887, 9 and 14; with one
     // correction of the guess in each of its tries instead of 4 and 2: 1.884, 10 and 15. Before
     // the polish, without the predictor's fraction to the boundary: 4.065 and 13; without the
@@ -140,7 +140,7 @@ fn the_warm_start_and_the_split_step_keep_the_iteration_counts_of_both_runs() {
 #[test]
 fn the_horizon_sweep_keeps_every_qp_in_the_riccati_iterations() {
     // The bench's horizon sweep, (10, 10) at N = 100: without the floor on the centring target
-    // (spec/performance.md, "How it got here", item 18) two steps (k = 665 and 671) ended in a
+    // (spec/performance.md, "Steps") two steps (k = 665 and 671) ended in a
     // failed pivot, with z/s at 1e22-1e26 while the dual residual sat at 1.6× its tolerance,
     // and went to Clarabel.
     let path = reference_path();
@@ -202,7 +202,7 @@ fn the_vector_builds_of_the_riccati_iterations_give_bit_identical_solutions() {
 fn theta_s_stays_a_bound_of_the_iterations_where_the_others_do_not_imply_it() {
     // θ advances by v ≥ 0 (4), so θ_i ≥ θ_0 on every stage: from θ_0 ≥ θs (every problem the
     // controller makes) the backend iterates without θ ≥ θs, reporting its multiplier as 0
-    // (spec/performance.md, item 22), and the KKT check of the full QP holds. From θ_0 below θs
+    // (spec/performance.md, "Layout"), and the KKT check of the full QP holds. From θ_0 below θs
     // (a problem built by hand) the bound is not implied: it is active at stage 1, and a backend
     // that left it out would cross it.
     for row in &TABLE_III {
@@ -296,7 +296,7 @@ fn riccati_warm_starts_from_procedure_1_and_survives_an_iteration_cap() {
     // Procedure 1 runs on the controller's own backend and re-solves the same time step, which
     // the backend does not shift: the first closed-loop step starts warm (3 / 5 iterations on the
     // two settings against a cold start's 10 / 9; 14 / 11 before θ ≥ θs, implied, left the
-    // iterations: spec/performance.md, item 22).
+    // iterations: spec/performance.md, "Layout").
     for row in &TABLE_III {
         let (path, sim, s) = riccati_setup(row);
         let mut c = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();

@@ -1,5 +1,5 @@
 //! The contraction QCQP (20) in the Riccati backend: the second-order cone on one stage, with
-//! Nesterov-Todd scaling, agrees with Clarabel (spec/performance.md, "The QCQP (20) in the Riccati
+//! Nesterov-Todd scaling, agrees with Clarabel (spec/performance.md, "The QCQP (20)"
 //! backend").
 
 use mpcc::config::RunConfig;
@@ -127,7 +127,7 @@ fn assert_each_agrees(seen: &[Qcqp]) {
         // weakly determined). Over the 12 starts of `examples/qcqp_iterations` (θ₀ moved by
         // ±1e-12 to 2e-11 mm) one start has a QCQP polished 1.59e-6 A from Clarabel's, with a J^a
         // 1.3e-6 below Clarabel's on a point as feasible; without the polish two starts reached
-        // 1.05e-6 and 1.13e-6 A (spec/performance.md, items 18, 20 and 30): the
+        // 1.05e-6 and 1.13e-6 A (spec/performance.md, "Steps", "The QCQP (20)"): the
         // bound is at the reference's own spread, and this start is the one the issue names.
         assert!(q.du <= 1e-6, "QCQP {k}: {q:?}");
         // the acceptance residual of the Clarabel backend (ACCEPT_KKT), on the staged QCQP
@@ -181,7 +181,7 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
     // and 3 of the first of the second block (the 51st QCQP, step k = 50); none on the others,
     // which start near the cone from the previous QCQP. Skipping there too, 3 of the 12 starts of
     // `examples/qcqp_iterations` put a QCQP over 1e-6 A from Clarabel's (spec/performance.md,
-    // item 32). Asserted as measured, since the builds are bit-identical: a lower bound let
+    // "The active-set polish"). Asserted as measured, since the builds are bit-identical: a lower bound let
     // `*skipped += 1` → `-= 1` through, whose u32 wraps in a release build (cargo-mutants).
     let skipped: Vec<(usize, u64)> = own.iter().map(|q| q.skipped).enumerate().filter(|&(_, s)| s > 0).collect();
     assert_eq!(skipped, [(0, 5), (50, 3)], "QCQPs (index, rounds) that skipped a second solve");
@@ -220,7 +220,7 @@ fn without_the_polish_the_iterations_solve_the_qcqp_20_and_a_second_start_rescue
     assert!(own.iter().all(|q| !q.polished));
     // The fallback (Clarabel) is the exception: none of 100 here (iteration caps while the cone's
     // gap stalls at 3e-10 to 7e-10, where its NT Hessian reaches 1e17 near the optimum;
-    // spec/performance.md, item 20). The count is chaotic at that floor: starting θ₀ ±1e-12 to
+    // spec/performance.md, "The QCQP (20)"). The count is chaotic at that floor: starting θ₀ ±1e-12 to
     // 2e-11 mm away gave 0-2 fallbacks over 12 starts, so 3 is the bound, not the count at this
     // one start. With the cone's gap held to 1 × tol it was 0-4 (1 here); without the floor on the
     // cone's centring target 2-12; without the second start from the QP's iterate, 13 here.

@@ -92,7 +92,7 @@ fn run_xy_avx2(xy: &mut XyStages, slacks: &mut [Slack], x0: &[f64], run: Run) ->
 /// The XY structure in the AVX2 build, with its factorisation and solve compiled as functions of
 /// their own: inlined into the one function of the whole run, their register allocation (and
 /// 8-9 % of the instructions) moved with any change to the bounds' loops around them
-/// (spec/performance.md, item 23).
+/// (spec/performance.md, "Layout").
 #[cfg(target_arch = "x86_64")]
 struct XyAvx2<'a>(&'a mut XyStages);
 

@@ -31,7 +31,7 @@ impl RiccatiBackend {
 
     /// Rounds of the polish, of a QP (14) or a QCQP (20), that corrected a clearly wrong guess
     /// from their first solve and skipped the second (one solve of three), since construction
-    /// (spec/performance.md, item 32).
+    /// (spec/performance.md, "The active-set polish").
     pub fn skipped_solves(&self) -> u64 {
         self.skipped_solves
     }

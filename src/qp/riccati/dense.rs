@@ -266,7 +266,7 @@ impl Newton for DenseStages {
             for r in 0..nw {
                 self.w[i * nw + r] = if warm && i + shift < n { self.w[(i + shift) * nw + r] } else { 0.0 };
                 if i == 0 && warm && shift > 0 && shift < n {
-                    // the shifted plan keeps its inputs, as in the XY structure (item 26); x_1 and
+                    // the shifted plan keeps its inputs, as in the XY structure (spec/performance.md, "Warm start"); x_1 and
                     // w_1.. are still the previous plan's here
                     let before = self.first_at(r) + (1..shift).map(|k| self.w[k * nw + r]).sum::<f64>();
                     self.w[r] += before - x0[self.w_at[r]];

@@ -8,37 +8,25 @@ use super::cone::SocSlack;
 use super::polish;
 
 /// μ must fall to `MU_FACTOR · tol`: 1e-1 keeps the first input within 5e-7 A of the condensed
-/// QP (at 1e1 it drifts to 7e-6 A for a 4 % gain in speed; spec/performance.md).
+/// QP (1e1 drifts to 7e-6 A for 4 % of speed).
 pub(super) const MU_FACTOR: f64 = 1e-1;
-/// In a QCQP (20), μ must fall to `MU_FACTOR_CONE · tol`, the cone's own gap being held to
-/// `CONE_GAP_FACTOR · tol` by itself. At `MU_FACTOR` the QCQPs whose cone reached its rounding
-/// floor first kept iterating for the bounds' μ, whose steps the cone's held to 1e-9-1e-2, and
-/// wandered off a good point for up to 50 iterations: over the 12 starts of
-/// `examples/qcqp_iterations`, second starts 18 → 9, fallbacks 6 → 2, starts with a first input
-/// over 1e-6 A from Clarabel's 4 → 0; at 3 and 10, 1 and 5 such starts (spec/performance.md,
-/// item 25).
+/// In a QCQP (20) μ must fall to `MU_FACTOR_CONE · tol` only, the cone's gap being held by
+/// `CONE_GAP_FACTOR`: at `MU_FACTOR` a QCQP whose cone had converged kept iterating for the bounds
+/// and wandered off a good point (spec/performance.md, "The QCQP (20)").
 pub(super) const MU_FACTOR_CONE: f64 = 1.0;
-/// The corrector's centring target σμ is at least `SIGMA_MU_FLOOR` times μ's target in a QP, and
-/// `SIGMA_MU_FLOOR_CONE` times it in a QCQP (20). For QPs 0.1 and 0.01 gave the same iterations;
-/// for the QCQP 0.1 moved a first input 1.6e-6 A from Clarabel's, 0.001 and 0.03 left more
-/// QCQPs to Clarabel than 0.01 (spec/performance.md, item 18).
+/// The corrector's centring target σμ is at least this times μ's target in a QP, and
+/// `SIGMA_MU_FLOOR_CONE` times it in a QCQP: aimed below, z/s run away while the dual residual
+/// sits at its rounding floor (spec/performance.md, "Steps").
 const SIGMA_MU_FLOOR: f64 = 0.1;
 const SIGMA_MU_FLOOR_CONE: f64 = 0.01;
 /// Warm start: slacks and multipliers are floored at `FLOOR`, and every multiplier is raised so
-/// that `s z ≥ MU_WARM`: without the second floor the shifted multipliers of inactive bounds
-/// (~1e-13) leave the start badly off-centre, and the steps where the active set changes took
-/// up to 18 iterations (spec/performance.md has the sweeps that chose both values; `MU_WARM`
-/// 3e-4 → 6e-4 with item 23, whose lower starting μ let one corner step zig-zag for 27).
+/// that `s z ≥ MU_WARM`, so that the start is centred (spec/performance.md, "Warm start").
 const FLOOR: f64 = 1e-4;
 const MU_WARM: f64 = 6e-4;
-/// The cone's own duality gap must fall to `CONE_GAP_FACTOR · tol`. Near (20)'s optimum its NT
-/// Hessian reaches 1e17, the Newton steps lose their last digits, and the gap stalls at 3e-10 to
-/// 7e-10 on the QCQPs that fail: at 1 × tol, reaching it was luck (1.58 fallbacks per 100 QCQPs
-/// over the 12 starts of `examples/qcqp_iterations`, 9 iterations median); at 3, 0.83 and 8, with
-/// the worst |Δu₀| against Clarabel 1.13e-6 A instead of 1.20e-6; at 5, 0.33 but |Δu₀| > 1e-6 A on
-/// 8 of the 12 starts (spec/performance.md, item 20). With the QP polish (item 29) 3 left a QCQP
-/// of the binding run itself at 1.55e-6 A and 5 of the 12 starts over 1e-6 A; 2.5 the same QCQP;
-/// 2 none here and 1 start over (1.37e-6 A), with 5 fallbacks over the 12 starts instead of 1.
+/// The cone's own duality gap must fall to `CONE_GAP_FACTOR · tol`: near (20)'s optimum its NT
+/// Hessian reaches 1e17 and the gap stalls just above tol, so 1 × tol was met by luck; 2 is the
+/// least that keeps every QCQP of the binding run in the backend within 1e-6 A of Clarabel
+/// (spec/performance.md, "The QCQP (20)").
 pub(super) const CONE_GAP_FACTOR: f64 = 2.0;
 /// The fraction to the boundary is `1 − ETA_SLOPE·μ`, clamped to [0.99, 1 − 1e-6].
 const ETA_SLOPE: f64 = 1e2;
@@ -72,7 +60,7 @@ pub(super) struct Bound {
 /// out are reported as 0 in their rows. Kept in, θ ≥ θs's slack θ_i − θs (up to the path's
 /// length) times the start's multiplier floor made up most of the starting μ, and θ ≤ 0 and
 /// v ≥ 0, both active on the stages past the path's end, made those steps degenerate
-/// (spec/performance.md, items 22-23).
+/// (spec/performance.md, "Layout").
 #[derive(Debug, Clone, Default)]
 pub(super) struct StageBounds {
     pub each: Vec<Bound>,
@@ -215,12 +203,9 @@ pub(super) trait Newton {
 /// and s z ≥ MU_WARM: the slack of an active bound is floored at `min(FLOOR, MU_WARM / z)`, every
 /// multiplier at `max(FLOOR, MU_WARM / s)`. On a cold start s = max(slack, 1), z = 1.
 ///
-/// Why the larger of the two: the multipliers of the active bounds are tied partly to time (a
-/// corner of the contour moves one stage closer each step) and partly to the horizon's end (v at
-/// v_max over its last stages, with multipliers rising towards the start). A multiplier started
-/// too small makes the predictor block at the bound (Δs = −s (1 + Δz/z), α = 0.5 when z must
-/// double); one started too large does not. Both Table III runs: mean iterations 4.60 → 4.20,
-/// steps of 3 iterations 19 → 525 of 1 585 (spec/performance.md).
+/// Why the larger of the two: an active bound's multiplier moves with the horizon's end as much
+/// as with time, and one started too small blocks the predictor at the bound (Δs = −s (1 + Δz/z),
+/// α = 0.5 when z must double); one started too large does not (spec/performance.md, "Warm start").
 pub(super) fn start<S: Newton + ?Sized>(sys: &S, bounds: &StageBounds, slacks: &mut [Slack], warm: bool, shift: usize) {
     let (n, nb) = (sys.stages(), bounds.each.len());
     for i in 0..n {
@@ -377,7 +362,7 @@ pub(super) fn iterate<S: Newton>(
         // Mehrotra's centring, but never aimed far below μ's target: past it, the
         // iterations only drive z/s towards 1e22-1e26 while the dual residual sits at its
         // rounding floor, until a pivot fails (the horizon sweep at N = 100 handed two steps to
-        // Clarabel so), and a QCQP's cone stalls there (spec/performance.md, item 18)
+        // Clarabel so), and a QCQP's cone stalls there (spec/performance.md, "Steps")
         let sigma = (gap_aff / gap).powi(3).clamp(0.0, 1.0);
         let floor = if cone.is_some() { SIGMA_MU_FLOOR_CONE } else { SIGMA_MU_FLOOR };
         let sigma = sigma.max(floor * tol * MU_FACTOR / mu);

@@ -289,7 +289,7 @@ impl QpBackend for RiccatiBackend {
         // (20): first the polish, from the previous step's QCQP shifted where there is one, else
         // from the QP's solution (far outside the cone, where the cone's linearisation is poor: 9
         // rounds there against 3 from a QCQP); if it fails, the iterations, from the iterate they
-        // would have started from (spec/performance.md, item 30)
+        // would have started from (spec/performance.md, "The QCQP (20)")
         let mut spent = 0;
         let mut held = None;
         if with_cone && self.qcqp_polish && (from_qcqp || warm) {
@@ -359,7 +359,7 @@ impl QpBackend for RiccatiBackend {
         }
         if !with_cone && status == QpStatus::NumericalError {
             // A QP the iterations lost their grip on (a failed pivot or a non-finite residual;
-            // issue 16's half circle at v_max = 1): Clarabel, the same fallback. An iteration
+            // the half circle of tests/backend_corpus.rs at v_max = 1): Clarabel, the same fallback. An iteration
             // cap is not handed over: it is the caller's real-time bound.
             self.cone = cone;
             self.warm = None;
@@ -396,7 +396,7 @@ impl QpBackend for RiccatiBackend {
             self.qcqp_step = Some((self.step, structure));
             // The next step's QP starts from this step's QP, not from the QCQP: the cone holds
             // the QCQP's plan away from the QP's optimum, and a QP started there took a median
-            // of 19-20 iterations instead of 4 (spec/performance.md, "Two warm starts").
+            // of 19-20 iterations instead of 4 (spec/performance.md, "The QCQP (20)").
             self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
         }
         self.cone = cone;

@@ -2,7 +2,7 @@
 //! held as equalities and the others dropped (one Riccati factorisation, two solves), and accept
 //! the result only if it passes every test the interior-point iterations end on. From the
 //! shifted warm start the guess is right on most steps, so most QPs end there, without
-//! iterating μ down to the tolerance (spec/performance.md, item 29).
+//! iterating μ down to the tolerance (spec/performance.md, "The active-set polish").
 //!
 //! The held bounds enter as an augmented Lagrangian: `−ẑ r + ρ/2 r²` in r = σ x_j − b, with ẑ
 //! the iterate's multiplier. For the QP that is a quadratic, so one Newton step minimises it; it
@@ -17,7 +17,7 @@
 //! ([`polish_qcqp`]). c is not linear, so each round is a step of sequential quadratic
 //! programming: c linearised at the current point, its curvature weighted by the last
 //! multiplier, the subproblem solved as above, the point moved to its solution; three rounds on
-//! most QCQPs, against eight interior-point iterations (spec/performance.md, item 30).
+//! most QCQPs, against eight interior-point iterations (spec/performance.md, "The QCQP (20)").
 
 use super::super::{QpStatus, SolverSettings};
 use super::cone::SocSlack;
@@ -25,7 +25,7 @@ use super::ipm::{Ended, Newton, Slack, StageBounds, CONE_GAP_FACTOR, MU_FACTOR_C
 
 /// The penalty on a held bound: at 1e8 the two solves left r at ~1e-11 (J 2e-7 below the
 /// optimum, the bounds violated on 49 stages); at 1e12 the rounding of the Riccati recursion put
-/// the dual residual over its tolerance on 94 % of the tries (spec/performance.md, item 29).
+/// the dual residual over its tolerance on 94 % of the tries (spec/performance.md, "The active-set polish").
 const RHO: f64 = 1e10;
 
 /// When a polish is tried, and how it guesses.
@@ -51,7 +51,7 @@ pub(super) struct PolishTry {
 /// The most bounds a correction may change for the next to be one of [`PolishTry::creeping`].
 const CREEP_CHANGES: u32 = 2;
 
-/// The two tries, chosen by the sweeps of spec/performance.md (items 29 and 31). The first is at
+/// The two tries (spec/performance.md, "The active-set polish"). The first is at
 /// a warm start, where the floors of [`super::ipm::start`] leave an active bound at s ≤ 1e-4 with
 /// its previous multiplier (z/s ≥ 6e4) and an inactive one at s z = 6e-4 (z/s > 1e4 only if
 /// s < 2.4e-4), so z > 1e4 s is the shifted plan's active set. Its start threshold takes every
@@ -123,7 +123,7 @@ pub(super) fn polish<S: Newton>(
         }
         // the step's rounding, amplified by ρ, can leave the dual residual over its tolerance on
         // a right guess: one more solve from the new point, with the same factors (iterative
-        // refinement), takes it from ~1e-5 to ~1e-10 (spec/performance.md, item 31)
+        // refinement), takes it from ~1e-5 to ~1e-10 (spec/performance.md, "The active-set polish")
         sys.advance(-1.0);
         if changed == 0 && rd.is_finite() {
             sys.keep();
@@ -193,7 +193,7 @@ fn hold_guess<S: Newton>(sys: &S, bounds: &StageBounds, trial: &mut [Slack]) {
 /// of the three per wrong round. Only the multipliers are tested (the held
 /// bounds' r is computed anyway): testing the dropped bounds' violations too read every bound's
 /// state on the rounds whose guess is right, 3 k instructions more on the steps of two rounds,
-/// and saved less on the tail (spec/performance.md, item 32).
+/// and saved less on the tail (spec/performance.md, "The active-set polish").
 const WRONG_BY: f64 = 1e4;
 
 /// The held bounds' multipliers after a solve, ẑ ← ẑ − ρ r, for the next solve with the same
@@ -401,7 +401,7 @@ pub(super) fn polish_qcqp<S: Newton>(
 /// Rounds (factorisations, or chord rounds) the polish of a QCQP (20) may take ([`hold`]): from
 /// the previous step's QCQP it took at most 6 over the 12 starts of `examples/qcqp_iterations`,
 /// and 9 from the QP's solution on the first QCQP of a block, against 22-26 iterations there
-/// (spec/performance.md, item 30).
+/// (spec/performance.md, "The QCQP (20)").
 const QCQP_ROUNDS: u32 = 10;
 
 /// The polish of a QCQP (20) from the current iterate (the previous step's QCQP shifted, or the

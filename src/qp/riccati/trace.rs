@@ -2,7 +2,7 @@
 //! for `examples/factor_trace`): the stages whose Hessian terms (Q_i, the bounds' z/s, the cone's
 //! block) differ. A backward Riccati recursion must redo every stage below the highest changed one,
 //! a forward one every stage above the lowest, so the ranges bound what a partial refactorisation
-//! could save (spec/performance.md, item 33). Off by default: the comparison costs more than the
+//! could save (spec/performance.md, "Tried and not kept"). Off by default: the comparison costs more than the
 //! factorisation.
 
 use std::cell::RefCell;

@@ -1,6 +1,6 @@
 //! The second-order cone of the contraction constraint (20) inside the interior-point method:
 //! `s = G x_j + h ∈ 𝒦 = {s : s₀ ≥ ‖s₁‖}` on one stage state x_j, with Nesterov-Todd scaling as in
-//! ECOS and Clarabel (spec/performance.md, "The QCQP (20) in the Riccati backend").
+//! ECOS and Clarabel (spec/performance.md, "The QCQP (20)").
 //!
 //! With the NT scaling W (W z = W⁻¹ s = λ), the linearised complementarity
 //! `λ ∘ (W Δz + W⁻¹ Δs) = −r_c` gives `Δz = −W⁻² Δs − W⁻¹ (λ \ r_c)` and `Δs = G Δx + r_p`, so the

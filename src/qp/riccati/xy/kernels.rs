@@ -45,7 +45,7 @@ pub(super) type M3 = [[f64; 3]; 3];
 
 /// Four adjacent entries of a stage vector: the unit the kernels' loops are written in, so that
 /// each product is four isomorphic lanes (one 256-bit multiply-add) whatever LLVM's cost model
-/// makes of the code around it (spec/performance.md, item 21).
+/// makes of the code around it (spec/performance.md, "Kernels (XY)").
 pub(super) type L4 = [f64; 4];
 
 /// Entries i..i+4.
@@ -227,7 +227,7 @@ impl Dynamics {
         // columns of axis y: rows of axis y and (θ, v). The loop is kept a loop (its bound hidden
         // from the optimiser): unrolled, LLVM hoisted 25 broadcasts of A_y, B_y and spilled them,
         // and computed the columns in scalar multiply-adds from the stack (−2.2 % of all
-        // instructions rolled; axis x's loop rolled too costs +5.8 %: spec/performance.md, item 24)
+        // instructions rolled; axis x's loop rolled too costs +5.8 %: spec/performance.md, "Kernels (XY)")
         for c in 0..std::hint::black_box(NA) {
             let x = self.pf_column::<NA>(p, 1, c);
             self.axis_t(1, &x, &mut h[NA + c]);

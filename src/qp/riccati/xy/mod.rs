@@ -206,7 +206,7 @@ impl Newton for XyStages {
     fn rollout(&mut self, x0: &[f64], warm: bool, shift: usize) {
         let n = self.n;
         // The shifted plan keeps its inputs: its first increment is re-based from the input the
-        // plan had before stage `shift` to the one x_0 holds, the one applied (item 26)
+        // plan had before stage `shift` to the one x_0 holds, the one applied (spec/performance.md, "Warm start")
         let mut rebase = [0.0; NW];
         if warm && shift > 0 && shift < n {
             let mut before = self.first_input();
