@@ -563,3 +563,52 @@ fn three_shards_merged_equal_the_whole_sweep() {
     assert_eq!(code, 2);
     assert!(err.contains("`--shard` = 4/3: must be I/N with 1 <= I <= N"), "{err}");
 }
+
+#[test]
+fn design_finds_the_window_and_a_suggestion_that_audit_and_the_closed_loop_pass() {
+    let dir = std::env::temp_dir().join(format!("mpcc-cli-design-{}", std::process::id()));
+    let out = dir.display().to_string();
+    // the binding run: Lemma 1's λ2 = 349.9 (spec/s3b-stability.md) below, the start's drop from
+    // rest (V_0 − V_min = 16 540.66 − 15 438.2) above
+    let (code, text, err) = mpcc(&["design", "--config", "configs/contraction_binding.toml", "--out", &out]);
+    assert_eq!(code, 0, "{text}{err}");
+    assert!(text.contains("window A: α ∈ (0.0000, 0.6890), α̃ ∈ (349.8948, 1102.4463]"), "{text}");
+    assert!(text.contains("configured: α = 0.5, α̃ = 450: inside the window"), "{text}");
+    let svg = std::fs::read_to_string(dir.join("design.svg")).unwrap();
+    assert!(svg.contains("Theorem 1: α̃ &gt; λ2") || svg.contains("Theorem 1: α̃ > λ2"), "the boundary is labelled");
+    // the suggestion, written into the configuration, passes audit with the closed loop
+    let (code, json, err) = mpcc(&["design", "--config", "configs/contraction_binding.toml", "--out", &out, "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let (alpha, alpha_tilde) =
+        (v["suggestion"]["alpha"].as_f64().unwrap(), v["suggestion"]["alpha_tilde"].as_f64().unwrap());
+    let cfg =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/contraction_binding.toml")).unwrap();
+    let re = cfg
+        .lines()
+        .map(|l| {
+            if l.starts_with("alpha =") {
+                format!("alpha = {alpha:?}")
+            } else if l.starts_with("alpha_tilde =") {
+                format!("alpha_tilde = {alpha_tilde:?}")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+        .replace("[controller]\n", "[controller]\nbackend = \"riccati\"\n");
+    let suggested = dir.join("suggested.toml");
+    std::fs::write(&suggested, re).unwrap();
+    let (code, text, err) = mpcc(&["audit", "--config", suggested.to_str().unwrap(), "--simulate", "--quiet"]);
+    assert_eq!(code, 0, "{text}{err}");
+    assert!(text.contains("verdict: PASS") && text.contains("(19) holds at all"), "{text}");
+    // a plant that is not (33): the 6-state slot, whose configured α̃ = 450 is above the start's
+    // 398.8 (its Assumption 3 fails, spec/s3b-stability.md), gets a window and a suggestion too
+    let (code, text, err) = mpcc(&["design", "--config", "configs/slot_three_state_axes.toml", "--out", &out]);
+    assert_eq!(code, 0, "{text}{err}");
+    assert!(
+        text.contains("configured: α = 0.5, α̃ = 450: outside the window") && text.contains("audit: PASS"),
+        "{text}"
+    );
+}

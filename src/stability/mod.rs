@@ -2,6 +2,7 @@
 //! be checked ([`assumption3`]), and the audit built on them.
 
 pub mod assumption3;
+pub mod design;
 
 pub use assumption3::{
     necessary_at_start, run_certificate, start_check, Assumption3Report, BlockCheck, NecessaryCondition,

@@ -105,6 +105,30 @@ pub(crate) enum Command {
         #[arg(long)]
         simulate: bool,
     },
+    /// Design the stability parameters: the (α, α̃) window in which Theorem 1 applies and (20) can
+    /// be met at the start, a suggested setting with margins that `audit` passes, and the picture
+    /// design.svg; exits 1 if the window is empty or the suggestion fails.
+    ///
+    /// Example: mpcc design --config configs/contraction_binding.toml --simulate
+    Design {
+        /// TOML configuration with a [controller.contraction] section (its P and p are kept, α
+        /// and α̃ designed).
+        #[arg(long)]
+        config: PathBuf,
+        /// Also run closed loops: the suggestion's, and a bisection for the largest α̃ whose run
+        /// keeps every QCQP (20) feasible and (19) at every block end.
+        #[arg(long)]
+        simulate: bool,
+        /// Print the report as JSON.
+        #[arg(long)]
+        json: bool,
+        /// Directory for design.svg.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Scan P = s·P over s from LO to HI (log-spaced) for the picture's second panel.
+        #[arg(long, value_delimiter = ',', num_args = 1, allow_negative_numbers = true)]
+        p_scale: Option<Vec<f64>>,
+    },
     /// Time both backends on both Table III runs in this process, one core, and the Riccati
     /// backend over horizons N ∈ {10, 25, 50, 100, 200}.
     ///

@@ -29,6 +29,7 @@ mod audit;
 mod commands;
 mod compare;
 mod conformance;
+mod design;
 mod output;
 mod sweep;
 
@@ -96,6 +97,9 @@ fn main() -> ExitCode {
         }
         Command::Conformance { action } => conformance::run(action, cli.quiet),
         Command::Audit { config, json, simulate } => audit(config, json, simulate, cli.quiet),
+        Command::Design { config, simulate, json, out, p_scale } => {
+            design::design(design::DesignArgs { config, simulate, json, out, p_scale }, cli.quiet)
+        }
         Command::Bench { no_horizons, repeats, json } => bench(no_horizons, repeats, json),
         Command::Robustness => robustness(),
         Command::Simulate { config, out } => simulate_cmd(config, out, cli.quiet),

@@ -17,6 +17,9 @@ use crate::path::Path;
 use crate::simulation::StepRecord;
 use plotters::prelude::*;
 
+mod design;
+pub use design::design;
+
 /// One labelled closed-loop trace.
 #[derive(Debug, Clone)]
 pub struct Trace<'a> {

@@ -1,0 +1,148 @@
+//! Choosing the stability parameters (spec/s3b-stability.md, "Choosing the parameters"): the
+//! (α, α̃) window's ends against values derived by hand, a suggestion whose closed loop keeps
+//! (19) at every block end, and an empty window reported with what closes it.
+
+use mpcc::contraction::ContractionSettings;
+use mpcc::controller::{Controller, ControllerSettings};
+use mpcc::cost::Weights;
+use mpcc::model::{LinearEquilibrium, LinearModel, Matrix, Model, Vector};
+use mpcc::path::{Arc, Line};
+use mpcc::qp::BackendKind;
+use mpcc::simulation::{rest_at_start, ClosedLoop, Plant, RunOptions};
+use mpcc::stability::assumption3::{run_certificate, start_check};
+use mpcc::stability::design::{design, windows_of, with_alpha};
+
+/// A double integrator per axis at 1 ms, ξ = [x, y, ẋ, ẏ], u in units of 10 m/s²
+/// (configs/own_model.toml's plant): ξ_d = [x_d, y_d, 0, 0], so ‖∇²ξ_d‖ = ‖p''‖.
+fn double_integrator() -> Model {
+    let ts = 1e-3;
+    let a =
+        Matrix::from_row_slice(4, 4, &[1.0, 0.0, ts, 0.0, 0.0, 1.0, 0.0, ts, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+    let b = Matrix::from_row_slice(4, 2, &[0.0, 0.0, 0.0, 0.0, 10.0, 0.0, 0.0, 10.0]);
+    let lm = LinearModel::new(a, b, [0, 1], ts).unwrap();
+    Model::new(lm.clone(), LinearEquilibrium::at_rest(&lm)).unwrap()
+}
+
+/// P = diag(4, 4, 1e-4, 1e-4) (σmax = 4), p = 10, N = 20, v_max = 0.2.
+fn settings() -> ControllerSettings {
+    let r = Matrix::from_diagonal(&Vector::from_vec(vec![5.0, 5.0, 2000.0]));
+    let mut s = ControllerSettings::new(20, Weights::new(100.0, 1000.0, 1.0, &r), 1.0, 0.2);
+    s.backend = BackendKind::Riccati;
+    s.contraction = Some(ContractionSettings::diagonal(&[4.0, 4.0, 1e-4, 1e-4], 10.0, 0.5, 5.0));
+    s
+}
+
+#[test]
+fn on_a_line_theorem_1_bounds_nothing_and_the_start_bounds_alpha_tilde() {
+    // G = 0, so λ1 = λ2 = 0: condition 1 is α < 1, condition 2 α̃ > 0. V_0 = p L = 10 · 30 and the
+    // necessary drop D = p min(N v_max, L) = 10 · 4 = 40; window A's top is the exact start's
+    // drop V_0 − V_min (checked against the start SOCP called on its own), B needs
+    // α ≥ V_min / V_0.
+    let line = Line::new([0.0, 0.0], [30.0, 0.0]).unwrap();
+    let (model, s) = (double_integrator(), settings());
+    let r = design(&model, &line, &s).unwrap();
+    assert_eq!((r.g, r.lambda1, r.lambda2), (0.0, 0.0, 0.0));
+    assert!((r.v_start - 300.0).abs() < 1e-9 && (r.drop_available - 40.0).abs() < 1e-9, "{r:?}");
+    let v_min = start_check(&model, &line, &s).unwrap().least_v;
+    assert_eq!(r.least_v, Some(v_min));
+    let a = &r.windows[0];
+    assert_eq!((a.part.as_str(), a.alpha, a.alpha_tilde), ("A", (0.0, 1.0), (0.0, (300.0 - v_min).min(40.0))));
+    let b = &r.windows[1];
+    assert_eq!(b.part, "B");
+    assert!((b.alpha.0 - v_min / 300.0).abs() < 1e-12 && b.alpha.1 == 1.0, "{b:?}");
+    // λ2 = 0: α̃ half the top, α the middle
+    let sug = r.suggestion.as_ref().unwrap();
+    assert_eq!((sug.alpha, sug.alpha_tilde), (0.5, 0.5 * a.alpha_tilde.1));
+    assert_eq!(r.suggestion_audit_pass, Some(true));
+}
+
+#[test]
+fn on_an_arc_the_window_s_ends_are_lemma_1_s_bounds_and_the_start_s_drop() {
+    // ‖p''‖ = 1/R on an arc of radius R, so G = ½ sup ‖∇²ξ_d‖ = 1/(2R) (Assumption 4's convention,
+    // spec/s3b-stability.md); with σmax{P} = 4, N v_max = 4 mm and p = 10:
+    // λ1 = √4 G · 4 / 10 and λ2 = √4 G · 4², window A's α < 1 − λ1 and α̃ > λ2
+    let radius = 8.0;
+    let arc = Arc::new([0.0, 0.0], radius, 0.0, 3.0).unwrap();
+    let (model, s) = (double_integrator(), settings());
+    let r = design(&model, &arc, &s).unwrap();
+    let g = 1.0 / (2.0 * radius);
+    assert!((r.g - g).abs() <= 1e-12 * g, "G = {} against 1/(2R) = {g}", r.g);
+    let (l1, l2) = (2.0 * g * 4.0 / 10.0, 2.0 * g * 16.0);
+    assert!((r.lambda1 - l1).abs() < 1e-12 && (r.lambda2 - l2).abs() < 1e-12, "{} {}", r.lambda1, r.lambda2);
+    let a = &r.windows[0];
+    assert_eq!(a.alpha, (0.0, 1.0 - r.lambda1));
+    assert_eq!(a.alpha_tilde.0, r.lambda2);
+    let v_min = start_check(&model, &arc, &s).unwrap().least_v;
+    let v0 = 10.0 * 3.0 * radius;
+    assert!((a.alpha_tilde.1 - (v0 - v_min).min(40.0)).abs() < 1e-9, "{a:?}");
+    // the configured (0.5, 5) lies in it, and the suggestion is the middle / the geometric mean
+    assert!(r.configured.2, "{:?}", r.configured);
+    let sug = r.suggestion.as_ref().unwrap();
+    assert!((sug.alpha - 0.5 * (1.0 - r.lambda1)).abs() < 1e-15);
+    assert!((sug.alpha_tilde - (a.alpha_tilde.0 * a.alpha_tilde.1).sqrt()).abs() < 1e-12);
+    assert!((sug.alpha_tilde_ratios.0 - sug.alpha_tilde_ratios.1).abs() < 1e-9, "equal margins");
+}
+
+#[test]
+fn the_suggestion_s_closed_loop_keeps_19_at_every_block_end() {
+    let arc = Arc::new([0.0, 0.0], 8.0, 0.0, 3.0).unwrap();
+    let (model, s) = (double_integrator(), settings());
+    let base = s.contraction.clone().unwrap();
+    let mut certify = |c: &ContractionSettings| {
+        let run_settings = with_alpha(&s, c.alpha, c.alpha_tilde);
+        let controller = Controller::new(&arc, model.clone(), run_settings)?;
+        let (xi, theta) = rest_at_start(&arc, &model);
+        let run = ClosedLoop::new(controller, Plant::nominal(&model), RunOptions::default(), xi, theta)?.run();
+        Ok(run_certificate(&run, &model, &arc, c, s.horizon))
+    };
+    let mut audit = |c: &ContractionSettings| {
+        Ok(mpcc::stability::audit_controller(&model, &arc, &with_alpha(&s, c.alpha, c.alpha_tilde))?.pass)
+    };
+    let r = design(&model, &arc, &s).unwrap().with_closed_loop(6, &mut certify, &mut audit, &base).unwrap();
+    let c = r.closed_loop.as_ref().unwrap();
+    let sug = r.suggestion.as_ref().unwrap();
+    assert!(c.suggestion_run.pass && c.suggestion_run.violated.is_empty(), "{:?}", c.suggestion_run);
+    assert!(c.suggestion_run.blocks.len() >= 3, "the run reaches several block ends");
+    assert_eq!(r.suggestion_audit_pass, Some(true));
+    // the suggestion sits inside the closed loop's feasible range as well
+    let largest = c.largest_alpha_tilde.unwrap();
+    assert!(sug.alpha_tilde < largest && sug.alpha_tilde > r.lambda2, "{sug:?} {largest}");
+    // and the bisection's runs are consistent: every α̃ at or below a passing one passed
+    for (t, pass) in &c.runs {
+        if *t <= largest {
+            assert!(pass, "{:?}", c.runs);
+        }
+    }
+}
+
+#[test]
+fn an_empty_window_is_reported_with_what_closes_it() {
+    // P = 1e5 I on the arc: λ1 = √1e5 / 16 · 0.4 ≈ 7.9 > 1, condition 1 admits no α
+    let arc = Arc::new([0.0, 0.0], 8.0, 0.0, 3.0).unwrap();
+    let mut s = settings();
+    s.contraction = Some(ContractionSettings::diagonal(&[1e5; 4], 10.0, 0.5, 5.0));
+    let r = design(&double_integrator(), &arc, &s).unwrap();
+    assert!(r.windows.is_empty() && r.suggestion.is_none());
+    assert!(r.closed_by.as_deref().unwrap().contains("condition 1 admits no α: λ1 = 7.9"), "{:?}", r.closed_by);
+    // by hand: λ1 = 0.5, λ2 = 500, V_0 = 10 000, D = 1000 and the start's drop 400 (V_min =
+    // 9600): A needs α̃ in (500, 400], B needs α ≥ 0.96 with α < 0.5; both closed, both named
+    let (w, why) = windows_of(0.5, 500.0, 10_000.0, 1000.0, Some(9600.0));
+    let why = why.unwrap();
+    assert!(w.is_empty());
+    assert!(why.contains("α̃ > λ2 = 500 but the first block can drop V by at most 400"), "{why}");
+    assert!(why.contains("needs α >= 0.96 but condition 1 needs α < 1 − λ1 = 0.5"), "{why}");
+    // and with the drop of the necessary condition only, A opens: (100, 1000] below α < 0.8
+    let (w, why) = windows_of(0.2, 100.0, 10_000.0, 1000.0, None);
+    assert!(why.is_none() && w.len() == 1);
+    assert_eq!((w[0].alpha, w[0].alpha_tilde), ((0.0, 0.8), (100.0, 1000.0)));
+}
+
+#[test]
+fn the_scale_scan_grows_lemma_1_s_bounds_with_the_root_of_the_scale() {
+    let arc = Arc::new([0.0, 0.0], 8.0, 0.0, 3.0).unwrap();
+    let r = design(&double_integrator(), &arc, &settings()).unwrap().with_scale_scan(&[0.25, 1.0, 4.0, 1e6]);
+    let at = |i: usize| &r.scale_scan[i];
+    assert!((at(0).lambda2 - 0.5 * r.lambda2).abs() < 1e-12 && (at(2).lambda2 - 2.0 * r.lambda2).abs() < 1e-12);
+    assert_eq!(at(1).alpha_tilde, Some((r.lambda2, r.drop_available)));
+    assert_eq!(at(3).alpha_tilde, None, "λ1 = 1000 · {} > 1 at s = 1e6", r.lambda1);
+}
