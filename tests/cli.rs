@@ -564,6 +564,37 @@ fn three_shards_merged_equal_the_whole_sweep() {
     assert!(err.contains("`--shard` = 4/3: must be I/N with 1 <= I <= N"), "{err}");
 }
 
+/// `mpcc design --json` on `config`, the suggestion written into a copy of it (Riccati backend),
+/// and `mpcc audit --simulate` on that copy: its verdict line.
+fn audit_of_the_suggestion(config: &str, dir: &std::path::Path) -> String {
+    let (code, json, err) = mpcc(&["design", "--config", config, "--out", &dir.display().to_string(), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let (alpha, alpha_tilde) =
+        (v["suggestion"]["alpha"].as_f64().unwrap(), v["suggestion"]["alpha_tilde"].as_f64().unwrap());
+    let text = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(config)).unwrap();
+    let mut lines: Vec<String> = text
+        .lines()
+        .filter(|l| !l.starts_with("backend ="))
+        .map(|l| {
+            if l.starts_with("alpha =") {
+                format!("alpha = {alpha:?}")
+            } else if l.starts_with("alpha_tilde =") {
+                format!("alpha_tilde = {alpha_tilde:?}")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    let at = lines.iter().position(|l| l == "[controller]").unwrap();
+    lines.insert(at + 1, "backend = \"riccati\"".into());
+    let suggested = dir.join("suggested.toml");
+    std::fs::write(&suggested, lines.join("\n")).unwrap();
+    let (code, text, err) = mpcc(&["audit", "--config", suggested.to_str().unwrap(), "--simulate", "--quiet"]);
+    assert_eq!(code, 0, "{config}: {text}{err}");
+    text
+}
+
 #[test]
 fn design_finds_the_window_and_a_suggestion_that_audit_and_the_closed_loop_pass() {
     let dir = std::env::temp_dir().join(format!("mpcc-cli-design-{}", std::process::id()));
@@ -577,32 +608,8 @@ fn design_finds_the_window_and_a_suggestion_that_audit_and_the_closed_loop_pass(
     let svg = std::fs::read_to_string(dir.join("design.svg")).unwrap();
     assert!(svg.contains("Theorem 1: α̃ &gt; λ2") || svg.contains("Theorem 1: α̃ > λ2"), "the boundary is labelled");
     // the suggestion, written into the configuration, passes audit with the closed loop
-    let (code, json, err) = mpcc(&["design", "--config", "configs/contraction_binding.toml", "--out", &out, "--json"]);
-    assert_eq!(code, 0, "{err}");
-    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
-    let (alpha, alpha_tilde) =
-        (v["suggestion"]["alpha"].as_f64().unwrap(), v["suggestion"]["alpha_tilde"].as_f64().unwrap());
-    let cfg =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/contraction_binding.toml")).unwrap();
-    let re = cfg
-        .lines()
-        .map(|l| {
-            if l.starts_with("alpha =") {
-                format!("alpha = {alpha:?}")
-            } else if l.starts_with("alpha_tilde =") {
-                format!("alpha_tilde = {alpha_tilde:?}")
-            } else {
-                l.to_string()
-            }
-        })
-        .collect::<Vec<_>>()
-        .join("\n")
-        .replace("[controller]\n", "[controller]\nbackend = \"riccati\"\n");
-    let suggested = dir.join("suggested.toml");
-    std::fs::write(&suggested, re).unwrap();
-    let (code, text, err) = mpcc(&["audit", "--config", suggested.to_str().unwrap(), "--simulate", "--quiet"]);
-    assert_eq!(code, 0, "{text}{err}");
-    assert!(text.contains("verdict: PASS") && text.contains("(19) holds at all"), "{text}");
+    let verdict = audit_of_the_suggestion("configs/contraction_binding.toml", &dir);
+    assert!(verdict.contains("verdict: PASS") && verdict.contains("(19) holds at all"), "{verdict}");
     // a plant that is not (33): the 6-state slot, whose configured α̃ = 450 is above the start's
     // 398.8 (its Assumption 3 fails, spec/s3b-stability.md), gets a window and a suggestion too
     let (code, text, err) = mpcc(&["design", "--config", "configs/slot_three_state_axes.toml", "--out", &out]);
@@ -611,4 +618,6 @@ fn design_finds_the_window_and_a_suggestion_that_audit_and_the_closed_loop_pass(
         text.contains("configured: α = 0.5, α̃ = 450: outside the window") && text.contains("audit: PASS"),
         "{text}"
     );
+    let verdict = audit_of_the_suggestion("configs/slot_three_state_axes.toml", &dir);
+    assert!(verdict.contains("verdict: PASS") && verdict.contains("(19) holds at all 27 block ends"), "{verdict}");
 }
