@@ -2,7 +2,8 @@
 //! vector build this CPU has, and the saved iterates that the QP and QCQP warm starts restore.
 
 use super::dense::DenseStages;
-use super::ipm::{self, Ended, Newton, Slack, StageBounds};
+use super::ipm;
+use super::newton::{Ended, Newton, Slack, StageBounds};
 use super::polish;
 use super::xy::XyStages;
 use super::{RiccatiBackend, Simd, Structure};

@@ -12,7 +12,7 @@
 mod cholesky;
 
 use super::cone::SocSlack;
-use super::ipm::{Newton, Slack, StageBounds};
+use super::newton::{Newton, Slack, StageBounds};
 use super::MpcProblem;
 use cholesky::cholesky;
 

@@ -1,10 +1,10 @@
 //! The slacks carried across a change of the bounds' layout. The bound θ ≥ θs is kept on every
-//! stage only while θ_0 < θs ([`super::ipm::theta_start_implied`]), so a run that starts just
+//! stage only while θ_0 < θs ([`super::newton::theta_start_implied`]), so a run that starts just
 //! before the path's start changes its layout once, where θ passes θs. That step started cold:
 //! 14 iterations on the binding run started 1e-12 mm early, against at most 3 on every other
 //! QP before a QCQP.
 
-use super::ipm::{Slack, StageBounds};
+use super::newton::{Slack, StageBounds};
 
 /// `from`, the slacks of `old`, re-laid for `new` (the same N): each bound takes the slack of the
 /// bound with its row in `old` (rows are numbered the same whether or not θ ≥ θs is kept), and a
@@ -24,7 +24,7 @@ pub(super) fn relay(old: &StageBounds, new: &StageBounds, n: usize, from: &[Slac
 
 #[cfg(test)]
 mod tests {
-    use super::super::ipm::Bound;
+    use super::super::newton::Bound;
     use super::*;
 
     fn layout(rows: &[usize], last: &[usize]) -> StageBounds {

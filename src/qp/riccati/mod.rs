@@ -11,12 +11,21 @@
 //! x_{i+1} = F (x_i + E w_i),   F = [A 0 B 0; 0 1 0 1; 0 0 I 0; 0 0 0 1],  E w = w placed at (u, v)
 //! ```
 //!
-//! Two structures solve the Newton systems, picked per problem: `xy` for the XY table of (33)
-//! (fixed-size kernels over its decoupled axes, the real-time path) and `dense` for any other
-//! model (dense stage blocks). Both share the interior-point method of `ipm`. The iterates satisfy
-//! the dynamics exactly; all work arrays are allocated once per horizon length and reused. The
-//! contraction QCQP (20) is solved here too (its cone in `cone`), started from the previous step's
-//! QCQP; a QCQP or QP that the iterations cannot solve goes to Clarabel (spec/performance.md).
+//! The layers, each using only those above it in this list:
+//! - `cone`: the second-order cone of (20), its NT scaling and step length;
+//! - `newton`: the shared vocabulary: bounds and their slacks, the `Newton` trait a structure
+//!   implements (factor, solve, dual residual), how a solve ended, the ending tolerances;
+//! - `xy` (the XY table of (33): fixed-size kernels over its decoupled axes, the real-time path)
+//!   and `dense` (any other model): the two structures;
+//! - `polish`: the active-set polish of a QP and of the QCQP (20);
+//! - `ipm`: the warm start and the Mehrotra predictor-corrector loop, which tries the polish;
+//! - `attempt` (methods of `RiccatiBackend`): one start of a solve on either structure, and the
+//!   saved iterates;
+//! - this module: `RiccatiBackend`, which picks the structure, runs the QP and the QCQP
+//!   strategy, and hands what the iterations cannot solve to Clarabel.
+//!
+//! The iterates satisfy the dynamics exactly; all work arrays are allocated once per horizon
+//! length and reused (spec/performance.md, "The Riccati backend").
 //!
 //! ```
 //! use mpcc::qp::{QpBackend, RiccatiBackend, SolverSettings};
@@ -40,6 +49,7 @@ mod counters;
 mod dense;
 mod ipm;
 mod layout;
+mod newton;
 mod polish;
 #[cfg(feature = "trace")]
 pub mod trace;
@@ -51,8 +61,8 @@ use crate::model::Vector;
 use attempt::{SavedIterate, Start};
 use cone::SocSlack;
 use dense::DenseStages;
-use ipm::{Slack, StageBounds};
 use nalgebra::DVector;
+use newton::{Slack, StageBounds};
 use xy::XyStages;
 
 /// The instruction sets the iterations are compiled for; chosen once, at construction.

@@ -21,7 +21,7 @@
 
 use super::super::{QpStatus, SolverSettings};
 use super::cone::SocSlack;
-use super::ipm::{Ended, Newton, Slack, StageBounds, CONE_GAP_FACTOR, MU_FACTOR_CONE};
+use super::newton::{Ended, Newton, Slack, StageBounds, CONE_GAP_FACTOR, MU_FACTOR_CONE};
 
 /// The penalty on a held bound: at 1e8 the two solves left r at ~1e-11 (J 2e-7 below the
 /// optimum, the bounds violated on 49 stages); at 1e12 the rounding of the Riccati recursion put

@@ -13,7 +13,7 @@
 mod kernels;
 
 use super::cone::SocSlack;
-use super::ipm::{Newton, Slack, StageBounds};
+use super::newton::{Newton, Slack, StageBounds};
 use crate::model::xy_table::{NU, NX};
 use crate::qp::MpcProblem;
 use kernels::*;
