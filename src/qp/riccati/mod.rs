@@ -51,14 +51,15 @@ mod ipm;
 mod layout;
 mod newton;
 mod polish;
+mod strategy;
 #[cfg(feature = "trace")]
 pub mod trace;
 mod xy;
 
 use super::clarabel_backend::ClarabelBackend;
-use super::{MpcProblem, QpBackend, QpSolution, QpStatus, SolverSettings, StageLayout};
+use super::{MpcProblem, QpBackend, QpSolution, SolverSettings, StageLayout};
 use crate::model::Vector;
-use attempt::{SavedIterate, Start};
+use attempt::SavedIterate;
 use cone::SocSlack;
 use dense::DenseStages;
 use nalgebra::DVector;
@@ -242,181 +243,10 @@ impl QpBackend for RiccatiBackend {
     }
 
     fn solve_into(&mut self, problem: &MpcProblem, out: &mut QpSolution) {
-        let n = problem.horizon();
-        let mut bounds = std::mem::take(&mut self.bounds_spare);
-        let mut x0 = std::mem::take(&mut self.x0);
-        // the XY structure when the model has its shape (checked once, by the load)
-        let (structure, resized) = match self.xy.load(problem) {
-            Some(resized) => {
-                xy::stage_bounds(problem, &mut bounds);
-                x0.clear();
-                x0.extend_from_slice(&XyStages::initial_state(problem));
-                (Structure::Xy, resized)
-            }
-            None => {
-                dense::stage_bounds(problem, &mut bounds);
-                DenseStages::initial_state(problem, &mut x0);
-                (Structure::Dense, self.dense.load(problem))
-            }
-        };
-        let n_slacks = bounds.count(n);
-        let mut warm = self.warm == Some(structure) && !resized;
-        if self.slacks.len() != n_slacks {
-            let old = std::mem::replace(&mut self.slacks, vec![Slack::default(); n_slacks]);
-            self.trial = vec![Slack::default(); n_slacks];
-            if warm && old.len() == self.bounds.count(n) {
-                layout::relay(&self.bounds, &bounds, n, &old, &mut self.slacks);
-            } else {
-                (self.warm, warm) = (None, false);
-            }
-        }
-        // Receding horizon: shift by one stage, unless this is the same time step again (the
-        // same initial state: Procedure 1's iterations, the first step after it, and the QCQP
-        // (20) after its QP).
-        let mut shift = usize::from(self.x0_last != x0);
-        self.step += shift as u64;
-        self.x0_last.clone_from(&x0);
-        let theta_scale = 1.0 + problem.limits.theta_s.abs();
-        // (20): the cone on its stage; this step's QP iterate is kept for the next step's QP
-        let mut cone = std::mem::take(&mut self.cone);
-        if let Some(soc) = &problem.contraction {
-            match structure {
-                Structure::Xy => cone.load(soc, 12, XyStages::position),
-                Structure::Dense => cone.load(soc, self.dense.stage_width(), |j| j),
-            }
-            self.saved.save(&self.xy, &self.dense, structure, &self.slacks);
-        }
-        let with_cone = problem.contraction.is_some();
-        let (warm_qp, shift_qp) = (warm, shift);
-        let cap = self.settings.max_iter;
-        if with_cone {
-            // kept on every QCQP, so that the buffer is sized by the first (no allocation after it)
-            self.cone_z0.clone_from(&cone.z);
-        }
-        let from_qcqp = with_cone
-            && self.qcqp_step == Some((self.step.wrapping_sub(1), structure))
-            && self.qcqp.bounds() == self.slacks.len();
-        // (20): first the polish, from the previous step's QCQP shifted where there is one, else
-        // from the QP's solution (far outside the cone, where the cone's linearisation is poor: 9
-        // rounds there against 3 from a QCQP); if it fails, the iterations, from the iterate they
-        // would have started from (spec/performance.md, "The QCQP (20)")
-        let mut spent = 0;
-        let mut held = None;
-        if with_cone && self.qcqp_polish && (from_qcqp || warm) {
-            let nu = if self.cone_warm { cone.z[0].max(0.0) } else { 0.0 };
-            let here = if from_qcqp {
-                self.qcqp.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
-                Start { warm: true, shift: 1 }
-            } else {
-                Start { warm, shift }
-            };
-            let ended = self.attempt(structure, &bounds, &x0, Some(&mut cone), here, cap, theta_scale, Some(nu));
-            if ended.status == QpStatus::Solved {
-                self.qcqp_polished += 1;
-                held = Some(ended);
-            } else {
-                spent = ended.iterations;
-                // the iterations' start: the previous QCQP's, restored below, or the QP's
-                if !from_qcqp {
-                    self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
-                }
-                cone.z.clone_from(&self.cone_z0);
-            }
-        }
-        let (mut status, mut iterations, polished) = match held {
-            Some(ended) => (ended.status, ended.iterations, None),
-            None => {
-                if from_qcqp {
-                    self.qcqp.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
-                    (warm, shift) = (true, 1);
-                }
-                // A QCQP started from the previous step's QCQP gets half the iterations; if it
-                // fails (the cone's rounding floor, spec/performance.md), the rest go to a second
-                // start from this step's QP iterate, before the fallback. Together, and with the
-                // polish's, they keep to `max_iter`.
-                let left = cap - spent;
-                let first_budget = if from_qcqp { left.div_ceil(2) } else { left };
-                let first = Start { warm, shift };
-                let cone_now = with_cone.then_some(&mut cone);
-                let ended = self.attempt(structure, &bounds, &x0, cone_now, first, first_budget, theta_scale, None);
-                (ended.status, spent + ended.iterations, ended.polished)
-            }
-        };
-        if let Some(i) = polished {
-            self.polished[i] += 1;
-        }
-        if from_qcqp && held.is_none() && !status.is_usable() && iterations < cap {
-            self.qcqp_retries += 1;
-            self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
-            cone.z.clone_from(&self.cone_z0);
-            let second = Start { warm: warm_qp, shift: shift_qp };
-            let again =
-                self.attempt(structure, &bounds, &x0, Some(&mut cone), second, cap - iterations, theta_scale, None);
-            status = again.status;
-            iterations += again.iterations;
-        }
-        self.bounds_spare = std::mem::replace(&mut self.bounds, bounds);
-        self.x0 = x0;
-        if with_cone && !status.is_usable() {
-            // The documented fallback: Clarabel, which also proves infeasibility. The QP's
-            // iterate is restored for the next step's warm start.
-            self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
-            self.cone = cone;
-            self.cone_warm = false;
-            self.qcqp_fallbacks += 1;
-            self.clarabel_into(problem, out, iterations);
-            return;
-        }
-        if !with_cone && status == QpStatus::NumericalError {
-            // A QP the iterations lost their grip on (a failed pivot or a non-finite residual;
-            // the half circle of tests/backend_corpus.rs at v_max = 1): Clarabel, the same fallback. An iteration
-            // cap is not handed over: it is the caller's real-time bound.
-            self.cone = cone;
-            self.warm = None;
-            self.qp_fallbacks += 1;
-            self.clarabel_into(problem, out, iterations);
-            return;
-        }
-        // An iterate stopped by the iteration cap is still interior and satisfies the dynamics:
-        // the next problem starts from it (a cold start needs 10-17 iterations on average here,
-        // so discarding it would make one capped step the first of a run of them).
-        self.warm = (status.is_usable() || status == QpStatus::MaxIterations).then_some(structure);
-        size_solution(problem, out);
-        match structure {
-            Structure::Xy => self.xy.write_solution(problem, out),
-            Structure::Dense => self.dense.write_solution(problem, out),
-        }
-        // the multipliers in `to_sparse`'s rows, 0 in those of the bounds left out (implied)
-        let rows = self.bounds.rows;
-        out.z.clear();
-        out.z.resize(n * rows, 0.0);
-        for i in 0..n {
-            let (list, range) = self.bounds.stage(i, n);
-            for (bd, s) in list.iter().zip(&self.slacks[range]) {
-                out.z[i * rows + bd.row] = s.z;
-            }
-        }
-        if with_cone {
-            out.z.extend(cone.unscaled_multipliers());
-        }
-        // the last solved QCQP's multiplier stays the start of the next (the QPs between leave it)
-        self.cone_warm |= with_cone;
-        if with_cone && status.is_usable() {
-            self.qcqp.save(&self.xy, &self.dense, structure, &self.slacks);
-            self.qcqp_step = Some((self.step, structure));
-            // The next step's QP starts from this step's QP, not from the QCQP: the cone holds
-            // the QCQP's plan away from the QP's optimum, and a QP started there took a median
-            // of 19-20 iterations instead of 4 (spec/performance.md, "The QCQP (20)").
-            self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
-        }
-        self.cone = cone;
-        if self.full_duals {
-            out.z = complete_duals(problem, &out.x, &out.z, self.bounds.rows);
-        }
-        out.objective = problem.objective_13(&out.plan, &out.xi, &out.theta);
-        out.status = status;
-        out.iterations = iterations;
-        out.solver = Self::NAME;
+        let mut loaded = self.load(problem);
+        let (status, iterations) =
+            if loaded.with_cone { self.solve_qcqp(&mut loaded) } else { self.solve_qp(&mut loaded) };
+        self.finish(problem, out, loaded, status, iterations);
     }
 }
 
