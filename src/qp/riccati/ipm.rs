@@ -74,7 +74,6 @@ pub(super) fn iterate<S: Newton>(
     theta_scale: f64,
     dual_scale: f64,
 ) -> Ended {
-    let n = sys.stages();
     let m = slacks.len() as f64 + f64::from(u8::from(cone.is_some()));
     let tol = settings.tol;
     let mu_factor = if cone.is_some() { MU_FACTOR_CONE } else { MU_FACTOR };
@@ -86,29 +85,7 @@ pub(super) fn iterate<S: Newton>(
             break;
         }
         iterations = it + spent + 1;
-        // residuals
-        let mut rp_max: f64 = 0.0;
-        let mut gap = 0.0;
-        for i in 0..n {
-            let x = sys.x(i);
-            let (list, range) = bounds.stage(i, n);
-            for (bd, b) in list.iter().zip(&mut slacks[range]) {
-                b.rp = bd.sigma * x[bd.j] - bd.b - b.s;
-                rp_max = rp_max.max(b.rp.abs());
-                gap += b.s * b.z;
-                b.inv_s = 1.0 / b.s;
-                b.inv_z = 1.0 / b.z;
-            }
-        }
-        // the cone's own gap sᵀz is held to `CONE_GAP_FACTOR`·tol by itself: within the average
-        // μ it could keep (20) slack by ~1e-9, which moved the first input by up to 1.9e-6 A
-        let mut cone_gap = 0.0;
-        if let Some(c) = cone.as_deref_mut() {
-            let (r, g) = c.residual(sys.x(c.stage));
-            rp_max = rp_max.max(r);
-            gap += g;
-            cone_gap = g;
-        }
+        let (rp_max, gap, cone_gap) = residuals(sys, bounds, slacks, cone.as_deref_mut());
         let mu = gap / m;
         if !(mu.is_finite() && rp_max.is_finite()) {
             status = QpStatus::NumericalError;
@@ -151,70 +128,123 @@ pub(super) fn iterate<S: Newton>(
                 break;
             }
         }
-        // one factorisation per iteration serves predictor and corrector
-        if let Some(c) = cone.as_deref_mut() {
-            if !c.scale_and_hessian() {
-                status = QpStatus::NumericalError;
-                break;
-            }
-        }
-        if !sys.factor(bounds, slacks, cone.as_deref()) {
+        if !mehrotra_step(sys, bounds, slacks, cone.as_deref_mut(), mu, gap, tol) {
             status = QpStatus::NumericalError;
             break;
         }
-        // predictor (affine): r_c = s∘z
-        for b in slacks.iter_mut() {
-            b.rc = b.s * b.z;
-        }
-        if let Some(c) = cone.as_deref_mut() {
-            c.predictor_rc();
-        }
-        newton_step(sys, bounds, slacks, cone.as_deref_mut());
-        let (pa, da) = step_lengths(slacks, 1.0, cone.as_deref().map(|c| c.step_length(1.0)));
-        let mut gap_aff: f64 = slacks.iter().map(|b| (b.s + pa * b.ds) * (b.z + da * b.dz)).sum();
-        gap_aff += cone.as_deref().map_or(0.0, |c| c.gap_at(pa));
-        // Mehrotra's centring, but never aimed far below μ's target: past it, the
-        // iterations only drive z/s towards 1e22-1e26 while the dual residual sits at its
-        // rounding floor, until a pivot fails (the horizon sweep at N = 100 handed two steps to
-        // Clarabel so), and a QCQP's cone stalls there (spec/performance.md, "Steps")
-        let sigma = (gap_aff / gap).powi(3).clamp(0.0, 1.0);
-        let floor = if cone.is_some() { SIGMA_MU_FLOOR_CONE } else { SIGMA_MU_FLOOR };
-        let sigma = sigma.max(floor * tol * MU_FACTOR / mu);
-        // corrector: r_c = s∘z + Δs_aff∘Δz_aff − σμ
-        for b in slacks.iter_mut() {
-            b.rc = b.s * b.z + b.ds * b.dz - sigma * mu;
-        }
-        if let Some(c) = cone.as_deref_mut() {
-            c.corrector_rc(sigma * mu);
-        }
-        newton_step(sys, bounds, slacks, cone.as_deref_mut());
-        // fraction to the boundary: 0.99 far from the optimum, closer to 1 as μ → 0, so that
-        // the last iterations are not held to a 100-fold reduction of μ each; and closer to 1
-        // when the predictor would cut the gap by more than 100 (to within that factor of the
-        // boundary: 211 of 1 564 steps of both Table III runs take 2 iterations instead of 3)
-        let by_mu = (1.0 - ETA_SLOPE * mu).clamp(0.99, 1.0 - 1e-6);
-        let by_predictor = (1.0 - gap_aff / gap).clamp(0.99, 1.0 - 1e-6);
-        let eta = by_mu.max(by_predictor);
-        let (mut pa, mut da) = step_lengths(slacks, eta, cone.as_deref().map(|c| c.step_length(eta.min(CONE_ETA))));
-        if let Some(c) = cone.as_deref() {
-            // rounding can still put the cone's iterate on its boundary: shorten the step
-            let mut tries = 0;
-            while !c.interior_after(pa) && tries < 30 {
-                pa *= 0.5;
-                tries += 1;
-            }
-            da = pa;
-        }
-        sys.advance(pa);
-        for b in slacks.iter_mut() {
-            b.s += pa * b.ds;
-            b.z += da * b.dz;
-        }
-        if let Some(c) = cone.as_deref_mut() {
-            c.advance(pa);
-        }
     }
     Ended { status, iterations, polished, skipped }
+}
+
+/// The current point's primal residuals and gaps: max |r_p| over the bounds and the cone, the
+/// total gap sᵀz, and the cone's own gap; also 1/s and 1/z of every bound, for the step. The
+/// cone's gap is held to `CONE_GAP_FACTOR`·tol by itself: within the average μ it could keep (20)
+/// slack by ~1e-9, which moved the first input by up to 1.9e-6 A.
+#[inline(always)]
+fn residuals<S: Newton>(
+    sys: &S,
+    bounds: &StageBounds,
+    slacks: &mut [Slack],
+    cone: Option<&mut SocSlack>,
+) -> (f64, f64, f64) {
+    let n = sys.stages();
+    let mut rp_max: f64 = 0.0;
+    let mut gap = 0.0;
+    for i in 0..n {
+        let x = sys.x(i);
+        let (list, range) = bounds.stage(i, n);
+        for (bd, b) in list.iter().zip(&mut slacks[range]) {
+            b.rp = bd.sigma * x[bd.j] - bd.b - b.s;
+            rp_max = rp_max.max(b.rp.abs());
+            gap += b.s * b.z;
+            b.inv_s = 1.0 / b.s;
+            b.inv_z = 1.0 / b.z;
+        }
+    }
+    let mut cone_gap = 0.0;
+    if let Some(c) = cone {
+        let (r, g) = c.residual(sys.x(c.stage));
+        rp_max = rp_max.max(r);
+        gap += g;
+        cone_gap = g;
+    }
+    (rp_max, gap, cone_gap)
+}
+
+/// One Mehrotra predictor-corrector step from a point of gap `gap` (μ = `mu`): one factorisation
+/// for both solves, the affine predictor, the centring, the corrector, the fraction to the
+/// boundary, and the move. False when a factorisation (or the cone's scaling) fails.
+#[inline(always)]
+fn mehrotra_step<S: Newton>(
+    sys: &mut S,
+    bounds: &StageBounds,
+    slacks: &mut [Slack],
+    mut cone: Option<&mut SocSlack>,
+    mu: f64,
+    gap: f64,
+    tol: f64,
+) -> bool {
+    // one factorisation per iteration serves predictor and corrector
+    if let Some(c) = cone.as_deref_mut() {
+        if !c.scale_and_hessian() {
+            return false;
+        }
+    }
+    if !sys.factor(bounds, slacks, cone.as_deref()) {
+        return false;
+    }
+    // predictor (affine): r_c = s∘z
+    for b in slacks.iter_mut() {
+        b.rc = b.s * b.z;
+    }
+    if let Some(c) = cone.as_deref_mut() {
+        c.predictor_rc();
+    }
+    newton_step(sys, bounds, slacks, cone.as_deref_mut());
+    let (pa, da) = step_lengths(slacks, 1.0, cone.as_deref().map(|c| c.step_length(1.0)));
+    let mut gap_aff: f64 = slacks.iter().map(|b| (b.s + pa * b.ds) * (b.z + da * b.dz)).sum();
+    gap_aff += cone.as_deref().map_or(0.0, |c| c.gap_at(pa));
+    // Mehrotra's centring, but never aimed far below μ's target: past it, the
+    // iterations only drive z/s towards 1e22-1e26 while the dual residual sits at its
+    // rounding floor, until a pivot fails (the horizon sweep at N = 100 handed two steps to
+    // Clarabel so), and a QCQP's cone stalls there (spec/performance.md, "Steps")
+    let sigma = (gap_aff / gap).powi(3).clamp(0.0, 1.0);
+    let floor = if cone.is_some() { SIGMA_MU_FLOOR_CONE } else { SIGMA_MU_FLOOR };
+    let sigma = sigma.max(floor * tol * MU_FACTOR / mu);
+    // corrector: r_c = s∘z + Δs_aff∘Δz_aff − σμ
+    for b in slacks.iter_mut() {
+        b.rc = b.s * b.z + b.ds * b.dz - sigma * mu;
+    }
+    if let Some(c) = cone.as_deref_mut() {
+        c.corrector_rc(sigma * mu);
+    }
+    newton_step(sys, bounds, slacks, cone.as_deref_mut());
+    // fraction to the boundary: 0.99 far from the optimum, closer to 1 as μ → 0, so that
+    // the last iterations are not held to a 100-fold reduction of μ each; and closer to 1
+    // when the predictor would cut the gap by more than 100 (to within that factor of the
+    // boundary: 211 of 1 564 steps of both Table III runs take 2 iterations instead of 3)
+    let by_mu = (1.0 - ETA_SLOPE * mu).clamp(0.99, 1.0 - 1e-6);
+    let by_predictor = (1.0 - gap_aff / gap).clamp(0.99, 1.0 - 1e-6);
+    let eta = by_mu.max(by_predictor);
+    let (mut pa, mut da) = step_lengths(slacks, eta, cone.as_deref().map(|c| c.step_length(eta.min(CONE_ETA))));
+    if let Some(c) = cone.as_deref() {
+        // rounding can still put the cone's iterate on its boundary: shorten the step
+        let mut tries = 0;
+        while !c.interior_after(pa) && tries < 30 {
+            pa *= 0.5;
+            tries += 1;
+        }
+        da = pa;
+    }
+    sys.advance(pa);
+    for b in slacks.iter_mut() {
+        b.s += pa * b.ds;
+        b.z += da * b.dz;
+    }
+    if let Some(c) = cone {
+        c.advance(pa);
+    }
+    true
 }
 
 /// The structure's solve, then Δs, Δz of every bound (and of the cone) from Δx.
