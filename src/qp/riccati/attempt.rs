@@ -27,7 +27,8 @@ impl RiccatiBackend {
     ) -> Ended {
         let settings = SolverSettings { max_iter, ..self.settings };
         let trial = &mut self.trial;
-        let run = Run { bounds, trial, cone, start, cone_warm: self.cone_warm, settings: &settings, theta_scale, hold };
+        let run =
+            Run { bounds, trial, cone, start, cone_warm: self.chain.cone_warm, settings: &settings, theta_scale, hold };
         let ended = match structure {
             #[cfg(target_arch = "x86_64")]
             Structure::Xy if self.simd == Simd::Avx2 => {
@@ -37,7 +38,7 @@ impl RiccatiBackend {
             Structure::Xy => run_on(&mut self.xy, &mut self.slacks, x0, run),
             Structure::Dense => run_on(&mut self.dense, &mut self.slacks, x0, run),
         };
-        self.skipped_solves += u64::from(ended.skipped);
+        self.counts.skipped_solves += u64::from(ended.skipped);
         ended
     }
 }

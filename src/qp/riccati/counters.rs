@@ -7,37 +7,37 @@ impl RiccatiBackend {
     /// QCQPs (20) that the interior-point method did not solve and that went to Clarabel (the
     /// documented fallback), since construction.
     pub fn qcqp_fallbacks(&self) -> u64 {
-        self.qcqp_fallbacks
+        self.counts.qcqp_fallbacks
     }
 
     /// QCQPs (20) whose first start (from the previous step's QCQP) failed and that were started
     /// again from their QP's iterate, since construction; those that failed again are among
     /// [`Self::qcqp_fallbacks`].
     pub fn qcqp_retries(&self) -> u64 {
-        self.qcqp_retries
+        self.counts.qcqp_retries
     }
 
     /// QCQPs (20) the polish solved, without interior-point iterations.
     pub fn qcqp_polished(&self) -> u64 {
-        self.qcqp_polished
+        self.counts.qcqp_polished
     }
 
     /// QPs (14) whose solution the active-set polish gave (the guessed active set held as
     /// equalities, checked by every test the iterations end on), since construction: by its first
     /// try (at the warm start, before any iteration) and by its second (near the iterations' end).
     pub fn polished(&self) -> [u64; 2] {
-        self.polished
+        self.counts.polished
     }
 
     /// Rounds of the polish, of a QP (14) or a QCQP (20), that corrected a clearly wrong guess
     /// from their first solve and skipped the second (one solve of three), since construction
     /// (spec/performance.md, "The active-set polish").
     pub fn skipped_solves(&self) -> u64 {
-        self.skipped_solves
+        self.counts.skipped_solves
     }
 
     /// QPs (14) that ended in a numerical error and went to Clarabel, since construction.
     pub fn qp_fallbacks(&self) -> u64 {
-        self.qp_fallbacks
+        self.counts.qp_fallbacks
     }
 }

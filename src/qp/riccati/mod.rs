@@ -113,36 +113,51 @@ pub struct RiccatiBackend {
     slacks: Vec<Slack>, // per bound, stage-major
     /// The active-set polish's scratch, the slacks' length.
     trial: Vec<Slack>,
-    /// QPs whose solution the polish gave, by its try.
-    polished: [u64; 2],
-    /// The polish's rounds that skipped their second solve.
-    skipped_solves: u64,
     x0: Vec<f64>,
     cone: SocSlack,
     /// The QP's iterate, kept while the QCQP (20) runs: restored after it, so that the next
     /// step's QP starts from it whether the QCQP was solved or failed.
     saved: SavedIterate,
+    /// Time steps seen: a new initial state starts one.
+    step: u64,
+    /// The QCQPs' own warm-start chain, apart from the QPs'.
+    chain: QcqpChain,
+    /// Whether a QCQP (20) tries the polish before the iterations.
+    qcqp_polish: bool,
+    /// What the backend counts since construction (`counters.rs`).
+    counts: Counts,
+}
+
+/// The last solved QCQP (20): the next step's QCQP starts from it, shifted by one stage, rather
+/// than from its own QP's iterate, which sits on the bounds that the cone moves
+/// (spec/performance.md, "The QCQP (20)").
+#[derive(Debug, Clone, Default)]
+struct QcqpChain {
+    /// Its time step and structure.
+    step: Option<(u64, Structure)>,
+    /// Its iterate.
+    iterate: SavedIterate,
+    /// The cone's multiplier at the start of this step's QCQP, for its second start.
+    cone_z0: Vec<f64>,
+    /// Whether the cone's multiplier is from a solved QCQP of an earlier step.
+    cone_warm: bool,
+}
+
+/// The backend's counters since construction, read through `RiccatiBackend`'s accessors.
+#[derive(Debug, Clone, Default)]
+struct Counts {
+    /// QPs whose solution the polish gave, by its try.
+    polished: [u64; 2],
+    /// The polish's rounds that skipped their second solve.
+    skipped_solves: u64,
     /// QCQPs (20) this backend could not solve and handed to Clarabel.
     qcqp_fallbacks: u64,
     /// QPs (14) that ended in a numerical error here and went to Clarabel.
     qp_fallbacks: u64,
-    /// Whether the cone's multiplier is from a solved QCQP of the previous step.
-    cone_warm: bool,
-    /// Time steps seen: a new initial state starts one.
-    step: u64,
-    /// The step of the last solved QCQP (20), and its iterate: the next step's QCQP starts from
-    /// it, shifted by one stage, rather than from its own QP's iterate, which sits on the bounds
-    /// that the cone moves (spec/performance.md).
-    qcqp_step: Option<(u64, Structure)>,
-    qcqp: SavedIterate,
-    /// The cone's multiplier at the start of a QCQP, for its second start.
-    cone_z0: Vec<f64>,
     /// QCQPs started a second time, from their QP's iterate, after the first start failed.
     qcqp_retries: u64,
     /// QCQPs (20) the polish solved.
     qcqp_polished: u64,
-    /// Whether a QCQP (20) tries the polish before the iterations.
-    qcqp_polish: bool,
 }
 
 impl RiccatiBackend {
@@ -164,21 +179,13 @@ impl RiccatiBackend {
             bounds_spare: StageBounds::default(),
             slacks: Vec::new(),
             trial: Vec::new(),
-            polished: [0; 2],
-            skipped_solves: 0,
             x0: Vec::new(),
             cone: SocSlack::default(),
             saved: SavedIterate::default(),
-            qcqp_fallbacks: 0,
-            qp_fallbacks: 0,
-            cone_warm: false,
             step: 0,
-            qcqp_step: None,
-            qcqp: SavedIterate::default(),
-            cone_z0: Vec::new(),
-            qcqp_retries: 0,
-            qcqp_polished: 0,
             qcqp_polish: true,
+            counts: Counts::default(),
+            chain: QcqpChain::default(),
         }
     }
 

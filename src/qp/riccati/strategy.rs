@@ -76,11 +76,11 @@ impl RiccatiBackend {
         let with_cone = problem.contraction.is_some();
         if with_cone {
             // kept on every QCQP, so that the buffer is sized by the first (no allocation after it)
-            self.cone_z0.clone_from(&cone.z);
+            self.chain.cone_z0.clone_from(&cone.z);
         }
         let from_qcqp = with_cone
-            && self.qcqp_step == Some((self.step.wrapping_sub(1), structure))
-            && self.qcqp.bounds() == self.slacks.len();
+            && self.chain.step == Some((self.step.wrapping_sub(1), structure))
+            && self.chain.iterate.bounds() == self.slacks.len();
         Loaded { n, structure, bounds, x0, warm, shift, theta_scale, cone, with_cone, from_qcqp }
     }
 
@@ -90,7 +90,7 @@ impl RiccatiBackend {
         let cap = self.settings.max_iter;
         let ended = self.attempt(l.structure, &l.bounds, &l.x0, None, start, cap, l.theta_scale, None);
         if let Some(i) = ended.polished {
-            self.polished[i] += 1;
+            self.counts.polished[i] += 1;
         }
         (ended.status, ended.iterations)
     }
@@ -107,16 +107,16 @@ impl RiccatiBackend {
         let (structure, theta_scale) = (l.structure, l.theta_scale);
         let mut spent = 0;
         if self.qcqp_polish && (l.from_qcqp || l.warm) {
-            let nu = if self.cone_warm { l.cone.z[0].max(0.0) } else { 0.0 };
+            let nu = if self.chain.cone_warm { l.cone.z[0].max(0.0) } else { 0.0 };
             let here = if l.from_qcqp {
-                self.qcqp.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
+                self.chain.iterate.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
                 Start { warm: true, shift: 1 }
             } else {
                 Start { warm: l.warm, shift: l.shift }
             };
             let ended = self.attempt(structure, &l.bounds, &l.x0, Some(&mut l.cone), here, cap, theta_scale, Some(nu));
             if ended.status == QpStatus::Solved {
-                self.qcqp_polished += 1;
+                self.counts.qcqp_polished += 1;
                 return (ended.status, ended.iterations);
             }
             spent = ended.iterations;
@@ -124,10 +124,10 @@ impl RiccatiBackend {
             if !l.from_qcqp {
                 self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
             }
-            l.cone.z.clone_from(&self.cone_z0);
+            l.cone.z.clone_from(&self.chain.cone_z0);
         }
         let first = if l.from_qcqp {
-            self.qcqp.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
+            self.chain.iterate.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
             Start { warm: true, shift: 1 }
         } else {
             Start { warm: l.warm, shift: l.shift }
@@ -136,13 +136,13 @@ impl RiccatiBackend {
         let budget = if l.from_qcqp { left.div_ceil(2) } else { left };
         let ended = self.attempt(structure, &l.bounds, &l.x0, Some(&mut l.cone), first, budget, theta_scale, None);
         if let Some(i) = ended.polished {
-            self.polished[i] += 1;
+            self.counts.polished[i] += 1;
         }
         let (mut status, mut iterations) = (ended.status, spent + ended.iterations);
         if l.from_qcqp && !status.is_usable() && iterations < cap {
-            self.qcqp_retries += 1;
+            self.counts.qcqp_retries += 1;
             self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
-            l.cone.z.clone_from(&self.cone_z0);
+            l.cone.z.clone_from(&self.chain.cone_z0);
             let second = Start { warm: l.warm, shift: l.shift };
             let again = self.attempt(
                 structure,
@@ -179,8 +179,8 @@ impl RiccatiBackend {
             // iterate is restored for the next step's warm start.
             self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
             self.cone = cone;
-            self.cone_warm = false;
-            self.qcqp_fallbacks += 1;
+            self.chain.cone_warm = false;
+            self.counts.qcqp_fallbacks += 1;
             self.clarabel_into(problem, out, iterations);
             return;
         }
@@ -190,7 +190,7 @@ impl RiccatiBackend {
             // fallback. An iteration cap is not handed over: it is the caller's real-time bound.
             self.cone = cone;
             self.warm = None;
-            self.qp_fallbacks += 1;
+            self.counts.qp_fallbacks += 1;
             self.clarabel_into(problem, out, iterations);
             return;
         }
@@ -217,10 +217,10 @@ impl RiccatiBackend {
             out.z.extend(cone.unscaled_multipliers());
         }
         // the last solved QCQP's multiplier stays the start of the next (the QPs between leave it)
-        self.cone_warm |= with_cone;
+        self.chain.cone_warm |= with_cone;
         if with_cone && status.is_usable() {
-            self.qcqp.save(&self.xy, &self.dense, structure, &self.slacks);
-            self.qcqp_step = Some((self.step, structure));
+            self.chain.iterate.save(&self.xy, &self.dense, structure, &self.slacks);
+            self.chain.step = Some((self.step, structure));
             // The next step's QP starts from this step's QP, not from the QCQP: the cone holds
             // the QCQP's plan away from the QP's optimum, and a QP started there took a median
             // of 19-20 iterations instead of 4 (spec/performance.md, "The QCQP (20)").
