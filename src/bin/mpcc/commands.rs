@@ -49,25 +49,7 @@ pub(crate) fn reproduce(
     let dir = if bless { checkout_golden()? } else { out.clone() };
     output_dir(&dir)?;
     output_dir(&out)?;
-    let multi = indicatif::MultiProgress::new();
-    let results: Vec<_> = std::thread::scope(|s| {
-        let handles: Vec<_> = TABLE_III
-            .iter()
-            .map(|row| {
-                let mut p = Progress::new(Some(&multi), &format!("({}, {})", row.q_c, row.q_theta), quiet);
-                s.spawn(move || {
-                    let r = mpcc::reference::run_row_observed(row, &opts, &mut |step| p.update(step));
-                    p.finish();
-                    r
-                })
-            })
-            .collect();
-        handles.into_iter().map(|h| h.join().map_err(|_| CliError::Run("a run panicked".into()))).collect()
-    });
-    let mut runs = Vec::new();
-    for r in results {
-        runs.push(r??);
-    }
+    let runs = run_table_iii(&opts, quiet)?;
     let path = mpcc::reference::reference_path();
     let traces: Vec<mpcc::plot::Trace> = TABLE_III
         .iter()
@@ -94,6 +76,43 @@ pub(crate) fn reproduce(
     if bless {
         outln!("blessed: {}", written.join(", "));
     }
+    print_table_iii(&opts, &runs, quiet)?;
+    if !quiet {
+        outln!(
+            "trajectories written to {}; pictures: {}",
+            dir.display(),
+            pictures.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+        );
+    }
+    Ok(runs.iter().all(|r| r.status == RunStatus::Completed))
+}
+
+/// Both Table III rows, one thread each, with a progress line per row.
+fn run_table_iii(opts: &ReproduceOptions, quiet: bool) -> Result<Vec<mpcc::RunResult>, CliError> {
+    let multi = indicatif::MultiProgress::new();
+    let results: Vec<_> = std::thread::scope(|s| {
+        let handles: Vec<_> = TABLE_III
+            .iter()
+            .map(|row| {
+                let mut p = Progress::new(Some(&multi), &format!("({}, {})", row.q_c, row.q_theta), quiet);
+                s.spawn(move || {
+                    let r = mpcc::reference::run_row_observed(row, opts, &mut |step| p.update(step));
+                    p.finish();
+                    r
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().map_err(|_| CliError::Run("a run panicked".into()))).collect()
+    });
+    let mut runs = Vec::new();
+    for r in results {
+        runs.push(r??);
+    }
+    Ok(runs)
+}
+
+/// The side-by-side table with the paper, the error ratio, and (unless quiet) each run's timing.
+fn print_table_iii(opts: &ReproduceOptions, runs: &[mpcc::RunResult], quiet: bool) -> Result<(), CliError> {
     outln!(
         "Table III: paper vs mpcc on the reference contour (spec/table3.md); N = 50, v_max = {} mm/sample, {}, {}, {}",
         opts.v_max,
@@ -110,7 +129,7 @@ pub(crate) fn reproduce(
         "T paper",
         "mpcc (s)"
     );
-    for (row, run) in TABLE_III.iter().zip(&runs) {
+    for (row, run) in TABLE_III.iter().zip(runs) {
         let t = run.summary.traversal_time.map_or("—".to_string(), |t| format!("{t:.3}"));
         outln!(
             "{:>6} {:>6} | {:>12} {:>12.4} | {:>10} {:>10} | {}",
@@ -127,7 +146,7 @@ pub(crate) fn reproduce(
     let ratio_ours = runs[0].summary.max_contour_error / runs[1].summary.max_contour_error;
     outln!("error ratio (10,10)/(1000,0.1): paper {ratio_paper:.0}x, mpcc {ratio_ours:.1}x");
     if !quiet {
-        for (row, run) in TABLE_III.iter().zip(&runs) {
+        for (row, run) in TABLE_III.iter().zip(runs) {
             let s = &run.summary;
             outln!(
                 "({}, {}): per-step linearise+solve median {:.2} ms, max {:.2} ms (paper {:.0} ms: {:.0}x); {} steps, {}; QP failures {}; Procedure 1: {} iterations, converged {}",
@@ -144,13 +163,8 @@ pub(crate) fn reproduce(
                 run.procedure1.converged
             );
         }
-        outln!(
-            "trajectories written to {}; pictures: {}",
-            dir.display(),
-            pictures.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
-        );
     }
-    Ok(runs.iter().all(|r| r.status == RunStatus::Completed))
+    Ok(())
 }
 
 pub(crate) fn read_config(config: Option<&PathBuf>) -> Result<RunConfig, ConfigError> {
