@@ -307,9 +307,29 @@ impl MpcProblem {
 
     /// The sparse staged QP of (14) (and the cone of (20) if `contraction` is set).
     pub fn to_sparse(&self) -> SparseQp {
-        let n = self.horizon();
         let lay = StageLayout::of(self);
-        let (nx, nu) = (lay.nx, lay.nu);
+        let (p, q, constant) = self.objective_terms(&lay);
+        let mut a = Triplets::new(0, lay.width() * self.horizon());
+        let mut b = Vec::new();
+        let mut cones = Vec::new();
+        let mut row = self.dynamics_rows(&lay, &mut a, &mut b);
+        cones.push(super::Cone::Zero(row));
+        let start = row;
+        row = self.bound_rows(&lay, &mut a, &mut b, row);
+        cones.push(super::Cone::Nonneg(row - start));
+        if let Some(soc) = &self.contraction {
+            push_soc(&mut a, &mut b, &mut row, soc, &lay);
+            cones.push(super::Cone::Soc(lay.nx + 1));
+        }
+        a.rows = row;
+        SparseQp { p, q, constant, a, b, cones }
+    }
+
+    /// The objective (13) in the staged layout: P (upper triangle as triplets), q and the
+    /// constant, from the linearised errors, the progress reward and the Δ-penalties.
+    fn objective_terms(&self, lay: &StageLayout) -> (Triplets, Vec<f64>, f64) {
+        let n = self.horizon();
+        let nu = lay.nu;
         let nv = lay.width() * n;
         let q_mat = self.weights.q_matrix();
         let r_mat = self.weights.r_matrix();
@@ -348,12 +368,14 @@ impl MpcProblem {
                 add_block(&mut p, &wp, &wi, &(-&r_mat));
             }
         }
+        (p, q, constant)
+    }
 
-        let mut a = Triplets::new(0, nv);
-        let mut b = Vec::new();
-        let mut cones = Vec::new();
+    /// The rows of the dynamics (1) and (4), ξ_{i+1} − A ξ_i − B u_i = 0 and
+    /// θ_{i+1} − θ_i − v_i = 0, from row 0; returns the next row.
+    fn dynamics_rows(&self, lay: &StageLayout, a: &mut Triplets, b: &mut Vec<f64>) -> usize {
+        let (n, nx, nu) = (self.horizon(), lay.nx, lay.nu);
         let mut row = 0usize;
-        // Dynamics (1) and (4): ξ_{i+1} − A ξ_i − B u_i = 0, θ_{i+1} − θ_i − v_i = 0.
         let am = self.model.a();
         let bm = self.model.b();
         let axi0 = am * &self.xi0;
@@ -378,9 +400,13 @@ impl MpcProblem {
             b.push(if i == 0 { self.theta0 } else { 0.0 });
             row += nx + 1;
         }
-        cones.push(super::Cone::Zero(row));
-        // Bounds of (10).
-        let start = row;
+        row
+    }
+
+    /// The bounds of (10) as rows `sign · x_col ≤ rhs` from `row` (the state box's finite sides
+    /// only); returns the next row.
+    fn bound_rows(&self, lay: &StageLayout, a: &mut Triplets, b: &mut Vec<f64>, mut row: usize) -> usize {
+        let (n, nx, nu) = (self.horizon(), lay.nx, lay.nu);
         let lim = &self.limits;
         let mut bound = |a: &mut Triplets, b: &mut Vec<f64>, col: usize, sign: f64, rhs: f64| {
             a.push(row, col, sign);
@@ -389,31 +415,25 @@ impl MpcProblem {
         };
         for i in 0..n {
             for j in 0..nu {
-                bound(&mut a, &mut b, lay.u(i, j), 1.0, lim.u_upper[j]);
-                bound(&mut a, &mut b, lay.u(i, j), -1.0, -lim.u_lower[j]);
+                bound(a, b, lay.u(i, j), 1.0, lim.u_upper[j]);
+                bound(a, b, lay.u(i, j), -1.0, -lim.u_lower[j]);
             }
-            bound(&mut a, &mut b, lay.v(i), 1.0, lim.v_max);
-            bound(&mut a, &mut b, lay.v(i), -1.0, 0.0);
-            bound(&mut a, &mut b, lay.theta(i), 1.0, 0.0);
-            bound(&mut a, &mut b, lay.theta(i), -1.0, -lim.theta_s);
+            bound(a, b, lay.v(i), 1.0, lim.v_max);
+            bound(a, b, lay.v(i), -1.0, 0.0);
+            bound(a, b, lay.theta(i), 1.0, 0.0);
+            bound(a, b, lay.theta(i), -1.0, -lim.theta_s);
             if let Some((lo, hi)) = &lim.state_box {
                 for j in 0..nx {
                     if hi[j].is_finite() {
-                        bound(&mut a, &mut b, lay.xi(i, j), 1.0, hi[j]);
+                        bound(a, b, lay.xi(i, j), 1.0, hi[j]);
                     }
                     if lo[j].is_finite() {
-                        bound(&mut a, &mut b, lay.xi(i, j), -1.0, -lo[j]);
+                        bound(a, b, lay.xi(i, j), -1.0, -lo[j]);
                     }
                 }
             }
         }
-        cones.push(super::Cone::Nonneg(row - start));
-        if let Some(soc) = &self.contraction {
-            push_soc(&mut a, &mut b, &mut row, soc, &lay);
-            cones.push(super::Cone::Soc(nx + 1));
-        }
-        a.rows = row;
-        SparseQp { p, q, constant, a, b, cones }
+        row
     }
 }
 
