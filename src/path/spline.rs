@@ -202,153 +202,10 @@ impl QuinticSpline {
     /// and within ±[`MAX_COORDINATE`] mm, no two consecutive within [`MIN_FEATURE`]; at most
     /// `options.max_knots` knots in all.
     pub fn through(waypoints: &[[f64; 2]], options: SplineOptions) -> Result<Self, PathError> {
-        require_in("path.options.max_knot_spacing", options.max_knot_spacing, MIN_KNOT_SPACING, MAX_COORDINATE)?;
-        require_in("path.options.speed_tolerance", options.speed_tolerance, SPEED_TOLERANCE.0, SPEED_TOLERANCE.1)?;
-        if !(2..=MAX_KNOTS).contains(&options.max_knots) {
-            return Err(PathError::Parameter(OutOfRange::new(
-                "path.options.max_knots",
-                options.max_knots,
-                format!("2 to {MAX_KNOTS} knots"),
-            )));
-        }
-        if waypoints.len() < 2 || waypoints.len() > MAX_WAYPOINTS {
-            return Err(PathError::Parameter(OutOfRange::new(
-                "path.waypoints",
-                format!("{} points", waypoints.len()),
-                format!("2 to {MAX_WAYPOINTS} points"),
-            )));
-        }
-        for (i, w) in waypoints.iter().enumerate() {
-            if !(w[0].is_finite() && w[1].is_finite() && w[0].abs() <= MAX_COORDINATE && w[1].abs() <= MAX_COORDINATE) {
-                return Err(PathError::Parameter(OutOfRange::new(
-                    format!("path.waypoints[{i}]"),
-                    crate::error::show_point(*w),
-                    format!("finite coordinates within ±{MAX_COORDINATE:e} mm"),
-                )));
-            }
-        }
-        for i in 1..waypoints.len() {
-            let d = ((waypoints[i][0] - waypoints[i - 1][0]).powi(2) + (waypoints[i][1] - waypoints[i - 1][1]).powi(2))
-                .sqrt();
-            if d <= MIN_FEATURE {
-                return Err(PathError::Parameter(OutOfRange::new(
-                    format!("path.waypoints[{i}]"),
-                    crate::error::show_point(waypoints[i]),
-                    format!(
-                        "more than {MIN_FEATURE:e} mm from path.waypoints[{}] (no repeated consecutive waypoints)",
-                        i - 1
-                    ),
-                )));
-            }
-        }
-        // Step 1: the first curve, on chord-length parameters.
-        let mut t = vec![0.0];
-        for i in 1..waypoints.len() {
-            let d = ((waypoints[i][0] - waypoints[i - 1][0]).powi(2) + (waypoints[i][1] - waypoints[i - 1][1]).powi(2))
-                .sqrt();
-            t.push(t[i - 1] + d);
-        }
-        let xs: Vec<f64> = waypoints.iter().map(|w| w[0]).collect();
-        let ys: Vec<f64> = waypoints.iter().map(|w| w[1]).collect();
-        let (dx, ddx) = natural_cubic(&t, &xs);
-        let (dy, ddy) = natural_cubic(&t, &ys);
-        let jets: Vec<Jet> = (0..waypoints.len())
-            .map(|i| Jet {
-                p: Vector2::new(xs[i], ys[i]),
-                d1: Vector2::new(dx[i], dy[i]),
-                d2: Vector2::new(ddx[i], ddy[i]),
-            })
-            .collect();
-        let base: Vec<Piece> =
-            (0..waypoints.len() - 1).map(|i| Piece::from_jets(t[i], t[i + 1] - t[i], &jets[i], &jets[i + 1])).collect();
-
-        // Steps 2-4: equal arc-length knots within each piece, exact jets there, re-fit; the
-        // knot count of a piece doubles until the re-fitted speed is within the tolerance.
-        let mut work = Work::default();
-        let mut knots: Vec<(f64, Jet)> = Vec::new(); // (s, jet in s)
-        let mut s_acc = 0.0;
-        let lengths: Vec<f64> = base.iter().map(|p| arc_length(p, p.t0, p.t0 + p.h)).collect();
-        // in f64: a long path at a fine spacing overflows a count before the budget refuses it
-        let planned: f64 = 1.0 + lengths.iter().map(|l| (l / options.max_knot_spacing).ceil().max(1.0)).sum::<f64>();
-        // (a NaN length, which finite waypoints cannot give, is refused below as not regular)
-        if planned > options.max_knots as f64 {
-            return Err(too_many_knots(planned, options));
-        }
-        // the knots of the whole spline as planned so far; a doubling of m adds m more
-        let mut total = planned as usize;
-        let mut doublings = Vec::with_capacity(base.len());
-        let mut speed_error_max: f64 = 0.0;
-        for (pi, piece) in base.iter().enumerate() {
-            let len = lengths[pi];
-            let mut m = ((len / options.max_knot_spacing).ceil() as usize).max(1);
-            let mut local = resample(piece, len, m, &mut work);
-            let mut error = speed_error(&local);
-            let mut doubled = 0;
-            while doubled < 12 && error > options.speed_tolerance && total + m <= options.max_knots {
-                total += m;
-                m *= 2;
-                doubled += 1;
-                local = resample(piece, len, m, &mut work);
-                error = speed_error(&local);
-            }
-            // the arc-length jets divide by the first curve's speed: a waypoint where the curve
-            // stops and turns back (a cusp, e.g. [0,0], [10,0], [0,0]) has none
-            let regular =
-                local.iter().all(|(_, j)| [j.p.x, j.p.y, j.d1.x, j.d1.y, j.d2.x, j.d2.y].iter().all(|v| v.is_finite()));
-            if !(regular && len.is_finite()) {
-                return Err(PathError::Parameter(OutOfRange::new(
-                    format!("path.waypoints[{}..={}]", pi, pi + 1),
-                    format!("{:?} to {:?}", waypoints[pi], waypoints[pi + 1]),
-                    "a regular curve: the spline through the waypoints stops (speed 0) on this segment, \
-                     a cusp or reversal, so it has no arc-length parameterisation",
-                )));
-            }
-            // a near-cusp: 12 doublings cannot resolve the turn, and a speed error above the
-            // largest tolerance one may ask for (1) means θ is not arc length at all
-            if error > SPEED_TOLERANCE.1 {
-                return Err(PathError::Parameter(OutOfRange::new(
-                    format!("path.waypoints[{}..={}]", pi, pi + 1),
-                    format!("{:?} to {:?}", waypoints[pi], waypoints[pi + 1]),
-                    format!(
-                        "a curve the arc-length re-fit can follow: its speed error on this segment is {error:.3e} \
-                         after {doubled} doublings, above {:e} (a near-cusp or sharp reversal: smooth the turn or \
-                         add waypoints)",
-                        SPEED_TOLERANCE.1
-                    ),
-                )));
-            }
-            doublings.push(doubled);
-            speed_error_max = speed_error_max.max(error);
-            let first = if pi == 0 { 0 } else { 1 };
-            for (s, jet) in local.into_iter().skip(first) {
-                knots.push((s_acc + s, jet));
-            }
-            s_acc += len;
-        }
-        debug_assert_eq!(knots.len(), total);
-        let theta_s = -s_acc;
-        let mut pieces = Vec::with_capacity(knots.len() - 1);
-        let mut phi0 = Vec::with_capacity(knots.len() - 1);
-        let mut phi_prev = knots[0].1.d1.y.atan2(knots[0].1.d1.x);
-        for w in knots.windows(2) {
-            let (s0, a) = (w[0].0, &w[0].1);
-            let (s1, b) = (w[1].0, &w[1].1);
-            pieces.push(Piece::from_jets(s0 + theta_s, s1 - s0, a, b));
-            let phi = unwrap_near(a.d1.y.atan2(a.d1.x), phi_prev);
-            phi0.push(phi);
-            phi_prev = phi;
-        }
-        let report = SplineReport {
-            knots: knots.len(),
-            doublings,
-            speed_error: speed_error_max,
-            within_tolerance: speed_error_max <= options.speed_tolerance,
-            inversions: work.inversions,
-            inversion_iterations: work.iterations,
-            bisections: work.bisections,
-            max_inversion_residual: work.max_residual,
-        };
-        Ok(QuinticSpline { pieces, phi0, theta_s, waypoints: waypoints.to_vec(), report })
+        check_input(waypoints, &options)?;
+        let base = first_curve(waypoints);
+        let fit = refit(waypoints, &base, &options)?;
+        Ok(assemble(fit, waypoints, &options))
     }
 
     /// What the construction did and achieved: knots, doublings, the sampled speed error and
@@ -438,4 +295,181 @@ impl Path for QuinticSpline {
         }
         worst.max(0.0).sqrt()
     }
+}
+
+/// The options and the waypoints of [`QuinticSpline::through`] against their ranges
+/// (spec/robustness.md).
+fn check_input(waypoints: &[[f64; 2]], options: &SplineOptions) -> Result<(), PathError> {
+    require_in("path.options.max_knot_spacing", options.max_knot_spacing, MIN_KNOT_SPACING, MAX_COORDINATE)?;
+    require_in("path.options.speed_tolerance", options.speed_tolerance, SPEED_TOLERANCE.0, SPEED_TOLERANCE.1)?;
+    if !(2..=MAX_KNOTS).contains(&options.max_knots) {
+        return Err(PathError::Parameter(OutOfRange::new(
+            "path.options.max_knots",
+            options.max_knots,
+            format!("2 to {MAX_KNOTS} knots"),
+        )));
+    }
+    if waypoints.len() < 2 || waypoints.len() > MAX_WAYPOINTS {
+        return Err(PathError::Parameter(OutOfRange::new(
+            "path.waypoints",
+            format!("{} points", waypoints.len()),
+            format!("2 to {MAX_WAYPOINTS} points"),
+        )));
+    }
+    for (i, w) in waypoints.iter().enumerate() {
+        if !(w[0].is_finite() && w[1].is_finite() && w[0].abs() <= MAX_COORDINATE && w[1].abs() <= MAX_COORDINATE) {
+            return Err(PathError::Parameter(OutOfRange::new(
+                format!("path.waypoints[{i}]"),
+                crate::error::show_point(*w),
+                format!("finite coordinates within ±{MAX_COORDINATE:e} mm"),
+            )));
+        }
+    }
+    for i in 1..waypoints.len() {
+        let d =
+            ((waypoints[i][0] - waypoints[i - 1][0]).powi(2) + (waypoints[i][1] - waypoints[i - 1][1]).powi(2)).sqrt();
+        if d <= MIN_FEATURE {
+            return Err(PathError::Parameter(OutOfRange::new(
+                format!("path.waypoints[{i}]"),
+                crate::error::show_point(waypoints[i]),
+                format!(
+                    "more than {MIN_FEATURE:e} mm from path.waypoints[{}] (no repeated consecutive waypoints)",
+                    i - 1
+                ),
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Step 1: the first curve, a natural cubic on chord-length parameters, as quintic pieces.
+fn first_curve(waypoints: &[[f64; 2]]) -> Vec<Piece> {
+    // Step 1: the first curve, on chord-length parameters.
+    let mut t = vec![0.0];
+    for i in 1..waypoints.len() {
+        let d =
+            ((waypoints[i][0] - waypoints[i - 1][0]).powi(2) + (waypoints[i][1] - waypoints[i - 1][1]).powi(2)).sqrt();
+        t.push(t[i - 1] + d);
+    }
+    let xs: Vec<f64> = waypoints.iter().map(|w| w[0]).collect();
+    let ys: Vec<f64> = waypoints.iter().map(|w| w[1]).collect();
+    let (dx, ddx) = natural_cubic(&t, &xs);
+    let (dy, ddy) = natural_cubic(&t, &ys);
+    let jets: Vec<Jet> = (0..waypoints.len())
+        .map(|i| Jet {
+            p: Vector2::new(xs[i], ys[i]),
+            d1: Vector2::new(dx[i], dy[i]),
+            d2: Vector2::new(ddx[i], ddy[i]),
+        })
+        .collect();
+    (0..waypoints.len() - 1).map(|i| Piece::from_jets(t[i], t[i + 1] - t[i], &jets[i], &jets[i + 1])).collect()
+}
+
+/// What steps 2-4 give: the knots (s, the exact jet in s) and how they were reached.
+struct Refit {
+    knots: Vec<(f64, Jet)>,
+    doublings: Vec<u32>,
+    speed_error: f64,
+    work: Work,
+    /// The path length, mm (−θs).
+    length: f64,
+}
+
+/// Steps 2-4: equal arc-length knots within each piece of the first curve, exact jets there, and
+/// the re-fit; a piece's knot count doubles until its re-fitted speed is within the tolerance.
+fn refit(waypoints: &[[f64; 2]], base: &[Piece], options: &SplineOptions) -> Result<Refit, PathError> {
+    // Steps 2-4: equal arc-length knots within each piece, exact jets there, re-fit; the
+    // knot count of a piece doubles until the re-fitted speed is within the tolerance.
+    let mut work = Work::default();
+    let mut knots: Vec<(f64, Jet)> = Vec::new(); // (s, jet in s)
+    let mut s_acc = 0.0;
+    let lengths: Vec<f64> = base.iter().map(|p| arc_length(p, p.t0, p.t0 + p.h)).collect();
+    // in f64: a long path at a fine spacing overflows a count before the budget refuses it
+    let planned: f64 = 1.0 + lengths.iter().map(|l| (l / options.max_knot_spacing).ceil().max(1.0)).sum::<f64>();
+    // (a NaN length, which finite waypoints cannot give, is refused below as not regular)
+    if planned > options.max_knots as f64 {
+        return Err(too_many_knots(planned, *options));
+    }
+    // the knots of the whole spline as planned so far; a doubling of m adds m more
+    let mut total = planned as usize;
+    let mut doublings = Vec::with_capacity(base.len());
+    let mut speed_error_max: f64 = 0.0;
+    for (pi, piece) in base.iter().enumerate() {
+        let len = lengths[pi];
+        let mut m = ((len / options.max_knot_spacing).ceil() as usize).max(1);
+        let mut local = resample(piece, len, m, &mut work);
+        let mut error = speed_error(&local);
+        let mut doubled = 0;
+        while doubled < 12 && error > options.speed_tolerance && total + m <= options.max_knots {
+            total += m;
+            m *= 2;
+            doubled += 1;
+            local = resample(piece, len, m, &mut work);
+            error = speed_error(&local);
+        }
+        // the arc-length jets divide by the first curve's speed: a waypoint where the curve
+        // stops and turns back (a cusp, e.g. [0,0], [10,0], [0,0]) has none
+        let regular =
+            local.iter().all(|(_, j)| [j.p.x, j.p.y, j.d1.x, j.d1.y, j.d2.x, j.d2.y].iter().all(|v| v.is_finite()));
+        if !(regular && len.is_finite()) {
+            return Err(PathError::Parameter(OutOfRange::new(
+                format!("path.waypoints[{}..={}]", pi, pi + 1),
+                format!("{:?} to {:?}", waypoints[pi], waypoints[pi + 1]),
+                "a regular curve: the spline through the waypoints stops (speed 0) on this segment, \
+                 a cusp or reversal, so it has no arc-length parameterisation",
+            )));
+        }
+        // a near-cusp: 12 doublings cannot resolve the turn, and a speed error above the
+        // largest tolerance one may ask for (1) means θ is not arc length at all
+        if error > SPEED_TOLERANCE.1 {
+            return Err(PathError::Parameter(OutOfRange::new(
+                format!("path.waypoints[{}..={}]", pi, pi + 1),
+                format!("{:?} to {:?}", waypoints[pi], waypoints[pi + 1]),
+                format!(
+                    "a curve the arc-length re-fit can follow: its speed error on this segment is {error:.3e} \
+                     after {doubled} doublings, above {:e} (a near-cusp or sharp reversal: smooth the turn or \
+                     add waypoints)",
+                    SPEED_TOLERANCE.1
+                ),
+            )));
+        }
+        doublings.push(doubled);
+        speed_error_max = speed_error_max.max(error);
+        let first = if pi == 0 { 0 } else { 1 };
+        for (s, jet) in local.into_iter().skip(first) {
+            knots.push((s_acc + s, jet));
+        }
+        s_acc += len;
+    }
+    debug_assert_eq!(knots.len(), total);
+    Ok(Refit { knots, doublings, speed_error: speed_error_max, work, length: s_acc })
+}
+
+/// The spline from the re-fit's knots: the pieces over θ ∈ [θs, 0], the tangent angles unwrapped
+/// from piece to piece, and the report.
+fn assemble(fit: Refit, waypoints: &[[f64; 2]], options: &SplineOptions) -> QuinticSpline {
+    let knots = &fit.knots;
+    let theta_s = -fit.length;
+    let mut pieces = Vec::with_capacity(knots.len() - 1);
+    let mut phi0 = Vec::with_capacity(knots.len() - 1);
+    let mut phi_prev = knots[0].1.d1.y.atan2(knots[0].1.d1.x);
+    for w in knots.windows(2) {
+        let (s0, a) = (w[0].0, &w[0].1);
+        let (s1, b) = (w[1].0, &w[1].1);
+        pieces.push(Piece::from_jets(s0 + theta_s, s1 - s0, a, b));
+        let phi = unwrap_near(a.d1.y.atan2(a.d1.x), phi_prev);
+        phi0.push(phi);
+        phi_prev = phi;
+    }
+    let report = SplineReport {
+        knots: knots.len(),
+        doublings: fit.doublings,
+        speed_error: fit.speed_error,
+        within_tolerance: fit.speed_error <= options.speed_tolerance,
+        inversions: fit.work.inversions,
+        inversion_iterations: fit.work.iterations,
+        bisections: fit.work.bisections,
+        max_inversion_residual: fit.work.max_residual,
+    };
+    QuinticSpline { pieces, phi0, theta_s, waypoints: waypoints.to_vec(), report }
 }
