@@ -301,26 +301,24 @@ pub fn merge_sweep_csv(shares: &[(String, String)]) -> Result<String, crate::err
 
 /// One row of [`sweep_csv`] without `on_front`.
 fn sweep_row(p: &SweepPoint) -> String {
-    {
-        let s = &p.result.summary;
-        let tt = s.traversal_time.map_or(String::new(), |x| format!("{x:?}"));
-        let lost = s.path_lost_at.map_or(String::new(), |k| k.to_string());
-        format!(
-            "{},{},{:?},{:?},{:?},{},{tt},{:?},{:?},{lost},{},{},{},{}",
-            p.point,
-            p.grid_points,
-            p.q_c,
-            p.q_theta,
-            p.v_max,
-            p.result.status,
-            s.max_contour_error,
-            s.max_theta_mismatch,
-            s.solver_failures,
-            s.qcqp_solves,
-            s.qcqp_failures,
-            s.qcqp_infeasible
-        )
-    }
+    let s = &p.result.summary;
+    let tt = s.traversal_time.map_or(String::new(), |x| format!("{x:?}"));
+    let lost = s.path_lost_at.map_or(String::new(), |k| k.to_string());
+    format!(
+        "{},{},{:?},{:?},{:?},{},{tt},{:?},{:?},{lost},{},{},{},{}",
+        p.point,
+        p.grid_points,
+        p.q_c,
+        p.q_theta,
+        p.v_max,
+        p.result.status,
+        s.max_contour_error,
+        s.max_theta_mismatch,
+        s.solver_failures,
+        s.qcqp_solves,
+        s.qcqp_failures,
+        s.qcqp_infeasible
+    )
 }
 
 /// One case of spec/robustness.md: both Table III settings under it.

@@ -93,7 +93,7 @@ fn the_suggestion_s_closed_loop_keeps_19_at_every_block_end() {
         let controller = Controller::new(&arc, model.clone(), run_settings)?;
         let (xi, theta) = rest_at_start(&arc, &model);
         let run = ClosedLoop::new(controller, Plant::nominal(&model), RunOptions::default(), xi, theta)?.run();
-        Ok(run_certificate(&run, &model, &arc, c, s.horizon))
+        Ok::<_, mpcc::SetupError>(run_certificate(&run, &model, &arc, c, s.horizon))
     };
     let mut audit = |c: &ContractionSettings| {
         Ok(mpcc::stability::audit_controller(&model, &arc, &with_alpha(&s, c.alpha, c.alpha_tilde))?.pass)

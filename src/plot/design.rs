@@ -17,7 +17,7 @@ fn design_to(file: &std::path::Path, r: &crate::stability::design::DesignReport)
     let root = SVGBackend::new(file, (if wide { 1400 } else { 800 }, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(err(file))?;
     let (left, right) = if wide { root.split_horizontally(800) } else { (root.clone(), root.clone()) };
-    let drop = r.least_v.map_or(r.drop_available, |v| (r.v_start - v).min(r.drop_available));
+    let drop = r.start_drop();
     let mut ys: Vec<f64> = vec![r.lambda2, drop, r.v_start, r.configured.1];
     ys.extend(r.suggestion.iter().map(|s| s.alpha_tilde));
     let positive: Vec<f64> = ys.iter().copied().filter(|v| *v > 0.0 && v.is_finite()).collect();

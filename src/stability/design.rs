@@ -10,8 +10,7 @@
 //! the exact start check. So the window has two parts: A, α ∈ (0, 1 − λ1) and α̃ ∈ (λ2, V_0 − V_min]
 //! (α̃ < V_0); B, α ∈ [V_min / V_0, 1 − λ1) and α̃ ≥ max(V_0, λ2) (the start inside B_α̃).
 
-use super::assumption3::{necessary_at_start, start_check, RunCertificate};
-use super::{g_assumption4, lemma1};
+use super::assumption3::RunCertificate;
 use crate::contraction::ContractionSettings;
 use crate::controller::ControllerSettings;
 use crate::error::{OutOfRange, SetupError};
@@ -124,16 +123,16 @@ pub fn design(model: &Model, path: &dyn Path, settings: &ControllerSettings) -> 
     let c = settings.contraction.as_ref().ok_or_else(|| {
         OutOfRange::new("controller.contraction", "missing", "a [controller.contraction] section with P and p")
     })?;
-    // the audit's validation (N, v_max against the path, P against n)
-    super::audit_controller(model, path, settings)?;
+    // the audit validates (N, v_max against the path, P against n) and computes every input of
+    // the window: G, Lemma 1, the necessary condition and the exact start check
+    let audit = super::audit_controller(model, path, settings)?;
     let (n, v_max) = (settings.horizon, settings.v_max);
-    let g = g_assumption4(model, path);
-    let l = lemma1(g, n, v_max, c);
-    let necessary = necessary_at_start(path.theta_start(), n, v_max, c);
+    let (g, l) = (audit.assumption4.g, audit.theorem1.lemma1);
+    let necessary = &audit.assumption3.necessary;
     let (v0, d) = (necessary.v_start, necessary.drop_available);
-    let least_v = start_check(model, path, settings).filter(|s| s.status.is_usable()).map(|s| s.least_v);
+    let least_v = audit.assumption3.at_start.as_ref().filter(|s| s.status.is_usable()).map(|s| s.least_v);
     let (windows, closed_by) = windows_of(l.lambda1, l.lambda2, v0, d, least_v);
-    let p_min = c.sigma_max().sqrt() * g * n as f64 * v_max / (1.0 - c.alpha);
+    let p_min = audit.theorem1.p_min_for_alpha;
     let configured = (c.alpha, c.alpha_tilde, windows.iter().any(|w| w.contains(c.alpha, c.alpha_tilde)));
     let suggestion = windows.first().map(suggest);
     let suggestion_audit_pass = match &suggestion {
@@ -160,6 +159,12 @@ pub fn design(model: &Model, path: &dyn Path, settings: &ControllerSettings) -> 
     })
 }
 
+/// The largest drop of V over the first block: from rest under (10) (V_0 − V_min) where the
+/// exact start check solved, at most the necessary condition's D.
+pub fn start_drop(v_start: f64, drop_available: f64, least_v: Option<f64>) -> f64 {
+    least_v.map_or(drop_available, |v| (v_start - v).min(drop_available))
+}
+
 /// The window's parts from λ1, λ2, V_0, D and V_min (the module's derivation), or why it is empty.
 pub fn windows_of(
     lambda1: f64,
@@ -178,8 +183,7 @@ pub fn windows_of(
             )),
         );
     }
-    // the start's achievable drop: the exact check where it solved, else the necessary bound
-    let drop = least_v.map_or(drop_available, |v| (v_start - v).min(drop_available));
+    let drop = start_drop(v_start, drop_available, least_v);
     let mut parts = Vec::new();
     let mut reasons = Vec::new();
     let a_top = drop.min(v_start);
@@ -245,6 +249,11 @@ pub fn with_alpha(settings: &ControllerSettings, alpha: f64, alpha_tilde: f64) -
 }
 
 impl DesignReport {
+    /// [`start_drop`] of this report: window A's upper end when it is open.
+    pub fn start_drop(&self) -> f64 {
+        start_drop(self.v_start, self.drop_available, self.least_v)
+    }
+
     /// The closed-loop side (`--simulate`): bisects window A's α̃ at the suggested α for the
     /// largest value whose run keeps every QCQP feasible and (19) at every block end
     /// (`iterations` steps after the top), moves the suggestion to the geometric mean of λ2 and
@@ -252,13 +261,13 @@ impl DesignReport {
     /// side too), audits it again and runs it. `certify` runs the closed loop with the given
     /// contraction settings and certifies it ([`super::assumption3::run_certificate`]); `audit`
     /// says whether [`super::audit_controller`] passes them.
-    pub fn with_closed_loop(
+    pub fn with_closed_loop<E>(
         mut self,
         iterations: usize,
-        certify: &mut dyn FnMut(&ContractionSettings) -> Result<RunCertificate, SetupError>,
-        audit: &mut dyn FnMut(&ContractionSettings) -> Result<bool, SetupError>,
+        certify: &mut dyn FnMut(&ContractionSettings) -> Result<RunCertificate, E>,
+        audit: &mut dyn FnMut(&ContractionSettings) -> Result<bool, E>,
         base: &ContractionSettings,
-    ) -> Result<Self, SetupError> {
+    ) -> Result<Self, E> {
         let Some(mut s) = self.suggestion.clone() else { return Ok(self) };
         let at = |alpha_tilde: f64| ContractionSettings { alpha: s.alpha, alpha_tilde, ..base.clone() };
         let mut runs = Vec::new();

@@ -50,10 +50,7 @@ pub(crate) fn design(a: DesignArgs, quiet: bool) -> Result<bool, CliError> {
             let mut run_cfg = cfg.clone();
             run_cfg.controller = with_alpha(&cfg.controller, c.alpha, c.alpha_tilde);
             run_cfg.controller.backend = mpcc::BackendKind::Riccati;
-            let run = run_cfg.closed_loop(path.as_ref()).map_err(|e| match e {
-                ConfigError::Settings(o) => mpcc::SetupError::Settings(o),
-                other => mpcc::SetupError::Settings(mpcc::OutOfRange::new("configuration", other.to_string(), "valid")),
-            })?;
+            let run = run_cfg.closed_loop(path.as_ref())?;
             if !quiet && !a.json {
                 errln!("design: closed loop at α = {}, α̃ = {}", c.alpha, mpcc::error::show(c.alpha_tilde));
             }
@@ -62,10 +59,9 @@ pub(crate) fn design(a: DesignArgs, quiet: bool) -> Result<bool, CliError> {
         };
         let mut audit = |c: &mpcc::ContractionSettings| {
             let settings = with_alpha(&cfg.controller, c.alpha, c.alpha_tilde);
-            Ok(mpcc::stability::audit_controller(&model, path.as_ref(), &settings)?.pass)
+            Ok::<_, ConfigError>(mpcc::stability::audit_controller(&model, path.as_ref(), &settings)?.pass)
         };
-        report =
-            report.with_closed_loop(BISECTION_STEPS, &mut certify, &mut audit, &base).map_err(ConfigError::from)?;
+        report = report.with_closed_loop(BISECTION_STEPS, &mut certify, &mut audit, &base)?;
     }
     output_dir(&a.out)?;
     let svg = a.out.join("design.svg");

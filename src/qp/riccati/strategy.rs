@@ -108,12 +108,7 @@ impl RiccatiBackend {
         let mut spent = 0;
         if self.qcqp_polish && (l.from_qcqp || l.warm) {
             let nu = if self.chain.cone_warm { l.cone.z[0].max(0.0) } else { 0.0 };
-            let here = if l.from_qcqp {
-                self.chain.iterate.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
-                Start { warm: true, shift: 1 }
-            } else {
-                Start { warm: l.warm, shift: l.shift }
-            };
+            let here = self.qcqp_start(l);
             let ended = self.attempt(structure, &l.bounds, &l.x0, Some(&mut l.cone), here, cap, theta_scale, Some(nu));
             if ended.status == QpStatus::Solved {
                 self.counts.qcqp_polished += 1;
@@ -126,12 +121,7 @@ impl RiccatiBackend {
             }
             l.cone.z.clone_from(&self.chain.cone_z0);
         }
-        let first = if l.from_qcqp {
-            self.chain.iterate.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
-            Start { warm: true, shift: 1 }
-        } else {
-            Start { warm: l.warm, shift: l.shift }
-        };
+        let first = self.qcqp_start(l);
         let left = cap - spent;
         let budget = if l.from_qcqp { left.div_ceil(2) } else { left };
         let ended = self.attempt(structure, &l.bounds, &l.x0, Some(&mut l.cone), first, budget, theta_scale, None);
@@ -158,6 +148,17 @@ impl RiccatiBackend {
             iterations += again.iterations;
         }
         (status, iterations)
+    }
+
+    /// Where a QCQP's polish and its first start begin: the previous step's QCQP, restored and
+    /// shifted by one stage, where there is one; else the current (QP) iterate as loaded.
+    fn qcqp_start(&mut self, l: &Loaded) -> Start {
+        if l.from_qcqp {
+            self.chain.iterate.restore(&mut self.xy, &mut self.dense, l.structure, l.n, &mut self.slacks);
+            Start { warm: true, shift: 1 }
+        } else {
+            Start { warm: l.warm, shift: l.shift }
+        }
     }
 
     /// Puts the buffers back, applies the documented fallbacks (Clarabel for a QCQP not solved
