@@ -29,34 +29,17 @@ use crate::controller::{Controller, ControllerSettings};
 use crate::error::{ConfigError, FormatError, ModelError};
 use crate::model::xy_table::{Discretisation, PlantParams};
 use crate::model::{LinearEquilibrium, LinearModel, Matrix, Model};
-use crate::path::{Arc, Line, Path, QuinticSpline, SplineOptions};
+use crate::path::{Path, QuinticSpline, SplineOptions};
 use crate::simulation::{ClosedLoop, Plant, RunOptions, SimulationSettings};
 use serde::{Deserialize, Serialize};
 
-/// The path of a configuration.
+/// The path of a configuration: `kind` names it. A line or an arc is a [`crate::path::Segment`],
+/// written with its fields; the derived (de)serialisers (`remote = "Self"`) handle the other kinds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(remote = "Self", tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum PathConfig {
     /// The Table III reference contour (`reference::REFERENCE_CONTOUR`).
     Reference,
-    /// A straight segment.
-    Line {
-        /// Start point, mm.
-        start: [f64; 2],
-        /// End point, mm.
-        end: [f64; 2],
-    },
-    /// A circular arc.
-    Arc {
-        /// Centre, mm.
-        centre: [f64; 2],
-        /// Radius, mm.
-        radius: f64,
-        /// Angle of the start point seen from the centre, rad.
-        start_angle: f64,
-        /// Signed sweep, rad (positive counter-clockwise).
-        sweep: f64,
-    },
     /// An arc-length quintic spline through waypoints (ref. \[9\]).
     Spline {
         /// Waypoints, mm.
@@ -85,6 +68,42 @@ pub enum PathConfig {
         #[serde(default)]
         options: SplineOptions,
     },
+    /// One line or arc (`kind = "line"` or `"arc"`, the fields of [`crate::path::Segment`]).
+    #[serde(skip)]
+    Segment(crate::path::Segment),
+}
+
+/// Every `kind` of [`PathConfig`].
+const PATH_KINDS: [&str; 6] = ["reference", "line", "arc", "spline", "segments", "spline_file"];
+
+impl Serialize for PathConfig {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        match self {
+            PathConfig::Segment(segment) => segment.serialize(serializer),
+            other => PathConfig::serialize(other, serializer),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for PathConfig {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let table = toml::Table::deserialize(deserializer)?;
+        let kind = match table.get("kind") {
+            None => return Err(D::Error::missing_field("kind")),
+            Some(toml::Value::String(k)) => k.clone(),
+            Some(other) => {
+                return Err(D::Error::custom(format!("`kind` must be a string, found {}", other.type_str())))
+            }
+        };
+        let value = toml::Value::Table(table);
+        match kind.as_str() {
+            "line" | "arc" => crate::path::Segment::deserialize(value).map(PathConfig::Segment),
+            k if PATH_KINDS.contains(&k) => PathConfig::deserialize(value),
+            k => return Err(D::Error::unknown_variant(k, &PATH_KINDS)),
+        }
+        .map_err(D::Error::custom)
+    }
 }
 
 /// Reads `x,y` waypoints from CSV text; errors name the file, line and column (counted on the
@@ -147,8 +166,8 @@ impl PathConfig {
     pub fn describe(&self) -> String {
         match self {
             PathConfig::Reference => crate::reference::REFERENCE_PATH_NAME.to_string(),
-            PathConfig::Line { start, end } => format!("line {start:?} to {end:?}"),
-            PathConfig::Arc { centre, radius, start_angle, sweep } => {
+            PathConfig::Segment(crate::path::Segment::Line { start, end }) => format!("line {start:?} to {end:?}"),
+            PathConfig::Segment(crate::path::Segment::Arc { centre, radius, start_angle, sweep }) => {
                 format!("arc about {centre:?}, radius {radius:?}, from {start_angle:?} rad, sweep {sweep:?} rad")
             }
             PathConfig::Spline { waypoints, .. } => format!("spline through {} waypoints", waypoints.len()),
@@ -163,10 +182,7 @@ impl PathConfig {
     pub fn build(&self) -> Result<Box<dyn Path>, ConfigError> {
         Ok(match self {
             PathConfig::Reference => Box::new(crate::reference::reference_path()),
-            PathConfig::Line { start, end } => Box::new(Line::new(*start, *end)?),
-            PathConfig::Arc { centre, radius, start_angle, sweep } => {
-                Box::new(Arc::new(*centre, *radius, *start_angle, *sweep)?)
-            }
+            PathConfig::Segment(segment) => segment.build()?,
             PathConfig::Spline { waypoints, options } => Box::new(QuinticSpline::through(waypoints, *options)?),
             PathConfig::Segments { segments, spacing, options } => {
                 Box::new(QuinticSpline::through(&crate::path::sample_segments(segments, *spacing)?, *options)?)

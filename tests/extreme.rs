@@ -10,7 +10,7 @@
 //! solver and the driver on it (the limits bound the work of a full run; spec/robustness.md).
 
 use mpcc::config::{PathConfig, RunConfig, RunSection};
-use mpcc::path::SplineOptions;
+use mpcc::path::{Segment, SplineOptions};
 use mpcc::{BackendKind, ContractionSettings, ControllerSettings, Discretisation, PlantParams, Weights};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
@@ -54,9 +54,9 @@ fn point() -> impl Strategy<Value = [f64; 2]> {
 fn path() -> impl Strategy<Value = PathConfig> {
     prop_oneof![
         1 => Just(PathConfig::Reference),
-        2 => (point(), point()).prop_map(|(start, end)| PathConfig::Line { start, end }),
+        2 => (point(), point()).prop_map(|(start, end)| PathConfig::Segment(Segment::Line { start, end })),
         2 => (point(), field(1.0..60.0), field(-4.0..4.0), field(-6.3..6.3))
-            .prop_map(|(centre, radius, start_angle, sweep)| PathConfig::Arc { centre, radius, start_angle, sweep }),
+            .prop_map(|(centre, radius, start_angle, sweep)| PathConfig::Segment(Segment::Arc { centre, radius, start_angle, sweep })),
         4 => (prop::collection::vec(point(), 0..6), field(0.2..2.0), field(1e-9..1e-5))
             .prop_map(|(waypoints, max_knot_spacing, speed_tolerance)| PathConfig::Spline {
                 waypoints,

@@ -373,6 +373,28 @@ fn what_serde_would_drop_from_a_configuration_is_refused_naming_it() {
 }
 
 #[test]
+fn a_line_or_arc_path_is_a_segment_and_its_errors_name_the_field() {
+    use mpcc::config::{PathConfig, RunConfig};
+    use mpcc::path::Segment;
+    let line = read("configs/line.toml");
+    let cfg = RunConfig::from_toml(&line, "line.toml").unwrap();
+    assert!(matches!(cfg.path, PathConfig::Segment(Segment::Line { .. })), "{:?}", cfg.path);
+    // written back and read again: the same segment (the `unread` check depends on it)
+    let again: PathConfig = toml::from_str(&toml::to_string(&cfg.path).unwrap()).unwrap();
+    assert_eq!(again, cfg.path);
+    let err = |text: String| RunConfig::from_toml(&text, "c.toml").unwrap_err().to_string();
+    let e = err(line.replace("kind = \"line\"", "kind = \"lime\""));
+    assert!(e.contains("unknown variant `lime`, expected one of `reference`, `line`, `arc`, `spline`"), "{e}");
+    let e = err(line.replace("kind = \"line\"", "kind = \"line\"\nradius = 3.0"));
+    assert!(e.contains("unknown field `radius`, expected `start` or `end`"), "{e}");
+    // a line's fields under another kind are named against that kind's fields
+    let e = err(line.replace("kind = \"line\"", "kind = \"arc\""));
+    assert!(e.contains("expected one of `centre`, `radius`, `start_angle`, `sweep`"), "{e}");
+    let e = err(line.replace("kind = \"line\"", "kind = \"spline\""));
+    assert!(e.contains("expected `waypoints` or `options`"), "{e}");
+}
+
+#[test]
 fn no_command_overwrites_a_file_it_was_not_asked_to_or_runs_unbounded() {
     // export-qp --out naming its own configuration replaced the TOML with JSON
     let d = temp_dir("hostile-overwrite");

@@ -67,14 +67,14 @@ impl Segment {
         }
     }
 
-    /// Checks the segment with the bounds of [`Line::new`] and [`Arc::new`].
-    fn validate(&self) -> Result<(), PathError> {
-        match *self {
-            Segment::Line { start, end } => Line::new(start, end).map(|_| ()),
+    /// The segment as a path, checked with the bounds of [`Line::new`] and [`Arc::new`].
+    pub fn build(&self) -> Result<Box<dyn super::Path>, PathError> {
+        Ok(match *self {
+            Segment::Line { start, end } => Box::new(Line::new(start, end)?),
             Segment::Arc { centre, radius, start_angle, sweep } => {
-                Arc::new(centre, radius, start_angle, sweep).map(|_| ())
+                Box::new(Arc::new(centre, radius, start_angle, sweep)?)
             }
-        }
+        })
     }
 }
 
@@ -98,7 +98,7 @@ pub fn sample_segments(segments: &[Segment], spacing: f64) -> Result<Vec<[f64; 2
     }
     let mut count = 1.0;
     for (i, s) in segments.iter().enumerate() {
-        s.validate().map_err(|e| segment_error(i, e))?;
+        s.build().map(|_| ()).map_err(|e| segment_error(i, e))?;
         if i > 0 {
             let (a, b) = (segments[i - 1].at(1.0), s.at(0.0));
             let gap = (b[0] - a[0]).hypot(b[1] - a[1]);
