@@ -3,7 +3,8 @@
 //! callgrind. `timing 1 steps` prints one line per step instead, `k iterations`, in the order of
 //! the steps (spec/performance.md, "How the figures are measured"); `timing 1 binding` the same for
 //! the binding reference run (configs/contraction_binding.toml), `k iterations qcqp`, with
-//! qcqp 1 on the steps that solved (20).
+//! qcqp 1 on the steps that solved (20); `timing 1 general` runs both Table III runs on the
+//! Riccati backend's general (dense) structure, to compare the two structures' cost.
 use mpcc::config::RunConfig;
 use mpcc::controller::ContractionOutcome;
 use mpcc::qp::BackendKind;
@@ -25,6 +26,35 @@ fn main() {
             for r in &run.log[..run.summary.steps] {
                 let qcqp = matches!(r.contraction, ContractionOutcome::QcqpSolved);
                 println!("{} {} {}", r.k, r.iterations, u8::from(qcqp));
+            }
+        }
+        return;
+    }
+    if mode.as_deref() == Some("general") {
+        for _ in 0..passes {
+            for row in &TABLE_III {
+                let opts = ReproduceOptions {
+                    contraction: false,
+                    backend: BackendKind::Riccati,
+                    ..ReproduceOptions::default()
+                };
+                let path = reference_path();
+                let s = settings_for(row, &opts);
+                let sim = mpcc::simulation::SimulationSettings::nominal(mpcc::Discretisation::Zoh);
+                let backend = mpcc::qp::RiccatiBackend::new(s.solver).with_general_structure();
+                let c = mpcc::Controller::new(&path, sim.controller_model(), s).expect("valid settings");
+                let (xi, th) = mpcc::simulation::rest_at_start(&path, &sim.controller_model());
+                let run = mpcc::simulation::ClosedLoop::new(
+                    c.with_backend(Box::new(backend)),
+                    sim.plant_model(),
+                    sim.options(),
+                    xi,
+                    th,
+                )
+                .expect("valid settings")
+                .run();
+                let its: u32 = run.log[..run.summary.steps].iter().map(|r| r.iterations).sum();
+                println!("({}, {}): {} steps, {its} iterations", row.q_c, row.q_theta, run.summary.steps);
             }
         }
         return;

@@ -259,6 +259,35 @@ fn a_model_that_couples_the_axes_is_solved_by_the_dense_structure() {
 }
 
 #[test]
+fn the_general_structure_solves_the_xy_table_as_the_xy_structure_does() {
+    // The same problems through both structures: the same Riccati recursion in other storage, so
+    // the same plans to rounding and the same iteration counts on (almost) every step.
+    let (path, mut sim, s) = riccati_setup(&TABLE_III[0]);
+    sim.max_steps = Some(300);
+    let (xi, th) = rest_at_start(&path, &sim.controller_model());
+    let mut run = closed_loop(&path, &sim, &s, xi, th).unwrap();
+    let mut xy = RiccatiBackend::new(s.solver);
+    let mut general = RiccatiBackend::new(s.solver).with_general_structure();
+    let (mut worst, mut same_iterations, mut steps) = (0.0f64, 0, 0);
+    while run.has_next_step() {
+        let prob = {
+            let ((xi, th), c) = (run.state(), run.controller());
+            c.problem(xi, th, c.warm_start()).unwrap()
+        };
+        let (a, b) = (xy.solve(&prob), general.solve(&prob));
+        assert!(a.status.is_usable() && b.status.is_usable(), "k {}: {} {}", run.k(), a.status, b.status);
+        worst = worst.max((&a.plan.u[0] - &b.plan.u[0]).norm());
+        same_iterations += usize::from(a.iterations == b.iterations);
+        steps += 1;
+        run.advance();
+    }
+    eprintln!("xy vs general: max |Δu_0| {worst:.2e} A, equal iterations on {same_iterations} of {steps} steps");
+    // 1e-6 A: the bound both structures keep against Clarabel (above)
+    assert!(worst <= 1e-6, "{worst:.2e} A");
+    assert!(same_iterations * 10 >= steps * 9, "{same_iterations} of {steps}");
+}
+
+#[test]
 fn riccati_agrees_with_clarabel_when_a_state_box_is_active() {
     // The Table III runs never touch 𝒳; here the motor speeds ψ̇x, ψ̇y are held to ±200 rad/s
     // (full path speed needs ~276 rad/s), so the state bounds are active on straight runs.

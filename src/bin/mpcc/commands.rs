@@ -207,6 +207,10 @@ pub(crate) fn refuse_overwriting_inputs(
 /// The binding reference run, built into the binary so that `mpcc bench` runs from any directory.
 const BINDING_CONFIG: &str = include_str!("../../../configs/contraction_binding.toml");
 
+/// A plant that is not (33), on the general structure: 3 states per axis on a closed slot, where
+/// Assumption 3 fails on some blocks with (20) on.
+const SLOT_CONFIG: &str = include_str!("../../../configs/slot_three_state_axes.toml");
+
 /// Most `--repeats` of `mpcc bench`: each repeat runs every row (about 40 s), so 100 is over an
 /// hour.
 const MAX_REPEATS: usize = 100;
@@ -219,6 +223,10 @@ pub(crate) fn bench(no_horizons: bool, repeats: usize, json: bool) -> Result<boo
     let mut rows = mpcc::bench::table_iii(repeats)?;
     let cfg = RunConfig::from_toml(BINDING_CONFIG, "configs/contraction_binding.toml")?;
     rows.extend(mpcc::bench::configured(&cfg, "binding", repeats)?);
+    let mut slot = RunConfig::from_toml(SLOT_CONFIG, "configs/slot_three_state_axes.toml")?;
+    rows.extend(mpcc::bench::configured(&slot, "slot (20)", repeats)?);
+    slot.controller.contraction = None;
+    rows.extend(mpcc::bench::configured(&slot, "slot", repeats)?);
     let horizons = if no_horizons { Vec::new() } else { mpcc::bench::horizons(repeats)? };
     if json {
         let doc = serde_json::json!({ "build": build, "repeats": repeats.max(1), "rows": rows, "horizons": horizons });

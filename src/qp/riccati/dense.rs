@@ -10,11 +10,13 @@
 #![allow(clippy::needless_range_loop)]
 
 mod cholesky;
+mod transition;
 
 use super::cone::SocSlack;
 use super::newton::{Newton, Slack, StageBounds};
 use super::MpcProblem;
 use cholesky::cholesky;
+use transition::Transition;
 
 /// The workspace of the dense structure.
 #[derive(Debug, Clone, Default)]
@@ -24,8 +26,8 @@ pub(super) struct DenseStages {
     nu: usize,
     ns: usize,
     nw: usize,
-    /// F, column-major n_s×n_s.
-    f: Vec<f64>,
+    /// F, by its nonzeros.
+    f: Transition,
     /// 2R, column-major n_w×n_w.
     r2: Vec<f64>,
     /// Positions of the inputs' targets in x (u_{i−1}, v_{i−1}): E w places w there.
@@ -69,7 +71,7 @@ impl DenseStages {
                 nu,
                 ns,
                 nw,
-                f: vec![0.0; ns * ns],
+                f: Transition::with_capacity(ns),
                 r2: vec![0.0; nw * nw],
                 w_at: (nx + 1..nx + 1 + nu).chain([ns - 1]).collect(),
                 c3: [0, 0, nx],
@@ -95,23 +97,7 @@ impl DenseStages {
         }
         let [ix, iy] = problem.model.position();
         self.c3 = [ix, iy, nx];
-        // F
-        let (a, b) = (problem.model.a(), problem.model.b());
-        self.f.fill(0.0);
-        for c in 0..nx {
-            for r in 0..nx {
-                self.f[c * ns + r] = a[(r, c)];
-            }
-        }
-        for j in 0..nu {
-            for r in 0..nx {
-                self.f[(nx + 1 + j) * ns + r] = b[(r, j)];
-            }
-            self.f[(nx + 1 + j) * ns + nx + 1 + j] = 1.0;
-        }
-        self.f[nx * ns + nx] = 1.0;
-        self.f[(ns - 1) * ns + nx] = 1.0;
-        self.f[(ns - 1) * ns + ns - 1] = 1.0;
+        self.f.load(problem.model.a(), problem.model.b());
         for a in 0..nw {
             for b in 0..nw {
                 self.r2[b * nw + a] = 2.0 * problem.weights.r[a][b];
@@ -235,29 +221,6 @@ impl DenseStages {
     }
 }
 
-/// `out = F (x + E w)`.
-fn step(f: &[f64], ns: usize, w_at: &[usize], x: &[f64], w: &[f64], out: &mut [f64]) {
-    out.fill(0.0);
-    for c in 0..ns {
-        let mut xc = x[c];
-        if let Some(k) = w_at.iter().position(|&p| p == c) {
-            xc += w[k];
-        }
-        if xc != 0.0 {
-            for r in 0..ns {
-                out[r] += f[c * ns + r] * xc;
-            }
-        }
-    }
-}
-
-/// `out = Fᵀ v`.
-fn apply_t(f: &[f64], ns: usize, v: &[f64], out: &mut [f64]) {
-    for c in 0..ns {
-        out[c] = (0..ns).map(|r| f[c * ns + r] * v[r]).sum();
-    }
-}
-
 impl Newton for DenseStages {
     fn rollout(&mut self, x0: &[f64], warm: bool, shift: usize) {
         let (n, ns, nw) = (self.n, self.ns, self.nw);
@@ -273,7 +236,7 @@ impl Newton for DenseStages {
                 }
             }
             let (head, tail) = self.x.split_at_mut((i + 1) * ns);
-            step(&self.f, ns, &self.w_at, &head[i * ns..], &self.w[i * nw..(i + 1) * nw], &mut tail[..ns]);
+            self.f.step(&self.w_at, &head[i * ns..], &self.w[i * nw..(i + 1) * nw], &mut tail[..ns]);
         }
         self.first_saved = false;
     }
@@ -303,17 +266,7 @@ impl Newton for DenseStages {
         self.add_stage_hessian(n, &mut p, bounds, slacks, cone);
         let mut ok = true;
         for i in (0..n).rev() {
-            // PF, then H = Fᵀ(PF)
-            for c in 0..ns {
-                for r in 0..ns {
-                    pf[c * ns + r] = (0..ns).map(|k| p[k * ns + r] * self.f[c * ns + k]).sum();
-                }
-            }
-            for c in 0..ns {
-                for r in 0..ns {
-                    h[c * ns + r] = (0..ns).map(|k| self.f[r * ns + k] * pf[c * ns + k]).sum();
-                }
-            }
+            self.f.congruence(ns, &p, &mut pf, &mut h);
             // M = 2R + H[W, W] and its Cholesky factor L (lower, column-major)
             let l = &mut self.l[i * nw * nw..(i + 1) * nw * nw];
             for a in 0..nw {
@@ -339,18 +292,14 @@ impl Newton for DenseStages {
             if i == 0 {
                 break;
             }
-            // P = H − YᵀY + Q_i + barrier, symmetrised
+            // P = H − YᵀY + Q_i + barrier: H is symmetric, so the lower triangle, mirrored
             for c in 0..ns {
-                for r in 0..ns {
-                    let yy: f64 = (0..nw).map(|a| y[r * nw + a] * y[c * nw + a]).sum();
-                    p[c * ns + r] = h[c * ns + r] - yy;
-                }
-            }
-            for c in 0..ns {
-                for r in 0..c {
-                    let m = 0.5 * (p[c * ns + r] + p[r * ns + c]);
-                    p[c * ns + r] = m;
-                    p[r * ns + c] = m;
+                let yc = &y[c * nw..(c + 1) * nw];
+                for r in c..ns {
+                    let yy: f64 = y[r * nw..(r + 1) * nw].iter().zip(yc).map(|(a, b)| a * b).sum();
+                    let v = h[c * ns + r] - yy;
+                    p[c * ns + r] = v;
+                    p[r * ns + c] = v;
                 }
             }
             self.add_stage_hessian(i, &mut p, bounds, slacks, cone);
@@ -383,7 +332,7 @@ impl Newton for DenseStages {
                 pv.copy_from_slice(&qv);
                 continue;
             }
-            apply_t(&self.f, ns, &pv, &mut ftp);
+            self.f.apply_t(&pv, &mut ftp);
             let l = &self.l[i * nw * nw..(i + 1) * nw * nw];
             let t = &mut self.t[i * nw..(i + 1) * nw];
             // r_w = 2R w_i + (Fᵀp)[W], then t = L⁻¹ r_w
@@ -426,7 +375,7 @@ impl Newton for DenseStages {
                 *v = -*v;
             }
             let (head, tail) = self.dx.split_at_mut((i + 1) * ns);
-            step(&self.f, ns, &self.w_at, &head[i * ns..], &self.dw[i * nw..(i + 1) * nw], &mut tail[..ns]);
+            self.f.step(&self.w_at, &head[i * ns..], &self.dw[i * nw..(i + 1) * nw], &mut tail[..ns]);
         }
         self.v1 = pv;
         self.v2 = qv;
@@ -453,7 +402,7 @@ impl Newton for DenseStages {
             for r in 0..ns {
                 lam[r] += ft_lam[r];
             }
-            apply_t(&self.f, ns, &lam, &mut ft_lam);
+            self.f.apply_t(&lam, &mut ft_lam);
             for a in 0..nw {
                 let rw: f64 = (0..nw).map(|b| self.r2[b * nw + a] * self.w[i * nw + b]).sum();
                 worst = worst.max((rw + ft_lam[self.w_at[a]]).abs());

@@ -124,6 +124,8 @@ pub struct RiccatiBackend {
     chain: QcqpChain,
     /// Whether a QCQP (20) tries the polish before the iterations.
     qcqp_polish: bool,
+    /// Whether every problem takes the general structure, the XY table's too.
+    general_only: bool,
     /// What the backend counts since construction (`counters.rs`).
     counts: Counts,
 }
@@ -184,6 +186,7 @@ impl RiccatiBackend {
             saved: SavedIterate::default(),
             step: 0,
             qcqp_polish: true,
+            general_only: false,
             counts: Counts::default(),
             chain: QcqpChain::default(),
         }
@@ -208,6 +211,13 @@ impl RiccatiBackend {
     /// compare the two, and to check the iterations' own second start).
     pub fn without_qcqp_polish(mut self) -> Self {
         self.qcqp_polish = false;
+        self
+    }
+
+    /// Solve every problem on the general (dense) structure, the XY table's too (to compare the
+    /// two structures on the same problems: same solutions, different cost).
+    pub fn with_general_structure(mut self) -> Self {
+        self.general_only = true;
         self
     }
 

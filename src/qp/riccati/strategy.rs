@@ -33,7 +33,8 @@ impl RiccatiBackend {
         let n = problem.horizon();
         let mut bounds = std::mem::take(&mut self.bounds_spare);
         let mut x0 = std::mem::take(&mut self.x0);
-        let (structure, resized) = match self.xy.load(problem) {
+        let xy = if self.general_only { None } else { self.xy.load(problem) };
+        let (structure, resized) = match xy {
             Some(resized) => {
                 xy::stage_bounds(problem, &mut bounds);
                 x0.clear();

@@ -1,0 +1,139 @@
+//! The dense structure's products with the transition F = [A 0 B 0; 0 1 0 1; 0 0 I 0; 0 0 0 1]
+//! of x_{i+1} = F (x_i + E w_i), stored by its nonzeros: F is sparse whatever the plant (only its
+//! ξ rows hold A and B, the rest are 1s), and A and B often are too, so every product with F
+//! costs its nonzeros rather than n_s².
+
+use crate::model::Matrix;
+
+/// F by columns: column c is `entries[start[c]..start[c + 1]]`, each (row, value).
+#[derive(Debug, Clone, Default)]
+pub(super) struct Transition {
+    entries: Vec<(usize, f64)>,
+    start: Vec<usize>,
+}
+
+impl Transition {
+    /// Room for any F of stage width n_s (a load then allocates nothing).
+    pub fn with_capacity(ns: usize) -> Self {
+        Transition { entries: Vec::with_capacity(ns * ns), start: Vec::with_capacity(ns + 1) }
+    }
+
+    /// F of the model (A, B): stage state [ξ (n), θ, u (n_u), v].
+    pub fn load(&mut self, a: &Matrix, b: &Matrix) {
+        let (nx, nu) = (a.nrows(), b.ncols());
+        let ns = nx + nu + 2;
+        self.entries.clear();
+        self.start.clear();
+        for c in 0..ns {
+            self.start.push(self.entries.len());
+            let column = (0..nx).filter_map(|r| {
+                let v = if c < nx {
+                    a[(r, c)]
+                } else if (nx + 1..nx + 1 + nu).contains(&c) {
+                    b[(r, c - nx - 1)]
+                } else {
+                    0.0
+                };
+                (v != 0.0).then_some((r, v))
+            });
+            self.entries.extend(column);
+            if c == nx || c == ns - 1 {
+                self.entries.push((nx, 1.0)); // θ_{i+1} = θ_i + v_i
+            }
+            if c > nx {
+                self.entries.push((c, 1.0)); // u and v carried
+            }
+        }
+        self.start.push(self.entries.len());
+    }
+
+    /// Column c: its nonzeros (row, value).
+    fn column(&self, c: usize) -> &[(usize, f64)] {
+        &self.entries[self.start[c]..self.start[c + 1]]
+    }
+
+    /// `out = F (x + E w)`, E placing w at the positions `w_at`.
+    pub fn step(&self, w_at: &[usize], x: &[f64], w: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
+        for (c, &xv) in x.iter().enumerate() {
+            let mut xc = xv;
+            if let Some(k) = w_at.iter().position(|&p| p == c) {
+                xc += w[k];
+            }
+            if xc != 0.0 {
+                for &(r, v) in self.column(c) {
+                    out[r] += v * xc;
+                }
+            }
+        }
+    }
+
+    /// `out = Fᵀ v`.
+    pub fn apply_t(&self, v: &[f64], out: &mut [f64]) {
+        for (c, o) in out.iter_mut().enumerate() {
+            *o = self.column(c).iter().map(|&(r, a)| a * v[r]).sum();
+        }
+    }
+
+    /// `h = Fᵀ p F` (n_s×n_s column-major, p symmetric) through `pf = p F`: each column of pf is
+    /// a combination of p's columns (contiguous), each entry of h a sparse dot with a column of
+    /// pf; the lower triangle is computed and mirrored, so h is exactly symmetric.
+    pub fn congruence(&self, ns: usize, p: &[f64], pf: &mut [f64], h: &mut [f64]) {
+        for (c, col) in pf.chunks_exact_mut(ns).enumerate() {
+            col.fill(0.0);
+            for &(k, v) in self.column(c) {
+                for (g, pk) in col.iter_mut().zip(&p[k * ns..(k + 1) * ns]) {
+                    *g += v * pk;
+                }
+            }
+        }
+        for c in 0..ns {
+            let col = &pf[c * ns..(c + 1) * ns];
+            for r in c..ns {
+                let v: f64 = self.column(r).iter().map(|&(k, a)| a * col[k]).sum();
+                h[c * ns + r] = v;
+                h[r * ns + c] = v;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_sparse_products_are_those_of_the_dense_f() {
+        // a 2-state, 1-input model with a zero in A: F is 5×5
+        let a = Matrix::from_row_slice(2, 2, &[1.0, 0.5, 0.0, 0.9]);
+        let b = Matrix::from_row_slice(2, 1, &[0.25, 2.0]);
+        let mut t = Transition::with_capacity(5);
+        t.load(&a, &b);
+        #[rustfmt::skip]
+        let dense = Matrix::from_row_slice(5, 5, &[
+            1.0, 0.5, 0.0, 0.25, 0.0,
+            0.0, 0.9, 0.0, 2.0, 0.0,
+            0.0, 0.0, 1.0, 0.0, 1.0,
+            0.0, 0.0, 0.0, 1.0, 0.0,
+            0.0, 0.0, 0.0, 0.0, 1.0,
+        ]);
+        assert_eq!(t.entries.len(), 9, "the zero of A is not stored");
+        let x = [1.0, -2.0, 3.0, 0.5, -1.5];
+        let w = [0.75, 0.125];
+        let mut out = [0.0; 5];
+        t.step(&[3, 4], &x, &w, &mut out);
+        let xe = nalgebra::DVector::from_row_slice(&[1.0, -2.0, 3.0, 1.25, -1.375]);
+        // exact: every product and sum here is a short dyadic rational
+        assert_eq!(out.as_slice(), (&dense * &xe).as_slice());
+        t.apply_t(&x, &mut out);
+        assert_eq!(out.as_slice(), (dense.transpose() * nalgebra::DVector::from_row_slice(&x)).as_slice());
+        let p = Matrix::from_fn(5, 5, |r, c| 1.0 / (1.0 + r as f64 + c as f64));
+        let (mut pf, mut h) = ([0.0; 25], [0.0; 25]);
+        t.congruence(5, p.as_slice(), &mut pf, &mut h);
+        let want = dense.transpose() * &p * &dense;
+        for (got, w) in h.iter().zip(want.as_slice()) {
+            // rounding of different summation orders of O(1) terms
+            assert!((got - w).abs() <= 1e-14, "{got} vs {w}");
+        }
+    }
+}
