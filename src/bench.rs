@@ -166,9 +166,20 @@ pub fn table_iii(repeats: usize) -> Result<Vec<BenchRow>, SetupError> {
 /// Both backends on the nominal closed loop of a configuration (the binding reference run,
 /// configs/contraction_binding.toml, in `mpcc bench`), named `setting`.
 pub fn configured(cfg: &RunConfig, setting: &str, repeats: usize) -> Result<Vec<BenchRow>, ConfigError> {
+    configured_on(cfg, setting, repeats, &[BackendKind::Clarabel, BackendKind::Riccati])
+}
+
+#[cfg(feature = "cli")]
+/// [`configured`] on the given backends only.
+pub fn configured_on(
+    cfg: &RunConfig,
+    setting: &str,
+    repeats: usize,
+    backends: &[BackendKind],
+) -> Result<Vec<BenchRow>, ConfigError> {
     let path = cfg.path.build()?;
     let mut rows = Vec::new();
-    for backend in [BackendKind::Clarabel, BackendKind::Riccati] {
+    for &backend in backends {
         let mut c = cfg.clone();
         c.controller.backend = backend;
         let name = format!("{backend:?}").to_lowercase();

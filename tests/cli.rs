@@ -224,8 +224,10 @@ fn bench_prints_both_backends_on_every_run_and_their_ratio_as_a_table_and_as_jso
     // The structure of the report only: timings belong in the benchmark itself, not in a test.
     let (code, out, err) = mpcc(&["bench", "--repeats", "1", "--no-horizons", "--quiet"]);
     assert_eq!(code, 0, "{out}{err}");
-    for setting in ["(10, 10)", "(1000, 0.1)", "binding"] {
-        for backend in ["clarabel", "riccati"] {
+    for setting in ["(10, 10)", "(1000, 0.1)", "binding", "slot (20)", "slot", "slot (20) 0.5ms", "(10, 10) 3 its"] {
+        let backends: &[&str] =
+            if setting.ends_with("ms") || setting.ends_with("its") { &["riccati"] } else { &["clarabel", "riccati"] };
+        for backend in backends {
             assert!(
                 out.lines().any(|l| l.contains(setting) && l.contains(backend) && l.contains('x')),
                 "no {setting} {backend} row in\n{out}"
@@ -238,7 +240,7 @@ fn bench_prints_both_backends_on_every_run_and_their_ratio_as_a_table_and_as_jso
     assert_eq!(code, 0, "{out}{err}");
     let doc: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
     let rows = doc["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 6);
+    assert_eq!(rows.len(), 12);
     let build = doc["build"].as_str().unwrap();
     assert!(["avx2", "baseline"].contains(&build));
     for r in rows {
@@ -249,8 +251,10 @@ fn bench_prints_both_backends_on_every_run_and_their_ratio_as_a_table_and_as_jso
         let (median, p99, max) = (r["median_ms"].as_f64(), r["p99_ms"].as_f64(), r["max_ms"].as_f64());
         assert!(median <= p99 && p99 <= max, "{r}");
         let qcqp = r["qcqp_steps"].as_u64().unwrap();
-        // the binding run solves the QCQP (20) on ~100 steps; the Table III runs never need it
-        assert_eq!(qcqp > 0, r["setting"] == "binding", "{r}");
+        // the binding run solves the QCQP (20) on ~100 steps, the slot with (20) on ~900; the
+        // Table III runs and the slot without (20) never need it
+        let with_qcqp = ["binding", "slot (20)", "slot (20) 0.5ms"].iter().any(|s| r["setting"] == *s);
+        assert_eq!(qcqp > 0, with_qcqp, "{r}");
         if r["backend"] == "riccati" {
             assert_eq!(r["ratio_to_riccati"].as_f64(), Some(1.0));
         }

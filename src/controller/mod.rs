@@ -34,11 +34,13 @@
 //! ```
 
 mod access;
+mod budget;
 mod input_bounds;
 mod inputs;
 mod outcome;
 mod settings;
 
+pub use budget::{StepBudget, MAX_BUDGET_MS};
 use inputs::StepRecordParts;
 pub use inputs::THETA_SLACK;
 pub use outcome::{BlockInfo, ContractionOutcome, NonFinite, StepOutput};
@@ -314,7 +316,10 @@ impl<'a> Controller<'a> {
             return Ok(self.step_without_solution(t0, NonFinite::Linearisation));
         }
         let mut non_finite = None;
-        // step 4: QP (14) first; QCQP (20) only if the QP's prediction violates the contraction.
+        // step 4: QP (14) first; QCQP (20) only if the QP's prediction violates the contraction;
+        // both within the step's budget, if there is one.
+        let budget = self.settings.step_budget.map(|b| b.starting_at(t0));
+        self.backend.set_budget(budget);
         self.backend.solve_into(&p, &mut self.sol);
         let mut iterations = self.sol.iterations;
         let qp_solver = self.sol.solver;
@@ -323,11 +328,16 @@ impl<'a> Controller<'a> {
         if let (Some(soc), Some(_)) = (&self.soc, self.block) {
             let i = soc.stage - 1;
             let s = &self.sol;
-            contraction = if !s.status.is_usable() {
+            contraction = if s.status == QpStatus::OverBudget {
+                ContractionOutcome::OverBudget
+            } else if !s.status.is_usable() {
                 ContractionOutcome::QpFailed
             } else if soc.lhs(&s.xi[i], s.theta[i]) <= soc.rhs * (1.0 + CONE_TOL) {
                 ContractionOutcome::SatisfiedByQp
+            } else if budget.is_some_and(|b| b.after(s.iterations).spent()) {
+                ContractionOutcome::OverBudget
             } else {
+                self.backend.set_budget(budget.map(|b| b.after(s.iterations)));
                 // the constraint is moved into the problem and back (a clone would allocate)
                 p.contraction = self.soc.take();
                 self.backend.solve_into(&p, &mut self.qcqp);
@@ -340,9 +350,13 @@ impl<'a> Controller<'a> {
                         ContractionOutcome::QcqpSolved
                     }
                     QpStatus::Infeasible => ContractionOutcome::Infeasible,
+                    QpStatus::OverBudget => ContractionOutcome::OverBudget,
                     _ => ContractionOutcome::QcqpFailed,
                 }
             };
+        }
+        if budget.is_some() {
+            self.backend.set_budget(None);
         }
         p.contraction = None;
         self.problem = p;
@@ -350,11 +364,13 @@ impl<'a> Controller<'a> {
         let sol = &self.sol;
         let finite_solution =
             sol.plan.u.iter().all(|u| u.iter().all(|x| x.is_finite())) && sol.plan.v.iter().all(|v| v.is_finite());
-        if non_finite.is_none() && sol.status.is_usable() && !finite_solution {
+        // a QP over budget applies its last iterate (the budget's documented result)
+        let applicable = sol.status.is_usable() || sol.status == QpStatus::OverBudget;
+        if non_finite.is_none() && applicable && !finite_solution {
             non_finite = Some(NonFinite::QpSolution);
         }
-        let usable = sol.status.is_usable() && finite_solution;
-        let status = if sol.status.is_usable() && !usable { QpStatus::NumericalError } else { sol.status };
+        let usable = applicable && finite_solution;
+        let status = if applicable && !usable { QpStatus::NumericalError } else { sol.status };
         if usable {
             self.warm.copy_from(&self.sol.plan);
         }

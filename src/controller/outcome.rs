@@ -29,17 +29,21 @@ pub enum ContractionOutcome {
     /// The QCQP (20) is infeasible, proven by a checked Farkas certificate (Assumption 3
     /// violated): the QP's solution was applied.
     Infeasible,
+    /// The step's budget ([`crate::controller::StepBudget`]) ran out before the QCQP (20) was
+    /// solved: the QP's solution was applied, as for a failed QCQP.
+    OverBudget,
 }
 
 impl ContractionOutcome {
     /// All outcomes, in the order of the summaries.
-    pub const ALL: [ContractionOutcome; 6] = [
+    pub const ALL: [ContractionOutcome; 7] = [
         ContractionOutcome::Off,
         ContractionOutcome::QpFailed,
         ContractionOutcome::SatisfiedByQp,
         ContractionOutcome::QcqpSolved,
         ContractionOutcome::QcqpFailed,
         ContractionOutcome::Infeasible,
+        ContractionOutcome::OverBudget,
     ];
 
     /// The snake_case name used in logs and the trajectory CSV.
@@ -51,6 +55,7 @@ impl ContractionOutcome {
             ContractionOutcome::QcqpSolved => "qcqp_solved",
             ContractionOutcome::QcqpFailed => "qcqp_failed",
             ContractionOutcome::Infeasible => "infeasible",
+            ContractionOutcome::OverBudget => "over_budget",
         }
     }
 

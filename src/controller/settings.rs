@@ -40,6 +40,10 @@ pub struct ControllerSettings {
     /// Consecutive QP failures after which the run stops (fallback, spec/robustness.md).
     #[serde(default = "default_max_failures")]
     pub max_consecutive_failures: usize,
+    /// What one step's QP and QCQP may spend together (None: `solver.max_iter` per solve, and
+    /// the Riccati backend's fallbacks to Clarabel).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step_budget: Option<super::StepBudget>,
 }
 
 fn default_max_failures() -> usize {
@@ -64,6 +68,7 @@ impl ControllerSettings {
             backend: BackendKind::Clarabel,
             solver: SolverSettings::default(),
             max_consecutive_failures: default_max_failures(),
+            step_budget: None,
         }
     }
 
@@ -132,6 +137,9 @@ impl ControllerSettings {
             c.validate(nx)?;
         }
         self.procedure1.validate()?;
+        if let Some(b) = &self.step_budget {
+            b.validate()?;
+        }
         require_in("controller.solver.tol", self.solver.tol, SOLVER_TOL.0, SOLVER_TOL.1)?;
         require_positive_at_most("controller.solver.tol_gap_abs", self.solver.tol_gap_abs, 1.0)?;
         require_positive_at_most("controller.solver.tol_gap_rel", self.solver.tol_gap_rel, 1.0)?;

@@ -46,13 +46,21 @@ pub const TEXT_COLUMNS: [&str; 2] = ["status", "contraction"];
 
 /// The `status` values: a [`crate::qp::QpStatus`], optionally with `+fallback` when the fallback
 /// plan was applied, or `none` on the final row, where no QP is solved.
-pub const STATUSES: [&str; 7] =
-    ["solved", "almost_solved", "max_iterations", "infeasible", "numerical_error", "invalid_data", "none"];
+pub const STATUSES: [&str; 8] = [
+    "solved",
+    "almost_solved",
+    "max_iterations",
+    "infeasible",
+    "numerical_error",
+    "invalid_data",
+    "over_budget",
+    "none",
+];
 
 /// The `contraction` values: a [`crate::controller::ContractionOutcome`] name, or `none` on the
 /// final row.
-pub const CONTRACTION_VALUES: [&str; 7] =
-    ["off", "qp_failed", "satisfied_by_qp", "qcqp_solved", "qcqp_failed", "infeasible", "none"];
+pub const CONTRACTION_VALUES: [&str; 8] =
+    ["off", "qp_failed", "satisfied_by_qp", "qcqp_solved", "qcqp_failed", "infeasible", "over_budget", "none"];
 
 /// The value of `status` and `contraction` on the final row.
 pub const FINAL_ROW: &str = "none";

@@ -175,6 +175,9 @@ pub enum QpStatus {
     NumericalError,
     /// Non-finite data were passed in.
     InvalidData,
+    /// The step's budget ([`SolveBudget`]) ran out first: the solution is the last iterate (it
+    /// satisfies the dynamics; the controller applies it, [`crate::controller::StepBudget`]).
+    OverBudget,
 }
 
 impl QpStatus {
@@ -193,6 +196,7 @@ impl std::fmt::Display for QpStatus {
             QpStatus::Infeasible => "infeasible",
             QpStatus::NumericalError => "numerical_error",
             QpStatus::InvalidData => "invalid_data",
+            QpStatus::OverBudget => "over_budget",
         };
         f.write_str(s)
     }
@@ -245,6 +249,36 @@ pub trait QpBackend: Send {
     /// [`QpBackend::as_any`], mutable.
     fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
         None
+    }
+
+    /// What the next solves may spend (None: only [`SolverSettings::max_iter`]); true if this
+    /// backend keeps it. A backend that keeps a budget stops within one iteration of it with
+    /// [`QpStatus::OverBudget`] and hands nothing to a slower fallback. The controller sets it
+    /// per step ([`crate::controller::StepBudget`]); the default keeps none.
+    fn set_budget(&mut self, budget: Option<SolveBudget>) -> bool {
+        let _ = budget;
+        false
+    }
+}
+
+/// What one solve may spend: its share of a step's budget.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SolveBudget {
+    /// Factorisations (iterations), at most.
+    pub iterations: u32,
+    /// No iteration starts after this instant (monotonic clock).
+    pub deadline: Option<std::time::Instant>,
+}
+
+impl SolveBudget {
+    /// True when nothing is left: no iteration, or the deadline has passed.
+    pub fn spent(&self) -> bool {
+        self.iterations == 0 || self.deadline.is_some_and(|d| std::time::Instant::now() >= d)
+    }
+
+    /// What is left after `iterations` of it were used.
+    pub fn after(self, iterations: u32) -> SolveBudget {
+        SolveBudget { iterations: self.iterations.saturating_sub(iterations), ..self }
     }
 }
 

@@ -204,12 +204,17 @@ pub(crate) fn refuse_overwriting_inputs(
     Ok(())
 }
 
+use mpcc::qp::BackendKind;
+
 /// The binding reference run, built into the binary so that `mpcc bench` runs from any directory.
 const BINDING_CONFIG: &str = include_str!("../../../configs/contraction_binding.toml");
 
 /// A plant that is not (33), on the general structure: 3 states per axis on a closed slot, where
 /// Assumption 3 fails on some blocks with (20) on.
 const SLOT_CONFIG: &str = include_str!("../../../configs/slot_three_state_axes.toml");
+
+/// Table III's first row as a configuration, for the budgeted run.
+const TABLE_III_CONFIG: &str = include_str!("../../../configs/table3_qc10_qt10.toml");
 
 /// Most `--repeats` of `mpcc bench`: each repeat runs every row (about 40 s), so 100 is over an
 /// hour.
@@ -225,8 +230,16 @@ pub(crate) fn bench(no_horizons: bool, repeats: usize, json: bool) -> Result<boo
     rows.extend(mpcc::bench::configured(&cfg, "binding", repeats)?);
     let mut slot = RunConfig::from_toml(SLOT_CONFIG, "configs/slot_three_state_axes.toml")?;
     rows.extend(mpcc::bench::configured(&slot, "slot (20)", repeats)?);
+    // the same within a budget of 0.5 ms a step: nothing goes to Clarabel
+    let mut budgeted = slot.clone();
+    budgeted.controller.step_budget = Some(mpcc::controller::StepBudget::time_ms(0.5));
+    rows.extend(mpcc::bench::configured_on(&budgeted, "slot (20) 0.5ms", repeats, &[BackendKind::Riccati])?);
     slot.controller.contraction = None;
     rows.extend(mpcc::bench::configured(&slot, "slot", repeats)?);
+    // Table III's (10, 10) within 3 factorisations a step
+    let mut table = RunConfig::from_toml(TABLE_III_CONFIG, "configs/table3_qc10_qt10.toml")?;
+    table.controller.step_budget = Some(mpcc::controller::StepBudget::iterations(3));
+    rows.extend(mpcc::bench::configured_on(&table, "(10, 10) 3 its", repeats, &[BackendKind::Riccati])?);
     let horizons = if no_horizons { Vec::new() } else { mpcc::bench::horizons(repeats)? };
     if json {
         let doc = serde_json::json!({ "build": build, "repeats": repeats.max(1), "rows": rows, "horizons": horizons });
@@ -238,7 +251,7 @@ pub(crate) fn bench(no_horizons: bool, repeats: usize, json: bool) -> Result<boo
         repeats.max(1),
     );
     outln!(
-        "{:>12} {:>9} {:>6} {:>9} {:>14} {:>8} {:>8} {:>7} {:>6} {:>9} {:>9} {:>8} {:>7}",
+        "{:>16} {:>9} {:>6} {:>9} {:>14} {:>8} {:>8} {:>7} {:>6} {:>9} {:>9} {:>8} {:>7}",
         "setting",
         "backend",
         "steps",
@@ -255,7 +268,7 @@ pub(crate) fn bench(no_horizons: bool, repeats: usize, json: bool) -> Result<boo
     );
     for r in &rows {
         outln!(
-            "{:>12} {:>9} {:>6} {:>9.3} {:>14} {:>8.3} {:>8.3} {:>7.2} {:>6.2} {:>9} {:>9.3} {:>7.1}x {:>7.2}",
+            "{:>16} {:>9} {:>6} {:>9.3} {:>14} {:>8.3} {:>8.3} {:>7.2} {:>6.2} {:>9} {:>9.3} {:>7.1}x {:>7.2}",
             r.setting,
             r.backend,
             r.steps,

@@ -27,8 +27,9 @@ impl RiccatiBackend {
     ) -> Ended {
         let settings = SolverSettings { max_iter, ..self.settings };
         let trial = &mut self.trial;
-        let run =
-            Run { bounds, trial, cone, start, cone_warm: self.chain.cone_warm, settings: &settings, theta_scale, hold };
+        let deadline = self.budget.and_then(|b| b.deadline);
+        let cone_warm = self.chain.cone_warm;
+        let run = Run { bounds, trial, cone, start, cone_warm, settings: &settings, deadline, theta_scale, hold };
         let ended = match structure {
             #[cfg(target_arch = "x86_64")]
             Structure::Xy if self.simd == Simd::Avx2 => {
@@ -60,6 +61,8 @@ struct Run<'a> {
     /// Whether the cone's multiplier is a previous QCQP's.
     cone_warm: bool,
     settings: &'a SolverSettings,
+    /// A step budget's deadline: no iteration starts after it.
+    deadline: Option<std::time::Instant>,
     theta_scale: f64,
     /// The polish of a QCQP (20) instead of the iterations ([`polish::hold`]), from the cone's
     /// multiplier given.
@@ -71,18 +74,18 @@ struct Run<'a> {
 /// same way (the builds are bit-identical; tested).
 #[inline(always)]
 fn run_on<S: Newton>(sys: &mut S, slacks: &mut [Slack], x0: &[f64], run: Run) -> Ended {
-    let Run { bounds, trial, mut cone, start, cone_warm, settings, theta_scale, hold } = run;
+    let Run { bounds, trial, mut cone, start, cone_warm, settings, deadline, theta_scale, hold } = run;
     sys.rollout(x0, start.warm, start.shift);
     let dual_scale = sys.dual_scale();
     if let (Some(nu), Some(c)) = (hold, cone.as_deref_mut()) {
         ipm::start(sys, bounds, slacks, start.warm, start.shift);
-        return polish::hold(sys, bounds, slacks, trial, c, nu, settings, theta_scale, dual_scale);
+        return polish::hold(sys, bounds, slacks, trial, c, nu, settings, deadline, theta_scale, dual_scale);
     }
     ipm::start(sys, bounds, slacks, start.warm, start.shift);
     if let Some(c) = cone.as_mut() {
         c.start(sys.x(c.stage), cone_warm);
     }
-    ipm::iterate(sys, bounds, slacks, trial, cone, settings, theta_scale, dual_scale)
+    ipm::iterate(sys, bounds, slacks, trial, cone, settings, deadline, theta_scale, dual_scale)
 }
 
 #[cfg(target_arch = "x86_64")]

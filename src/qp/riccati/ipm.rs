@@ -5,8 +5,9 @@
 
 use super::super::{QpStatus, SolverSettings};
 use super::cone::SocSlack;
-use super::newton::{Ended, Newton, Slack, StageBounds, CONE_GAP_FACTOR, MU_FACTOR, MU_FACTOR_CONE};
+use super::newton::{past, Ended, Newton, Slack, StageBounds, CONE_GAP_FACTOR, MU_FACTOR, MU_FACTOR_CONE};
 use super::polish;
+use std::time::Instant;
 
 /// The corrector's centring target σμ is at least this times μ's target in a QP, and
 /// `SIGMA_MU_FLOOR_CONE` times it in a QCQP: aimed below, z/s run away while the dual residual
@@ -71,6 +72,7 @@ pub(super) fn iterate<S: Newton>(
     trial: &mut [Slack],
     mut cone: Option<&mut SocSlack>,
     settings: &SolverSettings,
+    deadline: Option<Instant>,
     theta_scale: f64,
     dual_scale: f64,
 ) -> Ended {
@@ -82,6 +84,10 @@ pub(super) fn iterate<S: Newton>(
     let (mut tries, mut spent, mut polished, mut skipped) = (0, 0, None, 0);
     for it in 0..settings.max_iter {
         if it + spent >= settings.max_iter {
+            break;
+        }
+        if past(deadline) {
+            status = QpStatus::OverBudget;
             break;
         }
         iterations = it + spent + 1;
@@ -112,6 +118,7 @@ pub(super) fn iterate<S: Newton>(
         let at = |how: polish::PolishTry| if it == 0 && left > how.corrections + 1 { how.mu_start } else { how.mu };
         if cone.is_none() && tries < polish::TRIES.len() && mu <= at(polish::TRIES[tries]) {
             let mut how = polish::TRIES[tries];
+            how.deadline = deadline;
             how.corrections = how.corrections.min(left - 1);
             how.creeping = how.creeping.min(left - 1 - how.corrections);
             tries += 1;
@@ -123,8 +130,9 @@ pub(super) fn iterate<S: Newton>(
                 (status, iterations, polished) = (QpStatus::Solved, it + spent, Some(tries - 1));
                 break;
             }
-            if it + spent >= settings.max_iter {
+            if it + spent >= settings.max_iter || past(deadline) {
                 iterations = it + spent;
+                status = if past(deadline) { QpStatus::OverBudget } else { status };
                 break;
             }
         }

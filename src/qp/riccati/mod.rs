@@ -57,7 +57,7 @@ pub mod trace;
 mod xy;
 
 use super::clarabel_backend::ClarabelBackend;
-use super::{MpcProblem, QpBackend, QpSolution, SolverSettings, StageLayout};
+use super::{MpcProblem, QpBackend, QpSolution, SolveBudget, SolverSettings, StageLayout};
 use crate::model::Vector;
 use attempt::SavedIterate;
 use cone::SocSlack;
@@ -126,6 +126,8 @@ pub struct RiccatiBackend {
     qcqp_polish: bool,
     /// Whether every problem takes the general structure, the XY table's too.
     general_only: bool,
+    /// What the next solves may spend ([`QpBackend::set_budget`]).
+    budget: Option<SolveBudget>,
     /// What the backend counts since construction (`counters.rs`).
     counts: Counts,
 }
@@ -187,6 +189,7 @@ impl RiccatiBackend {
             step: 0,
             qcqp_polish: true,
             general_only: false,
+            budget: None,
             counts: Counts::default(),
             chain: QcqpChain::default(),
         }
@@ -257,6 +260,11 @@ impl QpBackend for RiccatiBackend {
         let mut out = QpSolution::empty();
         self.solve_into(problem, &mut out);
         out
+    }
+
+    fn set_budget(&mut self, budget: Option<SolveBudget>) -> bool {
+        self.budget = budget;
+        true
     }
 
     fn solve_into(&mut self, problem: &MpcProblem, out: &mut QpSolution) {

@@ -21,7 +21,8 @@
 
 use super::super::{QpStatus, SolverSettings};
 use super::cone::SocSlack;
-use super::newton::{Ended, Newton, Slack, StageBounds, CONE_GAP_FACTOR, MU_FACTOR_CONE};
+use super::newton::{past, Ended, Newton, Slack, StageBounds, CONE_GAP_FACTOR, MU_FACTOR_CONE};
+use std::time::Instant;
 
 /// The penalty on a held bound: at 1e8 the two solves left r at ~1e-11 (J 2e-7 below the
 /// optimum, the bounds violated on 49 stages); at 1e12 the rounding of the Riccati recursion put
@@ -46,6 +47,8 @@ pub(super) struct PolishTry {
     /// Further corrections, each allowed only while the last one changed at most
     /// [`CREEP_CHANGES`] bounds: the end of a block of active bounds moving a stage or two a round.
     pub creeping: u32,
+    /// A step budget's deadline: no round starts after it.
+    pub deadline: Option<Instant>,
 }
 
 /// The most bounds a correction may change for the next to be one of [`PolishTry::creeping`].
@@ -62,8 +65,8 @@ const CREEP_CHANGES: u32 = 2;
 /// 6-8 rounds, against 5 rounds, 2-11 iterations and a second try of 1-3 before. The second try
 /// is near the end of the iterations, where s z ≈ μ ≤ 1e-5 makes z > 100 s mean s < 3e-4.
 pub(super) const TRIES: [PolishTry; 2] = [
-    PolishTry { mu: 1e-3, mu_start: 0.1, ratio: 1e4, corrections: 4, creeping: 4 },
-    PolishTry { mu: 1e-5, mu_start: 1e-5, ratio: 1e2, corrections: 2, creeping: 0 },
+    PolishTry { mu: 1e-3, mu_start: 0.1, ratio: 1e4, corrections: 4, creeping: 4, deadline: None },
+    PolishTry { mu: 1e-5, mu_start: 1e-5, ratio: 1e2, corrections: 2, creeping: 0, deadline: None },
 ];
 
 /// One try from the current iterate; `trial` is scratch of the slacks' length. On success the
@@ -87,7 +90,7 @@ pub(super) fn polish<S: Newton>(
         // the corrections cycle (k = 701 of (10, 10): 98 changes, then 4-61 a round for 12 more
         // rounds); the iterations get there in 6
         let creeping = round > how.corrections;
-        if round > 0 && (changes > sys.stages() as u32 || creeping && changes > CREEP_CHANGES) {
+        if round > 0 && (changes > sys.stages() as u32 || creeping && changes > CREEP_CHANGES || past(how.deadline)) {
             return (false, round);
         }
         hold_guess(sys, bounds, trial);
@@ -342,6 +345,9 @@ pub(super) fn polish_qcqp<S: Newton>(
     let mut refactor = true;
     for round in 0..rounds {
         hold_guess(sys, bounds, trial);
+        if round > 0 && past(tol.deadline) {
+            return (false, round);
+        }
         let Some(c) = cone.hold(sys.x(stage), nu.max(0.0), RHO_CONE, refactor) else { return (false, round) };
         if refactor && !sys.factor(bounds, trial, Some(cone)) {
             return (false, round + 1);
@@ -417,6 +423,7 @@ pub(super) fn hold<S: Newton>(
     cone: &mut SocSlack,
     nu: f64,
     settings: &SolverSettings,
+    deadline: Option<Instant>,
     theta_scale: f64,
     dual_scale: f64,
 ) -> Ended {
@@ -426,12 +433,19 @@ pub(super) fn hold<S: Newton>(
         dual: tol * dual_scale,
         mu: tol * MU_FACTOR_CONE,
         cone_gap: CONE_GAP_FACTOR * tol,
+        deadline,
     };
     let rounds = QCQP_ROUNDS.min(settings.max_iter);
     let ratio = TRIES[0].ratio;
     let mut skipped = 0;
     let (done, iterations) = polish_qcqp(sys, bounds, slacks, trial, cone, nu, ratio, rounds, tols, &mut skipped);
-    let status = if done { QpStatus::Solved } else { QpStatus::MaxIterations };
+    let status = if done {
+        QpStatus::Solved
+    } else if past(deadline) {
+        QpStatus::OverBudget
+    } else {
+        QpStatus::MaxIterations
+    };
     Ended { status, iterations, polished: None, skipped }
 }
 
@@ -444,4 +458,6 @@ pub(super) struct QcqpTolerances {
     pub mu: f64,
     /// On the cone's gap νc.
     pub cone_gap: f64,
+    /// A step budget's deadline: no round starts after it.
+    pub deadline: Option<Instant>,
 }

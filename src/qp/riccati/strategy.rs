@@ -88,7 +88,7 @@ impl RiccatiBackend {
     /// The QP (14): one run of the iterations (which try the polish themselves) within `max_iter`.
     pub(super) fn solve_qp(&mut self, l: &mut Loaded) -> (QpStatus, u32) {
         let start = Start { warm: l.warm, shift: l.shift };
-        let cap = self.settings.max_iter;
+        let cap = self.cap();
         let ended = self.attempt(l.structure, &l.bounds, &l.x0, None, start, cap, l.theta_scale, None);
         if let Some(i) = ended.polished {
             self.counts.polished[i] += 1;
@@ -104,7 +104,7 @@ impl RiccatiBackend {
     /// Together they keep to `max_iter`.
     pub(super) fn solve_qcqp(&mut self, l: &mut Loaded) -> (QpStatus, u32) {
         let n = l.n;
-        let cap = self.settings.max_iter;
+        let cap = self.cap();
         let (structure, theta_scale) = (l.structure, l.theta_scale);
         let mut spent = 0;
         if self.qcqp_polish && (l.from_qcqp || l.warm) {
@@ -151,6 +151,11 @@ impl RiccatiBackend {
         (status, iterations)
     }
 
+    /// The iterations a solve may spend: `max_iter`, or less under a budget.
+    fn cap(&self) -> u32 {
+        self.budget.map_or(self.settings.max_iter, |b| b.iterations.min(self.settings.max_iter))
+    }
+
     /// Where a QCQP's polish and its first start begin: the previous step's QCQP, restored and
     /// shifted by one stage, where there is one; else the current (QP) iterate as loaded.
     fn qcqp_start(&mut self, l: &Loaded) -> Start {
@@ -176,7 +181,22 @@ impl RiccatiBackend {
         let Loaded { n, structure, bounds, x0, cone, with_cone, .. } = l;
         self.bounds_spare = std::mem::replace(&mut self.bounds, bounds);
         self.x0 = x0;
-        if with_cone && !status.is_usable() {
+        // Under a budget nothing goes to Clarabel (it would not keep the budget), and a cap that
+        // is the budget's is reported as such.
+        let budgeted = self.budget.is_some();
+        let status = match self.budget {
+            Some(b) if status == QpStatus::MaxIterations && iterations >= b.iterations => QpStatus::OverBudget,
+            _ => status,
+        };
+        if budgeted && !status.is_usable() {
+            if with_cone {
+                self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
+                self.chain.cone_warm = false;
+            } else if status == QpStatus::NumericalError {
+                self.warm = None;
+            }
+        }
+        if with_cone && !budgeted && !status.is_usable() {
             // The documented fallback: Clarabel, which also proves infeasibility. The QP's
             // iterate is restored for the next step's warm start.
             self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
@@ -186,7 +206,7 @@ impl RiccatiBackend {
             self.clarabel_into(problem, out, iterations);
             return;
         }
-        if !with_cone && status == QpStatus::NumericalError {
+        if !with_cone && !budgeted && status == QpStatus::NumericalError {
             // A QP the iterations lost their grip on (a failed pivot or a non-finite residual;
             // the half circle of tests/backend_corpus.rs at v_max = 1): Clarabel, the same
             // fallback. An iteration cap is not handed over: it is the caller's real-time bound.
@@ -199,7 +219,8 @@ impl RiccatiBackend {
         // An iterate stopped by the iteration cap is still interior and satisfies the dynamics:
         // the next problem starts from it (a cold start needs 10-17 iterations on average here,
         // so discarding it would make one capped step the first of a run of them).
-        self.warm = (status.is_usable() || status == QpStatus::MaxIterations).then_some(structure);
+        self.warm = (status.is_usable() || matches!(status, QpStatus::MaxIterations | QpStatus::OverBudget))
+            .then_some(structure);
         size_solution(problem, out);
         match structure {
             Structure::Xy => self.xy.write_solution(problem, out),

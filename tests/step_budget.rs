@@ -1,0 +1,123 @@
+//! A budget per step (`ControllerSettings::step_budget`): the Riccati backend keeps it, hands
+//! nothing to Clarabel under it, and a step that runs out reports it and applies the documented
+//! result (the shifted plan for the QP, the QP's solution for the QCQP).
+
+use mpcc::controller::{ContractionOutcome, StepBudget};
+use mpcc::qp::{BackendKind, QpBackend, QpStatus, RiccatiBackend, SolveBudget};
+use mpcc::reference::*;
+use mpcc::simulation::{closed_loop, rest_at_start, RunStatus, SimulationSettings};
+use mpcc::Discretisation;
+use std::time::{Duration, Instant};
+
+fn table_iii(budget: Option<StepBudget>) -> mpcc::simulation::RunResult {
+    let opts = ReproduceOptions { backend: BackendKind::Riccati, ..ReproduceOptions::default() };
+    let path = reference_path();
+    let sim = SimulationSettings::nominal(Discretisation::Zoh);
+    let mut s = settings_for(&TABLE_III[0], &opts);
+    s.step_budget = budget;
+    let (xi, th) = rest_at_start(&path, &sim.controller_model());
+    closed_loop(&path, &sim, &s, xi, th).unwrap().run()
+}
+
+#[test]
+fn table_iii_completes_within_a_budget_of_three_factorisations_a_step() {
+    let free = table_iii(None);
+    let budget = 3;
+    let run = table_iii(Some(StepBudget::iterations(budget)));
+    assert_eq!(run.status, RunStatus::Completed);
+    let log = &run.log[..run.summary.steps];
+    // the cap is the budget's: no step spends more
+    assert!(log.iter().all(|r| r.iterations <= budget), "{:?}", log.iter().map(|r| r.iterations).max());
+    let over = log.iter().filter(|r| r.status == QpStatus::OverBudget).count();
+    assert!(over > 0, "a budget of {budget} never ran out: the test does not exercise it");
+    // its last iterate applied, not the fallback plan
+    assert!(log.iter().filter(|r| r.status == QpStatus::OverBudget).all(|r| !r.fallback));
+    assert!(log.iter().all(|r| r.qp_solver == Some(RiccatiBackend::NAME) || r.k == 0 && r.qp_solver.is_none()));
+    let (e_free, e) = (free.summary.max_contour_error, run.summary.max_contour_error);
+    let (t_free, t) = (free.summary.traversal_time.unwrap(), run.summary.traversal_time.unwrap());
+    eprintln!(
+        "budget {budget}: {over} of {} steps over it; max ε^c {e:.4} mm (unbudgeted {e_free:.4}), T {t:.3} s ({t_free:.3})",
+        log.len()
+    );
+    // an over-budget step applies the previous plan shifted, itself optimal a step earlier: the
+    // run stays within a few per cent of the unbudgeted one (measured in spec/performance.md)
+    assert!(e <= 1.1 * e_free && (t - t_free).abs() <= 0.02 * t_free, "{e} vs {e_free}, {t} vs {t_free}");
+}
+
+#[test]
+fn a_passed_deadline_stops_the_backend_before_its_first_factorisation_and_a_far_one_changes_nothing() {
+    let opts = ReproduceOptions { backend: BackendKind::Riccati, contraction: false, ..ReproduceOptions::default() };
+    let path = reference_path();
+    let sim = SimulationSettings::nominal(Discretisation::Zoh);
+    let s = settings_for(&TABLE_III[0], &opts);
+    let c = mpcc::Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
+    let (xi, th) = rest_at_start(&path, &sim.controller_model());
+    let prob = c.problem(&xi, th, c.warm_start()).unwrap();
+    let free = RiccatiBackend::new(s.solver).solve(&prob);
+    assert_eq!(free.status, QpStatus::Solved);
+    let mut late = RiccatiBackend::new(s.solver);
+    assert!(late.set_budget(Some(SolveBudget { iterations: 100, deadline: Some(Instant::now()) })));
+    let r = late.solve(&prob);
+    assert_eq!((r.status, r.iterations, r.solver), (QpStatus::OverBudget, 0, RiccatiBackend::NAME));
+    let mut early = RiccatiBackend::new(s.solver);
+    early.set_budget(Some(SolveBudget { iterations: 100, deadline: Some(Instant::now() + Duration::from_secs(3600)) }));
+    let r = early.solve(&prob);
+    assert_eq!((r.status, r.iterations, &r.plan), (free.status, free.iterations, &free.plan));
+    // an iteration budget below what the cold start needs: stopped at it, reported as over budget
+    let mut short = RiccatiBackend::new(s.solver);
+    short.set_budget(Some(SolveBudget { iterations: 2, deadline: None }));
+    let r = short.solve(&prob);
+    assert!(free.iterations > 2, "{}", free.iterations);
+    assert_eq!((r.status, r.iterations), (QpStatus::OverBudget, 2));
+}
+
+#[test]
+fn a_qcqp_that_the_budget_leaves_no_room_for_applies_the_qps_solution_and_says_so() {
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/contraction_binding.toml");
+    let text = std::fs::read_to_string(file).unwrap();
+    // the binding run's QCQPs take 1-9 polish rounds after their QP: with 4 a step, some run out
+    let mut value: toml::Value = toml::from_str(&text).unwrap();
+    let controller = value["controller"].as_table_mut().unwrap();
+    controller.insert("backend".into(), toml::Value::String("riccati".into()));
+    let mut budget = toml::Table::new();
+    budget.insert("iterations".into(), toml::Value::Integer(4));
+    controller.insert("step_budget".into(), toml::Value::Table(budget));
+    let cfg = mpcc::config::RunConfig::from_toml(&toml::to_string(&value).unwrap(), "binding.toml").unwrap();
+    assert_eq!(cfg.controller.step_budget, Some(StepBudget::iterations(4)));
+    let path = cfg.path.build().unwrap();
+    let run = cfg.closed_loop(path.as_ref()).unwrap().run();
+    let log = &run.log[..run.summary.steps];
+    assert!(log.iter().all(|r| r.iterations <= 4));
+    let over: Vec<_> = log.iter().filter(|r| r.contraction == ContractionOutcome::OverBudget).collect();
+    assert!(!over.is_empty(), "no QCQP ran out of a budget of 4");
+    // the QP's solution (or, where the QP itself ran out, its last iterate) applied, not the
+    // fallback plan; nothing went to Clarabel
+    assert!(over.iter().all(|r| !r.fallback && (r.status.is_usable() || r.status == QpStatus::OverBudget)));
+    assert!(over.iter().any(|r| r.status.is_usable()), "no QCQP left without room by a solved QP");
+    assert!(log.iter().all(|r| r.qcqp_solver.map_or(true, |s| s == RiccatiBackend::NAME)));
+    eprintln!(
+        "{} QCQP steps over budget ({} after a solved QP), {} solved; run {:?}",
+        over.len(),
+        over.iter().filter(|r| r.status.is_usable()).count(),
+        log.iter().filter(|r| r.contraction == ContractionOutcome::QcqpSolved).count(),
+        run.status
+    );
+}
+
+#[test]
+fn a_step_budget_is_checked_naming_its_field() {
+    let mut s = mpcc::ControllerSettings::paper(10.0, 10.0, 0.2);
+    for (budget, field) in [
+        (StepBudget { iterations: None, time_ms: None }, "controller.step_budget"),
+        (StepBudget::iterations(0), "controller.step_budget.iterations"),
+        (StepBudget::time_ms(-1.0), "controller.step_budget.time_ms"),
+        (StepBudget::time_ms(f64::NAN), "controller.step_budget.time_ms"),
+        (StepBudget::time_ms(1e6), "controller.step_budget.time_ms"),
+    ] {
+        s.step_budget = Some(budget);
+        let e = s.validate(8, 2).unwrap_err().to_string();
+        assert!(e.contains(field), "{budget:?}: {e}");
+    }
+    s.step_budget = Some(StepBudget { iterations: Some(5), time_ms: Some(0.5) });
+    assert!(s.validate(8, 2).is_ok());
+}
