@@ -4,7 +4,9 @@
 //! the steps (spec/performance.md, "How the figures are measured"); `timing 1 binding` the same for
 //! the binding reference run (configs/contraction_binding.toml), `k iterations qcqp`, with
 //! qcqp 1 on the steps that solved (20); `timing 1 general` runs both Table III runs on the
-//! Riccati backend's general (dense) structure, to compare the two structures' cost.
+//! Riccati backend's general (dense) structure, to compare the two structures' cost; `timing 1
+//! slot` the 6-state slot (configs/slot_three_state_axes.toml) without (20), a plant that is not
+//! (33).
 use mpcc::config::RunConfig;
 use mpcc::controller::ContractionOutcome;
 use mpcc::qp::BackendKind;
@@ -27,6 +29,19 @@ fn main() {
                 let qcqp = matches!(r.contraction, ContractionOutcome::QcqpSolved);
                 println!("{} {} {}", r.k, r.iterations, u8::from(qcqp));
             }
+        }
+        return;
+    }
+    if mode.as_deref() == Some("slot") {
+        let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/slot_three_state_axes.toml");
+        let mut cfg = RunConfig::read(&file).expect("the slot configuration");
+        cfg.controller.contraction = None;
+        cfg.controller.backend = BackendKind::Riccati;
+        let path = cfg.path.build().expect("its path");
+        for _ in 0..passes {
+            let run = cfg.closed_loop(path.as_ref()).expect("valid settings").run();
+            let its: u32 = run.log[..run.summary.steps].iter().map(|r| r.iterations).sum();
+            println!("slot: {} steps, {its} iterations", run.summary.steps);
         }
         return;
     }

@@ -378,3 +378,81 @@ fn the_dense_structure_re_bases_the_shifted_plan_as_the_xy_structure_does() {
     );
     assert!(mean <= 2.0, "the QPs before the QCQPs: mean {mean:.2} iterations");
 }
+
+/// The Riccati backend, keeping every QCQP (20) it proved infeasible from its data.
+struct Prover {
+    riccati: RiccatiBackend,
+    proven: Arc<Mutex<Vec<MpcProblem>>>,
+}
+
+impl QpBackend for Prover {
+    fn name(&self) -> &'static str {
+        "prover"
+    }
+    fn solve(&mut self, p: &MpcProblem) -> QpSolution {
+        let before = self.riccati.qcqp_unreachable();
+        let a = self.riccati.solve(p);
+        if self.riccati.qcqp_unreachable() > before {
+            assert_eq!((a.status, a.iterations, a.solver), (QpStatus::Infeasible, 0, RiccatiBackend::NAME));
+            self.proven.lock().unwrap().push(p.clone());
+        }
+        a
+    }
+}
+
+#[test]
+fn the_slots_infeasible_qcqps_are_proven_in_the_backend_and_clarabel_agrees_with_each_proof() {
+    // configs/slot_three_state_axes.toml: Assumption 3 fails on some blocks, where (20) demands a
+    // drop of V that θ's advance cannot give (spec/s3b-stability.md). Clarabel proved 240 of its
+    // QCQPs infeasible with checked Farkas certificates; the backend now proves them from the data
+    // ([`mpcc::qp::SocConstraint::unreachable_margin`]) without an iteration.
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/slot_three_state_axes.toml");
+    let cfg = RunConfig::read(&file).unwrap();
+    let path = cfg.path.build().unwrap();
+    let model = cfg.controller_model().unwrap();
+    let (xi0, theta0) = rest_at_start(path.as_ref(), &model);
+    let plant = Plant::nominal(&model);
+    let options = RunOptions { max_steps: cfg.simulation.max_steps, ..RunOptions::default() };
+    let proven = Arc::new(Mutex::new(Vec::new()));
+    let prover = Prover { riccati: RiccatiBackend::new(cfg.controller.solver), proven: proven.clone() };
+    let c = Controller::new(path.as_ref(), model, cfg.controller.clone()).unwrap().with_backend(Box::new(prover));
+    let run = ClosedLoop::new(c, plant, options, xi0, theta0).unwrap().run();
+    let log = &run.log[..run.summary.steps];
+    let infeasible = log.iter().filter(|r| r.contraction == ContractionOutcome::Infeasible).count();
+    let proven = proven.lock().unwrap();
+    // the run of spec/s3b-stability.md's table: 240 steps infeasible, every one proven here; of
+    // its 915 feasible QCQPs the iterations leave one to Clarabel
+    assert_eq!((infeasible, proven.len()), (240, 240));
+    let by_riccati = |r: &&mpcc::simulation::StepRecord| r.qcqp_solver == Some(RiccatiBackend::NAME);
+    assert!(log.iter().filter(|r| r.contraction == ContractionOutcome::Infeasible).all(|r| by_riccati(&r)));
+    assert_eq!(run.summary.qcqp_by_clarabel, 1);
+    // each proof is Clarabel's verdict too (its Infeasible is a checked Farkas certificate); one
+    // in eight, to keep the test short (Clarabel takes ~10 ms a QCQP here)
+    let mut clarabel = ClarabelBackend::new(cfg.controller.solver);
+    for p in proven.iter().step_by(8) {
+        let margin = p.contraction.as_ref().unwrap().unreachable_margin(p.theta0, p.limits.v_max).unwrap();
+        assert_eq!(clarabel.solve(p).status, QpStatus::Infeasible, "proven by {margin:.3e}, but Clarabel disagrees");
+    }
+}
+
+#[test]
+fn the_reach_bound_proves_infeasibility_exactly_when_theta_cannot_advance_far_enough() {
+    // p = 100, stage j = 40, v_max = 0.1 mm: from θ_k = −100 mm, V_j ≥ p(100 − 4) = 9600
+    let soc = |rhs: f64| mpcc::qp::SocConstraint {
+        stage: 40,
+        chol_upper: mpcc::model::Matrix::identity(2, 2),
+        xi_d: Vector::zeros(2),
+        grad_xi_d: Vector::zeros(2),
+        theta_hat: -96.0,
+        p: 100.0,
+        rhs,
+    };
+    let margin = soc(9500.0).unreachable_margin(-100.0, 0.1).unwrap();
+    // 9600 − 9500, up to the rounding of 100 · 96 (exact) and 0.1 · 40 (4.000000000000001)
+    assert!((margin - 100.0).abs() < 1e-9, "{margin}");
+    assert_eq!(soc(9600.0).unreachable_margin(-100.0, 0.1), None, "on the bound: reachable (θ_j = −96)");
+    assert_eq!(soc(9700.0).unreachable_margin(-100.0, 0.1), None);
+    // the bound is met: ξ on ξ_d and θ_j = θ_k + j v_max gives V = 9600 exactly
+    let at = soc(9600.0);
+    assert!((at.lhs(&Vector::zeros(2), -96.0) - 9600.0).abs() < 1e-9);
+}

@@ -88,6 +88,16 @@ impl SocConstraint {
         }
         sum.sqrt() + self.p * theta.abs()
     }
+
+    /// A proof from the data alone that (20) is infeasible, as its margin (None when it does not
+    /// prove it): θ advances by at most v_max a stage (4), so at this stage, from θ_k,
+    /// `lhs ≥ p|θ_j| ≥ −p θ_j ≥ p (−θ_k − j v_max)`; when that exceeds rhs by more than the
+    /// rounding of these sums (1e-9 relative), no plan meets (20).
+    pub fn unreachable_margin(&self, theta0: f64, v_max: f64) -> Option<f64> {
+        let least = self.p * (-theta0 - self.stage as f64 * v_max);
+        let margin = least - self.rhs;
+        (margin > 1e-9 * (1.0 + self.rhs.abs() + least.abs())).then_some(margin)
+    }
 }
 
 /// One instance of problem (14)/(20) at time k.

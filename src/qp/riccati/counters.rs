@@ -17,6 +17,12 @@ impl RiccatiBackend {
         self.counts.qcqp_retries
     }
 
+    /// QCQPs (20) proven infeasible from their data before any iteration
+    /// ([`crate::qp::SocConstraint::unreachable_margin`]), since construction.
+    pub fn qcqp_unreachable(&self) -> u64 {
+        self.counts.qcqp_unreachable
+    }
+
     /// QCQPs (20) the polish solved, without interior-point iterations.
     pub fn qcqp_polished(&self) -> u64 {
         self.counts.qcqp_polished

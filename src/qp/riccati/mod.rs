@@ -57,7 +57,7 @@ pub mod trace;
 mod xy;
 
 use super::clarabel_backend::ClarabelBackend;
-use super::{MpcProblem, QpBackend, QpSolution, SolveBudget, SolverSettings, StageLayout};
+use super::{MpcProblem, QpBackend, QpSolution, QpStatus, SolveBudget, SolverSettings, StageLayout};
 use crate::model::Vector;
 use attempt::SavedIterate;
 use cone::SocSlack;
@@ -162,6 +162,8 @@ struct Counts {
     qcqp_retries: u64,
     /// QCQPs (20) the polish solved.
     qcqp_polished: u64,
+    /// QCQPs (20) proven infeasible from their data (`SocConstraint::unreachable_margin`).
+    qcqp_unreachable: u64,
 }
 
 impl RiccatiBackend {
@@ -268,6 +270,18 @@ impl QpBackend for RiccatiBackend {
     }
 
     fn solve_into(&mut self, problem: &MpcProblem, out: &mut QpSolution) {
+        if let Some(soc) = &problem.contraction {
+            if soc.unreachable_margin(problem.theta0, problem.limits.v_max).is_some() {
+                // proven from the data (`SocConstraint::unreachable_margin`): no iteration, no
+                // Clarabel; the current iterate stays the QP's, the next step's warm start
+                self.chain.cone_warm = false;
+                self.counts.qcqp_unreachable += 1;
+                out.status = QpStatus::Infeasible;
+                out.iterations = 0;
+                out.solver = Self::NAME;
+                return;
+            }
+        }
         let mut loaded = self.load(problem);
         let (status, iterations) =
             if loaded.with_cone { self.solve_qcqp(&mut loaded) } else { self.solve_qp(&mut loaded) };
