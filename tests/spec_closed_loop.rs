@@ -343,3 +343,123 @@ fn the_ltv_approximation_reports_losing_the_path() {
     assert!(r.summary.max_theta_mismatch > 1.0);
     assert!((r.summary.max_contour_error_hat - r.summary.max_contour_error).abs() > 1.0);
 }
+
+/// The Riccati backend, with the QP's predicted state at the constraint's stage moved to make
+/// (20)'s lhs a chosen value, and the iterations of the last QP and QCQP recorded.
+struct Nudge {
+    inner: mpcc::qp::RiccatiBackend,
+    target: std::sync::Arc<std::sync::Mutex<Option<(mpcc::qp::SocConstraint, f64)>>>,
+    iterations: std::sync::Arc<std::sync::Mutex<(u32, u32)>>,
+}
+
+impl mpcc::qp::QpBackend for Nudge {
+    fn name(&self) -> &'static str {
+        "nudge"
+    }
+    fn solve(&mut self, p: &mpcc::qp::MpcProblem) -> mpcc::qp::QpSolution {
+        let mut r = self.inner.solve(p);
+        let mut its = self.iterations.lock().unwrap();
+        if p.contraction.is_some() {
+            its.1 = r.iterations;
+            return r;
+        }
+        its.0 = r.iterations;
+        if let Some((soc, target)) = self.target.lock().unwrap().take() {
+            // lhs(ξ, θ) = ‖L(ξ − ξ_d − ∇ξ_d (θ − θ̂))‖ + p|θ|: θ = θ̂ and ξ off the line along e_0
+            let i = soc.stage - 1;
+            let theta = soc.theta_hat;
+            let e0 = soc.chol_upper.column(0).norm();
+            let t = target - soc.p * theta.abs();
+            assert!(t >= 0.0);
+            let mut xi = soc.xi_d.clone();
+            xi[0] += t / e0;
+            r.xi[i] = xi;
+            r.theta[i] = theta;
+            let got = soc.lhs(&r.xi[i], r.theta[i]);
+            // rounding of a 1e4-sized sum: far below the 1e-9 · rhs that the test resolves
+            assert!((got - target).abs() <= 1e-12 * target, "{got} vs {target}");
+        }
+        r
+    }
+}
+
+#[test]
+fn the_qps_prediction_is_held_to_20_within_cone_tol_and_a_qcqp_steps_iterations_add_up() {
+    // Step 4: the QP's solution stands when its prediction meets the linearised (20) to within
+    // CONE_TOL relative; beyond, the QCQP is solved and the step reports both solves' iterations.
+    let (cfg, _) = binding_run();
+    let path = cfg.path.build().unwrap();
+    let model = cfg.controller_model().unwrap();
+    let target = std::sync::Arc::new(std::sync::Mutex::new(None));
+    let iterations = std::sync::Arc::new(std::sync::Mutex::new((0, 0)));
+    let nudge = Nudge {
+        inner: mpcc::qp::RiccatiBackend::new(cfg.controller.solver),
+        target: target.clone(),
+        iterations: iterations.clone(),
+    };
+    let (xi, th) = rest_at_start(path.as_ref(), &model);
+    let mut c = Controller::new(path.as_ref(), model, cfg.controller.clone()).unwrap().with_backend(Box::new(nudge));
+    c.initialise(&xi, th).unwrap();
+    for (f, satisfied) in [(0.5, true), (2.0, false), (-0.5, true), (3.0, false)] {
+        let soc = c.contraction_constraint(&xi, th).unwrap();
+        let rhs = soc.rhs;
+        *target.lock().unwrap() = Some((soc, rhs * (1.0 + f * CONE_TOL)));
+        let out = c.step(&xi, th).unwrap().clone();
+        let (qp, qcqp) = *iterations.lock().unwrap();
+        if satisfied {
+            assert_eq!(
+                (out.contraction, out.iterations),
+                (ContractionOutcome::SatisfiedByQp, qp),
+                "lhs = rhs (1 + {f} tol)"
+            );
+        } else {
+            assert_eq!(out.contraction, ContractionOutcome::QcqpSolved, "lhs = rhs (1 + {f} tol)");
+            assert!(qp > 0 && qcqp > 0);
+            assert_eq!(out.iterations, qp + qcqp);
+        }
+    }
+}
+
+/// The Riccati backend with one entry of its plan made NaN: u_0[0] or v_0.
+struct Poison {
+    inner: mpcc::qp::RiccatiBackend,
+    in_v: bool,
+}
+
+impl mpcc::qp::QpBackend for Poison {
+    fn name(&self) -> &'static str {
+        "poison"
+    }
+    fn solve(&mut self, p: &mpcc::qp::MpcProblem) -> mpcc::qp::QpSolution {
+        let mut r = self.inner.solve(p);
+        if self.in_v {
+            r.plan.v[0] = f64::NAN;
+        } else {
+            r.plan.u[0][0] = f64::NAN;
+        }
+        r
+    }
+}
+
+#[test]
+fn a_solution_with_a_non_finite_input_or_speed_alone_is_not_applied() {
+    let path = reference_path();
+    let sim = SimulationSettings::nominal(Discretisation::Zoh);
+    let s = settings_for(
+        &TABLE_III[0],
+        &ReproduceOptions {
+            backend: mpcc::qp::BackendKind::Riccati,
+            contraction: false,
+            ..ReproduceOptions::default()
+        },
+    );
+    let (xi, th) = rest_at_start(&path, &sim.controller_model());
+    for in_v in [false, true] {
+        let poison = Poison { inner: mpcc::qp::RiccatiBackend::new(s.solver), in_v };
+        let mut c = Controller::new(&path, sim.controller_model(), s.clone()).unwrap().with_backend(Box::new(poison));
+        let out = c.step(&xi, th).unwrap();
+        assert_eq!(out.non_finite, Some(NonFinite::QpSolution), "NaN in {}", if in_v { "v" } else { "u" });
+        assert!(out.fallback && out.status == mpcc::qp::QpStatus::NumericalError);
+        assert!(out.u.iter().all(|u| u.is_finite()) && out.v.is_finite());
+    }
+}
