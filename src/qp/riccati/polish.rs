@@ -74,6 +74,8 @@ pub(super) const TRIES: [PolishTry; 2] = [
 /// true; otherwise the iterate is as it was (up to the rounding of moving back). Returns it with
 /// the number of factorisations spent; `tols` are the primal, dual and μ tolerances, `skipped`
 /// counts the rounds that skip their second solve ([`WRONG_BY`]).
+// inlined into each structure's run, so that the AVX2 build's polish is built for AVX2 too
+#[inline(always)]
 pub(super) fn polish<S: Newton>(
     sys: &mut S,
     bounds: &StageBounds,
