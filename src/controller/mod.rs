@@ -328,16 +328,18 @@ impl<'a> Controller<'a> {
         if let (Some(soc), Some(_)) = (&self.soc, self.block) {
             let i = soc.stage - 1;
             let s = &self.sol;
+            // what the QP left of the step's budget, for the QCQP
+            let left = budget.map(|b| b.after(s.iterations));
             contraction = if s.status == QpStatus::OverBudget {
                 ContractionOutcome::OverBudget
             } else if !s.status.is_usable() {
                 ContractionOutcome::QpFailed
             } else if soc.lhs(&s.xi[i], s.theta[i]) <= soc.rhs * (1.0 + CONE_TOL) {
                 ContractionOutcome::SatisfiedByQp
-            } else if budget.is_some_and(|b| b.after(s.iterations).spent()) {
+            } else if left.is_some_and(|b| b.spent()) {
                 ContractionOutcome::OverBudget
             } else {
-                self.backend.set_budget(budget.map(|b| b.after(s.iterations)));
+                self.backend.set_budget(left);
                 // the constraint is moved into the problem and back (a clone would allocate)
                 p.contraction = self.soc.take();
                 self.backend.solve_into(&p, &mut self.qcqp);

@@ -283,13 +283,19 @@ pub struct SolveBudget {
 impl SolveBudget {
     /// True when nothing is left: no iteration, or the deadline has passed.
     pub fn spent(&self) -> bool {
-        self.iterations == 0 || self.deadline.is_some_and(|d| std::time::Instant::now() >= d)
+        self.iterations == 0 || past(self.deadline)
     }
 
     /// What is left after `iterations` of it were used.
     pub fn after(self, iterations: u32) -> SolveBudget {
         SolveBudget { iterations: self.iterations.saturating_sub(iterations), ..self }
     }
+}
+
+/// Whether a budget's deadline has passed (no deadline: never).
+#[inline(always)]
+pub(crate) fn past(deadline: Option<std::time::Instant>) -> bool {
+    deadline.is_some_and(|d| std::time::Instant::now() >= d)
 }
 
 impl QpSolution {

@@ -5,6 +5,7 @@ use crate::output::{output_dir, write, CliError, Progress};
 use mpcc::config::RunConfig;
 use mpcc::error::{ConfigError, OutOfRange};
 use mpcc::golden::{StateColumns, Trajectory};
+use mpcc::qp::BackendKind;
 use mpcc::reference::{golden_header, ReproduceOptions, PAPER_STEP_TIME, TABLE_III};
 use mpcc::simulation::RunStatus;
 use std::path::PathBuf;
@@ -203,8 +204,6 @@ pub(crate) fn refuse_overwriting_inputs(
     }
     Ok(())
 }
-
-use mpcc::qp::BackendKind;
 
 /// The binding reference run, built into the binary so that `mpcc bench` runs from any directory.
 const BINDING_CONFIG: &str = include_str!("../../../configs/contraction_binding.toml");

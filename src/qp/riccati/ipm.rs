@@ -3,9 +3,9 @@
 //! half (the stage states, the Riccati factorisation and solve, the dual residual) is the
 //! [`Newton`] trait.
 
-use super::super::{QpStatus, SolverSettings};
+use super::super::{past, QpStatus, SolverSettings};
 use super::cone::SocSlack;
-use super::newton::{past, Ended, Newton, Slack, StageBounds, CONE_GAP_FACTOR, MU_FACTOR, MU_FACTOR_CONE};
+use super::newton::{Ended, Newton, Slack, StageBounds, CONE_GAP_FACTOR, MU_FACTOR, MU_FACTOR_CONE};
 use super::polish;
 use std::time::Instant;
 
@@ -130,9 +130,12 @@ pub(super) fn iterate<S: Newton>(
                 (status, iterations, polished) = (QpStatus::Solved, it + spent, Some(tries - 1));
                 break;
             }
-            if it + spent >= settings.max_iter || past(deadline) {
+            let late = past(deadline);
+            if it + spent >= settings.max_iter || late {
                 iterations = it + spent;
-                status = if past(deadline) { QpStatus::OverBudget } else { status };
+                if late {
+                    status = QpStatus::OverBudget;
+                }
                 break;
             }
         }

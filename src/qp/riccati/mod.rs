@@ -276,9 +276,7 @@ impl QpBackend for RiccatiBackend {
                 // Clarabel; the current iterate stays the QP's, the next step's warm start
                 self.chain.cone_warm = false;
                 self.counts.qcqp_unreachable += 1;
-                out.status = QpStatus::Infeasible;
-                out.iterations = 0;
-                out.solver = Self::NAME;
+                unsolved_into(out, QpStatus::Infeasible, 0);
                 return;
             }
         }
@@ -296,6 +294,14 @@ impl RiccatiBackend {
         out.iterations += iterations;
         out.solver = ClarabelBackend::NAME;
     }
+}
+
+/// A QCQP (20) that ends here without a solution: its status and the iterations spent; the
+/// controller applies the QP's solution instead, so nothing else of `out` is written.
+fn unsolved_into(out: &mut QpSolution, status: QpStatus, iterations: u32) {
+    out.status = status;
+    out.iterations = iterations;
+    out.solver = RiccatiBackend::NAME;
 }
 
 /// Sizes the plan, trajectories and staged vector of `out` for `problem` (no allocation when they

@@ -192,9 +192,3 @@ pub(super) struct Ended {
     /// The polish's rounds that skipped their second solve on a clearly wrong guess.
     pub skipped: u32,
 }
-
-/// Whether a step budget's deadline has passed (no deadline: never).
-#[inline(always)]
-pub(super) fn past(deadline: Option<std::time::Instant>) -> bool {
-    deadline.is_some_and(|d| std::time::Instant::now() >= d)
-}

@@ -19,9 +19,9 @@
 //! multiplier, the subproblem solved as above, the point moved to its solution; three rounds on
 //! most QCQPs, against eight interior-point iterations (spec/performance.md, "The QCQP (20)").
 
-use super::super::{QpStatus, SolverSettings};
+use super::super::{past, QpStatus, SolverSettings};
 use super::cone::SocSlack;
-use super::newton::{past, Ended, Newton, Slack, StageBounds, CONE_GAP_FACTOR, MU_FACTOR_CONE};
+use super::newton::{Ended, Newton, Slack, StageBounds, CONE_GAP_FACTOR, MU_FACTOR_CONE};
 use std::time::Instant;
 
 /// The penalty on a held bound: at 1e8 the two solves left r at ~1e-11 (J 2e-7 below the

@@ -5,7 +5,9 @@
 use super::attempt::Start;
 use super::cone::SocSlack;
 use super::newton::{Slack, StageBounds};
-use super::{complete_duals, dense, layout, size_solution, xy, DenseStages, RiccatiBackend, Structure, XyStages};
+use super::{
+    complete_duals, dense, layout, size_solution, unsolved_into, xy, DenseStages, RiccatiBackend, Structure, XyStages,
+};
 use crate::qp::{MpcProblem, QpSolution, QpStatus};
 
 /// A problem loaded into a structure: what the starts share. The bounds, x_0 and the cone are
@@ -181,29 +183,25 @@ impl RiccatiBackend {
         let Loaded { n, structure, bounds, x0, cone, with_cone, .. } = l;
         self.bounds_spare = std::mem::replace(&mut self.bounds, bounds);
         self.x0 = x0;
-        // Under a budget nothing goes to Clarabel (it would not keep the budget), and a cap that
-        // is the budget's is reported as such.
+        // A cap that is the budget's is reported as such.
         let budgeted = self.budget.is_some();
         let status = match self.budget {
             Some(b) if status == QpStatus::MaxIterations && iterations >= b.iterations => QpStatus::OverBudget,
             _ => status,
         };
-        if budgeted && !status.is_usable() {
-            if with_cone {
-                self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
-                self.chain.cone_warm = false;
-            } else if status == QpStatus::NumericalError {
-                self.warm = None;
-            }
-        }
-        if with_cone && !budgeted && !status.is_usable() {
-            // The documented fallback: Clarabel, which also proves infeasibility. The QP's
-            // iterate is restored for the next step's warm start.
+        if with_cone && !status.is_usable() {
+            // The QP's iterate is restored for the next step's warm start. The documented
+            // fallback is Clarabel, which also proves infeasibility; under a budget (which
+            // Clarabel would not keep) the QCQP is reported as it ended.
             self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
             self.cone = cone;
             self.chain.cone_warm = false;
-            self.counts.qcqp_fallbacks += 1;
-            self.clarabel_into(problem, out, iterations);
+            if budgeted {
+                unsolved_into(out, status, iterations);
+            } else {
+                self.counts.qcqp_fallbacks += 1;
+                self.clarabel_into(problem, out, iterations);
+            }
             return;
         }
         if !with_cone && !budgeted && status == QpStatus::NumericalError {
