@@ -201,6 +201,11 @@ fn waypoint_csv_errors_point_at_the_file_line_and_column() {
     // an error found after parsing names the CSV's line, not path.waypoints[1]
     let e = error_of(&["audit", "--config", &cfg("x,y\n# start\n0,0\n0,0.0000001\n")]);
     assert!(e.contains("w.csv") && e.contains("line 4 (waypoint 1)"), "{e}");
+    // the library's reader: the points as written, past the mark, the header and the comments
+    let pts = mpcc::config::read_waypoints("\u{feff}x, y\n# start\n0,0\n\n10.5, -2\n 20 ,5e-1\n", "w.csv").unwrap();
+    assert_eq!(pts, vec![[0.0, 0.0], [10.5, -2.0], [20.0, 0.5]]);
+    let e = mpcc::config::read_waypoints("x,y\n1,2,3\n", "w.csv").unwrap_err().to_string();
+    assert!(e.contains("w.csv") && e.contains("line 2, column 1: expected `x,y`, found 3 fields"), "{e}");
 }
 
 #[test]

@@ -106,6 +106,20 @@ fn binding_run() -> &'static (RunConfig, RunResult) {
 
 const BINDING_CONFIG: &str = "configs/contraction_binding.toml";
 
+/// The run where Assumption 3 fails on some blocks (configs/slot_three_state_axes.toml: a plant
+/// that is not (33), on a closed slot, on the Riccati backend), computed once.
+fn slot_run() -> &'static (RunConfig, RunResult) {
+    static RUN: OnceLock<(RunConfig, RunResult)> = OnceLock::new();
+    RUN.get_or_init(|| {
+        let cfg = RunConfig::read(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(SLOT_CONFIG)).unwrap();
+        let path = cfg.path.build().unwrap();
+        let run = cfg.closed_loop(path.as_ref()).unwrap().run();
+        (cfg, run)
+    })
+}
+
+const SLOT_CONFIG: &str = "configs/slot_three_state_axes.toml";
+
 /// max over the block ends of `V_{(l+1)N} − (bound of (19) + the linearisation error of (21))`,
 /// relative to the bound: (26) with the constraint enforced at m = N − 1 says it is ≤ 0 up to the
 /// QCQP's tolerance on a nominal loop (the prediction of ξ_{(l+1)N} one step ahead is exact).
@@ -204,15 +218,18 @@ fn contraction_19_holds_at_every_block_end_of_the_table_iii_runs() {
     }
 }
 
-/// The three golden runs: (file stem, trajectory as written, run).
-fn golden_runs() -> Vec<(String, Trajectory, &'static RunResult)> {
-    let mut out: Vec<_> = TABLE_III
+/// A golden run: its file stem, its trajectory as written, the run, and its regression tolerance.
+type GoldenRun = (String, Trajectory, &'static RunResult, fn(&str) -> f64);
+
+/// The four golden runs: both Table III runs, the binding run and the slot.
+fn golden_runs() -> Vec<GoldenRun> {
+    let mut out: Vec<GoldenRun> = TABLE_III
         .iter()
         .zip(runs())
         .map(|(row, run)| {
             let t =
                 Trajectory::from_log(&run.log, golden_header(row, &ReproduceOptions::default()), StateColumns::XyTable);
-            (format!("table3_qc{}_qt{}", row.q_c, row.q_theta), t, run)
+            (format!("table3_qc{}_qt{}", row.q_c, row.q_theta), t, run, regression_tolerance as fn(&str) -> f64)
         })
         .collect();
     let (cfg, run) = binding_run();
@@ -220,6 +237,14 @@ fn golden_runs() -> Vec<(String, Trajectory, &'static RunResult)> {
         "contraction_binding".into(),
         Trajectory::from_log(&run.log, cfg.golden_header(BINDING_CONFIG), StateColumns::XyTable),
         run,
+        regression_tolerance,
+    ));
+    let (cfg, run) = slot_run();
+    out.push((
+        "slot_three_state_axes".into(),
+        Trajectory::from_log(&run.log, cfg.golden_header(SLOT_CONFIG), StateColumns::Indexed),
+        run,
+        slot_regression_tolerance,
     ));
     out
 }
@@ -240,6 +265,22 @@ fn regression_tolerance(column: &str) -> f64 {
     }
 }
 
+/// The slot's tolerance against its golden file, per column: 10x the largest drift that a 1e-15,
+/// 1e-13 or 1e-11 mm change of x_0 caused, rounded up (spec/golden-format.md, "mpcc's own
+/// regression"; `examples/golden_drift`): positions, θ and errors 3.5e-8 mm, the velocities
+/// `xi_1`, `xi_4` 6.0e-6 mm/s, the currents `xi_2`, `xi_5` 4.9e-7 A, the inputs 1.2e-6, v
+/// 5.5e-9 mm/sample; k and t exactly.
+fn slot_regression_tolerance(column: &str) -> f64 {
+    match column {
+        "k" | "t" => 0.0,
+        "xi_1" | "xi_4" => 6e-5,
+        "xi_2" | "xi_5" => 5e-6,
+        "u_x" | "u_y" => 2e-5,
+        "v" => 6e-8,
+        _ => 4e-7,
+    }
+}
+
 /// Spec map: Table III: a rounding-level change of the initial state moves the golden runs by
 /// less than the regression tolerance.
 #[test]
@@ -255,7 +296,7 @@ fn a_rounding_level_perturbation_stays_inside_the_regression_tolerance() {
         }
     };
     for eps in [1e-15] {
-        for (row, (stem, gold, _)) in TABLE_III.iter().zip(golden_runs()) {
+        for (row, (stem, gold, _, _)) in TABLE_III.iter().zip(golden_runs()) {
             let s = settings_for(row, &ReproduceOptions::default());
             let sim = SimulationSettings::nominal(Discretisation::Zoh);
             let (mut xi, th) = rest_at_start(&reference_path(), &sim.controller_model());
@@ -267,7 +308,7 @@ fn a_rounding_level_perturbation_stays_inside_the_regression_tolerance() {
         let (mut xi, th) = rest_at_start(path.as_ref(), &cfg.controller_model().unwrap());
         xi[0] += eps;
         let r = simulate_from(path.as_ref(), &cfg.simulation().unwrap(), &cfg.controller, xi, th).unwrap();
-        let gold = golden_runs().pop().unwrap().1;
+        let gold = golden_runs().swap_remove(2).1;
         record(&gold, &r.log);
     }
     for (column, drift) in &worst {
@@ -278,10 +319,39 @@ fn a_rounding_level_perturbation_stays_inside_the_regression_tolerance() {
     assert!(worst["x"] > 0.0 && worst["u_x"] > 0.0);
 }
 
+/// Spec map: Assumption 3: a rounding-level change of the initial state moves the slot's run
+/// (where Assumption 3 fails on some blocks) by less than its regression tolerance, with the
+/// same outcome on every step but the one at the cone's rounding floor.
+#[test]
+fn a_rounding_level_perturbation_stays_inside_the_slots_regression_tolerance() {
+    let (cfg, _) = slot_run();
+    let path = cfg.path.build().unwrap();
+    let model = cfg.controller_model().unwrap();
+    let (mut xi, th) = rest_at_start(path.as_ref(), &model);
+    xi[0] += 1e-15;
+    let options = RunOptions { max_steps: cfg.simulation.max_steps, ..RunOptions::default() };
+    let c = Controller::new(path.as_ref(), model.clone(), cfg.controller.clone()).unwrap();
+    let r = ClosedLoop::new(c, Plant::nominal(&model), options, xi, th).unwrap().run();
+    let gold = golden_runs().swap_remove(3).1;
+    let ours = Trajectory::from_log(&r.log, gold.header.clone(), StateColumns::Indexed);
+    let c = compare(&gold, &ours, slot_regression_tolerance);
+    for d in &c.columns {
+        eprintln!("{}: {:.2e} (tolerance {:.1e})", d.column, d.max_abs, slot_regression_tolerance(&d.column));
+    }
+    assert!(c.columns.iter().all(|d| d.first_divergence.is_none()), "{:?}", c.columns);
+    assert_eq!((c.rows.0, c.gaps.0.len(), c.gaps.1.len()), (c.rows.1, 0, 0));
+    // The one QCQP that ends almost solved (k = 1065) stalls at the cone's rounding floor: the
+    // perturbation lets it meet the full tolerance. Every other step has the same outcome.
+    let usable = |s: &str| s == "solved" || s == "almost_solved";
+    assert!(c.text.iter().all(|d| d.column == "status" && usable(&d.a) && usable(&d.b)), "{:?}", c.text);
+    assert!(c.text.len() <= 1, "{:?}", c.text);
+    assert!(c.columns.iter().any(|d| d.column == "xi_2" && d.max_abs > 0.0), "the perturbation moved nothing");
+}
+
 /// Spec map: Table III: the closed loops match their golden trajectories.
 #[test]
 fn golden_trajectories_match() {
-    for (stem, ours, _) in golden_runs() {
+    for (stem, ours, _, regression_tolerance) in golden_runs() {
         let file = golden_dir().join(format!("{stem}.csv"));
         if std::env::var("MPCC_BLESS").is_ok() {
             std::fs::write(&file, ours.to_csv()).unwrap();
@@ -289,7 +359,10 @@ fn golden_trajectories_match() {
         let gold = Trajectory::read(&file).unwrap_or_else(|e| panic!("{e}; bless with MPCC_BLESS=1"));
         // Round trip of the format is lossless.
         let back = Trajectory::from_csv(&ours.to_csv(), "mem").unwrap();
-        assert_eq!((&back.rows, &back.status, &back.contraction), (&ours.rows, &ours.status, &ours.contraction));
+        // (bit for bit: the slot's rows leave the XY table's columns NaN)
+        let bits =
+            |t: &Trajectory| t.rows.iter().map(|r| r.iter().map(|v| v.to_bits()).collect()).collect::<Vec<Vec<_>>>();
+        assert_eq!((bits(&back), &back.status, &back.contraction), (bits(&ours), &ours.status, &ours.contraction));
         // mpcc against its own baseline: 10x the drift of a rounding-level perturbation (below),
         // far inside the format's tolerances for other implementations (spec/golden-format.md,
         // which must pass too); same row count; the same outcomes.
@@ -308,7 +381,7 @@ fn golden_trajectories_match() {
 /// Spec map: Table III: the summaries and decimated contours match their snapshots.
 #[test]
 fn golden_summaries_and_decimated_contours_snapshot() {
-    for (stem, _, run) in golden_runs() {
+    for (stem, _, run, _) in golden_runs() {
         let s = &run.summary;
         // Rounded so that solver-level noise does not churn the snapshot; golden CSVs carry full precision.
         let summary = format!(
@@ -321,7 +394,7 @@ fn golden_summaries_and_decimated_contours_snapshot() {
             .log
             .iter()
             .step_by(25)
-            .map(|r| format!("{:4} {:9.3} {:9.3} {:8.3}\n", r.k, r.xi[0], r.xi[1], r.ec_true))
+            .map(|r| format!("{:4} {:9.3} {:9.3} {:8.3}\n", r.k, r.position[0], r.position[1], r.ec_true))
             .collect();
         let name = stem.trim_start_matches("table3_");
         insta::with_settings!({ snapshot_path => "../golden/snapshots", prepend_module_to_snapshot => false }, {

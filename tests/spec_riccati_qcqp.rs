@@ -379,10 +379,12 @@ fn the_dense_structure_re_bases_the_shifted_plan_as_the_xy_structure_does() {
     assert!(mean <= 2.0, "the QPs before the QCQPs: mean {mean:.2} iterations");
 }
 
-/// The Riccati backend, keeping every QCQP (20) it proved infeasible from its data.
+/// The Riccati backend, keeping every QCQP (20) it proved infeasible from its data, and every
+/// one it ended almost solved, with its solution.
 struct Prover {
     riccati: RiccatiBackend,
     proven: Arc<Mutex<Vec<MpcProblem>>>,
+    almost: Arc<Mutex<Vec<(MpcProblem, QpSolution)>>>,
 }
 
 impl QpBackend for Prover {
@@ -396,16 +398,21 @@ impl QpBackend for Prover {
             assert_eq!((a.status, a.iterations, a.solver), (QpStatus::Infeasible, 0, RiccatiBackend::NAME));
             self.proven.lock().unwrap().push(p.clone());
         }
+        if a.status == QpStatus::AlmostSolved {
+            self.almost.lock().unwrap().push((p.clone(), a.clone()));
+        }
         a
     }
 }
 
 #[test]
-fn the_slots_infeasible_qcqps_are_proven_in_the_backend_and_clarabel_agrees_with_each_proof() {
+fn the_slots_qcqps_stay_in_the_backend_and_clarabel_agrees_with_each_proof_and_the_almost_solved() {
     // configs/slot_three_state_axes.toml: Assumption 3 fails on some blocks, where (20) demands a
     // drop of V that θ's advance cannot give (spec/s3b-stability.md). Clarabel proved 240 of its
-    // QCQPs infeasible with checked Farkas certificates; the backend now proves them from the data
-    // ([`mpcc::qp::SocConstraint::unreachable_margin`]) without an iteration.
+    // QCQPs infeasible with checked Farkas certificates; the backend proves them from the data
+    // ([`mpcc::qp::SocConstraint::unreachable_margin`]) without an iteration. One feasible QCQP
+    // (k = 1065) stalls near its optimum with the dual residual above tol: it ends almost solved,
+    // on the best point the iterations passed, instead of going to Clarabel.
     let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/slot_three_state_axes.toml");
     let cfg = RunConfig::read(&file).unwrap();
     let path = cfg.path.build().unwrap();
@@ -413,19 +420,34 @@ fn the_slots_infeasible_qcqps_are_proven_in_the_backend_and_clarabel_agrees_with
     let (xi0, theta0) = rest_at_start(path.as_ref(), &model);
     let plant = Plant::nominal(&model);
     let options = RunOptions { max_steps: cfg.simulation.max_steps, ..RunOptions::default() };
-    let proven = Arc::new(Mutex::new(Vec::new()));
-    let prover = Prover { riccati: RiccatiBackend::new(cfg.controller.solver), proven: proven.clone() };
+    let (proven, almost) = (Arc::new(Mutex::new(Vec::new())), Arc::new(Mutex::new(Vec::new())));
+    let riccati = RiccatiBackend::new(cfg.controller.solver).with_full_duals();
+    let prover = Prover { riccati, proven: proven.clone(), almost: almost.clone() };
     let c = Controller::new(path.as_ref(), model, cfg.controller.clone()).unwrap().with_backend(Box::new(prover));
     let run = ClosedLoop::new(c, plant, options, xi0, theta0).unwrap().run();
     let log = &run.log[..run.summary.steps];
     let infeasible = log.iter().filter(|r| r.contraction == ContractionOutcome::Infeasible).count();
     let proven = proven.lock().unwrap();
-    // the run of spec/s3b-stability.md's table: 240 steps infeasible, every one proven here; of
-    // its 915 feasible QCQPs the iterations leave one to Clarabel
+    // the run of spec/s3b-stability.md's table: 240 steps infeasible, every one proven here, and
+    // its 915 feasible QCQPs solved here too
     assert_eq!((infeasible, proven.len()), (240, 240));
     let by_riccati = |r: &&mpcc::simulation::StepRecord| r.qcqp_solver == Some(RiccatiBackend::NAME);
     assert!(log.iter().filter(|r| r.contraction == ContractionOutcome::Infeasible).all(|r| by_riccati(&r)));
-    assert_eq!(run.summary.qcqp_by_clarabel, 1);
+    assert_eq!(run.summary.qcqp_by_clarabel, 0);
+    let almost = almost.lock().unwrap();
+    let steps: Vec<usize> = log.iter().filter(|r| r.status == QpStatus::AlmostSolved).map(|r| r.k).collect();
+    assert_eq!((almost.len(), steps), (1, vec![1065]));
+    let (p, a) = &almost[0];
+    // Checked from the data alone (qp::kkt's relative residuals): within 1e-9, the bound every
+    // solved QP of the suite meets (stationarity measured 1.2e-10, the others ≤ 6e-16; the stall
+    // is 14-180 × tol in the backend's own scaling, by 1 + max |q_i|); the first input within
+    // 1e-7 A of Clarabel's full-tolerance solution of the same QCQP (measured 1.6e-8 A).
+    let r = kkt_residuals(&p.to_sparse(), &a.x, &a.z);
+    assert!(r.max() <= 1e-9, "{r:?}");
+    let full = ClarabelBackend::new(cfg.controller.solver).solve(p);
+    assert_eq!(full.status, QpStatus::Solved);
+    let du = (&a.plan.u[0] - &full.plan.u[0]).amax();
+    assert!(du <= 1e-7, "|Δu₀| = {du:e} A");
     // each proof is Clarabel's verdict too (its Infeasible is a checked Farkas certificate); one
     // in eight, to keep the test short (Clarabel takes ~10 ms a QCQP here)
     let mut clarabel = ClarabelBackend::new(cfg.controller.solver);

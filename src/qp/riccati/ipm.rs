@@ -24,6 +24,15 @@ const ETA_SLOPE: f64 = 1e2;
 /// s₀ − ‖s₁‖, is a difference of O(1) numbers, and a step to within 1e-6 of it leaves a
 /// distance that rounding cannot resolve (the iterate then leaves the cone).
 const CONE_ETA: f64 = 0.99;
+/// A QCQP (20) whose iterations end without a solution, having passed a point that meets every
+/// test but the dual residual's and that within this factor of its tolerance, ends on the best
+/// such point as [`QpStatus::AlmostSolved`] (Clarabel's reduced tolerances are 1e4 times its full
+/// ones). Near (20)'s optimum the cone's NT Hessian reaches 1e17, the Newton direction loses the
+/// digits the dual residual needs and the steps shrink to 1e-11: on the 6-state slot's QCQP at
+/// k = 1065 the residual stalls 14-180 times above tol while the primal residual, μ and the
+/// cone's gap are met. 1e3 is 5.5 times the worst stall measured (spec/performance.md, "The
+/// QCQP (20)").
+const REDUCED_DUAL_FACTOR: f64 = 1e3;
 
 /// Slacks of the rollout and multipliers for a start. On a warm start each multiplier is the
 /// larger of the previous one shifted by `shift` stages and the previous one of the same stage,
@@ -82,6 +91,8 @@ pub(super) fn iterate<S: Newton>(
     let mut status = QpStatus::MaxIterations;
     let mut iterations = 0;
     let (mut tries, mut spent, mut polished, mut skipped) = (0, 0, None, 0);
+    // the dual residual of the best point kept for `QpStatus::AlmostSolved`
+    let mut near: Option<f64> = None;
     for it in 0..settings.max_iter {
         if it + spent >= settings.max_iter {
             break;
@@ -111,6 +122,16 @@ pub(super) fn iterate<S: Newton>(
                 status = QpStatus::Solved;
                 iterations = it + spent;
                 break;
+            }
+            // A QCQP's point that meets all but the dual residual, and that within the reduced
+            // tolerance: kept (the polish, which uses `trial` and `keep`, is not tried in a QCQP)
+            if let Some(c) = cone.as_deref_mut() {
+                if rd <= REDUCED_DUAL_FACTOR * tol * dual_scale && near.map_or(true, |best| rd < best) {
+                    sys.keep();
+                    trial.copy_from_slice(slacks);
+                    c.keep();
+                    near = Some(rd);
+                }
             }
         }
         // the polish's factorisations count against the budget: what is left after this one
@@ -142,6 +163,15 @@ pub(super) fn iterate<S: Newton>(
         if !mehrotra_step(sys, bounds, slacks, cone.as_deref_mut(), mu, gap, tol) {
             status = QpStatus::NumericalError;
             break;
+        }
+    }
+    if let (Some(c), Some(_)) = (cone, near) {
+        if !status.is_usable() {
+            // the stall's best point, kept when it was met
+            sys.back();
+            slacks.copy_from_slice(trial);
+            c.back();
+            status = QpStatus::AlmostSolved;
         }
     }
     Ended { status, iterations, polished, skipped }

@@ -132,7 +132,8 @@ impl RiccatiBackend {
             self.counts.polished[i] += 1;
         }
         let (mut status, mut iterations) = (ended.status, spent + ended.iterations);
-        if l.from_qcqp && !status.is_usable() && iterations < cap {
+        // a start that ended almost solved is tried once more for the full tolerance
+        if l.from_qcqp && status != QpStatus::Solved && iterations < cap {
             self.counts.qcqp_retries += 1;
             self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
             l.cone.z.clone_from(&self.chain.cone_z0);

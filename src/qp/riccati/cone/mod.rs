@@ -60,6 +60,8 @@ pub(super) struct SocSlack {
     /// fixed by the load).
     ug: Vec<f64>,
     gg: Vec<f64>,
+    /// (s, z) set aside by [`SocSlack::keep`].
+    kept: Vec<f64>,
 }
 
 impl SocSlack {
@@ -96,6 +98,7 @@ impl SocSlack {
                 grad_f: vec![0.0; ns],
                 ug: vec![0.0; ns],
                 gg: vec![0.0; m * m],
+                kept: Vec::with_capacity(2 * m),
                 ..SocSlack::default()
             };
         }
@@ -298,6 +301,20 @@ impl SocSlack {
             self.s[r] += a * self.ds[r];
             self.z[r] += a * self.dz[r];
         }
+    }
+
+    /// Sets (s, z) aside, for [`SocSlack::back`].
+    pub fn keep(&mut self) {
+        self.kept.clear();
+        self.kept.extend_from_slice(&self.s);
+        self.kept.extend_from_slice(&self.z);
+    }
+
+    /// Returns to the (s, z) last kept.
+    pub fn back(&mut self) {
+        let m = self.m;
+        self.s.copy_from_slice(&self.kept[..m]);
+        self.z.copy_from_slice(&self.kept[m..]);
     }
 
     /// The multipliers of the unscaled cone rows (`to_sparse` order): z/p.
