@@ -268,14 +268,19 @@ fn the_general_structure_solves_the_xy_table_as_the_xy_structure_does() {
     let mut run = closed_loop(&path, &sim, &s, xi, th).unwrap();
     let mut xy = RiccatiBackend::new(s.solver);
     let mut general = RiccatiBackend::new(s.solver).with_general_structure();
+    // the general structure's kernels built for n_s = 12 against those that take it at run time
+    let mut run_time = RiccatiBackend::new(s.solver).with_general_structure().with_run_time_sizes();
     let (mut worst, mut same_iterations, mut steps) = (0.0f64, 0, 0);
     while run.has_next_step() {
         let prob = {
             let ((xi, th), c) = (run.state(), run.controller());
             c.problem(xi, th, c.warm_start()).unwrap()
         };
-        let (a, b) = (xy.solve(&prob), general.solve(&prob));
+        let (a, b, c) = (xy.solve(&prob), general.solve(&prob), run_time.solve(&prob));
         assert!(a.status.is_usable() && b.status.is_usable(), "k {}: {} {}", run.k(), a.status, b.status);
+        // bit for bit: the same operations in the same order, only the loop bounds are constants
+        assert!(b.x.iter().zip(&c.x).all(|(p, q)| p.to_bits() == q.to_bits()), "k {}", run.k());
+        assert_eq!((b.iterations, b.status), (c.iterations, c.status));
         worst = worst.max((&a.plan.u[0] - &b.plan.u[0]).norm());
         same_iterations += usize::from(a.iterations == b.iterations);
         steps += 1;

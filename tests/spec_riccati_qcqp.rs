@@ -458,6 +458,38 @@ fn the_slots_qcqps_stay_in_the_backend_and_clarabel_agrees_with_each_proof_and_t
 }
 
 #[test]
+fn the_general_structures_fixed_size_kernels_give_the_run_time_sized_ones_results_bit_for_bit() {
+    // the slot's 6-state plant: n_s = 10, n_w = 3, one of the sizes built with constants; the whole
+    // closed loop, QPs and QCQPs, against the kernels that take the sizes at run time
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/slot_three_state_axes.toml");
+    let cfg = RunConfig::read(&file).unwrap();
+    let path = cfg.path.build().unwrap();
+    let model = cfg.controller_model().unwrap();
+    let (xi0, theta0) = rest_at_start(path.as_ref(), &model);
+    let options = RunOptions { max_steps: cfg.simulation.max_steps, ..RunOptions::default() };
+    let run = |backend: RiccatiBackend| {
+        let c = Controller::new(path.as_ref(), model.clone(), cfg.controller.clone()).unwrap();
+        ClosedLoop::new(c.with_backend(Box::new(backend)), Plant::nominal(&model), options.clone(), xi0.clone(), theta0)
+            .unwrap()
+            .run()
+    };
+    let (fixed, dynamic) = (
+        run(RiccatiBackend::new(cfg.controller.solver)),
+        run(RiccatiBackend::new(cfg.controller.solver).with_run_time_sizes()),
+    );
+    assert_eq!(fixed.log.len(), dynamic.log.len());
+    for (a, b) in fixed.log.iter().zip(&dynamic.log) {
+        let bits = |r: &mpcc::simulation::StepRecord| r.u.iter().chain(&r.xi).map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(
+            (bits(a), a.v.to_bits(), a.iterations, a.status),
+            (bits(b), b.v.to_bits(), b.iterations, b.status),
+            "k {}",
+            a.k
+        );
+    }
+}
+
+#[test]
 fn the_reach_bound_proves_infeasibility_exactly_when_theta_cannot_advance_far_enough() {
     // p = 100, stage j = 40, v_max = 0.1 mm: from θ_k = −100 mm, V_j ≥ p(100 − 4) = 9600
     let soc = |rhs: f64| mpcc::qp::SocConstraint {

@@ -10,12 +10,12 @@
 #![allow(clippy::needless_range_loop)]
 
 mod cholesky;
+mod sized;
 mod transition;
 
 use super::cone::SocSlack;
 use super::newton::{Newton, Slack, StageBounds};
 use super::MpcProblem;
-use cholesky::cholesky;
 use transition::Transition;
 
 /// The workspace of the dense structure.
@@ -26,6 +26,9 @@ pub(super) struct DenseStages {
     nu: usize,
     ns: usize,
     nw: usize,
+    /// Take the kernels' sizes at run time even where a fixed-size build exists
+    /// ([`super::RiccatiBackend::with_run_time_sizes`]).
+    pub run_time_sizes: bool,
     /// F, by its nonzeros.
     f: Transition,
     /// 2R, column-major n_w×n_w.
@@ -71,6 +74,7 @@ impl DenseStages {
                 nu,
                 ns,
                 nw,
+                run_time_sizes: self.run_time_sizes,
                 f: Transition::with_capacity(ns),
                 r2: vec![0.0; nw * nw],
                 w_at: (nx + 1..nx + 1 + nu).chain([ns - 1]).collect(),
@@ -258,128 +262,23 @@ impl Newton for DenseStages {
     }
 
     fn factor(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) -> bool {
-        let (n, ns, nw) = (self.n, self.ns, self.nw);
-        let mut p = std::mem::take(&mut self.p);
-        let mut pf = std::mem::take(&mut self.pf);
-        let mut h = std::mem::take(&mut self.h);
-        p.fill(0.0);
-        self.add_stage_hessian(n, &mut p, bounds, slacks, cone);
-        let mut ok = true;
-        for i in (0..n).rev() {
-            self.f.congruence(ns, &p, &mut pf, &mut h);
-            // M = 2R + H[W, W] and its Cholesky factor L (lower, column-major)
-            let l = &mut self.l[i * nw * nw..(i + 1) * nw * nw];
-            for a in 0..nw {
-                for b in 0..nw {
-                    l[b * nw + a] = self.r2[b * nw + a] + h[self.w_at[b] * ns + self.w_at[a]];
-                }
-            }
-            if !cholesky(l, nw) {
-                ok = false;
-                break;
-            }
-            // Y = L⁻¹ H[W, :]
-            let y = &mut self.y[i * nw * ns..(i + 1) * nw * ns];
-            for j in 0..ns {
-                for a in 0..nw {
-                    let mut v = h[j * ns + self.w_at[a]];
-                    for b in 0..a {
-                        v -= l[b * nw + a] * y[j * nw + b];
-                    }
-                    y[j * nw + a] = v / l[a * nw + a];
-                }
-            }
-            if i == 0 {
-                break;
-            }
-            // P = H − YᵀY + Q_i + barrier: H is symmetric, so the lower triangle, mirrored
-            for c in 0..ns {
-                let yc = &y[c * nw..(c + 1) * nw];
-                for r in c..ns {
-                    let yy: f64 = y[r * nw..(r + 1) * nw].iter().zip(yc).map(|(a, b)| a * b).sum();
-                    let v = h[c * ns + r] - yy;
-                    p[c * ns + r] = v;
-                    p[r * ns + c] = v;
-                }
-            }
-            self.add_stage_hessian(i, &mut p, bounds, slacks, cone);
+        match (self.ns, self.nw) {
+            _ if self.run_time_sizes => self.factor_sized::<0, 0>(bounds, slacks, cone),
+            (8, 3) => self.factor_sized::<8, 3>(bounds, slacks, cone),
+            (10, 3) => self.factor_sized::<10, 3>(bounds, slacks, cone),
+            (12, 3) => self.factor_sized::<12, 3>(bounds, slacks, cone),
+            _ => self.factor_sized::<0, 0>(bounds, slacks, cone),
         }
-        self.p = p;
-        self.pf = pf;
-        self.h = h;
-        ok
     }
 
     fn solve(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) {
-        let (n, ns, nw) = (self.n, self.ns, self.nw);
-        let mut pv = std::mem::take(&mut self.v1);
-        let mut qv = std::mem::take(&mut self.v2);
-        let mut ftp = std::mem::take(&mut self.v3);
-        for i in (0..=n).rev() {
-            if i > 0 {
-                self.stage_gradient(i, &self.x[i * ns..(i + 1) * ns], &mut qv);
-                let (list, range) = bounds.stage(i - 1, n);
-                for (bd, s) in list.iter().zip(&slacks[range]) {
-                    qv[bd.j] += s.gradient(bd);
-                }
-                if let Some(c) = cone.filter(|c| c.stage + 1 == i) {
-                    for (q, g) in qv.iter_mut().zip(&c.gradient) {
-                        *q += g;
-                    }
-                }
-            }
-            if i == n {
-                pv.copy_from_slice(&qv);
-                continue;
-            }
-            self.f.apply_t(&pv, &mut ftp);
-            let l = &self.l[i * nw * nw..(i + 1) * nw * nw];
-            let t = &mut self.t[i * nw..(i + 1) * nw];
-            // r_w = 2R w_i + (Fᵀp)[W], then t = L⁻¹ r_w
-            for a in 0..nw {
-                let mut v: f64 = (0..nw).map(|b| self.r2[b * nw + a] * self.w[i * nw + b]).sum();
-                v += ftp[self.w_at[a]];
-                for b in 0..a {
-                    v -= l[b * nw + a] * t[b];
-                }
-                t[a] = v / l[a * nw + a];
-            }
-            if i > 0 {
-                let y = &self.y[i * nw * ns..(i + 1) * nw * ns];
-                for r in 0..ns {
-                    let yt: f64 = (0..nw).map(|a| y[r * nw + a] * t[a]).sum();
-                    pv[r] = qv[r] + ftp[r] - yt;
-                }
-            }
+        match (self.ns, self.nw) {
+            _ if self.run_time_sizes => self.solve_sized::<0, 0>(bounds, slacks, cone),
+            (8, 3) => self.solve_sized::<8, 3>(bounds, slacks, cone),
+            (10, 3) => self.solve_sized::<10, 3>(bounds, slacks, cone),
+            (12, 3) => self.solve_sized::<12, 3>(bounds, slacks, cone),
+            _ => self.solve_sized::<0, 0>(bounds, slacks, cone),
         }
-        // forward pass: Δw = −L⁻ᵀ (Y Δx + t), Δx_{i+1} = F(Δx_i + E Δw_i)
-        self.dx[..ns].fill(0.0);
-        for i in 0..n {
-            let l = &self.l[i * nw * nw..(i + 1) * nw * nw];
-            let y = &self.y[i * nw * ns..(i + 1) * nw * ns];
-            let dw = &mut self.dw[i * nw..(i + 1) * nw];
-            {
-                let dx = &self.dx[i * ns..(i + 1) * ns];
-                for a in 0..nw {
-                    dw[a] = (0..ns).map(|j| y[j * nw + a] * dx[j]).sum::<f64>() + self.t[i * nw + a];
-                }
-            }
-            for a in (0..nw).rev() {
-                let mut v = dw[a];
-                for b in a + 1..nw {
-                    v -= l[a * nw + b] * dw[b];
-                }
-                dw[a] = v / l[a * nw + a];
-            }
-            for v in dw.iter_mut() {
-                *v = -*v;
-            }
-            let (head, tail) = self.dx.split_at_mut((i + 1) * ns);
-            self.f.step(&self.w_at, &head[i * ns..], &self.dw[i * nw..(i + 1) * nw], &mut tail[..ns]);
-        }
-        self.v1 = pv;
-        self.v2 = qv;
-        self.v3 = ftp;
     }
 
     fn dual_residual(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) -> f64 {

@@ -226,6 +226,14 @@ impl RiccatiBackend {
         self
     }
 
+    /// Run the general structure's kernels with the stage sizes taken at run time, also where a
+    /// build for fixed sizes exists (to check that those give bit-identical results, and to
+    /// measure what they save).
+    pub fn with_run_time_sizes(mut self) -> Self {
+        self.dense.run_time_sizes = true;
+        self
+    }
+
     /// Which build of the iterations runs on this CPU: "avx2" (AVX2 and FMA) or "baseline".
     pub fn simd(&self) -> &'static str {
         match self.simd {

@@ -78,7 +78,10 @@ impl Transition {
     /// `h = Fᵀ p F` (n_s×n_s column-major, p symmetric) through `pf = p F`: each column of pf is
     /// a combination of p's columns (contiguous), each entry of h a sparse dot with a column of
     /// pf; the lower triangle is computed and mirrored, so h is exactly symmetric.
-    pub fn congruence(&self, ns: usize, p: &[f64], pf: &mut [f64], h: &mut [f64]) {
+    /// `NS` is n_s when fixed at compile time (0: `ns` at run time; [`super::sized`]).
+    #[inline(always)]
+    pub fn congruence<const NS: usize>(&self, ns: usize, p: &[f64], pf: &mut [f64], h: &mut [f64]) {
+        let ns = super::sized::size::<NS>(ns);
         for (c, col) in pf.chunks_exact_mut(ns).enumerate() {
             col.fill(0.0);
             for &(k, v) in self.column(c) {
@@ -129,7 +132,7 @@ mod tests {
         assert_eq!(out.as_slice(), (dense.transpose() * nalgebra::DVector::from_row_slice(&x)).as_slice());
         let p = Matrix::from_fn(5, 5, |r, c| 1.0 / (1.0 + r as f64 + c as f64));
         let (mut pf, mut h) = ([0.0; 25], [0.0; 25]);
-        t.congruence(5, p.as_slice(), &mut pf, &mut h);
+        t.congruence::<0>(5, p.as_slice(), &mut pf, &mut h);
         let want = dense.transpose() * &p * &dense;
         for (got, w) in h.iter().zip(want.as_slice()) {
             // rounding of different summation orders of O(1) terms
