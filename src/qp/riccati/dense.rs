@@ -240,7 +240,7 @@ impl Newton for DenseStages {
                 }
             }
             let (head, tail) = self.x.split_at_mut((i + 1) * ns);
-            self.f.step(&self.w_at, &head[i * ns..], &self.w[i * nw..(i + 1) * nw], &mut tail[..ns]);
+            self.f.step(&head[i * ns..], &self.w[i * nw..(i + 1) * nw], &mut tail[..ns]);
         }
         self.first_saved = false;
     }

@@ -152,7 +152,7 @@ impl DenseStages {
                 *v = -*v;
             }
             let (head, tail) = self.dx.split_at_mut((i + 1) * ns);
-            self.f.step(&self.w_at, &head[i * ns..], &self.dw[i * nw..(i + 1) * nw], &mut tail[..ns]);
+            self.f.step(&head[i * ns..], &self.dw[i * nw..(i + 1) * nw], &mut tail[..ns]);
         }
         self.v1 = pv;
         self.v2 = qv;

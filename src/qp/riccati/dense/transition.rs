@@ -52,14 +52,12 @@ impl Transition {
         &self.entries[self.start[c]..self.start[c + 1]]
     }
 
-    /// `out = F (x + E w)`, E placing w at the positions `w_at`.
-    pub fn step(&self, w_at: &[usize], x: &[f64], w: &[f64], out: &mut [f64]) {
+    /// `out = F (x + E w)`, E placing w at the stage state's last positions (those of [u, v]).
+    pub fn step(&self, x: &[f64], w: &[f64], out: &mut [f64]) {
         out.fill(0.0);
+        let w_start = x.len() - w.len();
         for (c, &xv) in x.iter().enumerate() {
-            let mut xc = xv;
-            if let Some(k) = w_at.iter().position(|&p| p == c) {
-                xc += w[k];
-            }
+            let xc = if c >= w_start { xv + w[c - w_start] } else { xv };
             if xc != 0.0 {
                 for &(r, v) in self.column(c) {
                     out[r] += v * xc;
@@ -124,7 +122,7 @@ mod tests {
         let x = [1.0, -2.0, 3.0, 0.5, -1.5];
         let w = [0.75, 0.125];
         let mut out = [0.0; 5];
-        t.step(&[3, 4], &x, &w, &mut out);
+        t.step(&x, &w, &mut out);
         let xe = nalgebra::DVector::from_row_slice(&[1.0, -2.0, 3.0, 1.25, -1.375]);
         // exact: every product and sum here is a short dyadic rational
         assert_eq!(out.as_slice(), (&dense * &xe).as_slice());
