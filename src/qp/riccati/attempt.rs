@@ -37,6 +37,12 @@ impl RiccatiBackend {
                 unsafe { run_xy_avx2(&mut self.xy, &mut self.slacks, x0, run) }
             }
             Structure::Xy => run_on(&mut self.xy, &mut self.slacks, x0, run),
+            #[cfg(all(test, feature = "cli"))]
+            Structure::Dense if self.faults.is_some() => {
+                let faults = self.faults.as_mut().expect("tested above");
+                faults.now = self.step;
+                run_on(&mut super::faults::Faulty::new(&mut self.dense, faults), &mut self.slacks, x0, run)
+            }
             Structure::Dense => run_on(&mut self.dense, &mut self.slacks, x0, run),
         };
         self.counts.skipped_solves += u64::from(ended.skipped);

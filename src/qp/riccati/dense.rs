@@ -304,7 +304,7 @@ impl Newton for DenseStages {
             self.f.apply_t(&lam, &mut ft_lam);
             for a in 0..nw {
                 let rw: f64 = (0..nw).map(|b| self.r2[b * nw + a] * self.w[i * nw + b]).sum();
-                worst = worst.max((rw + ft_lam[self.w_at[a]]).abs());
+                worst = super::newton::max_or_nan(worst, (rw + ft_lam[self.w_at[a]]).abs());
             }
         }
         self.v1 = ft_lam;

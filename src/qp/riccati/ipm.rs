@@ -5,7 +5,7 @@
 
 use super::super::{past, QpStatus, SolverSettings};
 use super::cone::SocSlack;
-use super::newton::{Ended, Newton, Slack, StageBounds, CONE_GAP_FACTOR, MU_FACTOR, MU_FACTOR_CONE};
+use super::newton::{max_or_nan, Ended, Newton, Slack, StageBounds, CONE_GAP_FACTOR, MU_FACTOR, MU_FACTOR_CONE};
 use super::polish;
 use std::time::Instant;
 
@@ -196,7 +196,7 @@ fn residuals<S: Newton>(
         let (list, range) = bounds.stage(i, n);
         for (bd, b) in list.iter().zip(&mut slacks[range]) {
             b.rp = bd.sigma * x[bd.j] - bd.b - b.s;
-            rp_max = rp_max.max(b.rp.abs());
+            rp_max = max_or_nan(rp_max, b.rp.abs());
             gap += b.s * b.z;
             b.inv_s = 1.0 / b.s;
             b.inv_z = 1.0 / b.z;
@@ -205,7 +205,7 @@ fn residuals<S: Newton>(
     let mut cone_gap = 0.0;
     if let Some(c) = cone {
         let (r, g) = c.residual(sys.x(c.stage));
-        rp_max = rp_max.max(r);
+        rp_max = max_or_nan(rp_max, r);
         gap += g;
         cone_gap = g;
     }

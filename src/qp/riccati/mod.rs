@@ -47,6 +47,8 @@ mod attempt;
 mod cone;
 mod counters;
 mod dense;
+#[cfg(all(test, feature = "cli"))]
+mod faults;
 mod ipm;
 mod layout;
 mod newton;
@@ -130,6 +132,9 @@ pub struct RiccatiBackend {
     budget: Option<SolveBudget>,
     /// What the backend counts since construction (`counters.rs`).
     counts: Counts,
+    /// Failures injected into the general structure's Newton steps (`faults.rs`, tests only).
+    #[cfg(all(test, feature = "cli"))]
+    faults: Option<faults::Faults>,
 }
 
 /// The last solved QCQP (20): the next step's QCQP starts from it, shifted by one stage, rather
@@ -191,6 +196,8 @@ impl RiccatiBackend {
             step: 0,
             qcqp_polish: true,
             general_only: false,
+            #[cfg(all(test, feature = "cli"))]
+            faults: None,
             budget: None,
             counts: Counts::default(),
             chain: QcqpChain::default(),

@@ -150,6 +150,18 @@ impl Slack {
     }
 }
 
+/// The larger of `a` and `b`, and NaN once either is: `f64::max` returns the other operand for a
+/// NaN, so a residual's maximum over a non-finite iterate would read as small and pass the tests
+/// the iterations end on (found by `faults.rs`: a NaN iterate polished as solved).
+#[inline(always)]
+pub(super) fn max_or_nan(a: f64, b: f64) -> f64 {
+    if b > a || b.is_nan() {
+        b
+    } else {
+        a
+    }
+}
+
 /// The structure-dependent half of the method. Stage i (0-based) of the bounds is the state
 /// x_{i+1}; the iterates satisfy the dynamics exactly (they start from a rollout and every Newton
 /// step satisfies the same, linear, dynamics).

@@ -159,7 +159,7 @@ impl SocSlack {
         let mut worst: f64 = 0.0;
         for r in 0..self.m {
             self.rp[r] = self.h[r] + dot(&self.g[r * self.ns..(r + 1) * self.ns], x) - self.s[r];
-            worst = worst.max(self.rp[r].abs());
+            worst = super::newton::max_or_nan(worst, self.rp[r].abs());
         }
         (worst, dot(&self.s, &self.z))
     }

@@ -383,7 +383,7 @@ impl Newton for XyStages {
             ft_lam = self.dynamics.apply_t(&lam);
             let rw = mul3(&self.r2, &self.w[i]);
             for r in 0..NW {
-                worst = worst.max((rw[r] + ft_lam[W[r]]).abs());
+                worst = super::newton::max_or_nan(worst, (rw[r] + ft_lam[W[r]]).abs());
             }
         }
         worst
