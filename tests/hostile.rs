@@ -525,3 +525,27 @@ fn counts_points_matrices_and_the_state_box_are_named_with_their_rule() {
     let e = error_of(&["simulate", "--config", &c.display().to_string(), "--out", &d.join("o").display().to_string()]);
     assert!(e.contains("`controller.state_box[0]` = [5, 6]") && e.contains("ξ_0[0] = 0 lies outside"), "{e}");
 }
+
+#[test]
+fn a_misshapen_point_the_path_description_and_the_step_cap_are_exact() {
+    use mpcc::config::RunConfig;
+    let own = read("configs/own_model.toml");
+    let err = |text: String| RunConfig::from_toml(&text, "c.toml").unwrap_err().to_string();
+    // the first point that is not two numbers, by its index and its entries
+    let e = err(own.replace("[20.0, 0.0]", "[20.0]"));
+    assert!(e.contains("`path.waypoints[1]` = 1 entry"), "{e}");
+    let e = err(own.replace("[30.0, 10.0]", "[30.0, 10.0, 1.0]"));
+    assert!(e.contains("`path.waypoints[2]` = 3 entries"), "{e}");
+    // the trajectory header's description of each kind of path
+    let describe = |f: &str| RunConfig::from_toml(&read(f), f).unwrap().path.describe();
+    assert_eq!(describe("configs/line.toml"), "line [0.0, 0.0] to [43.301, 25.0]");
+    assert_eq!(describe("configs/own_model.toml"), "spline through 4 waypoints");
+    assert_eq!(describe("configs/slot_three_state_axes.toml"), "spline through 4 segments sampled every 0.25 mm");
+    // the step cap: 1 to MAX_STEPS
+    let capped = |n: usize| RunConfig::from_toml(&format!("{own}\n[simulation]\nmax_steps = {n}\n"), "c.toml");
+    assert!(capped(1).is_ok() && capped(mpcc::limits::MAX_STEPS).is_ok());
+    for n in [0, mpcc::limits::MAX_STEPS + 1] {
+        let e = capped(n).unwrap_err().to_string();
+        assert!(e.contains(&format!("`simulation.max_steps` = {n}")), "{e}");
+    }
+}
