@@ -549,3 +549,20 @@ fn a_misshapen_point_the_path_description_and_the_step_cap_are_exact() {
         assert!(e.contains(&format!("`simulation.max_steps` = {n}")), "{e}");
     }
 }
+
+#[test]
+fn the_configured_plant_and_step_cap_reach_the_closed_loop() {
+    use mpcc::config::RunConfig;
+    // a [plant] of one's own (Table II with a heavier load) is both the controller's model and the simulated plant
+    let table = read("configs/line.toml")
+        + "\n[plant]\nj_m = 1.9e-5\nj_l = 3e-5\nb_m = 1.37e-4\nb_l = 1.44e-5\nk_t = 0.5105\nk = 2.545\nc = 0.001\ntau = 0.7958\nts = 0.001\n";
+    let cfg = RunConfig::from_toml(&table, "c.toml").unwrap();
+    let sim = cfg.simulation().unwrap();
+    assert_eq!((sim.model, sim.plant), (cfg.table(), cfg.table()));
+    assert_ne!(cfg.table(), mpcc::PlantParams::default(), "the test needs a plant other than Table II");
+    // a [model] of one's own: the step cap is the run's
+    let own = read("configs/own_model.toml") + "\n[simulation]\nmax_steps = 5\n";
+    let cfg = RunConfig::from_toml(&own, "c.toml").unwrap();
+    let path = cfg.path.build().unwrap();
+    assert_eq!(cfg.closed_loop(path.as_ref()).unwrap().max_steps(), 5);
+}
