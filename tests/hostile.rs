@@ -560,6 +560,10 @@ fn the_configured_plant_and_step_cap_reach_the_closed_loop() {
     let sim = cfg.simulation().unwrap();
     assert_eq!((sim.model, sim.plant), (cfg.table(), cfg.table()));
     assert_ne!(cfg.table(), mpcc::PlantParams::default(), "the test needs a plant other than Table II");
+    assert_eq!(cfg.ts(), 0.001);
+    let slot =
+        RunConfig::from_toml(&read("configs/slot_three_state_axes.toml").replace("ts = 0.001", "ts = 0.002"), "c.toml");
+    assert_eq!(slot.unwrap().ts(), 0.002, "a [model]'s own period");
     // a [model] of one's own: the step cap is the run's
     let own = read("configs/own_model.toml") + "\n[simulation]\nmax_steps = 5\n";
     let cfg = RunConfig::from_toml(&own, "c.toml").unwrap();
