@@ -22,6 +22,8 @@ pub(super) const fn size<const N: usize>(at_run_time: usize) -> usize {
 }
 
 impl DenseStages {
+    /// The backward recursion of `Newton::factor` at stage sizes (NS, NW), 0 taking the size at
+    /// run time.
     #[inline(always)]
     pub(super) fn factor_sized<const NS: usize, const NW: usize>(
         &mut self,
@@ -81,6 +83,8 @@ impl DenseStages {
         ok
     }
 
+    /// `Newton::solve` (the backward pass of the gradient and the forward pass of the step) at
+    /// stage sizes (NS, NW), as [`Self::factor_sized`].
     #[inline(always)]
     pub(super) fn solve_sized<const NS: usize, const NW: usize>(
         &mut self,
