@@ -208,7 +208,7 @@ fn metrics_pass_where_trajectories_drift_and_fail_on_a_wrong_metric() {
 fn default_tolerances_are_the_spec_tables() {
     let text = std::fs::read_to_string(root().join("spec/golden-format.md")).unwrap();
     let table = text.split("## Columns").nth(1).unwrap().split("\n\n").nth(1).unwrap();
-    let mut checked = 0;
+    let (mut checked, mut own) = (0, 0);
     for line in table.lines().skip(2) {
         let cells: Vec<&str> = line.split('|').map(str::trim).collect();
         let (names, tol) = (cells[1], cells[6]);
@@ -220,8 +220,21 @@ fn default_tolerances_are_the_spec_tables() {
             assert_eq!(default_tolerance(name), value, "{name}: the spec says {tol}");
             checked += 1;
         }
+        // a model of one's own: the columns the row names, and one far past them
+        for name in names.split(", ").filter(|n| mpcc::golden::is_own_column(n)) {
+            let far = format!("{}17", name.trim_end_matches(|c: char| c.is_ascii_digit()));
+            for n in [name, far.as_str()] {
+                assert_eq!(default_tolerance(n), value, "{n}: the spec says {tol}");
+            }
+            own += 1;
+        }
     }
     assert_eq!(checked, COLUMNS.len(), "every numeric column has its row in the table");
+    assert_eq!(own, 4, "xi_0, xi_1, u_2, u_3");
+    // not a column of one's own: a leading zero, u_1 (that is u_y), no index
+    for n in ["xi_01", "u_1", "xi_"] {
+        assert_eq!(default_tolerance(n), 1e-6, "{n}");
+    }
 }
 
 /// Spec map: golden format: a difference equal to the tolerance matches, NaN equals NaN only, and
