@@ -86,6 +86,8 @@ pub mod plan;
 pub mod plot;
 pub mod qp;
 pub mod reference;
+#[cfg(all(test, feature = "cli"))]
+mod safeguard_tests;
 pub mod simulation;
 pub mod stability;
 #[cfg(feature = "tools")]

@@ -48,7 +48,7 @@ mod cone;
 mod counters;
 mod dense;
 #[cfg(all(test, feature = "cli"))]
-mod faults;
+pub(crate) mod faults;
 mod ipm;
 mod layout;
 mod newton;
@@ -239,6 +239,19 @@ impl RiccatiBackend {
     pub fn with_run_time_sizes(mut self) -> Self {
         self.dense.run_time_sizes = true;
         self
+    }
+
+    /// The general structure's Newton steps with `faults` injected (tests only; `faults.rs`).
+    #[cfg(all(test, feature = "cli"))]
+    pub(crate) fn with_faults(mut self, faults: faults::Faults) -> Self {
+        self.faults = Some(faults);
+        self
+    }
+
+    /// How often the injected faults struck (tests only).
+    #[cfg(all(test, feature = "cli"))]
+    pub(crate) fn faults_struck(&self) -> u32 {
+        self.faults.as_ref().map_or(0, |f| f.struck)
     }
 
     /// Which build of the iterations runs on this CPU: "avx2" (AVX2 and FMA) or "baseline".

@@ -1,0 +1,92 @@
+//! The Riccati backend's safeguards and fallbacks under injected faults
+//! (`qp::riccati::faults`: a failed pivot, a NaN dual residual or a NaN iterate on chosen time
+//! steps), through the whole controller on the 6-state slot (configs/slot_three_state_axes.toml).
+//! A module of its own, above `qp`, `config`, `controller` and `simulation`, so that the test's
+//! imports add no edge into `qp`.
+
+use crate::config::RunConfig;
+use crate::controller::{ContractionOutcome, Controller, StepBudget};
+use crate::qp::riccati::faults::{Fault, Faults};
+use crate::qp::{ClarabelBackend, QpStatus, RiccatiBackend};
+use crate::simulation::{rest_at_start, ClosedLoop, Plant, RunOptions, StepRecord};
+
+/// What a run with `faults` logged, and the backend's (QP, QCQP) fallbacks and the strikes.
+fn slot_run(faults: Option<Faults>, budget: Option<StepBudget>) -> (Vec<StepRecord>, [u64; 3]) {
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/slot_three_state_axes.toml");
+    let mut cfg = RunConfig::read(&file).unwrap();
+    cfg.controller.step_budget = budget;
+    let path = cfg.path.build().unwrap();
+    let model = cfg.controller_model().unwrap();
+    let (xi, th) = rest_at_start(path.as_ref(), &model);
+    let mut backend = RiccatiBackend::new(cfg.controller.solver);
+    if let Some(f) = faults {
+        backend = backend.with_faults(f);
+    }
+    let c = Controller::new(path.as_ref(), model.clone(), cfg.controller.clone()).unwrap();
+    let options = RunOptions { max_steps: Some(150), ..RunOptions::default() };
+    let mut run = ClosedLoop::new(c.with_backend(Box::new(backend)), Plant::nominal(&model), options, xi, th).unwrap();
+    while run.has_next_step() {
+        run.advance();
+    }
+    let b = run.controller().backend_as::<RiccatiBackend>().unwrap();
+    let counts = [b.qp_fallbacks(), b.qcqp_fallbacks(), u64::from(b.faults_struck())];
+    (run.finish().log, counts)
+}
+
+/// The first step (k) whose QCQP the backend solved itself, and the first that solved no
+/// QCQP (the QP satisfied (20)), in the run without faults.
+fn steps_of_interest() -> (usize, usize) {
+    let (log, counts) = slot_run(None, None);
+    assert_eq!(counts, [0, 0, 0]);
+    let solved = |r: &&StepRecord| r.contraction == ContractionOutcome::QcqpSolved;
+    let qcqp = log.iter().filter(solved).find(|r| r.qcqp_solver == Some(RiccatiBackend::NAME)).unwrap().k;
+    let qp = log.iter().find(|r| r.contraction == ContractionOutcome::SatisfiedByQp).unwrap().k;
+    (qcqp, qp)
+}
+
+fn faults(fault: Fault, k: usize) -> Option<Faults> {
+    // the backend's time step of controller step k (Procedure 1 shares the first)
+    Some(Faults::new(fault, vec![k as u64 + 1]))
+}
+
+#[test]
+fn a_failed_pivot_hands_the_step_to_clarabel_and_the_run_goes_on() {
+    let (k_qcqp, k_qp) = steps_of_interest();
+    // a QP step: the polish's factorisation and the iterations' fail, the QP goes to Clarabel
+    let (log, [qp, qcqp, struck]) = slot_run(faults(Fault::Pivot, k_qp), None);
+    let r = &log[k_qp];
+    assert!(struck >= 1 && (qp, qcqp) == (1, 0), "{qp} {qcqp} {struck}");
+    assert_eq!((r.qp_solver, r.contraction), (Some(ClarabelBackend::NAME), ContractionOutcome::SatisfiedByQp));
+    assert!(r.status.is_usable() && log[k_qp + 1].qp_solver == Some(RiccatiBackend::NAME));
+    // a QCQP step: the QP, then the QCQP's polish (its factorisation's exit), both starts
+    let (log, [qp, qcqp, _]) = slot_run(faults(Fault::Pivot, k_qcqp), None);
+    let r = &log[k_qcqp];
+    assert_eq!((qp, qcqp), (1, 1));
+    assert_eq!((r.qcqp_solver, r.contraction), (Some(ClarabelBackend::NAME), ContractionOutcome::QcqpSolved));
+    assert!(r.status.is_usable());
+}
+
+#[test]
+fn a_non_finite_dual_residual_or_iterate_is_a_numerical_error_not_a_solution() {
+    let (k_qcqp, _) = steps_of_interest();
+    for fault in [Fault::DualResidual, Fault::Iterate] {
+        let (log, [qp, qcqp, struck]) = slot_run(faults(fault, k_qcqp), None);
+        let r = &log[k_qcqp];
+        assert!(struck >= 1 && (qp, qcqp) == (1, 1), "{fault:?}: {qp} {qcqp} {struck}");
+        assert_eq!((r.qp_solver, r.qcqp_solver), (Some(ClarabelBackend::NAME), Some(ClarabelBackend::NAME)));
+        assert!(r.u.iter().all(|u| u.is_finite()) && r.status.is_usable(), "{fault:?}: {r:?}");
+    }
+}
+
+#[test]
+fn under_a_step_budget_a_failed_pivot_is_reported_and_nothing_goes_to_clarabel() {
+    let (k_qcqp, _) = steps_of_interest();
+    let budget = Some(StepBudget { iterations: Some(100), time_ms: None });
+    let (log, [qp, qcqp, struck]) = slot_run(faults(Fault::Pivot, k_qcqp), budget);
+    let r = &log[k_qcqp];
+    assert!(struck >= 1 && (qp, qcqp) == (0, 0), "{qp} {qcqp} {struck}");
+    // the QP failed: the step applies its fallback plan, and the QCQP is not tried
+    assert_eq!((r.status, r.contraction), (QpStatus::NumericalError, ContractionOutcome::QpFailed));
+    assert_eq!(r.qcqp_solver, None);
+    assert!(log[k_qcqp + 1].status.is_usable());
+}
