@@ -388,6 +388,12 @@ fn rows_missing_inside_the_k_range_are_a_mismatch_that_names_them() {
     let one = compare(&g, &without_rows(&text, |k| k == 5), default_tolerance);
     assert_eq!(one.gaps.1, vec![(5, 5)]);
     assert!(one.gaps_message().contains("b lacks k = 5"), "{}", one.gaps_message());
+    // five gaps are listed whole, a sixth is counted instead (k = 10, 20, … removed)
+    for (gaps, message) in [(5, "b lacks k = 10, 20, 30, 40, 50"), (6, "b lacks k = 10, 20, 30, 40, 50, … (6 ranges)")]
+    {
+        let c = compare(&g, &without_rows(&text, |k| k % 10 == 0 && (10..=10 * gaps).contains(&k)), default_tolerance);
+        assert_eq!(c.gaps_message(), message);
+    }
     // the last row gone is a different range, which --row-tol may allow
     let short = compare(&g, &without_rows(&text, |k| k == last), default_tolerance);
     assert!(!short.has_gaps() && !short.matches(0) && short.matches(1));
