@@ -93,15 +93,18 @@ fn the_table_iii_configurations_are_the_reference_settings() {
     }
 }
 
+/// A shipped configuration and its nominal closed loop.
+fn configured_run(file: &str) -> (RunConfig, RunResult) {
+    let cfg = RunConfig::read(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(file)).unwrap();
+    let path = cfg.path.build().unwrap();
+    let run = cfg.closed_loop(path.as_ref()).unwrap().run();
+    (cfg, run)
+}
+
 /// The binding reference run (configs/contraction_binding.toml), computed once.
 fn binding_run() -> &'static (RunConfig, RunResult) {
     static RUN: OnceLock<(RunConfig, RunResult)> = OnceLock::new();
-    RUN.get_or_init(|| {
-        let cfg = RunConfig::read(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(BINDING_CONFIG)).unwrap();
-        let path = cfg.path.build().unwrap();
-        let run = cfg.closed_loop(path.as_ref()).unwrap().run();
-        (cfg, run)
-    })
+    RUN.get_or_init(|| configured_run(BINDING_CONFIG))
 }
 
 const BINDING_CONFIG: &str = "configs/contraction_binding.toml";
@@ -110,12 +113,7 @@ const BINDING_CONFIG: &str = "configs/contraction_binding.toml";
 /// that is not (33), on a closed slot, on the Riccati backend), computed once.
 fn slot_run() -> &'static (RunConfig, RunResult) {
     static RUN: OnceLock<(RunConfig, RunResult)> = OnceLock::new();
-    RUN.get_or_init(|| {
-        let cfg = RunConfig::read(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(SLOT_CONFIG)).unwrap();
-        let path = cfg.path.build().unwrap();
-        let run = cfg.closed_loop(path.as_ref()).unwrap().run();
-        (cfg, run)
-    })
+    RUN.get_or_init(|| configured_run(SLOT_CONFIG))
 }
 
 const SLOT_CONFIG: &str = "configs/slot_three_state_axes.toml";

@@ -405,6 +405,21 @@ impl QpBackend for Prover {
     }
 }
 
+/// The closed loop of configs/slot_three_state_axes.toml (a 6-state plant that is not (33), on a
+/// closed slot, where Assumption 3 fails on some blocks) from rest, on the backend `backend`
+/// makes for its configuration.
+fn slot_run(backend: impl FnOnce(&RunConfig) -> Box<dyn QpBackend>) -> (RunConfig, mpcc::simulation::RunResult) {
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/slot_three_state_axes.toml");
+    let cfg = RunConfig::read(&file).unwrap();
+    let path = cfg.path.build().unwrap();
+    let model = cfg.controller_model().unwrap();
+    let (xi0, theta0) = rest_at_start(path.as_ref(), &model);
+    let options = RunOptions { max_steps: cfg.simulation.max_steps, ..RunOptions::default() };
+    let c = Controller::new(path.as_ref(), model.clone(), cfg.controller.clone()).unwrap().with_backend(backend(&cfg));
+    let run = ClosedLoop::new(c, Plant::nominal(&model), options, xi0, theta0).unwrap().run();
+    (cfg, run)
+}
+
 #[test]
 fn the_slots_qcqps_stay_in_the_backend_and_clarabel_agrees_with_each_proof_and_the_almost_solved() {
     // configs/slot_three_state_axes.toml: Assumption 3 fails on some blocks, where (20) demands a
@@ -413,18 +428,11 @@ fn the_slots_qcqps_stay_in_the_backend_and_clarabel_agrees_with_each_proof_and_t
     // ([`mpcc::qp::SocConstraint::unreachable_margin`]) without an iteration. One feasible QCQP
     // (k = 1065) stalls near its optimum with the dual residual above tol: it ends almost solved,
     // on the best point the iterations passed, instead of going to Clarabel.
-    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/slot_three_state_axes.toml");
-    let cfg = RunConfig::read(&file).unwrap();
-    let path = cfg.path.build().unwrap();
-    let model = cfg.controller_model().unwrap();
-    let (xi0, theta0) = rest_at_start(path.as_ref(), &model);
-    let plant = Plant::nominal(&model);
-    let options = RunOptions { max_steps: cfg.simulation.max_steps, ..RunOptions::default() };
     let (proven, almost) = (Arc::new(Mutex::new(Vec::new())), Arc::new(Mutex::new(Vec::new())));
-    let riccati = RiccatiBackend::new(cfg.controller.solver).with_full_duals();
-    let prover = Prover { riccati, proven: proven.clone(), almost: almost.clone() };
-    let c = Controller::new(path.as_ref(), model, cfg.controller.clone()).unwrap().with_backend(Box::new(prover));
-    let run = ClosedLoop::new(c, plant, options, xi0, theta0).unwrap().run();
+    let (cfg, run) = slot_run(|cfg| {
+        let riccati = RiccatiBackend::new(cfg.controller.solver).with_full_duals();
+        Box::new(Prover { riccati, proven: proven.clone(), almost: almost.clone() })
+    });
     let log = &run.log[..run.summary.steps];
     let infeasible = log.iter().filter(|r| r.contraction == ContractionOutcome::Infeasible).count();
     let proven = proven.lock().unwrap();
@@ -461,22 +469,8 @@ fn the_slots_qcqps_stay_in_the_backend_and_clarabel_agrees_with_each_proof_and_t
 fn the_general_structures_fixed_size_kernels_give_the_run_time_sized_ones_results_bit_for_bit() {
     // the slot's 6-state plant: n_s = 10, n_w = 3, one of the sizes built with constants; the whole
     // closed loop, QPs and QCQPs, against the kernels that take the sizes at run time
-    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/slot_three_state_axes.toml");
-    let cfg = RunConfig::read(&file).unwrap();
-    let path = cfg.path.build().unwrap();
-    let model = cfg.controller_model().unwrap();
-    let (xi0, theta0) = rest_at_start(path.as_ref(), &model);
-    let options = RunOptions { max_steps: cfg.simulation.max_steps, ..RunOptions::default() };
-    let run = |backend: RiccatiBackend| {
-        let c = Controller::new(path.as_ref(), model.clone(), cfg.controller.clone()).unwrap();
-        ClosedLoop::new(c.with_backend(Box::new(backend)), Plant::nominal(&model), options.clone(), xi0.clone(), theta0)
-            .unwrap()
-            .run()
-    };
-    let (fixed, dynamic) = (
-        run(RiccatiBackend::new(cfg.controller.solver)),
-        run(RiccatiBackend::new(cfg.controller.solver).with_run_time_sizes()),
-    );
+    let (_, fixed) = slot_run(|cfg| Box::new(RiccatiBackend::new(cfg.controller.solver)));
+    let (_, dynamic) = slot_run(|cfg| Box::new(RiccatiBackend::new(cfg.controller.solver).with_run_time_sizes()));
     assert_eq!(fixed.log.len(), dynamic.log.len());
     for (a, b) in fixed.log.iter().zip(&dynamic.log) {
         let bits = |r: &mpcc::simulation::StepRecord| r.u.iter().chain(&r.xi).map(|v| v.to_bits()).collect::<Vec<_>>();
