@@ -338,11 +338,16 @@ fn a_rounding_level_perturbation_stays_inside_the_slots_regression_tolerance() {
     }
     assert!(c.columns.iter().all(|d| d.first_divergence.is_none()), "{:?}", c.columns);
     assert_eq!((c.rows.0, c.gaps.0.len(), c.gaps.1.len()), (c.rows.1, 0, 0));
-    // The one QCQP that ends almost solved (k = 1065) stalls at the cone's rounding floor: the
-    // perturbation lets it meet the full tolerance. Every other step has the same outcome.
+    // Near the slot's end (k = 1040-1065) the QCQPs stall at the cone's rounding floor: which of
+    // them meet the full tolerance and which end almost solved turns with the rounding (the golden
+    // run has one almost solved, k = 1040; this perturbation four others, k = 1041, 1062, 1063,
+    // 1065, and k = 1040 solved: 5 differences). Both outcomes are applied; every other step keeps
+    // its outcome, and no more than 8 steps (the 5 measured, with room for a neighbour's turn)
+    // may differ.
     let usable = |s: &str| s == "solved" || s == "almost_solved";
     assert!(c.text.iter().all(|d| d.column == "status" && usable(&d.a) && usable(&d.b)), "{:?}", c.text);
-    assert!(c.text.len() <= 1, "{:?}", c.text);
+    assert!(c.text.iter().all(|d| (1040..=1065).contains(&d.k)), "{:?}", c.text);
+    assert!(c.text.len() <= 8, "{:?}", c.text);
     assert!(c.columns.iter().any(|d| d.column == "xi_2" && d.max_abs > 0.0), "the perturbation moved nothing");
 }
 

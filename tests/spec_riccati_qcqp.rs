@@ -426,7 +426,7 @@ fn the_slots_qcqps_stay_in_the_backend_and_clarabel_agrees_with_each_proof_and_t
     // drop of V that θ's advance cannot give (spec/s3b-stability.md). Clarabel proved 240 of its
     // QCQPs infeasible with checked Farkas certificates; the backend proves them from the data
     // ([`mpcc::qp::SocConstraint::unreachable_margin`]) without an iteration. One feasible QCQP
-    // (k = 1065) stalls near its optimum with the dual residual above tol: it ends almost solved,
+    // (k = 1040) stalls near its optimum with the dual residual above tol: it ends almost solved,
     // on the best point the iterations passed, instead of going to Clarabel.
     let (proven, almost) = (Arc::new(Mutex::new(Vec::new())), Arc::new(Mutex::new(Vec::new())));
     let (cfg, run) = slot_run(|cfg| {
@@ -444,12 +444,12 @@ fn the_slots_qcqps_stay_in_the_backend_and_clarabel_agrees_with_each_proof_and_t
     assert_eq!(run.summary.qcqp_by_clarabel, 0);
     let almost = almost.lock().unwrap();
     let steps: Vec<usize> = log.iter().filter(|r| r.status == QpStatus::AlmostSolved).map(|r| r.k).collect();
-    assert_eq!((almost.len(), steps), (1, vec![1065]));
+    assert_eq!((almost.len(), steps), (1, vec![1040]));
     let (p, a) = &almost[0];
     // Checked from the data alone (qp::kkt's relative residuals): within 1e-9, the bound every
-    // solved QP of the suite meets (stationarity measured 1.2e-10, the others ≤ 6e-16; the stall
-    // is 14-180 × tol in the backend's own scaling, by 1 + max |q_i|); the first input within
-    // 1e-7 A of Clarabel's full-tolerance solution of the same QCQP (measured 1.6e-8 A).
+    // solved QP of the suite meets (stationarity measured 1.6e-10, the others ≤ 5e-16; the stall
+    // is 1.2-460 × tol in the backend's own scaling, by 1 + max |q_i|); the first input within
+    // 1e-7 A of Clarabel's full-tolerance solution of the same QCQP (measured 7.8e-16 A).
     let r = kkt_residuals(&p.to_sparse(), &a.x, &a.z);
     assert!(r.max() <= 1e-9, "{r:?}");
     let full = ClarabelBackend::new(cfg.controller.solver).solve(p);

@@ -43,6 +43,11 @@ impl RiccatiBackend {
                 faults.now = self.step;
                 run_on(&mut super::faults::Faulty::new(&mut self.dense, faults), &mut self.slacks, x0, run)
             }
+            #[cfg(target_arch = "x86_64")]
+            Structure::Dense if self.simd == Simd::Avx2 => {
+                // SAFETY: as for the XY structure.
+                unsafe { run_dense_avx2(&mut self.dense, &mut self.slacks, x0, run) }
+            }
             Structure::Dense => run_on(&mut self.dense, &mut self.slacks, x0, run),
         };
         self.counts.skipped_solves += u64::from(ended.skipped);
@@ -97,18 +102,24 @@ fn run_on<S: Newton>(sys: &mut S, slacks: &mut [Slack], x0: &[f64], run: Run) ->
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn run_xy_avx2(xy: &mut XyStages, slacks: &mut [Slack], x0: &[f64], run: Run) -> Ended {
-    run_on(&mut XyAvx2(xy), slacks, x0, run)
+    run_on(&mut Avx2(xy), slacks, x0, run)
 }
 
-/// The XY structure in the AVX2 build, with its factorisation and solve compiled as functions of
-/// their own: inlined into the one function of the whole run, their register allocation (and
-/// 8-9 % of the instructions) moved with any change to the bounds' loops around them
-/// (spec/performance.md, "Layout").
 #[cfg(target_arch = "x86_64")]
-struct XyAvx2<'a>(&'a mut XyStages);
+#[target_feature(enable = "avx2,fma")]
+fn run_dense_avx2(dense: &mut DenseStages, slacks: &mut [Slack], x0: &[f64], run: Run) -> Ended {
+    run_on(&mut Avx2(dense), slacks, x0, run)
+}
+
+/// A structure in the AVX2 build, with its factorisation and solve compiled as functions of
+/// their own: inlined into the one function of the whole run, their register allocation (and
+/// 8-9 % of the XY structure's instructions) moved with any change to the bounds' loops around
+/// them (spec/performance.md, "Layout").
+#[cfg(target_arch = "x86_64")]
+struct Avx2<'a, S>(&'a mut S);
 
 #[cfg(target_arch = "x86_64")]
-impl Newton for XyAvx2<'_> {
+impl<S: Newton> Newton for Avx2<'_, S> {
     #[inline(always)]
     fn rollout(&mut self, x0: &[f64], warm: bool, shift: usize) {
         self.0.rollout(x0, warm, shift);
@@ -136,8 +147,8 @@ impl Newton for XyAvx2<'_> {
 
     #[inline(always)]
     fn factor(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) -> bool {
-        // SAFETY: an `XyAvx2` exists only inside `run_xy_avx2`, which runs only where the CPU was
-        // detected to have AVX2 and FMA.
+        // SAFETY: an `Avx2` exists only inside `run_xy_avx2` and `run_dense_avx2`, which run only
+        // where the CPU was detected to have AVX2 and FMA.
         unsafe { factor_avx2(self.0, bounds, slacks, cone) }
     }
 
@@ -169,15 +180,15 @@ impl Newton for XyAvx2<'_> {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[inline(never)]
-fn factor_avx2(xy: &mut XyStages, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) -> bool {
-    xy.factor(bounds, slacks, cone)
+fn factor_avx2<S: Newton>(sys: &mut S, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) -> bool {
+    sys.factor(bounds, slacks, cone)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[inline(never)]
-fn solve_avx2(xy: &mut XyStages, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) {
-    xy.solve(bounds, slacks, cone);
+fn solve_avx2<S: Newton>(sys: &mut S, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) {
+    sys.solve(bounds, slacks, cone);
 }
 
 /// A copy of an iterate of the iterations: every stage's increments and the bounds' slacks and

@@ -4,7 +4,8 @@
 //! input `w_i = [Δu_i, Δv_i]` (n_w = n_u + 1), in their natural order, with
 //! `x_{i+1} = F (x_i + E w_i)`, `F = [A 0 B 0; 0 1 0 1; 0 0 I 0; 0 0 0 1]`. The recursion is the
 //! one of the XY structure with dense n_s×n_s blocks: `H = FᵀPF`, `M = 2R + H[W, W] = LLᵀ`,
-//! `Y = L⁻¹H[W, :]`, `P ← Q + barrier + H − YᵀY`, all in preallocated column-major arrays.
+//! `Y = L⁻¹H[W, :]` (kept as Yᵀ), `P ← Q + barrier + H − YᵀY`, all in preallocated column-major
+//! arrays.
 
 // The kernels index flat column-major arrays on purpose (the indices are the maths).
 #![allow(clippy::needless_range_loop)]
@@ -46,12 +47,13 @@ pub(super) struct DenseStages {
     first: Vec<f64>,
     first_saved: bool,
     l: Vec<f64>, // per stage: the Cholesky factor of M, n_w×n_w column-major (lower)
-    y: Vec<f64>, // per stage: Y = L⁻¹H[W, :], n_w×n_s column-major
+    y: Vec<f64>, // per stage: Yᵀ, Y = L⁻¹H[W, :], n_s×n_w column-major
     t: Vec<f64>, // per stage: L⁻¹ r_w
     q3: Vec<[[f64; 3]; 3]>,
     qg: Vec<f64>, // stage gradients q_i, n_s each, i = 0..N
     // scratch
     p: Vec<f64>,
+    /// The congruence's scratch (p F and its transpose).
     pf: Vec<f64>,
     h: Vec<f64>,
     v1: Vec<f64>,
@@ -91,7 +93,7 @@ impl DenseStages {
                 q3: vec![[[0.0; 3]; 3]; n + 1],
                 qg: vec![0.0; (n + 1) * ns],
                 p: vec![0.0; ns * ns],
-                pf: vec![0.0; ns * ns],
+                pf: vec![0.0; 2 * ns * ns],
                 h: vec![0.0; ns * ns],
                 v1: vec![0.0; ns],
                 v2: vec![0.0; ns],
@@ -152,6 +154,7 @@ impl DenseStages {
     }
 
     /// `out = Q_i x + q_i` (Q_i on (x, y, θ)).
+    #[inline(always)]
     fn stage_gradient(&self, i: usize, x: &[f64], out: &mut [f64]) {
         let ns = self.ns;
         out.copy_from_slice(&self.qg[i * ns..(i + 1) * ns]);
@@ -164,6 +167,7 @@ impl DenseStages {
 
     /// Adds Q_i, the barrier's diagonal of stage i and the cone's block, if it is on stage i, to
     /// the n_s×n_s matrix `m`.
+    #[inline(always)]
     fn add_stage_hessian(
         &self,
         i: usize,
@@ -226,6 +230,7 @@ impl DenseStages {
 }
 
 impl Newton for DenseStages {
+    #[inline(always)]
     fn rollout(&mut self, x0: &[f64], warm: bool, shift: usize) {
         let (n, ns, nw) = (self.n, self.ns, self.nw);
         self.x[..ns].copy_from_slice(x0);
@@ -261,6 +266,7 @@ impl Newton for DenseStages {
         &self.dx[(i + 1) * self.ns..(i + 2) * self.ns]
     }
 
+    #[inline(always)]
     fn factor(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) -> bool {
         match (self.ns, self.nw) {
             _ if self.run_time_sizes => self.factor_sized::<0, 0>(bounds, slacks, cone),
@@ -271,6 +277,7 @@ impl Newton for DenseStages {
         }
     }
 
+    #[inline(always)]
     fn solve(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) {
         match (self.ns, self.nw) {
             _ if self.run_time_sizes => self.solve_sized::<0, 0>(bounds, slacks, cone),
@@ -281,6 +288,7 @@ impl Newton for DenseStages {
         }
     }
 
+    #[inline(always)]
     fn dual_residual(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) -> f64 {
         let (n, ns, nw) = (self.n, self.ns, self.nw);
         let mut ft_lam = std::mem::take(&mut self.v1);
@@ -312,6 +320,7 @@ impl Newton for DenseStages {
         worst
     }
 
+    #[inline(always)]
     fn advance(&mut self, a: f64) {
         for (w, dw) in self.w.iter_mut().zip(&self.dw) {
             *w += a * dw;

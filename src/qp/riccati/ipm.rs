@@ -29,9 +29,9 @@ const CONE_ETA: f64 = 0.99;
 /// such point as [`QpStatus::AlmostSolved`] (Clarabel's reduced tolerances are 1e4 times its full
 /// ones). Near (20)'s optimum the cone's NT Hessian reaches 1e17, the Newton direction loses the
 /// digits the dual residual needs and the steps shrink to 1e-11: on the 6-state slot's QCQP at
-/// k = 1065 the residual stalls 14-180 times above tol while the primal residual, μ and the
-/// cone's gap are met. 1e3 is 5.5 times the worst stall measured (spec/performance.md, "The
-/// QCQP (20)").
+/// k = 1040 the residual stalls 1.2-460 times above tol while the primal residual, μ and the
+/// cone's gap are met. 1e3 is 2.2 times the worst stall measured, and a tenth of Clarabel's
+/// reduced-to-full ratio (spec/performance.md, "The QCQP (20)").
 const REDUCED_DUAL_FACTOR: f64 = 1e3;
 
 /// Slacks of the rollout and multipliers for a start. On a warm start each multiplier is the

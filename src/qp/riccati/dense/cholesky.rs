@@ -2,6 +2,7 @@
 
 /// In-place Cholesky factor (lower triangle) of the symmetric `m` (column-major k×k); false unless
 /// every pivot is positive and finite.
+#[inline(always)]
 pub(super) fn cholesky(m: &mut [f64], k: usize) -> bool {
     for j in 0..k {
         let mut d = m[j * k + j];

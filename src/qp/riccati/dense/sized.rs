@@ -21,6 +21,21 @@ pub(super) const fn size<const N: usize>(at_run_time: usize) -> usize {
     }
 }
 
+/// `o += v m`, in groups of four lanes: each group is one 256-bit multiply and add in the AVX2
+/// build, which LLVM's loop vectoriser did not make of the plain loop.
+#[inline(always)]
+pub(super) fn axpy(o: &mut [f64], v: f64, m: &[f64]) {
+    let mut o4 = o.chunks_exact_mut(4);
+    let mut m4 = m.chunks_exact(4);
+    for (oc, mc) in (&mut o4).zip(&mut m4) {
+        let sum = [oc[0] + v * mc[0], oc[1] + v * mc[1], oc[2] + v * mc[2], oc[3] + v * mc[3]];
+        oc.copy_from_slice(&sum);
+    }
+    for (o, m) in o4.into_remainder().iter_mut().zip(m4.remainder()) {
+        *o += v * m;
+    }
+}
+
 impl DenseStages {
     /// The backward recursion of `Newton::factor` at stage sizes (NS, NW), 0 taking the size at
     /// run time.
@@ -51,28 +66,30 @@ impl DenseStages {
                 ok = false;
                 break;
             }
-            // Y = L⁻¹ H[W, :]
-            let y = &mut self.y[i * nw * ns..(i + 1) * nw * ns];
-            for j in 0..ns {
-                for a in 0..nw {
-                    let mut v = h[j * ns + self.w_at[a]];
-                    for b in 0..a {
-                        v -= l[b * nw + a] * y[j * nw + b];
-                    }
-                    y[j * nw + a] = v / l[a * nw + a];
+            // Yᵀ = H[:, W] L⁻ᵀ (n_s×n_w column-major): column a of Yᵀ is row a of Y = L⁻¹ H[W, :],
+            // whose transpose H[:, w_a] is a column of the symmetric H
+            let yt = &mut self.y[i * nw * ns..(i + 1) * nw * ns];
+            for a in 0..nw {
+                let (done, col) = yt.split_at_mut(a * ns);
+                let col = &mut col[..ns];
+                col.copy_from_slice(&h[self.w_at[a] * ns..(self.w_at[a] + 1) * ns]);
+                for b in 0..a {
+                    axpy(col, -l[b * nw + a], &done[b * ns..(b + 1) * ns]);
                 }
+                let d = l[a * nw + a];
+                col.iter_mut().for_each(|v| *v /= d);
             }
             if i == 0 {
                 break;
             }
-            // P = H − YᵀY + Q_i + barrier: H is symmetric, so the lower triangle, mirrored
-            for c in 0..ns {
-                let yc = &y[c * nw..(c + 1) * nw];
-                for r in c..ns {
-                    let yy: f64 = y[r * nw..(r + 1) * nw].iter().zip(yc).map(|(a, b)| a * b).sum();
-                    let v = h[c * ns + r] - yy;
-                    p[c * ns + r] = v;
-                    p[r * ns + c] = v;
+            // P = H − YᵀY + Q_i + barrier, by columns: P[:, c] = H[:, c] − Σ_a Y[a, c] Yᵀ[:, a]
+            // (each entry the same products in the same order as its mirror, so P is exactly
+            // symmetric)
+            p.copy_from_slice(&h);
+            for (c, pc) in p.chunks_exact_mut(ns).enumerate() {
+                for a in 0..nw {
+                    let ya = &yt[a * ns..(a + 1) * ns];
+                    axpy(pc, -ya[c], ya);
                 }
             }
             self.add_stage_hessian(i, &mut p, bounds, slacks, cone);
@@ -126,10 +143,13 @@ impl DenseStages {
                 t[a] = v / l[a * nw + a];
             }
             if i > 0 {
-                let y = &self.y[i * nw * ns..(i + 1) * nw * ns];
-                for r in 0..ns {
-                    let yt: f64 = (0..nw).map(|a| y[r * nw + a] * t[a]).sum();
-                    pv[r] = qv[r] + ftp[r] - yt;
+                // p = q + Fᵀp − Yᵀ t
+                let yt = &self.y[i * nw * ns..(i + 1) * nw * ns];
+                for ((p, q), f) in pv.iter_mut().zip(&qv).zip(&ftp) {
+                    *p = q + f;
+                }
+                for a in 0..nw {
+                    axpy(&mut pv, -t[a], &yt[a * ns..(a + 1) * ns]);
                 }
             }
         }
@@ -137,12 +157,13 @@ impl DenseStages {
         self.dx[..ns].fill(0.0);
         for i in 0..n {
             let l = &self.l[i * nw * nw..(i + 1) * nw * nw];
-            let y = &self.y[i * nw * ns..(i + 1) * nw * ns];
+            let yt = &self.y[i * nw * ns..(i + 1) * nw * ns];
             let dw = &mut self.dw[i * nw..(i + 1) * nw];
             {
                 let dx = &self.dx[i * ns..(i + 1) * ns];
                 for a in 0..nw {
-                    dw[a] = (0..ns).map(|j| y[j * nw + a] * dx[j]).sum::<f64>() + self.t[i * nw + a];
+                    let ya = &yt[a * ns..(a + 1) * ns];
+                    dw[a] = ya.iter().zip(dx).map(|(y, x)| y * x).sum::<f64>() + self.t[i * nw + a];
                 }
             }
             for a in (0..nw).rev() {

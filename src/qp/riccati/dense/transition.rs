@@ -48,11 +48,13 @@ impl Transition {
     }
 
     /// Column c: its nonzeros (row, value).
+    #[inline(always)]
     fn column(&self, c: usize) -> &[(usize, f64)] {
         &self.entries[self.start[c]..self.start[c + 1]]
     }
 
     /// `out = F (x + E w)`, E placing w at the stage state's last positions (those of [u, v]).
+    #[inline(always)]
     pub fn step(&self, x: &[f64], w: &[f64], out: &mut [f64]) {
         out.fill(0.0);
         let w_start = x.len() - w.len();
@@ -67,33 +69,45 @@ impl Transition {
     }
 
     /// `out = Fᵀ v`.
+    #[inline(always)]
     pub fn apply_t(&self, v: &[f64], out: &mut [f64]) {
         for (c, o) in out.iter_mut().enumerate() {
             *o = self.column(c).iter().map(|&(r, a)| a * v[r]).sum();
         }
     }
 
-    /// `h = Fᵀ p F` (n_s×n_s column-major, p symmetric) through `pf = p F`: each column of pf is
-    /// a combination of p's columns (contiguous), each entry of h a sparse dot with a column of
-    /// pf; the lower triangle is computed and mirrored, so h is exactly symmetric.
+    /// `h = Fᵀ p F` (n_s×n_s column-major, p symmetric) by two sparse products of contiguous
+    /// columns: `pf = p F` (column c of pf is a combination of p's columns), its transpose
+    /// `g = Fᵀ p`, and `h = g F` (column c of h a combination of g's columns). Every product is an
+    /// axpy of a whole column, which the fixed sizes unroll and vectorise, where the dot products
+    /// of a sparse column with a dense one gathered their operands one at a time. The lower
+    /// triangle is mirrored, so h is exactly symmetric. `scratch` holds 2 n_s² (pf and g).
     /// `NS` is n_s when fixed at compile time (0: `ns` at run time; [`super::sized`]).
     #[inline(always)]
-    pub fn congruence<const NS: usize>(&self, ns: usize, p: &[f64], pf: &mut [f64], h: &mut [f64]) {
+    pub fn congruence<const NS: usize>(&self, ns: usize, p: &[f64], scratch: &mut [f64], h: &mut [f64]) {
         let ns = super::sized::size::<NS>(ns);
-        for (c, col) in pf.chunks_exact_mut(ns).enumerate() {
-            col.fill(0.0);
-            for &(k, v) in self.column(c) {
-                for (g, pk) in col.iter_mut().zip(&p[k * ns..(k + 1) * ns]) {
-                    *g += v * pk;
-                }
+        let (pf, g) = scratch.split_at_mut(ns * ns);
+        self.times(ns, p, pf);
+        for c in 0..ns {
+            for r in 0..ns {
+                g[r * ns + c] = pf[c * ns + r];
             }
         }
+        self.times(ns, g, h);
         for c in 0..ns {
-            let col = &pf[c * ns..(c + 1) * ns];
-            for r in c..ns {
-                let v: f64 = self.column(r).iter().map(|&(k, a)| a * col[k]).sum();
-                h[c * ns + r] = v;
-                h[r * ns + c] = v;
+            for r in c + 1..ns {
+                h[r * ns + c] = h[c * ns + r];
+            }
+        }
+    }
+
+    /// `out = m F` (n_s×n_s column-major): column c of out is Σ F[k, c] m[:, k].
+    #[inline(always)]
+    fn times(&self, ns: usize, m: &[f64], out: &mut [f64]) {
+        for (c, col) in out.chunks_exact_mut(ns).enumerate() {
+            col.fill(0.0);
+            for &(k, v) in self.column(c) {
+                super::sized::axpy(col, v, &m[k * ns..(k + 1) * ns]);
             }
         }
     }
@@ -129,8 +143,8 @@ mod tests {
         t.apply_t(&x, &mut out);
         assert_eq!(out.as_slice(), (dense.transpose() * nalgebra::DVector::from_row_slice(&x)).as_slice());
         let p = Matrix::from_fn(5, 5, |r, c| 1.0 / (1.0 + r as f64 + c as f64));
-        let (mut pf, mut h) = ([0.0; 25], [0.0; 25]);
-        t.congruence::<0>(5, p.as_slice(), &mut pf, &mut h);
+        let (mut scratch, mut h) = ([0.0; 50], [0.0; 25]);
+        t.congruence::<0>(5, p.as_slice(), &mut scratch, &mut h);
         let want = dense.transpose() * &p * &dense;
         for (got, w) in h.iter().zip(want.as_slice()) {
             // rounding of different summation orders of O(1) terms
