@@ -1,11 +1,14 @@
 //! The QP's own checks against hand-computed values (spec/s3a-ltv.md, "KKT scaling"): the four
-//! KKT residuals of `mpcc::qp::kkt` on each kind of cone, and the Farkas certificate of
-//! infeasibility. Every expected number below is worked out in the comments from the data; the
-//! tolerances are the rounding of those few operations (a few ulps).
+//! KKT residuals of `mpcc::qp::kkt` on each kind of cone, the Farkas certificate of
+//! infeasibility, and the reference backend's acceptance of Clarabel's points by those residuals.
+//! Every expected number of the first three is worked out in the comments from the data; their
+//! tolerances are the rounding of those few operations (a few ulps). The backend's tests state
+//! their measured figures and compare each reported point with an independent recomputation.
 
 use approx::assert_relative_eq;
+use mpcc::qp::clarabel_backend::{solve_accepted, solve_conic, ClarabelBackend, ACCEPT_ALMOST_KKT, ACCEPT_KKT};
 use mpcc::qp::kkt::{farkas_certificate, kkt_residuals, KktResiduals};
-use mpcc::qp::{Cone, SparseQp, Triplets};
+use mpcc::qp::{Cone, QpBackend, QpStatus, SolverSettings, SparseQp, Triplets};
 
 /// min ½xᵀPx + qᵀx with P = [[2, 1], [1, 3]] (upper triangle stored), q = (1, −1), and the rows
 /// `rows` of A, b under `cones`. At x = (1, 2): Px = (4, 7), ½xᵀPx + qᵀx = 9 − 1 = 8.
@@ -148,4 +151,138 @@ fn a_feasible_problem_never_gets_a_farkas_certificate_and_each_cone_reads_its_ow
     let mixed = one_variable(&[-1.0, 1.0, 1.0, 0.0], &[-1.0, 0.0, 5.0, 0.0], vec![Cone::Nonneg(2), Cone::Soc(2)]);
     let c = farkas_certificate(&mixed, &[1.0, 1.0, -2.0, 1.0], &[(-10.0, 10.0)]).expect("a certificate");
     assert_eq!((c.margin, c.dual_projection), (1.0, 2.0));
+}
+
+// ---- Clarabel, the reference backend: acceptance by the KKT residuals, not by its status ----
+
+/// `qp` with x ≤ 0 and y ≤ 5: both inactive at the unconstrained optimum, P x = −q, x* = (−0.8,
+/// 0.6) (det P = 5: x* = (−3 − 1, 2 + 1)/5).
+fn inactive() -> SparseQp {
+    qp(&NONNEG, vec![Cone::Nonneg(2)])
+}
+
+fn tolerances(tol: f64, max_iter: u32) -> SolverSettings {
+    SolverSettings { max_iter, tol, tol_gap_abs: tol, tol_gap_rel: tol }
+}
+
+const BOX: [(f64, f64); 2] = [(-10.0, 10.0), (-10.0, 10.0)];
+
+/// The largest KKT residual of Clarabel's solution of `q` shifted about `centre`, in the shifted
+/// variables (as `solve_accepted` judges each of its solves), and that solution's x.
+fn solve_about(q: &SparseQp, centre: &[f64], settings: &SolverSettings) -> (f64, Vec<f64>) {
+    let shifted = q.shifted(centre);
+    let r = solve_conic(&shifted, settings);
+    let x = r.x.iter().zip(centre).map(|(d, c)| d + c).collect();
+    (kkt_residuals(&shifted, &r.x, &r.z).max(), x)
+}
+
+#[test]
+fn clarabel_reports_its_own_status_and_solve_accepted_judges_the_point_by_its_residuals() {
+    let q = inactive();
+    // At the default tolerances Clarabel solves it: its status, the closed-form optimum (to its
+    // tolerance, 1e-10, with room for the conditioning of P, cond 2.6), accepted at the first solve,
+    // with Clarabel's own iterations, and the residual reported is the point's, from the data.
+    let settings = SolverSettings::default();
+    let c = solve_conic(&q, &settings);
+    assert_eq!(c.status, QpStatus::Solved);
+    assert!((c.x[0] + 0.8).abs() < 1e-8 && (c.x[1] - 0.6).abs() < 1e-8, "{:?}", c.x);
+    let (r, a) = solve_accepted(&q, &[0.0, 0.0], &BOX, &settings);
+    assert_eq!((r.status, a.clarabel, a.solves, r.iterations), (QpStatus::Solved, QpStatus::Solved, 1, c.iterations));
+    assert_eq!(a.kkt, kkt_residuals(&q, &r.x, &r.z).max());
+    assert!(a.kkt <= ACCEPT_KKT);
+    // One iteration is Clarabel's iteration limit, and no solve is accepted: three solves, whose
+    // iterations add up (one each).
+    let (r, a) = solve_accepted(&q, &[0.0, 0.0], &BOX, &tolerances(1e-10, 1));
+    assert_eq!(solve_conic(&q, &tolerances(1e-10, 1)).status, QpStatus::MaxIterations);
+    assert_eq!(
+        (r.status, a.clarabel, a.solves, r.iterations),
+        (QpStatus::MaxIterations, QpStatus::MaxIterations, 3, 3)
+    );
+    // Stopped after 5 iterations at 1e-5, Clarabel calls its point almost solved (reduced
+    // accuracy; measured)
+    assert_eq!(solve_conic(&q, &tolerances(1e-5, 5)).status, QpStatus::AlmostSolved);
+}
+
+#[test]
+fn a_point_clarabel_calls_solved_but_that_is_not_accepted_is_almost_solved_only_within_1e_6() {
+    // At tolerance 1e-5 Clarabel calls its point solved with residuals 7.2e-8 (measured): above
+    // ACCEPT_KKT, so it is solved twice more, and then almost solved (usable). At 1e-3 the
+    // residuals are 7.2e-6, above ACCEPT_ALMOST_KKT: a numerical error, though Clarabel says solved.
+    let q = inactive();
+    for (tol, status) in [(1e-5, QpStatus::AlmostSolved), (1e-3, QpStatus::NumericalError)] {
+        let (r, a) = solve_accepted(&q, &[0.0, 0.0], &BOX, &tolerances(tol, 100));
+        assert_eq!((a.clarabel, a.solves), (QpStatus::Solved, 3), "tol {tol}");
+        assert!(a.kkt > ACCEPT_KKT, "tol {tol}: {}", a.kkt);
+        assert_eq!(a.kkt <= ACCEPT_ALMOST_KKT, status == QpStatus::AlmostSolved, "tol {tol}: {}", a.kkt);
+        assert_eq!(r.status, status, "tol {tol}: {}", a.kkt);
+    }
+}
+
+#[test]
+fn solve_accepted_reports_the_best_of_its_three_solves() {
+    // No solve accepted (tolerance 1e-3): the first two solves are about x̂ (scaled and unscaled,
+    // the same problem without a cone), the third about the first one's point. About x̂ = 0 the
+    // first is the better (measured 7.2e-6 against 1.2e-5); about x̂ = (50, 30), far from x*, the
+    // third (8.1e-6 against 9.3e-4). The one reported is the better, with its own point.
+    let q = inactive();
+    let settings = tolerances(1e-3, 100);
+    for x_hat in [[0.0, 0.0], [50.0, 30.0]] {
+        let (first, x1) = solve_about(&q, &x_hat, &settings);
+        let (third, x3) = solve_about(&q, &x1, &settings);
+        assert_ne!(first, third);
+        let (best, x) = if first < third { (first, x1) } else { (third, x3) };
+        let (r, a) = solve_accepted(&q, &x_hat, &BOX, &settings);
+        assert_eq!((a.kkt, &r.x), (best, &x), "x̂ = {x_hat:?}: first {first:e}, third {third:e}");
+    }
+}
+
+#[test]
+fn a_scaled_cones_slacks_and_multipliers_come_back_in_the_original_rows() {
+    // The cone s = (0.5 + 4x, −x, −y), ‖(s₁, s₂)‖ ≤ s₀: solve_accepted divides its rows by 4 (the
+    // largest coefficient of its first row). The slacks it returns are those of the original
+    // rows, s = b − A x, to Clarabel's tolerance (1e-10, times the size of the data, 4), and the
+    // point is a KKT point of the original problem.
+    let q = qp(&[([-4.0, 0.0], 0.5), ([1.0, 0.0], 0.0), ([0.0, 1.0], 0.0)], vec![Cone::Soc(3)]);
+    let (r, a) = solve_accepted(&q, &[0.0, 0.0], &BOX, &SolverSettings::default());
+    assert_eq!(r.status, QpStatus::Solved, "{a:?}");
+    let ax = q.a.mul(&r.x);
+    for (i, s) in r.s.iter().enumerate() {
+        assert!((s - (q.b[i] - ax[i])).abs() <= 1e-9, "row {i}: s {s} against b − Ax {}", q.b[i] - ax[i]);
+    }
+    // the cone is active: s₀ = ‖(s₁, s₂)‖ > 0, so a wrong scale of s would show
+    assert!(r.s[0] > 0.2, "{:?}", r.s);
+    assert!(kkt_residuals(&q, &r.x, &r.z).max() <= ACCEPT_KKT);
+}
+
+#[test]
+fn an_infeasible_qp_is_infeasible_at_the_first_solve_by_a_checked_certificate() {
+    // x ≥ 1 and x ≤ 0: Clarabel's certificate passes farkas_certificate at once; no KKT residual
+    let q = qp(&[([-1.0, 0.0], -1.0), ([1.0, 0.0], 0.0)], vec![Cone::Nonneg(2)]);
+    let (r, a) = solve_accepted(&q, &[0.0, 0.0], &BOX, &SolverSettings::default());
+    assert_eq!((r.status, a.clarabel, a.solves), (QpStatus::Infeasible, QpStatus::Infeasible, 1));
+    assert_eq!(a.kkt, f64::INFINITY);
+}
+
+#[test]
+fn data_that_is_not_finite_anywhere_is_invalid_data_before_clarabel_sees_it() {
+    for (what, bad) in [("P", 0), ("A", 1), ("q", 2), ("b", 3)] {
+        let mut q = inactive();
+        match bad {
+            0 => q.p.entries[1].2 = f64::NAN,
+            1 => q.a.entries[0].2 = f64::INFINITY,
+            2 => q.q[1] = f64::NAN,
+            _ => q.b[0] = f64::NEG_INFINITY,
+        }
+        let r = solve_conic(&q, &SolverSettings::default());
+        assert_eq!((r.status, r.iterations), (QpStatus::InvalidData, 0), "{what}");
+    }
+}
+
+#[test]
+fn the_clarabel_backend_names_itself_as_the_step_log_does_and_offers_itself_for_downcasting() {
+    // "clarabel": the `solver` column's value for its steps (spec/golden-format.md)
+    let mut b = ClarabelBackend::new(SolverSettings::default());
+    assert_eq!(b.name(), "clarabel");
+    assert!(b.as_any().and_then(|a| a.downcast_ref::<ClarabelBackend>()).is_some());
+    assert!(b.as_any_mut().and_then(|a| a.downcast_mut::<ClarabelBackend>()).is_some());
 }

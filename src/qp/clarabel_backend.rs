@@ -273,3 +273,67 @@ impl QpBackend for ClarabelBackend {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::qp::Triplets;
+
+    #[test]
+    fn clarabels_statuses_map_to_the_outcomes_that_solve_accepted_documents() {
+        use QpStatus as Q;
+        use SolverStatus as S;
+        // a dual infeasibility (an unbounded QP) cannot arise from (14), whose Hessian is
+        // positive definite: it is an error, as are the rest
+        let expected = [
+            (S::Solved, Q::Solved),
+            (S::AlmostSolved, Q::AlmostSolved),
+            (S::PrimalInfeasible, Q::Infeasible),
+            (S::AlmostPrimalInfeasible, Q::Infeasible),
+            (S::MaxIterations, Q::MaxIterations),
+            (S::MaxTime, Q::MaxIterations),
+            (S::DualInfeasible, Q::NumericalError),
+            (S::AlmostDualInfeasible, Q::NumericalError),
+            (S::NumericalError, Q::NumericalError),
+            (S::InsufficientProgress, Q::NumericalError),
+            (S::CallbackTerminated, Q::NumericalError),
+            (S::Unsolved, Q::NumericalError),
+        ];
+        for (s, q) in expected {
+            assert_eq!(map_status(s), q, "{s:?}");
+        }
+    }
+
+    /// Rows `rows` (each a row of A over two variables and its b) under `cones`.
+    fn rows(rows: &[([f64; 2], f64)], cones: Vec<Cone>) -> SparseQp {
+        let mut a = Triplets::new(rows.len(), 2);
+        for (r, (row, _)) in rows.iter().enumerate() {
+            a.push(r, 0, row[0]);
+            a.push(r, 1, row[1]);
+        }
+        let b = rows.iter().map(|r| r.1).collect();
+        SparseQp { p: Triplets::new(2, 2), q: vec![0.0; 2], constant: 0.0, a, b, cones }
+    }
+
+    #[test]
+    fn a_cones_rows_are_scaled_by_its_first_rows_largest_coefficient_and_nothing_else_is() {
+        // an inequality row with large coefficients, then a cone whose first row's largest |a| is
+        // 4 (its other rows larger still): only the cone's three rows are divided by 4, b included
+        let mut qp = rows(
+            &[([100.0, -200.0], 3.0), ([-4.0, 2.0], 8.0), ([0.0, 50.0], 1.0), ([30.0, 0.0], -2.0)],
+            vec![Cone::Nonneg(1), Cone::Soc(3)],
+        );
+        let factor = scale_cones(&mut qp);
+        assert_eq!(factor, [1.0, 0.25, 0.25, 0.25]);
+        // exact: division by a power of two (`Triplets::push` stores no zeros)
+        let a: Vec<f64> = qp.a.entries.iter().map(|e| e.2).collect();
+        assert_eq!(a, [100.0, -200.0, -1.0, 0.5, 12.5, 7.5]);
+        assert_eq!(qp.b, [3.0, 2.0, 0.25, -0.5]);
+        // a cone whose first row is zero or not finite is left as it is (no division by 0 or ∞)
+        for lead in [0.0, f64::INFINITY] {
+            let mut qp = rows(&[([lead, 0.0], 1.0), ([0.0, 3.0], 2.0)], vec![Cone::Soc(2)]);
+            assert_eq!(scale_cones(&mut qp), [1.0, 1.0], "first row {lead}");
+            assert_eq!(qp.b, [1.0, 2.0]);
+        }
+    }
+}
