@@ -265,17 +265,18 @@ fn regression_tolerance(column: &str) -> f64 {
 
 /// The slot's tolerance against its golden file, per column: 10x the largest drift that a 1e-15,
 /// 1e-13 or 1e-11 mm change of x_0 caused, rounded up (spec/golden-format.md, "mpcc's own
-/// regression"; `examples/golden_drift`): positions, θ and errors 3.5e-8 mm, the velocities
-/// `xi_1`, `xi_4` 6.0e-6 mm/s, the currents `xi_2`, `xi_5` 4.9e-7 A, the inputs 1.2e-6, v
-/// 5.5e-9 mm/sample; k and t exactly.
+/// regression"; `examples/golden_drift`): positions, θ and errors 3.6e-7 mm, the velocities
+/// `xi_1`, `xi_4` 2.7e-5 mm/s, the currents `xi_2`, `xi_5` 7.1e-7 A, the inputs 1.0e-6, v
+/// 9.3e-9 mm/sample; k and t exactly. The drift is the QCQPs' near the slot's end, which stall
+/// at the cone's rounding floor and end solved or almost solved as the rounding turns.
 fn slot_regression_tolerance(column: &str) -> f64 {
     match column {
         "k" | "t" => 0.0,
-        "xi_1" | "xi_4" => 6e-5,
-        "xi_2" | "xi_5" => 5e-6,
-        "u_x" | "u_y" => 2e-5,
-        "v" => 6e-8,
-        _ => 4e-7,
+        "xi_1" | "xi_4" => 3e-4,
+        "xi_2" | "xi_5" => 8e-6,
+        "u_x" | "u_y" => 1e-5,
+        "v" => 1e-7,
+        _ => 4e-6,
     }
 }
 
