@@ -1,21 +1,33 @@
 //! The dense structure's products with the transition F = [A 0 B 0; 0 1 0 1; 0 0 I 0; 0 0 0 1]
-//! of x_{i+1} = F (x_i + E w_i), stored by its nonzeros: F is sparse whatever the plant (only its
-//! ξ rows hold A and B, the rest are 1s), and A and B often are too, so every product with F
-//! costs its nonzeros rather than n_s².
+//! of x_{i+1} = F (x_i + E w_i). F is sparse whatever the plant (only its ξ rows hold A and B,
+//! the rest are 1s): the congruence FᵀPF goes through its nonzeros, each an axpy of a whole
+//! column; the products with a vector through its blocks, A and B as dense columns (axpys for
+//! F x, dots for Fᵀ v) and the 1s as additions, in the order of F's columns and rows, so the
+//! results are those of the products over the nonzeros.
 
 use crate::model::Matrix;
 
-/// F by columns: column c is `entries[start[c]..start[c + 1]]`, each (row, value).
+/// F by columns: column c is `entries[start[c]..start[c + 1]]`, each (row, value); and its
+/// blocks A (n×n) and B (n×n_u), column-major.
 #[derive(Debug, Clone, Default)]
 pub(super) struct Transition {
     entries: Vec<(usize, f64)>,
     start: Vec<usize>,
+    nx: usize,
+    a: Vec<f64>,
+    b: Vec<f64>,
 }
 
 impl Transition {
     /// Room for any F of stage width n_s (a load then allocates nothing).
     pub fn with_capacity(ns: usize) -> Self {
-        Transition { entries: Vec::with_capacity(ns * ns), start: Vec::with_capacity(ns + 1) }
+        Transition {
+            entries: Vec::with_capacity(ns * ns),
+            start: Vec::with_capacity(ns + 1),
+            nx: 0,
+            a: Vec::with_capacity(ns * ns),
+            b: Vec::with_capacity(ns * ns),
+        }
     }
 
     /// F of the model (A, B): stage state [ξ (n), θ, u (n_u), v].
@@ -45,6 +57,11 @@ impl Transition {
             }
         }
         self.start.push(self.entries.len());
+        self.nx = nx;
+        self.a.clear();
+        self.a.extend(a.iter());
+        self.b.clear();
+        self.b.extend(b.iter());
     }
 
     /// Column c: its nonzeros (row, value).
@@ -53,27 +70,49 @@ impl Transition {
         &self.entries[self.start[c]..self.start[c + 1]]
     }
 
-    /// `out = F (x + E w)`, E placing w at the stage state's last positions (those of [u, v]).
+    /// `out = F (x + E w)`, E placing w at the stage state's last positions (those of [u, v]):
+    /// ξ' = A ξ + B (u + Δu), θ' = θ + (v + Δv), u' = u + Δu, v' = v + Δv.
     #[inline(always)]
     pub fn step(&self, x: &[f64], w: &[f64], out: &mut [f64]) {
-        out.fill(0.0);
-        let w_start = x.len() - w.len();
-        for (c, &xv) in x.iter().enumerate() {
-            let xc = if c >= w_start { xv + w[c - w_start] } else { xv };
-            if xc != 0.0 {
-                for &(r, v) in self.column(c) {
-                    out[r] += v * xc;
-                }
+        let nx = self.nx;
+        let (ith, iv) = (nx, x.len() - 1);
+        let (xi, rest) = out.split_at_mut(nx);
+        xi.fill(0.0);
+        for (c, a) in self.a.chunks_exact(nx).enumerate() {
+            if x[c] != 0.0 {
+                super::sized::axpy(xi, x[c], a);
             }
         }
+        let u = &x[nx + 1..iv];
+        for ((b, u), du) in self.b.chunks_exact(nx).zip(u).zip(w) {
+            let u = u + du;
+            if u != 0.0 {
+                super::sized::axpy(xi, u, b);
+            }
+        }
+        let v = x[iv] + w[w.len() - 1];
+        rest[0] = x[ith] + v;
+        for ((o, u), du) in rest[1..].iter_mut().zip(u).zip(w) {
+            *o = u + du;
+        }
+        rest[rest.len() - 1] = v;
     }
 
-    /// `out = Fᵀ v`.
+    /// `out = Fᵀ v`: (Aᵀ v_ξ, v_θ, Bᵀ v_ξ + v_u, v_θ + v_v).
     #[inline(always)]
     pub fn apply_t(&self, v: &[f64], out: &mut [f64]) {
-        for (c, o) in out.iter_mut().enumerate() {
-            *o = self.column(c).iter().map(|&(r, a)| a * v[r]).sum();
+        let nx = self.nx;
+        let (ith, iv) = (nx, v.len() - 1);
+        let vx = &v[..nx];
+        let dot = |col: &[f64]| -> f64 { col.iter().zip(vx).map(|(a, v)| a * v).sum() };
+        for (o, a) in out.iter_mut().zip(self.a.chunks_exact(nx)) {
+            *o = dot(a);
         }
+        out[ith] = v[ith];
+        for ((o, b), vu) in out[nx + 1..iv].iter_mut().zip(self.b.chunks_exact(nx)).zip(&v[nx + 1..iv]) {
+            *o = dot(b) + vu;
+        }
+        out[iv] = v[ith] + v[iv];
     }
 
     /// `h = Fᵀ p F` (n_s×n_s column-major, p symmetric) by two sparse products of contiguous
