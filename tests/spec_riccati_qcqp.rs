@@ -504,3 +504,32 @@ fn the_reach_bound_proves_infeasibility_exactly_when_theta_cannot_advance_far_en
     let at = soc(9600.0);
     assert!((at.lhs(&Vector::zeros(2), -96.0) - 9600.0).abs() < 1e-9);
 }
+
+#[test]
+fn an_infeasibility_the_reach_bound_does_not_show_is_certified_by_the_backends_own_multipliers() {
+    // The binding run's first QCQP with (20)'s bound just above what θ's advance alone can give
+    // (the reach bound's p(−θ_k − j v_max), so `unreachable_margin` proves nothing): reaching it
+    // would also need ξ on the path at full speed, which the bounded inputs cannot give, and
+    // Clarabel proves it infeasible (a checked Farkas certificate). The iterations' multipliers
+    // grow along a Farkas direction (to 1e18-1e32); completed on the dynamics rows, they pass
+    // `farkas_certificate` from the data (margins within 1e-9 of 1, measured), so the backend
+    // reports it infeasible itself, and nothing goes to Clarabel.
+    at_the_first_binding_step(|cfg, _, mut p, soc, _, _| {
+        let least = soc.p * (-p.theta0 - soc.stage as f64 * p.limits.v_max);
+        let mut riccati = RiccatiBackend::new(cfg.controller.solver);
+        let mut clarabel = ClarabelBackend::new(cfg.controller.solver);
+        for (case, above) in [1e-3, 1e-1, 10.0].into_iter().enumerate() {
+            let s = mpcc::qp::SocConstraint { rhs: least + above, ..soc.clone() };
+            assert_eq!(s.unreachable_margin(p.theta0, p.limits.v_max), None);
+            p.contraction = Some(s);
+            assert_eq!(clarabel.solve(&p).status, QpStatus::Infeasible, "{above} above the reach bound");
+            let r = riccati.solve(&p);
+            assert_eq!((r.status, r.solver), (QpStatus::Infeasible, RiccatiBackend::NAME), "{above}");
+            assert_eq!((riccati.qcqp_certified(), riccati.qcqp_fallbacks()), (case as u64 + 1, 0));
+        }
+        // (20)'s own bound is feasible: solved, not certified
+        p.contraction = Some(soc.clone());
+        let r = riccati.solve(&p);
+        assert_eq!((r.status, riccati.qcqp_certified(), riccati.qcqp_fallbacks()), (QpStatus::Solved, 3, 0));
+    });
+}

@@ -23,6 +23,13 @@ impl RiccatiBackend {
         self.counts.qcqp_unreachable
     }
 
+    /// QCQPs (20) that the iterations did not solve and whose multipliers, at the iterations'
+    /// end, passed [`crate::qp::kkt::farkas_certificate`] from the data: infeasible, without
+    /// Clarabel, since construction.
+    pub fn qcqp_certified(&self) -> u64 {
+        self.counts.qcqp_certified
+    }
+
     /// QCQPs (20) the polish solved, without interior-point iterations.
     pub fn qcqp_polished(&self) -> u64 {
         self.counts.qcqp_polished

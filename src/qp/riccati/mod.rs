@@ -16,13 +16,15 @@
 //! - `newton`: the shared vocabulary: bounds and their slacks, the `Newton` trait a structure
 //!   implements (factor, solve, dual residual), how a solve ended, the ending tolerances;
 //! - `xy` (the XY table of (33): fixed-size kernels over its decoupled axes, the real-time path)
-//!   and `dense` (any other model, F stored by its nonzeros): the two structures;
+//!   and `dense` (any other model, F by its nonzeros and its blocks): the two structures;
 //! - `polish`: the active-set polish of a QP and of the QCQP (20);
 //! - `ipm`: the warm start and the Mehrotra predictor-corrector loop, which tries the polish;
 //! - `attempt` (methods of `RiccatiBackend`): one start of a solve on either structure, and the
 //!   saved iterates;
+//! - `strategy`: the QP's and the QCQP's starts, and the fallbacks: an infeasibility certified
+//!   by the failed iterations' own multipliers, else Clarabel;
 //! - this module: `RiccatiBackend`, which picks the structure, runs the QP and the QCQP
-//!   strategy, and hands what the iterations cannot solve to Clarabel.
+//!   strategy, and hands what the iterations can neither solve nor certify to Clarabel.
 //!
 //! The iterates satisfy the dynamics exactly; all work arrays are allocated once per horizon
 //! length and reused (spec/performance.md, "The Riccati backend").
@@ -59,7 +61,7 @@ pub mod trace;
 mod xy;
 
 use super::clarabel_backend::ClarabelBackend;
-use super::{MpcProblem, QpBackend, QpSolution, QpStatus, SolveBudget, SolverSettings, StageLayout};
+use super::{MpcProblem, QpBackend, QpSolution, QpStatus, SolveBudget, SolverSettings, SparseQp, StageLayout};
 use crate::model::Vector;
 use attempt::SavedIterate;
 use cone::SocSlack;
@@ -167,6 +169,8 @@ struct Counts {
     qcqp_retries: u64,
     /// QCQPs (20) the polish solved.
     qcqp_polished: u64,
+    /// QCQPs (20) the iterations did not solve whose multipliers certified infeasibility.
+    qcqp_certified: u64,
     /// QCQPs (20) proven infeasible from their data (`SocConstraint::unreachable_margin`).
     qcqp_unreachable: u64,
 }
@@ -353,11 +357,26 @@ fn size_solution(problem: &MpcProblem, out: &mut QpSolution) {
 /// multipliers: the dynamics rows' duals by back-substitution of stationarity in ξ and θ, so that
 /// [`super::kkt::kkt_residuals`] can check the solution against the staged QP independently.
 pub fn complete_duals(problem: &MpcProblem, x: &[f64], z_bounds: &[f64], nb: usize) -> Vec<f64> {
+    let qp = problem.to_sparse();
+    let px = qp.p.mul_symmetric_upper(x);
+    let g: Vec<f64> = px.iter().zip(&qp.q).map(|(a, b)| a + b).collect();
+    complete_duals_with(problem, &qp, &g, z_bounds, nb)
+}
+
+/// [`complete_duals`] without the objective (P x + q taken as 0): the dynamics rows' multipliers
+/// that make Aᵀz vanish on ξ and θ, as a Farkas certificate's must.
+pub(super) fn complete_duals_homogeneous(problem: &MpcProblem, z_bounds: &[f64], nb: usize) -> Vec<f64> {
+    let qp = problem.to_sparse();
+    let g = vec![0.0; qp.q.len()];
+    complete_duals_with(problem, &qp, &g, z_bounds, nb)
+}
+
+/// The duals of the staged QP `qp` for the bound multipliers `z_bounds`, the dynamics rows' by
+/// back-substitution of stationarity in ξ and θ with objective gradient `g` (= P x + q).
+fn complete_duals_with(problem: &MpcProblem, qp: &SparseQp, g: &[f64], z_bounds: &[f64], nb: usize) -> Vec<f64> {
     let n = problem.horizon();
     let lay = StageLayout::of(problem);
     let nx = lay.nx;
-    let qp = problem.to_sparse();
-    let px = qp.p.mul_symmetric_upper(x);
     let neq = (nx + 1) * n;
     let mut z = vec![0.0; qp.b.len()];
     // the bounds' multipliers, then the cone's (20) if it is there
@@ -374,10 +393,10 @@ pub fn complete_duals(problem: &MpcProblem, x: &[f64], z_bounds: &[f64], nb: usi
         let at_nu = a.transpose() * nu_next.rows(0, nx);
         for j in 0..nx {
             let c = lay.xi(i, j);
-            nu[j] = -(px[c] + qp.q[c] + at_b[c]) + at_nu[j];
+            nu[j] = -(g[c] + at_b[c]) + at_nu[j];
         }
         let c = lay.theta(i);
-        nu[nx] = -(px[c] + qp.q[c] + at_b[c]) + nu_next[nx];
+        nu[nx] = -(g[c] + at_b[c]) + nu_next[nx];
         for r in 0..=nx {
             z[(nx + 1) * i + r] = nu[r];
         }

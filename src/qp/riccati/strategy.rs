@@ -6,7 +6,8 @@ use super::attempt::Start;
 use super::cone::SocSlack;
 use super::newton::{Slack, StageBounds};
 use super::{
-    complete_duals, dense, layout, size_solution, unsolved_into, xy, DenseStages, RiccatiBackend, Structure, XyStages,
+    complete_duals, complete_duals_homogeneous, dense, layout, size_solution, unsolved_into, xy, DenseStages,
+    RiccatiBackend, Structure, XyStages,
 };
 use crate::qp::{MpcProblem, QpSolution, QpStatus};
 
@@ -154,6 +155,29 @@ impl RiccatiBackend {
         (status, iterations)
     }
 
+    /// Whether the current iterate's multipliers, the bounds' and the cone's in `to_sparse`'s
+    /// rows with the dynamics rows' completed so that Aᵀz vanishes on ξ and θ
+    /// ([`complete_duals`] at x = 0, q = 0), pass [`crate::qp::kkt::farkas_certificate`] over
+    /// the problem's variable box: a proof of infeasibility checked from the data alone. Run only
+    /// on a QCQP the iterations did not solve (it allocates, as the fallback would).
+    fn certifies_infeasibility(&self, problem: &MpcProblem, n: usize, cone: &SocSlack) -> bool {
+        let rows = self.bounds.rows;
+        let mut z = vec![0.0; n * rows];
+        for i in 0..n {
+            let (list, range) = self.bounds.stage(i, n);
+            for (bd, s) in list.iter().zip(&self.slacks[range]) {
+                z[i * rows + bd.row] = s.z;
+            }
+        }
+        z.extend(cone.unscaled_multipliers());
+        if !z.iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        let qp = problem.to_sparse();
+        let z = complete_duals_homogeneous(problem, &z, rows);
+        crate::qp::kkt::farkas_certificate(&qp, &z, &problem.variable_box()).is_some()
+    }
+
     /// The iterations a solve may spend: `max_iter`, or less under a budget.
     fn cap(&self) -> u32 {
         self.budget.map_or(self.settings.max_iter, |b| b.iterations.min(self.settings.max_iter))
@@ -191,13 +215,19 @@ impl RiccatiBackend {
             _ => status,
         };
         if with_cone && !status.is_usable() {
+            // An infeasible QCQP drives the iterations' multipliers along a Farkas direction: if
+            // they certify infeasibility from the data, it is infeasible, without Clarabel.
+            let certified = self.certifies_infeasibility(problem, n, &cone);
             // The QP's iterate is restored for the next step's warm start. The documented
             // fallback is Clarabel, which also proves infeasibility; under a budget (which
             // Clarabel would not keep) the QCQP is reported as it ended.
             self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
             self.cone = cone;
             self.chain.cone_warm = false;
-            if budgeted {
+            if certified {
+                self.counts.qcqp_certified += 1;
+                unsolved_into(out, QpStatus::Infeasible, iterations);
+            } else if budgeted {
                 unsolved_into(out, status, iterations);
             } else {
                 self.counts.qcqp_fallbacks += 1;
