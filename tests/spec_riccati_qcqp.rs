@@ -511,7 +511,7 @@ fn an_infeasibility_the_reach_bound_does_not_show_is_certified_by_the_backends_o
     // (the reach bound's p(−θ_k − j v_max), so `unreachable_margin` proves nothing): reaching it
     // would also need ξ on the path at full speed, which the bounded inputs cannot give, and
     // Clarabel proves it infeasible (a checked Farkas certificate). The iterations' multipliers
-    // grow along a Farkas direction (to 1e18-1e32); completed on the dynamics rows, they pass
+    // grow along a Farkas direction; completed on the dynamics rows, they pass
     // `farkas_certificate` from the data (margins within 1e-9 of 1, measured), so the backend
     // reports it infeasible itself, and nothing goes to Clarabel.
     at_the_first_binding_step(|cfg, _, mut p, soc, _, _| {
@@ -525,6 +525,9 @@ fn an_infeasibility_the_reach_bound_does_not_show_is_certified_by_the_backends_o
             assert_eq!(clarabel.solve(&p).status, QpStatus::Infeasible, "{above} above the reach bound");
             let r = riccati.solve(&p);
             assert_eq!((r.status, r.solver), (QpStatus::Infeasible, RiccatiBackend::NAME), "{above}");
+            // tested as the multipliers diverge, not after the iterations fail: certified at 41-43
+            // (measured; 64-100 when the failed run's end was tested), 45 with room for rounding
+            assert!(r.iterations <= 45, "{above}: {} iterations", r.iterations);
             assert_eq!((riccati.qcqp_certified(), riccati.qcqp_fallbacks()), (case as u64 + 1, 0));
         }
         // (20)'s own bound is feasible: solved, not certified

@@ -8,7 +8,7 @@ use super::polish;
 use super::xy::XyStages;
 use super::{RiccatiBackend, Simd, Structure};
 use crate::qp::riccati::cone::SocSlack;
-use crate::qp::SolverSettings;
+use crate::qp::{MpcProblem, SolverSettings};
 
 impl RiccatiBackend {
     /// One run of at most `max_iter` iterations from the current iterate (warm, shifted by
@@ -24,12 +24,14 @@ impl RiccatiBackend {
         max_iter: u32,
         theta_scale: f64,
         hold: Option<f64>,
+        certify: Option<&MpcProblem>,
     ) -> Ended {
         let settings = SolverSettings { max_iter, ..self.settings };
         let trial = &mut self.trial;
         let deadline = self.budget.and_then(|b| b.deadline);
         let cone_warm = self.chain.cone_warm;
-        let run = Run { bounds, trial, cone, start, cone_warm, settings: &settings, deadline, theta_scale, hold };
+        let run =
+            Run { bounds, trial, cone, start, cone_warm, settings: &settings, deadline, theta_scale, hold, certify };
         let ended = match structure {
             #[cfg(target_arch = "x86_64")]
             Structure::Xy if self.simd == Simd::Avx2 => {
@@ -78,6 +80,8 @@ struct Run<'a> {
     /// The polish of a QCQP (20) instead of the iterations ([`polish::hold`]), from the cone's
     /// multiplier given.
     hold: Option<f64>,
+    /// The QCQP whose infeasibility the iterations test their diverging multipliers for.
+    certify: Option<&'a MpcProblem>,
 }
 
 /// A run on either structure: the rollout, the start and the iterations. Inlined, so that the XY
@@ -85,7 +89,7 @@ struct Run<'a> {
 /// same way (the builds are bit-identical; tested).
 #[inline(always)]
 fn run_on<S: Newton>(sys: &mut S, slacks: &mut [Slack], x0: &[f64], run: Run) -> Ended {
-    let Run { bounds, trial, mut cone, start, cone_warm, settings, deadline, theta_scale, hold } = run;
+    let Run { bounds, trial, mut cone, start, cone_warm, settings, deadline, theta_scale, hold, certify } = run;
     sys.rollout(x0, start.warm, start.shift);
     let dual_scale = sys.dual_scale();
     if let (Some(nu), Some(c)) = (hold, cone.as_deref_mut()) {
@@ -96,7 +100,7 @@ fn run_on<S: Newton>(sys: &mut S, slacks: &mut [Slack], x0: &[f64], run: Run) ->
     if let Some(c) = cone.as_mut() {
         c.start(sys.x(c.stage), cone_warm);
     }
-    ipm::iterate(sys, bounds, slacks, trial, cone, settings, deadline, theta_scale, dual_scale)
+    ipm::iterate(sys, bounds, slacks, trial, cone, settings, deadline, [theta_scale, dual_scale], certify)
 }
 
 #[cfg(target_arch = "x86_64")]

@@ -3,7 +3,8 @@
 //! half (the stage states, the Riccati factorisation and solve, the dual residual) is the
 //! [`Newton`] trait.
 
-use super::super::{past, QpStatus, SolverSettings};
+use super::super::{past, MpcProblem, QpStatus, SolverSettings};
+use super::certificate;
 use super::cone::SocSlack;
 use super::newton::{max_or_nan, Ended, Newton, Slack, StageBounds, CONE_GAP_FACTOR, MU_FACTOR, MU_FACTOR_CONE};
 use super::polish;
@@ -82,10 +83,11 @@ pub(super) fn iterate<S: Newton>(
     mut cone: Option<&mut SocSlack>,
     settings: &SolverSettings,
     deadline: Option<Instant>,
-    theta_scale: f64,
-    dual_scale: f64,
+    [theta_scale, dual_scale]: [f64; 2],
+    certify: Option<&MpcProblem>,
 ) -> Ended {
     let m = slacks.len() as f64 + f64::from(u8::from(cone.is_some()));
+    let mut probe_above = certificate::PROBE_FACTOR * dual_scale;
     let tol = settings.tol;
     let mu_factor = if cone.is_some() { MU_FACTOR_CONE } else { MU_FACTOR };
     let mut status = QpStatus::MaxIterations;
@@ -104,6 +106,17 @@ pub(super) fn iterate<S: Newton>(
         iterations = it + spent + 1;
         let (rp_max, gap, cone_gap) = residuals(sys, bounds, slacks, cone.as_deref_mut());
         let mu = gap / m;
+        // multipliers diverging: a QCQP's infeasibility, if they certify it
+        if let (Some(problem), Some(c)) = (certify, cone.as_deref()) {
+            let z = certificate::largest_multiplier(slacks, c);
+            if z > probe_above {
+                probe_above = 10.0 * z;
+                if certificate::certifies_infeasibility(problem, bounds, slacks, c) {
+                    status = QpStatus::Infeasible;
+                    break;
+                }
+            }
+        }
         if !(mu.is_finite() && rp_max.is_finite()) {
             status = QpStatus::NumericalError;
             break;

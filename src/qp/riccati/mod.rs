@@ -46,6 +46,7 @@
 //! ```
 
 mod attempt;
+mod certificate;
 mod cone;
 mod counters;
 mod dense;
@@ -314,7 +315,7 @@ impl QpBackend for RiccatiBackend {
         }
         let mut loaded = self.load(problem);
         let (status, iterations) =
-            if loaded.with_cone { self.solve_qcqp(&mut loaded) } else { self.solve_qp(&mut loaded) };
+            if loaded.with_cone { self.solve_qcqp(problem, &mut loaded) } else { self.solve_qp(&mut loaded) };
         self.finish(problem, out, loaded, status, iterations);
     }
 }

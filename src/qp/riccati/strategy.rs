@@ -6,8 +6,7 @@ use super::attempt::Start;
 use super::cone::SocSlack;
 use super::newton::{Slack, StageBounds};
 use super::{
-    complete_duals, complete_duals_homogeneous, dense, layout, size_solution, unsolved_into, xy, DenseStages,
-    RiccatiBackend, Structure, XyStages,
+    complete_duals, dense, layout, size_solution, unsolved_into, xy, DenseStages, RiccatiBackend, Structure, XyStages,
 };
 use crate::qp::{MpcProblem, QpSolution, QpStatus};
 
@@ -92,7 +91,7 @@ impl RiccatiBackend {
     pub(super) fn solve_qp(&mut self, l: &mut Loaded) -> (QpStatus, u32) {
         let start = Start { warm: l.warm, shift: l.shift };
         let cap = self.cap();
-        let ended = self.attempt(l.structure, &l.bounds, &l.x0, None, start, cap, l.theta_scale, None);
+        let ended = self.attempt(l.structure, &l.bounds, &l.x0, None, start, cap, l.theta_scale, None, None);
         if let Some(i) = ended.polished {
             self.counts.polished[i] += 1;
         }
@@ -105,7 +104,7 @@ impl RiccatiBackend {
     /// would have started from, with half the budget when that is the previous QCQP, and the rest
     /// for a second start from this step's QP iterate (spec/performance.md, "The QCQP (20)").
     /// Together they keep to `max_iter`.
-    pub(super) fn solve_qcqp(&mut self, l: &mut Loaded) -> (QpStatus, u32) {
+    pub(super) fn solve_qcqp(&mut self, problem: &MpcProblem, l: &mut Loaded) -> (QpStatus, u32) {
         let n = l.n;
         let cap = self.cap();
         let (structure, theta_scale) = (l.structure, l.theta_scale);
@@ -113,7 +112,8 @@ impl RiccatiBackend {
         if self.qcqp_polish && (l.from_qcqp || l.warm) {
             let nu = if self.chain.cone_warm { l.cone.z[0].max(0.0) } else { 0.0 };
             let here = self.qcqp_start(l);
-            let ended = self.attempt(structure, &l.bounds, &l.x0, Some(&mut l.cone), here, cap, theta_scale, Some(nu));
+            let ended =
+                self.attempt(structure, &l.bounds, &l.x0, Some(&mut l.cone), here, cap, theta_scale, Some(nu), None);
             if ended.status == QpStatus::Solved {
                 self.counts.qcqp_polished += 1;
                 return (ended.status, ended.iterations);
@@ -128,13 +128,15 @@ impl RiccatiBackend {
         let first = self.qcqp_start(l);
         let left = cap - spent;
         let budget = if l.from_qcqp { left.div_ceil(2) } else { left };
-        let ended = self.attempt(structure, &l.bounds, &l.x0, Some(&mut l.cone), first, budget, theta_scale, None);
+        let certify = Some(problem);
+        let ended =
+            self.attempt(structure, &l.bounds, &l.x0, Some(&mut l.cone), first, budget, theta_scale, None, certify);
         if let Some(i) = ended.polished {
             self.counts.polished[i] += 1;
         }
         let (mut status, mut iterations) = (ended.status, spent + ended.iterations);
         // a start that ended almost solved is tried once more for the full tolerance
-        if l.from_qcqp && status != QpStatus::Solved && iterations < cap {
+        if l.from_qcqp && !matches!(status, QpStatus::Solved | QpStatus::Infeasible) && iterations < cap {
             self.counts.qcqp_retries += 1;
             self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
             l.cone.z.clone_from(&self.chain.cone_z0);
@@ -148,34 +150,12 @@ impl RiccatiBackend {
                 cap - iterations,
                 theta_scale,
                 None,
+                certify,
             );
             status = again.status;
             iterations += again.iterations;
         }
         (status, iterations)
-    }
-
-    /// Whether the current iterate's multipliers, the bounds' and the cone's in `to_sparse`'s
-    /// rows with the dynamics rows' completed so that Aᵀz vanishes on ξ and θ
-    /// ([`complete_duals`] at x = 0, q = 0), pass [`crate::qp::kkt::farkas_certificate`] over
-    /// the problem's variable box: a proof of infeasibility checked from the data alone. Run only
-    /// on a QCQP the iterations did not solve (it allocates, as the fallback would).
-    fn certifies_infeasibility(&self, problem: &MpcProblem, n: usize, cone: &SocSlack) -> bool {
-        let rows = self.bounds.rows;
-        let mut z = vec![0.0; n * rows];
-        for i in 0..n {
-            let (list, range) = self.bounds.stage(i, n);
-            for (bd, s) in list.iter().zip(&self.slacks[range]) {
-                z[i * rows + bd.row] = s.z;
-            }
-        }
-        z.extend(cone.unscaled_multipliers());
-        if !z.iter().all(|v| v.is_finite()) {
-            return false;
-        }
-        let qp = problem.to_sparse();
-        let z = complete_duals_homogeneous(problem, &z, rows);
-        crate::qp::kkt::farkas_certificate(&qp, &z, &problem.variable_box()).is_some()
     }
 
     /// The iterations a solve may spend: `max_iter`, or less under a budget.
@@ -217,7 +197,8 @@ impl RiccatiBackend {
         if with_cone && !status.is_usable() {
             // An infeasible QCQP drives the iterations' multipliers along a Farkas direction: if
             // they certify infeasibility from the data, it is infeasible, without Clarabel.
-            let certified = self.certifies_infeasibility(problem, n, &cone);
+            let certified = status == QpStatus::Infeasible
+                || super::certificate::certifies_infeasibility(problem, &self.bounds, &self.slacks, &cone);
             // The QP's iterate is restored for the next step's warm start. The documented
             // fallback is Clarabel, which also proves infeasibility; under a budget (which
             // Clarabel would not keep) the QCQP is reported as it ended.
