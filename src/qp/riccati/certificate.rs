@@ -22,26 +22,19 @@ pub(super) fn largest_multiplier(slacks: &[Slack], cone: &SocSlack) -> f64 {
 /// Whether the multipliers of `slacks` (the bounds') and of `cone`, in `to_sparse`'s rows with
 /// the dynamics rows' completed so that Aᵀz vanishes on ξ and θ ([`complete_duals_homogeneous`]),
 /// pass [`crate::qp::kkt::farkas_certificate`] over the problem's variable box. It allocates (the
-/// staged QP is built): it runs only where multipliers diverge or the iterations failed.
+/// staged QP is built, once): it runs only where multipliers diverge or the iterations failed.
 pub(super) fn certifies_infeasibility(
     problem: &MpcProblem,
     bounds: &StageBounds,
     slacks: &[Slack],
     cone: &SocSlack,
 ) -> bool {
-    let n = problem.horizon();
-    let rows = bounds.rows;
-    let mut z = vec![0.0; n * rows];
-    for i in 0..n {
-        let (list, range) = bounds.stage(i, n);
-        for (bd, s) in list.iter().zip(&slacks[range]) {
-            z[i * rows + bd.row] = s.z;
-        }
-    }
-    z.extend(cone.unscaled_multipliers());
+    let mut z = Vec::new();
+    bounds.multipliers_into(slacks, problem.horizon(), Some(cone), &mut z);
     if !z.iter().all(|v| v.is_finite()) {
         return false;
     }
-    let z = complete_duals_homogeneous(problem, &z, rows);
-    crate::qp::kkt::farkas_certificate(&problem.to_sparse(), &z, &problem.variable_box()).is_some()
+    let qp = problem.to_sparse();
+    let z = complete_duals_homogeneous(problem, &qp, &z, bounds.rows);
+    crate::qp::kkt::farkas_certificate(&qp, &z, &problem.variable_box()).is_some()
 }

@@ -23,9 +23,9 @@ impl RiccatiBackend {
         self.counts.qcqp_unreachable
     }
 
-    /// QCQPs (20) that the iterations did not solve and whose multipliers, at the iterations'
-    /// end, passed [`crate::qp::kkt::farkas_certificate`] from the data: infeasible, without
-    /// Clarabel, since construction.
+    /// QCQPs (20) whose iterations' multipliers, as they diverged or when the iterations failed,
+    /// passed [`crate::qp::kkt::farkas_certificate`] from the data: infeasible, without Clarabel,
+    /// since construction.
     pub fn qcqp_certified(&self) -> u64 {
         self.counts.qcqp_certified
     }

@@ -21,8 +21,10 @@
 //! - `ipm`: the warm start and the Mehrotra predictor-corrector loop, which tries the polish;
 //! - `attempt` (methods of `RiccatiBackend`): one start of a solve on either structure, and the
 //!   saved iterates;
-//! - `strategy`: the QP's and the QCQP's starts, and the fallbacks: an infeasibility certified
-//!   by the failed iterations' own multipliers, else Clarabel;
+//! - `certificate`: a QCQP's infeasibility proven by the iterations' own multipliers, tested as
+//!   they diverge and when the iterations fail;
+//! - `strategy`: the QP's and the QCQP's starts, and the fallbacks: a certified infeasibility,
+//!   else Clarabel;
 //! - this module: `RiccatiBackend`, which picks the structure, runs the QP and the QCQP
 //!   strategy, and hands what the iterations can neither solve nor certify to Clarabel.
 //!
@@ -366,10 +368,10 @@ pub fn complete_duals(problem: &MpcProblem, x: &[f64], z_bounds: &[f64], nb: usi
 
 /// [`complete_duals`] without the objective (P x + q taken as 0): the dynamics rows' multipliers
 /// that make Aᵀz vanish on ξ and θ, as a Farkas certificate's must.
-pub(super) fn complete_duals_homogeneous(problem: &MpcProblem, z_bounds: &[f64], nb: usize) -> Vec<f64> {
-    let qp = problem.to_sparse();
+/// `qp` is `problem.to_sparse()`, which the caller has built.
+pub(super) fn complete_duals_homogeneous(problem: &MpcProblem, qp: &SparseQp, z_bounds: &[f64], nb: usize) -> Vec<f64> {
     let g = vec![0.0; qp.q.len()];
-    complete_duals_with(problem, &qp, &g, z_bounds, nb)
+    complete_duals_with(problem, qp, &g, z_bounds, nb)
 }
 
 /// The duals of the staged QP `qp` for the bound multipliers `z_bounds`, the dynamics rows' by

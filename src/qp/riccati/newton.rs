@@ -108,6 +108,22 @@ impl StageBounds {
         (list, start..start + list.len())
     }
 
+    /// The multipliers of `slacks` (N stages) in `to_sparse`'s bound rows, 0 in those of the
+    /// bounds left out (implied), then the cone's, if there is one: `out` is overwritten.
+    pub fn multipliers_into(&self, slacks: &[Slack], n: usize, cone: Option<&SocSlack>, out: &mut Vec<f64>) {
+        out.clear();
+        out.resize(n * self.rows, 0.0);
+        for i in 0..n {
+            let (list, range) = self.stage(i, n);
+            for (bd, s) in list.iter().zip(&slacks[range]) {
+                out[i * self.rows + bd.row] = s.z;
+            }
+        }
+        if let Some(c) = cone {
+            out.extend(c.unscaled_multipliers());
+        }
+    }
+
     /// The slacks of N stages.
     pub fn count(&self, n: usize) -> usize {
         n.saturating_sub(1) * self.each.len() + if n > 0 { self.last.len() } else { 0 }

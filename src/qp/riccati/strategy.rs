@@ -236,19 +236,7 @@ impl RiccatiBackend {
             Structure::Xy => self.xy.write_solution(problem, out),
             Structure::Dense => self.dense.write_solution(problem, out),
         }
-        // the multipliers in `to_sparse`'s rows, 0 in those of the bounds left out (implied)
-        let rows = self.bounds.rows;
-        out.z.clear();
-        out.z.resize(n * rows, 0.0);
-        for i in 0..n {
-            let (list, range) = self.bounds.stage(i, n);
-            for (bd, s) in list.iter().zip(&self.slacks[range]) {
-                out.z[i * rows + bd.row] = s.z;
-            }
-        }
-        if with_cone {
-            out.z.extend(cone.unscaled_multipliers());
-        }
+        self.bounds.multipliers_into(&self.slacks, n, with_cone.then_some(&cone), &mut out.z);
         // the last solved QCQP's multiplier stays the start of the next (the QPs between leave it)
         self.chain.cone_warm |= with_cone;
         if with_cone && status.is_usable() {
