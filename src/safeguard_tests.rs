@@ -6,18 +6,26 @@
 
 use crate::config::RunConfig;
 use crate::controller::{ContractionOutcome, Controller, StepBudget};
+use crate::model::{Model, Vector};
+use crate::path::Path;
 use crate::qp::riccati::faults::{Fault, Faults};
-use crate::qp::{ClarabelBackend, QpStatus, RiccatiBackend};
+use crate::qp::{ClarabelBackend, QpBackend, QpStatus, RiccatiBackend};
 use crate::simulation::{rest_at_start, ClosedLoop, Plant, RunOptions, StepRecord};
 
-/// What a run with `faults` logged, and the backend's (QP, QCQP) fallbacks and the strikes.
-fn slot_run(faults: Option<Faults>, budget: Option<StepBudget>) -> (Vec<StepRecord>, [u64; 3]) {
+/// The slot's configuration, path, model and start at rest.
+fn slot() -> (RunConfig, Box<dyn Path>, Model, Vector, f64) {
     let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/slot_three_state_axes.toml");
-    let mut cfg = RunConfig::read(&file).unwrap();
-    cfg.controller.step_budget = budget;
+    let cfg = RunConfig::read(&file).unwrap();
     let path = cfg.path.build().unwrap();
     let model = cfg.controller_model().unwrap();
     let (xi, th) = rest_at_start(path.as_ref(), &model);
+    (cfg, path, model, xi, th)
+}
+
+/// What a run with `faults` logged, and the backend's (QP, QCQP) fallbacks and the strikes.
+fn slot_run(faults: Option<Faults>, budget: Option<StepBudget>) -> (Vec<StepRecord>, [u64; 3]) {
+    let (mut cfg, path, model, xi, th) = slot();
+    cfg.controller.step_budget = budget;
     let mut backend = RiccatiBackend::new(cfg.controller.solver);
     if let Some(f) = faults {
         backend = backend.with_faults(f);
@@ -89,4 +97,20 @@ fn under_a_step_budget_a_failed_pivot_is_reported_and_nothing_goes_to_clarabel()
     assert_eq!((r.status, r.contraction), (QpStatus::NumericalError, ContractionOutcome::QpFailed));
     assert_eq!(r.qcqp_solver, None);
     assert!(log[k_qcqp + 1].status.is_usable());
+}
+
+#[test]
+fn a_fallback_reports_clarabels_iterations_plus_each_failed_factorisation() {
+    // the slot's first QP, every factorisation of its time step failing: the backend spends one
+    // iteration on each failed factorisation, then hands the QP to Clarabel
+    let (cfg, path, model, xi, th) = slot();
+    let c = Controller::new(path.as_ref(), model, cfg.controller.clone()).unwrap();
+    let problem = c.problem(&xi, th, c.warm_start()).unwrap();
+    let clarabel = ClarabelBackend::new(cfg.controller.solver).solve(&problem);
+    let mut backend = RiccatiBackend::new(cfg.controller.solver).with_faults(Faults::new(Fault::Pivot, vec![1]));
+    let out = backend.solve(&problem);
+    let struck = backend.faults_struck();
+    assert_eq!((out.solver, out.status), (ClarabelBackend::NAME, clarabel.status));
+    assert!(struck >= 1);
+    assert_eq!(out.iterations, clarabel.iterations + struck);
 }
