@@ -77,8 +77,9 @@ impl QpBackend for Twin {
 
 /// The binding reference run's configuration (configs/contraction_binding.toml), its path and
 /// controller model, and the state at rest at the path's start.
-fn binding_setup() -> (RunConfig, Box<dyn Path>, Model, Vector, f64) {
-    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/contraction_binding.toml");
+/// configs/`name`.toml: its configuration, path, controller model and start at rest.
+fn setup(name: &str) -> (RunConfig, Box<dyn Path>, Model, Vector, f64) {
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("configs/{name}.toml"));
     let cfg = RunConfig::read(&file).unwrap();
     let path = cfg.path.build().unwrap();
     let model = cfg.controller_model().unwrap();
@@ -92,7 +93,7 @@ fn binding_run_on(
     make: impl FnOnce(SolverSettings) -> Box<dyn QpBackend>,
     theta_offset: f64,
 ) -> mpcc::simulation::RunResult {
-    let (cfg, path, model, xi0, th0) = binding_setup();
+    let (cfg, path, model, xi0, th0) = setup("contraction_binding");
     let backend = make(cfg.controller.solver);
     let c = Controller::new(path.as_ref(), model.clone(), cfg.controller.clone()).unwrap().with_backend(backend);
     let opts = RunOptions::default();
@@ -259,7 +260,15 @@ fn without_the_polish_the_iterations_solve_the_qcqp_20_and_a_second_start_rescue
 fn at_the_first_binding_step(
     f: impl FnOnce(&RunConfig, &mut Controller, MpcProblem, mpcc::qp::SocConstraint, &Vector, f64),
 ) {
-    let (cfg, path, model, xi, th) = binding_setup();
+    at_the_first_step("contraction_binding", f)
+}
+
+/// As [`at_the_first_binding_step`], for configs/`name`.toml.
+fn at_the_first_step(
+    name: &str,
+    f: impl FnOnce(&RunConfig, &mut Controller, MpcProblem, mpcc::qp::SocConstraint, &Vector, f64),
+) {
+    let (cfg, path, model, xi, th) = setup(name);
     let settings = mpcc::controller::ControllerSettings { backend: BackendKind::Riccati, ..cfg.controller.clone() };
     let mut c = Controller::new(path.as_ref(), model, settings).unwrap();
     c.initialise(&xi, th).unwrap();
@@ -409,11 +418,7 @@ impl QpBackend for Prover {
 /// closed slot, where Assumption 3 fails on some blocks) from rest, on the backend `backend`
 /// makes for its configuration.
 fn slot_run(backend: impl FnOnce(&RunConfig) -> Box<dyn QpBackend>) -> (RunConfig, mpcc::simulation::RunResult) {
-    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/slot_three_state_axes.toml");
-    let cfg = RunConfig::read(&file).unwrap();
-    let path = cfg.path.build().unwrap();
-    let model = cfg.controller_model().unwrap();
-    let (xi0, theta0) = rest_at_start(path.as_ref(), &model);
+    let (cfg, path, model, xi0, theta0) = setup("slot_three_state_axes");
     let options = RunOptions { max_steps: cfg.simulation.max_steps, ..RunOptions::default() };
     let c = Controller::new(path.as_ref(), model.clone(), cfg.controller.clone()).unwrap().with_backend(backend(&cfg));
     let run = ClosedLoop::new(c, Plant::nominal(&model), options, xi0, theta0).unwrap().run();
@@ -507,32 +512,41 @@ fn the_reach_bound_proves_infeasibility_exactly_when_theta_cannot_advance_far_en
 
 #[test]
 fn an_infeasibility_the_reach_bound_does_not_show_is_certified_by_the_backends_own_multipliers() {
-    // The binding run's first QCQP with (20)'s bound just above what θ's advance alone can give
-    // (the reach bound's p(−θ_k − j v_max), so `unreachable_margin` proves nothing): reaching it
-    // would also need ξ on the path at full speed, which the bounded inputs cannot give, and
+    // The first QCQP of the binding run (the XY table) and of the slot (a 6-state plant that is
+    // not (33), on the general structure) with (20)'s bound just above what θ's advance alone can
+    // give (the reach bound's p(−θ_k − j v_max), so `unreachable_margin` proves nothing): reaching
+    // it would also need ξ on the path at full speed, which the bounded inputs cannot give, and
     // Clarabel proves it infeasible (a checked Farkas certificate). The iterations' multipliers
     // grow along a Farkas direction; completed on the dynamics rows, they pass
     // `farkas_certificate` from the data (margins within 1e-9 of 1, measured), so the backend
     // reports it infeasible itself, and nothing goes to Clarabel.
-    at_the_first_binding_step(|cfg, _, mut p, soc, _, _| {
-        let least = soc.p * (-p.theta0 - soc.stage as f64 * p.limits.v_max);
-        let mut riccati = RiccatiBackend::new(cfg.controller.solver);
-        let mut clarabel = ClarabelBackend::new(cfg.controller.solver);
-        for (case, above) in [1e-3, 1e-1, 10.0].into_iter().enumerate() {
-            let s = mpcc::qp::SocConstraint { rhs: least + above, ..soc.clone() };
-            assert_eq!(s.unreachable_margin(p.theta0, p.limits.v_max), None);
-            p.contraction = Some(s);
-            assert_eq!(clarabel.solve(&p).status, QpStatus::Infeasible, "{above} above the reach bound");
+    // Certified at iterations 41-43 on the binding run, 33-35 on the slot (measured; 64-100 when
+    // the failed run's end was tested): 45 with room for rounding. On the slot (20)'s bound 2 above
+    // the reach bound is feasible (Clarabel solves it): solved there too, not certified.
+    let cases =
+        [("contraction_binding", [1e-3, 0.1, 10.0], None), ("slot_three_state_axes", [1e-3, 0.1, 1.0], Some(2.0))];
+    for (name, infeasible, feasible) in cases {
+        at_the_first_step(name, |cfg, _, mut p, soc, _, _| {
+            let least = soc.p * (-p.theta0 - soc.stage as f64 * p.limits.v_max);
+            let mut riccati = RiccatiBackend::new(cfg.controller.solver);
+            let mut clarabel = ClarabelBackend::new(cfg.controller.solver);
+            let with_rhs = |rhs| mpcc::qp::SocConstraint { rhs, ..soc.clone() };
+            for (case, above) in infeasible.into_iter().enumerate() {
+                assert_eq!(with_rhs(least + above).unreachable_margin(p.theta0, p.limits.v_max), None);
+                p.contraction = Some(with_rhs(least + above));
+                assert_eq!(clarabel.solve(&p).status, QpStatus::Infeasible, "{name}: {above} above the reach bound");
+                let r = riccati.solve(&p);
+                assert_eq!((r.status, r.solver), (QpStatus::Infeasible, RiccatiBackend::NAME), "{name}: {above}");
+                assert!(r.iterations <= 45, "{name}: {above}: {} iterations", r.iterations);
+                assert_eq!((riccati.qcqp_certified(), riccati.qcqp_fallbacks()), (case as u64 + 1, 0), "{name}");
+            }
+            // feasible bounds: (20)'s own (on the binding run), or one further above: solved
+            let rhs = feasible.map_or(soc.rhs, |above| least + above);
+            p.contraction = Some(with_rhs(rhs));
+            assert_eq!(clarabel.solve(&p).status, QpStatus::Solved, "{name}: {rhs}");
             let r = riccati.solve(&p);
-            assert_eq!((r.status, r.solver), (QpStatus::Infeasible, RiccatiBackend::NAME), "{above}");
-            // tested as the multipliers diverge, not after the iterations fail: certified at 41-43
-            // (measured; 64-100 when the failed run's end was tested), 45 with room for rounding
-            assert!(r.iterations <= 45, "{above}: {} iterations", r.iterations);
-            assert_eq!((riccati.qcqp_certified(), riccati.qcqp_fallbacks()), (case as u64 + 1, 0));
-        }
-        // (20)'s own bound is feasible: solved, not certified
-        p.contraction = Some(soc.clone());
-        let r = riccati.solve(&p);
-        assert_eq!((r.status, riccati.qcqp_certified(), riccati.qcqp_fallbacks()), (QpStatus::Solved, 3, 0));
-    });
+            let counts = (riccati.qcqp_certified(), riccati.qcqp_fallbacks());
+            assert_eq!((r.status, r.solver, counts), (QpStatus::Solved, RiccatiBackend::NAME, (3, 0)), "{name}");
+        });
+    }
 }
