@@ -9,7 +9,7 @@ use crate::controller::{ContractionOutcome, Controller, StepBudget};
 use crate::model::{Model, Vector};
 use crate::path::Path;
 use crate::qp::riccati::faults::{Fault, Faults};
-use crate::qp::{ClarabelBackend, QpBackend, QpStatus, RiccatiBackend};
+use crate::qp::{ClarabelBackend, MpcProblem, QpBackend, QpStatus, RiccatiBackend, SocConstraint};
 use crate::simulation::{rest_at_start, ClosedLoop, Plant, RunOptions, StepRecord};
 
 /// The slot's configuration, path, model and start at rest.
@@ -101,16 +101,24 @@ fn under_a_step_budget_a_failed_pivot_is_reported_and_nothing_goes_to_clarabel()
 
 #[test]
 fn a_fallback_reports_clarabels_iterations_plus_each_failed_factorisation() {
-    // the slot's first QP, every factorisation of its time step failing: the backend spends one
-    // iteration on each failed factorisation, then hands the QP to Clarabel
+    // the slot's first QP, and its first QCQP with (20)'s bound 2 above the reach bound (feasible:
+    // tests/spec_riccati_qcqp.rs), every factorisation of its time step failing: the backend
+    // spends one iteration on the failed factorisation (the first iteration's), then hands the
+    // problem to Clarabel
     let (cfg, path, model, xi, th) = slot();
-    let c = Controller::new(path.as_ref(), model, cfg.controller.clone()).unwrap();
-    let problem = c.problem(&xi, th, c.warm_start()).unwrap();
-    let clarabel = ClarabelBackend::new(cfg.controller.solver).solve(&problem);
-    let mut backend = RiccatiBackend::new(cfg.controller.solver).with_faults(Faults::new(Fault::Pivot, vec![1]));
-    let out = backend.solve(&problem);
-    let struck = backend.faults_struck();
-    assert_eq!((out.solver, out.status), (ClarabelBackend::NAME, clarabel.status));
-    assert!(struck >= 1);
-    assert_eq!(out.iterations, clarabel.iterations + struck);
+    let mut c = Controller::new(path.as_ref(), model, cfg.controller.clone()).unwrap();
+    c.initialise(&xi, th).unwrap();
+    let qp = c.problem(&xi, th, c.warm_start()).unwrap();
+    let soc = c.contraction_constraint(&xi, th).unwrap();
+    let least = soc.p * (-qp.theta0 - soc.stage as f64 * qp.limits.v_max);
+    let qcqp = MpcProblem { contraction: Some(SocConstraint { rhs: least + 2.0, ..soc }), ..qp.clone() };
+    for (problem, with_cone) in [(qp, false), (qcqp, true)] {
+        let clarabel = ClarabelBackend::new(cfg.controller.solver).solve(&problem);
+        let mut backend = RiccatiBackend::new(cfg.controller.solver).with_faults(Faults::new(Fault::Pivot, vec![1]));
+        let out = backend.solve(&problem);
+        let struck = backend.faults_struck();
+        assert_eq!((out.solver, out.status), (ClarabelBackend::NAME, clarabel.status), "{with_cone}");
+        assert!(struck >= 1, "{with_cone}");
+        assert_eq!(out.iterations, clarabel.iterations + struck, "{with_cone}");
+    }
 }
