@@ -1,11 +1,11 @@
-//! A budget per step (`ControllerSettings::step_budget`): the Riccati backend keeps it, hands
-//! nothing to Clarabel under it, and a step that runs out reports it and applies the documented
-//! result (the shifted plan for the QP, the QP's solution for the QCQP).
+//! A budget per step (`ControllerSettings::step_budget`): the Riccati backend keeps it and hands
+//! nothing to Clarabel under it, Clarabel keeps it too, and a step that runs out reports it and
+//! applies the documented result (the QP's last iterate, the QP's solution for the QCQP).
 
 use mpcc::controller::{ContractionOutcome, StepBudget};
-use mpcc::qp::{BackendKind, QpBackend, QpStatus, RiccatiBackend, SolveBudget};
+use mpcc::qp::{BackendKind, ClarabelBackend, QpBackend, QpStatus, RiccatiBackend, SolveBudget};
 use mpcc::reference::*;
-use mpcc::simulation::{closed_loop, rest_at_start, RunStatus, SimulationSettings};
+use mpcc::simulation::{closed_loop, rest_at_start, ClosedLoop, Plant, RunOptions, RunStatus, SimulationSettings};
 use mpcc::Discretisation;
 use std::time::{Duration, Instant};
 
@@ -71,6 +71,72 @@ fn a_passed_deadline_stops_the_backend_before_its_first_factorisation_and_a_far_
     let r = short.solve(&prob);
     assert!(free.iterations > 2, "{}", free.iterations);
     assert_eq!((r.status, r.iterations), (QpStatus::OverBudget, 2));
+}
+
+#[test]
+fn clarabel_keeps_a_budget_too_and_reports_its_last_iterate_as_over_budget() {
+    // The first QP of Table III's (10, 10) run (a cold start: Clarabel takes 10-20 iterations).
+    let opts = ReproduceOptions { backend: BackendKind::Clarabel, contraction: false, ..ReproduceOptions::default() };
+    let path = reference_path();
+    let sim = SimulationSettings::nominal(Discretisation::Zoh);
+    let s = settings_for(&TABLE_III[0], &opts);
+    let c = mpcc::Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
+    let (xi, th) = rest_at_start(&path, &sim.controller_model());
+    let prob = c.problem(&xi, th, c.warm_start()).unwrap();
+    let solve = |budget| {
+        let mut b = ClarabelBackend::new(s.solver);
+        assert!(b.set_budget(budget), "Clarabel keeps a budget");
+        b.solve(&prob)
+    };
+    let free = solve(None);
+    assert_eq!(free.status, QpStatus::Solved);
+    assert!(free.iterations > 4, "{}", free.iterations);
+    // a budget that does not bind changes nothing, to the bit
+    let far = Some(SolveBudget { iterations: 1000, deadline: Some(Instant::now() + Duration::from_secs(3600)) });
+    let r = solve(far);
+    assert_eq!((r.status, r.iterations, &r.x), (free.status, free.iterations, &free.x));
+    // fewer iterations than it needs: stopped at exactly the cap, its last iterate (finite)
+    // reported over budget
+    let r = solve(Some(SolveBudget { iterations: 4, deadline: None }));
+    assert_eq!((r.status, r.iterations, r.solver), (QpStatus::OverBudget, 4, ClarabelBackend::NAME));
+    assert!(r.plan.u.iter().flatten().all(|u| u.is_finite()));
+    // a deadline already passed: no solve at all
+    let r = solve(Some(SolveBudget { iterations: 100, deadline: Some(Instant::now()) }));
+    assert_eq!((r.status, r.iterations), (QpStatus::OverBudget, 0));
+}
+
+#[test]
+fn table_iii_on_clarabel_keeps_a_budget_of_twelve_iterations_a_step() {
+    // The first 300 steps of Table III's (10, 10) run (with (20)) on Clarabel, whose cold QPs take
+    // 14-20 iterations a step (measured), so that a budget of 12 stops about half of them.
+    let run = |budget| {
+        let opts = ReproduceOptions { backend: BackendKind::Clarabel, ..ReproduceOptions::default() };
+        let path = reference_path();
+        let sim = SimulationSettings::nominal(Discretisation::Zoh);
+        let mut s = settings_for(&TABLE_III[0], &opts);
+        s.step_budget = budget;
+        let (xi, th) = rest_at_start(&path, &sim.controller_model());
+        let options = RunOptions { max_steps: Some(300), ..RunOptions::default() };
+        let c = mpcc::Controller::new(&path, sim.controller_model(), s).unwrap();
+        ClosedLoop::new(c, Plant::nominal(&sim.controller_model()), options, xi, th).unwrap().run()
+    };
+    let free = run(None);
+    let budget = 12;
+    let r = run(Some(StepBudget::iterations(budget)));
+    let log = &r.log[..r.summary.steps];
+    assert!(log.iter().all(|r| r.iterations <= budget), "{:?}", log.iter().map(|r| r.iterations).max());
+    let over = log.iter().filter(|r| r.status == QpStatus::OverBudget).count();
+    assert!(over > 0 && over < log.len(), "{over} of {} over budget: the test exercises both", log.len());
+    // each applies Clarabel's last iterate (projected onto the input set), not the fallback plan
+    assert!(log
+        .iter()
+        .filter(|r| r.status == QpStatus::OverBudget)
+        .all(|r| !r.fallback && r.qp_solver == Some("clarabel")));
+    // 12 iterations of a cold start are near its optimum: the contouring error moves by 1e-5 of
+    // itself (0.80797 against 0.80798 mm, measured); 1e-3 of it is room, far below the 0.4 %
+    // a budget of 8 moves it by (every step over budget)
+    let (e, e_free) = (r.summary.max_contour_error, free.summary.max_contour_error);
+    assert!((e - e_free).abs() <= 1e-3 * e_free, "{e} against {e_free}");
 }
 
 #[test]

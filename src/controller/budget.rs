@@ -1,8 +1,10 @@
 //! A budget per step of Control Algorithm 1: what the QP (14) and the QCQP (20) of one step may
-//! spend together, kept by the backend (the Riccati one stops within one iteration of it).
+//! spend together, kept by the backend (the Riccati one and Clarabel stop within one iteration
+//! of it).
 //! When it runs out the step's outcome says so ([`crate::qp::QpStatus::OverBudget`],
-//! [`super::ContractionOutcome::OverBudget`]). A QP over budget applies its last iterate: it
-//! satisfies the dynamics and is interior to the bounds' slacks, and the applied inputs are
+//! [`super::ContractionOutcome::OverBudget`]). A QP over budget applies its last iterate (the
+//! Riccati backend's satisfies the dynamics and is interior to the bounds' slacks; Clarabel's
+//! satisfies them to its primal residual), and the applied inputs are
 //! projected onto 𝒰 and [0, v_max] as on every step; the shifted plan, the fallback of a failed
 //! solve, is a step staler and let 10 over-budget steps in a row stop a Table III run at a budget
 //! of 3. A QCQP over budget (or left no room by its QP) applies the QP's solution, as a failed

@@ -1,7 +1,7 @@
 //! The reference backend: Clarabel (interior point, sparse LDLᵀ) on the staged QP.
 
 use super::kkt::{farkas_certificate, kkt_residuals};
-use super::{Cone, MpcProblem, QpBackend, QpSolution, QpStatus, SolverSettings, SparseQp, StageLayout};
+use super::{Cone, MpcProblem, QpBackend, QpSolution, QpStatus, SolveBudget, SolverSettings, SparseQp, StageLayout};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 
@@ -25,13 +25,20 @@ fn map_status(s: SolverStatus) -> QpStatus {
         SolverStatus::Solved => QpStatus::Solved,
         SolverStatus::AlmostSolved => QpStatus::AlmostSolved,
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => QpStatus::Infeasible,
-        SolverStatus::MaxIterations | SolverStatus::MaxTime => QpStatus::MaxIterations,
+        SolverStatus::MaxIterations => QpStatus::MaxIterations,
+        // only a budget sets a time limit
+        SolverStatus::MaxTime => QpStatus::OverBudget,
         _ => QpStatus::NumericalError,
     }
 }
 
 /// Solves a [`SparseQp`] with Clarabel.
 pub fn solve_conic(qp: &SparseQp, settings: &SolverSettings) -> ConicResult {
+    solve_conic_limited(qp, settings, f64::INFINITY)
+}
+
+/// [`solve_conic`] within `time_limit` seconds (Clarabel's own limit, tested each iteration).
+fn solve_conic_limited(qp: &SparseQp, settings: &SolverSettings, time_limit: f64) -> ConicResult {
     let n = qp.q.len();
     let m = qp.b.len();
     let failed = |status| ConicResult {
@@ -62,6 +69,7 @@ pub fn solve_conic(qp: &SparseQp, settings: &SolverSettings) -> ConicResult {
     let Ok(cs) = DefaultSettingsBuilder::default()
         .verbose(false)
         .max_iter(settings.max_iter)
+        .time_limit(time_limit)
         .tol_feas(settings.tol)
         .tol_gap_abs(settings.tol_gap_abs)
         .tol_gap_rel(settings.tol_gap_rel)
@@ -92,12 +100,14 @@ pub fn solve_conic(qp: &SparseQp, settings: &SolverSettings) -> ConicResult {
 #[derive(Debug, Clone)]
 pub struct ClarabelBackend {
     settings: SolverSettings,
+    /// What the next solves may spend ([`QpBackend::set_budget`]).
+    budget: Option<SolveBudget>,
 }
 
 impl ClarabelBackend {
     /// A backend with the given settings.
     pub fn new(settings: SolverSettings) -> Self {
-        ClarabelBackend { settings }
+        ClarabelBackend { settings, budget: None }
     }
 }
 
@@ -173,9 +183,36 @@ pub fn solve_accepted(
     bounds: &[(f64, f64)],
     settings: &SolverSettings,
 ) -> (ConicResult, Acceptance) {
+    solve_accepted_within(qp, x_hat, bounds, settings, None)
+}
+
+/// [`solve_accepted`] within `budget`: its solves together make at most `budget.iterations`
+/// iterations and none runs past its deadline (Clarabel's `max_iter` and `time_limit`, kept
+/// within one iteration). A solve the budget stops ends the attempts: its last iterate, unless
+/// it is accepted, is [`QpStatus::OverBudget`]; so is a budget spent before a solve, with the
+/// best point so far (NaN if none).
+pub fn solve_accepted_within(
+    qp: &SparseQp,
+    x_hat: &[f64],
+    bounds: &[(f64, f64)],
+    settings: &SolverSettings,
+    budget: Option<SolveBudget>,
+) -> (ConicResult, Acceptance) {
     let mut iterations = 0;
     let mut best: Option<(ConicResult, Acceptance)> = None;
     for (solve, &(shift, scale)) in (1..).zip(ATTEMPTS.iter()) {
+        let mut within = *settings;
+        let mut time_limit = f64::INFINITY;
+        if let Some(b) = budget {
+            within.max_iter = settings.max_iter.min(b.iterations.saturating_sub(iterations));
+            if let Some(d) = b.deadline {
+                time_limit = d.saturating_duration_since(std::time::Instant::now()).as_secs_f64();
+            }
+            if within.max_iter == 0 || time_limit <= 0.0 {
+                return over_budget(qp, best, iterations, solve - 1);
+            }
+        }
+        let capped = within.max_iter < settings.max_iter;
         let centre = match (shift, &best) {
             (Shift::BestIterate, Some((r, _))) => r.x.clone(),
             _ => x_hat.to_vec(),
@@ -183,7 +220,7 @@ pub fn solve_accepted(
         let shifted = qp.shifted(&centre);
         let mut scaled = shifted.clone();
         let factor = if scale { scale_cones(&mut scaled) } else { vec![1.0; qp.b.len()] };
-        let mut r = solve_conic(&scaled, settings);
+        let mut r = solve_conic_limited(&scaled, &within, time_limit);
         iterations += r.iterations;
         r.iterations = iterations;
         for ((z, s), f) in r.z.iter_mut().zip(r.s.iter_mut()).zip(&factor) {
@@ -210,6 +247,10 @@ pub fn solve_accepted(
             r.status = QpStatus::Solved;
             return (r, accepted);
         }
+        let stopped = clarabel == QpStatus::OverBudget || (capped && clarabel == QpStatus::MaxIterations);
+        if stopped {
+            return over_budget(qp, Some((r, accepted)).filter(|_| finite), iterations, solve);
+        }
         if finite && best.as_ref().map_or(true, |(_, a)| kkt < a.kkt) {
             best = Some((r, accepted));
         }
@@ -226,6 +267,24 @@ pub fn solve_accepted(
     };
     r.iterations = iterations;
     a.solves = ATTEMPTS.len() as u32;
+    (r, a)
+}
+
+/// The end of [`solve_accepted_within`] when its budget runs out: `last` (the budget's point),
+/// [`QpStatus::OverBudget`], after `solves` solves and `iterations` iterations in all.
+fn over_budget(
+    qp: &SparseQp,
+    last: Option<(ConicResult, Acceptance)>,
+    iterations: u32,
+    solves: u32,
+) -> (ConicResult, Acceptance) {
+    let (mut r, mut a) = last.unwrap_or_else(|| {
+        let a = Acceptance { clarabel: QpStatus::OverBudget, kkt: f64::INFINITY, solves };
+        (failed_result(qp, QpStatus::OverBudget), a)
+    });
+    r.status = QpStatus::OverBudget;
+    r.iterations = iterations;
+    a.solves = solves;
     (r, a)
 }
 
@@ -252,13 +311,19 @@ impl QpBackend for ClarabelBackend {
         Some(self)
     }
 
+    fn set_budget(&mut self, budget: Option<SolveBudget>) -> bool {
+        self.budget = budget;
+        true
+    }
+
     fn solve(&mut self, problem: &MpcProblem) -> QpSolution {
         // Solved for the step from the hold rollout: in absolute coordinates the linear term is
         // ~1e5 (it carries the linearisation point), Clarabel's relative dual tolerance is then
         // loose in absolute terms, and its first input was up to 1.2e-4 A from the optimum; from
         // the rollout, 6.5e-7 A (spec/s3a-ltv.md, "Clarabel in shifted variables").
         let qp = problem.to_sparse();
-        let (r, _) = solve_accepted(&qp, &problem.hold_rollout(), &problem.variable_box(), &self.settings);
+        let (r, _) =
+            solve_accepted_within(&qp, &problem.hold_rollout(), &problem.variable_box(), &self.settings, self.budget);
         let (plan, xi, theta) = StageLayout::of(problem).unpack(&r.x, problem.horizon());
         QpSolution {
             objective: problem.objective_13(&plan, &xi, &theta),
@@ -291,7 +356,7 @@ mod tests {
             (S::PrimalInfeasible, Q::Infeasible),
             (S::AlmostPrimalInfeasible, Q::Infeasible),
             (S::MaxIterations, Q::MaxIterations),
-            (S::MaxTime, Q::MaxIterations),
+            (S::MaxTime, Q::OverBudget),
             (S::DualInfeasible, Q::NumericalError),
             (S::AlmostDualInfeasible, Q::NumericalError),
             (S::NumericalError, Q::NumericalError),

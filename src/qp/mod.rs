@@ -264,7 +264,8 @@ pub trait QpBackend: Send {
     /// What the next solves may spend (None: only [`SolverSettings::max_iter`]); true if this
     /// backend keeps it. A backend that keeps a budget stops within one iteration of it with
     /// [`QpStatus::OverBudget`] and hands nothing to a slower fallback. The controller sets it
-    /// per step ([`crate::controller::StepBudget`]); the default keeps none.
+    /// per step ([`crate::controller::StepBudget`]); the default keeps none. Both backends here
+    /// keep it.
     fn set_budget(&mut self, budget: Option<SolveBudget>) -> bool {
         let _ = budget;
         false
