@@ -363,6 +363,18 @@ fn riccati_warm_starts_from_procedure_1_and_survives_an_iteration_cap() {
         let run = mpcc::simulation::simulate(&path, &sim, &s).unwrap();
         let sum = &run.summary;
         assert!(sum.traversal_time.is_some(), "({}, {}): {:?}", row.q_c, row.q_theta, run.status);
+        // the cap holds the polish's factorisations too (no QCQP here: the runs never bind (20))
+        let most = run.log.iter().map(|r| r.iterations).max();
+        assert_eq!(most, Some(7), "({}, {}): the cap is every solve's, polish included", row.q_c, row.q_theta);
+        // and at caps of 2 and 3, where what is left of the cap bounds the polish's corrections
+        // (the runs end at 10 capped steps in a row: k = 9-111, measured; a polish given the
+        // cap plus the iterations spent instead of the cap less them reached 4 at a cap of 2)
+        for cap in [2, 3] {
+            s.solver.max_iter = cap;
+            let run = mpcc::simulation::simulate(&path, &sim, &s).unwrap();
+            let most = run.log.iter().map(|r| r.iterations).max();
+            assert_eq!(most, Some(cap), "({}, {}) at {cap}", row.q_c, row.q_theta);
+        }
         // the cap bites (on steps near, not exactly at, the uncapped run's hard steps: the capped
         // iterates move the later warm starts) and stays the exception the fallback is for, by
         // requirement at most 1 step in 20
