@@ -122,3 +122,26 @@ fn a_fallback_reports_clarabels_iterations_plus_each_failed_factorisation() {
         assert_eq!(out.iterations, clarabel.iterations + struck, "{with_cone}");
     }
 }
+
+#[test]
+fn a_qcqp_whose_polish_and_starts_fail_reports_each_failed_factorisation_beside_clarabels() {
+    // The slot's first QP, then on the same time step its QCQP with (20)'s bound 2 above the
+    // reach bound, every factorisation that holds the cone failing: the QP is solved, the QCQP's
+    // polish (from the QP's iterate) fails at its first factorisation, then its start, and the
+    // QCQP goes to Clarabel with one iteration counted for each failure.
+    let (cfg, path, model, xi, th) = slot();
+    let mut c = Controller::new(path.as_ref(), model, cfg.controller.clone()).unwrap();
+    c.initialise(&xi, th).unwrap();
+    let qp = c.problem(&xi, th, c.warm_start()).unwrap();
+    let soc = c.contraction_constraint(&xi, th).unwrap();
+    let least = soc.p * (-qp.theta0 - soc.stage as f64 * qp.limits.v_max);
+    let qcqp = MpcProblem { contraction: Some(SocConstraint { rhs: least + 2.0, ..soc }), ..qp.clone() };
+    let clarabel = ClarabelBackend::new(cfg.controller.solver).solve(&qcqp);
+    let mut backend = RiccatiBackend::new(cfg.controller.solver).with_faults(Faults::new(Fault::ConePivot, vec![1]));
+    let first = backend.solve(&qp);
+    assert_eq!((first.status, first.solver, backend.faults_struck()), (QpStatus::Solved, RiccatiBackend::NAME, 0));
+    let out = backend.solve(&qcqp);
+    let struck = backend.faults_struck();
+    assert_eq!((out.solver, out.status, backend.qcqp_fallbacks()), (ClarabelBackend::NAME, clarabel.status, 1));
+    assert_eq!(out.iterations, clarabel.iterations + struck);
+}

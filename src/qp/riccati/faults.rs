@@ -12,6 +12,9 @@ use super::newton::{Newton, Slack, StageBounds};
 pub(crate) enum Fault {
     /// Every factorisation reports a failed pivot.
     Pivot,
+    /// Every factorisation that holds the cone (20) reports a failed pivot (a QCQP's polish and
+    /// starts fail, its QP does not).
+    ConePivot,
     /// Every dual residual is NaN.
     DualResidual,
     /// The first move of the iterate is by a NaN step length: x and w become NaN.
@@ -72,7 +75,7 @@ impl<S: Newton> Newton for Faulty<'_, S> {
         self.inner.dx(i)
     }
     fn factor(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) -> bool {
-        if self.faults.armed(Fault::Pivot) {
+        if self.faults.armed(Fault::Pivot) || cone.is_some() && self.faults.armed(Fault::ConePivot) {
             self.faults.struck += 1;
             return false;
         }
