@@ -52,6 +52,19 @@ fn steps_of_interest() -> (usize, usize) {
     (qcqp, qp)
 }
 
+/// The slot's configuration, its first QP (at rest, after Procedure 1), and that QP with (20)'s
+/// bound 2 above the reach bound (feasible: tests/spec_riccati_qcqp.rs).
+fn first_qp_and_qcqp() -> (RunConfig, MpcProblem, MpcProblem) {
+    let (cfg, path, model, xi, th) = slot();
+    let mut c = Controller::new(path.as_ref(), model, cfg.controller.clone()).unwrap();
+    c.initialise(&xi, th).unwrap();
+    let qp = c.problem(&xi, th, c.warm_start()).unwrap();
+    let soc = c.contraction_constraint(&xi, th).unwrap();
+    let least = soc.p * (-qp.theta0 - soc.stage as f64 * qp.limits.v_max);
+    let qcqp = MpcProblem { contraction: Some(SocConstraint { rhs: least + 2.0, ..soc }), ..qp.clone() };
+    (cfg, qp, qcqp)
+}
+
 fn faults(fault: Fault, k: usize) -> Option<Faults> {
     // the backend's time step of controller step k (Procedure 1 shares the first)
     Some(Faults::new(fault, vec![k as u64 + 1]))
@@ -105,13 +118,7 @@ fn a_fallback_reports_clarabels_iterations_plus_each_failed_factorisation() {
     // tests/spec_riccati_qcqp.rs), every factorisation of its time step failing: the backend
     // spends one iteration on the failed factorisation (the first iteration's), then hands the
     // problem to Clarabel
-    let (cfg, path, model, xi, th) = slot();
-    let mut c = Controller::new(path.as_ref(), model, cfg.controller.clone()).unwrap();
-    c.initialise(&xi, th).unwrap();
-    let qp = c.problem(&xi, th, c.warm_start()).unwrap();
-    let soc = c.contraction_constraint(&xi, th).unwrap();
-    let least = soc.p * (-qp.theta0 - soc.stage as f64 * qp.limits.v_max);
-    let qcqp = MpcProblem { contraction: Some(SocConstraint { rhs: least + 2.0, ..soc }), ..qp.clone() };
+    let (cfg, qp, qcqp) = first_qp_and_qcqp();
     for (problem, with_cone) in [(qp, false), (qcqp, true)] {
         let clarabel = ClarabelBackend::new(cfg.controller.solver).solve(&problem);
         let mut backend = RiccatiBackend::new(cfg.controller.solver).with_faults(Faults::new(Fault::Pivot, vec![1]));
@@ -129,13 +136,7 @@ fn a_qcqp_whose_polish_and_starts_fail_reports_each_failed_factorisation_beside_
     // reach bound, every factorisation that holds the cone failing: the QP is solved, the QCQP's
     // polish (from the QP's iterate) fails at its first factorisation, then its start, and the
     // QCQP goes to Clarabel with one iteration counted for each failure.
-    let (cfg, path, model, xi, th) = slot();
-    let mut c = Controller::new(path.as_ref(), model, cfg.controller.clone()).unwrap();
-    c.initialise(&xi, th).unwrap();
-    let qp = c.problem(&xi, th, c.warm_start()).unwrap();
-    let soc = c.contraction_constraint(&xi, th).unwrap();
-    let least = soc.p * (-qp.theta0 - soc.stage as f64 * qp.limits.v_max);
-    let qcqp = MpcProblem { contraction: Some(SocConstraint { rhs: least + 2.0, ..soc }), ..qp.clone() };
+    let (cfg, qp, qcqp) = first_qp_and_qcqp();
     let clarabel = ClarabelBackend::new(cfg.controller.solver).solve(&qcqp);
     let mut backend = RiccatiBackend::new(cfg.controller.solver).with_faults(Faults::new(Fault::ConePivot, vec![1]));
     let first = backend.solve(&qp);

@@ -5,18 +5,40 @@
 use mpcc::controller::{ContractionOutcome, StepBudget};
 use mpcc::qp::{BackendKind, ClarabelBackend, QpBackend, QpStatus, RiccatiBackend, SolveBudget};
 use mpcc::reference::*;
-use mpcc::simulation::{closed_loop, rest_at_start, ClosedLoop, Plant, RunOptions, RunStatus, SimulationSettings};
+use mpcc::simulation::{closed_loop, rest_at_start, RunStatus, SimulationSettings};
 use mpcc::Discretisation;
 use std::time::{Duration, Instant};
 
 fn table_iii(budget: Option<StepBudget>) -> mpcc::simulation::RunResult {
-    let opts = ReproduceOptions { backend: BackendKind::Riccati, ..ReproduceOptions::default() };
+    table_iii_on(BackendKind::Riccati, budget, None)
+}
+
+/// Table III's (10, 10) run (with (20)) on `backend` under `budget`, to `max_steps`.
+fn table_iii_on(
+    backend: BackendKind,
+    budget: Option<StepBudget>,
+    max_steps: Option<usize>,
+) -> mpcc::simulation::RunResult {
+    let opts = ReproduceOptions { backend, ..ReproduceOptions::default() };
     let path = reference_path();
-    let sim = SimulationSettings::nominal(Discretisation::Zoh);
+    let mut sim = SimulationSettings::nominal(Discretisation::Zoh);
+    sim.max_steps = max_steps.or(sim.max_steps);
     let mut s = settings_for(&TABLE_III[0], &opts);
     s.step_budget = budget;
     let (xi, th) = rest_at_start(&path, &sim.controller_model());
     closed_loop(&path, &sim, &s, xi, th).unwrap().run()
+}
+
+/// The settings of Table III's (10, 10) run on `backend`, without (20), and its first QP from rest.
+fn first_qp(backend: BackendKind) -> (mpcc::ControllerSettings, mpcc::qp::MpcProblem) {
+    let opts = ReproduceOptions { backend, contraction: false, ..ReproduceOptions::default() };
+    let path = reference_path();
+    let sim = SimulationSettings::nominal(Discretisation::Zoh);
+    let s = settings_for(&TABLE_III[0], &opts);
+    let c = mpcc::Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
+    let (xi, th) = rest_at_start(&path, &sim.controller_model());
+    let prob = c.problem(&xi, th, c.warm_start()).unwrap();
+    (s, prob)
 }
 
 #[test]
@@ -48,13 +70,7 @@ fn table_iii_completes_within_a_budget_of_three_factorisations_a_step() {
 
 #[test]
 fn a_passed_deadline_stops_the_backend_before_its_first_factorisation_and_a_far_one_changes_nothing() {
-    let opts = ReproduceOptions { backend: BackendKind::Riccati, contraction: false, ..ReproduceOptions::default() };
-    let path = reference_path();
-    let sim = SimulationSettings::nominal(Discretisation::Zoh);
-    let s = settings_for(&TABLE_III[0], &opts);
-    let c = mpcc::Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
-    let (xi, th) = rest_at_start(&path, &sim.controller_model());
-    let prob = c.problem(&xi, th, c.warm_start()).unwrap();
+    let (s, prob) = first_qp(BackendKind::Riccati);
     let free = RiccatiBackend::new(s.solver).solve(&prob);
     assert_eq!(free.status, QpStatus::Solved);
     let mut late = RiccatiBackend::new(s.solver);
@@ -76,13 +92,7 @@ fn a_passed_deadline_stops_the_backend_before_its_first_factorisation_and_a_far_
 #[test]
 fn clarabel_keeps_a_budget_too_and_reports_its_last_iterate_as_over_budget() {
     // The first QP of Table III's (10, 10) run (a cold start: Clarabel takes 10-20 iterations).
-    let opts = ReproduceOptions { backend: BackendKind::Clarabel, contraction: false, ..ReproduceOptions::default() };
-    let path = reference_path();
-    let sim = SimulationSettings::nominal(Discretisation::Zoh);
-    let s = settings_for(&TABLE_III[0], &opts);
-    let c = mpcc::Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
-    let (xi, th) = rest_at_start(&path, &sim.controller_model());
-    let prob = c.problem(&xi, th, c.warm_start()).unwrap();
+    let (s, prob) = first_qp(BackendKind::Clarabel);
     let solve = |budget| {
         let mut b = ClarabelBackend::new(s.solver);
         assert!(b.set_budget(budget), "Clarabel keeps a budget");
@@ -109,17 +119,7 @@ fn clarabel_keeps_a_budget_too_and_reports_its_last_iterate_as_over_budget() {
 fn table_iii_on_clarabel_keeps_a_budget_of_twelve_iterations_a_step() {
     // The first 300 steps of Table III's (10, 10) run (with (20)) on Clarabel, whose cold QPs take
     // 14-20 iterations a step (measured), so that a budget of 12 stops about half of them.
-    let run = |budget| {
-        let opts = ReproduceOptions { backend: BackendKind::Clarabel, ..ReproduceOptions::default() };
-        let path = reference_path();
-        let sim = SimulationSettings::nominal(Discretisation::Zoh);
-        let mut s = settings_for(&TABLE_III[0], &opts);
-        s.step_budget = budget;
-        let (xi, th) = rest_at_start(&path, &sim.controller_model());
-        let options = RunOptions { max_steps: Some(300), ..RunOptions::default() };
-        let c = mpcc::Controller::new(&path, sim.controller_model(), s).unwrap();
-        ClosedLoop::new(c, Plant::nominal(&sim.controller_model()), options, xi, th).unwrap().run()
-    };
+    let run = |budget| table_iii_on(BackendKind::Clarabel, budget, Some(300));
     let free = run(None);
     let budget = 12;
     let r = run(Some(StepBudget::iterations(budget)));
