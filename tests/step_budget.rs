@@ -133,10 +133,45 @@ fn table_iii_on_clarabel_keeps_a_budget_of_twelve_iterations_a_step() {
         .filter(|r| r.status == QpStatus::OverBudget)
         .all(|r| !r.fallback && r.qp_solver == Some("clarabel")));
     // 12 iterations of a cold start are near its optimum: the contouring error moves by 1e-5 of
-    // itself (0.80797 against 0.80798 mm, measured); 1e-3 of it is room, far below the 0.4 %
-    // a budget of 8 moves it by (every step over budget)
+    // itself (0.80797 against 0.80798 mm, measured); 1e-3 of it is room, and a budget of 8, which
+    // stops every step, moves it by more (0.4 %): the tolerance tells the two apart
     let (e, e_free) = (r.summary.max_contour_error, free.summary.max_contour_error);
     assert!((e - e_free).abs() <= 1e-3 * e_free, "{e} against {e_free}");
+    let r8 = run(Some(StepBudget::iterations(8)));
+    let log8 = &r8.log[..r8.summary.steps];
+    assert!(log8.iter().skip(1).all(|r| r.status == QpStatus::OverBudget && r.iterations <= 8));
+    let e8 = r8.summary.max_contour_error;
+    assert!((e8 - e_free).abs() > 1e-3 * e_free, "{e8} against {e_free}");
+    // the figures spec/performance.md quotes ("A budget per step"), to their printed digits
+    let printed = [e_free, e, e8].map(|v| format!("{v:.5}"));
+    assert_eq!(
+        (printed, over),
+        (["0.80798", "0.80797", "0.81150"].map(String::from), 151),
+        "update spec/performance.md"
+    );
+}
+
+#[test]
+fn the_slot_on_clarabel_keeps_a_budget_of_twelve_iterations_a_step() {
+    // configs/slot_three_state_axes.toml (6 states, not (33), a closed contour) on Clarabel: its
+    // QPs take ~16 iterations, so a budget of 12 stops most of them, and the QCQP (20) of such a
+    // step is left no room (its outcome `over_budget`); the loop goes on, no step over 12.
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/slot_three_state_axes.toml");
+    let mut cfg = mpcc::config::RunConfig::read(&file).unwrap();
+    cfg.controller.backend = BackendKind::Clarabel;
+    cfg.controller.step_budget = Some(StepBudget::iterations(12));
+    cfg.simulation.max_steps = Some(300);
+    let path = cfg.path.build().unwrap();
+    let run = cfg.closed_loop(path.as_ref()).unwrap().run();
+    let log = &run.log[..run.summary.steps];
+    assert_eq!(log.len(), 300, "{:?}", run.status);
+    assert!(log.iter().all(|r| r.iterations <= 12), "{:?}", log.iter().map(|r| r.iterations).max());
+    let over = log.iter().filter(|r| r.status == QpStatus::OverBudget).count();
+    let left_no_room = log.iter().filter(|r| r.contraction == ContractionOutcome::OverBudget).count();
+    assert!(over > 0 && over < log.len(), "{over} of {}", log.len());
+    assert!(log.iter().filter(|r| r.status == QpStatus::OverBudget).all(|r| !r.fallback));
+    // the figures spec/performance.md quotes ("A budget per step")
+    assert_eq!((over, left_no_room), (290, 300), "update spec/performance.md");
 }
 
 #[test]

@@ -186,9 +186,10 @@ pub fn solve_accepted(
     solve_accepted_within(qp, x_hat, bounds, settings, None)
 }
 
-/// [`solve_accepted`] within `budget`: its solves together make at most `budget.iterations`
-/// iterations and none runs past its deadline (Clarabel's `max_iter` and `time_limit`, kept
-/// within one iteration). A solve the budget stops ends the attempts: its last iterate, unless
+/// [`solve_accepted`] within `budget`, what the QP (14) or the QCQP (20) may spend of a step's
+/// budget ([`crate::controller::StepBudget`]): its solves together make at most
+/// `budget.iterations` iterations and none runs past its deadline (Clarabel's `max_iter` and
+/// `time_limit`, kept within one iteration). A solve the budget stops ends the attempts: its last iterate, unless
 /// it is accepted, is [`QpStatus::OverBudget`]; so is a budget spent before a solve, with the
 /// best point so far (NaN if none).
 pub fn solve_accepted_within(
