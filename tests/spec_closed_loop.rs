@@ -9,6 +9,7 @@ use mpcc::golden::{compare, default_tolerance, StateColumns, Trajectory};
 use mpcc::model::xy_table::Discretisation;
 use mpcc::model::Vector;
 use mpcc::path::Path;
+use mpcc::qp::ClarabelBackend;
 use mpcc::reference::*;
 use mpcc::simulation::*;
 use std::path::PathBuf;
@@ -331,6 +332,12 @@ fn a_rounding_level_perturbation_stays_inside_the_slots_regression_tolerance() {
     let options = RunOptions { max_steps: cfg.simulation.max_steps, ..RunOptions::default() };
     let c = Controller::new(path.as_ref(), model.clone(), cfg.controller.clone()).unwrap();
     let r = ClosedLoop::new(c, Plant::nominal(&model), options, xi, th).unwrap().run();
+    // A second start that ends worse than an almost-solved first start keeps the first's point:
+    // on this start k = 1040's second start ends at its iteration cap, and its QCQP went to
+    // Clarabel when the second start's end replaced the first's.
+    let by_clarabel: Vec<usize> =
+        r.log.iter().filter(|s| s.qcqp_solver == Some(ClarabelBackend::NAME)).map(|s| s.k).collect();
+    assert!(by_clarabel.is_empty(), "QCQPs handed to Clarabel at k = {by_clarabel:?}");
     let gold = golden_runs().swap_remove(3).1;
     let ours = Trajectory::from_log(&r.log, gold.header.clone(), StateColumns::Indexed);
     let c = compare(&gold, &ours, slot_regression_tolerance);
@@ -341,14 +348,13 @@ fn a_rounding_level_perturbation_stays_inside_the_slots_regression_tolerance() {
     assert_eq!((c.rows.0, c.gaps.0.len(), c.gaps.1.len()), (c.rows.1, 0, 0));
     // Near the slot's end (k = 1040-1065) the QCQPs stall at the cone's rounding floor: which of
     // them meet the full tolerance and which end almost solved turns with the rounding (the golden
-    // run has one almost solved, k = 1040; this perturbation four others, k = 1041, 1062, 1063,
-    // 1065, and k = 1040 solved: 5 differences). Both outcomes are applied; every other step keeps
-    // its outcome, and no more than 8 steps (the 5 measured, with room for a neighbour's turn)
-    // may differ.
+    // run has three almost solved, k = 1040, 1063 and 1064; this perturbation solves k = 1063: 1
+    // difference). Both outcomes are applied; every other step keeps its outcome, and no more than
+    // 3 steps (the 1 measured, with room for two neighbours' turns) may differ.
     let usable = |s: &str| s == "solved" || s == "almost_solved";
     assert!(c.text.iter().all(|d| d.column == "status" && usable(&d.a) && usable(&d.b)), "{:?}", c.text);
     assert!(c.text.iter().all(|d| (1040..=1065).contains(&d.k)), "{:?}", c.text);
-    assert!(c.text.len() <= 8, "{:?}", c.text);
+    assert!(c.text.len() <= 3, "{:?}", c.text);
     assert!(c.columns.iter().any(|d| d.column == "xi_2" && d.max_abs > 0.0), "the perturbation moved nothing");
 }
 

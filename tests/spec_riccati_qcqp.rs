@@ -430,9 +430,9 @@ fn the_slots_qcqps_stay_in_the_backend_and_clarabel_agrees_with_each_proof_and_t
     // configs/slot_three_state_axes.toml: Assumption 3 fails on some blocks, where (20) demands a
     // drop of V that θ's advance cannot give (spec/s3b-stability.md). Clarabel proved 240 of its
     // QCQPs infeasible with checked Farkas certificates; the backend proves them from the data
-    // ([`mpcc::qp::SocConstraint::unreachable_margin`]) without an iteration. One feasible QCQP
-    // (k = 1040) stalls near its optimum with the dual residual above tol: it ends almost solved,
-    // on the best point the iterations passed, instead of going to Clarabel.
+    // ([`mpcc::qp::SocConstraint::unreachable_margin`]) without an iteration. Three feasible
+    // QCQPs (k = 1040, 1063, 1064) stall near their optimum with the dual residual above tol: each
+    // ends almost solved, on the best point its starts passed, instead of going to Clarabel.
     let (proven, almost) = (Arc::new(Mutex::new(Vec::new())), Arc::new(Mutex::new(Vec::new())));
     let (cfg, run) = slot_run(|cfg| {
         let riccati = RiccatiBackend::new(cfg.controller.solver).with_full_duals();
@@ -449,18 +449,22 @@ fn the_slots_qcqps_stay_in_the_backend_and_clarabel_agrees_with_each_proof_and_t
     assert_eq!(run.summary.qcqp_by_clarabel, 0);
     let almost = almost.lock().unwrap();
     let steps: Vec<usize> = log.iter().filter(|r| r.status == QpStatus::AlmostSolved).map(|r| r.k).collect();
-    assert_eq!((almost.len(), steps), (1, vec![1040]));
-    let (p, a) = &almost[0];
+    assert_eq!((almost.len(), &steps[..]), (3, &[1040, 1063, 1064][..]));
     // Checked from the data alone (qp::kkt's relative residuals): within 1e-9, the bound every
-    // solved QP of the suite meets (stationarity measured 1.6e-10, the others ≤ 5e-16; the stall
-    // is 1.2-460 × tol in the backend's own scaling, by 1 + max |q_i|); the first input within
-    // 1e-7 A of Clarabel's full-tolerance solution of the same QCQP (measured 7.8e-16 A).
-    let r = kkt_residuals(&p.to_sparse(), &a.x, &a.z);
-    assert!(r.max() <= 1e-9, "{r:?}");
-    let full = ClarabelBackend::new(cfg.controller.solver).solve(p);
-    assert_eq!(full.status, QpStatus::Solved);
-    let du = (&a.plan.u[0] - &full.plan.u[0]).amax();
-    assert!(du <= 1e-7, "|Δu₀| = {du:e} A");
+    // solved QP of the suite meets (stationarity measured ≤ 1.6e-10, the others ≤ 5e-16; the stalls
+    // are 1.2-460 × tol in the backend's own scaling, by 1 + max |q_i|); the first input within
+    // 1e-6 A of Clarabel's full-tolerance solution of the same QCQP, the bound of every solved
+    // QCQP's (`assert_each_agrees`: (20)'s first input is weakly determined; measured 7.8e-16 A
+    // at k = 1040, 7.9e-7 A at k = 1063).
+    for (k, (p, a)) in steps.iter().zip(almost.iter()) {
+        let r = kkt_residuals(&p.to_sparse(), &a.x, &a.z);
+        assert!(r.max() <= 1e-9, "k = {k}: {r:?}");
+        let full = ClarabelBackend::new(cfg.controller.solver).solve(p);
+        assert_eq!(full.status, QpStatus::Solved, "k = {k}");
+        let du = (&a.plan.u[0] - &full.plan.u[0]).amax();
+        eprintln!("k = {k}: KKT {:.1e}, |Δu₀| = {du:.1e} A", r.max());
+        assert!(du <= 1e-6, "k = {k}: |Δu₀| = {du:e} A");
+    }
     // each proof is Clarabel's verdict too (its Infeasible is a checked Farkas certificate); one
     // in eight, to keep the test short (Clarabel takes ~10 ms a QCQP here)
     let mut clarabel = ClarabelBackend::new(cfg.controller.solver);

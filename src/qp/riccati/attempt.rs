@@ -62,6 +62,10 @@ impl RiccatiBackend {
 pub(super) struct Start {
     pub warm: bool,
     pub shift: usize,
+    /// The dual residual of an almost-solved point of an earlier run on the same QCQP, still in
+    /// the structure's and the cone's kept copies: this run ends there unless it solves the
+    /// QCQP or passes a better point ([`ipm::iterate`]).
+    pub kept: Option<f64>,
 }
 
 /// What a run of the iterations needs besides the structure's workspace.
@@ -100,7 +104,7 @@ fn run_on<S: Newton>(sys: &mut S, slacks: &mut [Slack], x0: &[f64], run: Run) ->
     if let Some(c) = cone.as_mut() {
         c.start(sys.x(c.stage), cone_warm);
     }
-    ipm::iterate(sys, bounds, slacks, trial, cone, settings, deadline, [theta_scale, dual_scale], certify)
+    ipm::iterate(sys, bounds, slacks, trial, cone, settings, deadline, [theta_scale, dual_scale], certify, start.kept)
 }
 
 #[cfg(target_arch = "x86_64")]

@@ -72,7 +72,9 @@ pub(super) fn start<S: Newton + ?Sized>(sys: &S, bounds: &StageBounds, slacks: &
 /// constraint (20)), its NT-scaled terms join the bounds' (the cone has degree 1 in μ). A QP
 /// tries the active-set polish ([`polish::TRIES`], `trial` its scratch) when μ first falls to
 /// each try's threshold (or, for a try whose start threshold is higher, at the start); its
-/// factorisations count against `max_iter`.
+/// factorisations count against `max_iter`. `kept` is the dual residual of an earlier run's
+/// almost-solved point on the same QCQP, still in the kept copies (`sys`'s, `trial` and the
+/// cone's): a run that does not solve ends there, unless it passed a better point.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub(super) fn iterate<S: Newton>(
@@ -85,6 +87,7 @@ pub(super) fn iterate<S: Newton>(
     deadline: Option<Instant>,
     [theta_scale, dual_scale]: [f64; 2],
     certify: Option<&MpcProblem>,
+    kept: Option<f64>,
 ) -> Ended {
     let m = slacks.len() as f64 + f64::from(u8::from(cone.is_some()));
     let mut probe_above = certificate::PROBE_FACTOR * dual_scale;
@@ -93,8 +96,9 @@ pub(super) fn iterate<S: Newton>(
     let mut status = QpStatus::MaxIterations;
     let mut iterations = 0;
     let (mut tries, mut spent, mut polished, mut skipped) = (0, 0, None, 0);
-    // the dual residual of the best point kept for `QpStatus::AlmostSolved`
-    let mut near: Option<f64> = None;
+    // the dual residual of the best point kept for `QpStatus::AlmostSolved`, an earlier run's
+    // to begin with
+    let mut near = kept;
     for it in 0..settings.max_iter {
         if it + spent >= settings.max_iter {
             break;
@@ -187,7 +191,7 @@ pub(super) fn iterate<S: Newton>(
             status = QpStatus::AlmostSolved;
         }
     }
-    Ended { status, iterations, polished, skipped }
+    Ended { status, iterations, polished, skipped, near }
 }
 
 /// The current point's primal residuals and gaps: max |r_p| over the bounds and the cone, the

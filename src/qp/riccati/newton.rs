@@ -219,4 +219,6 @@ pub(super) struct Ended {
     pub polished: Option<usize>,
     /// The polish's rounds that skipped their second solve on a clearly wrong guess.
     pub skipped: u32,
+    /// A QCQP's almost-solved point: the dual residual of the best one kept.
+    pub near: Option<f64>,
 }

@@ -448,7 +448,7 @@ pub(super) fn hold<S: Newton>(
     } else {
         QpStatus::MaxIterations
     };
-    Ended { status, iterations, polished: None, skipped }
+    Ended { status, iterations, polished: None, skipped, near: None }
 }
 
 /// The tests a QCQP's polish ends on, those of the iterations.

@@ -89,7 +89,7 @@ impl RiccatiBackend {
 
     /// The QP (14): one run of the iterations (which try the polish themselves) within `max_iter`.
     pub(super) fn solve_qp(&mut self, l: &mut Loaded) -> (QpStatus, u32) {
-        let start = Start { warm: l.warm, shift: l.shift };
+        let start = Start { warm: l.warm, shift: l.shift, kept: None };
         let cap = self.cap();
         let ended = self.attempt(l.structure, &l.bounds, &l.x0, None, start, cap, l.theta_scale, None, None);
         if let Some(i) = ended.polished {
@@ -135,12 +135,14 @@ impl RiccatiBackend {
             self.counts.polished[i] += 1;
         }
         let (mut status, mut iterations) = (ended.status, spent + ended.iterations);
-        // a start that ended almost solved is tried once more for the full tolerance
+        // a start that ended almost solved is tried once more for the full tolerance, and keeps
+        // its point unless the second start solves or betters it
         if l.from_qcqp && !matches!(status, QpStatus::Solved | QpStatus::Infeasible) && iterations < cap {
             self.counts.qcqp_retries += 1;
             self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
             l.cone.z.clone_from(&self.chain.cone_z0);
-            let second = Start { warm: l.warm, shift: l.shift };
+            // it ends on the first start's almost-solved point unless it solves or betters it
+            let second = Start { warm: l.warm, shift: l.shift, kept: ended.near };
             let again = self.attempt(
                 structure,
                 &l.bounds,
@@ -168,9 +170,9 @@ impl RiccatiBackend {
     fn qcqp_start(&mut self, l: &Loaded) -> Start {
         if l.from_qcqp {
             self.chain.iterate.restore(&mut self.xy, &mut self.dense, l.structure, l.n, &mut self.slacks);
-            Start { warm: true, shift: 1 }
+            Start { warm: true, shift: 1, kept: None }
         } else {
-            Start { warm: l.warm, shift: l.shift }
+            Start { warm: l.warm, shift: l.shift, kept: None }
         }
     }
 
