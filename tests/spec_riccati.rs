@@ -259,6 +259,41 @@ fn a_model_that_couples_the_axes_is_solved_by_the_dense_structure() {
 }
 
 #[test]
+fn only_the_xy_tables_shape_takes_the_xy_structure() {
+    // The XY kernels are built for (33)'s shape: 8 states, x and y in rows 0 and 1, 2 inputs.
+    // A model that shares only some of that goes to the dense structure: a double integrator per
+    // axis (4 states, x and y in rows 0 and 1, 2 inputs: configs/own_model.toml), the table with a
+    // third input, and the table with x and y swapped.
+    let path = reference_path();
+    let sim = SimulationSettings::nominal(Discretisation::Zoh);
+    let s =
+        settings_for(&TABLE_III[0], &ReproduceOptions { backend: BackendKind::Riccati, ..ReproduceOptions::default() });
+    let mut c = Controller::new(&path, sim.controller_model(), s).unwrap();
+    let (xi, th) = rest_at_start(&path, &sim.controller_model());
+    c.initialise(&xi, th).unwrap();
+    let prob = c.problem(&xi, th, c.warm_start()).unwrap();
+    let (a, b, ts) = (prob.model.a().clone(), prob.model.b().clone(), prob.model.ts());
+    let with_model = |model: mpcc::model::LinearModel| {
+        let mut p = prob.clone();
+        p.model = model;
+        RiccatiBackend::structure_for(&p)
+    };
+    let dt = 1e-3;
+    let double_integrator = mpcc::model::Matrix::from_row_slice(
+        4,
+        4,
+        &[1.0, 0.0, dt, 0.0, 0.0, 1.0, 0.0, dt, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+    );
+    let b4 = mpcc::model::Matrix::from_row_slice(4, 2, &[0.0, 0.0, 0.0, 0.0, 10.0, 0.0, 0.0, 10.0]);
+    let b3 = b.clone().insert_column(2, 0.0);
+    let model = |a, b, position| mpcc::model::LinearModel::new(a, b, position, ts).unwrap();
+    assert_eq!(with_model(model(a.clone(), b.clone(), [0, 1])), "xy");
+    assert_eq!(with_model(model(double_integrator, b4, [0, 1])), "dense");
+    assert_eq!(with_model(model(a.clone(), b3, [0, 1])), "dense");
+    assert_eq!(with_model(model(a, b, [1, 0])), "dense");
+}
+
+#[test]
 fn the_general_structure_solves_the_xy_table_as_the_xy_structure_does() {
     // The same problems through both structures: the same Riccati recursion in other storage, so
     // the same plans to rounding and the same iteration counts on (almost) every step.
