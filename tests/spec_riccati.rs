@@ -229,10 +229,9 @@ fn theta_s_stays_a_bound_of_the_iterations_where_the_others_do_not_imply_it() {
     }
 }
 
-#[test]
-fn a_model_that_couples_the_axes_is_solved_by_the_dense_structure() {
-    // The XY kernels assume F block diagonal per axis (as every model built from (33) is); a
-    // coupled A goes to the dense Riccati structure, which must reach the same optimum as Clarabel.
+/// The first QP (14) of Table III's (10, 10) run (the reproduction's options), from rest at the path's start, and
+/// the run's settings (Riccati backend).
+fn first_table_iii_qp() -> (mpcc::qp::MpcProblem, ControllerSettings) {
     let path = reference_path();
     let sim = SimulationSettings::nominal(Discretisation::Zoh);
     let s =
@@ -240,7 +239,14 @@ fn a_model_that_couples_the_axes_is_solved_by_the_dense_structure() {
     let mut c = Controller::new(&path, sim.controller_model(), s.clone()).unwrap();
     let (xi, th) = rest_at_start(&path, &sim.controller_model());
     c.initialise(&xi, th).unwrap();
-    let prob = c.problem(&xi, th, c.warm_start()).unwrap();
+    (c.problem(&xi, th, c.warm_start()).unwrap(), s)
+}
+
+#[test]
+fn a_model_that_couples_the_axes_is_solved_by_the_dense_structure() {
+    // The XY kernels assume F block diagonal per axis (as every model built from (33) is); a
+    // coupled A goes to the dense Riccati structure, which must reach the same optimum as Clarabel.
+    let (prob, s) = first_table_iii_qp();
     let mut a = prob.model.a().clone();
     a[(0, 1)] = 1e-3;
     let coupled = mpcc::model::LinearModel::new(a, prob.model.b().clone(), [0, 1], prob.model.ts()).unwrap();
@@ -264,14 +270,7 @@ fn only_the_xy_tables_shape_takes_the_xy_structure() {
     // A model that shares only some of that goes to the dense structure: a double integrator per
     // axis (4 states, x and y in rows 0 and 1, 2 inputs: configs/own_model.toml), the table with a
     // third input, and the table with x and y swapped.
-    let path = reference_path();
-    let sim = SimulationSettings::nominal(Discretisation::Zoh);
-    let s =
-        settings_for(&TABLE_III[0], &ReproduceOptions { backend: BackendKind::Riccati, ..ReproduceOptions::default() });
-    let mut c = Controller::new(&path, sim.controller_model(), s).unwrap();
-    let (xi, th) = rest_at_start(&path, &sim.controller_model());
-    c.initialise(&xi, th).unwrap();
-    let prob = c.problem(&xi, th, c.warm_start()).unwrap();
+    let prob = first_table_iii_qp().0;
     let (a, b, ts) = (prob.model.a().clone(), prob.model.b().clone(), prob.model.ts());
     let with_model = |model: mpcc::model::LinearModel| {
         let mut p = prob.clone();
