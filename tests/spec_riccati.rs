@@ -229,8 +229,8 @@ fn theta_s_stays_a_bound_of_the_iterations_where_the_others_do_not_imply_it() {
     }
 }
 
-/// The first QP (14) of Table III's (10, 10) run (the reproduction's options), from rest at the path's start, and
-/// the run's settings (Riccati backend).
+/// The first QP (14) of Table III's (10, 10) run (the reproduction's options, Riccati backend),
+/// from rest at the path's start, and the run's settings.
 fn first_table_iii_qp() -> (mpcc::qp::MpcProblem, ControllerSettings) {
     let path = reference_path();
     let sim = SimulationSettings::nominal(Discretisation::Zoh);
