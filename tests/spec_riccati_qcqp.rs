@@ -337,6 +337,36 @@ fn a_barely_binding_cone_is_held_to_its_tolerance_by_the_polish() {
     });
 }
 
+#[test]
+fn a_polish_that_holds_a_slack_cone_releases_it_and_the_iterations_start_where_they_would_have() {
+    // (20) with its rhs above the QP's lhs: the cone is slack at the QCQP's optimum (the QP's),
+    // so the polish, which holds it active, finds its multiplier ν negative and gives up. Its
+    // iterations then start from the QP's iterate, restored, as they do without the polish: the
+    // same solution bit for bit, and the polish's one round on top. At twice the lhs the cone is
+    // far from active (|c| > FAR_C) and the round skips its second solve; at 1 + 1e-6 times it is
+    // near, and ν is read after the second solve. On the XY table (the binding run) and on the
+    // general structure (the slot).
+    for name in ["contraction_binding", "slot_three_state_axes"] {
+        at_the_first_step(name, |cfg, _, mut p, mut soc, _, _| {
+            let i = soc.stage - 1;
+            let mut with = RiccatiBackend::new(cfg.controller.solver);
+            let mut without = RiccatiBackend::new(cfg.controller.solver).without_qcqp_polish();
+            let qp = with.solve(&p);
+            assert_eq!(without.solve(&p).plan.u, qp.plan.u, "{name}");
+            for factor in [2.0, 1.0 + 1e-6] {
+                let (mut with, mut without) = (with.clone(), without.clone());
+                soc.rhs = factor * soc.lhs(&qp.xi[i], qp.theta[i]);
+                p.contraction = Some(soc.clone());
+                let (r, plain) = (with.solve(&p), without.solve(&p));
+                assert_eq!((r.status, plain.status), (QpStatus::Solved, QpStatus::Solved), "{name} {factor}");
+                assert_eq!(with.qcqp_polished(), 0, "{name} {factor}: a slack cone held active was accepted");
+                assert_eq!((&r.plan.u, &r.plan.v), (&plain.plan.u, &plain.plan.v), "{name} {factor}");
+                assert_eq!(r.iterations, plain.iterations + 1, "{name} {factor}");
+            }
+        });
+    }
+}
+
 /// The Riccati backend on every problem's model with its axes coupled by 1e-300 (below every
 /// entry's rounding, so the same dynamics), which sends it to the dense structure; it records the
 /// iterations of each QP solved just before a QCQP.
