@@ -3,11 +3,15 @@
 //! time, and a backend of one's own that the step log names.
 
 use mpcc::contraction::ContractionSettings;
-use mpcc::controller::{Controller, ControllerSettings, InputBounds};
+use mpcc::controller::{
+    ContractionOutcome, Controller, ControllerSettings, InputBounds, NonFinite, StepBudget, MAX_BUDGET_MS,
+};
 use mpcc::cost::Weights;
 use mpcc::error::SetupError;
+use mpcc::limits::MAX_SOLVER_ITER;
 use mpcc::model::{LinearEquilibrium, LinearModel, Matrix, Model, Vector};
 use mpcc::path::{Arc as ArcPath, Path};
+use mpcc::plan::Plan;
 use mpcc::qp::{BackendKind, MpcProblem, QpBackend, QpSolution, RiccatiBackend};
 use mpcc::simulation::{rest_at_start, ClosedLoop, Plant, RunOptions};
 use std::sync::Arc;
@@ -173,6 +177,14 @@ fn per_input_bounds_are_validated_naming_the_input() {
         ),
         (InputBounds::PerInput { lower: vec![0.0, -1.0], upper: vec![0.0, 1.0] }, "`controller.u_max[0]` = [0, 0]"),
         (InputBounds::Symmetric(-1.0), "`controller.u_max` = -1"),
+        // the two lists' lengths are checked each
+        (
+            InputBounds::PerInput { lower: vec![-1.0, -1.0], upper: vec![1.0] },
+            "`controller.u_max` = 2 lower and 1 upper bounds: must be 2 of each",
+        ),
+        // finite but beyond ±MAX_INPUT (1e9), either end
+        (InputBounds::PerInput { lower: vec![-2e9, -1.0], upper: vec![1.0, 1.0] }, "`controller.u_max[0]` = [-2e9, 1]"),
+        (InputBounds::PerInput { lower: vec![-1.0, -1.0], upper: vec![1.0, 2e9] }, "`controller.u_max[1]` = [-1, 2e9]"),
     ] {
         let e = Controller::new(&path, model.clone(), settings(BackendKind::Riccati, bounds)).unwrap_err().to_string();
         assert!(e.contains(want), "{e}");
@@ -231,9 +243,85 @@ fn a_backend_of_ones_own_is_named_in_the_step_log_and_reachable_with_its_counter
     let result = run.finish();
     let steps = &result.log[..result.log.len() - 1];
     assert!(steps.iter().all(|r| r.qp_solver == Some("counting")), "{:?}", steps[0].qp_solver);
+    // and mutably: what is changed through it is the backend the controller runs
+    let own = Counting { inner: RiccatiBackend::new(Default::default()), solves: 0 };
+    let mut c = Controller::new(&path, model.clone(), settings(BackendKind::Riccati, asymmetric()))
+        .unwrap()
+        .with_backend(Box::new(own));
+    c.backend_as_mut::<Counting>().expect("the backend offers itself").solves = 7;
+    assert_eq!(c.backend_as::<Counting>().map(|b| b.solves), Some(7));
+    assert!(c.backend_as_mut::<RiccatiBackend>().is_none());
     // the built-in backend's own counters are reachable the same way
-    let c = Controller::new(&path, model, settings(BackendKind::Riccati, 1.0.into())).unwrap();
+    let mut c = Controller::new(&path, model, settings(BackendKind::Riccati, 1.0.into())).unwrap();
     assert_eq!(c.backend_as::<RiccatiBackend>().map(|b| b.qcqp_fallbacks()), Some(0));
+    assert_eq!(c.backend_as_mut::<RiccatiBackend>().map(|b| b.qcqp_fallbacks()), Some(0));
+}
+
+#[test]
+fn input_bounds_give_the_largest_magnitude_of_each_input() {
+    assert_eq!([0, 1].map(|j| InputBounds::Symmetric(0.7).magnitude(j)), [0.7, 0.7]);
+    let per = InputBounds::PerInput { lower: vec![-2.0, -0.5], upper: vec![1.0, 3.0] };
+    assert_eq!([0, 1].map(|j| per.magnitude(j)), [2.0, 3.0]);
+}
+
+#[test]
+fn a_plan_of_the_wrong_size_is_an_error_naming_it() {
+    let path = contour();
+    let model = three_state_axes(1e-3);
+    let c = Controller::new(&path, model.clone(), settings(BackendKind::Riccati, 1.0.into())).unwrap();
+    let (xi, theta) = rest_at_start(&path, &model);
+    let n = c.settings().horizon;
+    let mut short_v = Plan::zeros(n, 2);
+    short_v.v.pop();
+    let mut short_u = Plan::zeros(n, 2);
+    short_u.u.pop();
+    let mut narrow = Plan::zeros(n, 2);
+    narrow.u[3] = Vector::zeros(1);
+    for (plan, want) in [
+        (&short_v, format!("`plan` = {n} inputs and {} speeds: must be {n} of each", n - 1)),
+        (&short_u, format!("`plan` = {} inputs and {n} speeds: must be {n} of each", n - 1)),
+        (&narrow, "`plan.u[3]` = 1 entries: must be 2 (n_u)".to_string()),
+    ] {
+        let e = c.problem(&xi, theta, plan).unwrap_err().to_string();
+        assert!(e.contains(&want), "{e}");
+        let e = c.true_cost(&xi, theta, plan).unwrap_err().to_string();
+        assert!(e.contains(&want), "{e}");
+    }
+    assert!(c.problem(&xi, theta, &Plan::zeros(n, 2)).is_ok());
+}
+
+#[test]
+fn a_step_budget_is_validated_at_its_limits_and_its_deadline_is_its_time_after_the_start() {
+    let ok = |b: StepBudget| b.validate().is_ok();
+    assert!(ok(StepBudget::iterations(1)) && ok(StepBudget::iterations(MAX_SOLVER_ITER)));
+    for b in [StepBudget::iterations(0), StepBudget::iterations(MAX_SOLVER_ITER + 1)] {
+        let e = b.validate().unwrap_err().to_string();
+        assert!(e.contains("`controller.step_budget.iterations`"), "{e}");
+    }
+    assert!(ok(StepBudget::time_ms(MAX_BUDGET_MS)) && !ok(StepBudget::time_ms(0.0)));
+    let t0 = std::time::Instant::now();
+    let b = StepBudget::time_ms(2.5).starting_at(t0);
+    assert_eq!((b.iterations, b.deadline), (u32::MAX, Some(t0 + std::time::Duration::from_micros(2500))));
+    let b = StepBudget::iterations(4).starting_at(t0);
+    assert_eq!((b.iterations, b.deadline), (4, None));
+}
+
+#[test]
+fn outcomes_are_named_and_read_back_by_their_names() {
+    for o in ContractionOutcome::ALL {
+        assert_eq!(ContractionOutcome::from_name(o.name()), Some(o));
+        assert_eq!(o.to_string(), o.name());
+    }
+    assert_eq!(
+        ContractionOutcome::ALL.map(|o| o.name()).join(","),
+        "off,qp_failed,satisfied_by_qp,qcqp_solved,qcqp_failed,infeasible,over_budget"
+    );
+    assert_eq!(ContractionOutcome::from_name("solved"), None);
+    let places = [NonFinite::MeasuredState, NonFinite::Linearisation, NonFinite::QpSolution, NonFinite::PlantState];
+    assert_eq!(
+        places.map(|p| p.to_string()),
+        ["measured state", "linearisation (11)-(12)", "QP solution", "plant state after applying u_k"]
+    );
 }
 
 #[test]
