@@ -191,8 +191,12 @@ fn the_model_sizes_are_those_of_the_limits() {
         e.contains("`controller.horizon` = 1e3") && e.contains("at most 15 for a model of 200 states and 50 inputs"),
         "{e}"
     );
+    // at its boundary: 15 · 251³ = 2.37e8 is in, 16 · 251³ = 2.53e8 out (16 · 250³ would be 2.5e8)
     s.horizon = 15;
     assert!(s.validate(200, 50).is_ok());
+    s.horizon = 16;
+    let e = s.validate(200, 50).unwrap_err().to_string();
+    assert!(e.contains("`controller.horizon` = 16") && e.contains("at most 15"), "{e}");
     // the XY table is far inside: N = 1000 at 8 states and 2 inputs is 1.3e6
     assert!(ControllerSettings { horizon: 1000, ..ControllerSettings::paper(10.0, 10.0, 0.1) }.validate(8, 2).is_ok());
 }
