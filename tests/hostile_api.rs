@@ -197,6 +197,51 @@ fn the_model_sizes_are_those_of_the_limits() {
     s.horizon = 16;
     let e = s.validate(200, 50).unwrap_err().to_string();
     assert!(e.contains("`controller.horizon` = 16") && e.contains("at most 15"), "{e}");
+    // and exactly on it: 16 · 250³ = 2.5e8 (199 states, 50 inputs) is in
+    assert!(s.validate(199, 50).is_ok());
     // the XY table is far inside: N = 1000 at 8 states and 2 inputs is 1.3e6
     assert!(ControllerSettings { horizon: 1000, ..ControllerSettings::paper(10.0, 10.0, 0.1) }.validate(8, 2).is_ok());
+}
+
+#[test]
+fn a_state_box_with_a_nan_at_either_end_and_counts_beyond_their_limits_are_refused() {
+    use mpcc::limits::{MAX_SOLVER_ITER, MAX_STEPS};
+    let base = ControllerSettings::paper(10.0, 10.0, 0.1);
+    let inf = f64::INFINITY;
+    for (lo, hi) in [(f64::NAN, 1.0), (-1.0, f64::NAN), (2.0, 1.0)] {
+        let mut l = vec![-inf; 8];
+        let mut h = vec![inf; 8];
+        (l[3], h[3]) = (lo, hi);
+        let s = ControllerSettings { state_box: Some((l, h)), ..base.clone() };
+        let e = s.validate(8, 2).unwrap_err().to_string();
+        assert!(e.contains("`controller.state_box[3]`") && e.contains("lower <= upper, not NaN"), "[{lo}, {hi}]: {e}");
+    }
+    let mut s = base.clone();
+    for (max_iter, ok) in [(1, true), (MAX_SOLVER_ITER, true), (0, false), (MAX_SOLVER_ITER + 1, false)] {
+        s.solver.max_iter = max_iter;
+        assert_eq!(s.validate(8, 2).is_ok(), ok, "solver.max_iter = {max_iter}");
+    }
+    let with = |n: usize| ControllerSettings { max_consecutive_failures: n, ..base.clone() }.validate(8, 2);
+    assert!(with(1).is_ok() && with(MAX_STEPS).is_ok());
+    for n in [0, MAX_STEPS + 1] {
+        let e = with(n).unwrap_err().to_string();
+        assert!(e.contains("`controller.max_consecutive_failures`"), "{n}: {e}");
+    }
+}
+
+#[test]
+fn v_max_is_validated_against_the_paths_length_at_both_limits() {
+    use mpcc::limits::{required_steps, MAX_STEPS};
+    let with = |v_max: f64| ControllerSettings::paper(10.0, 10.0, v_max);
+    // at most the length: a step may reach the end, not pass it
+    assert!(with(8.0).validate_for_path(8.0).is_ok());
+    let e = with(8.5).validate_for_path(8.0).unwrap_err().to_string();
+    assert!(e.contains("`controller.v_max` = 8.5") && e.contains("at most the path length 8 mm"), "{e}");
+    // at least length / MAX_STEPS: a speed that needs exactly MAX_STEPS steps is in, slower is out
+    let length = 1e3;
+    let slowest = length / MAX_STEPS as f64;
+    assert_eq!(required_steps(length, slowest), MAX_STEPS);
+    assert!(with(slowest).validate_for_path(length).is_ok());
+    let e = with(slowest * (1.0 - 1e-9)).validate_for_path(length).unwrap_err().to_string();
+    assert!(e.contains("`controller.v_max`") && e.contains("more than the limit of 10000000"), "{e}");
 }
