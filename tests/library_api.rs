@@ -356,3 +356,48 @@ fn settings_for_any_plant_come_from_constructors_and_the_paper_s_are_a_preset() 
     assert!(c.step(&xi, theta).unwrap().status.is_usable());
     assert!(c.last_constraint().is_some(), "the constraint (20) is in force");
 }
+
+#[test]
+fn a_closed_loop_stepped_one_step_at_a_time_is_the_run_whole() {
+    let path = contour();
+    let model = three_state_axes(1e-3);
+    let (xi, theta) = rest_at_start(&path, &model);
+    let options = RunOptions { max_steps: Some(40), ..RunOptions::default() };
+    let loop_with = |s: ControllerSettings| {
+        let c = Controller::new(&path, model.clone(), s).unwrap();
+        ClosedLoop::new(c, Plant::nominal(&model), options.clone(), xi.clone(), theta).unwrap()
+    };
+    let s = settings(BackendKind::Riccati, 1.0.into());
+    let whole = loop_with(s.clone()).run();
+    let mut run = loop_with(s.clone());
+    assert_eq!(run.procedure1(), &whole.procedure1);
+    let mut k = 0;
+    // bounded, so that a `has_next_step` that never turns false fails rather than hangs
+    for _ in 0..100 {
+        if !run.has_next_step() {
+            break;
+        }
+        assert_eq!(run.k(), k);
+        let (x, th) = run.state();
+        assert_eq!((x.as_slice(), th), (&whole.log[k].xi[..], whole.log[k].theta), "k = {k}");
+        run.advance();
+        k += 1;
+    }
+    // the cap ends it, with θ still short of the end
+    assert_eq!((k, run.k()), (40, 40));
+    assert!(whole.log[40].theta < -options.end_tolerance);
+    let debug = format!("{run:?}");
+    assert!(debug.starts_with("ClosedLoop { k: 40,"), "{debug}");
+    // a run that ends on failures has no next step either, short of the cap and of the end
+    let mut failing = s;
+    failing.solver.max_iter = 1;
+    let mut run = loop_with(failing);
+    for _ in 0..100 {
+        if !run.has_next_step() {
+            break;
+        }
+        run.advance();
+    }
+    assert!(matches!(run.status(), Some(mpcc::simulation::RunStatus::SolverFailures { .. })), "{:?}", run.status());
+    assert!(run.k() < 40 && run.state().1 < -options.end_tolerance && !run.has_next_step());
+}
