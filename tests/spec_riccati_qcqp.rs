@@ -481,7 +481,7 @@ fn the_slots_qcqps_stay_in_the_backend_and_clarabel_agrees_with_each_proof_and_t
     let steps: Vec<usize> = log.iter().filter(|r| r.status == QpStatus::AlmostSolved).map(|r| r.k).collect();
     assert_eq!((almost.len(), &steps[..]), (3, &[1040, 1063, 1064][..]));
     // Checked from the data alone (qp::kkt's relative residuals): within 1e-9, the bound every
-    // solved QP of the suite meets (stationarity measured ≤ 1.6e-10, the others ≤ 5e-16; the stalls
+    // solved QP of the suite meets (measured 1.6e-11, 3.7e-11 and 5.3e-11; the stalls
     // are 1.2-460 × tol in the backend's own scaling, by 1 + max |q_i|); the first input within
     // 1e-6 A of Clarabel's full-tolerance solution of the same QCQP, the bound of every solved
     // QCQP's (`assert_each_agrees`: (20)'s first input is weakly determined; measured 7.8e-16 A

@@ -141,7 +141,6 @@ impl RiccatiBackend {
             self.counts.qcqp_retries += 1;
             self.saved.restore(&mut self.xy, &mut self.dense, structure, n, &mut self.slacks);
             l.cone.z.clone_from(&self.chain.cone_z0);
-            // it ends on the first start's almost-solved point unless it solves or betters it
             let second = Start { warm: l.warm, shift: l.shift, kept: ended.near };
             let again = self.attempt(
                 structure,
