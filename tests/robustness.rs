@@ -174,16 +174,25 @@ fn model_mismatch_keeps_the_loop_bounded() {
 
 #[test]
 fn mismatch_and_disturbance_cases_stay_bounded() {
-    // The cases of spec/robustness.md on the reference contour, both Table III settings.
+    // The cases of spec/robustness.md on the reference contour, both Table III settings, as
+    // `mpcc robustness` runs them: the document's table is this markdown, row for row.
     use mpcc::reference::*;
-    let path = reference_path();
-    for (name, sim) in robustness_cases() {
-        for row in &TABLE_III {
-            let s =
-                settings_for(row, &ReproduceOptions { backend: BackendKind::Riccati, ..ReproduceOptions::default() });
-            let r = simulate(&path, &sim, &s).unwrap();
-            // bounded: within 1.5 mm of the path everywhere (nominal (10, 10): 0.91 mm)
-            assert!(r.summary.max_contour_error < 1.5, "{name}, q_c = {}: {}", row.q_c, r.summary.max_contour_error);
+    let rows = mpcc::study::robustness();
+    let cases = robustness_cases();
+    assert_eq!(
+        rows.iter().map(|r| r.case.as_str()).collect::<Vec<_>>(),
+        cases.iter().map(|c| c.0.as_str()).collect::<Vec<_>>()
+    );
+    for (row, (name, sim)) in rows.iter().zip(&cases) {
+        assert_eq!(row.runs.len(), TABLE_III.len(), "{name}");
+        for (r, setting) in row.runs.iter().zip(&TABLE_III) {
+            // bounded: within 1.5 mm of the path everywhere (nominal (10, 10): 0.81 mm)
+            assert!(
+                r.summary.max_contour_error < 1.5,
+                "{name}, q_c = {}: {}",
+                setting.q_c,
+                r.summary.max_contour_error
+            );
             assert_eq!(r.summary.solver_failures, 0, "{name}");
             if sim.disturbance.is_some() {
                 // no integral action: θ stalls short of the end by the steady lag (spec/robustness.md)
@@ -191,10 +200,19 @@ fn mismatch_and_disturbance_cases_stay_bounded() {
                 let last = r.log.last().unwrap().theta;
                 assert!(last > -0.05 && last < -sim.end_tolerance, "{name}: θ = {last}");
             } else {
-                assert_eq!(r.status, RunStatus::Completed, "{name}, q_c = {}", row.q_c);
+                assert_eq!(r.status, RunStatus::Completed, "{name}, q_c = {}", setting.q_c);
             }
         }
     }
+    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/spec/robustness.md")).unwrap();
+    let table = mpcc::study::robustness_markdown(&rows);
+    let header = table.lines().next().unwrap();
+    let documented: Vec<&str> = doc.lines().skip_while(|l| *l != header).take_while(|l| l.starts_with('|')).collect();
+    assert_eq!(
+        documented,
+        table.lines().collect::<Vec<_>>(),
+        "spec/robustness.md's table is not what `mpcc robustness` prints"
+    );
 }
 
 mod random {
