@@ -28,11 +28,17 @@ fn figure_eight() -> QuinticSpline {
 /// outer one at the origin where both are curved, so a stage that cuts the curve lies nearer the
 /// other pass there.
 fn limacon() -> QuinticSpline {
+    limacon_at([0.0, 0.0])
+}
+
+/// [`limacon`] with its crossing at `at` instead of the origin (a machine's own coordinates): a
+/// step's motion must then be measured as a difference of positions, not from their size.
+fn limacon_at(at: [f64; 2]) -> QuinticSpline {
     let mut w: Vec<[f64; 2]> = (0..=60)
         .map(|i| {
             let t = TAU * i as f64 / 60.0;
             let r = 15.0 + 20.0 * t.cos();
-            [r * t.cos(), r * t.sin()]
+            [at[0] + r * t.cos(), at[1] + r * t.sin()]
         })
         .collect();
     w[60] = w[0];
@@ -116,9 +122,14 @@ fn closed_contours_run_to_the_end_without_a_false_loss() {
     settings.backend = BackendKind::Riccati;
     let sim = SimulationSettings::nominal(Discretisation::Zoh);
     let circle = Arc::new([0.0, 0.0], 10.0, 0.0, TAU).unwrap();
-    let (eight, slot, limacon) = (figure_eight(), slot(), limacon());
-    let paths: [(&str, &dyn Path); 4] =
-        [("full circle", &circle), ("slot", &slot), ("figure-eight", &eight), ("limaçon", &limacon)];
+    let (eight, slot, limacon, moved) = (figure_eight(), slot(), limacon(), limacon_at([240.0, -130.0]));
+    let paths: [(&str, &dyn Path); 5] = [
+        ("full circle", &circle),
+        ("slot", &slot),
+        ("figure-eight", &eight),
+        ("limaçon", &limacon),
+        ("limaçon at (240, -130)", &moved),
+    ];
     for (name, path) in paths {
         let run = simulate(path, &sim, &settings).unwrap();
         let s = &run.summary;
@@ -140,6 +151,6 @@ fn closed_contours_run_to_the_end_without_a_false_loss() {
         let at_joint = global.iter().filter(|d| (d.abs() - l).abs() < 1.0).count();
         let at_crossing = global.iter().filter(|d| d.abs() > 1.0 && (d.abs() - l).abs() >= 1.0).count();
         assert!(at_joint > 0, "{name}: nothing at the joint for the tracking to do");
-        assert_eq!(at_crossing > 0, name == "limaçon", "{name}: {at_crossing} rows nearer another pass");
+        assert_eq!(at_crossing > 0, name.starts_with("limaçon"), "{name}: {at_crossing} rows nearer another pass");
     }
 }

@@ -389,7 +389,7 @@ fn a_closed_loop_stepped_one_step_at_a_time_is_the_run_whole() {
     let debug = format!("{run:?}");
     assert!(debug.starts_with("ClosedLoop { k: 40,"), "{debug}");
     // a run that ends on failures has no next step either, short of the cap and of the end
-    let mut failing = s;
+    let mut failing = s.clone();
     failing.solver.max_iter = 1;
     let mut run = loop_with(failing);
     for _ in 0..100 {
@@ -400,4 +400,27 @@ fn a_closed_loop_stepped_one_step_at_a_time_is_the_run_whole() {
     }
     assert!(matches!(run.status(), Some(mpcc::simulation::RunStatus::SolverFailures { .. })), "{:?}", run.status());
     assert!(run.k() < 40 && run.state().1 < -options.end_tolerance && !run.has_next_step());
+    assert_eq!(run.max_steps(), 40);
+
+    // a run that reaches the end: no next step once θ ≥ −δ, before the final row is recorded
+    let short = ArcPath::new([0.0, 0.0], 6.0, 0.0, 0.5).unwrap();
+    let (xi, theta) = rest_at_start(&short, &model);
+    let open = || {
+        let c = Controller::new(&short, model.clone(), s.clone()).unwrap();
+        ClosedLoop::new(c, Plant::nominal(&model), RunOptions::default(), xi.clone(), theta).unwrap()
+    };
+    let whole = open().run();
+    assert_eq!(whole.status, mpcc::simulation::RunStatus::Completed);
+    let mut run = open();
+    assert_eq!(run.max_steps(), mpcc::limits::default_max_steps(short.length(), s.v_max));
+    let mut steps = 0;
+    for _ in 0..1000 {
+        if !run.has_next_step() {
+            break;
+        }
+        run.advance();
+        steps += 1;
+    }
+    assert_eq!(steps, whole.summary.steps);
+    assert!(run.state().1 >= -RunOptions::default().end_tolerance && run.status().is_none());
 }

@@ -141,3 +141,156 @@ fn on_the_slot_assumption_3_fails_at_the_start_and_the_run_certifies_where() {
     assert!(!r.pass && !report.pass);
     assert!(report.verdict.contains(&format!("(19) FAILS at {} of {} block ends", r.violated.len(), r.blocks.len())));
 }
+
+/// The start check against an SOCP of its own, built here in the other form: the states ξ_1 … ξ_N
+/// as variables tied by the dynamics (equalities) instead of condensed into A^d B. The plant is a
+/// damped double integrator per axis with its positions in rows 0 and 2, on an arc, with
+/// asymmetric input bounds and a velocity box (one input bound and one box row bind at the
+/// minimiser), so that every block of the condensed SOCP (free response, impulse responses,
+/// input rows, box rows, θ rows, cone rows) is exercised.
+///
+/// Spec map: Assumption 3, the exact check at the start, against an independent formulation.
+#[test]
+fn the_start_check_is_the_socp_of_the_stacked_dynamics_on_a_plant_with_a_binding_box() {
+    use mpcc::controller::InputBounds;
+    use mpcc::cost::Weights;
+    use mpcc::path::Arc;
+    use mpcc::qp::clarabel_backend::solve_conic;
+    use mpcc::qp::{Cone, QpStatus, SolverSettings, SparseQp, Triplets};
+    use mpcc::stability::start_check;
+
+    let (nx, nu, n) = (4, 2, 8);
+    let mut a = Matrix::zeros(nx, nx);
+    let mut b = Matrix::zeros(nx, nu);
+    for (axis, o) in [0, 2].into_iter().enumerate() {
+        a[(o, o)] = 1.0;
+        a[(o, o + 1)] = 1.0;
+        a[(o + 1, o + 1)] = 0.9;
+        b[(o + 1, axis)] = 0.1;
+    }
+    let lm = LinearModel::new(a.clone(), b.clone(), [0, 2], 1e-3).unwrap();
+    let model = Model::new(lm.clone(), LinearEquilibrium::at_rest(&lm)).unwrap();
+    let path = Arc::new([-5.0, 0.0], 5.0, 0.0, 2.0).unwrap();
+    let r = Matrix::from_diagonal(&Vector::from_vec(vec![5.0, 5.0, 2000.0]));
+    let bounds = InputBounds::PerInput { lower: vec![-0.02, -1.0], upper: vec![1.0, 0.3] };
+    let mut s = ControllerSettings::new(n, Weights::new(100.0, 1000.0, 1.0, &r), bounds, 0.3);
+    let inf = f64::INFINITY;
+    s.state_box = Some((vec![-inf, -0.2, -inf, -0.1], vec![inf, 0.15, inf, 0.12]));
+    let c = ContractionSettings {
+        p_diag: Some(vec![400.0, 100.0, 900.0, 200.0]),
+        p_matrix: None,
+        p: 3.0,
+        alpha: 0.5,
+        alpha_tilde: 2.0,
+    };
+    s.contraction = Some(c.clone());
+    let check = start_check(&model, &path, &s).unwrap();
+    assert_eq!(check.status, QpStatus::Solved, "{check:?}");
+    // a fixed point (ξ_d is not linear on an arc): the linearised V is the true V there
+    assert!(check.linearisations > 1 && check.linearisations < 20, "{check:?}");
+    assert!((check.least_v - check.least_v_true).abs() <= 1e-9 * check.least_v, "{check:?}");
+
+    // the reference SOCP, expanded about the check's θ_N: variables (u, v, ξ_1 … ξ_N, t)
+    let theta0 = path.theta_start();
+    let xi0 = model.at_rest(&path, theta0);
+    let theta_hat = check.theta_n;
+    let (xd, g) =
+        (mpcc::contraction::xi_d(&model, &path, theta_hat), mpcc::contraction::grad_xi_d(&model, &path, theta_hat));
+    let (iu, iv, ix, it) = (0, n * nu, n * nu + n, n * nu + n + n * nx);
+    let nvar = it + 1;
+    let mut at = Triplets::new(0, nvar);
+    let mut rhs = Vec::new();
+    let mut row = 0;
+    // ξ_{i+1} − A ξ_i − B u_i = 0 (ξ_0 given)
+    for i in 0..n {
+        for r in 0..nx {
+            at.push(row + r, ix + i * nx + r, 1.0);
+            for q in 0..nx {
+                if i > 0 && a[(r, q)] != 0.0 {
+                    at.push(row + r, ix + (i - 1) * nx + q, -a[(r, q)]);
+                }
+            }
+            for q in 0..nu {
+                if b[(r, q)] != 0.0 {
+                    at.push(row + r, iu + i * nu + q, -b[(r, q)]);
+                }
+            }
+            rhs.push(if i == 0 { (&a * &xi0)[r] } else { 0.0 });
+        }
+        row += nx;
+    }
+    let zero = row;
+    // u_i ∈ [lower, upper], v_i ∈ [0, v_max], θ_0 + Σ_{j<i} v_j ≤ 0, the box on ξ_i's finite rows
+    let (lower, upper) = (vec![-0.02, -1.0], vec![1.0, 0.3]);
+    for i in 0..n {
+        for q in 0..nu {
+            at.push(row, iu + i * nu + q, 1.0);
+            at.push(row + 1, iu + i * nu + q, -1.0);
+            rhs.extend([upper[q], -lower[q]]);
+            row += 2;
+        }
+        at.push(row, iv + i, 1.0);
+        at.push(row + 1, iv + i, -1.0);
+        rhs.extend([0.3, 0.0]);
+        row += 2;
+        for j in 0..=i {
+            at.push(row, iv + j, 1.0);
+        }
+        rhs.push(-theta0);
+        row += 1;
+        for (r, lo, hi) in [(1, -0.2, 0.15), (3, -0.1, 0.12)] {
+            at.push(row, ix + i * nx + r, 1.0);
+            at.push(row + 1, ix + i * nx + r, -1.0);
+            rhs.extend([hi, -lo]);
+            row += 2;
+        }
+    }
+    let nonneg = row - zero;
+    // (t, L(ξ_N − ξ_d − g (θ_0 + Σ v − θ̂))) in the second-order cone
+    let l = c.chol_upper();
+    at.push(row, it, -1.0);
+    rhs.push(0.0);
+    let lg = &l * &g;
+    let offset = &l * (&xd + &g * (theta0 - theta_hat));
+    for r in 0..nx {
+        for q in 0..nx {
+            if l[(r, q)] != 0.0 {
+                at.push(row + 1 + r, ix + (n - 1) * nx + q, -l[(r, q)]);
+            }
+        }
+        for j in 0..n {
+            at.push(row + 1 + r, iv + j, lg[r]);
+        }
+        rhs.push(-offset[r]);
+    }
+    at.rows = row + 1 + nx;
+    let mut q = vec![0.0; nvar];
+    q[iv..iv + n].fill(-c.p);
+    q[it] = 1.0;
+    let qp = SparseQp {
+        p: Triplets::new(nvar, nvar),
+        q,
+        constant: 0.0,
+        a: at,
+        b: rhs,
+        cones: vec![Cone::Zero(zero), Cone::Nonneg(nonneg), Cone::Soc(nx + 1)],
+    };
+    let sol = solve_conic(&qp, &SolverSettings { max_iter: 200, tol: 1e-10, tol_gap_abs: 1e-10, tol_gap_rel: 1e-12 });
+    assert_eq!(sol.status, QpStatus::Solved);
+    let theta_n = theta0 + sol.x[iv..iv + n].iter().sum::<f64>();
+    let xi_n = Vector::from_column_slice(&sol.x[ix + (n - 1) * nx..it]);
+    let least = c.v_norm(&(&xi_n - &xd - &g * (theta_n - theta_hat)), theta_n);
+    // 1e-6 relative: both SOCPs are solved to 1e-9 or tighter in feasibility and gap
+    assert!((check.least_v - least).abs() <= 1e-6 * least, "check {} vs the stacked SOCP's {least}", check.least_v);
+    assert!((check.theta_n - theta_n).abs() <= 1e-5, "θ_N {} vs {theta_n}", check.theta_n);
+    // the box binds (a velocity at its bound), and so do both of u_y's bounds, 0.3 and −1 (the
+    // stage accelerates, then brakes to end at rest)
+    let binds = |i: usize, bound: f64| (sol.x[i] - bound).abs() < 1e-6;
+    assert!((0..n).any(|i| binds(ix + i * nx + 3, 0.12) || binds(ix + i * nx + 1, -0.2)), "no box row binds");
+    assert!((0..n).any(|i| binds(iu + i * nu + 1, 0.3)), "u_y's upper bound does not bind");
+    assert!((0..n).any(|i| binds(iu + i * nu + 1, -1.0)), "u_y's lower bound does not bind");
+    // what (19) demands at the start, by hand: V_0 = p |θ_s| = 3 · 10 = 30, outside B_α̃ so V_0 − α̃
+    assert_eq!((check.v_start, check.demanded), (30.0, 28.0));
+    assert_eq!(check.margin, check.demanded - check.least_v);
+    assert_eq!(check.pass, check.margin >= 0.0);
+}
