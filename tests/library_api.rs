@@ -423,4 +423,17 @@ fn a_closed_loop_stepped_one_step_at_a_time_is_the_run_whole() {
     }
     assert_eq!(steps, whole.summary.steps);
     assert!(run.state().1 >= -RunOptions::default().end_tolerance && run.status().is_none());
+
+    // the progress a bar shows: the share of the path traversed after step k, (θ_{k+1} − θ_0)/|θ_0|,
+    // and 1 at the final row (θ stops δ short of 0)
+    let mut progress = Vec::new();
+    let observed = open().run_observed(&mut |step| progress.push((step.k, step.progress)));
+    assert_eq!(observed.log.len(), whole.log.len());
+    let (last, steps) = progress.split_last().unwrap();
+    assert_eq!(*last, (whole.summary.steps, 1.0));
+    let length = short.length();
+    for &(k, p) in steps {
+        let expected = ((whole.log[k + 1].theta + length) / length).clamp(0.0, 1.0);
+        assert!((p - expected).abs() < 1e-12 && p < 1.0, "k = {k}: {p} vs {expected}");
+    }
 }

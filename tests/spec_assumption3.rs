@@ -294,3 +294,78 @@ fn the_start_check_is_the_socp_of_the_stacked_dynamics_on_a_plant_with_a_binding
     assert_eq!(check.margin, check.demanded - check.least_v);
     assert_eq!(check.pass, check.margin >= 0.0);
 }
+
+/// The certificate's bookkeeping on a run whose blocks and outcomes are set by hand: (19) holds
+/// within the cone's relative tolerance and fails beyond it, and the infeasible and failed QCQPs
+/// are counted per block, stepped rows only. Two integrators on a line: ξ_d is linear in θ, so
+/// the linearisation error of (21) is zero and the tolerance is |bound| · CONE_TOL alone.
+///
+/// Spec map: Assumption 3 along a closed-loop run, the certificate's arithmetic.
+#[test]
+fn the_certificate_counts_each_block_and_holds_19_to_the_cone_s_tolerance() {
+    use mpcc::controller::CONE_TOL;
+    use mpcc::simulation::{BlockRecord, ClosedLoop, Plant, RunOptions};
+    use mpcc::stability::run_certificate;
+    let line = Line::new([0.0, 0.0], [3.0, 0.0]).unwrap();
+    let lm = LinearModel::new(Matrix::identity(2, 2), Matrix::identity(2, 2), [0, 1], 1e-3).unwrap();
+    let model = Model::new(lm.clone(), LinearEquilibrium::at_rest(&lm)).unwrap();
+    let mut s = ControllerSettings::paper(10.0, 10.0, 0.1);
+    s.horizon = 5;
+    s.u_max = 0.2.into();
+    let c = ContractionSettings { p_diag: Some(vec![4.0; 2]), p_matrix: None, p: 10.0, alpha: 0.5, alpha_tilde: 1.0 };
+    let controller = mpcc::controller::Controller::new(&line, model.clone(), s).unwrap();
+    let (xi, theta) = mpcc::simulation::rest_at_start(&line, &model);
+    let mut run = ClosedLoop::new(controller, Plant::nominal(&model), RunOptions::default(), xi, theta).unwrap().run();
+    assert!(run.log.len() > 21, "{} rows", run.log.len());
+    // four block ends with (V, rhs) set by hand; θ̂ = θ, so (21)'s error is zero on the line
+    let block = |l: usize, v_norm: f64, bound: f64| BlockRecord {
+        l,
+        k: 5 * l,
+        theta: -3.0 + l as f64,
+        v_norm,
+        bound,
+        theta_hat_end: -2.0 + l as f64,
+    };
+    let (tol_8, tol_6) = (8.0 * CONE_TOL, 6.0 * CONE_TOL);
+    run.blocks = vec![
+        block(0, 10.0, 8.0),
+        block(1, 8.0 + 0.5 * tol_8, 6.0),
+        block(2, 6.0 + 2.0 * tol_6, 5.0),
+        block(3, 1.0, 0.5),
+    ];
+    // block 1 (k = 5..9): one infeasible QCQP; block 2 (k = 10..14): two failed ones; the final
+    // row (not stepped) is never counted
+    for r in run.log.iter_mut() {
+        r.contraction = match r.k {
+            7 => ContractionOutcome::Infeasible,
+            10 | 14 => ContractionOutcome::QcqpFailed,
+            _ => ContractionOutcome::SatisfiedByQp,
+        };
+    }
+    run.log.last_mut().unwrap().contraction = ContractionOutcome::QcqpFailed;
+    let cert = run_certificate(&run, &model, &line, &c, 5);
+    assert_eq!(cert.blocks.len(), 3);
+    for b in &cert.blocks {
+        assert!(b.linearisation_error.abs() < 1e-12, "{b:?}");
+        assert_eq!(b.margin, b.bound - b.v_end);
+    }
+    // 8 + 0.5 tol ≤ 8 + tol holds; 6 + 2 tol > 6 + tol does not; 1 ≤ 5 holds
+    assert_eq!(cert.blocks.iter().map(|b| b.holds).collect::<Vec<_>>(), [true, false, true]);
+    assert_eq!(cert.violated, [1]);
+    assert_eq!(
+        cert.blocks.iter().map(|b| (b.infeasible_steps, b.failed_steps)).collect::<Vec<_>>(),
+        [(0, 0), (1, 0), (0, 2)]
+    );
+    assert_eq!((cert.infeasible_blocks.as_slice(), cert.infeasible_steps, cert.failed_steps), (&[1][..], 1, 2));
+    assert_eq!(cert.min_margin, 6.0 - (6.0 + 2.0 * tol_6));
+    assert_eq!(cert.run_status, "Completed");
+    assert!(!cert.pass);
+    // the same blocks all within their bound, no QCQP infeasible: the failed ones alone fail it
+    run.blocks[2].v_norm = 5.0;
+    for r in run.log.iter_mut().filter(|r| r.k == 7) {
+        r.contraction = ContractionOutcome::QcqpSolved;
+    }
+    let cert = run_certificate(&run, &model, &line, &c, 5);
+    assert!(cert.violated.is_empty() && cert.infeasible_steps == 0 && cert.failed_steps == 2 && !cert.pass, "{cert:?}");
+    assert_eq!(cert.blocks[2].failed_steps, 2);
+}
