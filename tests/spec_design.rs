@@ -146,3 +146,25 @@ fn the_scale_scan_grows_lemma_1_s_bounds_with_the_root_of_the_scale() {
     assert_eq!(at(1).alpha_tilde, Some((r.lambda2, r.drop_available)));
     assert_eq!(at(3).alpha_tilde, None, "λ1 = 1000 · {} > 1 at s = 1e6", r.lambda1);
 }
+
+/// A window part holds its ends as documented: α from its lower end (inclusive for B, exclusive
+/// for A) to 1 − λ1 (exclusive), α̃ above λ2 (exclusive) up to its upper end (inclusive).
+#[test]
+fn a_window_part_holds_its_ends_as_documented() {
+    use mpcc::stability::design::Window;
+    let a = Window { part: "A".into(), alpha: (0.0, 0.6), alpha_tilde: (2.0, 5.0) };
+    let b = Window { part: "B".into(), alpha: (0.3, 0.6), alpha_tilde: (7.0, f64::INFINITY) };
+    // inside, and each end of A
+    assert!(a.contains(0.3, 3.0));
+    assert!(!a.contains(0.0, 3.0) && a.contains(1e-12, 3.0), "α's lower end is exclusive in A");
+    assert!(!a.contains(0.6, 3.0) && a.contains(0.6 - 1e-12, 3.0), "α's upper end is exclusive");
+    assert!(!a.contains(0.3, 2.0) && a.contains(0.3, 2.0 + 1e-12), "α̃'s lower end is exclusive");
+    assert!(a.contains(0.3, 5.0) && !a.contains(0.3, 5.0 + 1e-12), "α̃'s upper end is inclusive");
+    // B: α's lower end is inclusive; α̃ without an upper end
+    assert!(b.contains(0.3, 8.0) && !b.contains(0.3 - 1e-12, 8.0));
+    assert!(!b.contains(0.6, 8.0) && !b.contains(0.45, 7.0) && b.contains(0.45, 1e300));
+    // each condition alone excludes a point the other three admit
+    for (alpha, alpha_tilde) in [(-0.1, 3.0), (0.7, 3.0), (0.3, 1.0), (0.3, 6.0)] {
+        assert!(!a.contains(alpha, alpha_tilde), "({alpha}, {alpha_tilde})");
+    }
+}
