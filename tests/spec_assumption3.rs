@@ -293,6 +293,14 @@ fn the_start_check_is_the_socp_of_the_stacked_dynamics_on_a_plant_with_a_binding
     assert_eq!((check.v_start, check.demanded), (30.0, 28.0));
     assert_eq!(check.margin, check.demanded - check.least_v);
     assert_eq!(check.pass, check.margin >= 0.0);
+
+    // a box that no input meets (ẋ_1 = 0.1 u_x ≤ 0.1 against ẋ ≥ 0.5): the SOCP's status is the
+    // outcome, the check fails, and it stops at its first linearisation
+    s.state_box = Some((vec![-inf, 0.5, -inf, -0.1], vec![inf, 1.0, inf, 0.12]));
+    let none = start_check(&model, &path, &s).unwrap();
+    assert_eq!(none.status, QpStatus::Infeasible, "{none:?}");
+    assert_eq!(none.linearisations, 1, "{none:?}");
+    assert!(!none.pass);
 }
 
 /// The certificate's bookkeeping on a run whose blocks and outcomes are set by hand: (19) holds
