@@ -34,14 +34,20 @@ fn limacon() -> QuinticSpline {
 /// [`limacon`] with its crossing at `at` instead of the origin (a machine's own coordinates): a
 /// step's motion must then be measured as a difference of positions, not from their size.
 fn limacon_at(at: [f64; 2]) -> QuinticSpline {
-    let mut w: Vec<[f64; 2]> = (0..=60)
+    limacon_of(20.0, 60, at)
+}
+
+/// The limaçon r = 15 + b cos t through `points` waypoints, its crossing at `at`: the smaller b,
+/// the smaller its inner loop.
+fn limacon_of(b: f64, points: usize, at: [f64; 2]) -> QuinticSpline {
+    let mut w: Vec<[f64; 2]> = (0..=points)
         .map(|i| {
-            let t = TAU * i as f64 / 60.0;
-            let r = 15.0 + 20.0 * t.cos();
+            let t = TAU * i as f64 / points as f64;
+            let r = 15.0 + b * t.cos();
             [at[0] + r * t.cos(), at[1] + r * t.sin()]
         })
         .collect();
-    w[60] = w[0];
+    w[points] = w[0];
     QuinticSpline::through(&w, SplineOptions::default()).unwrap()
 }
 
@@ -152,5 +158,32 @@ fn closed_contours_run_to_the_end_without_a_false_loss() {
         let at_crossing = global.iter().filter(|d| d.abs() > 1.0 && (d.abs() - l).abs() >= 1.0).count();
         assert!(at_joint > 0, "{name}: nothing at the joint for the tracking to do");
         assert_eq!(at_crossing > 0, name.starts_with("limaçon"), "{name}: {at_crossing} rows nearer another pass");
+    }
+}
+
+/// A small inner loop (r = 15 + 18.5 cos t, 120 waypoints, crossing at (240, -130)) at 0.15 mm
+/// per sample: where the stage cuts the loop's curve it lies nearer the other pass, 8 mm further
+/// along the path (measured: the global projection of (3) differs from θ by up to 8.2 mm). θ_r's
+/// window, δ_lost + 10 × one step's motion (2.5 mm here), keeps the tracked pass; a window of
+/// 11 mm or more would take the other one.
+#[test]
+fn a_small_inner_loop_keeps_its_pass_where_the_other_is_8_mm_along() {
+    let mut settings = ControllerSettings::paper(10.0, 10.0, 0.15);
+    settings.backend = BackendKind::Riccati;
+    let path = limacon_of(18.5, 120, [240.0, -130.0]);
+    let run = simulate(&path, &SimulationSettings::nominal(Discretisation::Zoh), &settings).unwrap();
+    assert_eq!((&run.status, run.summary.path_lost_at), (&RunStatus::Completed, None));
+    let l = path.length();
+    let other_pass = run
+        .log
+        .iter()
+        .map(|r| theta_mismatch(&path, r.theta, project(&path, r.position[0], r.position[1]).theta_r).abs())
+        .filter(|d| (d - l).abs() > 1.0)
+        .fold(0.0, f64::max);
+    assert!(other_pass > 5.0 && other_pass < 11.0, "the other pass is {other_pass} mm along");
+    // a jump to the other pass would move θ_r by more than 5 mm in one step
+    for w in run.log.windows(2) {
+        let step = theta_mismatch(&path, w[1].theta_r, w[0].theta_r).abs();
+        assert!(step < 2.0, "θ_r jumps by {step} at k = {}", w[1].k);
     }
 }
