@@ -168,3 +168,144 @@ fn a_window_part_holds_its_ends_as_documented() {
         assert!(!a.contains(alpha, alpha_tilde), "({alpha}, {alpha_tilde})");
     }
 }
+
+/// A report with window A = (0, 0.8) × (`lo`, 32] and its suggestion (α = 0.4, α̃ from `suggest`'s
+/// rule), for the scripted searches below.
+fn scripted_report(lo: f64) -> mpcc::stability::design::DesignReport {
+    let arc = Arc::new([0.0, 0.0], 8.0, 0.0, 3.0).unwrap();
+    let mut r = design(&double_integrator(), &arc, &settings()).unwrap();
+    r.windows = vec![mpcc::stability::design::Window { part: "A".into(), alpha: (0.0, 0.8), alpha_tilde: (lo, 32.0) }];
+    let s = r.suggestion.as_mut().unwrap();
+    (s.alpha, s.alpha_tilde, s.part) = (0.4, if lo > 0.0 { (lo * 32.0).sqrt() } else { 16.0 }, "A".into());
+    r.suggestion_audit_pass = None;
+    r
+}
+
+/// A run certificate that passes or fails, as a scripted closed loop reports it.
+fn certificate(pass: bool) -> mpcc::stability::RunCertificate {
+    mpcc::stability::RunCertificate {
+        blocks: vec![],
+        violated: vec![],
+        infeasible_blocks: vec![],
+        infeasible_steps: 0,
+        failed_steps: 0,
+        min_margin: 0.0,
+        run_status: "Completed".into(),
+        pass,
+    }
+}
+
+/// The closed-loop search with scripted runs (every number by hand): a geometric bisection of
+/// window A's α̃ from its top, the suggestion moved to the geometric mean of λ2 and the largest
+/// passing α̃, audited once there, and its own run last.
+#[test]
+fn the_closed_loop_search_bisects_window_a_geometrically_and_moves_the_suggestion_inside() {
+    let base = settings().contraction.unwrap();
+    let search = |r: mpcc::stability::design::DesignReport, threshold: f64, iterations: usize| {
+        let mut asked = Vec::new();
+        let mut audited = Vec::new();
+        let out = r
+            .with_closed_loop(
+                iterations,
+                &mut |c: &ContractionSettings| {
+                    asked.push((c.alpha, c.alpha_tilde, c.p));
+                    Ok::<_, ()>(certificate(c.alpha_tilde <= threshold))
+                },
+                &mut |c: &ContractionSettings| {
+                    audited.push((c.alpha, c.alpha_tilde));
+                    Ok(true)
+                },
+                &base,
+            )
+            .unwrap();
+        (out, asked, audited)
+    };
+    // (2, 32], pass up to 10, 3 iterations: 32 fails; √(2·32) = 8 passes; √(8·32) = 16 fails;
+    // √(8·16) = 11.31 fails. Largest 8; the suggestion moves to √(2·8) = 4, ratios 4/2 and 8/4
+    let (r, asked, audited) = search(scripted_report(2.0), 10.0, 3);
+    let c = r.closed_loop.as_ref().unwrap();
+    let mid3 = 128f64.sqrt();
+    assert_eq!(c.runs, [(32.0, false), (8.0, true), (16.0, false), (mid3, false)]);
+    assert_eq!(c.largest_alpha_tilde, Some(8.0));
+    let s = r.suggestion.as_ref().unwrap();
+    assert_eq!((s.alpha, s.alpha_tilde, s.alpha_tilde_ratios), (0.4, 4.0, (2.0, 2.0)));
+    assert!(s.rule.contains("geometric mean of λ2 and the largest α̃"), "{}", s.rule);
+    assert_eq!((audited.as_slice(), r.suggestion_audit_pass), (&[(0.4, 4.0)][..], Some(true)));
+    // every run at the suggestion's α and the base's p; the suggestion's own run last
+    let tildes: Vec<f64> = asked.iter().map(|a| a.1).collect();
+    assert_eq!(tildes, [32.0, 8.0, 16.0, mid3, 4.0]);
+    assert!(asked.iter().all(|a| a.0 == 0.4 && a.2 == base.p));
+    assert!(c.suggestion_run.pass);
+
+    // the top passes: no bisection, the suggestion stays (√(2·32) = 8) and is not audited again
+    let (r, asked, audited) = search(scripted_report(2.0), 100.0, 3);
+    let c = r.closed_loop.as_ref().unwrap();
+    assert_eq!((c.runs.as_slice(), c.largest_alpha_tilde), (&[(32.0, true)][..], Some(32.0)));
+    assert_eq!(r.suggestion.as_ref().unwrap().alpha_tilde, 8.0);
+    assert!(audited.is_empty() && r.suggestion_audit_pass.is_none());
+    assert_eq!(asked.iter().map(|a| a.1).collect::<Vec<_>>(), [32.0, 8.0]);
+
+    // λ2 = 0: the bisection halves (16, then 8); the suggestion moves to half the largest, 4
+    let (r, _, _) = search(scripted_report(0.0), 10.0, 2);
+    let c = r.closed_loop.as_ref().unwrap();
+    assert_eq!(c.runs, [(32.0, false), (16.0, false), (8.0, true)]);
+    let s = r.suggestion.as_ref().unwrap();
+    assert_eq!((s.alpha_tilde, s.alpha_tilde_ratios), (4.0, (f64::INFINITY, 2.0)));
+
+    // nothing passes: no largest, the suggestion stays where it was, its run fails
+    let (r, asked, _) = search(scripted_report(2.0), 1.0, 2);
+    let c = r.closed_loop.as_ref().unwrap();
+    assert_eq!(c.largest_alpha_tilde, None);
+    assert_eq!(r.suggestion.as_ref().unwrap().alpha_tilde, 8.0);
+    assert_eq!(asked.len(), 4);
+    assert!(!c.suggestion_run.pass);
+
+    // window B alone: its suggestion's run, no search
+    let mut only_b = scripted_report(2.0);
+    only_b.windows[0].part = "B".into();
+    let (r, asked, _) = search(only_b, 10.0, 3);
+    let c = r.closed_loop.as_ref().unwrap();
+    assert!(c.runs.is_empty() && c.largest_alpha_tilde.is_none());
+    assert_eq!(asked.len(), 1);
+
+    // no suggestion: nothing runs
+    let mut none = scripted_report(2.0);
+    none.suggestion = None;
+    let (r, asked, _) = search(none, 10.0, 3);
+    assert!(r.closed_loop.is_none() && asked.is_empty());
+
+    // a run's error is the search's
+    let e = scripted_report(2.0).with_closed_loop(3, &mut |_| Err("no run"), &mut |_| Ok(true), &base);
+    assert_eq!(e.unwrap_err(), "no run");
+}
+
+/// `suggest`'s three rules and its margins, by hand from the window's ends, and the start's drop.
+#[test]
+fn the_suggestion_s_rule_follows_the_window_s_ends() {
+    let arc = Arc::new([0.0, 0.0], 8.0, 0.0, 3.0).unwrap();
+    let (model, s) = (double_integrator(), settings());
+    let r = design(&model, &arc, &s).unwrap();
+    let (a, sug) = (&r.windows[0], r.suggestion.as_ref().unwrap());
+    let (lo, hi) = a.alpha_tilde;
+    let mid = 0.5 * (1.0 - r.lambda1);
+    assert_eq!(sug.alpha_margins, (sug.alpha - 0.0, (1.0 - r.lambda1) - sug.alpha));
+    assert!((sug.alpha_margins.0 - mid).abs() < 1e-15 && (sug.alpha_margins.1 - mid).abs() < 1e-15);
+    assert_eq!(sug.alpha_tilde_ratios, (sug.alpha_tilde / lo, hi / sug.alpha_tilde));
+    assert!(sug.rule.contains("geometric mean of its ends"), "{}", sug.rule);
+    // the start's drop: V_0 − V_min where the start check solved, capped by D
+    assert_eq!(r.start_drop(), (r.v_start - r.least_v.unwrap()).min(r.drop_available));
+    assert_eq!(r.start_drop(), hi.min(r.v_start));
+    // λ2 = 0 on a line: half the top, the ratio to 0 infinite
+    let line = Line::new([0.0, 0.0], [30.0, 0.0]).unwrap();
+    let r = design(&model, &line, &s).unwrap();
+    let sug = r.suggestion.as_ref().unwrap();
+    assert_eq!(sug.alpha_tilde_ratios, (f64::INFINITY, 2.0));
+    assert!(sug.rule.contains("half its upper end"), "{}", sug.rule);
+    // window B alone (A closed: the drop 280 is below λ2 = 500): α from 1 − 280/300, α̃ from λ2 up
+    let (w, _) = windows_of(0.2, 500.0, 300.0, 290.0, Some(20.0));
+    assert_eq!(w.len(), 1);
+    assert_eq!(
+        (w[0].part.as_str(), w[0].alpha, w[0].alpha_tilde),
+        ("B", (1.0 - 280.0 / 300.0, 0.8), (500.0, f64::INFINITY))
+    );
+}
