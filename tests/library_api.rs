@@ -436,4 +436,65 @@ fn a_closed_loop_stepped_one_step_at_a_time_is_the_run_whole() {
         let expected = ((whole.log[k + 1].theta + length) / length).clamp(0.0, 1.0);
         assert!((p - expected).abs() < 1e-12 && p < 1.0, "k = {k}: {p} vs {expected}");
     }
+    // each step's event carries that step's record
+    let mut records = Vec::new();
+    open().run_observed(&mut |step| records.push((step.k, step.record.map(|r| r.k))));
+    assert!(records.iter().all(|&(k, r)| r == Some(k)), "{records:?}");
+
+    // `finish` mid-run: the rows so far and Interrupted at the next k, no step added
+    let mut run = open();
+    for _ in 0..5 {
+        run.advance();
+    }
+    let partial = run.finish();
+    assert_eq!((partial.log.len(), &partial.status), (5, &mpcc::simulation::RunStatus::Interrupted { k: 5 }));
+    // `finish` once θ ≥ −δ, before the final row: it records that row and the run completed
+    let mut run = open();
+    while run.has_next_step() {
+        run.advance();
+    }
+    let done = run.finish();
+    assert_eq!((done.log.len(), &done.status), (whole.log.len(), &mpcc::simulation::RunStatus::Completed));
+}
+
+/// The run's status and QCQP counts as the command line prints them (spec/golden-format.md), and
+/// the metrics that count solvers and divide by the traversal time, on rows set by hand.
+#[test]
+fn a_run_s_status_counts_and_metrics_read_as_documented() {
+    use mpcc::simulation::{summarise, RunStatus};
+    for (status, text) in [
+        (RunStatus::Completed, "Completed"),
+        (RunStatus::MaxSteps, "MaxSteps"),
+        (RunStatus::SolverFailures { k: 12 }, "SolverFailures at step 12"),
+        (RunStatus::Interrupted { k: 3 }, "Interrupted at step 3"),
+        (
+            RunStatus::NonFinite { location: NonFinite::PlantState, k: 7 },
+            "NonFinite (plant state after applying u_k) at step 7",
+        ),
+    ] {
+        assert_eq!(status.to_string(), text);
+    }
+    let path = ArcPath::new([0.0, 0.0], 6.0, 0.0, 0.5).unwrap();
+    let model = three_state_axes(1e-3);
+    let (xi, theta) = rest_at_start(&path, &model);
+    let c = Controller::new(&path, model.clone(), settings(BackendKind::Riccati, 1.0.into())).unwrap();
+    let mut run = ClosedLoop::new(c, Plant::nominal(&model), RunOptions::default(), xi, theta).unwrap().run();
+    // three QCQPs and two QPs that Clarabel solved, and one QCQP by another solver
+    for (i, r) in run.log.iter_mut().enumerate() {
+        r.qcqp_solver = match i {
+            1 | 4 | 9 => Some("clarabel"),
+            2 => Some("riccati"),
+            _ => None,
+        };
+        r.qp_solver = if i == 3 || i == 5 { Some("clarabel") } else { Some("riccati") };
+    }
+    let s = summarise(&path, &run.log, 1e-3, &run.status, 1.0);
+    assert_eq!((s.qcqp_by_clarabel, s.qp_by_clarabel), (3, 2));
+    let counted = mpcc::simulation::Summary { qcqp_solves: 4, qcqp_failures: 1, qcqp_infeasible: 2, ..s.clone() };
+    assert_eq!(counted.qcqp_counts(), "QCQP (20) solved 4, failed 1, infeasible 2");
+    // the mean speed is the length over the traversal time, and none for a run of no time
+    let t = s.traversal_time.unwrap();
+    assert_eq!(s.mean_path_speed, Some(path.length() / t));
+    let at_once = summarise(&path, &run.log[..1], 1e-3, &RunStatus::Completed, 1.0);
+    assert_eq!((at_once.traversal_time, at_once.mean_path_speed), (Some(0.0), None));
 }
