@@ -142,60 +142,19 @@ fn on_the_slot_assumption_3_fails_at_the_start_and_the_run_certifies_where() {
     assert!(report.verdict.contains(&format!("(19) FAILS at {} of {} block ends", r.violated.len(), r.blocks.len())));
 }
 
-/// The start check against an SOCP of its own, built here in the other form: the states ξ_1 … ξ_N
-/// as variables tied by the dynamics (equalities) instead of condensed into A^d B. The plant is a
-/// damped double integrator per axis with its positions in rows 0 and 2, on an arc, with
-/// asymmetric input bounds and a velocity box (one input bound and one box row bind at the
-/// minimiser), so that every block of the condensed SOCP (free response, impulse responses,
-/// input rows, box rows, θ rows, cone rows) is exercised.
-///
-/// Spec map: Assumption 3, the exact check at the start, against an independent formulation.
-#[test]
-fn the_start_check_is_the_socp_of_the_stacked_dynamics_on_a_plant_with_a_binding_box() {
-    use mpcc::controller::InputBounds;
-    use mpcc::cost::Weights;
-    use mpcc::path::Arc;
+/// The least V^a of (20) over the first block from rest, by an SOCP built here in the other form:
+/// the states ξ_1 … ξ_N as variables tied by the dynamics (equalities), instead of condensed into
+/// A^d B; expanded about `theta_hat`. Returns (V^a, θ_N, the solution).
+fn stacked_least_v(model: &Model, path: &dyn Path, s: &ControllerSettings, theta_hat: f64) -> (f64, f64, Vec<f64>) {
     use mpcc::qp::clarabel_backend::solve_conic;
     use mpcc::qp::{Cone, QpStatus, SolverSettings, SparseQp, Triplets};
-    use mpcc::stability::start_check;
-
-    let (nx, nu, n) = (4, 2, 8);
-    let mut a = Matrix::zeros(nx, nx);
-    let mut b = Matrix::zeros(nx, nu);
-    for (axis, o) in [0, 2].into_iter().enumerate() {
-        a[(o, o)] = 1.0;
-        a[(o, o + 1)] = 1.0;
-        a[(o + 1, o + 1)] = 0.9;
-        b[(o + 1, axis)] = 0.1;
-    }
-    let lm = LinearModel::new(a.clone(), b.clone(), [0, 2], 1e-3).unwrap();
-    let model = Model::new(lm.clone(), LinearEquilibrium::at_rest(&lm)).unwrap();
-    let path = Arc::new([-5.0, 0.0], 5.0, 0.0, 2.0).unwrap();
-    let r = Matrix::from_diagonal(&Vector::from_vec(vec![5.0, 5.0, 2000.0]));
-    let bounds = InputBounds::PerInput { lower: vec![-0.02, -1.0], upper: vec![1.0, 0.3] };
-    let mut s = ControllerSettings::new(n, Weights::new(100.0, 1000.0, 1.0, &r), bounds, 0.3);
-    let inf = f64::INFINITY;
-    s.state_box = Some((vec![-inf, -0.2, -inf, -0.1], vec![inf, 0.15, inf, 0.12]));
-    let c = ContractionSettings {
-        p_diag: Some(vec![400.0, 100.0, 900.0, 200.0]),
-        p_matrix: None,
-        p: 3.0,
-        alpha: 0.5,
-        alpha_tilde: 2.0,
-    };
-    s.contraction = Some(c.clone());
-    let check = start_check(&model, &path, &s).unwrap();
-    assert_eq!(check.status, QpStatus::Solved, "{check:?}");
-    // a fixed point (ξ_d is not linear on an arc): the linearised V is the true V there
-    assert!(check.linearisations > 1 && check.linearisations < 20, "{check:?}");
-    assert!((check.least_v - check.least_v_true).abs() <= 1e-9 * check.least_v, "{check:?}");
-
-    // the reference SOCP, expanded about the check's θ_N: variables (u, v, ξ_1 … ξ_N, t)
+    let c = s.contraction.clone().unwrap();
+    let (nx, nu, n) = (model.nx(), model.nu(), s.horizon);
+    let (a, b) = (model.dynamics().a(), model.dynamics().b());
     let theta0 = path.theta_start();
-    let xi0 = model.at_rest(&path, theta0);
-    let theta_hat = check.theta_n;
+    let xi0 = model.at_rest(path, theta0);
     let (xd, g) =
-        (mpcc::contraction::xi_d(&model, &path, theta_hat), mpcc::contraction::grad_xi_d(&model, &path, theta_hat));
+        (mpcc::contraction::xi_d(model, path, theta_hat), mpcc::contraction::grad_xi_d(model, path, theta_hat));
     let (iu, iv, ix, it) = (0, n * nu, n * nu + n, n * nu + n + n * nx);
     let nvar = it + 1;
     let mut at = Triplets::new(0, nvar);
@@ -215,13 +174,13 @@ fn the_start_check_is_the_socp_of_the_stacked_dynamics_on_a_plant_with_a_binding
                     at.push(row + r, iu + i * nu + q, -b[(r, q)]);
                 }
             }
-            rhs.push(if i == 0 { (&a * &xi0)[r] } else { 0.0 });
+            rhs.push(if i == 0 { (a * &xi0)[r] } else { 0.0 });
         }
         row += nx;
     }
     let zero = row;
-    // u_i ∈ [lower, upper], v_i ∈ [0, v_max], θ_0 + Σ_{j<i} v_j ≤ 0, the box on ξ_i's finite rows
-    let (lower, upper) = (vec![-0.02, -1.0], vec![1.0, 0.3]);
+    // u_i ∈ [lower, upper], v_i ∈ [0, v_max], θ_0 + Σ_{j≤i} v_j ≤ 0, the box on ξ_{i+1}'s finite rows
+    let (lower, upper) = (s.u_max.lower(nu), s.u_max.upper(nu));
     for i in 0..n {
         for q in 0..nu {
             at.push(row, iu + i * nu + q, 1.0);
@@ -231,18 +190,23 @@ fn the_start_check_is_the_socp_of_the_stacked_dynamics_on_a_plant_with_a_binding
         }
         at.push(row, iv + i, 1.0);
         at.push(row + 1, iv + i, -1.0);
-        rhs.extend([0.3, 0.0]);
+        rhs.extend([s.v_max, 0.0]);
         row += 2;
         for j in 0..=i {
             at.push(row, iv + j, 1.0);
         }
         rhs.push(-theta0);
         row += 1;
-        for (r, lo, hi) in [(1, -0.2, 0.15), (3, -0.1, 0.12)] {
-            at.push(row, ix + i * nx + r, 1.0);
-            at.push(row + 1, ix + i * nx + r, -1.0);
-            rhs.extend([hi, -lo]);
-            row += 2;
+        if let Some((lo, hi)) = &s.state_box {
+            for r in 0..nx {
+                for (sign, bound) in [(1.0, hi[r]), (-1.0, lo[r])] {
+                    if bound.is_finite() {
+                        at.push(row, ix + i * nx + r, sign);
+                        rhs.push(sign * bound);
+                        row += 1;
+                    }
+                }
+            }
         }
     }
     let nonneg = row - zero;
@@ -267,37 +231,97 @@ fn the_start_check_is_the_socp_of_the_stacked_dynamics_on_a_plant_with_a_binding
     let mut q = vec![0.0; nvar];
     q[iv..iv + n].fill(-c.p);
     q[it] = 1.0;
-    let qp = SparseQp {
-        p: Triplets::new(nvar, nvar),
-        q,
-        constant: 0.0,
-        a: at,
-        b: rhs,
-        cones: vec![Cone::Zero(zero), Cone::Nonneg(nonneg), Cone::Soc(nx + 1)],
-    };
+    let cones = vec![Cone::Zero(zero), Cone::Nonneg(nonneg), Cone::Soc(nx + 1)];
+    let qp = SparseQp { p: Triplets::new(nvar, nvar), q, constant: 0.0, a: at, b: rhs, cones };
     let sol = solve_conic(&qp, &SolverSettings { max_iter: 200, tol: 1e-10, tol_gap_abs: 1e-10, tol_gap_rel: 1e-12 });
     assert_eq!(sol.status, QpStatus::Solved);
     let theta_n = theta0 + sol.x[iv..iv + n].iter().sum::<f64>();
     let xi_n = Vector::from_column_slice(&sol.x[ix + (n - 1) * nx..it]);
-    let least = c.v_norm(&(&xi_n - &xd - &g * (theta_n - theta_hat)), theta_n);
-    // 1e-6 relative: both SOCPs are solved to 1e-9 or tighter in feasibility and gap
-    assert!((check.least_v - least).abs() <= 1e-6 * least, "check {} vs the stacked SOCP's {least}", check.least_v);
-    assert!((check.theta_n - theta_n).abs() <= 1e-5, "θ_N {} vs {theta_n}", check.theta_n);
-    // the box binds (a velocity at its bound), and so do both of u_y's bounds, 0.3 and −1 (the
-    // stage accelerates, then brakes to end at rest)
-    let binds = |i: usize, bound: f64| (sol.x[i] - bound).abs() < 1e-6;
-    assert!((0..n).any(|i| binds(ix + i * nx + 3, 0.12) || binds(ix + i * nx + 1, -0.2)), "no box row binds");
-    assert!((0..n).any(|i| binds(iu + i * nu + 1, 0.3)), "u_y's upper bound does not bind");
-    assert!((0..n).any(|i| binds(iu + i * nu + 1, -1.0)), "u_y's lower bound does not bind");
+    (c.v_norm(&(&xi_n - &xd - &g * (theta_n - theta_hat)), theta_n), theta_n, sol.x)
+}
+
+/// The start check against [`stacked_least_v`] on a damped double integrator per axis with its
+/// positions in rows 0 and 2, on arcs that start away from the origin, with asymmetric input
+/// bounds and a box on a position and both velocities: on a 10 mm arc both of u_y's bounds, and with
+/// a bound on y that one, bind at the minimiser, on a 0.2 mm arc (shorter than the stage travels in N steps) θ_N ≤ 0
+/// does, so that every block of the condensed SOCP (free response, impulse responses, input
+/// rows, box rows, θ rows, cone rows) decides the answer somewhere.
+///
+/// Spec map: Assumption 3, the exact check at the start, against an independent formulation.
+#[test]
+fn the_start_check_is_the_socp_of_the_stacked_dynamics_on_a_plant_with_a_binding_box() {
+    use mpcc::controller::InputBounds;
+    use mpcc::cost::Weights;
+    use mpcc::path::Arc;
+    use mpcc::qp::QpStatus;
+    use mpcc::stability::start_check;
+
+    let (nx, nu, n) = (4, 2, 8);
+    let mut a = Matrix::zeros(nx, nx);
+    let mut b = Matrix::zeros(nx, nu);
+    for (axis, o) in [0, 2].into_iter().enumerate() {
+        a[(o, o)] = 1.0;
+        a[(o, o + 1)] = 1.0;
+        a[(o + 1, o + 1)] = 0.9;
+        b[(o + 1, axis)] = 0.1;
+    }
+    let lm = LinearModel::new(a, b, [0, 2], 1e-3).unwrap();
+    let model = Model::new(lm.clone(), LinearEquilibrium::at_rest(&lm)).unwrap();
+    let r = Matrix::from_diagonal(&Vector::from_vec(vec![5.0, 5.0, 2000.0]));
+    let bounds = InputBounds::PerInput { lower: vec![-0.02, -0.9], upper: vec![1.0, 0.25] };
+    let mut s = ControllerSettings::new(n, Weights::new(100.0, 1000.0, 1.0, &r), bounds, 0.3);
+    let inf = f64::INFINITY;
+    s.state_box = Some((vec![-inf, -0.2, -inf, -0.1], vec![inf, 0.15, inf, 0.12]));
+    let c = ContractionSettings {
+        p_diag: Some(vec![400.0, 100.0, 900.0, 200.0]),
+        p_matrix: None,
+        p: 3.0,
+        alpha: 0.5,
+        alpha_tilde: 2.0,
+    };
+    s.contraction = Some(c.clone());
+    // 1e-6 relative (absolute below V = 1): both SOCPs are solved to 1e-9 or tighter in
+    // feasibility and gap, absolute and relative
+    let agrees = |path: &Arc, s: &ControllerSettings| {
+        let check = start_check(&model, path, s).unwrap();
+        assert_eq!(check.status, QpStatus::Solved, "{check:?}");
+        assert!(check.linearisations < 20, "{check:?}");
+        // a fixed point (ξ_d is not linear on an arc): the linearised V is the true V there
+        assert!((check.least_v - check.least_v_true).abs() <= 1e-9 * check.least_v.max(1.0), "{check:?}");
+        let (least, theta_n, x) = stacked_least_v(&model, path, s, check.theta_n);
+        assert!(
+            (check.least_v - least).abs() <= 1e-6 * least.max(1.0),
+            "check {} vs the stacked SOCP's {least}",
+            check.least_v
+        );
+        assert!((check.theta_n - theta_n).abs() <= 1e-5, "θ_N {} vs {theta_n}", check.theta_n);
+        assert_eq!(check.margin, check.demanded - check.least_v);
+        assert_eq!(check.pass, check.margin >= 0.0);
+        (check, x)
+    };
+    let (ix, iu) = (n * nu + n, 0);
+    let binds = |x: &[f64], i: usize, bound: f64| (x[i] - bound).abs() < 1e-6;
+    let long = Arc::new([10.0, 20.0], 5.0, 0.0, 2.0).unwrap();
+    let (check, x) = agrees(&long, &s);
+    assert!(check.linearisations > 1, "ξ_d is not linear: {check:?}");
+    // both of u_y's bounds bind, 0.25 and −0.9 (the stage accelerates, then brakes)
+    assert!((0..n).any(|i| binds(&x, iu + i * nu + 1, 0.25)), "u_y's upper bound does not bind");
+    assert!((0..n).any(|i| binds(&x, iu + i * nu + 1, -0.9)), "u_y's lower bound does not bind");
     // what (19) demands at the start, by hand: V_0 = p |θ_s| = 3 · 10 = 30, outside B_α̃ so V_0 − α̃
     assert_eq!((check.v_start, check.demanded), (30.0, 28.0));
-    assert_eq!(check.margin, check.demanded - check.least_v);
-    assert_eq!(check.pass, check.margin >= 0.0);
+    // y (row 2) at most 20.5 mm: it binds (its free response is the start's y = 20, not 0)
+    let mut boxed = s.clone();
+    boxed.state_box = Some((vec![-inf, -0.2, -inf, -0.1], vec![inf, 0.15, 20.5, 0.12]));
+    let (_, x) = agrees(&long, &boxed);
+    assert!((0..n).any(|i| binds(&x, ix + i * nx + 2, 20.5)), "y's bound does not bind");
+    // 0.2 mm, less than the stage can travel in N steps: θ_N ≤ 0 binds
+    let (check, _) = agrees(&Arc::new([10.0, 20.0], 5.0, 0.0, 0.04).unwrap(), &s);
+    assert!(check.theta_n.abs() < 1e-6, "θ_N = {} does not reach the end", check.theta_n);
 
     // a box that no input meets (ẋ_1 = 0.1 u_x ≤ 0.1 against ẋ ≥ 0.5): the SOCP's status is the
     // outcome, the check fails, and it stops at its first linearisation
     s.state_box = Some((vec![-inf, 0.5, -inf, -0.1], vec![inf, 1.0, inf, 0.12]));
-    let none = start_check(&model, &path, &s).unwrap();
+    let none = start_check(&model, &long, &s).unwrap();
     assert_eq!(none.status, QpStatus::Infeasible, "{none:?}");
     assert_eq!(none.linearisations, 1, "{none:?}");
     assert!(!none.pass);
