@@ -286,3 +286,32 @@ fn the_clarabel_backend_names_itself_as_the_step_log_does_and_offers_itself_for_
     assert!(b.as_any().and_then(|a| a.downcast_ref::<ClarabelBackend>()).is_some());
     assert!(b.as_any_mut().and_then(|a| a.downcast_mut::<ClarabelBackend>()).is_some());
 }
+
+/// A conic problem whose parts disagree in shape is refused as InvalidData before Clarabel sees
+/// it: A's row count against b's length and the cones' rows, P against n, an entry outside its
+/// matrix. The well-shaped problem (min x s.t. x ≥ 1) solves to x = 1.
+#[test]
+fn a_conic_problem_of_mismatched_shapes_is_invalid_data() {
+    let well = || {
+        let mut a = Triplets::new(1, 1);
+        a.push(0, 0, -1.0);
+        SparseQp { p: Triplets::new(1, 1), q: vec![1.0], constant: 0.0, a, b: vec![-1.0], cones: vec![Cone::Nonneg(1)] }
+    };
+    let settings = SolverSettings::default();
+    let sol = solve_conic(&well(), &settings);
+    assert_eq!(sol.status, QpStatus::Solved);
+    assert!((sol.x[0] - 1.0).abs() < 1e-8, "{:?}", sol.x);
+    let broken: [(&str, Box<dyn Fn(&mut SparseQp)>); 6] = [
+        ("A has 2 rows, b 1", Box::new(|qp| qp.a.rows = 2)),
+        ("A has 2 columns, q 1", Box::new(|qp| qp.a.cols = 2)),
+        ("P is 2 × 1", Box::new(|qp| qp.p.rows = 2)),
+        ("the cones have 2 rows", Box::new(|qp| qp.cones = vec![Cone::Nonneg(2)])),
+        ("an entry of A in row 1", Box::new(|qp| qp.a.push(1, 0, 1.0))),
+        ("an entry of P in column 1", Box::new(|qp| qp.p.push(0, 1, 1.0))),
+    ];
+    for (what, edit) in broken {
+        let mut qp = well();
+        edit(&mut qp);
+        assert_eq!(solve_conic(&qp, &settings).status, QpStatus::InvalidData, "{what}");
+    }
+}

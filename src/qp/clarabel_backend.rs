@@ -1,7 +1,9 @@
 //! The reference backend: Clarabel (interior point, sparse LDLᵀ) on the staged QP.
 
 use super::kkt::{farkas_certificate, kkt_residuals};
-use super::{Cone, MpcProblem, QpBackend, QpSolution, QpStatus, SolveBudget, SolverSettings, SparseQp, StageLayout};
+use super::{
+    Cone, MpcProblem, QpBackend, QpSolution, QpStatus, SolveBudget, SolverSettings, SparseQp, StageLayout, Triplets,
+};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 
@@ -50,7 +52,13 @@ fn solve_conic_limited(qp: &SparseQp, settings: &SolverSettings, time_limit: f64
     };
     let finite = qp.q.iter().chain(&qp.b).all(|v| v.is_finite())
         && qp.p.entries.iter().chain(&qp.a.entries).all(|e| e.2.is_finite());
-    if !finite {
+    // the shapes must agree: P n×n, A m×n, the cones m rows, every entry inside its matrix
+    let inside = |t: &Triplets, rows: usize| t.entries.iter().all(|e| e.0 < rows && e.1 < n);
+    let shaped = (qp.p.rows, qp.p.cols, qp.a.rows, qp.a.cols) == (n, n, m, n)
+        && qp.cones.iter().map(|c| c.dim()).sum::<usize>() == m
+        && inside(&qp.p, n)
+        && inside(&qp.a, m);
+    if !finite || !shaped {
         return failed(QpStatus::InvalidData);
     }
     let (cp, rp, vp) = qp.p.to_csc();
