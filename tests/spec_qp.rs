@@ -301,13 +301,14 @@ fn a_conic_problem_of_mismatched_shapes_is_invalid_data() {
     let sol = solve_conic(&well(), &settings);
     assert_eq!(sol.status, QpStatus::Solved);
     assert!((sol.x[0] - 1.0).abs() < 1e-8, "{:?}", sol.x);
-    let broken: [(&str, Box<dyn Fn(&mut SparseQp)>); 6] = [
-        ("A has 2 rows, b 1", Box::new(|qp| qp.a.rows = 2)),
-        ("A has 2 columns, q 1", Box::new(|qp| qp.a.cols = 2)),
-        ("P is 2 × 1", Box::new(|qp| qp.p.rows = 2)),
-        ("the cones have 2 rows", Box::new(|qp| qp.cones = vec![Cone::Nonneg(2)])),
-        ("an entry of A in row 1", Box::new(|qp| qp.a.push(1, 0, 1.0))),
-        ("an entry of P in column 1", Box::new(|qp| qp.p.push(0, 1, 1.0))),
+    type Edit = fn(&mut SparseQp);
+    let broken: [(&str, Edit); 6] = [
+        ("A has 2 rows, b 1", |qp| qp.a.rows = 2),
+        ("A has 2 columns, q 1", |qp| qp.a.cols = 2),
+        ("P is 2 × 1", |qp| qp.p.rows = 2),
+        ("the cones have 2 rows", |qp| qp.cones = vec![Cone::Nonneg(2)]),
+        ("an entry of A in row 1", |qp| qp.a.push(1, 0, 1.0)),
+        ("an entry of P in column 1", |qp| qp.p.push(0, 1, 1.0)),
     ];
     for (what, edit) in broken {
         let mut qp = well();
