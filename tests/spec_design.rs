@@ -143,6 +143,7 @@ fn the_scale_scan_grows_lemma_1_s_bounds_with_the_root_of_the_scale() {
     let r = design(&double_integrator(), &arc, &settings()).unwrap().with_scale_scan(&[0.25, 1.0, 4.0, 1e6]);
     let at = |i: usize| &r.scale_scan[i];
     assert!((at(0).lambda2 - 0.5 * r.lambda2).abs() < 1e-12 && (at(2).lambda2 - 2.0 * r.lambda2).abs() < 1e-12);
+    assert!((at(0).lambda1 - 0.5 * r.lambda1).abs() < 1e-12 && (at(2).lambda1 - 2.0 * r.lambda1).abs() < 1e-12);
     assert_eq!(at(1).alpha_tilde, Some((r.lambda2, r.drop_available)));
     assert_eq!(at(3).alpha_tilde, None, "λ1 = 1000 · {} > 1 at s = 1e6", r.lambda1);
 }
@@ -220,20 +221,20 @@ fn the_closed_loop_search_bisects_window_a_geometrically_and_moves_the_suggestio
             .unwrap();
         (out, asked, audited)
     };
-    // (2, 32], pass up to 10, 3 iterations: 32 fails; √(2·32) = 8 passes; √(8·32) = 16 fails;
-    // √(8·16) = 11.31 fails. Largest 8; the suggestion moves to √(2·8) = 4, ratios 4/2 and 8/4
-    let (r, asked, audited) = search(scripted_report(2.0), 10.0, 3);
+    // (2, 32], pass up to 20, 3 iterations: 32 fails; √(2·32) = 8 passes; √(8·32) = 16 passes;
+    // √(16·32) = 22.6 fails. Largest 16; the suggestion moves to √(2·16), not 16/2
+    let (r, asked, audited) = search(scripted_report(2.0), 20.0, 3);
     let c = r.closed_loop.as_ref().unwrap();
-    let mid3 = 128f64.sqrt();
-    assert_eq!(c.runs, [(32.0, false), (8.0, true), (16.0, false), (mid3, false)]);
-    assert_eq!(c.largest_alpha_tilde, Some(8.0));
+    let (mid3, moved) = (512f64.sqrt(), 32f64.sqrt());
+    assert_eq!(c.runs, [(32.0, false), (8.0, true), (16.0, true), (mid3, false)]);
+    assert_eq!(c.largest_alpha_tilde, Some(16.0));
     let s = r.suggestion.as_ref().unwrap();
-    assert_eq!((s.alpha, s.alpha_tilde, s.alpha_tilde_ratios), (0.4, 4.0, (2.0, 2.0)));
+    assert_eq!((s.alpha, s.alpha_tilde, s.alpha_tilde_ratios), (0.4, moved, (moved / 2.0, 16.0 / moved)));
     assert!(s.rule.contains("geometric mean of λ2 and the largest α̃"), "{}", s.rule);
-    assert_eq!((audited.as_slice(), r.suggestion_audit_pass), (&[(0.4, 4.0)][..], Some(true)));
+    assert_eq!((audited.as_slice(), r.suggestion_audit_pass), (&[(0.4, moved)][..], Some(true)));
     // every run at the suggestion's α and the base's p; the suggestion's own run last
     let tildes: Vec<f64> = asked.iter().map(|a| a.1).collect();
-    assert_eq!(tildes, [32.0, 8.0, 16.0, mid3, 4.0]);
+    assert_eq!(tildes, [32.0, 8.0, 16.0, mid3, moved]);
     assert!(asked.iter().all(|a| a.0 == 0.4 && a.2 == base.p));
     assert!(c.suggestion_run.pass);
 
@@ -308,4 +309,39 @@ fn the_suggestion_s_rule_follows_the_window_s_ends() {
         (w[0].part.as_str(), w[0].alpha, w[0].alpha_tilde),
         ("B", (1.0 - 280.0 / 300.0, 0.8), (500.0, f64::INFINITY))
     );
+}
+
+/// Window B alone from `design`: a 0.8 mm arc of radius 0.5 mm, shorter than N v_max = 4 mm. By
+/// hand: G = 1/(2R) = 1, λ1 = 2 · 1 · 4 / 10 = 0.8 and λ2 = 2 · 1 · 4² = 32, above V_0 = p L = 8, so
+/// window A (α̃ in (32, drop ≤ 8]) is closed; B opens when the start's drop exceeds λ1 V_0 = 6.4.
+/// Its suggestion is α the middle of [1 − drop/V_0, 0.2) and α̃ twice its lower end, λ2.
+#[test]
+fn a_window_b_alone_suggests_twice_its_lower_end() {
+    let arc = Arc::new([0.0, 0.0], 0.5, 0.0, 1.6).unwrap();
+    let r = design(&double_integrator(), &arc, &settings()).unwrap();
+    assert!((r.lambda1 - 0.8).abs() < 1e-9 && (r.lambda2 - 32.0).abs() < 1e-9, "{} {}", r.lambda1, r.lambda2);
+    assert_eq!(r.windows.len(), 1, "{:?} {:?}", r.windows, r.closed_by);
+    let b = &r.windows[0];
+    assert_eq!((b.part.as_str(), b.alpha_tilde), ("B", (r.lambda2, f64::INFINITY)));
+    let sug = r.suggestion.as_ref().unwrap();
+    assert_eq!(sug.alpha, 0.5 * (b.alpha.0 + b.alpha.1));
+    assert_eq!((sug.alpha_tilde, sug.alpha_tilde_ratios), (2.0 * r.lambda2, (2.0, f64::INFINITY)));
+    assert!(sug.rule.contains("twice its lower end"), "{}", sug.rule);
+    assert_eq!(sug.alpha_margins, (sug.alpha - b.alpha.0, b.alpha.1 - sug.alpha));
+    assert!(b.alpha.0 > 0.0 && sug.alpha_margins.0 < sug.alpha, "{b:?}");
+}
+
+/// `windows_of` at its boundaries: A's top equal to λ2 closes A, B's α from equal to 1 − λ1
+/// closes B, and B's α̃ starts just below V_0 (a start exactly on B_α̃'s edge is inside it).
+#[test]
+fn the_window_s_parts_close_at_their_boundaries() {
+    // drop 280 = λ2: A is empty; B: α from 1 − 280/300
+    let (w, _) = windows_of(0.2, 280.0, 300.0, 290.0, Some(20.0));
+    assert_eq!(w.iter().map(|w| w.part.as_str()).collect::<Vec<_>>(), ["B"]);
+    // 1 − drop/V_0 = 1 − 100/400 = 0.75 = 1 − λ1: B is empty; A: α̃ in (10, 100]
+    let (w, _) = windows_of(0.25, 10.0, 400.0, 100.0, None);
+    assert_eq!(w.iter().map(|w| (w.part.as_str(), w.alpha_tilde)).collect::<Vec<_>>(), [("A", (10.0, 100.0))]);
+    // λ2 below V_0: B's α̃ from V_0 (1 − 1e-12)
+    let (w, _) = windows_of(0.2, 10.0, 300.0, 290.0, Some(20.0));
+    assert_eq!(w[1].alpha_tilde.0, 300.0 * (1.0 - 1e-12));
 }
