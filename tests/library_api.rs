@@ -497,4 +497,19 @@ fn a_run_s_status_counts_and_metrics_read_as_documented() {
     assert_eq!(s.mean_path_speed, Some(path.length() / t));
     let at_once = summarise(&path, &run.log[..1], 1e-3, &RunStatus::Completed, 1.0);
     assert_eq!((at_once.traversal_time, at_once.mean_path_speed), (Some(0.0), None));
+    // the median of the controlled steps' times is the upper one of an even count, the max the
+    // largest; the final row's time is not a step's
+    let steps = s.steps;
+    assert!(steps % 3 != 0, "3 i mod {steps} + 1 must be a permutation of 1..={steps}");
+    for (i, r) in run.log.iter_mut().enumerate() {
+        r.solve_time = if i < steps { ((i * 3) % steps + 1) as f64 } else { 1e9 };
+    }
+    let s = summarise(&path, &run.log, 1e-3, &run.status, 1.0);
+    assert_eq!((s.median_solve_time, s.max_solve_time), ((steps / 2 + 1) as f64, steps as f64));
+    // a θ that lags θ_r by exactly the threshold is not lost, one by more is, at its k
+    let (r5, r6) = (run.log[5].theta_r, run.log[6].theta_r);
+    run.log[5].theta = r5 + 1.0;
+    assert_eq!(summarise(&path, &run.log, 1e-3, &run.status, 1.0).path_lost_at, None);
+    run.log[6].theta = r6 + 1.5;
+    assert_eq!(summarise(&path, &run.log, 1e-3, &run.status, 1.0).path_lost_at, Some(6));
 }
