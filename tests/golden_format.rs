@@ -507,6 +507,20 @@ fn metrics_mode_fails_every_kind_of_broken_answer_and_names_it() {
             "contraction on (contraction)",
         ),
     ];
+    // a clock that slips by 1 µs from k = 100 (the tolerance is 1e-9 s per row), and v 1e-5 mm
+    // per sample off Δθ on every controlled row (PROGRESS_TOL is 1e-6)
+    let slipped = edit(&text, |c| {
+        if c[0].parse::<usize>().unwrap() >= 100 {
+            c[col("t")] = format!("{:?}", c[col("t")].parse::<f64>().unwrap() + 1e-6);
+        }
+    });
+    cases.push(("a clock that slips", slipped, "t = k T_s (t)"));
+    let off = edit(&text, |c| {
+        if c[c.len() - 1] != "none" {
+            c[col("v")] = format!("{:?}", c[col("v")].parse::<f64>().unwrap() + 1e-5);
+        }
+    });
+    cases.push(("v that is not Δθ", off, "v = Δθ (v)"));
     // the final row with the last step's inputs
     let mut lines: Vec<String> = text.lines().map(String::from).collect();
     let n = lines.len();
@@ -545,4 +559,13 @@ fn metrics_mode_fails_every_kind_of_broken_answer_and_names_it() {
     });
     metrics_verdict_of(&g, &Trajectory::from_csv(&drift, "drift").unwrap()).unwrap();
     metrics_verdict_of(&g, &g).unwrap();
+    // a segment of the run from k = 5 against itself: time and progress are counted from its own
+    // first row, not from k = 0
+    let header = text.lines().position(|l| l.starts_with("k,")).unwrap() + 1;
+    let segment: Vec<&str> = text.lines().take(header).chain(text.lines().skip(header + 5)).collect();
+    let seg = Trajectory::from_csv(&segment.join("\n"), "segment").unwrap();
+    assert_eq!(seg.rows[0][0], 5.0);
+    let path = mpcc::reference::reference_path();
+    let failed: Vec<_> = mpcc::golden::check_physics(&seg, &seg, Some(&path)).into_iter().filter(|p| !p.pass).collect();
+    assert!(failed.is_empty(), "{failed:?}");
 }
