@@ -245,3 +245,17 @@ fn v_max_is_validated_against_the_paths_length_at_both_limits() {
     let e = with(slowest * (1.0 - 1e-9)).validate_for_path(length).unwrap_err().to_string();
     assert!(e.contains("`controller.v_max`") && e.contains("more than the limit of 10000000"), "{e}");
 }
+
+/// A run's step cap: 1 to MAX_STEPS, both ends included, 0 and one past refused naming the field.
+#[test]
+fn a_run_s_step_cap_is_one_to_max_steps() {
+    use mpcc::limits::MAX_STEPS;
+    use mpcc::simulation::RunOptions;
+    let with = |n: usize| RunOptions { max_steps: Some(n), ..RunOptions::default() }.validate();
+    assert!(with(1).is_ok() && with(MAX_STEPS).is_ok() && RunOptions::default().validate().is_ok());
+    for n in [0, MAX_STEPS + 1] {
+        let e = with(n).unwrap_err();
+        assert_eq!((e.field.as_str(), e.value.as_str()), ("simulation.max_steps", n.to_string().as_str()));
+        assert_eq!(e.allowed, format!("in [1, {MAX_STEPS}]"));
+    }
+}
