@@ -173,12 +173,11 @@ fn a_small_inner_loop_keeps_its_pass_where_the_other_is_8_mm_along() {
     let path = limacon_of(18.5, 120, [240.0, -130.0]);
     let run = simulate(&path, &SimulationSettings::nominal(Discretisation::Zoh), &settings).unwrap();
     assert_eq!((&run.status, run.summary.path_lost_at), (&RunStatus::Completed, None));
-    let l = path.length();
+    // θ − θ_r(global) modulo the length: the joint does not count
     let other_pass = run
         .log
         .iter()
         .map(|r| theta_mismatch(&path, r.theta, project(&path, r.position[0], r.position[1]).theta_r).abs())
-        .filter(|d| (d - l).abs() > 1.0)
         .fold(0.0, f64::max);
     assert!(other_pass > 5.0 && other_pass < 11.0, "the other pass is {other_pass} mm along");
     // a jump to the other pass would move θ_r by more than 5 mm in one step

@@ -357,16 +357,19 @@ fn settings_for_any_plant_come_from_constructors_and_the_paper_s_are_a_preset() 
     assert!(c.last_constraint().is_some(), "the constraint (20) is in force");
 }
 
+/// The three-state stage on the nominal plant, at rest at the start of `path`.
+fn from_rest<'a>(path: &'a ArcPath, model: &Model, s: ControllerSettings, options: RunOptions) -> ClosedLoop<'a> {
+    let (xi, theta) = rest_at_start(path, model);
+    let c = Controller::new(path, model.clone(), s).unwrap();
+    ClosedLoop::new(c, Plant::nominal(model), options, xi, theta).unwrap()
+}
+
 #[test]
 fn a_closed_loop_stepped_one_step_at_a_time_is_the_run_whole() {
     let path = contour();
     let model = three_state_axes(1e-3);
-    let (xi, theta) = rest_at_start(&path, &model);
     let options = RunOptions { max_steps: Some(40), ..RunOptions::default() };
-    let loop_with = |s: ControllerSettings| {
-        let c = Controller::new(&path, model.clone(), s).unwrap();
-        ClosedLoop::new(c, Plant::nominal(&model), options.clone(), xi.clone(), theta).unwrap()
-    };
+    let loop_with = |s: ControllerSettings| from_rest(&path, &model, s, options.clone());
     let s = settings(BackendKind::Riccati, 1.0.into());
     let whole = loop_with(s.clone()).run();
     let mut run = loop_with(s.clone());
@@ -404,11 +407,7 @@ fn a_closed_loop_stepped_one_step_at_a_time_is_the_run_whole() {
 
     // a run that reaches the end: no next step once θ ≥ −δ, before the final row is recorded
     let short = ArcPath::new([0.0, 0.0], 6.0, 0.0, 0.5).unwrap();
-    let (xi, theta) = rest_at_start(&short, &model);
-    let open = || {
-        let c = Controller::new(&short, model.clone(), s.clone()).unwrap();
-        ClosedLoop::new(c, Plant::nominal(&model), RunOptions::default(), xi.clone(), theta).unwrap()
-    };
+    let open = || from_rest(&short, &model, s.clone(), RunOptions::default());
     let whole = open().run();
     assert_eq!(whole.status, mpcc::simulation::RunStatus::Completed);
     let mut run = open();
@@ -476,9 +475,7 @@ fn a_run_s_status_counts_and_metrics_read_as_documented() {
     }
     let path = ArcPath::new([0.0, 0.0], 6.0, 0.0, 0.5).unwrap();
     let model = three_state_axes(1e-3);
-    let (xi, theta) = rest_at_start(&path, &model);
-    let c = Controller::new(&path, model.clone(), settings(BackendKind::Riccati, 1.0.into())).unwrap();
-    let mut run = ClosedLoop::new(c, Plant::nominal(&model), RunOptions::default(), xi, theta).unwrap().run();
+    let mut run = from_rest(&path, &model, settings(BackendKind::Riccati, 1.0.into()), RunOptions::default()).run();
     // three QCQPs and two QPs that Clarabel solved, and one QCQP by another solver
     for (i, r) in run.log.iter_mut().enumerate() {
         r.qcqp_solver = match i {
