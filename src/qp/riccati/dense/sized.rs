@@ -36,6 +36,40 @@ pub(super) fn axpy(o: &mut [f64], v: f64, m: &[f64]) {
     }
 }
 
+/// `out = start + Σ v m` over `terms` (v, m), each m a column as long as `out` (start: 0 when
+/// None). With the size fixed (NS > 0) the sum is held in locals and stored once: each term is then
+/// a multiply and an add per lane, where [`axpy`] also loads and stores `out` (about half of the
+/// dense recursion's instructions). The operations and their order are those of `axpy` from
+/// `start`, so the results are bit-identical to it.
+#[inline(always)]
+pub(super) fn combine<'a, const NS: usize>(
+    out: &mut [f64],
+    start: Option<&[f64]>,
+    terms: impl Iterator<Item = (f64, &'a [f64])>,
+) {
+    if NS == 0 {
+        match start {
+            Some(s) => out.copy_from_slice(s),
+            None => out.fill(0.0),
+        }
+        for (v, m) in terms {
+            axpy(out, v, m);
+        }
+        return;
+    }
+    let mut acc = [0.0; NS];
+    if let Some(s) = start {
+        acc.copy_from_slice(s);
+    }
+    for (v, m) in terms {
+        let m = &m[..NS];
+        for i in 0..NS {
+            acc[i] += v * m[i];
+        }
+    }
+    out.copy_from_slice(&acc);
+}
+
 impl DenseStages {
     /// The backward recursion of `Newton::factor` at stage sizes (NS, NW), 0 taking the size at
     /// run time.
@@ -72,10 +106,8 @@ impl DenseStages {
             for a in 0..nw {
                 let (done, col) = yt.split_at_mut(a * ns);
                 let col = &mut col[..ns];
-                col.copy_from_slice(&h[self.w_at[a] * ns..(self.w_at[a] + 1) * ns]);
-                for b in 0..a {
-                    axpy(col, -l[b * nw + a], &done[b * ns..(b + 1) * ns]);
-                }
+                let terms = (0..a).map(|b| (-l[b * nw + a], &done[b * ns..(b + 1) * ns]));
+                combine::<NS>(col, Some(&h[self.w_at[a] * ns..(self.w_at[a] + 1) * ns]), terms);
                 let d = l[a * nw + a];
                 col.iter_mut().for_each(|v| *v /= d);
             }
@@ -85,12 +117,9 @@ impl DenseStages {
             // P = H − YᵀY + Q_i + barrier, by columns: P[:, c] = H[:, c] − Σ_a Y[a, c] Yᵀ[:, a]
             // (each entry the same products in the same order as its mirror, so P is exactly
             // symmetric)
-            p.copy_from_slice(&h);
-            for (c, pc) in p.chunks_exact_mut(ns).enumerate() {
-                for a in 0..nw {
-                    let ya = &yt[a * ns..(a + 1) * ns];
-                    axpy(pc, -ya[c], ya);
-                }
+            for (c, (pc, hc)) in p.chunks_exact_mut(ns).zip(h.chunks_exact(ns)).enumerate() {
+                let terms = yt.chunks_exact(ns).take(nw).map(|ya| (-ya[c], ya));
+                combine::<NS>(pc, Some(hc), terms);
             }
             self.add_stage_hessian(i, &mut p, bounds, slacks, cone);
         }

@@ -126,13 +126,13 @@ impl Transition {
     pub fn congruence<const NS: usize>(&self, ns: usize, p: &[f64], scratch: &mut [f64], h: &mut [f64]) {
         let ns = super::sized::size::<NS>(ns);
         let (pf, g) = scratch.split_at_mut(ns * ns);
-        self.times(ns, p, pf);
+        self.times::<NS>(ns, p, pf);
         for c in 0..ns {
             for r in 0..ns {
                 g[r * ns + c] = pf[c * ns + r];
             }
         }
-        self.times(ns, g, h);
+        self.times::<NS>(ns, g, h);
         for c in 0..ns {
             for r in c + 1..ns {
                 h[r * ns + c] = h[c * ns + r];
@@ -142,12 +142,10 @@ impl Transition {
 
     /// `out = m F` (n_s×n_s column-major): column c of out is Σ F[k, c] m[:, k].
     #[inline(always)]
-    fn times(&self, ns: usize, m: &[f64], out: &mut [f64]) {
+    fn times<const NS: usize>(&self, ns: usize, m: &[f64], out: &mut [f64]) {
         for (c, col) in out.chunks_exact_mut(ns).enumerate() {
-            col.fill(0.0);
-            for &(k, v) in self.column(c) {
-                super::sized::axpy(col, v, &m[k * ns..(k + 1) * ns]);
-            }
+            let terms = self.column(c).iter().map(|&(k, v)| (v, &m[k * ns..(k + 1) * ns]));
+            super::sized::combine::<NS>(col, None, terms);
         }
     }
 }
