@@ -569,3 +569,82 @@ fn metrics_mode_fails_every_kind_of_broken_answer_and_names_it() {
     let failed: Vec<_> = mpcc::golden::check_physics(&seg, &seg, Some(&path)).into_iter().filter(|p| !p.pass).collect();
     assert!(failed.is_empty(), "{failed:?}");
 }
+
+/// The golden text without the column `name` (header and every data row).
+fn without_column(text: &str, name: &str) -> String {
+    let header = text.lines().find(|l| l.starts_with("k,")).unwrap();
+    let at = header.split(',').position(|c| c == name).unwrap();
+    text.lines()
+        .map(|l| {
+            if l.starts_with('#') {
+                l.to_string()
+            } else {
+                l.split(',').enumerate().filter(|(i, _)| *i != at).map(|(_, c)| c).collect::<Vec<_>>().join(",")
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// Spec map: golden format, the physics of `compare --metrics` at the edges of its rules: the
+/// clock's tolerance of 1e-9 s per row counted with the first, the scale's factor of 2 both ways,
+/// the columns a scale is taken of (both files have them, a has them non-zero, not k or t), and
+/// the contraction check (both files have the column; on = any step with the constraint).
+#[test]
+fn the_physics_checks_hold_at_the_edges_of_their_rules() {
+    let (text, g) = gold();
+    let checks = |a: &Trajectory, b: &Trajectory| mpcc::golden::check_physics(a, b, None);
+    let find = |cs: &[mpcc::golden::PhysicsCheck], check: &str, column: &str| {
+        cs.iter().find(|c| c.check == check && c.column == column).map(|c| c.pass)
+    };
+    // the clock: three rows, the tolerance 1e-9 (1 + 3) = 4e-9 s; row 2 late by 3.5e-9 s passes and
+    // by 4.5e-9 s does not (t ≈ 0.002 s holds either to 1e-19 s)
+    let header = text.lines().position(|l| l.starts_with("k,")).unwrap() + 1;
+    for (late, holds) in [(3.5e-9, true), (4.5e-9, false)] {
+        let three: Vec<String> = text.lines().take(header + 3).map(String::from).collect();
+        let late_text = edit(&three.join("\n"), |c| {
+            if c[0] == "2" {
+                c[col("t")] = format!("{:?}", c[col("t")].parse::<f64>().unwrap() + late);
+            }
+        });
+        let b = Trajectory::from_csv(&late_text, "late").unwrap();
+        assert_eq!(b.rows.len(), 3);
+        assert_eq!(find(&checks(&g, &b), "t = k T_s", "t"), Some(holds), "row 2 late by {late:e} s");
+    }
+    // the scale: u_x peaks at 1 A in the golden run; 0.6 of it is within 2×, 0.4 is not
+    for (f, holds) in [(0.6, true), (0.4, false)] {
+        let b = edit(&text, |c| c[col("u_x")] = format!("{:?}", c[col("u_x")].parse::<f64>().unwrap() * f));
+        let b = Trajectory::from_csv(&b, "scaled").unwrap();
+        assert_eq!(find(&checks(&g, &b), "scale", "u_x"), Some(holds), "u_x × {f}");
+    }
+    // no scale of k or t (a segment of the run has smaller ones), none of a column b lacks, none
+    // of a column that is zero throughout a
+    let same = checks(&g, &g);
+    assert!(same.iter().all(|c| c.pass), "{same:?}");
+    assert_eq!(find(&same, "scale", "u_x"), Some(true));
+    assert_eq!((find(&same, "scale", "k"), find(&same, "scale", "t")), (None, None));
+    let no_psi = Trajectory::from_csv(&without_column(&text, "psi_x"), "no psi_x").unwrap();
+    assert!(!no_psi.present[col("psi_x")]);
+    assert_eq!(find(&checks(&g, &no_psi), "scale", "psi_x"), None);
+    assert_eq!(find(&checks(&no_psi, &g), "scale", "psi_x"), None);
+    let zero = Trajectory::from_csv(&edit(&text, |c| c[col("u_y")] = "0.0".into()), "u_y zero").unwrap();
+    let zero_checks = checks(&zero, &zero);
+    assert_eq!(find(&zero_checks, "scale", "u_y"), None);
+    assert!(zero_checks.iter().all(|c| c.pass), "{zero_checks:?}");
+    // the contraction: on in the golden run (some step satisfied (20)); a copy whose first 100 steps
+    // were run without it is still a run with it, and a file without the column is not compared
+    assert_eq!(find(&same, "contraction on", "contraction"), Some(true));
+    let partly = edit(&text, |c| {
+        if c[0].parse::<usize>().unwrap() < 100 {
+            let n = c.len();
+            c[n - 1] = "off".into();
+        }
+    });
+    let partly = Trajectory::from_csv(&partly, "partly off").unwrap();
+    assert_eq!(partly.contraction.iter().filter(|c| *c == "off").count(), 100);
+    assert_eq!(find(&checks(&g, &partly), "contraction on", "contraction"), Some(true));
+    let none = Trajectory::from_csv(&without_column(&text, "contraction"), "no contraction").unwrap();
+    assert!(none.contraction.is_empty());
+    assert_eq!(find(&checks(&g, &none), "contraction on", "contraction"), None);
+    assert_eq!(find(&checks(&none, &g), "contraction on", "contraction"), None);
+}
