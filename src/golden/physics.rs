@@ -182,3 +182,16 @@ pub fn metrics_verdict(
         Err(reasons)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::worst;
+
+    #[test]
+    fn the_worst_is_the_first_of_the_largest_and_a_nan_counts_as_largest() {
+        // the details name the first row where a check is worst: a tie keeps the earlier k
+        assert_eq!(worst([(1.0, 2.0), (5.0, 2.0), (3.0, 1.0)].into_iter()), (1.0, 2.0));
+        assert_eq!(worst([(1.0, 2.0), (4.0, f64::NAN), (5.0, 3.0)].into_iter()).0, 4.0);
+        assert_eq!(worst(std::iter::empty()), (0.0, 0.0));
+    }
+}
