@@ -245,7 +245,7 @@ impl Newton for DenseStages {
                 }
             }
             let (head, tail) = self.x.split_at_mut((i + 1) * ns);
-            self.f.step(&head[i * ns..], &self.w[i * nw..(i + 1) * nw], &mut tail[..ns]);
+            self.f.step::<0>(&head[i * ns..], &self.w[i * nw..(i + 1) * nw], &mut tail[..ns]);
         }
         self.first_saved = false;
     }
@@ -280,11 +280,11 @@ impl Newton for DenseStages {
     #[inline(always)]
     fn solve(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) {
         match (self.ns, self.nw) {
-            _ if self.run_time_sizes => self.solve_sized::<0, 0>(bounds, slacks, cone),
-            (8, 3) => self.solve_sized::<8, 3>(bounds, slacks, cone),
-            (10, 3) => self.solve_sized::<10, 3>(bounds, slacks, cone),
-            (12, 3) => self.solve_sized::<12, 3>(bounds, slacks, cone),
-            _ => self.solve_sized::<0, 0>(bounds, slacks, cone),
+            _ if self.run_time_sizes => self.solve_sized::<0, 0, 0>(bounds, slacks, cone),
+            (8, 3) => self.solve_sized::<8, 3, 4>(bounds, slacks, cone),
+            (10, 3) => self.solve_sized::<10, 3, 6>(bounds, slacks, cone),
+            (12, 3) => self.solve_sized::<12, 3, 8>(bounds, slacks, cone),
+            _ => self.solve_sized::<0, 0, 0>(bounds, slacks, cone),
         }
     }
 
@@ -309,7 +309,7 @@ impl Newton for DenseStages {
             for r in 0..ns {
                 lam[r] += ft_lam[r];
             }
-            self.f.apply_t(&lam, &mut ft_lam);
+            self.f.apply_t::<0>(&lam, &mut ft_lam);
             for a in 0..nw {
                 let rw: f64 = (0..nw).map(|b| self.r2[b * nw + a] * self.w[i * nw + b]).sum();
                 worst = super::newton::max_or_nan(worst, (rw + ft_lam[self.w_at[a]]).abs());

@@ -130,9 +130,9 @@ impl DenseStages {
     }
 
     /// `Newton::solve` (the backward pass of the gradient and the forward pass of the step) at
-    /// stage sizes (NS, NW), as [`Self::factor_sized`].
+    /// stage sizes (NS, NW) and model size n = NX (NS − NW − 1), as [`Self::factor_sized`].
     #[inline(always)]
-    pub(super) fn solve_sized<const NS: usize, const NW: usize>(
+    pub(super) fn solve_sized<const NS: usize, const NW: usize, const NX: usize>(
         &mut self,
         bounds: &StageBounds,
         slacks: &[Slack],
@@ -159,7 +159,7 @@ impl DenseStages {
                 pv.copy_from_slice(&qv);
                 continue;
             }
-            self.f.apply_t(&pv, &mut ftp);
+            self.f.apply_t::<NX>(&pv, &mut ftp);
             let l = &self.l[i * nw * nw..(i + 1) * nw * nw];
             let t = &mut self.t[i * nw..(i + 1) * nw];
             // r_w = 2R w_i + (Fᵀp)[W], then t = L⁻¹ r_w
@@ -206,7 +206,7 @@ impl DenseStages {
                 *v = -*v;
             }
             let (head, tail) = self.dx.split_at_mut((i + 1) * ns);
-            self.f.step(&head[i * ns..], &self.dw[i * nw..(i + 1) * nw], &mut tail[..ns]);
+            self.f.step::<NX>(&head[i * ns..], &self.dw[i * nw..(i + 1) * nw], &mut tail[..ns]);
         }
         self.v1 = pv;
         self.v2 = qv;

@@ -72,24 +72,17 @@ impl Transition {
 
     /// `out = F (x + E w)`, E placing w at the stage state's last positions (those of [u, v]):
     /// ξ' = A ξ + B (u + Δu), θ' = θ + (v + Δv), u' = u + Δu, v' = v + Δv.
+    /// `NX` is n when fixed at compile time (0: at run time; [`super::sized`]).
     #[inline(always)]
-    pub fn step(&self, x: &[f64], w: &[f64], out: &mut [f64]) {
-        let nx = self.nx;
+    pub fn step<const NX: usize>(&self, x: &[f64], w: &[f64], out: &mut [f64]) {
+        debug_assert!(NX == 0 || NX == self.nx);
+        let nx = super::sized::size::<NX>(self.nx);
         let (ith, iv) = (nx, x.len() - 1);
         let (xi, rest) = out.split_at_mut(nx);
-        xi.fill(0.0);
-        for (c, a) in self.a.chunks_exact(nx).enumerate() {
-            if x[c] != 0.0 {
-                super::sized::axpy(xi, x[c], a);
-            }
-        }
         let u = &x[nx + 1..iv];
-        for ((b, u), du) in self.b.chunks_exact(nx).zip(u).zip(w) {
-            let u = u + du;
-            if u != 0.0 {
-                super::sized::axpy(xi, u, b);
-            }
-        }
+        let from_a = self.a.chunks_exact(nx).zip(x).filter(|(_, x)| **x != 0.0).map(|(a, x)| (*x, a));
+        let from_b = self.b.chunks_exact(nx).zip(u).zip(w).map(|((b, u), du)| (u + du, b)).filter(|(u, _)| *u != 0.0);
+        super::sized::combine::<NX>(xi, None, from_a.chain(from_b));
         let v = x[iv] + w[w.len() - 1];
         rest[0] = x[ith] + v;
         for ((o, u), du) in rest[1..].iter_mut().zip(u).zip(w) {
@@ -98,10 +91,11 @@ impl Transition {
         rest[rest.len() - 1] = v;
     }
 
-    /// `out = Fᵀ v`: (Aᵀ v_ξ, v_θ, Bᵀ v_ξ + v_u, v_θ + v_v).
+    /// `out = Fᵀ v`: (Aᵀ v_ξ, v_θ, Bᵀ v_ξ + v_u, v_θ + v_v); `NX` as in [`Self::step`].
     #[inline(always)]
-    pub fn apply_t(&self, v: &[f64], out: &mut [f64]) {
-        let nx = self.nx;
+    pub fn apply_t<const NX: usize>(&self, v: &[f64], out: &mut [f64]) {
+        debug_assert!(NX == 0 || NX == self.nx);
+        let nx = super::sized::size::<NX>(self.nx);
         let (ith, iv) = (nx, v.len() - 1);
         let vx = &v[..nx];
         let dot = |col: &[f64]| -> f64 { col.iter().zip(vx).map(|(a, v)| a * v).sum() };
@@ -173,11 +167,11 @@ mod tests {
         let x = [1.0, -2.0, 3.0, 0.5, -1.5];
         let w = [0.75, 0.125];
         let mut out = [0.0; 5];
-        t.step(&x, &w, &mut out);
+        t.step::<0>(&x, &w, &mut out);
         let xe = nalgebra::DVector::from_row_slice(&[1.0, -2.0, 3.0, 1.25, -1.375]);
         // exact: every product and sum here is a short dyadic rational
         assert_eq!(out.as_slice(), (&dense * &xe).as_slice());
-        t.apply_t(&x, &mut out);
+        t.apply_t::<0>(&x, &mut out);
         assert_eq!(out.as_slice(), (dense.transpose() * nalgebra::DVector::from_row_slice(&x)).as_slice());
         let p = Matrix::from_fn(5, 5, |r, c| 1.0 / (1.0 + r as f64 + c as f64));
         let (mut scratch, mut h) = ([0.0; 50], [0.0; 25]);
