@@ -371,3 +371,27 @@ fn conformance_check_reports_and_fails_on_files_and_keys_it_does_not_expect() {
     assert_eq!(code, 1, "a misnamed key still leaves its output missing: {out}");
     assert!(out.contains(&format!("outputs.{name}_")) && out.contains("missing in the answer"), "{out}");
 }
+
+#[test]
+fn a_string_output_passes_only_when_equal() {
+    // no vector of golden/vectors/ has a string output; the format allows one (spec/conformance.md:
+    // "booleans and strings must be equal"), e.g. a solver status
+    let mut v = find(fresh(), "model_zoh").clone();
+    let expected = mpcc::conformance::Expected {
+        value: serde_json::json!("solved"),
+        abs_tol: 0.0,
+        rel_tol: 0.0,
+        why: "a status is equal or wrong".into(),
+    };
+    v.outputs.insert("status".into(), expected);
+    let mut answer = answer_of(&v);
+    answer["outputs"]["status"] = serde_json::json!("solved");
+    let r = check(&v, &answer, false);
+    assert!(r.pass, "{r:?}");
+    answer["outputs"]["status"] = serde_json::json!("infeasible");
+    let r = check(&v, &answer, false);
+    let o = r.outputs.iter().find(|o| o.output == "status").unwrap();
+    assert!(!r.pass && !o.pass, "{o:?}");
+    assert_eq!(o.note.as_deref(), Some("expected \"solved\", found \"infeasible\""));
+    assert!(r.outputs.iter().filter(|o| o.output != "status").all(|o| o.pass));
+}

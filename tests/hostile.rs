@@ -255,6 +255,28 @@ fn table_ii_values_that_would_make_the_matrix_exponential_run_for_ever_are_refus
 }
 
 #[test]
+fn each_table_ii_parameter_that_must_be_positive_refuses_zero_naming_it() {
+    // 0 is the boundary of "finite and > 0": a zero inertia, torque constant, stiffness or time
+    // constant makes (33) singular or its inputs inert
+    let base = mpcc::PlantParams::table_ii();
+    type Set = fn(&mut mpcc::PlantParams, f64);
+    let fields: [(&str, Set); 5] = [
+        ("plant.j_m", |p, v| p.j_m = v),
+        ("plant.j_l", |p, v| p.j_l = v),
+        ("plant.k_t", |p, v| p.k_t = v),
+        ("plant.k", |p, v| p.k = v),
+        ("plant.tau", |p, v| p.tau = v),
+    ];
+    for (name, set) in fields {
+        let mut p = base.clone();
+        set(&mut p, 0.0);
+        let e = p.validate().unwrap_err().to_string();
+        assert!(e.contains(&format!("`{name}` = 0")) && e.contains("finite and > 0"), "{name}: {e}");
+    }
+    base.validate().unwrap();
+}
+
+#[test]
 fn a_completed_run_reports_all_of_its_progress() {
     // 13: progress for (1000, 0.1) stopped at 75 %: θ stops δ short of 0 at the end
     let path = mpcc::Line::new([0.0, 0.0], [5.0, 0.0]).unwrap();
