@@ -268,7 +268,7 @@ fn each_table_ii_parameter_that_must_be_positive_refuses_zero_naming_it() {
         ("plant.tau", |p, v| p.tau = v),
     ];
     for (name, set) in fields {
-        let mut p = base.clone();
+        let mut p = base;
         set(&mut p, 0.0);
         let e = p.validate().unwrap_err().to_string();
         assert!(e.contains(&format!("`{name}` = 0")) && e.contains("finite and > 0"), "{name}: {e}");
