@@ -395,3 +395,56 @@ fn a_string_output_passes_only_when_equal() {
     assert_eq!(o.note.as_deref(), Some("expected \"solved\", found \"infeasible\""));
     assert!(r.outputs.iter().filter(|o| o.output != "status").all(|o| o.pass));
 }
+
+#[test]
+fn an_answer_moved_within_its_tolerance_passes() {
+    // abs_tol + rel_tol·|e| is the whole allowance: each output's first number moved by 0.4 of
+    // it still passes (outputs whose allowance is within 1e3 ulps of the number are skipped: the
+    // move would be rounding)
+    let mut moved_any = 0;
+    for v in fresh() {
+        for (name, e) in &v.outputs {
+            let Some(first) = numbers(&e.value).first().copied() else { continue };
+            let allowed = e.abs_tol + e.rel_tol * first.abs();
+            if allowed <= 1e3 * f64::EPSILON * first.abs().max(f64::MIN_POSITIVE) {
+                continue;
+            }
+            let mut answer = answer_of(v);
+            let (moved, done) = perturb(&e.value, 0.4 * allowed);
+            assert!(done);
+            answer["outputs"][name] = moved;
+            let r = check(v, &answer, false);
+            assert!(r.pass, "{}.{name} moved by 0.4 × {allowed:e}: {:?}", v.name, r.outputs);
+            moved_any += 1;
+        }
+    }
+    assert!(moved_any >= 20, "{moved_any} outputs moved");
+}
+
+#[test]
+fn a_failed_output_reports_the_element_furthest_beyond_its_tolerance() {
+    // an output [1, 2, 3, 64] with rel_tol 1/8 (allowances 0.125, 0.25, 0.375, 8, all exact in
+    // binary, as are the misses below): the report is the element of the largest miss/allowance,
+    // not of the largest miss (nor of the largest miss × allowance), and the first of a tie
+    let mut v = find(fresh(), "model_zoh").clone();
+    let expected = mpcc::conformance::Expected {
+        value: serde_json::json!([1.0, 2.0, 3.0, 64.0]),
+        abs_tol: 0.0,
+        rel_tol: 0.125,
+        why: "exact binary fractions".into(),
+    };
+    v.outputs.insert("four".into(), expected);
+    let report = |given: [f64; 4]| {
+        let mut answer = answer_of(&v);
+        answer["outputs"]["four"] = serde_json::json!(given);
+        let r = check(&v, &answer, false);
+        let o = r.outputs.iter().find(|o| o.output == "four").unwrap().clone();
+        (o.pass, o.at, o.worst_miss, o.allowed)
+    };
+    // [1] 3× its allowance, [3] 2× its (a larger miss)
+    assert_eq!(report([1.0, 2.75, 3.0, 80.0]), (false, "[1]".to_string(), 0.75, 0.25));
+    // a tie at 2×: the first
+    assert_eq!(report([1.0, 2.5, 3.0, 80.0]), (false, "[1]".to_string(), 0.5, 0.25));
+    // all within: the element closest to its allowance, passing
+    assert_eq!(report([1.0, 2.125, 3.0, 64.0]), (true, "[1]".to_string(), 0.125, 0.25));
+}

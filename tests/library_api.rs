@@ -510,3 +510,77 @@ fn a_run_s_status_counts_and_metrics_read_as_documented() {
     run.log[6].theta = r6 + 1.5;
     assert_eq!(summarise(&path, &run.log, 1e-3, &run.status, 1.0).path_lost_at, Some(6));
 }
+
+/// A `[rows, cols, i, j, v]` triplet object of the export-qp JSON as a dense matrix (entries summed).
+fn dense_of(t: &serde_json::Value) -> (usize, usize, Vec<Vec<f64>>) {
+    let (rows, cols) = (t["rows"].as_u64().unwrap() as usize, t["cols"].as_u64().unwrap() as usize);
+    let mut m = vec![vec![0.0; cols]; rows];
+    let column = |k: &str| t[k].as_array().unwrap().clone();
+    let (i, j, v) = (column("i"), column("j"), column("v"));
+    assert!(i.len() == j.len() && j.len() == v.len());
+    for ((i, j), v) in i.iter().zip(&j).zip(&v) {
+        m[i.as_u64().unwrap() as usize][j.as_u64().unwrap() as usize] += v.as_f64().unwrap();
+    }
+    (rows, cols, m)
+}
+
+#[test]
+fn the_export_qp_document_holds_a_problem_its_solution_solves() {
+    // the JSON of spec/config.md read back without the library: P (upper triangle), q, A, b and the
+    // cones rebuilt from it, and Clarabel's x checked against them (s = b − Ax in the cones, the
+    // objective ½xᵀPx + qᵀx + constant), on a line that is not the reference contour
+    let path = mpcc::path::Line::new([0.0, 0.0], [20.0, 10.0]).unwrap();
+    let model = mpcc::PlantParams::table_ii().model(mpcc::Discretisation::Zoh);
+    let controller = Controller::new(&path, model.clone(), ControllerSettings::paper(10.0, 10.0, 0.22)).unwrap();
+    let at_rest = model.at_rest(&path, path.theta_start());
+    let run = ClosedLoop::new(controller, Plant::nominal(&model), RunOptions::default(), at_rest, path.theta_start())
+        .unwrap();
+    let export = mpcc::export::qp_at_step(run, 3).unwrap();
+    let json = mpcc::export::to_json(&export, "a line");
+    assert_eq!((json["step"].as_u64(), json["config"].as_str()), (Some(3), Some("a line")));
+    let numbers = |v: &serde_json::Value| v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect::<Vec<_>>();
+    let (q, b, x) = (numbers(&json["q"]), numbers(&json["b"]), numbers(&json["solution"]["x"]));
+    let n = q.len();
+    assert_eq!(n, 50 * 12, "N stages of [u (2), v, ξ (8), θ]");
+    let (pr, pc, p) = dense_of(&json["P"]);
+    let (ar, ac, a) = dense_of(&json["A"]);
+    assert_eq!((pr, pc, ac, ar, x.len()), (n, n, n, b.len(), n));
+    assert!((0..n).all(|r| (0..r).all(|c| p[r][c] == 0.0)), "P is its upper triangle");
+    let cones: Vec<(String, usize)> = json["cones"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| {
+            let (kind, size) = c.as_object().unwrap().iter().next().unwrap();
+            (kind.clone(), size.as_u64().unwrap() as usize)
+        })
+        .collect();
+    assert_eq!(cones.iter().map(|c| c.1).sum::<usize>(), ar, "the cones cover A's rows");
+    // s = b − Ax in the cones, to Clarabel's feasibility tolerance (1e-8) on rows of size ≤ ~200
+    let s: Vec<f64> = (0..ar).map(|r| b[r] - (0..n).map(|c| a[r][c] * x[c]).sum::<f64>()).collect();
+    let mut row = 0;
+    for (kind, size) in &cones {
+        let block = &s[row..row + size];
+        match kind.as_str() {
+            "zero" => assert!(block.iter().all(|v| v.abs() <= 1e-6), "dynamics rows: {block:?}"),
+            "nonneg" => assert!(block.iter().all(|v| *v >= -1e-6), "bounds"),
+            "soc" => assert!(block[0] >= block[1..].iter().map(|v| v * v).sum::<f64>().sqrt() - 1e-6),
+            other => panic!("an unknown cone {other}"),
+        }
+        row += size;
+    }
+    assert!(cones.iter().any(|c| c.0 == "zero" && c.1 > 0) && cones.iter().any(|c| c.0 == "nonneg" && c.1 > 0));
+    // the objective, P's upper triangle counted once on the diagonal and twice off it
+    let mut quad = 0.0;
+    for r in 0..n {
+        for c in r..n {
+            quad += if r == c { 0.5 * p[r][c] * x[r] * x[c] } else { p[r][c] * x[r] * x[c] };
+        }
+    }
+    let objective = quad + q.iter().zip(&x).map(|(q, x)| q * x).sum::<f64>() + json["constant"].as_f64().unwrap();
+    let reported = json["solution"]["objective"].as_f64().unwrap();
+    // the two sums differ by rounding of terms up to ~1e4
+    assert!((objective - reported).abs() <= 1e-9 * (1.0 + reported.abs()), "{objective} vs {reported}");
+    assert_eq!(json["solution"]["status"].as_str(), Some(export.solution.status.to_string().as_str()));
+    assert_eq!(numbers(&json["solution"]["z"]).len(), ar);
+}
