@@ -528,20 +528,16 @@ fn dense_of(t: &serde_json::Value) -> (usize, usize, Vec<Vec<f64>>) {
 fn the_export_qp_document_holds_a_problem_its_solution_solves() {
     // the JSON of spec/config.md read back without the library: P (upper triangle), q, A, b and the
     // cones rebuilt from it, and Clarabel's x checked against them (s = b − Ax in the cones, the
-    // objective ½xᵀPx + qᵀx + constant), on a line that is not the reference contour
-    let path = mpcc::path::Line::new([0.0, 0.0], [20.0, 10.0]).unwrap();
-    let model = mpcc::PlantParams::table_ii().model(mpcc::Discretisation::Zoh);
-    let controller = Controller::new(&path, model.clone(), ControllerSettings::paper(10.0, 10.0, 0.22)).unwrap();
-    let at_rest = model.at_rest(&path, path.theta_start());
-    let run = ClosedLoop::new(controller, Plant::nominal(&model), RunOptions::default(), at_rest, path.theta_start())
-        .unwrap();
+    // objective ½xᵀPx + qᵀx + constant), on the 6-state plant, x's input bounds asymmetric
+    let (path, model) = (contour(), three_state_axes(1e-3));
+    let run = from_rest(&path, &model, settings(BackendKind::Riccati, asymmetric()), RunOptions::default());
     let export = mpcc::export::qp_at_step(run, 3).unwrap();
-    let json = mpcc::export::to_json(&export, "a line");
-    assert_eq!((json["step"].as_u64(), json["config"].as_str()), (Some(3), Some("a line")));
+    let json = mpcc::export::to_json(&export, "an arc");
+    assert_eq!((json["step"].as_u64(), json["config"].as_str()), (Some(3), Some("an arc")));
     let numbers = |v: &serde_json::Value| v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect::<Vec<_>>();
     let (q, b, x) = (numbers(&json["q"]), numbers(&json["b"]), numbers(&json["solution"]["x"]));
     let n = q.len();
-    assert_eq!(n, 50 * 12, "N stages of [u (2), v, ξ (8), θ]");
+    assert_eq!(n, 20 * 10, "N stages of [u (2), v, ξ (6), θ]");
     let (pr, pc, p) = dense_of(&json["P"]);
     let (ar, ac, a) = dense_of(&json["A"]);
     assert_eq!((pr, pc, ac, ar, x.len()), (n, n, n, b.len(), n));
