@@ -448,3 +448,26 @@ fn a_failed_output_reports_the_element_furthest_beyond_its_tolerance() {
     // all within: the element closest to its allowance, passing
     assert_eq!(report([1.0, 2.125, 3.0, 64.0]), (true, "[1]".to_string(), 0.125, 0.25));
 }
+
+#[test]
+fn vector_files_are_laid_out_with_each_array_of_numbers_on_one_line() {
+    // the layout of spec/conformance.md's files: an array of numbers (or booleans) on one line,
+    // an array of up to 8 such arrays (a small matrix) on one line, longer ones a row a line
+    let nine: Vec<Vec<f64>> = (0..9).map(|i| vec![f64::from(i)]).collect();
+    let v = serde_json::json!({"a": [1.5, 2, true], "m": [[1, 2], [3, 4]], "long": nine, "s": "x", "e": {}, "names": ["i_x", "i_y"]});
+    let rows: String = (0..9).map(|i| format!("    [{i}.0]{}\n", if i < 8 { "," } else { "" })).collect();
+    let want = format!(
+        "{{\n  \"a\": [1.5,2,true],\n  \"e\": {{}},\n  \"long\": [\n{rows}  ],\n  \"m\": [[1,2],[3,4]],\n  \"names\": [\"i_x\",\"i_y\"],\n  \"s\": \"x\"\n}}\n"
+    );
+    assert_eq!(mpcc::conformance::to_json(&v), want);
+    // the committed files are in that layout: each is what to_json writes of its own contents
+    for entry in std::fs::read_dir(golden_dir()).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("json") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        let value: Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(mpcc::conformance::to_json(&value), text, "{}", path.display());
+    }
+}

@@ -592,3 +592,15 @@ fn the_configured_plant_and_step_cap_reach_the_closed_loop() {
     let path = cfg.path.build().unwrap();
     assert_eq!(cfg.closed_loop(path.as_ref()).unwrap().max_steps(), 5);
 }
+
+#[test]
+fn a_file_is_read_up_to_its_limit_and_refused_one_byte_past_it() {
+    let d = temp_dir("read-limit");
+    let f = d.join("ten.txt");
+    std::fs::write(&f, "0123456789").unwrap();
+    assert_eq!(mpcc::io::read_text(&f, 10).unwrap(), "0123456789");
+    let e = mpcc::io::read_text(&f, 9).unwrap_err().to_string();
+    assert!(e.contains("ten.txt") && e.contains("larger than 9 bytes"), "{e}");
+    std::fs::write(&f, [0xff, 0xfe]).unwrap();
+    assert!(mpcc::io::read_text(&f, 10).unwrap_err().to_string().contains("not UTF-8 text"));
+}
