@@ -580,3 +580,11 @@ fn the_export_qp_document_holds_a_problem_its_solution_solves() {
     assert_eq!(json["solution"]["status"].as_str(), Some(export.solution.status.to_string().as_str()));
     assert_eq!(numbers(&json["solution"]["z"]).len(), ar);
 }
+
+#[test]
+fn a_plan_of_no_steps_is_empty_and_one_of_some_is_not() {
+    assert!(Plan::default().is_empty() && Plan::zeros(0, 2).is_empty());
+    let p = Plan::zeros(3, 2);
+    assert!(!p.is_empty());
+    assert_eq!((p.len(), p.u.len(), p.u[0].len()), (3, 3, 2));
+}
