@@ -471,3 +471,18 @@ fn vector_files_are_laid_out_with_each_array_of_numbers_on_one_line() {
         assert_eq!(mpcc::conformance::to_json(&value), text, "{}", path.display());
     }
 }
+
+#[test]
+fn vectors_written_to_a_folder_read_back_as_they_were() {
+    let dir = common::temp_dir("conformance-write");
+    mpcc::conformance::write(&dir, fresh()).unwrap();
+    let back = read(&dir).unwrap();
+    assert_eq!(back.len(), fresh().len());
+    for v in fresh() {
+        // bit for bit: to_json writes each number in its shortest round-trip form
+        assert_eq!(find(&back, &v.name), v, "{}", v.name);
+    }
+    let csv = std::fs::read_to_string(dir.join("reference_waypoints.csv")).unwrap();
+    let w = mpcc::config::read_waypoints(&csv, "reference_waypoints.csv").unwrap();
+    assert_eq!(w, mpcc::reference::reference_waypoints());
+}
