@@ -588,3 +588,18 @@ fn a_plan_of_no_steps_is_empty_and_one_of_some_is_not() {
     assert!(!p.is_empty());
     assert_eq!((p.len(), p.u.len(), p.u[0].len()), (3, 3, 2));
 }
+
+#[test]
+fn a_plan_copied_into_another_of_other_sizes_becomes_equal_to_it() {
+    // copy_from reuses the target's buffers where it can; whatever the sizes, it ends equal
+    let mut source = Plan::zeros(4, 3);
+    for (i, u) in source.u.iter_mut().enumerate() {
+        u.iter_mut().enumerate().for_each(|(j, x)| *x = (10 * i + j) as f64);
+    }
+    source.v.iter_mut().enumerate().for_each(|(i, v)| *v = 0.01 * i as f64);
+    for (n, nu) in [(4, 3), (4, 2), (2, 3), (6, 1), (0, 2)] {
+        let mut target = Plan::zeros(n, nu);
+        target.copy_from(&source);
+        assert_eq!(target, source, "from ({n}, {nu})");
+    }
+}
