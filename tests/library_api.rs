@@ -603,3 +603,16 @@ fn a_plan_copied_into_another_of_other_sizes_becomes_equal_to_it() {
         assert_eq!(target, source, "from ({n}, {nu})");
     }
 }
+
+#[test]
+fn calibration_bisects_v_max_to_table_iii_s_traversal_time() {
+    // `mpcc calibrate`'s bisection on [0.2, 0.25] mm/sample, one step: the midpoint 0.225 is the
+    // v_max spec/table3.md calibrates, at which the (10, 10) run takes 0.759 s (759 steps of 1 ms),
+    // closer to the target than either end (a bracket that misses the target: hostile.rs, through
+    // the command)
+    let zoh = mpcc::Discretisation::Zoh;
+    let (v, t) = mpcc::reference::calibrate_v_max(0.759, 0.2, 0.25, 1, zoh).unwrap();
+    assert_eq!(v, 0.225);
+    // the traversal time is a whole number of samples: exact to rounding of k · T_s
+    assert!((t - 0.759).abs() <= 1e-12, "{t}");
+}
