@@ -331,6 +331,8 @@ fn conformance_check_reports_and_fails_on_files_and_keys_it_does_not_expect() {
     assert!(e.contains("model_zoh.json") && e.contains("is a conformance vector"), "{e}");
     assert_eq!(std::fs::read_to_string(vectors.join("model_zoh.json")).unwrap(), before);
     assert_eq!(std::fs::read_dir(&vectors).unwrap().count(), 1, "nothing else written");
+    // answers written again over answers are not refused: only a vector file is protected
+    mpcc::conformance::write_answers(&dir, &committed()).unwrap();
     let check =
         |extra: &[&str]| mpcc(&[&["conformance", "check", d, "--vectors", "golden/vectors"][..], extra].concat());
     // a misspelt answer file beside the good ones: before, it was never mentioned and all passed
