@@ -456,10 +456,15 @@ fn vector_files_are_laid_out_with_each_array_of_numbers_on_one_line() {
     // the layout of spec/conformance.md's files: an array of numbers (or booleans) on one line,
     // an array of up to 8 such arrays (a small matrix) on one line, longer ones a row a line
     let nine: Vec<Vec<f64>> = (0..9).map(|i| vec![f64::from(i)]).collect();
-    let v = serde_json::json!({"a": [1.5, 2, true], "m": [[1, 2], [3, 4]], "long": nine, "s": "x", "e": {}, "names": ["i_x", "i_y"]});
-    let rows: String = (0..9).map(|i| format!("    [{i}.0]{}\n", if i < 8 { "," } else { "" })).collect();
+    // (and an array holding such a long one, whose rows go one level deeper)
+    let v = serde_json::json!({
+        "a": [1.5, 2, true], "m": [[1, 2], [3, 4]], "long": nine, "cube": [nine], "s": "x", "e": {}, "names": ["i_x", "i_y"]
+    });
+    let rows =
+        |pad: &str| -> String { (0..9).map(|i| format!("{pad}[{i}.0]{}\n", if i < 8 { "," } else { "" })).collect() };
+    let (long, cube) = (rows("    "), rows("      "));
     let want = format!(
-        "{{\n  \"a\": [1.5,2,true],\n  \"e\": {{}},\n  \"long\": [\n{rows}  ],\n  \"m\": [[1,2],[3,4]],\n  \"names\": [\"i_x\",\"i_y\"],\n  \"s\": \"x\"\n}}\n"
+        "{{\n  \"a\": [1.5,2,true],\n  \"cube\": [\n    [\n{cube}    ]\n  ],\n  \"e\": {{}},\n  \"long\": [\n{long}  ],\n  \"m\": [[1,2],[3,4]],\n  \"names\": [\"i_x\",\"i_y\"],\n  \"s\": \"x\"\n}}\n"
     );
     assert_eq!(mpcc::conformance::to_json(&v), want);
     // the committed files are in that layout: each is what to_json writes of its own contents
