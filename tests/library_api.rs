@@ -512,6 +512,7 @@ fn a_run_s_status_counts_and_metrics_read_as_documented() {
 }
 
 /// A `[rows, cols, i, j, v]` triplet object of the export-qp JSON as a dense matrix (entries summed).
+#[cfg(feature = "tools")]
 fn dense_of(t: &serde_json::Value) -> (usize, usize, Vec<Vec<f64>>) {
     let (rows, cols) = (t["rows"].as_u64().unwrap() as usize, t["cols"].as_u64().unwrap() as usize);
     let mut m = vec![vec![0.0; cols]; rows];
@@ -525,6 +526,7 @@ fn dense_of(t: &serde_json::Value) -> (usize, usize, Vec<Vec<f64>>) {
 }
 
 #[test]
+#[cfg(feature = "tools")]
 fn the_export_qp_document_holds_a_problem_its_solution_solves() {
     // the JSON of spec/config.md read back without the library: P (upper triangle), q, A, b and the
     // cones rebuilt from it, and Clarabel's x checked against them (s = b − Ax in the cones, the
