@@ -437,18 +437,7 @@ fn a_model_of_ones_own_writes_its_positions_as_x_y_and_its_states_by_index() {
     let c = compare(&back, &back, |_| 0.0);
     assert!(c.matches(0) && c.columns.iter().filter(|d| d.column.starts_with("xi_")).count() == 6, "{c:?}");
     // a state that only b has is named as b's
-    let at = columns.split(',').position(|c| c == "xi_5").unwrap();
-    let without: Vec<String> = text
-        .lines()
-        .map(|l| {
-            if l.starts_with('#') {
-                l.to_string()
-            } else {
-                l.split(',').enumerate().filter(|(i, _)| *i != at).map(|(_, c)| c).collect::<Vec<_>>().join(",")
-            }
-        })
-        .collect();
-    let five = Trajectory::from_csv(&without.join("\n"), "five").unwrap();
+    let five = Trajectory::from_csv(&without_column(&text, "xi_5"), "five").unwrap();
     assert_eq!(five.own.len(), 5);
     assert_eq!(compare(&five, &back, default_tolerance).only_in.1, vec!["xi_5".to_string()]);
     // an XY-table file and an own-model file: the states are "only in" one of them
