@@ -11,6 +11,7 @@
 //! assert_eq!(std::fs::read_to_string(&file).unwrap(), "k,t\n");
 //! // a target inside a missing folder is an error naming the file, and no temporary remains
 //! assert!(mpcc::io::write_atomic(&dir.join("missing/out.csv"), b"x").is_err());
+//! # std::fs::remove_dir_all(&dir).unwrap();
 //! # Ok::<(), mpcc::error::FormatError>(())
 //! ```
 

@@ -1,7 +1,7 @@
 //! End-to-end tests of the `mpcc` binary: audit, compare, simulate, reproduce, bench and their error paths.
 
 mod common;
-use common::mpcc;
+use common::{mpcc, temp_dir};
 
 #[test]
 fn audit_passes_on_the_table_iii_configs() {
@@ -53,8 +53,7 @@ fn audit_reports_assumption_3_at_the_start_and_with_simulate_along_the_run() {
 
 #[test]
 fn bad_invocations_get_one_line_errors() {
-    let dir = std::env::temp_dir().join(format!("mpcc-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir("cli");
     let unknown = dir.join("unknown.toml");
     std::fs::write(&unknown, "bogus = 1\n").unwrap();
     let (code, _, err) = mpcc(&["audit", "--config", unknown.to_str().unwrap()]);
@@ -98,7 +97,8 @@ fn compare_matches_a_file_with_itself_and_finds_a_divergence() {
     let x: f64 = cells[2].parse().unwrap();
     cells[2] = format!("{:?}", x + 1e-2);
     *row = cells.join(",");
-    let p = std::env::temp_dir().join(format!("mpcc-cmp-{}.csv", std::process::id()));
+    let cmp_dir = temp_dir("cmp");
+    let p = cmp_dir.join("edited.csv");
     std::fs::write(&p, lines.join("\n")).unwrap();
     let (code, out, _) = mpcc(&["compare", g, p.to_str().unwrap()]);
     assert_eq!(code, 1, "{out}");
@@ -120,7 +120,7 @@ fn compare_matches_a_file_with_itself_and_finds_a_divergence() {
 
 #[test]
 fn simulate_export_qp_and_sweep_write_their_files() {
-    let dir = std::env::temp_dir().join(format!("mpcc-cli-run-{}", std::process::id()));
+    let dir = temp_dir("cli-run");
     let d = dir.to_str().unwrap();
     let (code, out, err) = mpcc(&["simulate", "--config", "configs/circle.toml", "--out", d]);
     assert_eq!(code, 0, "{out}{err}");
@@ -151,7 +151,7 @@ fn simulate_export_qp_and_sweep_write_their_files() {
 
 #[test]
 fn reproduce_prints_the_side_by_side_table_and_writes_pictures() {
-    let dir = std::env::temp_dir().join(format!("mpcc-cli-repro-{}", std::process::id()));
+    let dir = temp_dir("cli-repro");
     let (code, out, err) = mpcc(&["reproduce", "--backend", "riccati", "--out", dir.to_str().unwrap()]);
     assert_eq!(code, 0, "{out}{err}");
     assert!(out.contains("QCQP (20) solved 0, failed 0, infeasible 0"), "{out}");
@@ -196,7 +196,7 @@ fn reproduce_prints_the_side_by_side_table_and_writes_pictures() {
 
 #[test]
 fn waypoints_from_a_csv_file_and_their_errors() {
-    let dir = std::env::temp_dir().join(format!("mpcc-cli-csv-{}", std::process::id()));
+    let dir = temp_dir("cli-csv");
     let d = dir.to_str().unwrap();
     let (code, out, err) = mpcc(&["simulate", "--config", "configs/user_waypoints.toml", "--out", d]);
     assert_eq!(code, 0, "{out}{err}");
@@ -268,8 +268,7 @@ fn audit_certifies_g_rejects_a_cusp_and_reads_a_full_p() {
     assert!(out.contains("certified upper bound") && out.contains("verdict: PASS"), "{out}");
     // the reference contour is a spline fitted to arc length: how well, beside the verdict
     assert!(out.contains("path: arc-length spline, ") && out.contains(", within its tolerance"), "{out}");
-    let dir = std::env::temp_dir().join(format!("mpcc-cli-audit-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir("cli-audit");
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/table3_qc10_qt10.toml")).unwrap();
     // the configuration with one line replaced, written to `name` in `dir`
     let variant = |name: &str, from: &str, to: &str| {
@@ -314,7 +313,7 @@ fn audit_certifies_g_rejects_a_cusp_and_reads_a_full_p() {
 
 #[test]
 fn a_model_of_ones_own_runs_from_a_configuration() {
-    let dir = std::env::temp_dir().join(format!("mpcc-cli-own-{}", std::process::id()));
+    let dir = temp_dir("cli-own");
     let (code, out, err) = mpcc(&["simulate", "--config", "configs/own_model.toml", "--out", dir.to_str().unwrap()]);
     assert_eq!(code, 0, "{out}{err}");
     assert!(out.contains("Completed"), "{out}");
@@ -345,8 +344,7 @@ fn a_model_of_ones_own_runs_from_a_configuration() {
 #[test]
 fn per_input_bounds_and_the_models_sample_time_run_from_a_configuration() {
     // the own model at 2 ms, with x's acceleration limited to [-0.3, 0.2] and y's to ±1
-    let dir = std::env::temp_dir().join(format!("mpcc-cli-bounds-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir("cli-bounds");
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/own_model.toml")).unwrap();
     let text = text
         .replace("u_max = 1.0", "u_max = { lower = [-0.3, -1.0], upper = [0.2, 1.0] }")
@@ -439,7 +437,7 @@ fn check_figure(file: &std::path::Path, legend: &[&str]) {
 
 #[test]
 fn figures_keep_legends_off_the_data_and_show_each_setting_on_its_own_scale() {
-    let dir = std::env::temp_dir().join(format!("mpcc-cli-figures-{}", std::process::id()));
+    let dir = temp_dir("cli-figures");
     let (code, out, err) = mpcc(&["reproduce", "--backend", "riccati", "--quiet", "--out", dir.to_str().unwrap()]);
     assert_eq!(code, 0, "{out}{err}");
     let settings = ["q_c = 10, q_θ = 10", "q_c = 1000, q_θ = 0.1"];
@@ -454,7 +452,7 @@ fn figures_keep_legends_off_the_data_and_show_each_setting_on_its_own_scale() {
 
 #[test]
 fn contours_of_lines_and_arcs_run_and_a_gap_names_the_segment() {
-    let dir = std::env::temp_dir().join(format!("mpcc-cli-segments-{}", std::process::id()));
+    let dir = temp_dir("cli-segments");
     let d = dir.to_str().unwrap();
     let (code, out, err) = mpcc(&["simulate", "--config", "configs/segments.toml", "--out", d]);
     assert_eq!(code, 0, "{out}{err}");
@@ -469,8 +467,7 @@ fn contours_of_lines_and_arcs_run_and_a_gap_names_the_segment() {
 
 #[test]
 fn compare_reports_metrics_side_by_side_judges_by_them_and_speaks_json() {
-    let dir = std::env::temp_dir().join(format!("mpcc-cli-metrics-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir("cli-metrics");
     let g = "golden/table3_qc10_qt10.csv";
     // 0.01 A more current on every step (the final row applies none): the trajectories mismatch,
     // the summary metrics and the physics agree
@@ -528,7 +525,7 @@ fn compare_reports_metrics_side_by_side_judges_by_them_and_speaks_json() {
 
 #[test]
 fn three_shards_merged_equal_the_whole_sweep() {
-    let dir = std::env::temp_dir().join(format!("mpcc-cli-shards-{}", std::process::id()));
+    let dir = temp_dir("cli-shards");
     let at = |name: &str| dir.join(name).display().to_string();
     // Table III's two weight pairs and two mixed ones, at the default (calibrated) v_max
     let grid = ["sweep", "--q-c", "10,1000", "--q-theta", "0.1,10"];
@@ -601,7 +598,7 @@ fn audit_of_the_suggestion(config: &str, dir: &std::path::Path) -> String {
 
 #[test]
 fn design_finds_the_window_and_a_suggestion_that_audit_and_the_closed_loop_pass() {
-    let dir = std::env::temp_dir().join(format!("mpcc-cli-design-{}", std::process::id()));
+    let dir = temp_dir("cli-design");
     let out = dir.display().to_string();
     // the binding run: Lemma 1's λ2 = 349.9 (spec/s3b-stability.md) below, the start's drop from
     // rest (V_0 − V_min = 16 540.66 − 15 438.2) above

@@ -9,6 +9,7 @@
 //! std::fs::create_dir_all(&dir).unwrap();
 //! let files = run_pictures(&dir, "Table III, (10, 10)", &reference_path(), &[Trace { label: "(10, 10)".into(), log: &run.log }], 1e-3)?;
 //! assert_eq!(files.len(), 4); // contour, contouring error, path speed, currents
+//! # std::fs::remove_dir_all(&dir).unwrap();
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 

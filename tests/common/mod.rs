@@ -14,12 +14,35 @@ pub fn mpcc(args: &[&str]) -> (i32, String, String) {
     )
 }
 
-/// A fresh folder under the system's temporary directory.
-pub fn temp_dir(name: &str) -> std::path::PathBuf {
+/// A fresh folder under the system's temporary directory, removed with everything in it when the
+/// guard is dropped (a failing test's folder goes too: its assertion message says what was wrong).
+pub struct TempDir(std::path::PathBuf);
+
+impl std::ops::Deref for TempDir {
+    type Target = std::path::PathBuf;
+    fn deref(&self) -> &std::path::PathBuf {
+        &self.0
+    }
+}
+
+impl AsRef<std::path::Path> for TempDir {
+    fn as_ref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A fresh folder, `mpcc-<name>-<pid>`, under the system's temporary directory.
+pub fn temp_dir(name: &str) -> TempDir {
     let d = std::env::temp_dir().join(format!("mpcc-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
-    d
+    TempDir(d)
 }
 
 /// The text of a file in the crate.
