@@ -608,13 +608,44 @@ fn a_plan_copied_into_another_of_other_sizes_becomes_equal_to_it() {
 
 #[test]
 fn calibration_bisects_v_max_to_table_iii_s_traversal_time() {
-    // `mpcc calibrate`'s bisection on [0.2, 0.25] mm/sample, one step: the midpoint 0.225 is the
-    // v_max spec/table3.md calibrates, at which the (10, 10) run takes 0.759 s (759 steps of 1 ms),
-    // closer to the target than either end (a bracket that misses the target: hostile.rs, through
-    // the command)
+    // `mpcc calibrate`'s bisection. The traversal times are whole numbers of 1 ms samples of the
+    // (10, 10) run without (20), read from separate runs of it with the Riccati backend (the
+    // calibration's Clarabel runs give the same times, which these cases check): ZOH 0.846, 0.800,
+    // 0.759, 0.724, 0.695 s at v_max = 0.2, 0.2125, 0.225, 0.2375, 0.25 mm/sample; Euler 0.847,
+    // 0.801, 0.761, 0.726, 0.696 s. A time is exact to the rounding of k · T_s.
+    let (zoh, euler) = (mpcc::Discretisation::Zoh, mpcc::Discretisation::Euler);
+    let near = |t: f64, expected: f64| (t - expected).abs() <= 1e-12;
+    // two steps on [0.2, 0.25] toward 0.724 s: the first midpoint, 0.225 (0.759 s, not closer
+    // than the upper end's 0.695 s), is slower than the target, so the bracket becomes
+    // [0.225, 0.25], whose midpoint 0.2375 meets it
+    let (v, t) = mpcc::reference::calibrate_v_max(0.724, 0.2, 0.25, 2, zoh).unwrap();
+    assert!(v == 0.2375 && near(t, 0.724), "{v} {t}");
+    // on [0.225, 0.25] the lower end meets the target and the midpoint (0.724 s) does not replace it
+    let (v, t) = mpcc::reference::calibrate_v_max(0.759, 0.225, 0.25, 1, zoh).unwrap();
+    assert!(v == 0.225 && near(t, 0.759), "{v} {t}");
+    // Euler's model on [0.2, 0.225]: the upper end meets Euler's 0.761 s, the midpoint (0.801 s)
+    // does not; ZOH's runs would give 0.759 s there
+    let (v, t) = mpcc::reference::calibrate_v_max(0.761, 0.2, 0.225, 1, euler).unwrap();
+    assert!(v == 0.225 && near(t, 0.761), "{v} {t}");
+}
+
+#[test]
+fn calibration_refuses_a_bad_bracket_naming_the_option() {
     let zoh = mpcc::Discretisation::Zoh;
-    let (v, t) = mpcc::reference::calibrate_v_max(0.759, 0.2, 0.25, 1, zoh).unwrap();
-    assert_eq!(v, 0.225);
-    // the traversal time is a whole number of samples: exact to rounding of k · T_s
-    assert!((t - 0.759).abs() <= 1e-12, "{t}");
+    let field_of =
+        |lo: f64, hi: f64, iterations: usize| match mpcc::reference::calibrate_v_max(0.759, lo, hi, iterations, zoh) {
+            Err(mpcc::error::SetupError::Settings(e)) => e.field,
+            other => panic!("[{lo}, {hi}], {iterations} steps: {other:?}"),
+        };
+    // refused before any run: an empty or unbounded bracket, a non-positive end, a step count
+    // outside 1..=60
+    assert_eq!(field_of(0.2, 0.2, 1), "--hi");
+    assert_eq!(field_of(0.2, f64::INFINITY, 1), "--hi");
+    assert_eq!(field_of(0.2, f64::NAN, 1), "--hi");
+    assert_eq!(field_of(0.0, 0.25, 1), "--lo");
+    assert_eq!(field_of(0.2, 0.25, 0), "--iterations");
+    assert_eq!(field_of(0.2, 0.25, 61), "--iterations");
+    // both ends faster than 0.759 s (0.609 s and 0.530 s at 0.3 and 0.4 mm/sample): the target is
+    // outside the bracket
+    assert_eq!(field_of(0.3, 0.4, 1), "--lo, --hi");
 }
