@@ -462,3 +462,29 @@ fn qcqp_binding() -> Result<TestVector, SetupError> {
         outputs,
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn input_bounds_are_one_u_max_only_when_each_input_is_within_the_same_plus_minus_u() {
+        let settings = settings_for(&TABLE_III[0], &ReproduceOptions::default());
+        let (path, sim) = (reference_path(), crate::simulation::SimulationSettings::nominal(Discretisation::Zoh));
+        let (xi0, theta0) = crate::simulation::rest_at_start(&path, &sim.controller_model());
+        let cl = crate::simulation::closed_loop(&path, &sim, &settings, xi0.clone(), theta0).unwrap();
+        let mut p = cl.controller().problem(&xi0, theta0, &cl.controller().warm_start().clone()).unwrap();
+        let bounds = |p: &MpcProblem| {
+            let v = problem_inputs(p);
+            ["u_max", "u_lower", "u_upper"].map(|k| v.get(k).cloned())
+        };
+        // §IV's |u| ≤ 1 A on both axes: the one number of the schema
+        assert_eq!(bounds(&p), [Some(json!(1.0)), None, None]);
+        // y's lower bound at −0.5 A (x's pair and y's upper still ±1): a bound per input
+        p.limits.u_lower[1] = -0.5;
+        assert_eq!(bounds(&p), [None, Some(json!([-1.0, -0.5])), Some(json!([1.0, 1.0]))]);
+        // symmetric on each axis, but ±0.5 A on y
+        p.limits.u_upper[1] = 0.5;
+        assert_eq!(bounds(&p), [None, Some(json!([-1.0, -0.5])), Some(json!([1.0, 0.5]))]);
+    }
+}
