@@ -4,7 +4,7 @@
 //! functions' documentation (nearest rank, non-domination, i mod N), not read back from the code.
 
 use mpcc::bench::{
-    configured, configured_on, horizons, measure, median_and_range, percentile, riccati_build, step_times,
+    configured, configured_on, horizons, measure, median_and_range, percentile, riccati_build, step_times, table_iii,
 };
 use mpcc::config::RunConfig;
 use mpcc::contraction::ContractionSettings;
@@ -12,7 +12,7 @@ use mpcc::controller::{ContractionOutcome, ControllerSettings};
 use mpcc::model::xy_table::Discretisation;
 use mpcc::path::Line;
 use mpcc::qp::BackendKind;
-use mpcc::reference::{reference_path, PAPER_STEP_TIME, REFERENCE_V_MAX};
+use mpcc::reference::{reference_path, settings_for, ReproduceOptions, PAPER_STEP_TIME, REFERENCE_V_MAX, TABLE_III};
 use mpcc::simulation::{simulate, RunResult, RunStatus, SimulationSettings};
 use mpcc::study::{
     merge_sweep_csv, pareto_front, robustness_markdown, sweep, sweep_csv, trade_offs, RobustnessRow, Shard, SweepGrid,
@@ -168,6 +168,27 @@ fn a_configured_bench_measures_each_backend_and_divides_by_the_riccati_median() 
 }
 
 #[test]
+fn the_table_iii_bench_runs_both_backends_on_both_rows() {
+    let rows = table_iii(1).unwrap();
+    let names: Vec<_> = rows.iter().map(|r| (r.backend.as_str(), r.setting.as_str())).collect();
+    assert_eq!(
+        names,
+        [("clarabel", "(10, 10)"), ("riccati", "(10, 10)"), ("clarabel", "(1000, 0.1)"), ("riccati", "(1000, 0.1)")]
+    );
+    for pair in rows.chunks(2) {
+        let (clarabel, riccati) = (&pair[0], &pair[1]);
+        // the same closed loop under either backend (their plans agree within 1e-6 A)
+        assert_eq!(clarabel.steps, riccati.steps, "{}", clarabel.setting);
+        assert!(clarabel.steps > 700, "{clarabel:?}");
+        // each row is its backend's: warm Riccati steps take 1.35-1.51 iterations, Clarabel's cold
+        // ones 14-15 (spec/performance.md's bench table)
+        assert!(riccati.mean_iterations < 2.0 && clarabel.mean_iterations > 10.0, "{clarabel:?}\n{riccati:?}");
+        assert_eq!(riccati.ratio_to_riccati, 1.0);
+        assert_eq!(clarabel.ratio_to_riccati, clarabel.median_ms / riccati.median_ms);
+    }
+}
+
+#[test]
 fn the_horizon_rows_are_the_five_horizons_divided_by_n_50_within_a_repeat() {
     let rows = horizons(1).unwrap();
     assert_eq!(rows.iter().map(|r| r.horizon).collect::<Vec<_>>(), [10, 25, 50, 100, 200]);
@@ -180,6 +201,20 @@ fn the_horizon_rows_are_the_five_horizons_divided_by_n_50_within_a_repeat() {
         assert!((r.ratio_to_50 - r.median_ms / rows[2].median_ms).abs() < 1e-14 * r.ratio_to_50, "{r:?}");
         assert!(r.iterations.0 >= 1.0 && r.iterations.0 <= r.iterations.1, "N = {}: {:?}", r.horizon, r.iterations);
     }
+    // each row is the run at its own horizon, without (20), on the Riccati backend: the iterations
+    // of a separate run at N = 10 and at N = 50 (which differ), counted here from its step log
+    let path = reference_path();
+    let sim = SimulationSettings::nominal(Discretisation::Zoh);
+    let opts = ReproduceOptions { contraction: false, backend: BackendKind::Riccati, ..ReproduceOptions::default() };
+    let iterations_at = |horizon: usize| {
+        let s = ControllerSettings { horizon, ..settings_for(&TABLE_III[0], &opts) };
+        let r = simulate(&path, &sim, &s).unwrap();
+        let its: Vec<f64> = r.log[..r.summary.steps].iter().map(|l| f64::from(l.iterations)).collect();
+        (its.iter().sum::<f64>() / its.len() as f64, its.iter().copied().fold(0.0, f64::max))
+    };
+    let (at_10, at_50) = (iterations_at(10), iterations_at(50));
+    assert_ne!(at_10, at_50);
+    assert_eq!((rows[0].iterations, rows[2].iterations), (at_10, at_50));
 }
 
 #[test]
