@@ -63,6 +63,14 @@ fn golden_vectors_are_what_the_code_computes() {
         let f = find(&files, &v.name);
         assert!(same(&f.inputs, &v.inputs, 1e-12), "{}: inputs differ; run `mpcc conformance write`", v.name);
         assert_eq!(f.outputs.keys().collect::<Vec<_>>(), v.outputs.keys().collect::<Vec<_>>(), "{}", v.name);
+        // the published tolerances and their reasons are the code's (some are computed from the
+        // run, e.g. c's from the rollout's largest |x̂| + |ŷ| + |θ̂|): equal to the rounding of the
+        // files' decimal digits
+        for (key, e) in &f.outputs {
+            let c = &v.outputs[key];
+            let equal = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
+            assert!(equal(e.abs_tol, c.abs_tol) && equal(e.rel_tol, c.rel_tol) && e.why == c.why, "{}: {key}: the file's tolerance ({}, {}, {:?}) is not the code's ({}, {}, {:?}); run `mpcc conformance write`", v.name, e.abs_tol, e.rel_tol, e.why, c.abs_tol, c.rel_tol, c.why);
+        }
         // the code's outputs must match the files at a thousandth of the published tolerances
         let mut tight = f.clone();
         for e in tight.outputs.values_mut() {
