@@ -231,27 +231,65 @@ pub fn horizons(repeats: usize) -> Result<Vec<HorizonRow>, SetupError> {
             runs[h].push([percentile(&t, 0.5), t.last().copied().unwrap_or(f64::NAN), mean_its, max_its]);
         }
     }
-    let i50 = HORIZONS.iter().position(|&n| n == 50).unwrap_or(0);
-    Ok(HORIZONS
+    Ok(horizon_rows(&HORIZONS, &runs))
+}
+
+/// [`horizons`]' rows from its measurements: per horizon, per repeat, (median s, max s, mean
+/// iterations, max iterations). t(N)/t(50) is taken within each repeat (N = 50, or the first
+/// horizon where 50 is not one).
+fn horizon_rows(horizons: &[usize], runs: &[Vec<[f64; 4]>]) -> Vec<HorizonRow> {
+    let i50 = horizons.iter().position(|&n| n == 50).unwrap_or(0);
+    horizons
         .iter()
-        .enumerate()
-        .map(|(h, &n)| {
-            let (med, spread) = median_and_range(&runs[h].iter().map(|r| r[0]).collect::<Vec<_>>());
-            let (max, _) = median_and_range(&runs[h].iter().map(|r| r[1]).collect::<Vec<_>>());
-            let ratios: Vec<f64> = runs[h].iter().zip(&runs[i50]).map(|(r, b)| r[0] / b[0]).collect();
+        .zip(runs)
+        .map(|(&n, run)| {
+            let (med, spread) = median_and_range(&run.iter().map(|r| r[0]).collect::<Vec<_>>());
+            let (max, _) = median_and_range(&run.iter().map(|r| r[1]).collect::<Vec<_>>());
+            let ratios: Vec<f64> = run.iter().zip(&runs[i50]).map(|(r, b)| r[0] / b[0]).collect();
             HorizonRow {
                 horizon: n,
                 median_ms: med * 1e3,
                 run_medians_ms: (spread.0 * 1e3, spread.1 * 1e3),
                 max_ms: max * 1e3,
                 ratio_to_50: median_and_range(&ratios).0,
-                iterations: (runs[h][0][2], runs[h][0][3]),
+                iterations: run.first().map_or((f64::NAN, f64::NAN), |r| (r[2], r[3])),
             }
         })
-        .collect())
+        .collect()
 }
 
 /// The build of the Riccati iterations on this CPU: "avx2" or "baseline".
 pub fn riccati_build() -> &'static str {
     RiccatiBackend::new(SolverSettings::default()).simd()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn horizon_rows_are_medians_over_the_repeats_in_ms_with_ratios_within_a_repeat() {
+        // two horizons, three repeats each of (median s, max s, mean iterations, max iterations)
+        let runs = vec![
+            vec![[1e-3, 4e-3, 2.0, 3.0], [3e-3, 9e-3, 5.0, 7.0], [2e-3, 5e-3, 4.0, 6.0]],
+            vec![[4e-3, 8e-3, 1.5, 2.0], [4e-3, 6e-3, 9.0, 9.0], [1e-3, 7e-3, 9.0, 9.0]],
+        ];
+        let rows = horizon_rows(&[10, 50], &runs);
+        // a conversion to ms and a quotient of two decimals each round once
+        let near = |a: f64, b: f64| (a - b).abs() <= 1e-15 * b.abs();
+        let r = &rows[0];
+        assert_eq!(r.horizon, 10);
+        // medians 1, 3, 2 ms: median 2, range 1-3; maxima 4, 9, 5 ms: their median 5
+        assert!(near(r.median_ms, 2.0) && near(r.run_medians_ms.0, 1.0) && near(r.run_medians_ms.1, 3.0), "{r:?}");
+        assert!(near(r.max_ms, 5.0), "{r:?}");
+        // t(10)/t(50) per repeat: 1/4, 3/4, 2/1, whose median is 3/4 (not 2/4, the medians' ratio)
+        assert!(near(r.ratio_to_50, 0.75), "{r:?}");
+        // the iterations are the first repeat's
+        assert_eq!(r.iterations, (2.0, 3.0));
+        let r = &rows[1];
+        assert_eq!(r.horizon, 50);
+        assert!(near(r.median_ms, 4.0) && near(r.run_medians_ms.0, 1.0) && near(r.run_medians_ms.1, 4.0), "{r:?}");
+        assert!(near(r.max_ms, 7.0), "{r:?}");
+        assert_eq!((r.ratio_to_50, r.iterations), (1.0, (1.5, 2.0)));
+    }
 }
