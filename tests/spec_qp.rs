@@ -316,3 +316,13 @@ fn a_conic_problem_of_mismatched_shapes_is_invalid_data() {
         assert_eq!(solve_conic(&qp, &settings).status, QpStatus::InvalidData, "{what}");
     }
 }
+
+#[test]
+fn a_solve_budget_after_some_iterations_keeps_the_rest_and_its_deadline() {
+    let deadline = Some(std::time::Instant::now() + std::time::Duration::from_secs(3600));
+    let b = mpcc::qp::SolveBudget { iterations: 5, deadline };
+    assert_eq!(b.after(3), mpcc::qp::SolveBudget { iterations: 2, deadline });
+    // more than is left: nothing left, not a wrapped count
+    assert_eq!(b.after(7).iterations, 0);
+    assert!(b.after(5).spent() && !b.after(4).spent());
+}
