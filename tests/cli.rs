@@ -201,7 +201,6 @@ fn waypoints_from_a_csv_file_and_their_errors() {
     let (code, out, err) = mpcc(&["simulate", "--config", "configs/user_waypoints.toml", "--out", d]);
     assert_eq!(code, 0, "{out}{err}");
     assert!(out.contains("Completed"));
-    std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("bad.csv"), "x,y\n0,0\n1,abc\n").unwrap();
     let cfg = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/user_waypoints.toml")).unwrap();
     std::fs::write(dir.join("bad.toml"), cfg.replace("profile_waypoints.csv", "bad.csv")).unwrap();
@@ -458,7 +457,6 @@ fn contours_of_lines_and_arcs_run_and_a_gap_names_the_segment() {
     assert_eq!(code, 0, "{out}{err}");
     assert!(out.contains("Completed"), "{out}");
     let cfg = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/segments.toml")).unwrap();
-    std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("gap.toml"), cfg.replace("start = [22.0, 2.0]", "start = [22.0, 2.5]")).unwrap();
     let (code, _, err) = mpcc(&["simulate", "--config", dir.join("gap.toml").to_str().unwrap(), "--out", d]);
     assert_eq!(code, 2);
