@@ -6,7 +6,8 @@
 //! qcqp 1 on the steps that solved (20); `timing 1 general` runs both Table III runs on the
 //! Riccati backend's general (dense) structure, to compare the two structures' cost; `timing 1
 //! slot` the 6-state slot (configs/slot_three_state_axes.toml) without (20), a plant that is not
-//! (33).
+//! (33); `timing 1 slot20` the slot with (20), where Assumption 3 fails on some blocks, one line
+//! per step, `k iterations qcqp`.
 use mpcc::config::RunConfig;
 use mpcc::controller::ContractionOutcome;
 use mpcc::qp::BackendKind;
@@ -25,6 +26,20 @@ fn main() {
         settings.backend = BackendKind::Riccati;
         for _ in 0..passes {
             let run = mpcc::simulation::simulate(path.as_ref(), &sim, &settings).expect("valid settings");
+            for r in &run.log[..run.summary.steps] {
+                let qcqp = matches!(r.contraction, ContractionOutcome::QcqpSolved);
+                println!("{} {} {}", r.k, r.iterations, u8::from(qcqp));
+            }
+        }
+        return;
+    }
+    if mode.as_deref() == Some("slot20") {
+        let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/slot_three_state_axes.toml");
+        let mut cfg = RunConfig::read(&file).expect("the slot configuration");
+        cfg.controller.backend = BackendKind::Riccati;
+        let path = cfg.path.build().expect("its path");
+        for _ in 0..passes {
+            let run = cfg.closed_loop(path.as_ref()).expect("valid settings").run();
             for r in &run.log[..run.summary.steps] {
                 let qcqp = matches!(r.contraction, ContractionOutcome::QcqpSolved);
                 println!("{} {} {}", r.k, r.iterations, u8::from(qcqp));

@@ -154,8 +154,10 @@ impl ContractionSettings {
                         }
                     }
                 }
-                let lmin = pm.clone().symmetric_eigenvalues().min();
-                if !(pm.cholesky().is_some() && lmin > 0.0) {
+                // Cholesky's success decides; the smallest eigenvalue only names the failure
+                // (it is positive exactly where Cholesky succeeds, down to rounding: tested)
+                if pm.clone().cholesky().is_none() {
+                    let lmin = pm.symmetric_eigenvalues().min();
                     return Err(OutOfRange::new(
                         "contraction.p_matrix",
                         format!("smallest eigenvalue {lmin:e}"),

@@ -266,18 +266,17 @@ fn regression_tolerance(column: &str) -> f64 {
 
 /// The slot's tolerance against its golden file, per column: 10x the largest drift that a 1e-15,
 /// 1e-13 or 1e-11 mm change of x_0 caused, rounded up (spec/golden-format.md, "mpcc's own
-/// regression"; `examples/golden_drift`): positions, θ and errors 3.6e-7 mm, the velocities
-/// `xi_1`, `xi_4` 2.7e-5 mm/s, the currents `xi_2`, `xi_5` 7.1e-7 A, the inputs 1.0e-6, v
-/// 9.3e-9 mm/sample; k and t exactly. The drift is the QCQPs' near the slot's end, which stall
-/// at the cone's rounding floor and end solved or almost solved as the rounding turns.
+/// regression"; `examples/golden_drift`): positions, θ and errors 2.2e-8 mm, the velocities
+/// `xi_1`, `xi_4` 3.3e-6 mm/s, the currents `xi_2`, `xi_5` 1.8e-7 A, the inputs 3.6e-7, v
+/// 4.4e-9 mm/sample; k and t exactly.
 fn slot_regression_tolerance(column: &str) -> f64 {
     match column {
         "k" | "t" => 0.0,
-        "xi_1" | "xi_4" => 3e-4,
-        "xi_2" | "xi_5" => 8e-6,
-        "u_x" | "u_y" => 1e-5,
-        "v" => 1e-7,
-        _ => 4e-6,
+        "xi_1" | "xi_4" => 4e-5,
+        "xi_2" | "xi_5" => 2e-6,
+        "u_x" | "u_y" => 4e-6,
+        "v" => 5e-8,
+        _ => 3e-7,
     }
 }
 
@@ -321,7 +320,7 @@ fn a_rounding_level_perturbation_stays_inside_the_regression_tolerance() {
 
 /// Spec map: Assumption 3: a rounding-level change of the initial state moves the slot's run
 /// (where Assumption 3 fails on some blocks) by less than its regression tolerance, with the
-/// same outcome on every step but the one at the cone's rounding floor.
+/// same outcome on every step.
 #[test]
 fn a_rounding_level_perturbation_stays_inside_the_slots_regression_tolerance() {
     let (cfg, _) = slot_run();
@@ -332,9 +331,9 @@ fn a_rounding_level_perturbation_stays_inside_the_slots_regression_tolerance() {
     let options = RunOptions { max_steps: cfg.simulation.max_steps, ..RunOptions::default() };
     let c = Controller::new(path.as_ref(), model.clone(), cfg.controller.clone()).unwrap();
     let r = ClosedLoop::new(c, Plant::nominal(&model), options, xi, th).unwrap().run();
-    // A second start that ends worse than an almost-solved first start keeps the first's point:
-    // on this start k = 1040's second start ends at its iteration cap, and its QCQP went to
-    // Clarabel when the second start's end replaced the first's.
+    // Before the QCQPs' polish near the iterations' end, k = 1040's second start ended at its
+    // iteration cap on this start (and went to Clarabel when that end replaced the first start's
+    // almost-solved point).
     let by_clarabel: Vec<usize> =
         r.log.iter().filter(|s| s.qcqp_solver == Some(ClarabelBackend::NAME)).map(|s| s.k).collect();
     assert!(by_clarabel.is_empty(), "QCQPs handed to Clarabel at k = {by_clarabel:?}");
@@ -346,15 +345,11 @@ fn a_rounding_level_perturbation_stays_inside_the_slots_regression_tolerance() {
     }
     assert!(c.columns.iter().all(|d| d.first_divergence.is_none()), "{:?}", c.columns);
     assert_eq!((c.rows.0, c.gaps.0.len(), c.gaps.1.len()), (c.rows.1, 0, 0));
-    // Near the slot's end (k = 1040-1065) the QCQPs stall at the cone's rounding floor: which of
-    // them meet the full tolerance and which end almost solved turns with the rounding (the golden
-    // run has three almost solved, k = 1040, 1063 and 1064; this perturbation solves k = 1063: 1
-    // difference). Both outcomes are applied; every other step keeps its outcome, and no more than
-    // 3 steps (the 1 measured, with room for two neighbours' turns) may differ.
-    let usable = |s: &str| s == "solved" || s == "almost_solved";
-    assert!(c.text.iter().all(|d| d.column == "status" && usable(&d.a) && usable(&d.b)), "{:?}", c.text);
-    assert!(c.text.iter().all(|d| (1040..=1065).contains(&d.k)), "{:?}", c.text);
-    assert!(c.text.len() <= 3, "{:?}", c.text);
+    // Every step keeps its outcome. Near the slot's end (k = 1040-1065) the QCQPs' iterations
+    // stall at the cone's rounding floor; without the polish that ends them, which of them met the
+    // full tolerance and which ended almost solved turned with the rounding (this perturbation
+    // solved k = 1063, almost solved in the golden run).
+    assert!(c.text.is_empty(), "{:?}", c.text);
     assert!(c.columns.iter().any(|d| d.column == "xi_2" && d.max_abs > 0.0), "the perturbation moved nothing");
 }
 

@@ -418,12 +418,21 @@ fn the_dense_structure_re_bases_the_shifted_plan_as_the_xy_structure_does() {
     assert!(mean <= 2.0, "the QPs before the QCQPs: mean {mean:.2} iterations");
 }
 
-/// The Riccati backend, keeping every QCQP (20) it proved infeasible from its data, and every
-/// one it ended almost solved, with its solution.
+/// What [`Prover`] keeps: every QCQP (20) proved infeasible from its data, and every one ended
+/// almost solved or solved by the polish near the end of its iterations, with its solution.
+#[derive(Default)]
+struct Kept {
+    proven: Vec<MpcProblem>,
+    almost: Vec<(MpcProblem, QpSolution)>,
+    late: Vec<(MpcProblem, QpSolution)>,
+}
+
+type Seen = Arc<Mutex<Kept>>;
+
+/// The Riccati backend, keeping what [`Kept`] lists.
 struct Prover {
     riccati: RiccatiBackend,
-    proven: Arc<Mutex<Vec<MpcProblem>>>,
-    almost: Arc<Mutex<Vec<(MpcProblem, QpSolution)>>>,
+    seen: Seen,
 }
 
 impl QpBackend for Prover {
@@ -431,14 +440,19 @@ impl QpBackend for Prover {
         "prover"
     }
     fn solve(&mut self, p: &MpcProblem) -> QpSolution {
-        let before = self.riccati.qcqp_unreachable();
+        let (unreachable, late) = (self.riccati.qcqp_unreachable(), self.riccati.qcqp_polished_late());
         let a = self.riccati.solve(p);
-        if self.riccati.qcqp_unreachable() > before {
+        let mut seen = self.seen.lock().unwrap();
+        if self.riccati.qcqp_unreachable() > unreachable {
             assert_eq!((a.status, a.iterations, a.solver), (QpStatus::Infeasible, 0, RiccatiBackend::NAME));
-            self.proven.lock().unwrap().push(p.clone());
+            seen.proven.push(p.clone());
+        }
+        if self.riccati.qcqp_polished_late() > late {
+            assert_eq!((a.status, a.solver), (QpStatus::Solved, RiccatiBackend::NAME));
+            seen.late.push((p.clone(), a.clone()));
         }
         if a.status == QpStatus::AlmostSolved {
-            self.almost.lock().unwrap().push((p.clone(), a.clone()));
+            seen.almost.push((p.clone(), a.clone()));
         }
         a
     }
@@ -456,37 +470,144 @@ fn slot_run(backend: impl FnOnce(&RunConfig) -> Box<dyn QpBackend>) -> (RunConfi
 }
 
 #[test]
-fn the_slots_qcqps_stay_in_the_backend_and_clarabel_agrees_with_each_proof_and_the_almost_solved() {
+fn the_slots_qcqps_stay_in_the_backend_and_clarabel_agrees_with_each_proof_and_each_late_polish() {
     // configs/slot_three_state_axes.toml: Assumption 3 fails on some blocks, where (20) demands a
     // drop of V that θ's advance cannot give (spec/s3b-stability.md). Clarabel proved 240 of its
     // QCQPs infeasible with checked Farkas certificates; the backend proves them from the data
-    // ([`mpcc::qp::SocConstraint::unreachable_margin`]) without an iteration. Three feasible
-    // QCQPs (k = 1040, 1063, 1064) stall near their optimum with the dual residual above tol: each
-    // ends almost solved, on the best point its starts passed, instead of going to Clarabel.
-    let (proven, almost) = (Arc::new(Mutex::new(Vec::new())), Arc::new(Mutex::new(Vec::new())));
+    // ([`mpcc::qp::SocConstraint::unreachable_margin`]) without an iteration. The QCQPs whose
+    // iterations reach μ ≤ 1e-5 with the cone active try the polish there once: near the slot's
+    // end (k = 1040-1070) that ends the iterations that stalled at the cone's rounding floor.
+    let seen = Seen::default();
     let (cfg, run) = slot_run(|cfg| {
         let riccati = RiccatiBackend::new(cfg.controller.solver).with_full_duals();
-        Box::new(Prover { riccati, proven: proven.clone(), almost: almost.clone() })
+        Box::new(Prover { riccati, seen: seen.clone() })
     });
     let log = &run.log[..run.summary.steps];
     let infeasible = log.iter().filter(|r| r.contraction == ContractionOutcome::Infeasible).count();
-    let proven = proven.lock().unwrap();
+    let seen = seen.lock().unwrap();
     // the run of spec/s3b-stability.md's table: 240 steps infeasible, every one proven here, and
-    // its 915 feasible QCQPs solved here too
-    assert_eq!((infeasible, proven.len()), (240, 240));
+    // its 915 feasible QCQPs solved here too, none almost solved
+    assert_eq!((infeasible, seen.proven.len()), (240, 240));
     let by_riccati = |r: &&mpcc::simulation::StepRecord| r.qcqp_solver == Some(RiccatiBackend::NAME);
     assert!(log.iter().filter(|r| r.contraction == ContractionOutcome::Infeasible).all(|r| by_riccati(&r)));
     assert_eq!(run.summary.qcqp_by_clarabel, 0);
-    let almost = almost.lock().unwrap();
+    assert!(seen.almost.is_empty(), "{} almost solved", seen.almost.len());
+    assert!(log.iter().all(|r| r.status == QpStatus::Solved));
+    // 36 of the 44 tries solve (measured; the builds are bit-identical, so the count is exact)
+    assert_eq!(seen.late.len(), 36);
+    // every step within 40 iterations, QP and QCQP together (measured 29; the stalls the polish
+    // ends took 73-102 without it)
+    let longest = log.iter().map(|r| r.iterations).max().unwrap();
+    assert!(longest <= 40, "{longest} iterations");
+    // Each polished QCQP checked from the data alone (qp::kkt's relative residuals, the 1e-9 of
+    // every solved QP of the suite; (20) to its scaled tolerance, rhs ~ 1e4) and against
+    // Clarabel's full-tolerance solution of the same QCQP: the first input within the 1e-6 A of
+    // every solved QCQP (`assert_each_agrees`), or, where (20)'s weakly determined first input
+    // lies beyond it (measured: 1 of the 36, 1.59e-6 A, the spread `assert_each_agrees` records
+    // over Clarabel's own perturbed starts), J^a no more than 1e-12 relative above Clarabel's
+    // (measured 1.1e-14 below) on a point as feasible.
+    let mut clarabel = ClarabelBackend::new(cfg.controller.solver);
+    let mut beyond = 0;
+    for (p, a) in &seen.late {
+        let r = kkt_residuals(&p.to_sparse(), &a.x, &a.z);
+        assert!(r.max() <= 1e-9, "{r:?}");
+        let soc = p.contraction.as_ref().unwrap();
+        let excess = soc.lhs(&a.xi[soc.stage - 1], a.theta[soc.stage - 1]) - soc.rhs;
+        assert!(excess <= 1e-8, "(20) exceeded by {excess:e}");
+        let full = clarabel.solve(p);
+        assert_eq!(full.status, QpStatus::Solved);
+        let du = (&a.plan.u[0] - &full.plan.u[0]).amax();
+        let dj = (a.objective - full.objective) / full.objective.abs();
+        assert!(du <= 1e-6 || dj <= 1e-12, "|Δu₀| = {du:e} A with J^a {dj:e} relative above Clarabel's");
+        beyond += usize::from(du > 1e-6);
+    }
+    assert!(beyond <= 1, "{beyond} late polishes beyond 1e-6 A of Clarabel");
+    // each proof is Clarabel's verdict too (its Infeasible is a checked Farkas certificate); one
+    // in eight, to keep the test short (Clarabel takes ~10 ms a QCQP here)
+    for p in seen.proven.iter().step_by(8) {
+        let margin = p.contraction.as_ref().unwrap().unreachable_margin(p.theta0, p.limits.v_max).unwrap();
+        assert_eq!(clarabel.solve(p).status, QpStatus::Infeasible, "proven by {margin:.3e}, but Clarabel disagrees");
+    }
+}
+
+/// The Riccati backend, solving every QCQP (20) a second time beside, on a copy of itself without
+/// the polish near the iterations' end; it records, per QCQP, whether that polish solved it,
+/// whether the two solutions are the same bit for bit, and both iteration counts.
+struct LateTwin {
+    riccati: RiccatiBackend,
+    seen: Arc<Mutex<Vec<Twins>>>,
+}
+
+/// Per QCQP: solved by the late polish, the same solution bit for bit, iterations with and without.
+type Twins = (bool, bool, u32, u32);
+
+impl QpBackend for LateTwin {
+    fn name(&self) -> &'static str {
+        "late twin"
+    }
+    fn solve(&mut self, p: &MpcProblem) -> QpSolution {
+        if p.contraction.is_none() {
+            return self.riccati.solve(p);
+        }
+        let other = self.riccati.clone().without_late_qcqp_polish().solve(p);
+        let late = self.riccati.qcqp_polished_late();
+        let a = self.riccati.solve(p);
+        let bits = |s: &QpSolution| s.plan.u.iter().flatten().chain(&s.plan.v).map(|v| v.to_bits()).collect::<Vec<_>>();
+        let record =
+            (self.riccati.qcqp_polished_late() > late, bits(&a) == bits(&other), a.iterations, other.iterations);
+        self.seen.lock().unwrap().push(record);
+        a
+    }
+}
+
+#[test]
+fn a_late_polish_that_fails_leaves_the_qcqps_iterations_as_they_were() {
+    // Every QCQP of the slot's run solved with and without the polish near the iterations' end,
+    // from the same backend state: where the polish did not solve, the solution is the same bit
+    // for bit (the try put the point back), and the iterations are the same or more by the
+    // rounds of a try that failed.
+    let seen = Arc::new(Mutex::new(Vec::new()));
+    let (_, run) =
+        slot_run(|cfg| Box::new(LateTwin { riccati: RiccatiBackend::new(cfg.controller.solver), seen: seen.clone() }));
+    assert_eq!(run.summary.qcqp_by_clarabel, 0);
+    let seen = seen.lock().unwrap();
+    let mut failed = 0;
+    for &(late, same, with, without) in seen.iter().filter(|q| !q.0) {
+        assert!(same && with >= without, "{:?}", (late, same, with, without));
+        // a failed try costs at most its 5 rounds
+        assert!(with <= without + 5, "{with} against {without}");
+        failed += usize::from(with > without);
+    }
+    let polished = seen.iter().filter(|q| q.0).count();
+    // measured (the builds are bit-identical): 36 solved by the late polish, 8 tries failed
+    assert_eq!((polished, failed), (36, 8));
+}
+
+#[test]
+fn without_the_polish_the_slots_stalling_qcqps_end_almost_solved_on_the_best_point_passed() {
+    // The iterations alone: QCQPs near the slot's end stall near their optimum with the dual
+    // residual above tol. Each ends almost solved, on the best point its starts passed, instead
+    // of going to Clarabel.
+    let seen = Seen::default();
+    let (cfg, run) = slot_run(|cfg| {
+        let riccati = RiccatiBackend::new(cfg.controller.solver).with_full_duals().without_qcqp_polish();
+        Box::new(Prover { riccati, seen: seen.clone() })
+    });
+    let log = &run.log[..run.summary.steps];
+    let seen = seen.lock().unwrap();
     let steps: Vec<usize> = log.iter().filter(|r| r.status == QpStatus::AlmostSolved).map(|r| r.k).collect();
-    assert_eq!((almost.len(), &steps[..]), (3, &[1040, 1063, 1064][..]));
+    assert_eq!(seen.almost.len(), steps.len());
+    // measured (the builds are bit-identical); one QCQP (k = 1040) fails both starts and goes to
+    // Clarabel, which the polish avoids
+    assert_eq!(&steps[..], &[1047, 1049, 1054, 1055, 1059, 1060, 1064, 1065, 1149][..]);
+    let to_clarabel: Vec<usize> =
+        log.iter().filter(|r| r.qcqp_solver.is_some_and(|s| s != RiccatiBackend::NAME)).map(|r| r.k).collect();
+    assert_eq!((&to_clarabel[..], run.summary.qcqp_by_clarabel), (&[1040][..], 1));
     // Checked from the data alone (qp::kkt's relative residuals): within 1e-9, the bound every
-    // solved QP of the suite meets (measured 1.6e-11, 3.7e-11 and 5.3e-11; the stalls
-    // are 1.2-460 × tol in the backend's own scaling, by 1 + max |q_i|); the first input within
-    // 1e-6 A of Clarabel's full-tolerance solution of the same QCQP, the bound of every solved
-    // QCQP's (`assert_each_agrees`: (20)'s first input is weakly determined; measured 7.8e-16 A
-    // at k = 1040, 7.9e-7 A at k = 1063).
-    for (k, (p, a)) in steps.iter().zip(almost.iter()) {
+    // solved QP of the suite meets; the first input within 1e-6 A of Clarabel's full-tolerance
+    // solution of the same QCQP, the bound of every solved QCQP's (`assert_each_agrees`: (20)'s
+    // first input is weakly determined).
+    for (k, (p, a)) in steps.iter().zip(seen.almost.iter()) {
         let r = kkt_residuals(&p.to_sparse(), &a.x, &a.z);
         assert!(r.max() <= 1e-9, "k = {k}: {r:?}");
         let full = ClarabelBackend::new(cfg.controller.solver).solve(p);
@@ -494,13 +615,6 @@ fn the_slots_qcqps_stay_in_the_backend_and_clarabel_agrees_with_each_proof_and_t
         let du = (&a.plan.u[0] - &full.plan.u[0]).amax();
         eprintln!("k = {k}: KKT {:.1e}, |Δu₀| = {du:.1e} A", r.max());
         assert!(du <= 1e-6, "k = {k}: |Δu₀| = {du:e} A");
-    }
-    // each proof is Clarabel's verdict too (its Infeasible is a checked Farkas certificate); one
-    // in eight, to keep the test short (Clarabel takes ~10 ms a QCQP here)
-    let mut clarabel = ClarabelBackend::new(cfg.controller.solver);
-    for p in proven.iter().step_by(8) {
-        let margin = p.contraction.as_ref().unwrap().unreachable_margin(p.theta0, p.limits.v_max).unwrap();
-        assert_eq!(clarabel.solve(p).status, QpStatus::Infeasible, "proven by {margin:.3e}, but Clarabel disagrees");
     }
 }
 

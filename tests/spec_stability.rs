@@ -462,6 +462,14 @@ fn p_of_18_may_be_any_symmetric_positive_definite_matrix() {
     indef[(3, 3)] = -1e-3;
     let e = ContractionSettings::paper().with_p_matrix(&indef).validate(8).unwrap_err().to_string();
     assert!(e.contains("contraction.p_matrix") && e.contains("positive definite"), "{e}");
+    // definite at the rounding's edge: [[1, 1], [1, 1 + 2⁻⁵²]] (smallest eigenvalue 1.1e-16) is
+    // accepted; with 2⁻⁵³ the corner rounds to 1, P is singular, and the refusal names its
+    // smallest eigenvalue, 0
+    let edge = |e: f64| mpcc::model::Matrix::from_row_slice(2, 2, &[1.0, 1.0, 1.0, 1.0 + e]);
+    let at = |e: f64| ContractionSettings::paper().with_p_matrix(&edge(e)).validate(2);
+    at(2f64.powi(-52)).unwrap();
+    let e = at(2f64.powi(-53)).unwrap_err().to_string();
+    assert!(e.contains("contraction.p_matrix") && e.contains("smallest eigenvalue 0e0"), "{e}");
     let both = ContractionSettings { p_matrix: c.p_matrix.clone(), ..ContractionSettings::paper() };
     assert!(both.validate(8).unwrap_err().to_string().contains("exactly one"));
     let neither = ContractionSettings { p_diag: None, ..ContractionSettings::paper() };

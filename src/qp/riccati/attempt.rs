@@ -29,9 +29,10 @@ impl RiccatiBackend {
         let settings = SolverSettings { max_iter, ..self.settings };
         let trial = &mut self.trial;
         let deadline = self.budget.and_then(|b| b.deadline);
-        let cone_warm = self.chain.cone_warm;
+        let (cone_warm, cone_polish) = (self.chain.cone_warm, self.qcqp_polish && self.late_qcqp_polish);
+        let settings = &settings;
         let run =
-            Run { bounds, trial, cone, start, cone_warm, settings: &settings, deadline, theta_scale, hold, certify };
+            Run { bounds, trial, cone, start, cone_warm, settings, deadline, theta_scale, hold, certify, cone_polish };
         let ended = match structure {
             #[cfg(target_arch = "x86_64")]
             Structure::Xy if self.simd == Simd::Avx2 => {
@@ -86,6 +87,8 @@ struct Run<'a> {
     hold: Option<f64>,
     /// The QCQP whose infeasibility the iterations test their diverging multipliers for.
     certify: Option<&'a MpcProblem>,
+    /// Whether a QCQP's iterations try the polish of (20) near their end ([`ipm::iterate`]).
+    cone_polish: bool,
 }
 
 /// A run on either structure: the rollout, the start and the iterations. Inlined, so that the XY
@@ -93,7 +96,8 @@ struct Run<'a> {
 /// same way (the builds are bit-identical; tested).
 #[inline(always)]
 fn run_on<S: Newton>(sys: &mut S, slacks: &mut [Slack], x0: &[f64], run: Run) -> Ended {
-    let Run { bounds, trial, mut cone, start, cone_warm, settings, deadline, theta_scale, hold, certify } = run;
+    let Run { bounds, trial, mut cone, start, cone_warm, settings, deadline, theta_scale, hold, certify, cone_polish } =
+        run;
     sys.rollout(x0, start.warm, start.shift);
     let dual_scale = sys.dual_scale();
     if let (Some(nu), Some(c)) = (hold, cone.as_deref_mut()) {
@@ -104,7 +108,8 @@ fn run_on<S: Newton>(sys: &mut S, slacks: &mut [Slack], x0: &[f64], run: Run) ->
     if let Some(c) = cone.as_mut() {
         c.start(sys.x(c.stage), cone_warm);
     }
-    ipm::iterate(sys, bounds, slacks, trial, cone, settings, deadline, [theta_scale, dual_scale], certify, start.kept)
+    let scales = [theta_scale, dual_scale];
+    ipm::iterate(sys, bounds, slacks, trial, cone, settings, deadline, scales, certify, start.kept, cone_polish)
 }
 
 #[cfg(target_arch = "x86_64")]

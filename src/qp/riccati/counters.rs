@@ -35,6 +35,12 @@ impl RiccatiBackend {
         self.counts.qcqp_polished
     }
 
+    /// QCQPs (20) whose iterations the polish ended, tried once near their end (μ ≤ 1e-5, the cone
+    /// active), since construction; with [`Self::qcqp_polished`] every QCQP the polish solved.
+    pub fn qcqp_polished_late(&self) -> u64 {
+        self.counts.qcqp_polished_late
+    }
+
     /// QPs (14) whose solution the active-set polish gave (the guessed active set held as
     /// equalities, checked by every test the iterations end on), since construction: by its first
     /// try (at the warm start, before any iteration) and by its second (near the iterations' end).

@@ -34,6 +34,16 @@ const CONE_ETA: f64 = 0.99;
 /// cone's gap are met. 1e3 is 2.2 times the worst stall measured, and a tenth of Clarabel's
 /// reduced-to-full ratio (spec/performance.md, "The QCQP (20)").
 const REDUCED_DUAL_FACTOR: f64 = 1e3;
+/// A QCQP's iterations try the polish of (20) once, when μ first falls to this (the QP's second
+/// try's μ, [`polish::TRIES`]): there the iterate's active set is the solution's, and the polish's
+/// rounds converge where the iterations stall at the cone's rounding floor. On `slot (20)` 36 of
+/// its 44 tries solve, in 1-5 rounds, and no QCQP ends almost solved (102 iterations before, 29
+/// now at most); from μ = 1e-6 or 1e-8 the run's iterations are within 1 % of these
+/// (spec/performance.md, "The QCQP (20)").
+const CONE_POLISH_MU: f64 = 1e-5;
+/// That try's rounds: the tries that solve on `slot (20)` take at most 5, and one that fails costs
+/// all of them.
+const CONE_POLISH_ROUNDS: u32 = 5;
 
 /// Slacks of the rollout and multipliers for a start. On a warm start each multiplier is the
 /// larger of the previous one shifted by `shift` stages and the previous one of the same stage,
@@ -74,7 +84,8 @@ pub(super) fn start<S: Newton + ?Sized>(sys: &S, bounds: &StageBounds, slacks: &
 /// each try's threshold (or, for a try whose start threshold is higher, at the start); its
 /// factorisations count against `max_iter`. `kept` is the dual residual of an earlier run's
 /// almost-solved point on the same QCQP, still in the kept copies (`sys`'s, `trial` and the
-/// cone's): a run that does not solve ends there, unless it passed a better point.
+/// cone's): a run that does not solve ends there, unless it passed a better point. With
+/// `cone_polish` a QCQP tries the polish of (20) once, when μ first falls to [`CONE_POLISH_MU`].
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub(super) fn iterate<S: Newton>(
@@ -88,6 +99,7 @@ pub(super) fn iterate<S: Newton>(
     [theta_scale, dual_scale]: [f64; 2],
     certify: Option<&MpcProblem>,
     kept: Option<f64>,
+    cone_polish: bool,
 ) -> Ended {
     let m = slacks.len() as f64 + f64::from(u8::from(cone.is_some()));
     let mut probe_above = certificate::PROBE_FACTOR * dual_scale;
@@ -99,6 +111,7 @@ pub(super) fn iterate<S: Newton>(
     // the dual residual of the best point kept for `QpStatus::AlmostSolved`, an earlier run's
     // to begin with
     let mut near = kept;
+    let (mut cone_polish_tried, mut cone_polished) = (!cone_polish, false);
     for it in 0..settings.max_iter {
         if it + spent >= settings.max_iter {
             break;
@@ -177,6 +190,35 @@ pub(super) fn iterate<S: Newton>(
                 break;
             }
         }
+        if let Some(c) = cone.as_deref_mut() {
+            // no try once an almost-solved point is kept: it is in the copies the try uses
+            let active = c.looks_active(polish::TRIES[1].ratio);
+            if !cone_polish_tried && near.is_none() && mu <= CONE_POLISH_MU && left > 1 && active {
+                cone_polish_tried = true;
+                let tols = polish::QcqpTolerances {
+                    primal: tol * theta_scale,
+                    dual: tol * dual_scale,
+                    mu: tol * MU_FACTOR_CONE,
+                    cone_gap: CONE_GAP_FACTOR * tol,
+                    deadline,
+                };
+                let rounds = CONE_POLISH_ROUNDS.min(left - 1);
+                let (done, used) = polish_cone(sys, bounds, slacks, trial, c, rounds, tols, &mut skipped);
+                spent += used;
+                if done {
+                    (status, iterations, cone_polished) = (QpStatus::Solved, it + spent, true);
+                    break;
+                }
+                let late = past(deadline);
+                if it + spent >= settings.max_iter || late {
+                    iterations = it + spent;
+                    if late {
+                        status = QpStatus::OverBudget;
+                    }
+                    break;
+                }
+            }
+        }
         if !mehrotra_step(sys, bounds, slacks, cone.as_deref_mut(), mu, gap, tol) {
             status = QpStatus::NumericalError;
             break;
@@ -191,7 +233,35 @@ pub(super) fn iterate<S: Newton>(
             status = QpStatus::AlmostSolved;
         }
     }
-    Ended { status, iterations, polished, skipped, near }
+    Ended { status, iterations, polished, skipped, near, cone_polished }
+}
+
+/// The polish of a QCQP (20) from the iterations' current point, from the cone's own multiplier
+/// ([`polish::polish_qcqp`]). A try that fails puts the point back (the structure's and the cone's
+/// kept copies; the polish writes the bounds' slacks only on success, and neither their residuals
+/// nor the cone's), so that the iterations go on as if it had not been tried (tested bit for bit).
+/// Returns whether it solved, and the rounds.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn polish_cone<S: Newton>(
+    sys: &mut S,
+    bounds: &StageBounds,
+    slacks: &mut [Slack],
+    trial: &mut [Slack],
+    cone: &mut SocSlack,
+    rounds: u32,
+    tols: polish::QcqpTolerances,
+    skipped: &mut u32,
+) -> (bool, u32) {
+    sys.keep();
+    cone.keep();
+    let (nu, ratio) = (cone.z[0].max(0.0), polish::TRIES[1].ratio);
+    let (done, used) = polish::polish_qcqp(sys, bounds, slacks, trial, cone, nu, ratio, rounds, tols, skipped);
+    if !done {
+        sys.back();
+        cone.back();
+    }
+    (done, used)
 }
 
 /// The current point's primal residuals and gaps: max |r_p| over the bounds and the cone, the

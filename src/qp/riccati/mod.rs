@@ -129,8 +129,9 @@ pub struct RiccatiBackend {
     step: u64,
     /// The QCQPs' own warm-start chain, apart from the QPs'.
     chain: QcqpChain,
-    /// Whether a QCQP (20) tries the polish before the iterations.
+    /// Whether a QCQP (20) tries the polish before the iterations, and near their end.
     qcqp_polish: bool,
+    late_qcqp_polish: bool,
     /// Whether every problem takes the general structure, the XY table's too.
     general_only: bool,
     /// What the next solves may spend ([`QpBackend::set_budget`]).
@@ -172,6 +173,8 @@ struct Counts {
     qcqp_retries: u64,
     /// QCQPs (20) the polish solved.
     qcqp_polished: u64,
+    /// QCQPs (20) the polish solved near the end of their iterations.
+    qcqp_polished_late: u64,
     /// QCQPs (20) the iterations did not solve whose multipliers certified infeasibility.
     qcqp_certified: u64,
     /// QCQPs (20) proven infeasible from their data (`SocConstraint::unreachable_margin`).
@@ -202,6 +205,7 @@ impl RiccatiBackend {
             saved: SavedIterate::default(),
             step: 0,
             qcqp_polish: true,
+            late_qcqp_polish: true,
             general_only: false,
             #[cfg(all(test, feature = "cli"))]
             faults: None,
@@ -226,10 +230,18 @@ impl RiccatiBackend {
         self
     }
 
-    /// Solve every QCQP (20) by the interior-point iterations, without the polish first (to
-    /// compare the two, and to check the iterations' own second start).
+    /// Solve every QCQP (20) by the interior-point iterations alone, without the polish first or
+    /// near their end (to compare the two, and to check the iterations' own second start and
+    /// their almost-solved ending).
     pub fn without_qcqp_polish(mut self) -> Self {
         self.qcqp_polish = false;
+        self
+    }
+
+    /// Keep the polish before a QCQP's iterations, but not the one near their end (to check that
+    /// a try that fails leaves the iterations as they were).
+    pub fn without_late_qcqp_polish(mut self) -> Self {
+        self.late_qcqp_polish = false;
         self
     }
 

@@ -219,6 +219,8 @@ pub(super) struct Ended {
     pub polished: Option<usize>,
     /// The polish's rounds that skipped their second solve on a clearly wrong guess.
     pub skipped: u32,
+    /// Whether a QCQP's polish near the iterations' end gave the solution.
+    pub cone_polished: bool,
     /// A QCQP's almost-solved point: the dual residual of the best one kept.
     pub near: Option<f64>,
 }

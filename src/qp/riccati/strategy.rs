@@ -134,6 +134,7 @@ impl RiccatiBackend {
         if let Some(i) = ended.polished {
             self.counts.polished[i] += 1;
         }
+        self.counts.qcqp_polished_late += u64::from(ended.cone_polished);
         let (mut status, mut iterations) = (ended.status, spent + ended.iterations);
         // a start that ended almost solved is tried once more for the full tolerance, and keeps
         // its point unless the second start solves or betters it
@@ -153,6 +154,7 @@ impl RiccatiBackend {
                 None,
                 certify,
             );
+            self.counts.qcqp_polished_late += u64::from(again.cone_polished);
             status = again.status;
             iterations += again.iterations;
         }

@@ -303,6 +303,13 @@ impl SocSlack {
         }
     }
 
+    /// Whether the cone looks active at the current point, as a bound does to the polish's guess
+    /// (z > ratio · s): its multiplier's z₀ above `ratio` times its slack's distance to the
+    /// boundary, s₀ − ‖s₁‖.
+    pub fn looks_active(&self, ratio: f64) -> bool {
+        self.z[0] > ratio * (self.s[0] - norm(&self.s[1..]))
+    }
+
     /// Sets (s, z) aside, for [`SocSlack::back`].
     pub fn keep(&mut self) {
         self.kept.clear();
