@@ -2,6 +2,8 @@
 //! spec/figures.toml is quoted where it says, and those marked `check = "test"` are re-measured
 //! here (each command run once). The slow ones and the wall-clock ones are `.ci/figures`'s.
 
+mod common;
+use common::temp_dir;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -97,7 +99,8 @@ fn field<'a>(f: &'a toml::Table, k: &str) -> &'a str {
 
 #[test]
 fn the_quoted_figures_are_in_their_documents_and_the_cheap_ones_match_a_fresh_run() {
-    let out = std::env::temp_dir().join(format!("mpcc-figures-{}", std::process::id()));
+    // removed when the test ends, a failed assertion's included
+    let out = temp_dir("figures");
     let mut outputs: BTreeMap<String, String> = BTreeMap::new();
     let mut checked = 0;
     let mut wrong = Vec::new();
@@ -143,7 +146,6 @@ fn the_quoted_figures_are_in_their_documents_and_the_cheap_ones_match_a_fresh_ru
             other => panic!("unknown check `{other}`"),
         }
     }
-    let _ = std::fs::remove_dir_all(&out);
     assert!(wrong.is_empty(), "stale figures:\n{}", wrong.join("\n"));
     // the registry is what this test checks: it must not shrink unnoticed
     assert!(checked >= 25, "only {checked} figures re-measured");
