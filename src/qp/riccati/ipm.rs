@@ -181,12 +181,8 @@ pub(super) fn iterate<S: Newton>(
                 (status, iterations, polished) = (QpStatus::Solved, it + spent, Some(tries - 1));
                 break;
             }
-            let late = past(deadline);
-            if it + spent >= settings.max_iter || late {
+            if out_of_budget(it + spent, settings.max_iter, deadline, &mut status) {
                 iterations = it + spent;
-                if late {
-                    status = QpStatus::OverBudget;
-                }
                 break;
             }
         }
@@ -209,12 +205,8 @@ pub(super) fn iterate<S: Newton>(
                     (status, iterations, cone_polished) = (QpStatus::Solved, it + spent, true);
                     break;
                 }
-                let late = past(deadline);
-                if it + spent >= settings.max_iter || late {
+                if out_of_budget(it + spent, settings.max_iter, deadline, &mut status) {
                     iterations = it + spent;
-                    if late {
-                        status = QpStatus::OverBudget;
-                    }
                     break;
                 }
             }
@@ -234,6 +226,17 @@ pub(super) fn iterate<S: Newton>(
         }
     }
     Ended { status, iterations, polished, skipped, near, cone_polished }
+}
+
+/// Whether a polish that did not solve left the iterations no budget, `total` factorisations in:
+/// the cap `max_iter`, or the deadline passed (then `status` becomes `OverBudget`).
+#[inline(always)]
+fn out_of_budget(total: u32, max_iter: u32, deadline: Option<Instant>, status: &mut QpStatus) -> bool {
+    let late = past(deadline);
+    if late {
+        *status = QpStatus::OverBudget;
+    }
+    late || total >= max_iter
 }
 
 /// The polish of a QCQP (20) from the iterations' current point, from the cone's own multiplier
