@@ -436,6 +436,16 @@ mod tests {
     }
 
     #[test]
+    fn the_cone_looks_active_where_z0_exceeds_ratio_times_the_slacks_distance_to_the_boundary() {
+        // s = (1.25, 0.75, 0) is 0.5 from the boundary, exactly in binary: at ratio 100 the
+        // threshold is 50, and on it the cone is not active (the test is strict)
+        let at = |z0: f64| slack_at(&[1.25, 0.75, 0.0], &[z0, 0.0, 0.0]).looks_active(100.0);
+        assert!(at(60.0));
+        assert!(!at(50.0));
+        assert!(!at(40.0));
+    }
+
+    #[test]
     fn jordan_division_inverts_the_product() {
         let (l, r) = ([2.0, 0.5, -1.0], [0.3, -0.7, 1.9]);
         let mut x = [0.0; 3];
