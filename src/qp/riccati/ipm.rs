@@ -191,13 +191,7 @@ pub(super) fn iterate<S: Newton>(
             let active = c.looks_active(polish::TRIES[1].ratio);
             if !cone_polish_tried && near.is_none() && mu <= CONE_POLISH_MU && left > 1 && active {
                 cone_polish_tried = true;
-                let tols = polish::QcqpTolerances {
-                    primal: tol * theta_scale,
-                    dual: tol * dual_scale,
-                    mu: tol * MU_FACTOR_CONE,
-                    cone_gap: CONE_GAP_FACTOR * tol,
-                    deadline,
-                };
+                let tols = polish::QcqpTolerances::of(tol, theta_scale, dual_scale, deadline);
                 let rounds = CONE_POLISH_ROUNDS.min(left - 1);
                 let (done, used) = polish_cone(sys, bounds, slacks, trial, c, rounds, tols, &mut skipped);
                 spent += used;

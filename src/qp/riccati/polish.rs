@@ -429,14 +429,7 @@ pub(super) fn hold<S: Newton>(
     theta_scale: f64,
     dual_scale: f64,
 ) -> Ended {
-    let tol = settings.tol;
-    let tols = QcqpTolerances {
-        primal: tol * theta_scale,
-        dual: tol * dual_scale,
-        mu: tol * MU_FACTOR_CONE,
-        cone_gap: CONE_GAP_FACTOR * tol,
-        deadline,
-    };
+    let tols = QcqpTolerances::of(settings.tol, theta_scale, dual_scale, deadline);
     let rounds = QCQP_ROUNDS.min(settings.max_iter);
     let ratio = TRIES[0].ratio;
     let mut skipped = 0;
@@ -462,4 +455,19 @@ pub(super) struct QcqpTolerances {
     pub cone_gap: f64,
     /// A step budget's deadline: no round starts after it.
     pub deadline: Option<Instant>,
+}
+
+impl QcqpTolerances {
+    /// The tests of the QCQP's iterations at tolerance `tol`: the primal residual relative to
+    /// `theta_scale`, the dual one to `dual_scale`, μ to `MU_FACTOR_CONE`, the cone's gap to
+    /// `CONE_GAP_FACTOR`.
+    pub fn of(tol: f64, theta_scale: f64, dual_scale: f64, deadline: Option<Instant>) -> Self {
+        QcqpTolerances {
+            primal: tol * theta_scale,
+            dual: tol * dual_scale,
+            mu: tol * MU_FACTOR_CONE,
+            cone_gap: CONE_GAP_FACTOR * tol,
+            deadline,
+        }
+    }
 }
