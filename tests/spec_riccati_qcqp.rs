@@ -499,6 +499,10 @@ fn the_slots_qcqps_stay_in_the_backend_and_clarabel_agrees_with_each_proof_and_e
     // ends took 73-102 without it)
     let longest = log.iter().map(|r| r.iterations).max().unwrap();
     assert!(longest <= 40, "{longest} iterations");
+    // the run's factorisations, its QPs' and QCQPs' with each polish round, as reported
+    // (measured, the builds being bit-identical; 5615 without the polish near the iterations' end)
+    let total: u32 = log.iter().map(|r| r.iterations).sum();
+    assert_eq!(total, 5190);
     // Each polished QCQP checked from the data alone (qp::kkt's relative residuals, the 1e-9 of
     // every solved QP of the suite; (20) to its scaled tolerance, rhs ~ 1e4) and against
     // Clarabel's full-tolerance solution of the same QCQP: the first input within the 1e-6 A of
