@@ -37,9 +37,9 @@ const REDUCED_DUAL_FACTOR: f64 = 1e3;
 /// A QCQP's iterations try the polish of (20) once, when μ first falls to this (the QP's second
 /// try's μ, [`polish::TRIES`]): there the iterate's active set is the solution's, and the polish's
 /// rounds converge where the iterations stall at the cone's rounding floor. On `slot (20)` 36 of
-/// its 44 tries solve, in 1-5 rounds, and no QCQP ends almost solved (102 iterations before, 29
-/// now at most); from μ = 1e-6 or 1e-8 the run's iterations are within 1 % of these
-/// (spec/performance.md, "The QCQP (20)").
+/// its 44 tries solve, in 1-5 rounds, and no QCQP ends almost solved (its longest step takes 29
+/// factorisations, 102 without the try); the other thresholds measured are in
+/// spec/performance.md, "The QCQP (20)".
 const CONE_POLISH_MU: f64 = 1e-5;
 /// That try's rounds: the tries that solve on `slot (20)` take at most 5, and one that fails costs
 /// all of them.
@@ -188,8 +188,8 @@ pub(super) fn iterate<S: Newton>(
         }
         if let Some(c) = cone.as_deref_mut() {
             // no try once an almost-solved point is kept: it is in the copies the try uses
-            let active = c.looks_active(polish::TRIES[1].ratio);
-            if !cone_polish_tried && near.is_none() && mu <= CONE_POLISH_MU && left > 1 && active {
+            let ready = !cone_polish_tried && near.is_none() && mu <= CONE_POLISH_MU && left > 1;
+            if ready && c.looks_active(polish::TRIES[1].ratio) {
                 cone_polish_tried = true;
                 let tols = polish::QcqpTolerances::of(tol, theta_scale, dual_scale, deadline);
                 let rounds = CONE_POLISH_ROUNDS.min(left - 1);

@@ -131,6 +131,7 @@ pub struct RiccatiBackend {
     chain: QcqpChain,
     /// Whether a QCQP (20) tries the polish before the iterations, and near their end.
     qcqp_polish: bool,
+    /// Whether, with `qcqp_polish`, it also tries it near their end.
     late_qcqp_polish: bool,
     /// Whether every problem takes the general structure, the XY table's too.
     general_only: bool,

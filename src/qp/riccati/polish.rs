@@ -410,7 +410,7 @@ pub(super) fn polish_qcqp<S: Newton>(
 /// the previous step's QCQP it took at most 6 over the 12 starts of `examples/qcqp_iterations`,
 /// and 9 from the QP's solution on the first QCQP of a block, against 22-26 iterations there
 /// (spec/performance.md, "The QCQP (20)").
-pub(super) const QCQP_ROUNDS: u32 = 10;
+const QCQP_ROUNDS: u32 = 10;
 
 /// The polish of a QCQP (20) from the current iterate (the previous step's QCQP shifted, or the
 /// QP's solution; [`polish_qcqp`]), held to the tests the QCQP's iterations end on; `nu` is the start's
