@@ -8,7 +8,7 @@ use crate::config::RunConfig;
 use crate::controller::{ContractionOutcome, Controller, StepBudget};
 use crate::model::{Model, Vector};
 use crate::path::Path;
-use crate::qp::riccati::faults::{Fault, Faults};
+use crate::qp::riccati::faults::{Fault, Faults, RunRecord};
 use crate::qp::{ClarabelBackend, MpcProblem, QpBackend, QpStatus, RiccatiBackend, SocConstraint};
 use crate::simulation::{rest_at_start, ClosedLoop, Plant, RunOptions, StepRecord};
 
@@ -145,4 +145,100 @@ fn a_qcqp_whose_polish_and_starts_fail_reports_each_failed_factorisation_beside_
     let struck = backend.faults_struck();
     assert_eq!((out.solver, out.status, backend.qcqp_fallbacks()), (ClarabelBackend::NAME, clarabel.status, 1));
     assert_eq!(out.iterations, clarabel.iterations + struck);
+}
+
+/// The slot's first `steps` steps under `budget`, with `faults` (every run of the iterations
+/// counted).
+fn counted_slot_run(faults: Faults, budget: Option<StepBudget>, steps: usize) -> (Vec<StepRecord>, Faults, u64) {
+    let (mut cfg, path, model, xi, th) = slot();
+    cfg.controller.step_budget = budget;
+    let backend = RiccatiBackend::new(cfg.controller.solver).with_faults(faults);
+    let c = Controller::new(path.as_ref(), model.clone(), cfg.controller.clone()).unwrap();
+    let options = RunOptions { max_steps: Some(steps), ..RunOptions::default() };
+    let mut run = ClosedLoop::new(c.with_backend(Box::new(backend)), Plant::nominal(&model), options, xi, th).unwrap();
+    while run.has_next_step() {
+        run.advance();
+    }
+    let backend = run.controller().backend_as::<RiccatiBackend>().unwrap();
+    let (faults, late) = (backend.faults().unwrap().clone(), backend.qcqp_polished_late());
+    (run.finish().log, faults, late)
+}
+
+/// The runs that are a QCQP's second start: a step's second run of the iterations on (20).
+fn second_starts(runs: &[RunRecord]) -> impl Iterator<Item = &RunRecord> {
+    runs.iter()
+        .enumerate()
+        .filter(move |(i, r)| {
+            let iterations_on_20 = |q: &&RunRecord| q.step == r.step && q.qcqp && !q.hold;
+            r.qcqp && !r.hold && runs[..*i].iter().filter(iterations_on_20).count() == 1
+        })
+        .map(|(_, r)| r)
+}
+
+/// A run's accounting: it reports the Newton steps it took (one more where it stops on the
+/// point it evaluated, a certificate or a non-finite value, before its step), within its cap,
+/// and the iterations stop at the cap only once it is spent.
+fn assert_accounted(r: &RunRecord) {
+    let evaluated = !r.hold && matches!(r.status, QpStatus::Infeasible | QpStatus::NumericalError);
+    assert_eq!(r.reported, r.taken + u32::from(evaluated), "{r:?}");
+    assert!(r.reported <= r.max_iter, "{r:?}");
+    if !r.hold && r.status == QpStatus::MaxIterations {
+        assert_eq!(r.reported, r.max_iter, "{r:?}");
+    }
+}
+
+#[test]
+fn every_run_reports_the_newton_steps_it_took_and_a_step_keeps_its_budget() {
+    // budgets from below the QP's warm solve (6: 674 runs capped) to above the QCQP's longest
+    // polish (24), and none; under 45 and 50 the polish near a QCQP's iterations' end fails
+    // close to the first start's cap (45: 2 rounds left; 50: 4-7 iterations into a cap of 18-19),
+    // and under 13 a QCQP's second start solves by it
+    let (mut capped, mut late, mut second_starts_polished) = (0, 0, 0);
+    for budget in [None, Some(6), Some(10), Some(13), Some(14), Some(24), Some(45), Some(50)] {
+        let (_, Faults { runs, .. }, polished_late) =
+            counted_slot_run(Faults::counting(), budget.map(StepBudget::iterations), 2000);
+        runs.iter().for_each(assert_accounted);
+        // the backend's count of late polishes is the runs', a QCQP's second start's included
+        assert_eq!(polished_late, runs.iter().filter(|r| r.cone_polished).count() as u64, "{budget:?}");
+        second_starts_polished += second_starts(&runs).filter(|r| r.cone_polished).count();
+        capped += runs.iter().filter(|r| !r.hold && r.status == QpStatus::MaxIterations).count();
+        late += runs.iter().filter(|r| !r.hold && r.kept_factors > 0).count();
+        let Some(b) = budget else { continue };
+        // a step's solves together (the first time step's are Procedure 1's, not budgeted)
+        let mut per_step = std::collections::BTreeMap::new();
+        for r in runs.iter().filter(|r| r.step > 1) {
+            *per_step.entry(r.step).or_insert(0) += r.taken;
+        }
+        let over: Vec<_> = per_step.iter().filter(|(_, &taken)| taken > b).collect();
+        assert!(over.is_empty(), "budget {b}: steps over it {over:?}");
+    }
+    // what the test exercises: runs stopped by their cap, and late polishes
+    assert!(capped > 100 && late > 100, "{capped} capped, {late} late polishes");
+    assert!(second_starts_polished > 0, "no second start polished late");
+}
+
+#[test]
+fn a_deadline_that_passes_during_the_late_polish_of_a_qcqp_ends_it_over_budget_and_counted() {
+    // the first QCQP whose polish near the iterations' end factors twice or more (it needs a
+    // round after the first)
+    let (_, counted, _) = counted_slot_run(Faults::counting(), None, 2000);
+    let late = counted.runs.iter().find(|r| !r.hold && r.kept_factors >= 2).expect("a late polish of 2 rounds");
+    // the step's budget, 200 ms, is ~400 times the slot's longest step in the test profile; the
+    // stall, 300 ms, takes the first factorisation of that polish past it
+    let (ms, stall) = (200.0, std::time::Duration::from_millis(300));
+    let faults = Faults::new(Fault::Stall(stall), vec![late.step]);
+    let (log, stalled, _) = counted_slot_run(faults, Some(StepBudget::time_ms(ms)), late.step as usize);
+    assert_eq!(stalled.struck, 1, "the stall did not strike: {late:?}");
+    // no factorisation after the deadline: the polish's next round, the iterations and the
+    // QCQP's second start all stop before theirs
+    assert_eq!(stalled.after_stall, 0);
+    let here: Vec<_> = stalled.runs.iter().filter(|r| r.step == late.step).collect();
+    here.iter().for_each(|r| assert_accounted(r));
+    let hit = here.iter().find(|r| r.kept_factors > 0).unwrap();
+    assert_eq!((hit.status, hit.kept_factors), (QpStatus::OverBudget, 1), "{hit:?}");
+    // the steps before it ran as without a budget
+    let before: Vec<_> = counted.runs.iter().filter(|r| r.step < late.step).collect();
+    assert_eq!(before, stalled.runs.iter().filter(|r| r.step < late.step).collect::<Vec<_>>());
+    let k = late.step as usize - 1;
+    assert_eq!((log[k].k, log[k].contraction), (k, ContractionOutcome::OverBudget), "{:?}", log[k]);
 }

@@ -65,7 +65,7 @@ fn table_iii_completes_within_a_budget_of_three_factorisations_a_step() {
     // run stays within a few per cent of the unbudgeted one (measured in spec/performance.md)
     assert!(e <= 1.1 * e_free && (t - t_free).abs() <= 0.02 * t_free, "{e} vs {e_free}, {t} vs {t_free}");
     // the figures spec/performance.md quotes ("A budget per step"), to their printed digits
-    assert_eq!((format!("{e:.4}"), over), ("0.8078".to_string(), 63), "update spec/performance.md");
+    assert_eq!((format!("{e:.4}"), over), ("0.8078".to_string(), 61), "update spec/performance.md");
 }
 
 #[test]

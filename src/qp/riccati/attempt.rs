@@ -44,7 +44,10 @@ impl RiccatiBackend {
             Structure::Dense if self.faults.is_some() => {
                 let faults = self.faults.as_mut().expect("tested above");
                 faults.now = self.step;
-                run_on(&mut super::faults::Faulty::new(&mut self.dense, faults), &mut self.slacks, x0, run)
+                let (mut sys, qcqp) = (super::faults::Faulty::new(&mut self.dense, faults), run.cone.is_some());
+                let ended = run_on(&mut sys, &mut self.slacks, x0, run);
+                sys.record(&ended, max_iter, hold.is_some(), qcqp);
+                ended
             }
             #[cfg(target_arch = "x86_64")]
             Structure::Dense if self.simd == Simd::Avx2 => {

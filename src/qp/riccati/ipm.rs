@@ -113,14 +113,16 @@ pub(super) fn iterate<S: Newton>(
     let mut near = kept;
     let (mut cone_polish_tried, mut cone_polished) = (!cone_polish, false);
     for it in 0..settings.max_iter {
-        if it + spent >= settings.max_iter {
+        // what the last iteration's polish spent counts too
+        iterations = it + spent;
+        if iterations >= settings.max_iter {
             break;
         }
         if past(deadline) {
             status = QpStatus::OverBudget;
             break;
         }
-        iterations = it + spent + 1;
+        iterations += 1;
         let (rp_max, gap, cone_gap) = residuals(sys, bounds, slacks, cone.as_deref_mut());
         let mu = gap / m;
         // multipliers diverging: a QCQP's infeasibility, if they certify it

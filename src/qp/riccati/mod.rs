@@ -274,6 +274,13 @@ impl RiccatiBackend {
         self.faults.as_ref().map_or(0, |f| f.struck)
     }
 
+    /// The injected faults, with every run of the iterations since construction counted (tests
+    /// only; `faults.rs`).
+    #[cfg(all(test, feature = "cli"))]
+    pub(crate) fn faults(&self) -> Option<&faults::Faults> {
+        self.faults.as_ref()
+    }
+
     /// Which build of the iterations runs on this CPU: "avx2" (AVX2 and FMA) or "baseline".
     pub fn simd(&self) -> &'static str {
         match self.simd {
