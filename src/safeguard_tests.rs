@@ -22,8 +22,14 @@ fn slot() -> (RunConfig, Box<dyn Path>, Model, Vector, f64) {
     (cfg, path, model, xi, th)
 }
 
-/// What a run with `faults` logged, and the backend's (QP, QCQP) fallbacks and the strikes.
-fn slot_run(faults: Option<Faults>, budget: Option<StepBudget>) -> (Vec<StepRecord>, [u64; 3]) {
+/// The slot's first `steps` steps under `budget`, with `faults`: what they logged, and what
+/// `read` takes from the backend at the end.
+fn slot_run_reading<T>(
+    faults: Option<Faults>,
+    budget: Option<StepBudget>,
+    steps: usize,
+    read: impl FnOnce(&RiccatiBackend) -> T,
+) -> (Vec<StepRecord>, T) {
     let (mut cfg, path, model, xi, th) = slot();
     cfg.controller.step_budget = budget;
     let mut backend = RiccatiBackend::new(cfg.controller.solver);
@@ -31,14 +37,18 @@ fn slot_run(faults: Option<Faults>, budget: Option<StepBudget>) -> (Vec<StepReco
         backend = backend.with_faults(f);
     }
     let c = Controller::new(path.as_ref(), model.clone(), cfg.controller.clone()).unwrap();
-    let options = RunOptions { max_steps: Some(150), ..RunOptions::default() };
+    let options = RunOptions { max_steps: Some(steps), ..RunOptions::default() };
     let mut run = ClosedLoop::new(c.with_backend(Box::new(backend)), Plant::nominal(&model), options, xi, th).unwrap();
     while run.has_next_step() {
         run.advance();
     }
-    let b = run.controller().backend_as::<RiccatiBackend>().unwrap();
-    let counts = [b.qp_fallbacks(), b.qcqp_fallbacks(), u64::from(b.faults_struck())];
-    (run.finish().log, counts)
+    let read = read(run.controller().backend_as::<RiccatiBackend>().unwrap());
+    (run.finish().log, read)
+}
+
+/// What 150 steps with `faults` logged, and the backend's (QP, QCQP) fallbacks and the strikes.
+fn slot_run(faults: Option<Faults>, budget: Option<StepBudget>) -> (Vec<StepRecord>, [u64; 3]) {
+    slot_run_reading(faults, budget, 150, |b| [b.qp_fallbacks(), b.qcqp_fallbacks(), u64::from(b.faults_struck())])
 }
 
 /// The first step (k) whose QCQP the backend solved itself, and the first that solved no
@@ -148,20 +158,11 @@ fn a_qcqp_whose_polish_and_starts_fail_reports_each_failed_factorisation_beside_
 }
 
 /// The slot's first `steps` steps under `budget`, with `faults` (every run of the iterations
-/// counted).
+/// counted), and the backend's count of late polishes.
 fn counted_slot_run(faults: Faults, budget: Option<StepBudget>, steps: usize) -> (Vec<StepRecord>, Faults, u64) {
-    let (mut cfg, path, model, xi, th) = slot();
-    cfg.controller.step_budget = budget;
-    let backend = RiccatiBackend::new(cfg.controller.solver).with_faults(faults);
-    let c = Controller::new(path.as_ref(), model.clone(), cfg.controller.clone()).unwrap();
-    let options = RunOptions { max_steps: Some(steps), ..RunOptions::default() };
-    let mut run = ClosedLoop::new(c.with_backend(Box::new(backend)), Plant::nominal(&model), options, xi, th).unwrap();
-    while run.has_next_step() {
-        run.advance();
-    }
-    let backend = run.controller().backend_as::<RiccatiBackend>().unwrap();
-    let (faults, late) = (backend.faults().unwrap().clone(), backend.qcqp_polished_late());
-    (run.finish().log, faults, late)
+    let read = |b: &RiccatiBackend| (b.faults().unwrap().clone(), b.qcqp_polished_late());
+    let (log, (faults, late)) = slot_run_reading(Some(faults), budget, steps, read);
+    (log, faults, late)
 }
 
 /// The runs that are a QCQP's second start: a step's second run of the iterations on (20).
