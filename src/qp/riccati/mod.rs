@@ -239,7 +239,7 @@ impl RiccatiBackend {
         self
     }
 
-    /// Keep the polish before a QCQP's iterations, but not the one near their end (to check that
+    /// Keep the polish before a QCQP (20)'s iterations, but not the one near their end (to check that
     /// a try that fails leaves the iterations as they were).
     pub fn without_late_qcqp_polish(mut self) -> Self {
         self.late_qcqp_polish = false;
