@@ -53,7 +53,7 @@ pub(super) struct DenseStages {
     qg: Vec<f64>, // stage gradients q_i, n_s each, i = 0..N
     // scratch
     p: Vec<f64>,
-    /// The congruence's scratch (p F and its transpose).
+    /// The congruence's scratch (a column of p F).
     pf: Vec<f64>,
     h: Vec<f64>,
     v1: Vec<f64>,
@@ -93,7 +93,7 @@ impl DenseStages {
                 q3: vec![[[0.0; 3]; 3]; n + 1],
                 qg: vec![0.0; (n + 1) * ns],
                 p: vec![0.0; ns * ns],
-                pf: vec![0.0; 2 * ns * ns],
+                pf: vec![0.0; ns],
                 h: vec![0.0; ns * ns],
                 v1: vec![0.0; ns],
                 v2: vec![0.0; ns],
@@ -269,11 +269,11 @@ impl Newton for DenseStages {
     #[inline(always)]
     fn factor(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) -> bool {
         match (self.ns, self.nw) {
-            _ if self.run_time_sizes => self.factor_sized::<0, 0>(bounds, slacks, cone),
-            (8, 3) => self.factor_sized::<8, 3>(bounds, slacks, cone),
-            (10, 3) => self.factor_sized::<10, 3>(bounds, slacks, cone),
-            (12, 3) => self.factor_sized::<12, 3>(bounds, slacks, cone),
-            _ => self.factor_sized::<0, 0>(bounds, slacks, cone),
+            _ if self.run_time_sizes => self.factor_sized::<0, 0, 0>(bounds, slacks, cone),
+            (8, 3) => self.factor_sized::<8, 3, 4>(bounds, slacks, cone),
+            (10, 3) => self.factor_sized::<10, 3, 6>(bounds, slacks, cone),
+            (12, 3) => self.factor_sized::<12, 3, 8>(bounds, slacks, cone),
+            _ => self.factor_sized::<0, 0, 0>(bounds, slacks, cone),
         }
     }
 
@@ -309,7 +309,7 @@ impl Newton for DenseStages {
             for r in 0..ns {
                 lam[r] += ft_lam[r];
             }
-            self.f.apply_t::<0>(&lam, &mut ft_lam);
+            self.f.apply_t::<0, 0>(&lam, &mut ft_lam);
             for a in 0..nw {
                 let rw: f64 = (0..nw).map(|b| self.r2[b * nw + a] * self.w[i * nw + b]).sum();
                 worst = super::newton::max_or_nan(worst, (rw + ft_lam[self.w_at[a]]).abs());

@@ -74,7 +74,7 @@ impl DenseStages {
     /// The backward recursion of `Newton::factor` at stage sizes (NS, NW), 0 taking the size at
     /// run time.
     #[inline(always)]
-    pub(super) fn factor_sized<const NS: usize, const NW: usize>(
+    pub(super) fn factor_sized<const NS: usize, const NW: usize, const NX: usize>(
         &mut self,
         bounds: &StageBounds,
         slacks: &[Slack],
@@ -88,7 +88,7 @@ impl DenseStages {
         self.add_stage_hessian(n, &mut p, bounds, slacks, cone);
         let mut ok = true;
         for i in (0..n).rev() {
-            self.f.congruence::<NS>(ns, &p, &mut pf, &mut h);
+            self.f.congruence::<NS, NX>(ns, &p, &mut pf, &mut h);
             // M = 2R + H[W, W] and its Cholesky factor L (lower, column-major)
             let l = &mut self.l[i * nw * nw..(i + 1) * nw * nw];
             for a in 0..nw {
@@ -159,7 +159,7 @@ impl DenseStages {
                 pv.copy_from_slice(&qv);
                 continue;
             }
-            self.f.apply_t::<NX>(&pv, &mut ftp);
+            self.f.apply_t::<NS, NX>(&pv, &mut ftp);
             let l = &self.l[i * nw * nw..(i + 1) * nw * nw];
             let t = &mut self.t[i * nw..(i + 1) * nw];
             // r_w = 2R w_i + (Fᵀp)[W], then t = L⁻¹ r_w

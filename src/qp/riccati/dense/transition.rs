@@ -1,14 +1,14 @@
 //! The dense structure's products with the transition F = [A 0 B 0; 0 1 0 1; 0 0 I 0; 0 0 0 1]
 //! of x_{i+1} = F (x_i + E w_i). F is sparse whatever the plant (only its ξ rows hold A and B,
-//! the rest are 1s): the congruence FᵀPF goes through its nonzeros, each an axpy of a whole
-//! column; the products with a vector through its blocks, A and B as dense columns (axpys for
-//! F x, dots for Fᵀ v) and the 1s as additions, in the order of F's columns and rows, so the
-//! results are those of the products over the nonzeros.
+//! the rest are 1s). Every product is a combination of whole contiguous columns: p F of p's
+//! columns through F's nonzeros, F x of A's and B's columns, and Fᵀ v of F's ξ rows (kept as
+//! columns), the 1s as additions. Each entry sums its terms in the order of F's rows or columns,
+//! so the results are those of the products over F's nonzeros to the bit.
 
 use crate::model::Matrix;
 
-/// F by columns: column c is `entries[start[c]..start[c + 1]]`, each (row, value); and its
-/// blocks A (n×n) and B (n×n_u), column-major.
+/// F by columns: column c is `entries[start[c]..start[c + 1]]`, each (row, value); its blocks A
+/// (n×n) and B (n×n_u), column-major; and its ξ rows.
 #[derive(Debug, Clone, Default)]
 pub(super) struct Transition {
     entries: Vec<(usize, f64)>,
@@ -16,6 +16,9 @@ pub(super) struct Transition {
     nx: usize,
     a: Vec<f64>,
     b: Vec<f64>,
+    /// F's ξ rows `[A[k, :], 0, B[k, :], 0]`, each as a contiguous n_s column (the columns of Fᵀ
+    /// that hold A and B).
+    rows: Vec<f64>,
 }
 
 impl Transition {
@@ -27,6 +30,7 @@ impl Transition {
             nx: 0,
             a: Vec::with_capacity(ns * ns),
             b: Vec::with_capacity(ns * ns),
+            rows: Vec::with_capacity(ns * ns),
         }
     }
 
@@ -62,6 +66,13 @@ impl Transition {
         self.a.extend(a.iter());
         self.b.clear();
         self.b.extend(b.iter());
+        self.rows.clear();
+        for k in 0..nx {
+            self.rows.extend((0..nx).map(|c| a[(k, c)]));
+            self.rows.push(0.0);
+            self.rows.extend((0..nu).map(|j| b[(k, j)]));
+            self.rows.push(0.0);
+        }
     }
 
     /// Column c: its nonzeros (row, value).
@@ -91,55 +102,58 @@ impl Transition {
         rest[rest.len() - 1] = v;
     }
 
-    /// `out = Fᵀ v`: (Aᵀ v_ξ, v_θ, Bᵀ v_ξ + v_u, v_θ + v_v); `NX` as in [`Self::step`].
+    /// `out = Fᵀ v`: (Aᵀ v_ξ, v_θ, Bᵀ v_ξ + v_u, v_θ + v_v), Aᵀ v_ξ and Bᵀ v_ξ as the combination
+    /// of F's ξ rows by v_ξ (each entry sums over k in ascending order, as the dot product of A's or
+    /// B's column does); `NS`, `NX` as in [`Self::congruence`].
     #[inline(always)]
-    pub fn apply_t<const NX: usize>(&self, v: &[f64], out: &mut [f64]) {
+    pub fn apply_t<const NS: usize, const NX: usize>(&self, v: &[f64], out: &mut [f64]) {
         debug_assert!(NX == 0 || NX == self.nx);
         let nx = super::sized::size::<NX>(self.nx);
         let (ith, iv) = (nx, v.len() - 1);
-        let vx = &v[..nx];
-        let dot = |col: &[f64]| -> f64 { col.iter().zip(vx).map(|(a, v)| a * v).sum() };
-        for (o, a) in out.iter_mut().zip(self.a.chunks_exact(nx)) {
-            *o = dot(a);
-        }
+        let terms = self.rows.chunks_exact(v.len()).zip(&v[..nx]).map(|(row, v)| (*v, row));
+        super::sized::combine::<NS>(out, None, terms.take(nx));
         out[ith] = v[ith];
-        for ((o, b), vu) in out[nx + 1..iv].iter_mut().zip(self.b.chunks_exact(nx)).zip(&v[nx + 1..iv]) {
-            *o = dot(b) + vu;
+        for (o, vu) in out[nx + 1..iv].iter_mut().zip(&v[nx + 1..iv]) {
+            *o += vu;
         }
         out[iv] = v[ith] + v[iv];
     }
 
-    /// `h = Fᵀ p F` (n_s×n_s column-major, p symmetric) by two sparse products of contiguous
-    /// columns: `pf = p F` (column c of pf is a combination of p's columns), its transpose
-    /// `g = Fᵀ p`, and `h = g F` (column c of h a combination of g's columns). Every product is an
-    /// axpy of a whole column, which the fixed sizes unroll and vectorise, where the dot products
-    /// of a sparse column with a dense one gathered their operands one at a time. The lower
-    /// triangle is mirrored, so h is exactly symmetric. `scratch` holds 2 n_s² (pf and g).
-    /// `NS` is n_s when fixed at compile time (0: `ns` at run time; [`super::sized`]).
+    /// `h = Fᵀ p F` (n_s×n_s column-major, p symmetric), column by column: column r of `p F` is a
+    /// combination of p's columns (through F's nonzeros), and column r of h is Fᵀ times it, a
+    /// combination of F's ξ rows (`rows`) plus the 1s of its other rows. Entry (c, r) then sums
+    /// F[k, c] (pF)[k, r] over k in ascending order, as the dot product of F's column c does (the
+    /// zeros it adds leave the sum's bits alone), and the upper triangle is mirrored, so h is exactly
+    /// symmetric. `scratch` holds one column. `NS` and `NX` are n_s and n when fixed at compile time
+    /// (0: at run time; [`super::sized`]).
     #[inline(always)]
-    pub fn congruence<const NS: usize>(&self, ns: usize, p: &[f64], scratch: &mut [f64], h: &mut [f64]) {
+    pub fn congruence<const NS: usize, const NX: usize>(
+        &self,
+        ns: usize,
+        p: &[f64],
+        scratch: &mut [f64],
+        h: &mut [f64],
+    ) {
         let ns = super::sized::size::<NS>(ns);
-        let (pf, g) = scratch.split_at_mut(ns * ns);
-        self.times::<NS>(ns, p, pf);
-        for c in 0..ns {
-            for r in 0..ns {
-                g[r * ns + c] = pf[c * ns + r];
+        let nx = super::sized::size::<NX>(self.nx);
+        let (ith, iv) = (nx, ns - 1);
+        let pf = &mut scratch[..ns];
+        for (r, hc) in h.chunks_exact_mut(ns).enumerate() {
+            let terms = self.column(r).iter().map(|&(k, v)| (v, &p[k * ns..(k + 1) * ns]));
+            super::sized::combine::<NS>(pf, None, terms);
+            let terms = self.rows.chunks_exact(ns).zip(&pf[..nx]).map(|(row, v)| (*v, row));
+            super::sized::combine::<NS>(hc, None, terms.take(nx));
+            hc[ith] += pf[ith];
+            hc[iv] += pf[ith];
+            for j in nx + 1..iv {
+                hc[j] += pf[j];
             }
+            hc[iv] += pf[iv];
         }
-        self.times::<NS>(ns, g, h);
         for c in 0..ns {
             for r in c + 1..ns {
-                h[r * ns + c] = h[c * ns + r];
+                h[c * ns + r] = h[r * ns + c];
             }
-        }
-    }
-
-    /// `out = m F` (n_s×n_s column-major): column c of out is Σ F[k, c] m[:, k].
-    #[inline(always)]
-    fn times<const NS: usize>(&self, ns: usize, m: &[f64], out: &mut [f64]) {
-        for (c, col) in out.chunks_exact_mut(ns).enumerate() {
-            let terms = self.column(c).iter().map(|&(k, v)| (v, &m[k * ns..(k + 1) * ns]));
-            super::sized::combine::<NS>(col, None, terms);
         }
     }
 }
@@ -171,11 +185,11 @@ mod tests {
         let xe = nalgebra::DVector::from_row_slice(&[1.0, -2.0, 3.0, 1.25, -1.375]);
         // exact: every product and sum here is a short dyadic rational
         assert_eq!(out.as_slice(), (&dense * &xe).as_slice());
-        t.apply_t::<0>(&x, &mut out);
+        t.apply_t::<0, 0>(&x, &mut out);
         assert_eq!(out.as_slice(), (dense.transpose() * nalgebra::DVector::from_row_slice(&x)).as_slice());
         let p = Matrix::from_fn(5, 5, |r, c| 1.0 / (1.0 + r as f64 + c as f64));
         let (mut scratch, mut h) = ([0.0; 50], [0.0; 25]);
-        t.congruence::<0>(5, p.as_slice(), &mut scratch, &mut h);
+        t.congruence::<0, 0>(5, p.as_slice(), &mut scratch, &mut h);
         let want = dense.transpose() * &p * &dense;
         for (got, w) in h.iter().zip(want.as_slice()) {
             // rounding of different summation orders of O(1) terms
