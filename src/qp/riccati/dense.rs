@@ -155,9 +155,9 @@ impl DenseStages {
 
     /// `out = Q_i x + q_i` (Q_i on (x, y, θ)).
     #[inline(always)]
-    fn stage_gradient(&self, i: usize, x: &[f64], out: &mut [f64]) {
-        let ns = self.ns;
-        out.copy_from_slice(&self.qg[i * ns..(i + 1) * ns]);
+    fn stage_gradient<const NS: usize>(&self, i: usize, x: &[f64], out: &mut [f64]) {
+        let ns = sized::size::<NS>(self.ns);
+        out[..ns].copy_from_slice(&self.qg[i * ns..(i + 1) * ns]);
         let q = &self.q3[i];
         let c = self.c3;
         for a in 0..3 {
@@ -296,7 +296,7 @@ impl Newton for DenseStages {
         ft_lam.fill(0.0);
         let mut worst: f64 = 0.0;
         for i in (0..n).rev() {
-            self.stage_gradient(i + 1, &self.x[(i + 1) * ns..(i + 2) * ns], &mut lam);
+            self.stage_gradient::<0>(i + 1, &self.x[(i + 1) * ns..(i + 2) * ns], &mut lam);
             let (list, range) = bounds.stage(i, n);
             for (bd, s) in list.iter().zip(&slacks[range]) {
                 lam[bd.j] -= s.multiplier(bd);

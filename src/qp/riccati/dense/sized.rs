@@ -70,6 +70,26 @@ pub(super) fn combine<'a, const NS: usize>(
     out.copy_from_slice(&acc);
 }
 
+/// `out += Σ v m` over `terms` (v, m): [`combine`] from `out`'s own values.
+#[inline(always)]
+pub(super) fn accumulate<'a, const NS: usize>(out: &mut [f64], terms: impl Iterator<Item = (f64, &'a [f64])>) {
+    if NS == 0 {
+        for (v, m) in terms {
+            axpy(out, v, m);
+        }
+        return;
+    }
+    let mut acc = [0.0; NS];
+    acc.copy_from_slice(&out[..NS]);
+    for (v, m) in terms {
+        let m = &m[..NS];
+        for i in 0..NS {
+            acc[i] += v * m[i];
+        }
+    }
+    out[..NS].copy_from_slice(&acc);
+}
+
 impl DenseStages {
     /// The backward recursion of `Newton::factor` at stage sizes (NS, NW), 0 taking the size at
     /// run time.
@@ -142,30 +162,32 @@ impl DenseStages {
         let mut pv = std::mem::take(&mut self.v1);
         let mut qv = std::mem::take(&mut self.v2);
         let mut ftp = std::mem::take(&mut self.v3);
+        let (pv_, qv_, ftp_) = (&mut pv[..ns], &mut qv[..ns], &mut ftp[..ns]);
         for i in (0..=n).rev() {
             if i > 0 {
-                self.stage_gradient(i, &self.x[i * ns..(i + 1) * ns], &mut qv);
+                self.stage_gradient::<NS>(i, &self.x[i * ns..(i + 1) * ns], qv_);
                 let (list, range) = bounds.stage(i - 1, n);
                 for (bd, s) in list.iter().zip(&slacks[range]) {
-                    qv[bd.j] += s.gradient(bd);
+                    qv_[bd.j] += s.gradient(bd);
                 }
                 if let Some(c) = cone.filter(|c| c.stage + 1 == i) {
-                    for (q, g) in qv.iter_mut().zip(&c.gradient) {
+                    for (q, g) in qv_.iter_mut().zip(&c.gradient) {
                         *q += g;
                     }
                 }
             }
             if i == n {
-                pv.copy_from_slice(&qv);
+                pv_.copy_from_slice(qv_);
                 continue;
             }
-            self.f.apply_t::<NS, NX>(&pv, &mut ftp);
+            self.f.apply_t::<NS, NX>(pv_, ftp_);
             let l = &self.l[i * nw * nw..(i + 1) * nw * nw];
             let t = &mut self.t[i * nw..(i + 1) * nw];
+            let w = &self.w[i * nw..(i + 1) * nw];
             // r_w = 2R w_i + (Fᵀp)[W], then t = L⁻¹ r_w
             for a in 0..nw {
-                let mut v: f64 = (0..nw).map(|b| self.r2[b * nw + a] * self.w[i * nw + b]).sum();
-                v += ftp[self.w_at[a]];
+                let mut v: f64 = (0..nw).map(|b| self.r2[b * nw + a] * w[b]).sum();
+                v += ftp_[self.w_at[a]];
                 for b in 0..a {
                     v -= l[b * nw + a] * t[b];
                 }
@@ -174,12 +196,10 @@ impl DenseStages {
             if i > 0 {
                 // p = q + Fᵀp − Yᵀ t
                 let yt = &self.y[i * nw * ns..(i + 1) * nw * ns];
-                for ((p, q), f) in pv.iter_mut().zip(&qv).zip(&ftp) {
+                for ((p, q), f) in pv_.iter_mut().zip(&*qv_).zip(&*ftp_) {
                     *p = q + f;
                 }
-                for a in 0..nw {
-                    axpy(&mut pv, -t[a], &yt[a * ns..(a + 1) * ns]);
-                }
+                accumulate::<NS>(pv_, yt.chunks_exact(ns).zip(&*t).map(|(ya, ta)| (-ta, ya)).take(nw));
             }
         }
         // forward pass: Δw = −L⁻ᵀ (Y Δx + t), Δx_{i+1} = F(Δx_i + E Δw_i)
@@ -188,11 +208,11 @@ impl DenseStages {
             let l = &self.l[i * nw * nw..(i + 1) * nw * nw];
             let yt = &self.y[i * nw * ns..(i + 1) * nw * ns];
             let dw = &mut self.dw[i * nw..(i + 1) * nw];
+            let t = &self.t[i * nw..(i + 1) * nw];
             {
                 let dx = &self.dx[i * ns..(i + 1) * ns];
-                for a in 0..nw {
-                    let ya = &yt[a * ns..(a + 1) * ns];
-                    dw[a] = ya.iter().zip(dx).map(|(y, x)| y * x).sum::<f64>() + self.t[i * nw + a];
+                for ((d, ya), ta) in dw.iter_mut().zip(yt.chunks_exact(ns)).zip(t) {
+                    *d = ya[..ns].iter().zip(dx).map(|(y, x)| y * x).sum::<f64>() + ta;
                 }
             }
             for a in (0..nw).rev() {
@@ -206,7 +226,7 @@ impl DenseStages {
                 *v = -*v;
             }
             let (head, tail) = self.dx.split_at_mut((i + 1) * ns);
-            self.f.step::<NX>(&head[i * ns..], &self.dw[i * nw..(i + 1) * nw], &mut tail[..ns]);
+            self.f.step::<NX>(&head[i * ns..(i + 1) * ns], &self.dw[i * nw..(i + 1) * nw], &mut tail[..ns]);
         }
         self.v1 = pv;
         self.v2 = qv;

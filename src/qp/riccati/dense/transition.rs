@@ -108,9 +108,9 @@ impl Transition {
     #[inline(always)]
     pub fn apply_t<const NS: usize, const NX: usize>(&self, v: &[f64], out: &mut [f64]) {
         debug_assert!(NX == 0 || NX == self.nx);
-        let nx = super::sized::size::<NX>(self.nx);
-        let (ith, iv) = (nx, v.len() - 1);
-        let terms = self.rows.chunks_exact(v.len()).zip(&v[..nx]).map(|(row, v)| (*v, row));
+        let (ns, nx) = (super::sized::size::<NS>(v.len()), super::sized::size::<NX>(self.nx));
+        let (ith, iv) = (nx, ns - 1);
+        let terms = self.rows.chunks_exact(ns).zip(&v[..nx]).map(|(row, v)| (*v, row));
         super::sized::combine::<NS>(out, None, terms.take(nx));
         out[ith] = v[ith];
         for (o, vu) in out[nx + 1..iv].iter_mut().zip(&v[nx + 1..iv]) {
