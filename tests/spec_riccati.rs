@@ -186,6 +186,9 @@ fn the_vector_builds_of_the_riccati_iterations_give_bit_identical_solutions() {
     let mut run = closed_loop(&path, &sim, &s, xi, th).unwrap();
     let mut fast = RiccatiBackend::new(s.solver);
     let mut base = RiccatiBackend::new(s.solver).with_baseline_simd();
+    // the general structure too, where the axes' split fuses its sums (dense/axes.rs)
+    let mut fast_general = RiccatiBackend::new(s.solver).with_general_structure();
+    let mut base_general = RiccatiBackend::new(s.solver).with_general_structure().with_baseline_simd();
     eprintln!("riccati build on this CPU: {}", fast.simd());
     while run.has_next_step() {
         let prob = {
@@ -193,6 +196,8 @@ fn the_vector_builds_of_the_riccati_iterations_give_bit_identical_solutions() {
             c.problem(xi, th, c.warm_start()).unwrap()
         };
         let (a, b) = (fast.solve(&prob), base.solve(&prob));
+        assert_eq!((a.plan, a.iterations, a.status), (b.plan, b.iterations, b.status), "k {}", run.k());
+        let (a, b) = (fast_general.solve(&prob), base_general.solve(&prob));
         assert_eq!((a.plan, a.iterations, a.status), (b.plan, b.iterations, b.status), "k {}", run.k());
         run.advance();
     }
@@ -304,14 +309,19 @@ fn the_general_structure_solves_the_xy_table_as_the_xy_structure_does() {
     let mut general = RiccatiBackend::new(s.solver).with_general_structure();
     // the general structure's kernels built for n_s = 12 against those that take it at run time
     let mut run_time = RiccatiBackend::new(s.solver).with_general_structure().with_run_time_sizes();
-    let (mut worst, mut same_iterations, mut steps) = (0.0f64, 0, 0);
+    // the axes split into F's blocks (dense/axes.rs) against the whole stage's recursion
+    let mut whole = RiccatiBackend::new(s.solver).with_general_structure().without_axis_split();
+    let (mut worst, mut worst_whole, mut same_iterations, mut steps) = (0.0f64, 0.0f64, 0, 0);
     while run.has_next_step() {
         let prob = {
             let ((xi, th), c) = (run.state(), run.controller());
             c.problem(xi, th, c.warm_start()).unwrap()
         };
         let (a, b, c) = (xy.solve(&prob), general.solve(&prob), run_time.solve(&prob));
+        let d = whole.solve(&prob);
         assert!(a.status.is_usable() && b.status.is_usable(), "k {}: {} {}", run.k(), a.status, b.status);
+        assert!(d.status.is_usable(), "k {}: {}", run.k(), d.status);
+        worst_whole = worst_whole.max((&d.plan.u[0] - &b.plan.u[0]).norm());
         // bit for bit: the same operations in the same order, only the loop bounds are constants
         assert!(b.x.iter().zip(&c.x).all(|(p, q)| p.to_bits() == q.to_bits()), "k {}", run.k());
         assert_eq!((b.iterations, b.status), (c.iterations, c.status));
@@ -320,9 +330,13 @@ fn the_general_structure_solves_the_xy_table_as_the_xy_structure_does() {
         steps += 1;
         run.advance();
     }
-    eprintln!("xy vs general: max |Δu_0| {worst:.2e} A, equal iterations on {same_iterations} of {steps} steps");
+    eprintln!(
+        "xy vs general: max |Δu_0| {worst:.2e} A, equal iterations on {same_iterations} of {steps} steps; \
+         split vs whole stages: max |Δu_0| {worst_whole:.2e} A"
+    );
     // 1e-6 A: the bound both structures keep against Clarabel (above)
     assert!(worst <= 1e-6, "{worst:.2e} A");
+    assert!(worst_whole <= 1e-6, "{worst_whole:.2e} A");
     assert!(same_iterations * 10 >= steps * 9, "{same_iterations} of {steps}");
 }
 

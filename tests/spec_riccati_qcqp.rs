@@ -502,7 +502,7 @@ fn the_slots_qcqps_stay_in_the_backend_and_clarabel_agrees_with_each_proof_and_e
     // the run's factorisations, its QPs' and QCQPs' with each polish round, as reported
     // (measured, the builds being bit-identical; 5615 without the polish near the iterations' end)
     let total: u32 = log.iter().map(|r| r.iterations).sum();
-    assert_eq!(total, 5190);
+    assert_eq!(total, 5197);
     // Each polished QCQP checked from the data alone (qp::kkt's relative residuals, the 1e-9 of
     // every solved QP of the suite; (20) to its scaled tolerance, rhs ~ 1e4) and against
     // Clarabel's full-tolerance solution of the same QCQP: the first input within the 1e-6 A of
@@ -601,12 +601,12 @@ fn without_the_polish_the_slots_stalling_qcqps_end_almost_solved_on_the_best_poi
     let seen = seen.lock().unwrap();
     let steps: Vec<usize> = log.iter().filter(|r| r.status == QpStatus::AlmostSolved).map(|r| r.k).collect();
     assert_eq!(seen.almost.len(), steps.len());
-    // measured (the builds are bit-identical); one QCQP (k = 1040) fails both starts and goes to
-    // Clarabel, which the polish avoids
-    assert_eq!(&steps[..], &[1047, 1049, 1054, 1055, 1059, 1060, 1064, 1065, 1149][..]);
+    // measured (the builds are bit-identical); none goes to Clarabel here, where a QCQP failing both
+    // starts would (k = 1040 does under the whole-stage recursion's roundings, `without_axis_split`)
+    assert_eq!(&steps[..], &[1040, 1041, 1042, 1044, 1047, 1051, 1056, 1057, 1059][..]);
     let to_clarabel: Vec<usize> =
         log.iter().filter(|r| r.qcqp_solver.is_some_and(|s| s != RiccatiBackend::NAME)).map(|r| r.k).collect();
-    assert_eq!((&to_clarabel[..], run.summary.qcqp_by_clarabel), (&[1040][..], 1));
+    assert_eq!((&to_clarabel[..], run.summary.qcqp_by_clarabel), (&[][..], 0));
     // Checked from the data alone (qp::kkt's relative residuals): within 1e-9, the bound every
     // solved QP of the suite meets; the first input within 1e-6 A of Clarabel's full-tolerance
     // solution of the same QCQP, the bound of every solved QCQP's (`assert_each_agrees`: (20)'s
@@ -638,6 +638,29 @@ fn the_general_structures_fixed_size_kernels_give_the_run_time_sized_ones_result
             a.k
         );
     }
+}
+
+#[test]
+fn the_slots_axes_split_into_f_s_blocks_gives_the_whole_stage_recursion_s_closed_loop() {
+    // the slot's axes are decoupled, so its stages are factored in F's block order (dense/axes.rs):
+    // the same closed loop, QPs and QCQPs (the cone's block permuted with the stage), as the
+    // recursion over the whole stage
+    let (_, split) = slot_run(|cfg| Box::new(RiccatiBackend::new(cfg.controller.solver)));
+    let (_, whole) = slot_run(|cfg| Box::new(RiccatiBackend::new(cfg.controller.solver).without_axis_split()));
+    assert_eq!(split.summary.steps, whole.summary.steps);
+    let (mut worst, mut same_iterations) = (0.0f64, 0);
+    for (a, b) in split.log[..split.summary.steps].iter().zip(&whole.log) {
+        assert_eq!((a.contraction, a.status), (b.contraction, b.status), "k {}", a.k);
+        worst = a.u.iter().zip(&b.u).fold(worst, |m, (p, q)| m.max((p - q).abs()));
+        same_iterations += usize::from(a.iterations == b.iterations);
+    }
+    let steps = split.summary.steps;
+    eprintln!("split vs whole stages: max |Δu| {worst:.2e} A, equal iterations on {same_iterations} of {steps} steps");
+    // every QP and QCQP is solved to the IPM's tolerance from other roundings, and the closed loop
+    // carries the differences on: 2.5e-7 A measured (near the slot's end, where the QCQPs end at the
+    // cone's rounding floor); 1e-6 A is the bound the structures keep against Clarabel
+    assert!(worst <= 1e-6, "{worst:.2e} A");
+    assert!(same_iterations * 10 >= steps * 9, "{same_iterations} of {steps}");
 }
 
 #[test]

@@ -10,6 +10,7 @@
 // The kernels index flat column-major arrays on purpose (the indices are the maths).
 #![allow(clippy::needless_range_loop)]
 
+mod axes;
 mod cholesky;
 mod sized;
 mod transition;
@@ -17,6 +18,7 @@ mod transition;
 use super::cone::SocSlack;
 use super::newton::{Newton, Slack, StageBounds};
 use super::MpcProblem;
+use axes::Axes;
 use transition::Transition;
 
 /// The workspace of the dense structure.
@@ -30,8 +32,13 @@ pub(super) struct DenseStages {
     /// Take the kernels' sizes at run time even where a fixed-size build exists
     /// ([`super::RiccatiBackend::with_run_time_sizes`]).
     pub run_time_sizes: bool,
+    /// Leave a split of the axes unused (the whole stage's recursion on any plant; for tests that
+    /// compare the two).
+    pub without_split: bool,
     /// F, by its nonzeros.
     f: Transition,
+    /// The split of F into the axes' blocks, where the plant has one.
+    axes: Axes,
     /// 2R, column-major n_w×n_w.
     r2: Vec<f64>,
     /// Positions of the inputs' targets in x (u_{i−1}, v_{i−1}): E w places w there.
@@ -77,7 +84,9 @@ impl DenseStages {
                 ns,
                 nw,
                 run_time_sizes: self.run_time_sizes,
+                without_split: self.without_split,
                 f: Transition::with_capacity(ns),
+                axes: Axes::with_capacity(ns),
                 r2: vec![0.0; nw * nw],
                 w_at: (nx + 1..nx + 1 + nu).chain([ns - 1]).collect(),
                 c3: [0, 0, nx],
@@ -104,6 +113,7 @@ impl DenseStages {
         let [ix, iy] = problem.model.position();
         self.c3 = [ix, iy, nx];
         self.f.load(problem.model.a(), problem.model.b());
+        self.axes.load(problem.model.a(), problem.model.b());
         for a in 0..nw {
             for b in 0..nw {
                 self.r2[b * nw + a] = 2.0 * problem.weights.r[a][b];
@@ -166,18 +176,19 @@ impl DenseStages {
     }
 
     /// Adds Q_i, the barrier's diagonal of stage i and the cone's block, if it is on stage i, to
-    /// the n_s×n_s matrix `m`.
+    /// the n_s×n_s matrix `m`, whose row and column `pos(j)` are component j of the stage state.
     #[inline(always)]
     fn add_stage_hessian(
         &self,
         i: usize,
         m: &mut [f64],
+        pos: impl Fn(usize) -> usize,
         bounds: &StageBounds,
         slacks: &[Slack],
         cone: Option<&SocSlack>,
     ) {
         let ns = self.ns;
-        let c = self.c3;
+        let c = self.c3.map(&pos);
         for a in 0..3 {
             for b in 0..3 {
                 m[c[b] * ns + c[a]] += self.q3[i][a][b];
@@ -185,11 +196,15 @@ impl DenseStages {
         }
         let (list, range) = bounds.stage(i - 1, self.n);
         for (bd, s) in list.iter().zip(&slacks[range]) {
-            m[bd.j * ns + bd.j] += s.hessian();
+            let j = pos(bd.j);
+            m[j * ns + j] += s.hessian();
         }
-        if let Some(c) = cone.filter(|c| c.stage + 1 == i) {
-            for (v, h) in m.iter_mut().zip(&c.hessian) {
-                *v += h;
+        if let Some(cn) = cone.filter(|cn| cn.stage + 1 == i) {
+            for (col, hc) in cn.hessian.chunks_exact(ns).enumerate() {
+                let pc = pos(col);
+                for (r, h) in hc.iter().enumerate() {
+                    m[pc * ns + pos(r)] += h;
+                }
             }
         }
     }
@@ -268,6 +283,15 @@ impl Newton for DenseStages {
 
     #[inline(always)]
     fn factor(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) -> bool {
+        if self.axes.active && !self.without_split {
+            return match (self.ns, self.axes.sizes) {
+                _ if self.run_time_sizes => self.factor_axes::<0, 0>(bounds, slacks, cone),
+                (8, [3, 3]) => self.factor_axes::<8, 3>(bounds, slacks, cone),
+                (10, [4, 4]) => self.factor_axes::<10, 4>(bounds, slacks, cone),
+                (12, [5, 5]) => self.factor_axes::<12, 5>(bounds, slacks, cone),
+                _ => self.factor_axes::<0, 0>(bounds, slacks, cone),
+            };
+        }
         match (self.ns, self.nw) {
             _ if self.run_time_sizes => self.factor_sized::<0, 0, 0>(bounds, slacks, cone),
             (8, 3) => self.factor_sized::<8, 3, 4>(bounds, slacks, cone),

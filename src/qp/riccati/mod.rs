@@ -261,6 +261,14 @@ impl RiccatiBackend {
         self
     }
 
+    /// Factor the general structure's stages whole, also where the plant's axes split into F's
+    /// blocks (`dense/axes.rs`; to check the two recursions against each other, and to measure
+    /// what the split saves).
+    pub fn without_axis_split(mut self) -> Self {
+        self.dense.without_split = true;
+        self
+    }
+
     /// The general structure's Newton steps with `faults` injected (tests only; `faults.rs`).
     #[cfg(all(test, feature = "cli"))]
     pub(crate) fn with_faults(mut self, faults: faults::Faults) -> Self {

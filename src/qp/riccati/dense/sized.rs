@@ -105,7 +105,7 @@ impl DenseStages {
         let mut pf = std::mem::take(&mut self.pf);
         let mut h = std::mem::take(&mut self.h);
         p.fill(0.0);
-        self.add_stage_hessian(n, &mut p, bounds, slacks, cone);
+        self.add_stage_hessian(n, &mut p, |j| j, bounds, slacks, cone);
         let mut ok = true;
         for i in (0..n).rev() {
             self.f.congruence::<NS, NX>(ns, &p, &mut pf, &mut h);
@@ -141,7 +141,7 @@ impl DenseStages {
                 let terms = yt.chunks_exact(ns).take(nw).map(|ya| (-ya[c], ya));
                 combine::<NS>(pc, Some(hc), terms);
             }
-            self.add_stage_hessian(i, &mut p, bounds, slacks, cone);
+            self.add_stage_hessian(i, &mut p, |j| j, bounds, slacks, cone);
         }
         self.p = p;
         self.pf = pf;
