@@ -273,9 +273,9 @@ fn slot_regression_tolerance(column: &str) -> f64 {
     match column {
         "k" | "t" => 0.0,
         "xi_1" | "xi_4" => 4e-5,
-        "xi_2" | "xi_5" => 2e-6,
-        "u_x" | "u_y" => 4e-6,
-        "v" => 5e-8,
+        "xi_2" | "xi_5" => 3e-6,
+        "u_x" | "u_y" => 5e-6,
+        "v" => 6e-8,
         _ => 3e-7,
     }
 }

@@ -5,7 +5,8 @@
 //! `x_{i+1} = F (x_i + E w_i)`, `F = [A 0 B 0; 0 1 0 1; 0 0 I 0; 0 0 0 1]`. The recursion is the
 //! one of the XY structure with dense n_s×n_s blocks: `H = FᵀPF`, `M = 2R + H[W, W] = LLᵀ`,
 //! `Y = L⁻¹H[W, :]` (kept as Yᵀ), `P ← Q + barrier + H − YᵀY`, all in preallocated column-major
-//! arrays.
+//! arrays. Where the plant's axes split into one block of F per input, the factorisation runs in
+//! that block order instead (`axes`).
 
 // The kernels index flat column-major arrays on purpose (the indices are the maths).
 #![allow(clippy::needless_range_loop)]

@@ -16,7 +16,8 @@
 //! - `newton`: the shared vocabulary: bounds and their slacks, the `Newton` trait a structure
 //!   implements (factor, solve, dual residual), how a solve ended, the ending tolerances;
 //! - `xy` (the XY table of (33): fixed-size kernels over its decoupled axes, the real-time path)
-//!   and `dense` (any other model, F by its nonzeros and its blocks): the two structures;
+//!   and `dense` (any other model, F by its nonzeros; where its axes split into one block per
+//!   input, factored in F's block order): the two structures;
 //! - `polish`: the active-set polish of a QP and of the QCQP (20);
 //! - `ipm`: the warm start and the Mehrotra predictor-corrector loop, which tries the polish;
 //! - `attempt` (methods of `RiccatiBackend`): one start of a solve on either structure, and the
