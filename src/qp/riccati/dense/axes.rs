@@ -13,8 +13,7 @@
 
 use super::super::cone::SocSlack;
 use super::super::newton::{Slack, StageBounds};
-use super::cholesky::cholesky;
-use super::sized::{combine, size};
+use super::sized::{input_factor, size};
 use super::DenseStages;
 use crate::model::Matrix;
 
@@ -155,7 +154,7 @@ impl Axes {
 }
 
 /// `out[..len] = start + Σ v m[..len]` over `terms` (start: 0 when None), the sum in locals (`CAP` ≥
-/// len, fixed at compile time; 0: at run time) and stored once, as [`combine`]. The kernels call it
+/// len, fixed at compile time; 0: at run time) and stored once, as [`super::sized::combine`]. The kernels call it
 /// with len a constant of the block sizes, which the compiler unrolls.
 #[inline(always)]
 fn combine_len<'a, const CAP: usize>(
@@ -236,25 +235,11 @@ impl DenseStages {
                 }
             }
             let h = &ax.h[..ns * ns];
-            // M = 2R + H[W, W] = LLᵀ, Yᵀ = H[:, W] L⁻ᵀ, as the dense recursion
             let l = &mut self.l[i * nw * nw..(i + 1) * nw * nw];
-            for a in 0..nw {
-                for b in 0..nw {
-                    l[b * nw + a] = self.r2[b * nw + a] + h[w[b] * ns + w[a]];
-                }
-            }
-            if !cholesky(l, nw) {
+            let yt = &mut ax.yt[..ns * nw];
+            if !input_factor::<NS>(l, yt, &self.r2, h, &w, ns) {
                 ok = false;
                 break;
-            }
-            let yt = &mut ax.yt[..ns * nw];
-            for a in 0..nw {
-                let (done, col) = yt.split_at_mut(a * ns);
-                let col = &mut col[..ns];
-                let terms = (0..a).map(|b| (-l[b * nw + a], &done[b * ns..(b + 1) * ns]));
-                combine::<NS>(col, Some(&h[w[a] * ns..(w[a] + 1) * ns]), terms);
-                let d = l[a * nw + a];
-                col.iter_mut().for_each(|v| *v /= d);
             }
             // Yᵀ in the natural order, for the solve
             let y = &mut self.y[i * nw * ns..(i + 1) * nw * ns];

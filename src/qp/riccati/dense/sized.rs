@@ -70,24 +70,37 @@ pub(super) fn combine<'a, const NS: usize>(
     out.copy_from_slice(&acc);
 }
 
-/// `out += Σ v m` over `terms` (v, m): [`combine`] from `out`'s own values.
+/// `M = 2R + H[W, W] = LLᵀ` into `l` (lower, column-major n_w×n_w) and `Yᵀ = H[:, W] L⁻ᵀ` into `yt`
+/// (n_s×n_w column-major), W the positions of the inputs in H's order: false unless M is positive
+/// definite. Column a of Yᵀ is row a of Y = L⁻¹ H[W, :], whose transpose H[:, w_a] is a column of
+/// the symmetric H. Both recursions' (the whole stage's and the axes' split) input factor.
 #[inline(always)]
-pub(super) fn accumulate<'a, const NS: usize>(out: &mut [f64], terms: impl Iterator<Item = (f64, &'a [f64])>) {
-    if NS == 0 {
-        for (v, m) in terms {
-            axpy(out, v, m);
+pub(super) fn input_factor<const NS: usize>(
+    l: &mut [f64],
+    yt: &mut [f64],
+    r2: &[f64],
+    h: &[f64],
+    w: &[usize],
+    ns: usize,
+) -> bool {
+    let nw = w.len();
+    for a in 0..nw {
+        for b in 0..nw {
+            l[b * nw + a] = r2[b * nw + a] + h[w[b] * ns + w[a]];
         }
-        return;
     }
-    let mut acc = [0.0; NS];
-    acc.copy_from_slice(&out[..NS]);
-    for (v, m) in terms {
-        let m = &m[..NS];
-        for i in 0..NS {
-            acc[i] += v * m[i];
-        }
+    if !cholesky(l, nw) {
+        return false;
     }
-    out[..NS].copy_from_slice(&acc);
+    for a in 0..nw {
+        let (done, col) = yt.split_at_mut(a * ns);
+        let col = &mut col[..ns];
+        let terms = (0..a).map(|b| (-l[b * nw + a], &done[b * ns..(b + 1) * ns]));
+        combine::<NS>(col, Some(&h[w[a] * ns..(w[a] + 1) * ns]), terms);
+        let d = l[a * nw + a];
+        col.iter_mut().for_each(|v| *v /= d);
+    }
+    true
 }
 
 impl DenseStages {
@@ -109,27 +122,11 @@ impl DenseStages {
         let mut ok = true;
         for i in (0..n).rev() {
             self.f.congruence::<NS, NX>(ns, &p, &mut pf, &mut h);
-            // M = 2R + H[W, W] and its Cholesky factor L (lower, column-major)
             let l = &mut self.l[i * nw * nw..(i + 1) * nw * nw];
-            for a in 0..nw {
-                for b in 0..nw {
-                    l[b * nw + a] = self.r2[b * nw + a] + h[self.w_at[b] * ns + self.w_at[a]];
-                }
-            }
-            if !cholesky(l, nw) {
+            let yt = &mut self.y[i * nw * ns..(i + 1) * nw * ns];
+            if !input_factor::<NS>(l, yt, &self.r2, &h, &self.w_at, ns) {
                 ok = false;
                 break;
-            }
-            // Yᵀ = H[:, W] L⁻ᵀ (n_s×n_w column-major): column a of Yᵀ is row a of Y = L⁻¹ H[W, :],
-            // whose transpose H[:, w_a] is a column of the symmetric H
-            let yt = &mut self.y[i * nw * ns..(i + 1) * nw * ns];
-            for a in 0..nw {
-                let (done, col) = yt.split_at_mut(a * ns);
-                let col = &mut col[..ns];
-                let terms = (0..a).map(|b| (-l[b * nw + a], &done[b * ns..(b + 1) * ns]));
-                combine::<NS>(col, Some(&h[self.w_at[a] * ns..(self.w_at[a] + 1) * ns]), terms);
-                let d = l[a * nw + a];
-                col.iter_mut().for_each(|v| *v /= d);
             }
             if i == 0 {
                 break;
@@ -196,10 +193,10 @@ impl DenseStages {
             if i > 0 {
                 // p = q + Fᵀp − Yᵀ t
                 let yt = &self.y[i * nw * ns..(i + 1) * nw * ns];
-                for ((p, q), f) in pv_.iter_mut().zip(&*qv_).zip(&*ftp_) {
-                    *p = q + f;
+                for (f, q) in ftp_.iter_mut().zip(&*qv_) {
+                    *f += q;
                 }
-                accumulate::<NS>(pv_, yt.chunks_exact(ns).zip(&*t).map(|(ya, ta)| (-ta, ya)).take(nw));
+                combine::<NS>(pv_, Some(ftp_), yt.chunks_exact(ns).zip(&*t).map(|(ya, ta)| (-ta, ya)).take(nw));
             }
         }
         // forward pass: Δw = −L⁻ᵀ (Y Δx + t), Δx_{i+1} = F(Δx_i + E Δw_i)
