@@ -186,7 +186,7 @@ fn the_vector_builds_of_the_riccati_iterations_give_bit_identical_solutions() {
     let mut run = closed_loop(&path, &sim, &s, xi, th).unwrap();
     let mut fast = RiccatiBackend::new(s.solver);
     let mut base = RiccatiBackend::new(s.solver).with_baseline_simd();
-    // the general structure too, where the axes' split fuses its sums (dense/axes.rs)
+    // the general structure too, where the axes' split fuses its sums (dense/axes/)
     let mut fast_general = RiccatiBackend::new(s.solver).with_general_structure();
     let mut base_general = RiccatiBackend::new(s.solver).with_general_structure().with_baseline_simd();
     eprintln!("riccati build on this CPU: {}", fast.simd());
@@ -309,7 +309,7 @@ fn the_general_structure_solves_the_xy_table_as_the_xy_structure_does() {
     let mut general = RiccatiBackend::new(s.solver).with_general_structure();
     // the general structure's kernels built for n_s = 12 against those that take it at run time
     let mut run_time = RiccatiBackend::new(s.solver).with_general_structure().with_run_time_sizes();
-    // the axes split into F's blocks (dense/axes.rs) against the whole stage's recursion
+    // the axes split into F's blocks (dense/axes/) against the whole stage's recursion
     let mut whole = RiccatiBackend::new(s.solver).with_general_structure().without_axis_split();
     let (mut worst, mut worst_whole, mut same_iterations, mut steps) = (0.0f64, 0.0f64, 0, 0);
     while run.has_next_step() {

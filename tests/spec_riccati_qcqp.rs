@@ -502,14 +502,14 @@ fn the_slots_qcqps_stay_in_the_backend_and_clarabel_agrees_with_each_proof_and_e
     // the run's factorisations, its QPs' and QCQPs' with each polish round, as reported
     // (measured, the builds being bit-identical; 5615 without the polish near the iterations' end)
     let total: u32 = log.iter().map(|r| r.iterations).sum();
-    assert_eq!(total, 5197);
+    assert_eq!(total, 5195);
     // Each polished QCQP checked from the data alone (qp::kkt's relative residuals, the 1e-9 of
     // every solved QP of the suite; (20) to its scaled tolerance, rhs ~ 1e4) and against
     // Clarabel's full-tolerance solution of the same QCQP: the first input within the 1e-6 A of
     // every solved QCQP (`assert_each_agrees`), or, where (20)'s weakly determined first input
     // lies beyond it (measured: 1 of the 36, 1.59e-6 A, the spread `assert_each_agrees` records
     // over Clarabel's own perturbed starts), J^a no more than 1e-12 relative above Clarabel's
-    // (measured 1.1e-14 below) on a point as feasible.
+    // (measured 1.8e-14 below) on a point as feasible.
     let mut clarabel = ClarabelBackend::new(cfg.controller.solver);
     let mut beyond = 0;
     for (p, a) in &seen.late {
@@ -601,12 +601,13 @@ fn without_the_polish_the_slots_stalling_qcqps_end_almost_solved_on_the_best_poi
     let seen = seen.lock().unwrap();
     let steps: Vec<usize> = log.iter().filter(|r| r.status == QpStatus::AlmostSolved).map(|r| r.k).collect();
     assert_eq!(seen.almost.len(), steps.len());
-    // measured (the builds are bit-identical); none goes to Clarabel here, where a QCQP failing both
-    // starts would (k = 1040 does under the whole-stage recursion's roundings, `without_axis_split`)
-    assert_eq!(&steps[..], &[1040, 1041, 1042, 1044, 1047, 1051, 1056, 1057, 1059][..]);
+    // measured (the builds are bit-identical); a QCQP failing both starts goes to Clarabel: k = 357
+    // under these roundings (k = 1040 under the whole-stage recursion's, `without_axis_split`); with
+    // the polish none does (above)
+    assert_eq!(&steps[..], &[1040, 1042, 1043, 1046, 1048, 1049, 1052, 1053, 1054, 1060][..]);
     let to_clarabel: Vec<usize> =
         log.iter().filter(|r| r.qcqp_solver.is_some_and(|s| s != RiccatiBackend::NAME)).map(|r| r.k).collect();
-    assert_eq!((&to_clarabel[..], run.summary.qcqp_by_clarabel), (&[][..], 0));
+    assert_eq!((&to_clarabel[..], run.summary.qcqp_by_clarabel), (&[357][..], 1));
     // Checked from the data alone (qp::kkt's relative residuals): within 1e-9, the bound every
     // solved QP of the suite meets; the first input within 1e-6 A of Clarabel's full-tolerance
     // solution of the same QCQP, the bound of every solved QCQP's (`assert_each_agrees`: (20)'s
@@ -642,7 +643,7 @@ fn the_general_structures_fixed_size_kernels_give_the_run_time_sized_ones_result
 
 #[test]
 fn the_slots_axes_split_into_f_s_blocks_gives_the_whole_stage_recursion_s_closed_loop() {
-    // the slot's axes are decoupled, so its stages are factored in F's block order (dense/axes.rs):
+    // the slot's axes are decoupled, so its stages are factored in F's block order (dense/axes/):
     // the same closed loop, QPs and QCQPs (the cone's block permuted with the stage), as the
     // recursion over the whole stage
     let (_, split) = slot_run(|cfg| Box::new(RiccatiBackend::new(cfg.controller.solver)));

@@ -5,8 +5,8 @@
 //! `x_{i+1} = F (x_i + E w_i)`, `F = [A 0 B 0; 0 1 0 1; 0 0 I 0; 0 0 0 1]`. The recursion is the
 //! one of the XY structure with dense n_s×n_s blocks: `H = FᵀPF`, `M = 2R + H[W, W] = LLᵀ`,
 //! `Y = L⁻¹H[W, :]` (kept as Yᵀ), `P ← Q + barrier + H − YᵀY`, all in preallocated column-major
-//! arrays. Where the plant's axes split into one block of F per input, the factorisation runs in
-//! that block order instead (`axes`).
+//! arrays. Where the plant's axes split into one block of F per input, the factorisation and the
+//! solve run in that block order instead (`axes`).
 
 // The kernels index flat column-major arrays on purpose (the indices are the maths).
 #![allow(clippy::needless_range_loop)]
@@ -59,6 +59,8 @@ pub(super) struct DenseStages {
     t: Vec<f64>, // per stage: L⁻¹ r_w
     q3: Vec<[[f64; 3]; 3]>,
     qg: Vec<f64>, // stage gradients q_i, n_s each, i = 0..N
+    /// The q_i in the block order of `axes`, where the plant splits (its solve's).
+    qg_blocks: Vec<f64>,
     // scratch
     p: Vec<f64>,
     /// The congruence's scratch (a column of p F).
@@ -102,6 +104,7 @@ impl DenseStages {
                 t: vec![0.0; n * nw],
                 q3: vec![[[0.0; 3]; 3]; n + 1],
                 qg: vec![0.0; (n + 1) * ns],
+                qg_blocks: vec![0.0; (n + 1) * ns],
                 p: vec![0.0; ns * ns],
                 pf: vec![0.0; ns],
                 h: vec![0.0; ns * ns],
@@ -134,6 +137,11 @@ impl DenseStages {
             }
             qg[nx] -= problem.weights.q_theta;
         }
+        if self.axes.active {
+            for (b, q) in self.qg_blocks.chunks_exact_mut(ns).zip(self.qg.chunks_exact(ns)) {
+                self.axes.gather(q, b);
+            }
+        }
         resized
     }
 
@@ -164,15 +172,23 @@ impl DenseStages {
         }
     }
 
-    /// `out = Q_i x + q_i` (Q_i on (x, y, θ)).
+    /// `out = Q_i x + q_i` (Q_i on (x, y, θ)), x in the natural order, `out` in the order whose
+    /// position `pos(j)` is component j, with `qg` the q_i in that order.
     #[inline(always)]
-    fn stage_gradient<const NS: usize>(&self, i: usize, x: &[f64], out: &mut [f64]) {
+    fn stage_gradient<const NS: usize>(
+        &self,
+        i: usize,
+        x: &[f64],
+        qg: &[f64],
+        pos: impl Fn(usize) -> usize,
+        out: &mut [f64],
+    ) {
         let ns = sized::size::<NS>(self.ns);
-        out[..ns].copy_from_slice(&self.qg[i * ns..(i + 1) * ns]);
+        out[..ns].copy_from_slice(&qg[i * ns..(i + 1) * ns]);
         let q = &self.q3[i];
         let c = self.c3;
         for a in 0..3 {
-            out[c[a]] += q[a][0] * x[c[0]] + q[a][1] * x[c[1]] + q[a][2] * x[c[2]];
+            out[pos(c[a])] += q[a][0] * x[c[0]] + q[a][1] * x[c[1]] + q[a][2] * x[c[2]];
         }
     }
 
@@ -304,6 +320,15 @@ impl Newton for DenseStages {
 
     #[inline(always)]
     fn solve(&mut self, bounds: &StageBounds, slacks: &[Slack], cone: Option<&SocSlack>) {
+        if self.axes.active && !self.without_split {
+            return match (self.ns, self.axes.sizes) {
+                _ if self.run_time_sizes => self.solve_axes::<0, 0>(bounds, slacks, cone),
+                (8, [3, 3]) => self.solve_axes::<8, 3>(bounds, slacks, cone),
+                (10, [4, 4]) => self.solve_axes::<10, 4>(bounds, slacks, cone),
+                (12, [5, 5]) => self.solve_axes::<12, 5>(bounds, slacks, cone),
+                _ => self.solve_axes::<0, 0>(bounds, slacks, cone),
+            };
+        }
         match (self.ns, self.nw) {
             _ if self.run_time_sizes => self.solve_sized::<0, 0, 0>(bounds, slacks, cone),
             (8, 3) => self.solve_sized::<8, 3, 4>(bounds, slacks, cone),
@@ -321,7 +346,7 @@ impl Newton for DenseStages {
         ft_lam.fill(0.0);
         let mut worst: f64 = 0.0;
         for i in (0..n).rev() {
-            self.stage_gradient::<0>(i + 1, &self.x[(i + 1) * ns..(i + 2) * ns], &mut lam);
+            self.stage_gradient::<0>(i + 1, &self.x[(i + 1) * ns..(i + 2) * ns], &self.qg, |j| j, &mut lam);
             let (list, range) = bounds.stage(i, n);
             for (bd, s) in list.iter().zip(&slacks[range]) {
                 lam[bd.j] -= s.multiplier(bd);

@@ -262,9 +262,9 @@ impl RiccatiBackend {
         self
     }
 
-    /// Factor the general structure's stages whole, also where the plant's axes split into F's
-    /// blocks (`dense/axes.rs`; to check the two recursions against each other, and to measure
-    /// what the split saves).
+    /// Factor and solve the general structure's stages whole, also where the plant's axes split
+    /// into F's blocks (`dense/axes/`; to check the two recursions against each other, and to
+    /// measure what the split saves).
     pub fn without_axis_split(mut self) -> Self {
         self.dense.without_split = true;
         self

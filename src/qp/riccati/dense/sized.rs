@@ -162,7 +162,7 @@ impl DenseStages {
         let (pv_, qv_, ftp_) = (&mut pv[..ns], &mut qv[..ns], &mut ftp[..ns]);
         for i in (0..=n).rev() {
             if i > 0 {
-                self.stage_gradient::<NS>(i, &self.x[i * ns..(i + 1) * ns], qv_);
+                self.stage_gradient::<NS>(i, &self.x[i * ns..(i + 1) * ns], &self.qg, |j| j, qv_);
                 let (list, range) = bounds.stage(i - 1, n);
                 for (bd, s) in list.iter().zip(&slacks[range]) {
                     qv_[bd.j] += s.gradient(bd);

@@ -1,12 +1,13 @@
-//! The dense structure's factorisation for a plant whose two axes are decoupled: A and B split,
+//! The dense structure's recursion for a plant whose two axes are decoupled: A and B split,
 //! under a permutation of ξ, into one block per input (x and y of a two-axis stage, each with its
 //! own states). In the block order `[ξ_0.., u_0 | ξ_1.., u_1 | θ, v]` F is block diagonal,
 //! `F = diag(F_0, F_1, [1 1; 0 1])` with `F_a = [A_a B_a; 0 1]`, and H = FᵀPF needs only the
 //! blocks of F: a column of axis a's block is a combination of a's columns of P, on the rows of the
 //! blocks from a's on, and Fᵀ of it is each block's own F_bᵀ. P and H are kept on their lower
 //! block triangle and diagonal blocks (all the congruence reads), plus the full columns W that Y
-//! reads; Yᵀ is stored in the natural order, which the solve works in. The XY structure does the
-//! same for the XY table's own (33); this is any plant with that split.
+//! reads; Yᵀ is stored in the block order, in which the solve ([`solve`]) carries the costate and
+//! the step. The XY structure does the same for the XY table's own (33); this is any plant with
+//! that split.
 
 // The kernels index flat column-major arrays on purpose (the indices are the maths).
 #![allow(clippy::needless_range_loop)]
@@ -16,6 +17,8 @@ use super::super::newton::{Slack, StageBounds};
 use super::sized::{input_factor, size};
 use super::DenseStages;
 use crate::model::Matrix;
+
+mod solve;
 
 /// The block order of a plant with decoupled axes, F's blocks in it, and the factorisation's
 /// scratch (sized at load: a step allocates nothing).
@@ -36,7 +39,6 @@ pub(super) struct Axes {
     p: Vec<f64>,
     h: Vec<f64>,
     x: Vec<f64>,
-    yt: Vec<f64>,
 }
 
 impl Axes {
@@ -51,7 +53,6 @@ impl Axes {
             p: vec![0.0; ns * ns],
             h: vec![0.0; ns * ns],
             x: vec![0.0; ns],
-            yt: vec![0.0; ns * 3],
             ..Axes::default()
         }
     }
@@ -153,6 +154,15 @@ impl Axes {
     }
 }
 
+impl Axes {
+    /// `out` (block order) = `natural` (the natural order's components).
+    pub fn gather(&self, natural: &[f64], out: &mut [f64]) {
+        for (o, &j) in out.iter_mut().zip(&self.perm) {
+            *o = natural[j];
+        }
+    }
+}
+
 /// `out[..len] = start + Σ v m[..len]` over `terms` (start: 0 when None), the sum in locals (`CAP` ≥
 /// len, fixed at compile time; 0: at run time) and stored once, as [`super::sized::combine`]. The kernels call it
 /// with len a constant of the block sizes, which the compiler unrolls.
@@ -236,17 +246,10 @@ impl DenseStages {
             }
             let h = &ax.h[..ns * ns];
             let l = &mut self.l[i * nw * nw..(i + 1) * nw * nw];
-            let yt = &mut ax.yt[..ns * nw];
+            let yt = &mut self.y[i * nw * ns..(i + 1) * nw * ns];
             if !input_factor::<NS>(l, yt, &self.r2, h, &w, ns) {
                 ok = false;
                 break;
-            }
-            // Yᵀ in the natural order, for the solve
-            let y = &mut self.y[i * nw * ns..(i + 1) * nw * ns];
-            for (dst, src) in y.chunks_exact_mut(ns).zip(yt.chunks_exact(ns)) {
-                for (s, &j) in src.iter().zip(&ax.perm[..ns]) {
-                    dst[..ns][j] = *s;
-                }
             }
             if i == 0 {
                 break;
