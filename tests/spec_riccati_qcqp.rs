@@ -495,7 +495,7 @@ fn the_slots_qcqps_stay_in_the_backend_and_clarabel_agrees_with_each_proof_and_e
     assert!(log.iter().all(|r| r.status == QpStatus::Solved));
     // 36 of the 44 tries solve (measured; the builds are bit-identical, so the count is exact)
     assert_eq!(seen.late.len(), 36);
-    // every step within 40 iterations, QP and QCQP together (measured 29; the stalls the polish
+    // every step within 40 iterations, QP and QCQP together (measured 31; the stalls the polish
     // ends took 73-102 without it)
     let longest = log.iter().map(|r| r.iterations).max().unwrap();
     assert!(longest <= 40, "{longest} iterations");
