@@ -103,6 +103,37 @@ pub(super) fn input_factor<const NS: usize>(
     true
 }
 
+/// `t = L⁻¹ r_w`, r_w = 2R w + g with g(a) = (Fᵀp)[W_a] (L lower, column-major n_w×n_w): the
+/// backward pass's input part, in both recursions' solves.
+#[inline(always)]
+pub(super) fn lower_input_solve(l: &[f64], r2: &[f64], w: &[f64], g: impl Fn(usize) -> f64, t: &mut [f64]) {
+    let nw = w.len();
+    for a in 0..nw {
+        let mut v: f64 = (0..nw).map(|b| r2[b * nw + a] * w[b]).sum();
+        v += g(a);
+        for b in 0..a {
+            v -= l[b * nw + a] * t[b];
+        }
+        t[a] = v / l[a * nw + a];
+    }
+}
+
+/// `dw ← −L⁻ᵀ dw`: the forward pass's Δw from Y Δx + t, in both recursions' solves.
+#[inline(always)]
+pub(super) fn negated_upper_solve(l: &[f64], dw: &mut [f64]) {
+    let nw = dw.len();
+    for a in (0..nw).rev() {
+        let mut v = dw[a];
+        for b in a + 1..nw {
+            v -= l[a * nw + b] * dw[b];
+        }
+        dw[a] = v / l[a * nw + a];
+    }
+    for v in dw.iter_mut() {
+        *v = -*v;
+    }
+}
+
 impl DenseStages {
     /// The backward recursion of `Newton::factor` at stage sizes (NS, NW), 0 taking the size at
     /// run time.
@@ -181,15 +212,7 @@ impl DenseStages {
             let l = &self.l[i * nw * nw..(i + 1) * nw * nw];
             let t = &mut self.t[i * nw..(i + 1) * nw];
             let w = &self.w[i * nw..(i + 1) * nw];
-            // r_w = 2R w_i + (Fᵀp)[W], then t = L⁻¹ r_w
-            for a in 0..nw {
-                let mut v: f64 = (0..nw).map(|b| self.r2[b * nw + a] * w[b]).sum();
-                v += ftp_[self.w_at[a]];
-                for b in 0..a {
-                    v -= l[b * nw + a] * t[b];
-                }
-                t[a] = v / l[a * nw + a];
-            }
+            lower_input_solve(l, &self.r2, w, |a| ftp_[self.w_at[a]], t);
             if i > 0 {
                 // p = q + Fᵀp − Yᵀ t
                 let yt = &self.y[i * nw * ns..(i + 1) * nw * ns];
@@ -212,16 +235,7 @@ impl DenseStages {
                     *d = ya[..ns].iter().zip(dx).map(|(y, x)| y * x).sum::<f64>() + ta;
                 }
             }
-            for a in (0..nw).rev() {
-                let mut v = dw[a];
-                for b in a + 1..nw {
-                    v -= l[a * nw + b] * dw[b];
-                }
-                dw[a] = v / l[a * nw + a];
-            }
-            for v in dw.iter_mut() {
-                *v = -*v;
-            }
+            negated_upper_solve(l, dw);
             let (head, tail) = self.dx.split_at_mut((i + 1) * ns);
             self.f.step::<NX>(&head[i * ns..(i + 1) * ns], &self.dw[i * nw..(i + 1) * nw], &mut tail[..ns]);
         }

@@ -10,7 +10,7 @@
 
 use super::super::super::cone::SocSlack;
 use super::super::super::newton::{Slack, StageBounds};
-use super::super::sized::size;
+use super::super::sized::{lower_input_solve, negated_upper_solve, size};
 use super::super::DenseStages;
 use super::{combine_len, Axes};
 
@@ -57,15 +57,7 @@ impl DenseStages {
             let l = &self.l[i * nw * nw..(i + 1) * nw * nw];
             let t = &mut self.t[i * nw..(i + 1) * nw];
             let w = &self.w[i * nw..(i + 1) * nw];
-            // r_w = 2R w_i + (Fᵀp)[W], then t = L⁻¹ r_w
-            for a in 0..nw {
-                let mut v: f64 = (0..nw).map(|b| self.r2[b * nw + a] * w[b]).sum();
-                v += ftp_[wb[a]];
-                for b in 0..a {
-                    v -= l[b * nw + a] * t[b];
-                }
-                t[a] = v / l[a * nw + a];
-            }
+            lower_input_solve(l, &self.r2, w, |a| ftp_[wb[a]], t);
             if i > 0 {
                 // p = q + Fᵀp − Yᵀ t
                 let yt = &self.y[i * nw * ns..(i + 1) * nw * ns];
@@ -93,16 +85,7 @@ impl DenseStages {
                 }
                 *d = s + ta;
             }
-            for a in (0..nw).rev() {
-                let mut v = dw[a];
-                for b in a + 1..nw {
-                    v -= l[a * nw + b] * dw[b];
-                }
-                dw[a] = v / l[a * nw + a];
-            }
-            for v in dw.iter_mut() {
-                *v = -*v;
-            }
+            negated_upper_solve(l, dw);
             for (&at, d) in wb.iter().zip(&*dw) {
                 pb[at] += d;
             }
