@@ -241,3 +241,68 @@ fn a_step_of_1_is_a_gemv_to_the_bit_on_every_state_dimension() {
         }
     }
 }
+
+/// `three_state_model` without its coupling and without axis y's amplifier: ξ = [x, y, ẋ, ẏ, i_x],
+/// u_y a current straight into ẏ. Its axes split into blocks of unequal sizes (x, ẋ, i_x, u_x and
+/// y, ẏ, u_y), for which no fixed-size kernel is built.
+fn unequal_axes_model() -> LinearModel {
+    let mut m = Matrix::zeros(7, 7);
+    let (x, y, dx, dy, ix, ux, uy) = (0, 1, 2, 3, 4, 5, 6);
+    m[(x, dx)] = 1.0;
+    m[(y, dy)] = 1.0;
+    m[(dx, dx)] = -B;
+    m[(dx, ix)] = A;
+    m[(ix, ix)] = -1.0 / TAU_E;
+    m[(ix, ux)] = 1.0 / TAU_E;
+    m[(dy, dy)] = -B;
+    m[(dy, uy)] = A;
+    // exp of a block-diagonal matrix is block diagonal with exact zeros: the split is found
+    let e = (m * TS).exp();
+    LinearModel::new(e.view((0, 0), (5, 5)).into_owned(), e.view((0, 5), (5, 2)).into_owned(), [0, 1], TS).unwrap()
+}
+
+#[test]
+fn a_plant_whose_axes_split_into_unequal_blocks_is_solved_in_the_block_order_as_over_the_whole_stage() {
+    // The block order's factorisation and solve at run-time sizes (blocks of 4 and 3), on every
+    // step of a closed loop: against the whole stage's recursion and against Clarabel.
+    let path = path();
+    let d = unequal_axes_model();
+    let model = Model::new(d.clone(), LinearEquilibrium::at_rest(&d)).unwrap();
+    let s = settings(BackendKind::Riccati);
+    let ctrl = Controller::new(&path, model.clone(), s.clone()).unwrap();
+    let start = model.at_rest(&path, path.theta_start());
+    let mut run =
+        ClosedLoop::new(ctrl, Plant::nominal(&model), RunOptions::default(), start, path.theta_start()).unwrap();
+    let mut clarabel = ClarabelBackend::new(s.solver);
+    let mut split = RiccatiBackend::new(s.solver);
+    let mut whole = RiccatiBackend::new(s.solver).without_axis_split();
+    let (mut worst_whole, mut worst_clarabel, mut rounded_otherwise, mut steps) = (0.0f64, 0.0f64, 0, 0);
+    while run.has_next_step() {
+        let prob = {
+            let ((xi, th), c) = (run.state(), run.controller());
+            c.problem(xi, th, c.warm_start()).unwrap()
+        };
+        assert_eq!(RiccatiBackend::structure_for(&prob), "dense");
+        let (a, b, c) = (split.solve(&prob), whole.solve(&prob), clarabel.solve(&prob));
+        assert!(a.status.is_usable() && b.status.is_usable() && c.status.is_usable(), "k {}", run.k());
+        // solved by the backend itself, not by its fallback to Clarabel
+        assert_eq!((a.solver, b.solver), (RiccatiBackend::NAME, RiccatiBackend::NAME), "k {}", run.k());
+        worst_whole = worst_whole.max((&a.plan.u[0] - &b.plan.u[0]).norm());
+        worst_clarabel = worst_clarabel.max((&a.plan.u[0] - &c.plan.u[0]).norm());
+        rounded_otherwise += usize::from(a.x.iter().zip(&b.x).any(|(p, q)| p.to_bits() != q.to_bits()));
+        run.advance();
+        steps += 1;
+    }
+    eprintln!(
+        "unequal axes: {steps} steps, split vs whole ≤ {worst_whole:.1e} A, vs Clarabel ≤ {worst_clarabel:.1e} A, \
+         rounded otherwise on {rounded_otherwise}"
+    );
+    assert_eq!(run.finish().status, RunStatus::Completed);
+    assert!(steps > 100);
+    // measured 5.0e-12 and 4.3e-9 A; 1e-6 A, the bound both structures keep against Clarabel (above)
+    assert!(worst_whole <= 1e-6, "{worst_whole:e}");
+    assert!(worst_clarabel <= 1e-6, "{worst_clarabel:e}");
+    // the split ran: its fused sums round otherwise than the whole stage's unfused ones (measured:
+    // on every step)
+    assert!(rounded_otherwise > 0);
+}
