@@ -192,6 +192,33 @@ impl DenseStages {
         }
     }
 
+    /// The solve's gradient of stage i: [`Self::stage_gradient`] plus the barrier's and, if it is on
+    /// stage i, the cone's, in the order whose position `pos(j)` is component j.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn newton_gradient<const NS: usize>(
+        &self,
+        i: usize,
+        qg: &[f64],
+        pos: impl Fn(usize) -> usize,
+        bounds: &StageBounds,
+        slacks: &[Slack],
+        cone: Option<&SocSlack>,
+        out: &mut [f64],
+    ) {
+        let ns = sized::size::<NS>(self.ns);
+        self.stage_gradient::<NS>(i, &self.x[i * ns..(i + 1) * ns], qg, &pos, out);
+        let (list, range) = bounds.stage(i - 1, self.n);
+        for (bd, s) in list.iter().zip(&slacks[range]) {
+            out[pos(bd.j)] += s.gradient(bd);
+        }
+        if let Some(c) = cone.filter(|c| c.stage + 1 == i) {
+            for (j, g) in c.gradient.iter().enumerate() {
+                out[pos(j)] += g;
+            }
+        }
+    }
+
     /// Adds Q_i, the barrier's diagonal of stage i and the cone's block, if it is on stage i, to
     /// the n_s×n_s matrix `m`, whose row and column `pos(j)` are component j of the stage state.
     #[inline(always)]

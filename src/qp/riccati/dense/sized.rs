@@ -193,16 +193,7 @@ impl DenseStages {
         let (pv_, qv_, ftp_) = (&mut pv[..ns], &mut qv[..ns], &mut ftp[..ns]);
         for i in (0..=n).rev() {
             if i > 0 {
-                self.stage_gradient::<NS>(i, &self.x[i * ns..(i + 1) * ns], &self.qg, |j| j, qv_);
-                let (list, range) = bounds.stage(i - 1, n);
-                for (bd, s) in list.iter().zip(&slacks[range]) {
-                    qv_[bd.j] += s.gradient(bd);
-                }
-                if let Some(c) = cone.filter(|c| c.stage + 1 == i) {
-                    for (q, g) in qv_.iter_mut().zip(&c.gradient) {
-                        *q += g;
-                    }
-                }
+                self.newton_gradient::<NS>(i, &self.qg, |j| j, bounds, slacks, cone, qv_);
             }
             if i == n {
                 pv_.copy_from_slice(qv_);

@@ -152,9 +152,7 @@ impl Axes {
         }
         self.active = true;
     }
-}
 
-impl Axes {
     /// `out` (block order) = `natural` (the natural order's components).
     pub fn gather(&self, natural: &[f64], out: &mut [f64]) {
         for (o, &j) in out.iter_mut().zip(&self.perm) {

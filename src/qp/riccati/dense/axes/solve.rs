@@ -38,16 +38,7 @@ impl DenseStages {
         for i in (0..=n).rev() {
             if i > 0 {
                 // q = Q_i x + q_i + the barrier's and the cone's gradients, in the block order
-                self.stage_gradient::<NS>(i, &self.x[i * ns..(i + 1) * ns], &self.qg_blocks, |j| inv[j], qv_);
-                let (list, range) = bounds.stage(i - 1, n);
-                for (bd, s) in list.iter().zip(&slacks[range]) {
-                    qv_[inv[bd.j]] += s.gradient(bd);
-                }
-                if let Some(c) = cone.filter(|c| c.stage + 1 == i) {
-                    for (q, &j) in qv_.iter_mut().zip(perm) {
-                        *q += c.gradient[j];
-                    }
-                }
+                self.newton_gradient::<NS>(i, &self.qg_blocks, |j| inv[j], bounds, slacks, cone, qv_);
             }
             if i == n {
                 pb.copy_from_slice(qv_);
