@@ -266,17 +266,17 @@ fn regression_tolerance(column: &str) -> f64 {
 
 /// The slot's tolerance against its golden file, per column: 10x the largest drift that a 1e-15,
 /// 1e-13 or 1e-11 mm change of x_0 caused, rounded up (spec/golden-format.md, "mpcc's own
-/// regression"; `examples/golden_drift`): positions, θ and errors 1.6e-8 mm, the velocities
-/// `xi_1`, `xi_4` 2.4e-6 mm/s, the currents `xi_2`, `xi_5` 1.3e-7 A, the inputs 2.7e-7, v
-/// 3.3e-9 mm/sample; k and t exactly.
+/// regression"; `examples/golden_drift`): positions, θ and errors 1.1e-9 mm, the velocities
+/// `xi_1`, `xi_4` 1.3e-7 mm/s, the currents `xi_2`, `xi_5` 9.7e-9 A, the inputs 1.9e-8, v
+/// 2.0e-10 mm/sample; k and t exactly.
 fn slot_regression_tolerance(column: &str) -> f64 {
     match column {
         "k" | "t" => 0.0,
-        "xi_1" | "xi_4" => 3e-5,
-        "xi_2" | "xi_5" => 2e-6,
-        "u_x" | "u_y" => 3e-6,
-        "v" => 4e-8,
-        _ => 2e-7,
+        "xi_1" | "xi_4" => 2e-6,
+        "xi_2" | "xi_5" => 1e-7,
+        "u_x" | "u_y" => 2e-7,
+        "v" => 3e-9,
+        _ => 2e-8,
     }
 }
 

@@ -31,7 +31,15 @@ struct Qcqp {
     skipped: u64,
     du: f64,
     kkt: f64,
+    /// (20)'s excess V − bound over [`cone_tolerance`].
     excess: f64,
+}
+
+/// The excess of (20) a solution may have: the primal tolerance the backend ends a QCQP on,
+/// tol (1 + |θs|) on the cone's row scaled by 1/p (as the bounds' tol on theirs), unscaled.
+fn cone_tolerance(p: &MpcProblem, tol: f64) -> f64 {
+    let soc = p.contraction.as_ref().expect("a QCQP");
+    tol * (1.0 + p.limits.theta_s.abs()) * soc.p
 }
 
 /// The Riccati backend, with every QCQP also solved by Clarabel and compared.
@@ -40,6 +48,7 @@ struct Twin {
     clarabel: ClarabelBackend,
     seen: Arc<Mutex<Vec<Qcqp>>>,
     last_qp_iterations: u32,
+    tol: f64,
 }
 
 impl QpBackend for Twin {
@@ -68,7 +77,7 @@ impl QpBackend for Twin {
                 skipped: self.riccati.skipped_solves() - skipped,
                 du: (&a.plan.u[0] - &b.plan.u[0]).norm(),
                 kkt: kkt_residuals(&p.to_sparse(), &a.x, &a.z).max(),
-                excess: soc.lhs(&a.xi[i], a.theta[i]) - soc.rhs,
+                excess: (soc.lhs(&a.xi[i], a.theta[i]) - soc.rhs) / cone_tolerance(p, self.tol),
             });
         }
         a
@@ -112,6 +121,7 @@ fn binding_run_compared(theta_offset: f64, polish: bool) -> (Vec<Qcqp>, mpcc::si
             clarabel: ClarabelBackend::new(s),
             seen: seen.clone(),
             last_qp_iterations: 0,
+            tol: s.tol,
         })
     };
     let run = binding_run_on(twin, theta_offset);
@@ -134,8 +144,9 @@ fn assert_each_agrees(seen: &[Qcqp]) {
         // the acceptance residual of the Clarabel backend (ACCEPT_KKT), on the staged QCQP
         // rebuilt from the problem's data, with the cone's multipliers
         assert!(q.kkt <= 1e-9, "QCQP {k}: {q:?}");
-        // (20) holds to its scaled tolerance: rhs ~ 1e4, tol 1e-10 relative to the scaled rows
-        assert!(q.excess <= 1e-8, "QCQP {k}: {q:?}");
+        // (20) holds to the backend's primal tolerance on it (measured: the polish accepts a
+        // cone violated within it, 8.2e-7 on the binding run's first QCQP, 0.34 of it)
+        assert!(q.excess <= 1.0, "QCQP {k}: {q:?}");
     }
 }
 
@@ -159,15 +170,15 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
     // `examples/qcqp_iterations`); none needs the iterations, none Clarabel.
     let polished = own.iter().filter(|q| q.polished).count();
     assert_eq!((polished, own.len()), (seen.len(), seen.len()), "polished, by the Riccati backend");
-    // Rounds (one factorisation each, or two solves with the last factors in a chord round):
-    // median 3 on every one of the 12 starts, max 9, the first of the block (the interior-point
+    // Rounds (one factorisation each): median 2 on this start, max 8, the first of the block (3
+    // and 9 with chord rounds and the bounds' penalty of the QP's polish; the interior-point
     // iterations alone: median 8, that one 22-26).
     let mut its: Vec<u32> = own.iter().map(|q| q.iterations).collect();
     its.sort_unstable();
     let (median, max) = (its[its.len() / 2], its[its.len() - 1]);
     // The median is asserted as measured (the builds are bit-identical), so that a miscount of the
     // rounds fails too: returning one round fewer on success passed `median <= 3` (cargo-mutants).
-    assert!(median == 3 && max <= 10, "median {median}, max {max} rounds");
+    assert!(median == 2 && max <= 10, "median {median}, max {max} rounds");
     // The QP before each QCQP starts from the previous step's QP, not from its QCQP (the cone
     // holds that plan away from the QP's optimum; started from the QCQP it took 19-20 iterations),
     // re-based on the QCQP's applied input (item 26): its inputs, all offset by the difference,
@@ -193,8 +204,10 @@ fn the_riccati_backend_solves_the_qcqp_20_on_every_step_of_the_binding_run() {
         seen.len(),
         seen.iter().map(|q| q.du).fold(0.0, f64::max),
     );
-    // measured 3.3e-12
-    assert!(kkt <= 1e-11, "{kkt:e}");
+    // measured 8.1e-11, an eighth of the suite's 1e-9 (3.3e-12 when the polish held the bounds
+    // with the QP's penalty and the cone to its two-sided gap; it now accepts (20) violated
+    // within the primal tolerance, as the bounds)
+    assert!(kkt <= 1e-10, "{kkt:e}");
 }
 
 #[test]
@@ -493,23 +506,25 @@ fn the_slots_qcqps_stay_in_the_backend_and_clarabel_agrees_with_each_proof_and_e
     assert_eq!(run.summary.qcqp_by_clarabel, 0);
     assert!(seen.almost.is_empty(), "{} almost solved", seen.almost.len());
     assert!(log.iter().all(|r| r.status == QpStatus::Solved));
-    // 36 of the 44 tries solve (measured; the builds are bit-identical, so the count is exact)
-    assert_eq!(seen.late.len(), 36);
-    // every step within 40 iterations, QP and QCQP together (measured 31; the stalls the polish
-    // ends took 73-102 without it)
+    // 32 of the 32 tries solve (measured; the builds are bit-identical, so the count is exact)
+    assert_eq!(seen.late.len(), 32);
+    // every step within 40 iterations, QP and QCQP together (measured 24, the first QCQP of the
+    // block at k = 1040; the stalls the polish ends took 73-102 without it)
     let longest = log.iter().map(|r| r.iterations).max().unwrap();
     assert!(longest <= 40, "{longest} iterations");
     // the run's factorisations, its QPs' and QCQPs' with each polish round, as reported
-    // (measured, the builds being bit-identical; 5615 without the polish near the iterations' end)
+    // (measured, the builds being bit-identical; 5195 with the QP's penalty on the polish's held
+    // bounds and cone, chord rounds and a two-sided cone gap, 5615 also without the polish near
+    // the iterations' end)
     let total: u32 = log.iter().map(|r| r.iterations).sum();
-    assert_eq!(total, 5195);
+    assert_eq!(total, 4227);
     // Each polished QCQP checked from the data alone (qp::kkt's relative residuals, the 1e-9 of
-    // every solved QP of the suite; (20) to its scaled tolerance, rhs ~ 1e4) and against
-    // Clarabel's full-tolerance solution of the same QCQP: the first input within the 1e-6 A of
-    // every solved QCQP (`assert_each_agrees`), or, where (20)'s weakly determined first input
-    // lies beyond it (measured: 1 of the 36, 1.59e-6 A, the spread `assert_each_agrees` records
-    // over Clarabel's own perturbed starts), J^a no more than 1e-12 relative above Clarabel's
-    // (measured 1.8e-14 below) on a point as feasible.
+    // every solved QP of the suite; (20) to the backend's primal tolerance, [`cone_tolerance`])
+    // and against Clarabel's full-tolerance solution of the same QCQP: the first input within the
+    // 1e-6 A of every solved QCQP (`assert_each_agrees`), or, where (20)'s weakly determined first
+    // input lies beyond it (measured: none of the 32; 1 of 36, 1.59e-6 A, with the QP's penalty
+    // in the polish: the spread `assert_each_agrees` records over Clarabel's own perturbed
+    // starts), J^a no more than 1e-12 relative above Clarabel's on a point as feasible.
     let mut clarabel = ClarabelBackend::new(cfg.controller.solver);
     let mut beyond = 0;
     for (p, a) in &seen.late {
@@ -517,7 +532,8 @@ fn the_slots_qcqps_stay_in_the_backend_and_clarabel_agrees_with_each_proof_and_e
         assert!(r.max() <= 1e-9, "{r:?}");
         let soc = p.contraction.as_ref().unwrap();
         let excess = soc.lhs(&a.xi[soc.stage - 1], a.theta[soc.stage - 1]) - soc.rhs;
-        assert!(excess <= 1e-8, "(20) exceeded by {excess:e}");
+        let allowed = cone_tolerance(p, cfg.controller.solver.tol);
+        assert!(excess <= allowed, "(20) exceeded by {excess:e}, allowed {allowed:e}");
         let full = clarabel.solve(p);
         assert_eq!(full.status, QpStatus::Solved);
         let du = (&a.plan.u[0] - &full.plan.u[0]).amax();
@@ -583,8 +599,8 @@ fn a_late_polish_that_fails_leaves_the_qcqps_iterations_as_they_were() {
         failed += usize::from(with > without);
     }
     let polished = seen.iter().filter(|q| q.0).count();
-    // measured (the builds are bit-identical): 36 solved by the late polish, 8 tries failed
-    assert_eq!((polished, failed), (36, 8));
+    // measured (the builds are bit-identical): 32 solved by the late polish, no try failed
+    assert_eq!((polished, failed), (32, 0));
 }
 
 #[test]
@@ -601,13 +617,13 @@ fn without_the_polish_the_slots_stalling_qcqps_end_almost_solved_on_the_best_poi
     let seen = seen.lock().unwrap();
     let steps: Vec<usize> = log.iter().filter(|r| r.status == QpStatus::AlmostSolved).map(|r| r.k).collect();
     assert_eq!(seen.almost.len(), steps.len());
-    // measured (the builds are bit-identical); a QCQP failing both starts goes to Clarabel: k = 357
-    // under these roundings (k = 1040 under the whole-stage recursion's, `without_axis_split`); with
-    // the polish none does (above)
-    assert_eq!(&steps[..], &[1040, 1042, 1043, 1046, 1048, 1049, 1052, 1053, 1054, 1060][..]);
+    // measured (the builds are bit-identical); a QCQP failing both starts would go to Clarabel:
+    // none does (k = 357 did while the first QCQP of a block started from the last block's QCQP),
+    // nor with the polish (above)
+    assert_eq!(&steps[..], &[1041, 1043, 1046, 1048, 1050, 1055, 1057, 1058][..]);
     let to_clarabel: Vec<usize> =
         log.iter().filter(|r| r.qcqp_solver.is_some_and(|s| s != RiccatiBackend::NAME)).map(|r| r.k).collect();
-    assert_eq!((&to_clarabel[..], run.summary.qcqp_by_clarabel), (&[357][..], 1));
+    assert_eq!((&to_clarabel[..], run.summary.qcqp_by_clarabel), (&[][..], 0));
     // Checked from the data alone (qp::kkt's relative residuals): within 1e-9, the bound every
     // solved QP of the suite meets; the first input within 1e-6 A of Clarabel's full-tolerance
     // solution of the same QCQP, the bound of every solved QCQP's (`assert_each_agrees`: (20)'s

@@ -46,8 +46,8 @@ pub(crate) struct RunRecord {
     pub status: QpStatus,
     /// The iterations the run reported ([`Ended::iterations`]).
     pub reported: u32,
-    /// The Newton steps it took: factorisations, and chord rounds (a solve that holds the cone
-    /// with no factorisation since the iterate last moved, which only a QCQP's polish does).
+    /// The Newton steps it took: factorisations, and any solve with no factorisation since the
+    /// iterate last moved (a round that kept its factors).
     pub taken: u32,
     /// Its factorisations between the structure's `keep` and `back`.
     pub kept_factors: u32,

@@ -154,6 +154,9 @@ struct QcqpChain {
     step: Option<(u64, Structure)>,
     /// Its iterate.
     iterate: SavedIterate,
+    /// Its cone's stage (`SocSlack::stage`): the next step's cone continues its block one stage
+    /// earlier.
+    stage: usize,
     /// The cone's multiplier at the start of this step's QCQP, for its second start.
     cone_z0: Vec<f64>,
     /// Whether the cone's multiplier is from a solved QCQP of an earlier step.

@@ -95,7 +95,7 @@ pub(super) fn polish<S: Newton>(
         if round > 0 && (changes > sys.stages() as u32 || creeping && changes > CREEP_CHANGES || past(how.deadline)) {
             return (false, round);
         }
-        hold_guess(sys, bounds, trial);
+        hold_guess(sys, bounds, trial, RHO);
         if !sys.factor(bounds, trial, None) {
             return (false, round + 1);
         }
@@ -104,14 +104,14 @@ pub(super) fn polish<S: Newton>(
         // still clearly wrong: then it is corrected again from this solve (not tested in the
         // first round, whose guess is right on most steps)
         if round == 0 {
-            update_multipliers::<false, _>(sys, bounds, trial, 0.0);
-        } else if update_multipliers::<true, _>(sys, bounds, trial, WRONG_BY * tol_dual) {
+            update_multipliers::<false, _>(sys, bounds, trial, 0.0, RHO);
+        } else if update_multipliers::<true, _>(sys, bounds, trial, WRONG_BY * tol_dual, RHO) {
             changes = correct_guess(sys, bounds, trial, tol_primal);
             *skipped += 1;
             continue;
         }
         sys.solve(bounds, trial, None);
-        let (right, gap, changed) = check_guess(sys, bounds, trial, tol_primal, tol_dual);
+        let (right, gap, changed) = check_guess(sys, bounds, trial, tol_primal, tol_dual, RHO);
         // a wrong guess is corrected; a right one whose gap is over μ's target goes round again
         // with the multipliers just updated (a further augmented-Lagrangian step: returning
         // instead handed a half-circle QP of the corpus to Clarabel before the path was lost)
@@ -154,9 +154,9 @@ fn refine<S: Newton>(
     tol_dual: f64,
     tol_gap: f64,
 ) -> bool {
-    hold_guess(sys, bounds, trial);
+    hold_guess(sys, bounds, trial, RHO);
     sys.solve(bounds, trial, None);
-    let (right, gap, changed) = check_guess(sys, bounds, trial, tol_primal, tol_dual);
+    let (right, gap, changed) = check_guess(sys, bounds, trial, tol_primal, tol_dual, RHO);
     if !right || changed > 0 || gap > tol_gap {
         return false;
     }
@@ -176,7 +176,7 @@ fn guess(slacks: &[Slack], trial: &mut [Slack], ratio: f64) {
 
 /// The trial slacks of the guess at the current point: a held bound is `s = 1/ρ, z = 1` with
 /// `r_p = r`, `r_c = (1 − ẑ)/ρ`; a dropped one has no term.
-fn hold_guess<S: Newton>(sys: &S, bounds: &StageBounds, trial: &mut [Slack]) {
+fn hold_guess<S: Newton>(sys: &S, bounds: &StageBounds, trial: &mut [Slack], rho: f64) {
     let n = sys.stages();
     for i in 0..n {
         let x = sys.x(i);
@@ -184,9 +184,9 @@ fn hold_guess<S: Newton>(sys: &S, bounds: &StageBounds, trial: &mut [Slack]) {
         for (bd, t) in list.iter().zip(&mut trial[range]) {
             let held = t.ds > 0.0;
             t.rp = if held { bd.sigma * x[bd.j] - bd.b } else { 0.0 };
-            t.rc = if held { (1.0 - t.dz) / RHO } else { 0.0 };
+            t.rc = if held { (1.0 - t.dz) / rho } else { 0.0 };
             t.z = if held { 1.0 } else { 0.0 };
-            t.inv_s = if held { RHO } else { 1.0 };
+            t.inv_s = if held { rho } else { 1.0 };
         }
     }
 }
@@ -209,12 +209,13 @@ fn update_multipliers<const TEST: bool, S: Newton>(
     bounds: &StageBounds,
     trial: &mut [Slack],
     dual: f64,
+    rho: f64,
 ) -> bool {
     let mut wrong = false;
     each_bound(sys, bounds, trial, |r, t| {
         if t.ds > 0.0 {
-            t.dz -= RHO * r;
-            t.rc = (1.0 - t.dz) / RHO;
+            t.dz -= rho * r;
+            t.rc = (1.0 - t.dz) / rho;
             wrong |= TEST && t.dz < -dual;
         }
     });
@@ -254,13 +255,14 @@ fn check_guess<S: Newton>(
     trial: &mut [Slack],
     tol_primal: f64,
     tol_dual: f64,
+    rho: f64,
 ) -> (bool, f64, u32) {
     let mut right = true;
     let mut gap = 0.0;
     let mut changed = 0;
     each_bound(sys, bounds, trial, |r, t| {
         if t.ds > 0.0 {
-            let z = t.dz - RHO * r;
+            let z = t.dz - rho * r;
             right &= z >= -tol_dual && r.abs() <= tol_primal;
             gap += z.max(0.0) * r.max(0.0);
             t.z = z.max(0.0);
@@ -306,16 +308,20 @@ fn each_bound<S: Newton>(sys: &S, bounds: &StageBounds, trial: &mut [Slack], mut
     }
 }
 
-/// A QCQP's polish round after one whose guess did not change and which left |c| at most this
-/// reuses its factors (a chord round).
-const CHORD_C: f64 = 1e-6;
-
 /// A QCQP's polish round skips its second solve on a clearly wrong guess ([`WRONG_BY`]) only while
 /// the cone is this far from active, |c| > `FAR_C`, at the round's start.
 const FAR_C: f64 = 1e-3;
 
-/// The penalty on the held cone (20), as [`RHO`] on a bound.
-const RHO_CONE: f64 = 1e10;
+/// The penalty on the held cone (20) and on the held bounds in a QCQP's polish, in place of
+/// [`RHO`]. Near the slot's end the cone binds while most inputs sit on their bounds, and the
+/// multipliers' updates (ẑ − ρr, ν − ρ(c + ∇cᵀΔ)) then contract their error only by 1/(1 + ρλ)
+/// a solve, λ ≈ 1e-10 the smallest eigenvalue of the held set's dual Hessian: at 1e10 by 0.5 a
+/// round, so that a polish from the previous QCQP ran out of its 10 rounds with ν 2 % short and
+/// the dual residual 1e4 times its tolerance (k = 1074-1079 of `slot (20)`); at 1e11 by 0.05-0.1.
+/// The slot's factorisations, with the one-sided cone gap below and no chord rounds: 4314 at
+/// 3e10, 4264 at 1e11, 4238 at 3e11, 4240 at 1e12 (the longest step 24-28); the QP's polish keeps
+/// [`RHO`], whose 1e12 failed its dual residual (spec/performance.md, "The QCQP (20)").
+const RHO_QCQP: f64 = 3e11;
 
 /// The polish of a QCQP (20) from the current iterate (the previous step's QCQP shifted, or the
 /// QP's solution): the bounds guessed as in [`polish`]
@@ -327,8 +333,11 @@ const RHO_CONE: f64 = 1e10;
 /// iterations end on. `nu` is the start's multiplier of c (the previous QCQP's, or 0). The
 /// iterate is left where the rounds took it whether or not they succeed (the caller restores its
 /// copy on failure); the cone's s and z are the polished point's on success. Returns it with the
-/// rounds spent (factorisations and chord rounds); `skipped` counts the rounds that skip their
-/// second solve ([`FAR_C`]).
+/// rounds spent (one factorisation each); `skipped` counts the rounds that skip their second
+/// solve ([`FAR_C`]). Every round refactors: a chord round (the last factors kept once the guess
+/// was stable and |c| ≤ 1e-6) weighted the cone's curvature by a stale ν and converged linearly,
+/// and the slot's factorisations fell from 5074 to 4592 without it (spec/performance.md, "The
+/// QCQP (20)").
 #[allow(clippy::too_many_arguments)]
 pub(super) fn polish_qcqp<S: Newton>(
     sys: &mut S,
@@ -344,24 +353,23 @@ pub(super) fn polish_qcqp<S: Newton>(
 ) -> (bool, u32) {
     let stage = cone.stage;
     guess(slacks, trial, ratio);
-    let mut refactor = true;
     for round in 0..rounds {
-        hold_guess(sys, bounds, trial);
+        hold_guess(sys, bounds, trial, RHO_QCQP);
         if round > 0 && past(tol.deadline) {
             return (false, round);
         }
-        let Some(c) = cone.hold(sys.x(stage), nu.max(0.0), RHO_CONE, refactor) else { return (false, round) };
-        if refactor && !sys.factor(bounds, trial, Some(cone)) {
+        let Some(c) = cone.hold(sys.x(stage), nu.max(0.0), RHO_QCQP) else { return (false, round) };
+        if !sys.factor(bounds, trial, Some(cone)) {
             return (false, round + 1);
         }
         sys.solve(bounds, trial, Some(cone));
         let far = c.abs() > FAR_C;
         let wrong = if far {
-            update_multipliers::<true, _>(sys, bounds, trial, WRONG_BY * tol.dual)
+            update_multipliers::<true, _>(sys, bounds, trial, WRONG_BY * tol.dual, RHO_QCQP)
         } else {
-            update_multipliers::<false, _>(sys, bounds, trial, 0.0)
+            update_multipliers::<false, _>(sys, bounds, trial, 0.0, RHO_QCQP)
         };
-        nu -= RHO_CONE * cone.held_after(c, sys.dx(stage));
+        nu -= RHO_QCQP * cone.held_after(c, sys.dx(stage));
         if wrong {
             // corrected from this solve, and the point moved to it (a new linearisation next)
             correct_guess(sys, bounds, trial, tol.primal);
@@ -370,30 +378,27 @@ pub(super) fn polish_qcqp<S: Newton>(
                 return (false, round + 1);
             }
             sys.advance(1.0);
-            refactor = true;
             continue;
         }
-        cone.set_hold_gradient(c, nu, RHO_CONE);
+        cone.set_hold_gradient(c, nu, RHO_QCQP);
         sys.solve(bounds, trial, Some(cone));
-        nu -= RHO_CONE * cone.held_after(c, sys.dx(stage));
+        nu -= RHO_QCQP * cone.held_after(c, sys.dx(stage));
         if nu < 0.0 {
             // the cone released: the solution would be the QP's, which violates (20); a wrong
             // linearisation, left to the iterations
             return (false, round + 1);
         }
-        let (mut right, gap, changed) = check_guess(sys, bounds, trial, tol.primal, tol.dual);
+        let (mut right, gap, _) = check_guess(sys, bounds, trial, tol.primal, tol.dual, RHO_QCQP);
         sys.advance(1.0);
         // the tests at the new point, where c is evaluated, not linearised
         let c = cone.set_held(sys.x(stage), nu);
         if !c.is_finite() {
             return (false, round + 1);
         }
-        // a chord round next (the same factors, the new point's gradients) when only the cone's
-        // linearisation is left to converge: the guess unchanged, so the bounds' Hessian terms are
-        // the factors' own, and c small, so the cone's have moved little
-        refactor = changed > 0 || c.abs() > CHORD_C;
         right &= c.abs() <= tol.primal;
-        if !right || gap > tol.mu * trial.len() as f64 || (nu * c).abs() > tol.cone_gap {
+        // the cone's gap on its slack side only, as the bounds' (z·max(r, 0)): a cone violated
+        // within the primal tolerance is a primal residual, as the iterations' r_p is
+        if !right || gap > tol.mu * trial.len() as f64 || nu * c.max(0.0) > tol.cone_gap {
             continue;
         }
         let rd = sys.dual_residual(bounds, trial, Some(cone));
@@ -406,7 +411,7 @@ pub(super) fn polish_qcqp<S: Newton>(
     (false, rounds)
 }
 
-/// Rounds (factorisations, or chord rounds) the polish of a QCQP (20) may take ([`hold`]): from
+/// Rounds (factorisations) the polish of a QCQP (20) may take ([`hold`]): from
 /// the previous step's QCQP it took at most 6 over the 12 starts of `examples/qcqp_iterations`,
 /// and 9 from the QP's solution on the first QCQP of a block, against 22-26 iterations there
 /// (spec/performance.md, "The QCQP (20)").

@@ -83,7 +83,10 @@ impl RiccatiBackend {
         }
         let from_qcqp = with_cone
             && self.chain.step == Some((self.step.wrapping_sub(1), structure))
-            && self.chain.iterate.bounds() == self.slacks.len();
+            && self.chain.iterate.bounds() == self.slacks.len()
+            // the same block's cone, one stage earlier: the first QCQP of a new block (its cone on
+            // the last stage) does not start from the last block's plan
+            && self.chain.stage == cone.stage + 1;
         Loaded { n, structure, bounds, x0, warm, shift, theta_scale, cone, with_cone, from_qcqp }
     }
 
@@ -245,6 +248,7 @@ impl RiccatiBackend {
         if with_cone && status.is_usable() {
             self.chain.iterate.save(&self.xy, &self.dense, structure, &self.slacks);
             self.chain.step = Some((self.step, structure));
+            self.chain.stage = cone.stage;
             // The next step's QP starts from this step's QP, not from the QCQP: the cone holds
             // the QCQP's plan away from the QP's optimum, and a QP started there took a median
             // of 19-20 iterations instead of 4 (spec/performance.md, "The QCQP (20)").

@@ -8,10 +8,9 @@ impl SocSlack {
     /// ([`super::super::polish::polish_qcqp`]): its terms of the Newton step of the penalised
     /// subproblem `−ν̂ (c + ∇cᵀΔ) + ρ/2 (c + ∇cᵀΔ)² + ν̂/2 Δᵀ(−∇²c)Δ` at the stage state x, that
     /// is the Hessian `ρ ∇c∇cᵀ + ν̂ G₁ᵀ(I − uuᵀ)G₁/‖s₁‖` (u = s₁/‖s₁‖; −∇²c is positive
-    /// semidefinite, c being concave) and the gradient `(ρc − ν̂) ∇c`; the Hessian only with
-    /// `hessian` (a chord round keeps the last factors). Returns c, or None where s₁ = 0 (c has no
-    /// gradient there).
-    pub fn hold(&mut self, x: &[f64], nu_hat: f64, rho: f64, hessian: bool) -> Option<f64> {
+    /// semidefinite, c being concave) and the gradient `(ρc − ν̂) ∇c`. Returns c, or None where
+    /// s₁ = 0 (c has no gradient there).
+    pub fn hold(&mut self, x: &[f64], nu_hat: f64, rho: f64) -> Option<f64> {
         let (m, ns) = (self.m, self.ns);
         self.affine(x);
         let n1 = norm(&self.s[1..]);
@@ -27,11 +26,7 @@ impl SocSlack {
             self.ug[i] = (1..m).map(|r| self.u[r] * self.g[r * ns + i]).sum();
             self.grad_c[i] = self.g[i] - self.ug[i];
         }
-        self.chord = !hessian;
-        if hessian {
-            self.hold_hessian(nu_hat, rho, n1);
-            self.grad_f.copy_from_slice(&self.grad_c);
-        }
+        self.hold_hessian(nu_hat, rho, n1);
         self.set_hold_gradient(c, nu_hat, rho);
         Some(c)
     }
@@ -52,19 +47,13 @@ impl SocSlack {
     pub fn set_hold_gradient(&mut self, c: f64, nu_hat: f64, rho: f64) {
         self.gradient.fill(0.0);
         for &i in &self.cols {
-            // in a chord round the penalty acts along the factors' ∇c (their ρ∇c∇cᵀ): along the
-            // new one, ρ times the turn of ∇c went unpenalised into the step
-            self.gradient[i] = if self.chord {
-                rho * c * self.grad_f[i] - nu_hat * self.grad_c[i]
-            } else {
-                (rho * c - nu_hat) * self.grad_c[i]
-            };
+            self.gradient[i] = (rho * c - nu_hat) * self.grad_c[i];
         }
     }
 
-    /// c + ∇cᵀΔx: the held cone's linearisation at the step's end (with the factors' ∇c).
+    /// c + ∇cᵀΔx: the held cone's linearisation at the step's end.
     pub fn held_after(&self, c: f64, dx: &[f64]) -> f64 {
-        c + self.cols.iter().map(|&i| self.grad_f[i] * dx[i]).sum::<f64>()
+        c + self.cols.iter().map(|&i| self.grad_c[i] * dx[i]).sum::<f64>()
     }
 
     /// Ends a hold at the stage state x with multiplier ν: s = G x + h, z = ν (1, −s₁/‖s₁‖) (on

@@ -52,10 +52,6 @@ pub(super) struct SocSlack {
     /// s₁/‖s₁‖ (from index 1) and the gradient of c(x) = s₀ − ‖s₁‖ on the stage vector.
     u: Vec<f64>,
     grad_c: Vec<f64>,
-    /// ∇c where the Hessian was last formed, and whether that was at another point (a chord
-    /// round: the penalty's direction stays the factors' own).
-    grad_f: Vec<f64>,
-    chord: bool,
     /// uᵀG₁ on the stage vector, and G₁ᵀG₁ on the components G touches (m×m, in `cols`' order;
     /// fixed by the load).
     ug: Vec<f64>,
@@ -95,7 +91,6 @@ impl SocSlack {
                 v2: vec![0.0; m],
                 u: vec![0.0; m],
                 grad_c: vec![0.0; ns],
-                grad_f: vec![0.0; ns],
                 ug: vec![0.0; ns],
                 gg: vec![0.0; m * m],
                 kept: Vec::with_capacity(2 * m),
