@@ -36,10 +36,9 @@ const CONE_ETA: f64 = 0.99;
 const REDUCED_DUAL_FACTOR: f64 = 1e3;
 /// A QCQP's iterations try the polish of (20) once, when μ first falls to this (the QP's second
 /// try's μ, [`polish::TRIES`]): there the iterate's active set is the solution's, and the polish's
-/// rounds converge where the iterations stall at the cone's rounding floor. On `slot (20)` 36 of
-/// its 44 tries solve, in 1-5 rounds, and no QCQP ends almost solved (its longest step takes 29
-/// factorisations, 102 without the try); the other thresholds measured are in
-/// spec/performance.md, "The QCQP (20)".
+/// rounds converge where the iterations stall at the cone's rounding floor. On `slot (20)` all 32
+/// of its tries solve and no QCQP ends almost solved (102 factorisations on its longest step
+/// without the try); the other thresholds measured are in spec/performance.md, "The QCQP (20)".
 const CONE_POLISH_MU: f64 = 1e-5;
 /// That try's rounds: the tries that solve on `slot (20)` take at most 5, and one that fails costs
 /// all of them.
