@@ -133,13 +133,14 @@ fn binding_run_compared(theta_offset: f64, polish: bool) -> (Vec<Qcqp>, mpcc::si
 fn assert_each_agrees(seen: &[Qcqp]) {
     for (k, q) in seen.iter().enumerate() {
         assert!(q.status.is_usable(), "QCQP {k}: {q:?}");
-        // the issue's bound on the first input; measured max 8.5e-7 A with the polish, 7.2e-7 A
-        // without (both solutions are optimal to KKT ≤ 1e-11: the first input of (20) is this
-        // weakly determined). Over the 12 starts of `examples/qcqp_iterations` (θ₀ moved by
-        // ±1e-12 to 2e-11 mm) one start has a QCQP polished 1.59e-6 A from Clarabel's, with a J^a
-        // 1.3e-6 below Clarabel's on a point as feasible; without the polish two starts reached
-        // 1.05e-6 and 1.13e-6 A (spec/performance.md, "Steps", "The QCQP (20)"): the
-        // bound is at the reference's own spread, and this start is the one the issue names.
+        // the issue's bound on the first input; measured max 5.8e-7 A with the polish, 7.2e-7 A
+        // without (both solutions are optimal to KKT ≤ 1e-10: the first input of (20) is this
+        // weakly determined). Over the 12 starts of `examples/qcqp_iterations -- --vs-clarabel`
+        // (θ₀ moved by ±1e-12 to 2e-11 mm) at most 7.9e-7 A; with the QP's penalty in the polish
+        // one start had a QCQP 1.59e-6 A from Clarabel's, with a J^a 1.3e-6 below Clarabel's on a
+        // point as feasible, and without the polish two starts reached 1.05e-6 and 1.13e-6 A (at
+        // 0328131; spec/performance.md, "Steps", "The QCQP (20)"): the bound is at the
+        // reference's own spread, and this start is the one the issue names.
         assert!(q.du <= 1e-6, "QCQP {k}: {q:?}");
         // the acceptance residual of the Clarabel backend (ACCEPT_KKT), on the staged QCQP
         // rebuilt from the problem's data, with the cone's multipliers

@@ -16,8 +16,9 @@
 //! The QCQP (20) is polished the same way with its cone held active, c(x) = s₀ − ‖s₁‖ = 0
 //! ([`polish_qcqp`]). c is not linear, so each round is a step of sequential quadratic
 //! programming: c linearised at the current point, its curvature weighted by the last
-//! multiplier, the subproblem solved as above, the point moved to its solution; three rounds on
-//! most QCQPs, against eight interior-point iterations (spec/performance.md, "The QCQP (20)").
+//! multiplier, the subproblem solved as above, the point moved to its solution; two rounds on
+//! most QCQPs of the binding run, against eight interior-point iterations (spec/performance.md,
+//! "The QCQP (20)"). Its held bounds and cone take a penalty of their own ([`RHO_QCQP`]).
 
 use super::super::{past, QpStatus, SolverSettings};
 use super::cone::SocSlack;
@@ -411,10 +412,9 @@ pub(super) fn polish_qcqp<S: Newton>(
     (false, rounds)
 }
 
-/// Rounds (factorisations) the polish of a QCQP (20) may take ([`hold`]): from
-/// the previous step's QCQP it took at most 6 over the 12 starts of `examples/qcqp_iterations`,
-/// and 9 from the QP's solution on the first QCQP of a block, against 22-26 iterations there
-/// (spec/performance.md, "The QCQP (20)").
+/// Rounds (factorisations) the polish of a QCQP (20) may take ([`hold`]): over the 12 starts of
+/// `examples/qcqp_iterations` it took a median of 2 and at most 8, from the QP's solution on the
+/// first QCQP of a block, against 22-26 iterations there (spec/performance.md, "The QCQP (20)").
 const QCQP_ROUNDS: u32 = 10;
 
 /// The polish of a QCQP (20) from the current iterate (the previous step's QCQP shifted, or the
