@@ -11,7 +11,7 @@
 
 use mpcc::model::{LinearEquilibrium, LinearModel, Matrix, Model, Vector};
 use mpcc::path::{Path, QuinticSpline, SplineOptions};
-use mpcc::qp::{kkt::kkt_residuals, ClarabelBackend, QpBackend, RiccatiBackend};
+use mpcc::qp::{kkt::kkt_residuals, ClarabelBackend, MpcProblem, QpBackend, RiccatiBackend};
 use mpcc::simulation::{ClosedLoop, Plant, RunOptions, RunStatus};
 use mpcc::{BackendKind, ContractionOutcome, ContractionSettings, Controller, ControllerSettings};
 
@@ -55,6 +55,20 @@ fn path() -> QuinticSpline {
     QuinticSpline::through(&[[0.0, 0.0], [15.0, 0.0], [25.0, 8.0], [25.0, 20.0]], SplineOptions::default()).unwrap()
 }
 
+/// The closed loop of `model` under `s` on `path`, with the nominal plant, from rest at the
+/// path's start.
+fn from_rest<'a>(path: &'a QuinticSpline, model: &Model, s: &ControllerSettings) -> ClosedLoop<'a> {
+    let ctrl = Controller::new(path, model.clone(), s.clone()).unwrap();
+    let start = model.at_rest(path, path.theta_start());
+    ClosedLoop::new(ctrl, Plant::nominal(model), RunOptions::default(), start, path.theta_start()).unwrap()
+}
+
+/// The controller's problem at the closed loop's current state, from its warm start.
+fn problem_now(run: &ClosedLoop) -> MpcProblem {
+    let ((xi, th), c) = (run.state(), run.controller());
+    c.problem(xi, th, c.warm_start()).unwrap()
+}
+
 fn settings(backend: BackendKind) -> ControllerSettings {
     let mut s = ControllerSettings::paper(100.0, 1.0, 0.2);
     s.horizon = 40;
@@ -83,18 +97,12 @@ fn riccati_takes_its_dense_path_and_agrees_with_clarabel_on_every_step() {
     let path = path();
     let model = model();
     let s = settings(BackendKind::Riccati);
-    let ctrl = Controller::new(&path, model.clone(), s.clone()).unwrap();
-    let start = model.at_rest(&path, path.theta_start());
-    let mut run =
-        ClosedLoop::new(ctrl, Plant::nominal(&model), RunOptions::default(), start, path.theta_start()).unwrap();
+    let mut run = from_rest(&path, &model, &s);
     let mut clarabel = ClarabelBackend::new(s.solver);
     let mut riccati = RiccatiBackend::new(s.solver).with_full_duals();
     let (mut worst_du, mut worst_kkt, mut steps) = (0.0f64, 0.0f64, 0);
     while run.has_next_step() {
-        let prob = {
-            let ((xi, th), c) = (run.state(), run.controller());
-            c.problem(xi, th, c.warm_start()).unwrap()
-        };
+        let prob = problem_now(&run);
         assert_eq!(RiccatiBackend::structure_for(&prob), "dense");
         let r = riccati.solve(&prob);
         let c = clarabel.solve(&prob);
@@ -133,10 +141,7 @@ fn the_contraction_constraint_and_the_audit_work_for_the_second_model() {
     assert!(report.assumption1.pass && report.assumption4.pass, "{report:?}");
     // G from the path alone (η_d = 0): ½ max |∇²p|, the spline's bound with M = [I; 0]
     assert!((report.assumption4.g - 0.5 * path.second_derivative_bound(&nalgebra::Matrix2::identity())).abs() < 1e-12);
-    let ctrl = Controller::new(&path, model.clone(), s.clone()).unwrap();
-    let start = model.at_rest(&path, path.theta_start());
-    let result =
-        ClosedLoop::new(ctrl, Plant::nominal(&model), RunOptions::default(), start, path.theta_start()).unwrap().run();
+    let result = from_rest(&path, &model, &s).run();
     let sum = &result.summary;
     eprintln!("second model with (20): {:?}, {}", result.status, sum.qcqp_counts());
     assert_eq!(result.status, RunStatus::Completed);
@@ -269,19 +274,13 @@ fn a_plant_whose_axes_split_into_unequal_blocks_is_solved_in_the_block_order_as_
     let d = unequal_axes_model();
     let model = Model::new(d.clone(), LinearEquilibrium::at_rest(&d)).unwrap();
     let s = settings(BackendKind::Riccati);
-    let ctrl = Controller::new(&path, model.clone(), s.clone()).unwrap();
-    let start = model.at_rest(&path, path.theta_start());
-    let mut run =
-        ClosedLoop::new(ctrl, Plant::nominal(&model), RunOptions::default(), start, path.theta_start()).unwrap();
+    let mut run = from_rest(&path, &model, &s);
     let mut clarabel = ClarabelBackend::new(s.solver);
     let mut split = RiccatiBackend::new(s.solver);
     let mut whole = RiccatiBackend::new(s.solver).without_axis_split();
     let (mut worst_whole, mut worst_clarabel, mut rounded_otherwise, mut steps) = (0.0f64, 0.0f64, 0, 0);
     while run.has_next_step() {
-        let prob = {
-            let ((xi, th), c) = (run.state(), run.controller());
-            c.problem(xi, th, c.warm_start()).unwrap()
-        };
+        let prob = problem_now(&run);
         assert_eq!(RiccatiBackend::structure_for(&prob), "dense");
         let (a, b, c) = (split.solve(&prob), whole.solve(&prob), clarabel.solve(&prob));
         assert!(a.status.is_usable() && b.status.is_usable() && c.status.is_usable(), "k {}", run.k());
